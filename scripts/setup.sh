@@ -6,7 +6,7 @@ set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev zlib1g-dev libcli11-dev nlohmann-json3-dev libtinygltf-dev libstb-dev
-  libmeshoptimizer-dev libcairo2-dev
+  libmeshoptimizer-dev libcairo2-dev libtinyxml2-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev
 )
