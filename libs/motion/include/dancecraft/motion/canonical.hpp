@@ -21,7 +21,7 @@ enum Site : int { kHeadTop, kLeftHandTip, kRightHandTip, kLeftToesTip, kRightToe
 
 // Position targets index joints first, then sites: target(kSiteBase + kHeadTop).
 inline constexpr int kSiteBase = kJointCount;
-inline constexpr int kTargetCount = kJointCount + kSiteCount;
+inline constexpr int kTargetCount = static_cast<int>(kJointCount) + static_cast<int>(kSiteCount);
 
 const Skeleton& skeleton();
 std::string_view joint_name(int joint);
