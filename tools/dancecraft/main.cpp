@@ -1,1 +1,20 @@
-int main() { return 0; }
+// dancecraft: one command-line tool, one subcommand per job.
+#include <iostream>
+
+#include "commands.hpp"
+#include "dancecraft/core/error.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"DanceCraft: an avatar that improvises a dance to the music it hears"};
+  app.require_subcommand(1);
+  dancecraft::cli::add_library_commands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const dancecraft::Error& e) {
+    std::cerr << "dancecraft: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -43,3 +43,8 @@ void complete_targets(PoseTargets& targets);
 float left_side_agreement(const PoseTargets& targets);
 
 }  // namespace dancecraft::motion
+
+namespace dancecraft::motion {
+// Linear resampling of target positions to another frame rate.
+PoseTargets resample_targets(const PoseTargets& targets, float fps);
+}  // namespace dancecraft::motion

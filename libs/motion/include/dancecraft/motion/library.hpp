@@ -1,0 +1,57 @@
+#pragma once
+// The dance library: every clip on the canonical skeleton at 30 fps, with its metadata, in
+// one versioned binary file. Dance clips are what the synthesizer improvises from; the
+// transition corpus trains the in-between network; idle clips are rest states.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "dancecraft/motion/motion.hpp"
+
+namespace dancecraft::motion {
+
+enum class ClipKind : std::uint8_t { kDance = 0, kTransitionCorpus = 1, kIdle = 2 };
+std::string_view clip_kind_name(ClipKind kind);
+
+struct ClipInfo {
+  std::string name;       // unique in the library, e.g. "cmu/60_01"
+  std::string source;     // dataset: "cmu-salsa", "bandai-2", "dance-with-melody", "user", ...
+  std::string licence;
+  std::string style;      // dance style ("salsa", "waltz") or the source's style label
+  std::string content;    // what is done ("dance", "walk", "bow"), where the source says
+  std::string music;      // paired audio file (relative to the data folder or absolute), or ""
+  std::string original;   // the file it came from (relative to the data folder)
+  std::string partner;    // the other dancer's clip for partnered dances, or ""
+  ClipKind kind = ClipKind::kDance;
+  bool robot_derived = false;
+  // Retarget quality, measured at import (negative: not measured).
+  float bone_direction_error_deg = -1;
+  float source_skate_cm = -1;  // foot sliding per contact frame, source at 30 fps
+  float skate_cm = -1;         // the same on the canonical skeleton
+  float fit_error_cm = -1;     // position sources: mean joint-position error of the fit
+};
+
+struct LibraryClip {
+  ClipInfo info;
+  Motion motion;  // canonical skeleton, 30 fps
+  float duration_s() const { return motion.duration_s(); }
+};
+
+struct Library {
+  static constexpr std::uint32_t kVersion = 1;
+  std::vector<LibraryClip> clips;
+
+  const LibraryClip* find(std::string_view name) const;
+};
+
+// Writes atomically (a failed save leaves the old file); the file ends in a CRC-32.
+void save_library(const Library& library, const std::filesystem::path& path);
+// Checks magic, version, every size against the file, the CRC and every value; errors name
+// the file.
+Library load_library(const std::filesystem::path& path);
+// The same from bytes, for tests and fuzzing.
+Library parse_library(std::string_view bytes, std::string_view source);
+std::string serialize_library(const Library& library);
+
+}  // namespace dancecraft::motion

@@ -1,0 +1,9 @@
+#pragma once
+// Each subcommand registers itself on the CLI11 app; main() only dispatches.
+#include <CLI/CLI.hpp>
+
+namespace dancecraft::cli {
+
+void add_library_commands(CLI::App& app);
+
+}  // namespace dancecraft::cli
