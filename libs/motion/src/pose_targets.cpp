@@ -119,8 +119,9 @@ float left_side_agreement(const PoseTargets& pt) {
   for (int f = 0; f < pt.num_frames; ++f) {
     // Forward from the feet (ankle -> toes), which does not depend on sides being right.
     Vec3 fwd = (pt.at(f, kLeftToes) - pt.at(f, kLeftFoot)) + (pt.at(f, kRightToes) - pt.at(f, kRightFoot));
-    fwd.y() = 0;
-    const Vec3 left = Vec3::UnitY().cross(fwd);
+    // The torso's own up, so that a cartwheel or a dip does not read as swapped sides.
+    const Vec3 up = pt.at(f, kNeck) - pt.at(f, kHips);
+    const Vec3 left = up.cross(fwd);
     if ((pt.at(f, kLeftUpperLeg) - pt.at(f, kRightUpperLeg)).dot(left) > 0) ++agree;
   }
   return static_cast<float>(agree) / static_cast<float>(pt.num_frames);

@@ -38,7 +38,7 @@ struct PoseTargets {
 void complete_targets(PoseTargets& targets);
 
 // Fraction of frames in which the measured left hip lies on the character's left
-// (up x forward, forward from the feet). Near 1 for a correctly sided source, near 0 for one
+// (torso up x forward, forward from the feet). Near 1 for a correctly sided source, near 0 for one
 // whose sides are swapped.
 float left_side_agreement(const PoseTargets& targets);
 

@@ -1,0 +1,75 @@
+#include "dancecraft/motion/rig_map.hpp"
+
+#include <gtest/gtest.h>
+
+#include "dancecraft/core/error.hpp"
+#include "dancecraft/motion/bvh.hpp"
+
+namespace dancecraft::motion {
+namespace {
+
+using namespace canonical;
+const std::filesystem::path kData = DANCECRAFT_TEST_DATA;
+
+Skeleton named(std::span<const std::string_view> names, std::string_view prefix) {
+  Skeleton s;
+  for (std::size_t i = 0; i < names.size(); ++i)
+    if (!names[i].empty()) s.add_joint(std::string(prefix) + std::string(names[i]), s.size() - 1, Vec3(0, 0.1f, 0));
+  return s;
+}
+
+TEST(RigMap, DetectsMixamoWithAndWithoutPrefix) {
+  const RigMap* mixamo = find_rig_map("mixamo");
+  ASSERT_NE(mixamo, nullptr);
+  for (std::string_view prefix : {"", "mixamorig:", "mixamorig1:"}) {
+    const BoundRig b = detect_rig(named(std::span(mixamo->sources).first(kJointCount), prefix));
+    ASSERT_NE(b.map, nullptr) << prefix;
+    EXPECT_EQ(b.map->name, "mixamo") << prefix;
+  }
+}
+
+TEST(RigMap, UnknownSkeletonIsRefused) {
+  Skeleton s;
+  s.add_joint("a", -1, Vec3::Zero());
+  s.add_joint("b", 0, Vec3::UnitY());
+  EXPECT_EQ(detect_rig(s).map, nullptr);
+  Motion m = Motion::with_size(1, 2, 30);
+  EXPECT_THROW(targets_from_skeleton(s, m, detect_rig(s), "odd.bvh"), Error);
+}
+
+// Each BVH source binds its map, and its figure stands the right way round.
+TEST(RigMapData, BvhSourcesBindAndAreCorrectlySided) {
+  struct Case { const char* file; const char* map; float fps; float scale; PositionChannels pos; };
+  const Case cases[] = {
+      {"motion/cmu/60/60_01_scaled.bvh.gz", "cmu-daz", 60, 1.28f, PositionChannels::kAuto},
+      {"motion/cmu/61/61_05_scaled.bvh.gz", "cmu-daz", 60, 1.28f, PositionChannels::kAuto},
+      {"motion/cmu-05-cc3/005_06.bvh.gz", "cc3", 60, 0.01f, PositionChannels::kAddToOffset},
+      {"motion/bandai-1/data/dataset-1_dance-short_normal_001.bvh.gz", "bandai", 30, 0.01f, PositionChannels::kReplaceOffset},
+      {"motion/bandai-2/data/dataset-2_walk_normal_001.bvh.gz", "bandai", 30, 0.01f, PositionChannels::kReplaceOffset},
+  };
+  for (const Case& c : cases) {
+    BvhImportOptions o;
+    o.fps = c.fps;
+    o.positions = c.pos;
+    const BvhClip bvh = import_bvh(kData / c.file, o);
+    const BoundRig rig = detect_rig(bvh.skeleton);
+    ASSERT_NE(rig.map, nullptr) << c.file;
+    EXPECT_EQ(rig.map->name, c.map) << c.file;
+    const PoseTargets pt = targets_from_skeleton(bvh.skeleton, bvh.motion, rig, c.file, c.scale);
+    EXPECT_GT(left_side_agreement(pt), 0.9f) << c.file;
+    // Standing human proportions in metres: hips 0.7-1.1 m over the lowest foot point.
+    float low = 1e9f;
+    double hips = 0;
+    for (int f = 0; f < pt.num_frames; ++f) {
+      low = std::min({low, pt.at(f, kLeftToes).y(), pt.at(f, kRightToes).y()});
+      hips += pt.at(f, kHips).y();
+    }
+    hips /= pt.num_frames;
+    EXPECT_GT(hips - low, 0.7) << c.file;
+    EXPECT_LT(hips - low, 1.1) << c.file;
+    EXPECT_NEAR(low, 0.0f, 0.08f) << c.file << ": feet should rest on the floor";
+  }
+}
+
+}  // namespace
+}  // namespace dancecraft::motion
