@@ -32,7 +32,7 @@ void progress_bar(const motion::BuildProgress& p) {
 
 struct SourceFigures {
   int clips = 0;
-  double minutes = 0, bone_err = 0, src_skate = 0, skate = 0, fit_err = 0;
+  double minutes = 0, bone_err = 0, src_skate = 0, unlocked = 0, skate = 0, fit_err = 0;
   int fit_clips = 0;
 };
 
@@ -47,6 +47,7 @@ std::map<std::string, SourceFigures> figures_by_source(const Library& lib) {
     s.minutes += c.duration_s() / 60.0;
     s.bone_err += w * c.info.bone_direction_error_deg;
     s.src_skate += w * c.info.source_skate_cm;
+    s.unlocked += w * c.info.skate_unlocked_cm;
     s.skate += w * c.info.skate_cm;
     if (c.info.fit_error_cm >= 0) {
       s.fit_err += w * c.info.fit_error_cm;
@@ -58,6 +59,7 @@ std::map<std::string, SourceFigures> figures_by_source(const Library& lib) {
     const double w = std::max(frames[k], 1.0);
     s.bone_err /= w;
     s.src_skate /= w;
+    s.unlocked /= w;
     s.skate /= w;
     s.fit_err = s.fit_clips > 0 ? s.fit_err / w : -1;
   }
@@ -76,7 +78,8 @@ nlohmann::json info_json(const Library& lib) {
                      {"duration_s", c.duration_s()}, {"music", i.music}, {"partner", i.partner},
                      {"robot_derived", i.robot_derived}, {"original", i.original},
                      {"bone_direction_error_deg", i.bone_direction_error_deg},
-                     {"source_skate_cm", i.source_skate_cm}, {"skate_cm", i.skate_cm},
+                     {"source_skate_cm", i.source_skate_cm}, {"skate_unlocked_cm", i.skate_unlocked_cm},
+                     {"skate_cm", i.skate_cm},
                      {"fit_error_cm", i.fit_error_cm}});
     const double m = c.duration_s() / 60.0;
     if (i.kind == ClipKind::kDance) minutes_by_style[i.style] += m;
@@ -87,6 +90,7 @@ nlohmann::json info_json(const Library& lib) {
   for (const auto& [k, s] : figures_by_source(lib))
     sources[k] = {{"clips", s.clips}, {"minutes", s.minutes},
                   {"bone_direction_error_deg", s.bone_err}, {"source_skate_cm", s.src_skate},
+                  {"skate_unlocked_cm", s.unlocked},
                   {"skate_cm", s.skate}, {"fit_error_cm", s.fit_err}};
   return {{"version", Library::kVersion}, {"clips", clips},
           {"totals", {{"clips", lib.clips.size()}, {"minutes", total_min},
@@ -103,14 +107,15 @@ void print_summary(const Library& lib) {
   std::printf("dance by style:\n");
   for (const auto& [style, m] : t["dance_minutes_by_style"].items())
     std::printf("  %-18s %7.1f min\n", style.c_str(), m.get<double>());
-  std::printf("\nretarget onto the canonical skeleton, per source (frame-weighted means):\n");
-  std::printf("  %-20s %6s %8s %12s %14s %14s %10s\n", "source", "clips", "minutes", "bone dir (°)",
-              "skate src (cm)", "skate dst (cm)", "fit (cm)");
+  std::printf("\nretarget onto the canonical skeleton, per source (frame-weighted means;\n"
+              "skating in cm of sliding per contact frame at 30 fps):\n");
+  std::printf("  %-20s %6s %8s %12s %10s %10s %10s %9s\n", "source", "clips", "minutes",
+              "bone dir °", "skate src", "retarget", "+lock", "fit cm");
   for (const auto& [k, s] : figures_by_source(lib)) {
     char fit[32] = "-";
     if (s.fit_err >= 0) std::snprintf(fit, sizeof fit, "%.2f", s.fit_err);
-    std::printf("  %-20s %6d %8.1f %12.2f %14.3f %14.3f %10s\n", k.c_str(), s.clips, s.minutes,
-                s.bone_err, s.src_skate, s.skate, fit);
+    std::printf("  %-20s %6d %8.1f %12.2f %10.3f %10.3f %10.3f %9s\n", k.c_str(), s.clips, s.minutes,
+                s.bone_err, s.src_skate, s.unlocked, s.skate, fit);
   }
 }
 

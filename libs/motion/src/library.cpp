@@ -89,7 +89,7 @@ void write_info(Writer& w, const ClipInfo& i) {
     w.str(*s);
   w.pod(static_cast<std::uint8_t>(i.kind));
   w.pod(static_cast<std::uint8_t>(i.robot_derived));
-  for (float v : {i.bone_direction_error_deg, i.source_skate_cm, i.skate_cm, i.fit_error_cm}) w.pod(v);
+  for (float v : {i.bone_direction_error_deg, i.source_skate_cm, i.skate_unlocked_cm, i.skate_cm, i.fit_error_cm}) w.pod(v);
 }
 
 ClipInfo read_info(Reader& r) {
@@ -101,7 +101,7 @@ ClipInfo read_info(Reader& r) {
   if (kind > 2) r.error("unknown clip kind " + std::to_string(kind));
   i.kind = static_cast<ClipKind>(kind);
   i.robot_derived = r.pod<std::uint8_t>("clip flags") != 0;
-  for (float* v : {&i.bone_direction_error_deg, &i.source_skate_cm, &i.skate_cm, &i.fit_error_cm})
+  for (float* v : {&i.bone_direction_error_deg, &i.source_skate_cm, &i.skate_unlocked_cm, &i.skate_cm, &i.fit_error_cm})
     *v = r.pod<float>("clip quality");
   return i;
 }

@@ -9,6 +9,7 @@
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/core/file_io.hpp"
 #include "dancecraft/motion/bvh.hpp"
+#include "dancecraft/motion/foot_lock.hpp"
 #include "dancecraft/motion/forward_kinematics.hpp"
 #include "dancecraft/motion/resample.hpp"
 #include "dancecraft/motion/retarget.hpp"
@@ -130,9 +131,12 @@ LibraryClip retarget_targets(const PoseTargets& targets, ClipInfo info) {
   const PoseTargets t = resample_targets(targets, kLibraryFps);
   LibraryClip clip;
   clip.motion = fit_to_targets(t);
-  info.bone_direction_error_deg = static_cast<float>(bone_direction_error_deg(t, canonical::skeleton(), clip.motion));
   info.source_skate_cm = static_cast<float>(foot_skate(t).mean_slide_cm);
+  info.skate_unlocked_cm = static_cast<float>(foot_skate(canonical::skeleton(), clip.motion).mean_slide_cm);
+  lock_feet(canonical::skeleton(), clip.motion, detect_contacts(t));
   info.skate_cm = static_cast<float>(foot_skate(canonical::skeleton(), clip.motion).mean_slide_cm);
+  // Judged on what the library stores, after the legs were bent to keep the feet planted.
+  info.bone_direction_error_deg = static_cast<float>(bone_direction_error_deg(t, canonical::skeleton(), clip.motion));
   clip.info = std::move(info);
   return clip;
 }

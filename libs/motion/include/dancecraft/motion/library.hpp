@@ -28,7 +28,8 @@ struct ClipInfo {
   // Retarget quality, measured at import (negative: not measured).
   float bone_direction_error_deg = -1;
   float source_skate_cm = -1;  // foot sliding per contact frame, source at 30 fps
-  float skate_cm = -1;         // the same on the canonical skeleton
+  float skate_unlocked_cm = -1;  // the same on the canonical skeleton, before foot locking
+  float skate_cm = -1;           // ... and after (what the library stores)
   float fit_error_cm = -1;     // position sources: mean joint-position error of the fit
 };
 
