@@ -2,3 +2,9 @@ file(GLOB DANCECRAFT_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*
 add_executable(dancecraft ${DANCECRAFT_CLI_SOURCES})
 target_link_libraries(dancecraft PRIVATE dancecraft::motion CLI11::CLI11 nlohmann_json::nlohmann_json)
 dancecraft_warnings(dancecraft)
+
+dancecraft_tests(cli SOURCES test/cli_test.cpp DEPS nlohmann_json::nlohmann_json)
+if(DANCECRAFT_TESTS)
+  target_compile_definitions(cli_test PRIVATE DANCECRAFT_CLI="$<TARGET_FILE:dancecraft>")
+  add_dependencies(cli_test dancecraft)
+endif()

@@ -194,7 +194,7 @@ void save_library(const Library& lib, const std::filesystem::path& path) {
 }
 
 Library load_library(const std::filesystem::path& path) {
-  const std::string bytes = core::read_file(path, std::size_t{4} << 30);
+  const std::string bytes = core::read_binary_file(path, std::size_t{4} << 30);
   return parse_library(bytes, path.string());
 }
 

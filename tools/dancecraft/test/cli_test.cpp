@@ -1,0 +1,109 @@
+// The dancecraft CLI end to end on the shared data: build, info --json, add, and bad input.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kData = DANCECRAFT_TEST_DATA;
+const fs::path kCli = DANCECRAFT_CLI;
+const fs::path kTmp = fs::temp_directory_path() / "dancecraft_cli_test";
+
+struct RunResult {
+  int code;
+  std::string out;
+};
+
+RunResult run(const std::string& args) {
+  const std::string cmd = kCli.string() + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
+  const int status = pclose(p);
+  return {WEXITSTATUS(status), out};
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    fs::create_directories(kTmp);
+    build_ = run("library build --data " + kData.string() + " --out " + (kTmp / "lib.dclib").string() + " --json");
+  }
+  static RunResult build_;
+};
+RunResult Cli::build_;
+
+TEST_F(Cli, BuildImportsEveryClipAndReportsFigures) {
+  ASSERT_EQ(build_.code, 0) << build_.out.substr(0, 2000);
+  // Progress goes to stderr, merged here: the JSON starts at the first '{' on its own line.
+  const auto j = nlohmann::json::parse(build_.out.substr(build_.out.find("\n{") + 1));
+  EXPECT_TRUE(j["rejected"].empty()) << j["rejected"].dump();
+  EXPECT_GE(j["totals"]["clips"].get<int>(), 1212);
+  const auto& sources = j["sources"];
+  for (const char* s : {"cmu-salsa", "cmu-05-cc3", "bandai-1", "bandai-2"}) {
+    ASSERT_TRUE(sources.contains(s)) << s;
+    EXPECT_LT(sources[s]["bone_direction_error_deg"].get<double>(), 8.0) << s;
+    // Foot locking must leave the feet sliding less than the plain retarget does.
+    EXPECT_LT(sources[s]["skate_cm"].get<double>(), sources[s]["skate_unlocked_cm"].get<double>()) << s;
+  }
+  EXPECT_NEAR(sources["cmu-salsa"]["minutes"].get<double>(), 15.3, 0.2);
+  EXPECT_GT(j["totals"]["dance_minutes_by_style"]["salsa"].get<double>(), 15.0);
+}
+
+TEST_F(Cli, InfoJsonListsClipsWithMetadata) {
+  ASSERT_EQ(build_.code, 0);
+  const RunResult r = run("library info " + (kTmp / "lib.dclib").string() + " --json");
+  ASSERT_EQ(r.code, 0) << r.out.substr(0, 500);
+  const auto j = nlohmann::json::parse(r.out);
+  bool found = false;
+  for (const auto& c : j["clips"]) {
+    if (c["name"] != "cmu-salsa/60_01") continue;
+    found = true;
+    EXPECT_EQ(c["partner"], "cmu-salsa/61_01");
+    EXPECT_EQ(c["kind"], "dance");
+    EXPECT_EQ(c["fps"], 30.0);
+    EXPECT_EQ(c["frames"], 1121);  // 2242 frames at 60 fps
+  }
+  EXPECT_TRUE(found);
+}
+
+TEST_F(Cli, AddAppendsWithoutRebuilding) {
+  ASSERT_EQ(build_.code, 0);
+  const fs::path lib = kTmp / "lib_add.dclib";
+  fs::copy_file(kTmp / "lib.dclib", lib, fs::copy_options::overwrite_existing);
+  const std::string bvh = (kData / "motion/cmu-05-cc3/005_03.bvh.gz").string();
+  RunResult r = run("library add " + lib.string() + " " + bvh + " --style ballet --name user/arabesque");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto j = nlohmann::json::parse(run("library info " + lib.string() + " --json").out);
+  EXPECT_EQ(j["totals"]["clips"].get<int>(), build_.code == 0 ? 1213 : 0);
+  // The same name twice is refused, and the library is left as it was.
+  r = run("library add " + lib.string() + " " + bvh + " --style ballet --name user/arabesque");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("already has a clip named user/arabesque"), std::string::npos) << r.out;
+  EXPECT_EQ(nlohmann::json::parse(run("library info " + lib.string() + " --json").out)["totals"]["clips"], 1213);
+}
+
+TEST_F(Cli, BadInputGetsAClearError) {
+  const fs::path bad = kTmp / "broken.bvh";
+  std::ofstream(bad) << "HIERARCHY\nROOT hip\n{\n OFFSET 0 0 0\n CHANNELS 2 Xrotation Yrotation\n}\n";
+  RunResult r = run("library add " + (kTmp / "lib.dclib").string() + " " + bad.string() + " --style x");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("broken.bvh:5:"), std::string::npos) << r.out;
+  const fs::path junk = kTmp / "junk.dclib";
+  std::ofstream(junk) << "garbage";
+  r = run("library info " + junk.string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("junk.dclib: not a DanceCraft library"), std::string::npos) << r.out;
+  r = run("library build --data /nonexistent --out " + (kTmp / "x.dclib").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("/nonexistent"), std::string::npos) << r.out;
+}
+
+}  // namespace
