@@ -26,6 +26,7 @@ endif()
 
 add_subdirectory(libs/core)
 add_subdirectory(libs/motion)
+add_subdirectory(libs/preview)
 add_subdirectory(tools/dancecraft)
 add_subdirectory(bench)
 if(DANCECRAFT_FUZZ)

@@ -255,6 +255,10 @@ BvhClip parse_bvh(std::string_view text, std::string_view source, const BvhImpor
   }
   for (int j = 0; j < J; ++j) clip.rotation_orders.push_back(channels[static_cast<std::size_t>(j)].order);
   clip.motion = std::move(m);
+  // Values are checked one by one as read, but sums (channels added to an OFFSET) and the
+  // scale can still overflow: check the result as a whole.
+  clip.skeleton.validate(source);
+  clip.motion.validate(source);
   return clip;
 }
 

@@ -158,9 +158,10 @@ PoseTargets bvh_targets(const fs::path& path, const SourceSpec& sp) {
 
 }  // namespace
 
+PoseTargets source_targets(const SourceFile& file) { return bvh_targets(file.path, spec(file.source)); }
+
 std::vector<LibraryClip> import_source(const SourceFile& file) {
-  const SourceSpec& sp = spec(file.source);
-  return {retarget_targets(bvh_targets(file.path, sp), file.info)};
+  return {retarget_targets(source_targets(file), file.info)};
 }
 
 BuildResult build_library(const fs::path& data, unsigned threads,

@@ -24,6 +24,10 @@ struct SourceFile {
 // Every clip file under the data folder (motion/*, dance-with-melody), sorted.
 std::vector<SourceFile> list_sources(const std::filesystem::path& data_dir);
 
+// The canonical position targets of a source file at its own rate (skeletal sources are
+// first SLERP-resampled to 30 fps). glTF files with several clips give the one named.
+PoseTargets source_targets(const SourceFile& file);
+
 // Canonical, 30 fps, with its quality figures; throws Error naming the file.
 std::vector<LibraryClip> import_source(const SourceFile& file);
 

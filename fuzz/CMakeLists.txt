@@ -1,0 +1,37 @@
+# libFuzzer targets. Configure a separate build tree with clang, for example
+#   cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DDANCECRAFT_FUZZ=ON \
+#         -DDANCECRAFT_TESTS=OFF
+# (scripts/fuzz.sh does this). The fuzz binaries link libFuzzer's main; the libraries
+# under test are rebuilt with sanitizers and coverage so the fuzzer sees inside them.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "DANCECRAFT_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++); "
+                      "this build uses ${CMAKE_CXX_COMPILER_ID}")
+endif()
+
+set(DANCECRAFT_FUZZ_SANITIZERS "address,undefined" CACHE STRING
+    "Sanitizers for the fuzz build (libraries and fuzz targets)")
+# Every code path under test is instrumented; UBSan aborts so the fuzzer records a crash
+# instead of printing a warning and carrying on.
+set(_fuzz_sanitize -fsanitize=${DANCECRAFT_FUZZ_SANITIZERS}
+                   -fno-sanitize-recover=all -fno-omit-frame-pointer)
+
+# The libraries are defined in other folders; they get coverage (fuzzer-no-link) and
+# sanitizers here, so the fuzz build needs no changes anywhere else. The link options are
+# INTERFACE so everything else in this tree that links them (the CLI tool) still links.
+set(DANCECRAFT_FUZZ_LIBRARIES dancecraft_core dancecraft_motion)
+foreach(lib IN LISTS DANCECRAFT_FUZZ_LIBRARIES)
+  target_compile_options(${lib} PRIVATE ${_fuzz_sanitize} -fsanitize=fuzzer-no-link)
+  target_link_options(${lib} INTERFACE -fsanitize=${DANCECRAFT_FUZZ_SANITIZERS})
+endforeach()
+
+# dancecraft_fuzzer(name SOURCE file DEPS ...): one libFuzzer binary.
+function(dancecraft_fuzzer name)
+  cmake_parse_arguments(ARG "" "SOURCE" "DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCE})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  target_compile_options(${name} PRIVATE ${_fuzz_sanitize} -fsanitize=fuzzer)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer,${DANCECRAFT_FUZZ_SANITIZERS})
+  dancecraft_warnings(${name})
+endfunction()
+
+dancecraft_fuzzer(bvh_fuzz SOURCE bvh_fuzz.cpp DEPS dancecraft::motion)
