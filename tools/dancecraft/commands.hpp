@@ -5,5 +5,6 @@
 namespace dancecraft::cli {
 
 void add_library_commands(CLI::App& app);
+void add_render_command(CLI::App& app);
 
 }  // namespace dancecraft::cli

@@ -8,6 +8,7 @@ int main(int argc, char** argv) {
   CLI::App app{"DanceCraft: an avatar that improvises a dance to the music it hears"};
   app.require_subcommand(1);
   dancecraft::cli::add_library_commands(app);
+  dancecraft::cli::add_render_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
