@@ -1,6 +1,7 @@
 #include "dancecraft/motion/library_build.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <atomic>
 #include <chrono>
 #include <mutex>
@@ -11,6 +12,8 @@
 #include "dancecraft/motion/bvh.hpp"
 #include "dancecraft/motion/foot_lock.hpp"
 #include "dancecraft/motion/forward_kinematics.hpp"
+#include "dancecraft/motion/g1_robot.hpp"
+#include "dancecraft/motion/gltf.hpp"
 #include "dancecraft/motion/resample.hpp"
 #include "dancecraft/motion/retarget.hpp"
 #include "dancecraft/motion/rig_map.hpp"
@@ -44,6 +47,11 @@ const SourceSpec kSpecs[] = {
      PositionChannels::kReplaceOffset, "bandai"},
     {"bandai-2", "CC BY-NC 4.0 (Bandai Namco Research)", std::nullopt, 0.01f,
      PositionChannels::kReplaceOffset, "bandai"},
+    // glTF in metres; each GLB holds many clips on one rig (Rigify base, UE-style addon).
+    {"mesh2motion", "CC0 1.0 (Mesh2Motion, Quaternius)", std::nullopt, 1.0f,
+     PositionChannels::kAuto, ""},
+    // Unitree G1 joint angles (human dances retargeted to the robot), FK to positions.
+    {"g1-moves", "CC BY 4.0 (G1 moves dataset)", std::nullopt, 1.0f, PositionChannels::kAuto, ""},
 };
 
 const SourceSpec& spec(std::string_view id) {
@@ -111,6 +119,41 @@ void add_bandai(const fs::path& data, std::string_view id, std::vector<SourceFil
   }
 }
 
+// One entry per GLB: its clips are read in one go (a GLB parse is the slow part).
+void add_mesh2motion(const fs::path& data, std::vector<SourceFile>& out) {
+  for (const char* f : {"human-base-animations.glb", "human-addon-animations.glb"}) {
+    const fs::path p = data / "motion/mesh2motion" / f;
+    if (!fs::exists(p)) continue;
+    SourceFile s{p, "mesh2motion", {}, ""};
+    s.info.name = "mesh2motion/" + core::logical_stem(p);
+    out.push_back(std::move(s));
+  }
+}
+
+// "J_Dance2_Salsa" -> "salsa", "B_DadDance" -> "dad-dance": the last name part, in words.
+std::string g1_style(const std::string& stem) {
+  const std::string last = stem.substr(stem.rfind('_') + 1);
+  std::string out;
+  for (std::size_t i = 0; i < last.size(); ++i) {
+    const char c = last[i];
+    if (std::isupper(static_cast<unsigned char>(c)) && i > 0) out += '-';
+    out += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  }
+  return out;
+}
+
+void add_g1(const fs::path& data, std::vector<SourceFile>& out) {
+  for (const fs::path& p : files_in(data / "motion/g1-moves/retarget", ".csv")) {
+    SourceFile s{p, "g1-moves", {}, ""};
+    const std::string stem = core::logical_stem(p);
+    s.info.name = "g1/" + stem;
+    s.info.style = g1_style(stem);
+    s.info.content = "dance (robot joint angles)";
+    s.info.robot_derived = true;
+    out.push_back(std::move(s));
+  }
+}
+
 }  // namespace
 
 std::vector<SourceFile> list_sources(const fs::path& data) {
@@ -119,6 +162,8 @@ std::vector<SourceFile> list_sources(const fs::path& data) {
   add_cc3(data, out);
   add_bandai(data, "bandai-1", out);
   add_bandai(data, "bandai-2", out);
+  add_mesh2motion(data, out);
+  add_g1(data, out);
   for (SourceFile& s : out) {
     s.info.source = s.source;
     s.info.licence = std::string(spec(s.source).licence);
@@ -156,12 +201,56 @@ PoseTargets bvh_targets(const fs::path& path, const SourceSpec& sp) {
   return targets_from_skeleton(bvh.skeleton, m, rig, path.string(), sp.to_metres);
 }
 
+
+// Every animation of a glTF rig, as (animation name, targets). Static poses (T-Pose, Rest
+// Pose: two keys, no motion) are not clips.
+std::vector<std::pair<std::string, PoseTargets>> gltf_targets(const fs::path& path) {
+  const GltfRig rig = import_gltf(path);
+  const BoundRig bound = detect_rig(rig.skeleton);
+  if (bound.map == nullptr) fail(path.string(), "no bone map matches this rig's joint names");
+  std::vector<std::pair<std::string, PoseTargets>> out;
+  for (const GltfAnimation& a : rig.animations) {
+    if (a.name == "T-Pose" || a.name == "Rest Pose" || a.motion.num_frames < 3) continue;
+    const Motion m = resample(a.motion, kLibraryFps);
+    out.emplace_back(a.name, targets_from_skeleton(rig.skeleton, m, bound, path.string() + ": " + a.name));
+  }
+  return out;
+}
+
+std::string slug(std::string s) {
+  for (char& c : s) c = (c == ' ' || c == '_') ? '-' : static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
 }  // namespace
 
-PoseTargets source_targets(const SourceFile& file) { return bvh_targets(file.path, spec(file.source)); }
+PoseTargets source_targets(const SourceFile& file) {
+  if (file.source == "mesh2motion") {
+    auto all = gltf_targets(file.path);
+    if (all.empty()) fail(file.path.string(), "has no animation clips");
+    return std::move(all.front().second);
+  }
+  if (file.source == "g1-moves") {
+    const fs::path model = file.path.parent_path().parent_path() / "robot/g1_29dof.xml";
+    return import_g1_clip(load_g1_model(model), file.path);
+  }
+  return bvh_targets(file.path, spec(file.source));
+}
 
 std::vector<LibraryClip> import_source(const SourceFile& file) {
-  return {retarget_targets(source_targets(file), file.info)};
+  if (file.source != "mesh2motion") return {retarget_targets(source_targets(file), file.info)};
+  std::vector<LibraryClip> out;
+  for (auto& [anim, targets] : gltf_targets(file.path)) {
+    ClipInfo info = file.info;
+    info.name = "mesh2motion/" + slug(anim);
+    info.content = anim;
+    // shared/README: Mesh2Motion's dances are dance; its idles and gestures are idle material.
+    const bool dance = anim.starts_with("Dance");
+    info.kind = dance ? ClipKind::kDance : ClipKind::kIdle;
+    info.style = !dance ? "idle" : (anim.find("Charleston") != std::string::npos ? "charleston" : "freestyle");
+    out.push_back(retarget_targets(targets, std::move(info)));
+  }
+  return out;
 }
 
 BuildResult build_library(const fs::path& data, unsigned threads,
@@ -222,6 +311,17 @@ std::vector<LibraryClip> import_user_file(const fs::path& path, const AddOptions
     const float to_metres = height > 20.0f ? 0.01f : 1.0f;
     const Motion m = resample(bvh.motion, kLibraryFps);
     return {retarget_targets(targets_from_skeleton(bvh.skeleton, m, rig, path.string(), to_metres), info)};
+  }
+  if (ext == ".glb" || ext == ".gltf" || ext == ".vrm") {
+    std::vector<LibraryClip> out;
+    auto all = gltf_targets(path);
+    if (all.empty()) fail(path.string(), "has no animation clips to add");
+    for (auto& [anim, targets] : all) {
+      ClipInfo i = info;
+      if (all.size() > 1 || !opt.name) i.name = info.name + "/" + slug(anim);
+      out.push_back(retarget_targets(targets, std::move(i)));
+    }
+    return out;
   }
   fail(path.string(), "unsupported file type '" + ext + "' (expected .bvh, .glb, .gltf or .vrm)");
 }
