@@ -14,6 +14,7 @@
 
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
+#include "dancecraft/core/file_io.hpp"
 #include "dancecraft/motion/bvh.hpp"
 #include "dancecraft/motion/canonical.hpp"
 #include "dancecraft/motion/foot_lock.hpp"
@@ -63,11 +64,12 @@ int main(int argc, char** argv) {
     const Library loaded = load_library(path);
     const double load_s = seconds_since(t0);
     const auto bytes = std::filesystem::file_size(path);
-    // Baseline for load: parsing the dance BVH sources again (what a server would do without a library).
+    // Baseline for load: parsing the dance BVH sources again (BVH only) (what a server would do without a library).
     t0 = Clock::now();
     long parsed_frames = 0;
     for (const SourceFile& f : list_sources(data))
-      if (f.info.kind == ClipKind::kDance) parsed_frames += import_bvh(f.path).motion.num_frames;
+      if (f.info.kind == ClipKind::kDance && core::logical_extension(f.path) == ".bvh")
+        parsed_frames += import_bvh(f.path).motion.num_frames;
     const double parse_dance_s = seconds_since(t0);
     double dance_frames_lib = 0;
     for (const auto& c : loaded.clips) if (c.info.kind == ClipKind::kDance) dance_frames_lib += c.motion.num_frames;
