@@ -12,6 +12,7 @@
 #include "dancecraft/motion/bvh.hpp"
 #include "dancecraft/motion/foot_lock.hpp"
 #include "dancecraft/motion/forward_kinematics.hpp"
+#include "dancecraft/motion/dance_with_melody.hpp"
 #include "dancecraft/motion/g1_robot.hpp"
 #include "dancecraft/motion/gltf.hpp"
 #include "dancecraft/motion/resample.hpp"
@@ -52,6 +53,9 @@ const SourceSpec kSpecs[] = {
      PositionChannels::kAuto, ""},
     // Unitree G1 joint angles (human dances retargeted to the robot), FK to positions.
     {"g1-moves", "CC BY 4.0 (G1 moves dataset)", std::nullopt, 1.0f, PositionChannels::kAuto, ""},
+    // Tracked joint positions in cm at 25 fps; bone lengths vary frame to frame.
+    {"dance-with-melody", "no licence stated: research use with attribution (Tang, Jia, Mao 2018)",
+     std::nullopt, 0.01f, PositionChannels::kAuto, ""},
 };
 
 const SourceSpec& spec(std::string_view id) {
@@ -154,6 +158,20 @@ void add_g1(const fs::path& data, std::vector<SourceFile>& out) {
   }
 }
 
+// The music is not in the data (commercial recordings): no paired audio file.
+void add_dance_with_melody(const fs::path& data, std::vector<SourceFile>& out) {
+  const fs::path dir = data / "dance-with-melody";
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return;
+  for (const DwmClipInfo& c : list_dwm_clips(dir)) {
+    SourceFile s{dwm_skeletons_path(dir / c.name), "dance-with-melody", {}, ""};
+    s.info.name = "dance-with-melody/" + c.name;
+    s.info.style = c.style;
+    s.info.content = "ballroom dance (tracked positions)";
+    out.push_back(std::move(s));
+  }
+}
+
 }  // namespace
 
 std::vector<SourceFile> list_sources(const fs::path& data) {
@@ -164,6 +182,7 @@ std::vector<SourceFile> list_sources(const fs::path& data) {
   add_bandai(data, "bandai-2", out);
   add_mesh2motion(data, out);
   add_g1(data, out);
+  add_dance_with_melody(data, out);
   for (SourceFile& s : out) {
     s.info.source = s.source;
     s.info.licence = std::string(spec(s.source).licence);
@@ -230,6 +249,7 @@ PoseTargets source_targets(const SourceFile& file) {
     if (all.empty()) fail(file.path.string(), "has no animation clips");
     return std::move(all.front().second);
   }
+  if (file.source == "dance-with-melody") return load_dwm_targets(file.path);
   if (file.source == "g1-moves") {
     const fs::path model = file.path.parent_path().parent_path() / "robot/g1_29dof.xml";
     return import_g1_clip(load_g1_model(model), file.path);
@@ -237,7 +257,23 @@ PoseTargets source_targets(const SourceFile& file) {
   return bvh_targets(file.path, spec(file.source));
 }
 
+// shared/README: fit one set of bone lengths per clip (the median), solve rotations, and
+// report that fit's mean joint-position error; the library clip is then the usual retarget.
+LibraryClip import_dance_with_melody(const SourceFile& file) {
+  const PoseTargets t = load_dwm_targets(file.path);
+  const Skeleton own = dwm_clip_skeleton(t);
+  FitOptions fit;
+  fit.skeleton = &own;
+  fit.scale_root_by_leg_length = false;
+  fit.ground_feet = false;
+  const Motion m = fit_to_targets(t, fit);
+  ClipInfo info = file.info;
+  info.fit_error_cm = static_cast<float>(100.0 * joint_position_error_m(t, own, m));
+  return retarget_targets(t, std::move(info));
+}
+
 std::vector<LibraryClip> import_source(const SourceFile& file) {
+  if (file.source == "dance-with-melody") return {import_dance_with_melody(file)};
   if (file.source != "mesh2motion") return {retarget_targets(source_targets(file), file.info)};
   std::vector<LibraryClip> out;
   for (auto& [anim, targets] : gltf_targets(file.path)) {
