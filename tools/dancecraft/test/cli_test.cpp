@@ -45,15 +45,21 @@ TEST_F(Cli, BuildImportsEveryClipAndReportsFigures) {
   // Progress goes to stderr, merged here: the JSON starts at the first '{' on its own line.
   const auto j = nlohmann::json::parse(build_.out.substr(build_.out.find("\n{") + 1));
   EXPECT_TRUE(j["rejected"].empty()) << j["rejected"].dump();
-  EXPECT_GE(j["totals"]["clips"].get<int>(), 1212);
+  EXPECT_GE(j["totals"]["clips"].get<int>(), 1367);
   const auto& sources = j["sources"];
-  for (const char* s : {"cmu-salsa", "cmu-05-cc3", "bandai-1", "bandai-2"}) {
+  for (const char* s : {"cmu-salsa", "cmu-05-cc3", "bandai-1", "bandai-2", "mesh2motion", "g1-moves",
+                        "dance-with-melody"}) {
     ASSERT_TRUE(sources.contains(s)) << s;
     EXPECT_LT(sources[s]["bone_direction_error_deg"].get<double>(), 8.0) << s;
     // Foot locking must leave the feet sliding less than the plain retarget does.
     EXPECT_LT(sources[s]["skate_cm"].get<double>(), sources[s]["skate_unlocked_cm"].get<double>()) << s;
   }
   EXPECT_NEAR(sources["cmu-salsa"]["minutes"].get<double>(), 15.3, 0.2);
+  EXPECT_NEAR(sources["g1-moves"]["minutes"].get<double>(), 16.5, 0.2);
+  EXPECT_NEAR(sources["dance-with-melody"]["minutes"].get<double>(), 51.0, 0.3);
+  // The position fit of the tracked ballroom points, with per-clip bone lengths.
+  EXPECT_LT(sources["dance-with-melody"]["fit_error_cm"].get<double>(), 5.0);
+  EXPECT_GT(j["totals"]["minutes_by_kind"]["idle"].get<double>(), 1.0);
   EXPECT_GT(j["totals"]["dance_minutes_by_style"]["salsa"].get<double>(), 15.0);
 }
 
@@ -71,6 +77,12 @@ TEST_F(Cli, InfoJsonListsClipsWithMetadata) {
     EXPECT_EQ(c["fps"], 30.0);
     EXPECT_EQ(c["frames"], 1121);  // 2242 frames at 60 fps
   }
+  for (const auto& c : j["clips"]) {
+    if (c["source"] == "g1-moves") EXPECT_TRUE(c["robot_derived"].get<bool>()) << c["name"];
+    if (c["source"] == "bandai-2") EXPECT_EQ(c["kind"], "transition-corpus") << c["name"];
+    if (c["name"] == "mesh2motion/dance-charleston") EXPECT_EQ(c["kind"], "dance");
+    if (c["name"] == "mesh2motion/idle-loop") EXPECT_EQ(c["kind"], "idle");
+  }
   EXPECT_TRUE(found);
 }
 
@@ -81,13 +93,19 @@ TEST_F(Cli, AddAppendsWithoutRebuilding) {
   const std::string bvh = (kData / "motion/cmu-05-cc3/005_03.bvh.gz").string();
   RunResult r = run("library add " + lib.string() + " " + bvh + " --style ballet --name user/arabesque");
   ASSERT_EQ(r.code, 0) << r.out;
+  const int before = nlohmann::json::parse(run("library info " + (kTmp / "lib.dclib").string() + " --json").out)["totals"]["clips"];
   const auto j = nlohmann::json::parse(run("library info " + lib.string() + " --json").out);
-  EXPECT_EQ(j["totals"]["clips"].get<int>(), build_.code == 0 ? 1213 : 0);
+  EXPECT_EQ(j["totals"]["clips"].get<int>(), before + 1);
   // The same name twice is refused, and the library is left as it was.
   r = run("library add " + lib.string() + " " + bvh + " --style ballet --name user/arabesque");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("already has a clip named user/arabesque"), std::string::npos) << r.out;
-  EXPECT_EQ(nlohmann::json::parse(run("library info " + lib.string() + " --json").out)["totals"]["clips"], 1213);
+  EXPECT_EQ(nlohmann::json::parse(run("library info " + lib.string() + " --json").out)["totals"]["clips"], before + 1);
+  // A GLB routine: every animation in it comes in, named after the file and the animation.
+  const std::string glb = (kData / "motion/mesh2motion/human-addon-animations.glb").string();
+  r = run("library add " + lib.string() + " " + glb + " --style mixed");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("added user/human-addon-animations/dance-body-roll"), std::string::npos) << r.out;
 }
 
 TEST_F(Cli, BadInputGetsAClearError) {
