@@ -73,3 +73,49 @@ TEST(RigMapData, BvhSourcesBindAndAreCorrectlySided) {
 
 }  // namespace
 }  // namespace dancecraft::motion
+
+#include "dancecraft/motion/gltf.hpp"
+
+namespace dancecraft::motion {
+namespace {
+
+// The avatar rigs users bring: each binds a bone map, straight or through its VRM humanoid.
+TEST(RigMapData, AvatarRigsBind) {
+  struct Case { const char* file; const char* map; };
+  const Case cases[] = {
+      {"rpm-brunette-tpose.glb", "mixamo"},       {"m2m-quaternius-male.glb", "ue-mannequin"},
+      {"m2m-sintel.glb", "ue-mannequin"},         {"m2m-rig-human-skeleton-only.glb", "ue-mannequin"},
+      {"godette.vrm", "vrm"},                     {"cryptovoxels.vrm", "vrm"},
+      {"vrm1-debug-robot.vrm", "vrm"},            {"vrm1-isbinary-test-skeleton.vrm", "vrm"},
+  };
+  for (const Case& c : cases) {
+    GltfImportOptions o;
+    o.load_animations = false;
+    GltfRig rig = import_gltf(kData / "avatars" / c.file, o);
+    // A VRM's node names are its author's; its humanoid table names the bones.
+    for (const auto& [bone, joint] : rig.humanoid) rig.skeleton.names[joint] = bone;
+    const BoundRig b = detect_rig(rig.skeleton);
+    ASSERT_NE(b.map, nullptr) << c.file;
+    EXPECT_EQ(b.map->name, c.map) << c.file;
+    // The rest pose of the rig gives targets a fit can use: no missing required joint.
+    Motion rest = Motion::with_size(1, rig.skeleton.size(), 30);
+    for (int j = 0; j < rig.skeleton.size(); ++j) rest.rotation(0, j) = rig.skeleton.rest_rotations[j];
+    rest.root_translation[0] = rig.skeleton.offsets[0];
+    EXPECT_NO_THROW(targets_from_skeleton(rig.skeleton, rest, b, c.file)) << c.file;
+  }
+}
+
+TEST(RigMapData, MixamoPrefixedAvatarBinds) {
+  // No avatar with "mixamorig:" names could be shipped: add the prefix to the plain-named one.
+  GltfImportOptions o;
+  o.load_animations = false;
+  GltfRig rig = import_gltf(kData / "avatars/rpm-brunette-tpose.glb", o);
+  for (std::string& n : rig.skeleton.names) n = "mixamorig:" + n;
+  const BoundRig b = detect_rig(rig.skeleton);
+  ASSERT_NE(b.map, nullptr);
+  EXPECT_EQ(b.map->name, "mixamo");
+  EXPECT_GE(b.matched, 22);
+}
+
+}  // namespace
+}  // namespace dancecraft::motion
