@@ -7,13 +7,15 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <unistd.h>
 
 namespace {
 
 namespace fs = std::filesystem;
 const fs::path kData = DANCECRAFT_TEST_DATA;
 const fs::path kCli = DANCECRAFT_CLI;
-const fs::path kTmp = fs::temp_directory_path() / "dancecraft_cli_test";
+// ctest runs each test in its own process, in parallel: each process gets its own folder.
+const fs::path kTmp = fs::temp_directory_path() / ("dancecraft_cli_test_" + std::to_string(getpid()));
 
 struct RunResult {
   int code;
@@ -35,6 +37,10 @@ class Cli : public ::testing::Test {
   static void SetUpTestSuite() {
     fs::create_directories(kTmp);
     build_ = run("library build --data " + kData.string() + " --out " + (kTmp / "lib.dclib").string() + " --json");
+  }
+  static void TearDownTestSuite() {
+    std::error_code ec;
+    fs::remove_all(kTmp, ec);
   }
   static RunResult build_;
 };
