@@ -8,8 +8,9 @@ packages=(
   libeigen3-dev zlib1g-dev libcli11-dev nlohmann-json3-dev libtinygltf-dev libstb-dev
   libmeshoptimizer-dev libcairo2-dev libtinyxml2-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  clang libclang-rt-14-dev
 )
+# `setup.sh --fuzz` adds what the libFuzzer build needs (scripts/fuzz.sh).
+[ "${1:-}" = "--fuzz" ] && packages+=(clang libclang-rt-14-dev)
 
 missing=()
 for p in "${packages[@]}"; do

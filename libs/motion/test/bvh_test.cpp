@@ -101,6 +101,11 @@ TEST(Bvh, MalformedInputNamesFileAndLine) {
       {ok.substr(0, 60), "bad.bvh:"},
       {"", "unexpected end of file"},
       {std::string("\x1f\x8b garbage"), "expected 'HIERARCHY'"},
+      // Found by the fuzzer: finite values whose sum (channels added to the OFFSET) is not.
+      {"HIERARCHY\nROOT a\n{\nOFFSET 3e38 0 0\nCHANNELS 6 Xposition Yposition Zposition "
+       "Xrotation Yrotation Zrotation\n}\nMOTION\nFrames: 2\nFrame Time: 0.1\n"
+       "3e38 0 0 0 0 0\n-3e38 0 0 0 0 0\n",
+       "non-finite"},
   };
   for (const Case& c : cases) {
     const std::string e = error_of(c.text);
