@@ -84,10 +84,18 @@ TEST_F(Cli, InfoJsonListsClipsWithMetadata) {
     EXPECT_EQ(c["frames"], 1121);  // 2242 frames at 60 fps
   }
   for (const auto& c : j["clips"]) {
-    if (c["source"] == "g1-moves") EXPECT_TRUE(c["robot_derived"].get<bool>()) << c["name"];
-    if (c["source"] == "bandai-2") EXPECT_EQ(c["kind"], "transition-corpus") << c["name"];
-    if (c["name"] == "mesh2motion/dance-charleston") EXPECT_EQ(c["kind"], "dance");
-    if (c["name"] == "mesh2motion/idle-loop") EXPECT_EQ(c["kind"], "idle");
+    if (c["source"] == "g1-moves") {
+      EXPECT_TRUE(c["robot_derived"].get<bool>()) << c["name"];
+    }
+    if (c["source"] == "bandai-2") {
+      EXPECT_EQ(c["kind"], "transition-corpus") << c["name"];
+    }
+    if (c["name"] == "mesh2motion/dance-charleston") {
+      EXPECT_EQ(c["kind"], "dance");
+    }
+    if (c["name"] == "mesh2motion/idle-loop") {
+      EXPECT_EQ(c["kind"], "idle");
+    }
   }
   EXPECT_TRUE(found);
 }
