@@ -24,6 +24,8 @@ constexpr std::uint32_t kMaxFrames = 10'000'000;
 // Little-endian writer. The machines this runs on are little-endian; the static_assert
 // below keeps a big-endian port from silently writing another format.
 static_assert(std::endian::native == std::endian::little, "library format is little-endian");
+static_assert(sizeof(Quat) == 4 * sizeof(float) && sizeof(Vec3) == 3 * sizeof(float),
+              "clips are copied as float blocks");
 
 class Writer {
  public:
@@ -135,8 +137,9 @@ std::string serialize_library(const Library& lib) {
     write_info(w, c.info);
     w.pod(c.motion.fps);
     w.pod(static_cast<std::uint32_t>(c.motion.num_frames));
-    for (const Quat& q : c.motion.rotations) w.floats(q.coeffs().data(), 4);  // x y z w
-    for (const Vec3& t : c.motion.root_translation) w.floats(t.data(), 3);
+    // Quat and Vec3 are plain float arrays (x y z w; x y z), so a clip is two block copies.
+    w.floats(reinterpret_cast<const float*>(c.motion.rotations.data()), c.motion.rotations.size() * 4);
+    w.floats(reinterpret_cast<const float*>(c.motion.root_translation.data()), c.motion.root_translation.size() * 3);
   }
   const auto crc = static_cast<std::uint32_t>(
       crc32(0L, reinterpret_cast<const Bytef*>(w.bytes().data()), static_cast<uInt>(w.bytes().size())));
@@ -176,8 +179,8 @@ Library parse_library(std::string_view bytes, std::string_view source) {
     if (frames > kMaxFrames || floats_needed * sizeof(float) > r.remaining())
       r.error("clip " + clip.info.name + " claims " + std::to_string(frames) + " frames, more than the file holds");
     clip.motion = Motion::with_size(static_cast<int>(frames), static_cast<int>(joints), fps);
-    for (Quat& q : clip.motion.rotations) r.floats(q.coeffs().data(), 4, "rotations");
-    for (Vec3& t : clip.motion.root_translation) r.floats(t.data(), 3, "root path");
+    r.floats(reinterpret_cast<float*>(clip.motion.rotations.data()), clip.motion.rotations.size() * 4, "rotations");
+    r.floats(reinterpret_cast<float*>(clip.motion.root_translation.data()), clip.motion.root_translation.size() * 3, "root path");
     for (const Quat& q : clip.motion.rotations)
       if (!q.coeffs().allFinite() || std::abs(q.squaredNorm() - 1.0f) > 1e-3f)
         r.error("clip " + clip.info.name + " has a rotation that is not a unit quaternion");
