@@ -42,19 +42,6 @@ std::string read_file(const std::filesystem::path& path, std::size_t max_bytes) 
   return out;
 }
 
-std::string read_binary_file(const std::filesystem::path& path, std::size_t max_bytes) {
-  std::error_code ec;
-  const auto size = std::filesystem::file_size(path, ec);
-  if (ec) fail(path.string(), "cannot read: " + ec.message());
-  if (size > max_bytes) fail(path.string(), "larger than " + std::to_string(max_bytes) + " bytes");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(path.string(), "cannot open");
-  std::string out(size, '\0');
-  in.read(out.data(), static_cast<std::streamsize>(size));
-  if (static_cast<std::size_t>(in.gcount()) != size) fail(path.string(), "short read");
-  return out;
-}
-
 void write_file_atomic(const std::filesystem::path& path, std::span<const std::byte> bytes) {
   const auto tmp = path.string() + ".tmp";
   {

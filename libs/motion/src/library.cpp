@@ -10,6 +10,7 @@
 
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/core/file_io.hpp"
+#include "dancecraft/core/mapped_file.hpp"
 #include "dancecraft/motion/canonical.hpp"
 
 namespace dancecraft::motion {
@@ -197,8 +198,8 @@ void save_library(const Library& lib, const std::filesystem::path& path) {
 }
 
 Library load_library(const std::filesystem::path& path) {
-  const std::string bytes = core::read_binary_file(path, std::size_t{4} << 30);
-  return parse_library(bytes, path.string());
+  const core::MappedFile file(path);
+  return parse_library(file.bytes(), path.string());
 }
 
 }  // namespace dancecraft::motion

@@ -16,9 +16,6 @@ inline constexpr std::size_t kMaxFileBytes = std::size_t{1} << 30;
 // Reads a file, inflating it if it is gzip. Throws Error naming the path on failure.
 std::string read_file(const std::filesystem::path& path, std::size_t max_bytes = kMaxFileBytes);
 
-// Reads a file as it is on disk, in one read (for large binary files).
-std::string read_binary_file(const std::filesystem::path& path, std::size_t max_bytes = kMaxFileBytes);
-
 // Writes to a temporary file beside `path`, then renames over it: readers never see a
 // half-written file and a failed write leaves the old file intact.
 void write_file_atomic(const std::filesystem::path& path, std::span<const std::byte> bytes);
