@@ -35,3 +35,5 @@ function(dancecraft_fuzzer name)
 endfunction()
 
 dancecraft_fuzzer(bvh_fuzz SOURCE bvh_fuzz.cpp DEPS dancecraft::motion)
+dancecraft_fuzzer(gltf_fuzz SOURCE gltf_fuzz.cpp DEPS dancecraft::motion)
+dancecraft_fuzzer(library_fuzz SOURCE library_fuzz.cpp DEPS dancecraft::motion ZLIB::ZLIB)

@@ -40,6 +40,7 @@ class Writer {
     out_.append(s);
   }
   void floats(const float* p, std::size_t n) {
+    if (n == 0) return;
     out_.append(reinterpret_cast<const char*>(p), n * sizeof(float));
   }
   std::string& bytes() { return out_; }
@@ -68,6 +69,7 @@ class Reader {
     return s;
   }
   void floats(float* p, std::size_t n, std::string_view what) {
+    if (n == 0) return;  // an empty vector's data() may be null, which memcpy must not see
     need(n * sizeof(float), what);
     std::memcpy(p, b_.data() + pos_, n * sizeof(float));
     pos_ += n * sizeof(float);
@@ -176,6 +178,7 @@ Library parse_library(std::string_view bytes, std::string_view source) {
     const auto fps = r.pod<float>("frame rate");
     const auto frames = r.pod<std::uint32_t>("frame count");
     if (!(fps > 0 && fps < 1000)) r.error("clip " + clip.info.name + " has a bad frame rate");
+    if (frames == 0) r.error("clip " + clip.info.name + " has no frames");
     const std::size_t floats_needed = static_cast<std::size_t>(frames) * (joints * 4 + 3);
     if (frames > kMaxFrames || floats_needed * sizeof(float) > r.remaining())
       r.error("clip " + clip.info.name + " claims " + std::to_string(frames) + " frames, more than the file holds");

@@ -69,6 +69,10 @@ TEST(Library, CorruptionIsCaught) {
   other_version[8] = 9;
   EXPECT_NE(error_of(other_version).find("version 9"), std::string::npos);
   EXPECT_NE(error_of("").find("lib.dclib"), std::string::npos);
+  // Found by the fuzzer: a clip of zero frames.
+  Library empty_clip = small_library();
+  empty_clip.clips[1].motion = Motion::with_size(0, canonical::kJointCount, 30);
+  EXPECT_NE(error_of(serialize_library(empty_clip)).find("has no frames"), std::string::npos);
 }
 
 TEST(Library, SaveIsAtomicAndLoadNamesTheFile) {
