@@ -173,11 +173,11 @@ void add_library_commands(CLI::App& app) {
   });
 
   auto* add = lib->add_subcommand("add", "Add a routine (BVH, GLB) to an existing library without rebuilding it");
-  static std::string add_lib, add_file;
+  static std::string add_lib = "build/library.dclib", add_file;
   static motion::AddOptions add_opt;
   static std::string add_name;
-  add->add_option("library", add_lib, "Library file to extend")->required();
   add->add_option("file", add_file, "Routine: .bvh(.gz), .glb, .gltf or .vrm")->required();
+  add->add_option("--library,-l", add_lib, "Library file to extend (default build/library.dclib)");
   add->add_option("--style", add_opt.style, "Dance style of the routine")->required();
   add->add_option("--music", add_opt.music, "Paired music file");
   add->add_option("--name", add_name, "Clip name (default user/<file stem>)");

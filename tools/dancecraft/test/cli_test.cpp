@@ -105,19 +105,19 @@ TEST_F(Cli, AddAppendsWithoutRebuilding) {
   const fs::path lib = kTmp / "lib_add.dclib";
   fs::copy_file(kTmp / "lib.dclib", lib, fs::copy_options::overwrite_existing);
   const std::string bvh = (kData / "motion/cmu-05-cc3/005_03.bvh.gz").string();
-  RunResult r = run("library add " + lib.string() + " " + bvh + " --style ballet --name user/arabesque");
+  RunResult r = run("library add " + bvh + " --library " + lib.string() + " --style ballet --name user/arabesque");
   ASSERT_EQ(r.code, 0) << r.out;
   const int before = nlohmann::json::parse(run("library info " + (kTmp / "lib.dclib").string() + " --json").out)["totals"]["clips"];
   const auto j = nlohmann::json::parse(run("library info " + lib.string() + " --json").out);
   EXPECT_EQ(j["totals"]["clips"].get<int>(), before + 1);
   // The same name twice is refused, and the library is left as it was.
-  r = run("library add " + lib.string() + " " + bvh + " --style ballet --name user/arabesque");
+  r = run("library add " + bvh + " --library " + lib.string() + " --style ballet --name user/arabesque");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("already has a clip named user/arabesque"), std::string::npos) << r.out;
   EXPECT_EQ(nlohmann::json::parse(run("library info " + lib.string() + " --json").out)["totals"]["clips"], before + 1);
   // A GLB routine: every animation in it comes in, named after the file and the animation.
   const std::string glb = (kData / "motion/mesh2motion/human-addon-animations.glb").string();
-  r = run("library add " + lib.string() + " " + glb + " --style mixed");
+  r = run("library add " + glb + " -l " + lib.string() + " --style mixed");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("added user/human-addon-animations/dance-body-roll"), std::string::npos) << r.out;
 }
@@ -125,7 +125,7 @@ TEST_F(Cli, AddAppendsWithoutRebuilding) {
 TEST_F(Cli, BadInputGetsAClearError) {
   const fs::path bad = kTmp / "broken.bvh";
   std::ofstream(bad) << "HIERARCHY\nROOT hip\n{\n OFFSET 0 0 0\n CHANNELS 2 Xrotation Yrotation\n}\n";
-  RunResult r = run("library add " + (kTmp / "lib.dclib").string() + " " + bad.string() + " --style x");
+  RunResult r = run("library add " + bad.string() + " --library " + (kTmp / "lib.dclib").string() + " --style x");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("broken.bvh:5:"), std::string::npos) << r.out;
   const fs::path junk = kTmp / "junk.dclib";
