@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
+#include <string_view>
 
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/motion/forward_kinematics.hpp"
@@ -174,7 +176,7 @@ Motion fit_to_targets(const PoseTargets& pt, const FitOptions& opt) {
     // The rest pose's lowest foot point is the floor contact; put the clip's low feet there.
     Motion rest_m = Motion::with_size(1, kJointCount, pt.fps);
     rest_m.root_translation[0] = sk.offsets[kHips];
-    const float rest_low = foot_lows(sk, rest_m)[0] - sk.offsets[kHips].y() + sk.offsets[kHips].y();
+    const float rest_low = foot_lows(sk, rest_m)[0];
     const float low = percentile(foot_lows(sk, m), 0.05f);
     for (Vec3& t : m.root_translation) t.y() += rest_low - low;
   }
@@ -191,49 +193,53 @@ int measured_ancestor(const PoseTargets& pt, int t) {
   return a;
 }
 
-std::vector<Vec3> fitted_targets(const Skeleton& sk, const Motion& m, int f,
-                                 std::vector<Transform>& world) {
-  std::vector<Vec3> out(kTargetCount);
+// The fitted motion's position of every target at frame f, into a buffer the caller reuses.
+void fitted_targets(const Skeleton& sk, const Motion& m, int f, std::vector<Transform>& world,
+                    std::vector<Vec3>& out) {
   forward_kinematics(sk, m, f, world);
   for (int j = 0; j < kJointCount; ++j) out[j] = world[j].translation;
   for (int s = 0; s < kSiteCount; ++s) out[kSiteBase + s] = world[sk.sites[s].parent] * sk.sites[s].offset;
-  return out;
+}
+
+// Mean of term(f, t, fitted) over every frame and measured target t > 0 for which it gives a
+// value; the one loop both error measures share.
+template <typename Term>
+double mean_over_measured(const PoseTargets& pt, const Skeleton& sk, const Motion& m,
+                          std::string_view what, int first_target, Term term) {
+  if (m.num_frames != pt.num_frames) fail(what, "frame counts differ");
+  double sum = 0;
+  long n = 0;
+  std::vector<Transform> world(sk.size());
+  std::vector<Vec3> fit(kTargetCount);
+  for (int f = 0; f < m.num_frames; ++f) {
+    fitted_targets(sk, m, f, world, fit);
+    for (int t = first_target; t < kTargetCount; ++t) {
+      if (!pt.measured[t]) continue;
+      const std::optional<double> v = term(f, t, fit);
+      if (!v) continue;
+      sum += *v;
+      ++n;
+    }
+  }
+  return n > 0 ? sum / static_cast<double>(n) : 0.0;
 }
 
 }  // namespace
 
 double bone_direction_error_deg(const PoseTargets& pt, const Skeleton& sk, const Motion& m) {
-  if (m.num_frames != pt.num_frames) fail("bone direction error", "frame counts differ");
-  double sum = 0;
-  long n = 0;
-  std::vector<Transform> world(sk.size());
-  for (int f = 0; f < m.num_frames; ++f) {
-    const auto fit = fitted_targets(sk, m, f, world);
-    for (int t = 1; t < kTargetCount; ++t) {
-      if (!pt.measured[t]) continue;
-      const int a = measured_ancestor(pt, t);
-      if (a < 0) continue;
-      sum += angle_deg(pt.at(f, t) - pt.at(f, a), fit[t] - fit[a]);
-      ++n;
-    }
-  }
-  return n > 0 ? sum / static_cast<double>(n) : 0.0;
+  return mean_over_measured(pt, sk, m, "bone direction error", 1,
+                            [&](int f, int t, const std::vector<Vec3>& fit) -> std::optional<double> {
+                              const int a = measured_ancestor(pt, t);
+                              if (a < 0) return std::nullopt;
+                              return angle_deg(pt.at(f, t) - pt.at(f, a), fit[t] - fit[a]);
+                            });
 }
 
 double joint_position_error_m(const PoseTargets& pt, const Skeleton& sk, const Motion& m) {
-  if (m.num_frames != pt.num_frames) fail("joint position error", "frame counts differ");
-  double sum = 0;
-  long n = 0;
-  std::vector<Transform> world(sk.size());
-  for (int f = 0; f < m.num_frames; ++f) {
-    const auto fit = fitted_targets(sk, m, f, world);
-    for (int t = 0; t < kTargetCount; ++t) {
-      if (!pt.measured[t]) continue;
-      sum += (pt.at(f, t) - fit[t]).norm();
-      ++n;
-    }
-  }
-  return n > 0 ? sum / static_cast<double>(n) : 0.0;
+  return mean_over_measured(pt, sk, m, "joint position error", 0,
+                            [&](int f, int t, const std::vector<Vec3>& fit) -> std::optional<double> {
+                              return (pt.at(f, t) - fit[t]).norm();
+                            });
 }
 
 FootSkate foot_skate(const std::vector<Vec3>& left, const std::vector<Vec3>& right,
