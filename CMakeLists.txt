@@ -13,6 +13,17 @@ option(DANCECRAFT_WERROR "Treat warnings as errors" OFF)
 option(DANCECRAFT_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(DANCECRAFT_TESTS "Build tests" ON)
 
+# The analyzer's networks run in float on Eigen; AVX2/FMA make them several times faster.
+# Binaries are built on the machine that runs them (scripts/build.sh), so `native` is safe.
+option(DANCECRAFT_NATIVE "Compile for this machine's CPU (-march=native)" ON)
+if(DANCECRAFT_NATIVE)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native DANCECRAFT_HAS_MARCH_NATIVE)
+  if(DANCECRAFT_HAS_MARCH_NATIVE)
+    add_compile_options(-march=native)
+  endif()
+endif()
+
 include(cmake/Warnings.cmake)
 include(cmake/Dependencies.cmake)
 
@@ -26,6 +37,8 @@ endif()
 
 add_subdirectory(libs/core)
 add_subdirectory(libs/motion)
+add_subdirectory(libs/audio)
+add_subdirectory(libs/analysis)
 add_subdirectory(libs/preview)
 add_subdirectory(tools/dancecraft)
 add_subdirectory(bench)

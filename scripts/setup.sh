@@ -8,9 +8,21 @@ packages=(
   libeigen3-dev zlib1g-dev libcli11-dev nlohmann-json3-dev libtinygltf-dev libstb-dev
   libmeshoptimizer-dev libcairo2-dev libtinyxml2-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libsndfile1-dev libsoxr-dev libebur128-dev libfftw3-dev libpulse-dev
+)
+# `setup.sh --bench` adds the peers and the audio renderers that bench/tempo and
+# bench/musictype compare against and make their data with (never needed by the tests).
+bench_packages=(
+  aubio-tools libaubio-dev libqm-dsp-dev bpm-tools soundstretch vamp-examples vamp-plugin-sdk
+  mma fluidsynth fluid-soundfont-gm espeak-ng sox
 )
 # `setup.sh --fuzz` adds what the libFuzzer build needs (scripts/fuzz.sh).
-[ "${1:-}" = "--fuzz" ] && packages+=(clang libclang-rt-14-dev)
+for arg in "$@"; do
+  case "$arg" in
+    --fuzz) packages+=(clang libclang-rt-14-dev) ;;
+    --bench) packages+=("${bench_packages[@]}") ;;
+  esac
+done
 
 missing=()
 for p in "${packages[@]}"; do

@@ -1,0 +1,50 @@
+#pragma once
+// The streaming analyzer: push PCM blocks of any size, get a Descriptor every 0.3 s hop over
+// the last 3 s. No look-ahead, so it runs on a live microphone. One Analyzer per stream; the
+// models are loaded once and shared read-only between analyzers (AnalyzerModels).
+#include <filesystem>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "dancecraft/analysis/descriptor.hpp"
+
+namespace dancecraft::analysis {
+
+struct AnalyzerModels;  // YAMNet, BeatNet, the music-type head
+
+// Loads the weights from `models_dir` (../shared/models layout) and the repository's own
+// trained heads. Throws Error naming the file on missing or corrupt weights.
+std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem::path& models_dir);
+
+struct AnalyzerOptions {
+  int beatnet_model = 1;  // 1, 2 or 3 (see shared/models/beatnet/SOURCE.md)
+  bool run_yamnet = true;  // off: music type from energy and beat strength alone (tests, fuzzing)
+};
+
+class Analyzer {
+ public:
+  // `input_rate`: sample rate of the mono blocks that will be pushed (8 000 .. 192 000 Hz).
+  Analyzer(std::shared_ptr<const AnalyzerModels> models, double input_rate, AnalyzerOptions options = {});
+  ~Analyzer();
+  Analyzer(const Analyzer&) = delete;
+  Analyzer& operator=(const Analyzer&) = delete;
+
+  // Feeds mono samples in [-1, 1]; NaN/inf are replaced by 0 and counted. Appends one
+  // Descriptor per completed hop to `out` (zero or more) and returns how many it appended.
+  std::size_t push(std::span<const float> samples, std::vector<Descriptor>& out);
+
+  // Seconds of audio pushed so far.
+  double time_s() const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+// Whole-file convenience: decode, mix to mono, stream through an Analyzer.
+std::vector<Descriptor> analyze_file(const std::filesystem::path& audio,
+                                     std::shared_ptr<const AnalyzerModels> models,
+                                     AnalyzerOptions options = {});
+
+}  // namespace dancecraft::analysis
