@@ -1,0 +1,37 @@
+#pragma once
+// Energy of the last 3 s: intensity (mean square relative to a full-scale sine), Stevens'
+// loudness exponent on it, and EBU R128 short-term loudness from libebur128 (whose
+// short-term window is 3 s too, so both describe the same stretch of audio).
+#include <cstddef>
+#include <memory>
+#include <span>
+#include <vector>
+
+namespace dancecraft::analysis {
+
+// Stevens' power law: perceived loudness grows as intensity^0.67.
+inline constexpr float kStevensExponent = 0.67f;
+
+class EnergyMeter {
+ public:
+  // `rate`: sample rate of the mono samples pushed; `window_s`: the intensity window.
+  EnergyMeter(double rate, double window_s = 3.0);
+  ~EnergyMeter();
+  EnergyMeter(const EnergyMeter&) = delete;
+  EnergyMeter& operator=(const EnergyMeter&) = delete;
+
+  // Finite samples only (the analyzer sanitises first). No allocation.
+  void push(std::span<const float> samples);
+
+  // Mean square over the window (fewer samples at the start), times 2, so that a
+  // full-scale sine reads 1 and silence 0.
+  float intensity() const;
+  float energy() const;         // intensity()^kStevensExponent
+  float loudness_lufs() const;  // short-term loudness, clamped to >= -70 LUFS (silence)
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace dancecraft::analysis

@@ -1,0 +1,78 @@
+#pragma once
+// Tempo and beat phase from a beat-activation signal (BeatNet's beat + downbeat probability,
+// 50 frames/s), updated once per hop over the last 3 s and smoothed across hops.
+//
+// Each hop scores every candidate tempo with a phase comb over the window: for period P and
+// phase f, S = sum of the (1-frame-dilated) activation at f, f+P, f+2P, ...; the score is
+// S^2 / n for n grid points, maximised over f. S alone ties P with P/2 (half the extra points
+// land on nothing), S/n ties P with 2P (every other beat); S^2/n prefers the true period in
+// both cases, and still moves to P/2 when off-beats are strong. A discrete Bayes filter over
+// log-spaced tempo bins then carries the estimate from hop to hop: the prediction lets the
+// tempo drift about 1 % per hop and keeps a small floor for a jump, so the estimate neither
+// flickers nor leaps between octaves on one ambiguous window, yet follows a real change
+// within a few hops.
+#include <cstddef>
+#include <span>
+#include <vector>
+
+namespace dancecraft::analysis {
+
+struct TempoEstimate {
+  float bpm = 0;          // 0 when unknown
+  float confidence = 0;   // 0..1: posterior mass within ±4 % of bpm, times beat strength
+  double last_beat_s = -1;
+  double next_beat_s = -1;
+  float beat_phase = 0;   // 0..1 at the update time
+  float raw_bpm = 0;      // this window's best comb score alone, without the filter
+};
+
+struct TempoTrackerOptions {
+  double fps = 50;
+  double window_s = 3.0;
+  float min_bpm = 55;
+  float max_bpm = 215;
+  float bins_per_octave = 72;     // about 1 % per bin
+  float drift_bins = 1.0f;        // std of the per-hop drift, in bins
+  float jump_probability = 0.03f; // floor for a change of tempo at any hop
+  float sharpness = 10;           // likelihood = exp(sharpness * (score/best - 1))
+  float prior_bpm = 120;          // a broad log-normal preference (listeners' preferred tempo)
+  float prior_octaves = 1.0f;
+  float min_activation = 0.15f;   // below this peak activation the window has no beats
+  double reset_after_s = 3.0;     // forget the tempo after this long without beats
+};
+
+class TempoTracker {
+ public:
+  explicit TempoTracker(TempoTrackerOptions options = {});
+
+  // Appends activation frames; frame i of the stream is centred at i / fps seconds.
+  void push(std::span<const float> activation);
+  // Runs the hop's observation and filter step over the last window_s seconds. `now_s` is
+  // the stream time of the hop (used for the beat phase and the prediction).
+  TempoEstimate update(double now_s);
+  void reset();
+
+  std::size_t bins() const { return bpm_.size(); }
+  float bin_bpm(std::size_t i) const { return bpm_[i]; }
+  std::span<const float> observation() const { return likelihood_; }
+  std::span<const float> posterior() const { return posterior_; }
+  std::size_t frames() const { return total_frames_; }
+
+ private:
+  void score_window(std::span<const float> window);
+
+  TempoTrackerOptions options_;
+  std::vector<float> bpm_;        // bin centres
+  std::vector<float> period_;     // frames per beat of each bin
+  std::vector<float> prior_;      // log-normal tempo preference
+  std::vector<float> kernel_;     // drift kernel
+  std::vector<float> posterior_, predicted_, likelihood_, score_;
+  std::vector<int> best_phase_;
+  std::vector<float> history_;    // ring of the last window's activation
+  std::vector<float> window_, dilated_;
+  std::size_t total_frames_ = 0;
+  double last_beat_seen_s_ = -1e9;
+  bool have_posterior_ = false;
+};
+
+}  // namespace dancecraft::analysis

@@ -1,0 +1,137 @@
+#include "dancecraft/analysis/tempo_tracker.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+namespace dancecraft::analysis {
+namespace {
+
+// BeatNet-like activation: a peak of `height` on each beat frame (one frame wide with
+// shoulders), optional weaker peaks half way between beats, plus noise.
+struct PulseTrain {
+  double bpm;
+  double offbeat = 0;
+  double noise = 0.02;
+  double jitter_frames = 0;
+};
+
+std::vector<float> render(const std::vector<std::pair<double, PulseTrain>>& parts, double fps,
+                          unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> jitter(0, 1);
+  std::uniform_real_distribution<double> noise(0, 1);
+  std::vector<float> a;
+  double t0 = 0, phase_s = 0.2;
+  for (const auto& [dur, p] : parts) {
+    const auto n0 = a.size();
+    a.resize(n0 + static_cast<std::size_t>(dur * fps), 0.f);
+    for (std::size_t i = n0; i < a.size(); ++i) a[i] = static_cast<float>(p.noise * noise(rng));
+    const double period = 60.0 / p.bpm;
+    double t = t0 + phase_s;
+    for (; t < t0 + dur; t += period) {
+      const auto put = [&](double when, double h) {
+        const long f = std::lround(when * fps + p.jitter_frames * jitter(rng));
+        for (long k = -1; k <= 1; ++k) {
+          const long g = f + k;
+          if (g >= 0 && static_cast<std::size_t>(g) < a.size())
+            a[static_cast<std::size_t>(g)] = std::max(a[static_cast<std::size_t>(g)],
+                                                      static_cast<float>(k == 0 ? h : h * 0.3));
+        }
+      };
+      put(t, 0.9);
+      if (p.offbeat > 0) put(t + period / 2, p.offbeat);
+    }
+    phase_s = t - (t0 + dur);
+    t0 += dur;
+  }
+  return a;
+}
+
+// Feeds the activation in hops of 0.3 s and returns the estimate after each hop.
+std::vector<TempoEstimate> track(const std::vector<float>& act, TempoTracker& tracker) {
+  std::vector<TempoEstimate> out;
+  const std::size_t hop = 15;
+  for (std::size_t i = 0; i + hop <= act.size(); i += hop) {
+    tracker.push(std::span<const float>(act).subspan(i, hop));
+    out.push_back(tracker.update(static_cast<double>(i + hop) / 50.0));
+  }
+  return out;
+}
+
+bool within(double est, double truth, double tol = 0.04) { return std::abs(est / truth - 1) <= tol; }
+
+TEST(TempoTracker, FindsTheTempoOfPulseTrainsFrom60To200Bpm) {
+  for (double bpm = 60; bpm <= 200; bpm += 10) {
+    TempoTracker tracker;
+    const auto est = track(render({{12, {bpm, 0, 0.03, 0.3}}}, 50, 7), tracker);
+    int ok = 0, counted = 0;
+    for (std::size_t h = 10; h < est.size(); ++h, ++counted) ok += within(est[h].bpm, bpm);
+    EXPECT_GE(ok, counted * 9 / 10) << bpm << " BPM, last estimate " << est.back().bpm;
+  }
+}
+
+TEST(TempoTracker, WeakOffbeatsDoNotDoubleTheTempoButStrongOnesDo) {
+  TempoTracker weak;
+  EXPECT_TRUE(within(track(render({{10, {100, 0.3}}}, 50, 1), weak).back().bpm, 100));
+  TempoTracker strong;  // every half beat as strong as the beat: the pulse is at 200
+  EXPECT_TRUE(within(track(render({{10, {100, 0.9}}}, 50, 1), strong).back().bpm, 200));
+}
+
+TEST(TempoTracker, FollowsATempoChangeWithinAFewHops) {
+  TempoTracker tracker;
+  const auto est = track(render({{10, {90}}, {10, {130}}}, 50, 3), tracker);
+  // Hops are 0.3 s: hop 32 ends at 9.9 s (still 90), 3 s after the change the window is all new.
+  EXPECT_TRUE(within(est[32].bpm, 90));
+  int first_ok = -1;
+  for (std::size_t h = 33; h < est.size(); ++h)
+    if (within(est[h].bpm, 130)) {
+      first_ok = static_cast<int>(h);
+      break;
+    }
+  ASSERT_GE(first_ok, 0);
+  EXPECT_LE((first_ok - 33) * 0.3, 3.3) << "reacted after " << (first_ok - 33) * 0.3 << " s";
+  EXPECT_TRUE(within(est.back().bpm, 130));
+}
+
+TEST(TempoTracker, DoesNotFlickerOnNoisyBeats) {
+  TempoTracker tracker;
+  const auto est = track(render({{30, {120, 0.25, 0.15, 0.7}}}, 50, 11), tracker);
+  int changes = 0;
+  for (std::size_t h = 12; h < est.size(); ++h) changes += std::abs(est[h].bpm / est[h - 1].bpm - 1) > 0.04;
+  EXPECT_EQ(changes, 0);
+  EXPECT_TRUE(within(est.back().bpm, 120));
+  EXPECT_GT(est.back().confidence, 0.5);
+}
+
+TEST(TempoTracker, PredictsTheNextBeat) {
+  TempoTracker tracker;
+  // Beats at 0.2 + k * 0.5 s (120 BPM).
+  const auto est = track(render({{9, {120, 0, 0.0, 0}}}, 50, 5), tracker);
+  const TempoEstimate& e = est.back();  // hop at 9.0 s
+  ASSERT_GT(e.bpm, 0);
+  const double beats_after = (e.next_beat_s - 0.2) / 0.5;
+  EXPECT_NEAR(beats_after, std::round(beats_after), 0.06);
+  EXPECT_GT(e.next_beat_s, 9.0);
+  EXPECT_LE(e.next_beat_s, 9.0 + 0.5 + 1e-6);
+  EXPECT_NEAR(e.beat_phase, 1.0 - (e.next_beat_s - 9.0) / (60.0 / e.bpm), 1e-3);
+}
+
+TEST(TempoTracker, SilenceGivesNoTempoAndForgetsTheOldOne) {
+  TempoTracker tracker;
+  const auto est = track(render({{8, {0.0001, 0, 0.01}}}, 50, 2), tracker);  // no real beats
+  EXPECT_EQ(est.back().bpm, 0.f);
+  TempoTracker t2;
+  auto act = render({{8, {150}}, {8, {1e-4, 0, 0.01}}}, 50, 2);
+  const auto e2 = track(act, t2);
+  EXPECT_EQ(e2.back().bpm, 0.f) << "old tempo kept through 8 s of silence";
+  // NaN activation is read as no beat rather than poisoning the filter.
+  TempoTracker t3;
+  std::vector<float> nan(300, std::nanf(""));
+  EXPECT_EQ(track(nan, t3).back().bpm, 0.f);
+}
+
+}  // namespace
+}  // namespace dancecraft::analysis
