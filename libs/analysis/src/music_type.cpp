@@ -1,0 +1,186 @@
+#include "dancecraft/analysis/music_type.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "dancecraft/core/error.hpp"
+#include "dancecraft/core/file_io.hpp"
+
+namespace dancecraft::analysis {
+namespace {
+
+std::array<float, 3> softmax(std::array<double, 3> z) {
+  const double m = std::max({z[0], z[1], z[2]});
+  double s = 0;
+  for (double& v : z) s += v = std::exp(v - m);
+  return {static_cast<float>(z[0] / s), static_cast<float>(z[1] / s), static_cast<float>(z[2] / s)};
+}
+
+}  // namespace
+
+void head_features(const MusicTypeInput& in, std::span<float> out) {
+  if (out.size() != static_cast<std::size_t>(kHeadFeatures) || in.embedding.size() != 1024)
+    fail("music-type head", "feature sizes do not match");
+  std::copy(in.embedding.begin(), in.embedding.end(), out.begin());
+  // Tempo enters as log2(bpm / 100) so that the slow/fast boundary sits at 0; an unknown
+  // tempo reads as the boundary with zero confidence.
+  out[1024] = in.tempo_bpm > 0 ? std::log2(in.tempo_bpm / kFastTempoBpm) : 0.f;
+  out[1025] = in.tempo_confidence;
+  out[1026] = in.energy;
+  out[1027] = std::max(in.loudness_lufs, -70.f) / 70.f;
+  out[1028] = in.beat_strength;
+}
+
+std::array<float, 3> MusicTypeHead::predict(std::span<const float> x) const {
+  std::array<double, 3> z{bias[0], bias[1], bias[2]};
+  const std::size_t n = mean.size();
+  for (std::size_t c = 0; c < 3; ++c) {
+    const float* w = weight.data() + c * n;
+    double s = 0;
+    for (std::size_t i = 0; i < n; ++i) s += w[i] * (x[i] - mean[i]) * inv_std[i];
+    z[c] += s;
+  }
+  return softmax(z);
+}
+
+MusicTypeHead load_music_type_head(const std::filesystem::path& file) {
+  const std::string text = core::read_file(file);
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) fail(file.string(), "not a JSON object");
+  MusicTypeHead h;
+  try {
+    h.mean = j.at("mean").get<std::vector<float>>();
+    h.inv_std = j.at("inv_std").get<std::vector<float>>();
+    h.weight = j.at("weight").get<std::vector<float>>();
+    const auto b = j.at("bias").get<std::vector<float>>();
+    if (b.size() != 3) fail(file.string(), "bias must have 3 values");
+    std::copy(b.begin(), b.end(), h.bias.begin());
+    h.trained_on = j.value("trained_on", "");
+  } catch (const nlohmann::json::exception& e) {
+    fail(file.string(), std::string("malformed music-type head: ") + e.what());
+  }
+  const auto n = static_cast<std::size_t>(kHeadFeatures);
+  if (h.mean.size() != n || h.inv_std.size() != n || h.weight.size() != 3 * n)
+    fail(file.string(), "music-type head sizes do not match " + std::to_string(kHeadFeatures) + " features");
+  for (float v : h.weight)
+    if (!std::isfinite(v)) fail(file.string(), "music-type head has non-finite weights");
+  return h;
+}
+
+void save_music_type_head(const MusicTypeHead& head, const std::filesystem::path& file) {
+  nlohmann::json j;
+  j["format"] = "dancecraft music-type head v1: p = softmax(W (x - mean) * inv_std + b)";
+  j["features"] = "YAMNet embedding (1024), log2(tempo/100), tempo confidence, energy, loudness/70, beat strength";
+  j["classes"] = {"none", "slow", "fast"};
+  j["trained_on"] = head.trained_on;
+  j["mean"] = head.mean;
+  j["inv_std"] = head.inv_std;
+  j["weight"] = head.weight;
+  j["bias"] = std::vector<float>(head.bias.begin(), head.bias.end());
+  const std::string text = j.dump();
+  core::write_file_atomic(file, std::as_bytes(std::span<const char>(text.data(), text.size())));
+}
+
+MusicTypeHead train_music_type_head(std::span<const float> features, std::span<const int> labels,
+                                    const TrainOptions& options) {
+  const auto n = static_cast<std::size_t>(kHeadFeatures);
+  const std::size_t rows = labels.size();
+  if (rows == 0 || features.size() != rows * n) fail("train-music-type", "features and labels disagree");
+  MusicTypeHead h;
+  h.mean.assign(n, 0.f);
+  h.inv_std.assign(n, 1.f);
+  std::vector<double> mean(n, 0), var(n, 0);
+  for (std::size_t r = 0; r < rows; ++r)
+    for (std::size_t i = 0; i < n; ++i) mean[i] += features[r * n + i];
+  for (double& m : mean) m /= static_cast<double>(rows);
+  for (std::size_t r = 0; r < rows; ++r)
+    for (std::size_t i = 0; i < n; ++i) {
+      const double d = features[r * n + i] - mean[i];
+      var[i] += d * d;
+    }
+  for (std::size_t i = 0; i < n; ++i) {
+    h.mean[i] = static_cast<float>(mean[i]);
+    const double sd = std::sqrt(var[i] / static_cast<double>(rows));
+    h.inv_std[i] = sd > 1e-6 ? static_cast<float>(1.0 / sd) : 0.f;  // constant feature: ignored
+  }
+  std::array<double, 3> count{};
+  for (int l : labels) {
+    if (l < 0 || l > 2) fail("train-music-type", "labels must be 0, 1 or 2");
+    count[static_cast<std::size_t>(l)] += 1;
+  }
+  std::array<double, 3> class_w{1, 1, 1};
+  if (options.balance_classes)
+    for (std::size_t c = 0; c < 3; ++c) class_w[c] = count[c] > 0 ? rows / (3.0 * count[c]) : 0.0;
+
+  std::vector<float> x(rows * n);
+  for (std::size_t r = 0; r < rows; ++r)
+    for (std::size_t i = 0; i < n; ++i) x[r * n + i] = (features[r * n + i] - h.mean[i]) * h.inv_std[i];
+  std::vector<double> w(3 * n, 0.0), grad(3 * n);
+  std::array<double, 3> b{}, gb{};
+  double wsum = 0;
+  for (int l : labels) wsum += class_w[static_cast<std::size_t>(l)];
+  for (int it = 0; it < options.iterations; ++it) {
+    std::fill(grad.begin(), grad.end(), 0.0);
+    gb = {};
+    for (std::size_t r = 0; r < rows; ++r) {
+      const float* xr = x.data() + r * n;
+      std::array<double, 3> z = b;
+      for (std::size_t c = 0; c < 3; ++c) {
+        double s = 0;
+        for (std::size_t i = 0; i < n; ++i) s += w[c * n + i] * xr[i];
+        z[c] += s;
+      }
+      const auto p = softmax(z);
+      const auto l = static_cast<std::size_t>(labels[r]);
+      for (std::size_t c = 0; c < 3; ++c) {
+        const double g = class_w[l] * (p[c] - (c == l ? 1.0 : 0.0)) / wsum;
+        gb[c] += g;
+        for (std::size_t i = 0; i < n; ++i) grad[c * n + i] += g * xr[i];
+      }
+    }
+    for (std::size_t k = 0; k < w.size(); ++k) w[k] -= options.learning_rate * (grad[k] + options.l2 * w[k]);
+    for (std::size_t c = 0; c < 3; ++c) b[c] -= options.learning_rate * gb[c];
+  }
+  h.weight.assign(w.begin(), w.end());
+  for (std::size_t c = 0; c < 3; ++c) h.bias[c] = static_cast<float>(b[c]);
+  return h;
+}
+
+MusicTypeDecision decide_music_type(const std::array<float, 521>& s, const MusicTypeInput& input,
+                                    const MusicTypeHead* head, const MusicTypeRule& rule) {
+  MusicTypeDecision d;
+  if (input.loudness_lufs < rule.silence_lufs) {
+    d.reason = NoneReason::kSilence;
+    return d;
+  }
+  if (head != nullptr) {
+    std::array<float, kHeadFeatures> f;
+    head_features(input, f);
+    d.probability = head->predict(f);
+  } else {
+    // Music evidence from YAMNet's "Music" score, mapped so the threshold is p = 0.5.
+    const float m = s[kYamnetMusic];
+    const float p_music = 1.f / (1.f + std::exp(-12.f * (m - rule.music_threshold)));
+    // Slow versus fast from the tempo; an unknown tempo counts as slow.
+    const float p_fast = input.tempo_bpm > 0
+        ? 1.f / (1.f + std::exp(-25.f * std::log2(input.tempo_bpm / kFastTempoBpm)))
+        : 0.f;
+    d.probability = {1 - p_music, p_music * (1 - p_fast), p_music * p_fast};
+  }
+  const auto best = static_cast<std::size_t>(
+      std::max_element(d.probability.begin(), d.probability.end()) - d.probability.begin());
+  d.type = static_cast<MusicType>(best);
+  if (d.type != MusicType::kNone) {
+    d.reason = NoneReason::kMusic;
+  } else if (s[kYamnetSilence] > 0.5f) {
+    d.reason = NoneReason::kSilence;
+  } else if (s[kYamnetSpeech] > 0.3f && s[kYamnetSpeech] > s[kYamnetMusic]) {
+    d.reason = NoneReason::kSpeech;
+  } else {
+    d.reason = NoneReason::kNoise;
+  }
+  return d;
+}
+
+}  // namespace dancecraft::analysis

@@ -1,0 +1,93 @@
+#include "dancecraft/analysis/music_type.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <random>
+#include <unistd.h>
+
+#include "dancecraft/core/error.hpp"
+
+namespace dancecraft::analysis {
+namespace {
+
+MusicTypeInput input_with(const std::vector<float>& emb, float bpm, float lufs = -20) {
+  MusicTypeInput in;
+  in.embedding = emb;
+  in.tempo_bpm = bpm;
+  in.tempo_confidence = 0.8f;
+  in.energy = 0.3f;
+  in.loudness_lufs = lufs;
+  in.beat_strength = 0.5f;
+  return in;
+}
+
+TEST(MusicType, RuleSeparatesSilenceSpeechAndSlowAndFastMusic) {
+  const std::vector<float> emb(1024, 0.f);
+  std::array<float, 521> s{};
+  EXPECT_EQ(decide_music_type(s, input_with(emb, 120, -80), nullptr).reason, NoneReason::kSilence);
+  s[kYamnetSpeech] = 0.9f;
+  auto d = decide_music_type(s, input_with(emb, 0), nullptr);
+  EXPECT_EQ(d.type, MusicType::kNone);
+  EXPECT_EQ(d.reason, NoneReason::kSpeech);
+  s = {};
+  s[kYamnetMusic] = 0.9f;
+  EXPECT_EQ(decide_music_type(s, input_with(emb, 140), nullptr).type, MusicType::kFast);
+  d = decide_music_type(s, input_with(emb, 75), nullptr);
+  EXPECT_EQ(d.type, MusicType::kSlow);
+  EXPECT_NEAR(d.probability[0] + d.probability[1] + d.probability[2], 1.0, 1e-5);
+  s = {};
+  s[514] = 0.6f;  // white noise
+  EXPECT_EQ(decide_music_type(s, input_with(emb, 0), nullptr).reason, NoneReason::kNoise);
+}
+
+TEST(MusicType, TrainedHeadLearnsSeparableClassesAndRoundTrips) {
+  // Three clusters in embedding space; the head must separate them.
+  std::mt19937 rng(4);
+  std::normal_distribution<float> g(0, 1);
+  std::vector<float> feats;
+  std::vector<int> labels;
+  std::vector<float> emb(1024), f(kHeadFeatures);
+  for (int r = 0; r < 300; ++r) {
+    const int label = r % 3;
+    for (int i = 0; i < 1024; ++i) emb[i] = 0.3f * g(rng) + (i % 3 == label ? 1.f : 0.f);
+    head_features(input_with(emb, label == 2 ? 140.f : 80.f), f);
+    feats.insert(feats.end(), f.begin(), f.end());
+    labels.push_back(label);
+  }
+  TrainOptions opt;
+  opt.iterations = 100;
+  MusicTypeHead head = train_music_type_head(feats, labels, opt);
+  head.trained_on = "test clusters";
+  int correct = 0;
+  for (int r = 0; r < 300; ++r) {
+    const auto p = head.predict(std::span<const float>(feats).subspan(static_cast<std::size_t>(r) * kHeadFeatures, kHeadFeatures));
+    correct += (std::max_element(p.begin(), p.end()) - p.begin()) == labels[static_cast<std::size_t>(r)];
+  }
+  EXPECT_GE(correct, 297);
+
+  const auto dir = std::filesystem::temp_directory_path() / ("dc_head_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  save_music_type_head(head, dir / "head.json");
+  const MusicTypeHead back = load_music_type_head(dir / "head.json");
+  EXPECT_EQ(back.trained_on, "test clusters");
+  const auto row = std::span<const float>(feats).subspan(0, kHeadFeatures);
+  EXPECT_NEAR(back.predict(row)[0], head.predict(row)[0], 1e-5);
+
+  // A corrupt head file names itself.
+  {
+    std::FILE* fp = std::fopen((dir / "bad.json").c_str(), "w");
+    std::fputs("{\"mean\": [1, 2]}", fp);
+    std::fclose(fp);
+  }
+  try {
+    load_music_type_head(dir / "bad.json");
+    FAIL() << "accepted a bad head";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos);
+  }
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace dancecraft::analysis
