@@ -20,7 +20,9 @@ if(DANCECRAFT_NATIVE)
   include(CheckCXXCompilerFlag)
   check_cxx_compiler_flag(-march=native DANCECRAFT_HAS_MARCH_NATIVE)
   if(DANCECRAFT_HAS_MARCH_NATIVE)
-    add_compile_options(-march=native)
+    # Without AVX-512: GCC 12 raises false -Wmaybe-uninitialized warnings inside Eigen's
+    # AVX-512 kernels, and on the 2-core machines here 256-bit vectors are as fast.
+    add_compile_options(-march=native -mno-avx512f)
   endif()
 endif()
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (clang, ASan + UBSan) into build-fuzz/ and runs one.
-# Usage: scripts/fuzz.sh [bvh|gltf|library] [seconds=60] [extra libFuzzer args...]
+# Usage: scripts/fuzz.sh [bvh|gltf|library|audio_decode] [seconds=60] [extra libFuzzer args...]
 # (a first argument that is a number is the seconds, for the BVH fuzzer).
 # New inputs go to build-fuzz/corpus/<target>; committed seeds (fuzz/corpus/<target>) and, for
 # glTF, the shared avatars are only read. Crashes are written to build-fuzz/crashes/.
@@ -23,6 +23,10 @@ seeds=()
 [ "$target" = gltf ] && [ -d "$root/../shared/data/avatars" ] && seeds+=("$root/../shared/data/avatars")
 extra=()
 [ -f "$root/fuzz/$target.dict" ] && extra+=(-dict="$root/fuzz/$target.dict")
+# Leaks inside system libraries that the target cannot avoid (fuzz/<target>.lsan says which).
+if [ -f "$root/fuzz/$target.lsan" ]; then
+  export LSAN_OPTIONS="suppressions=$root/fuzz/$target.lsan${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
+fi
 # The first corpus folder is where libFuzzer writes; the seeds are only read.
 "$build/fuzz/${target}_fuzz" "$build/corpus/$target" "${seeds[@]}" "${extra[@]}" \
   -max_len=65536 -max_total_time="$seconds" \

@@ -14,7 +14,7 @@ packages=(
 # bench/musictype compare against and make their data with (never needed by the tests).
 bench_packages=(
   aubio-tools libaubio-dev libqm-dsp-dev bpm-tools soundstretch vamp-examples vamp-plugin-sdk
-  mma fluidsynth fluid-soundfont-gm espeak-ng sox
+  mma fluidsynth fluid-soundfont-gm espeak-ng sox openttd-openmsx wesnoth-1.16-music
 )
 # `setup.sh --fuzz` adds what the libFuzzer build needs (scripts/fuzz.sh).
 for arg in "$@"; do
