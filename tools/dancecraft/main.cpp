@@ -9,6 +9,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   dancecraft::cli::add_library_commands(app);
   dancecraft::cli::add_render_command(app);
+  dancecraft::cli::add_analyze_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -16,6 +16,12 @@ struct AnalyzerModels;  // YAMNet, BeatNet, the music-type head
 // Loads the weights from `models_dir` (../shared/models layout) and the repository's own
 // trained heads. Throws Error naming the file on missing or corrupt weights.
 std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem::path& models_dir);
+// The same with the music-type head from `head_file` (must exist) instead of the repository's
+// models/music_type_head.json (used when present; without it a documented rule decides).
+std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem::path& models_dir,
+                                                           const std::filesystem::path& head_file);
+bool has_music_type_head(const AnalyzerModels& models);
+std::filesystem::path default_music_type_head();
 
 struct AnalyzerOptions {
   int beatnet_model = 1;  // 1, 2 or 3 (see shared/models/beatnet/SOURCE.md)

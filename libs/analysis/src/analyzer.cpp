@@ -1,0 +1,296 @@
+#include "dancecraft/analysis/analyzer.hpp"
+
+#include <time.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <iostream>
+#include <optional>
+
+#include "dancecraft/analysis/beatnet.hpp"
+#include "dancecraft/analysis/energy.hpp"
+#include "dancecraft/analysis/music_type.hpp"
+#include "dancecraft/analysis/tempo_tracker.hpp"
+#include "dancecraft/analysis/yamnet.hpp"
+#include "dancecraft/audio/decode.hpp"
+#include "dancecraft/audio/resample.hpp"
+#include "dancecraft/audio/sanitize.hpp"
+#include "dancecraft/core/error.hpp"
+
+namespace dancecraft::analysis {
+
+struct AnalyzerModels {
+  std::optional<YamnetModel> yamnet;
+  std::array<std::optional<BeatNetModel>, 3> beatnet;
+  std::optional<MusicTypeHead> head;
+};
+
+std::filesystem::path default_music_type_head() { return std::filesystem::path(DANCECRAFT_REPO_MODELS) / "music_type_head.json"; }
+
+std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem::path& models_dir,
+                                                           const std::filesystem::path& head_file) {
+  auto m = std::make_shared<AnalyzerModels>();
+  m->yamnet.emplace(models_dir / "yamnet" / "yamnet.safetensors");
+  for (int i = 0; i < 3; ++i) m->beatnet[static_cast<std::size_t>(i)].emplace(BeatNetModel::file_in(models_dir, i + 1));
+  const std::filesystem::path head = head_file.empty() ? default_music_type_head() : head_file;
+  if (std::filesystem::exists(head)) {
+    m->head = load_music_type_head(head);
+  } else if (!head_file.empty()) {
+    fail(head.string(), "music-type head not found");
+  }
+  return m;
+}
+
+std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem::path& models_dir) {
+  return load_analyzer_models(models_dir, {});
+}
+
+bool has_music_type_head(const AnalyzerModels& models) { return models.head.has_value(); }
+
+namespace {
+
+double thread_cpu_us() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
+}
+
+// Exponential smoothing of YAMNet's genre and mood scores over hops: a time constant of
+// about 3 s, so they describe the same stretch as the other descriptors without flicker.
+constexpr float kSlowAlpha = 0.1f;
+// Music presence reacts within a hop or two: the latest patch weighs most.
+constexpr float kFastAlpha = 0.6f;
+// A hop quieter than this (mean square, dBFS of a sine) is silence at once, without waiting
+// for the 3 s loudness window to empty.
+constexpr float kSilentHopDb = -60.f;
+
+}  // namespace
+
+struct Analyzer::State {
+  std::shared_ptr<const AnalyzerModels> models;
+  AnalyzerOptions options;
+  double rate;
+  std::size_t hop_samples;
+  std::size_t in_hop = 0;       // input samples of the current hop so far
+  std::size_t total_in = 0;
+  std::size_t hops = 0;
+  double hop_square_sum = 0;
+  audio::SampleHealth health;
+
+  std::vector<float> chunk;     // sanitised copy of the pushed block
+  EnergyMeter energy;
+  audio::StreamResampler to16, to22;
+  std::vector<float> out16, out22;
+
+  // YAMNet: the last 0.975 s at 16 kHz in a ring, unrolled into `patch_wave` per hop.
+  std::vector<float> ring16;
+  std::size_t total16 = 0;
+  std::vector<float> patch_wave, mel;
+  YamnetFrontend frontend;
+  YamnetWorkspace ws;
+  YamnetOutput yout;
+  std::array<float, 521> fast_scores{}, slow_scores{};
+  std::vector<float> embedding_mean;
+  std::vector<float> previous_embedding;
+  bool have_scores = false;
+
+  // BeatNet, streaming, then the tempo tracker over its beat activation.
+  BeatNetFeatures features;
+  BeatNetState lstm;
+  BeatNetOutput bout;
+  std::vector<float> frames;
+  std::vector<float> activation;
+  TempoTracker tempo;
+  std::array<float, 10> hop_peaks{};  // per-hop activation peaks over the last 3 s
+
+  double cpu_since_hop = 0;
+
+  State(std::shared_ptr<const AnalyzerModels> m, double r, AnalyzerOptions o)
+      : models(std::move(m)), options(o), rate(r),
+        hop_samples(static_cast<std::size_t>(std::lround(r * kHopSeconds))),
+        energy(r, kWindowSeconds), to16(r, YamnetFrontend::kSampleRate), to22(r, BeatNetFeatures::kSampleRate),
+        ring16(YamnetFrontend::kPatchSamples, 0.f), patch_wave(YamnetFrontend::kPatchSamples, 0.f),
+        embedding_mean(YamnetOutput::kEmbedding, 0.f), previous_embedding(YamnetOutput::kEmbedding, 0.f) {
+    chunk.reserve(hop_samples);
+    mel.reserve(static_cast<std::size_t>(YamnetModel::kPatchValues));
+    out16.reserve(hop_samples + 1024);
+    out22.reserve(hop_samples + 1024);
+    frames.reserve(64 * BeatNetFeatures::kFeatures);
+    activation.reserve(64);
+  }
+
+  void feed(std::span<const float> block) {
+    chunk.assign(block.begin(), block.end());
+    const audio::SampleHealth h = audio::sanitize(chunk);
+    health.non_finite += h.non_finite;
+    health.clipped += h.clipped;
+    health.samples += h.samples;
+    for (float s : chunk) hop_square_sum += static_cast<double>(s) * s;
+    energy.push(chunk);
+
+    out16.clear();
+    to16.push(chunk, out16);
+    for (float s : out16) ring16[total16++ % ring16.size()] = s;
+
+    out22.clear();
+    to22.push(chunk, out22);
+    frames.clear();
+    features.push(out22, frames);
+    activation.clear();
+    const std::size_t n = frames.size() / BeatNetFeatures::kFeatures;
+    const BeatNetModel& net = *models->beatnet[static_cast<std::size_t>(std::clamp(options.beatnet_model, 1, 3) - 1)];
+    for (std::size_t f = 0; f < n; ++f) {
+      net.step(std::span<const float, BeatNetModel::kInput>(frames.data() + f * BeatNetFeatures::kFeatures,
+                                                            BeatNetModel::kInput),
+               lstm, bout);
+      activation.push_back(bout.softmax[0] + bout.softmax[1]);
+    }
+    if (!activation.empty()) {
+      float& peak = hop_peaks[hops % hop_peaks.size()];
+      for (float a : activation) peak = std::max(peak, a);
+    }
+    tempo.push(activation);
+  }
+
+  void run_yamnet() {
+    // The newest 15600 samples, oldest first; zeros before the stream began.
+    const std::size_t n = ring16.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t age = n - i;  // 1 = newest
+      patch_wave[i] = total16 >= age ? ring16[(total16 - age) % n] : 0.f;
+    }
+    mel.clear();
+    frontend.log_mel_frames(patch_wave, mel);
+    models->yamnet->run(mel, yout, ws);
+    if (!have_scores) {
+      fast_scores = yout.scores;
+      slow_scores = yout.scores;
+      std::copy(yout.embedding.begin(), yout.embedding.end(), previous_embedding.begin());
+      have_scores = true;
+    }
+    for (std::size_t c = 0; c < fast_scores.size(); ++c) {
+      fast_scores[c] += kFastAlpha * (yout.scores[c] - fast_scores[c]);
+      slow_scores[c] += kSlowAlpha * (yout.scores[c] - slow_scores[c]);
+    }
+    // The head sees the mean of the last two patches (1.3 s of audio).
+    for (std::size_t i = 0; i < embedding_mean.size(); ++i) {
+      embedding_mean[i] = 0.5f * (yout.embedding[i] + previous_embedding[i]);
+      previous_embedding[i] = yout.embedding[i];
+    }
+  }
+
+  Descriptor finish_hop() {
+    Descriptor d;
+    d.time_s = static_cast<double>(total_in) / rate;
+    d.intensity = energy.intensity();
+    d.energy = energy.energy();
+    d.loudness_lufs = energy.loudness_lufs();
+    d.bad_samples = health.non_finite;
+    d.clipped_fraction = static_cast<float>(health.clipped_fraction());
+
+    const TempoEstimate t = tempo.update(d.time_s);
+    d.tempo_bpm = t.bpm;
+    d.tempo_confidence = t.confidence;
+    d.beat_phase = t.beat_phase;
+    d.next_beat_s = t.next_beat_s;
+    d.last_beat_s = t.last_beat_s;
+
+    float beat_strength = 0;
+    const std::size_t window_hops = std::min<std::size_t>(hops + 1, hop_peaks.size());
+    for (std::size_t i = 0; i < window_hops; ++i) beat_strength += hop_peaks[i];
+    beat_strength /= static_cast<float>(window_hops);
+
+    const float hop_db = 10.f * std::log10(static_cast<float>(2.0 * hop_square_sum / static_cast<double>(std::max<std::size_t>(1, in_hop))) + 1e-12f);
+    if (options.run_yamnet && models->yamnet) run_yamnet();
+
+    MusicTypeInput in;
+    in.embedding = embedding_mean;
+    in.tempo_bpm = t.bpm;
+    in.tempo_confidence = t.confidence;
+    in.energy = d.energy;
+    in.loudness_lufs = d.loudness_lufs;
+    in.beat_strength = beat_strength;
+    MusicTypeDecision m;
+    if (health.non_finite > health.samples / 10) {
+      m.reason = NoneReason::kBadInput;
+    } else if (hop_db < kSilentHopDb) {
+      m.reason = NoneReason::kSilence;
+    } else if (have_scores) {
+      m = decide_music_type(fast_scores, in, models->head ? &*models->head : nullptr);
+    } else {
+      // Without YAMNet: music when there is a clear beat, slow/fast by tempo.
+      std::array<float, 521> s{};
+      s[kYamnetMusic] = beat_strength;
+      m = decide_music_type(s, in, nullptr);
+    }
+    d.type = m.type;
+    d.reason = m.reason;
+    d.type_probability = m.probability;
+    if (d.type == MusicType::kNone) d.tempo_confidence *= d.type_probability[1] + d.type_probability[2];
+    if (have_scores) {
+      d.music_score = fast_scores[kYamnetMusic];
+      d.speech_score = fast_scores[kYamnetSpeech];
+      for (std::size_t g = 0; g < kGenreClasses.size(); ++g) d.genre[g] = slow_scores[static_cast<std::size_t>(kGenreClasses[g])];
+      for (std::size_t g = 0; g < kMoodClasses.size(); ++g) d.mood[g] = slow_scores[static_cast<std::size_t>(kMoodClasses[g])];
+    }
+
+    ++hops;
+    hop_peaks[hops % hop_peaks.size()] = 0;
+    in_hop = 0;
+    hop_square_sum = 0;
+    health = {};
+    return d;
+  }
+};
+
+Analyzer::Analyzer(std::shared_ptr<const AnalyzerModels> models, double input_rate, AnalyzerOptions options) {
+  if (!models) fail("Analyzer", "no models loaded");
+  if (!(input_rate >= 8000 && input_rate <= 192000))
+    fail("Analyzer", "input sample rate " + std::to_string(input_rate) + " Hz is outside 8000..192000");
+  state_ = std::make_unique<State>(std::move(models), input_rate, options);
+}
+
+Analyzer::~Analyzer() = default;
+
+double Analyzer::time_s() const { return static_cast<double>(state_->total_in) / state_->rate; }
+
+std::size_t Analyzer::push(std::span<const float> samples, std::vector<Descriptor>& out) {
+  State& s = *state_;
+  std::size_t emitted = 0;
+  while (!samples.empty()) {
+    const double t0 = thread_cpu_us();
+    const std::size_t take = std::min(samples.size(), s.hop_samples - s.in_hop);
+    s.feed(samples.first(take));
+    s.in_hop += take;
+    s.total_in += take;
+    samples = samples.subspan(take);
+    if (s.in_hop == s.hop_samples) {
+      Descriptor d = s.finish_hop();
+      s.cpu_since_hop += thread_cpu_us() - t0;
+      d.cost_us = static_cast<float>(s.cpu_since_hop);
+      s.cpu_since_hop = 0;
+      out.push_back(d);
+      ++emitted;
+    } else {
+      s.cpu_since_hop += thread_cpu_us() - t0;
+    }
+  }
+  return emitted;
+}
+
+std::vector<Descriptor> analyze_file(const std::filesystem::path& path, std::shared_ptr<const AnalyzerModels> models,
+                                     AnalyzerOptions options) {
+  const audio::AudioBuffer buffer = audio::decode_file(path);
+  const std::vector<float> mono = audio::to_mono(buffer);
+  Analyzer analyzer(std::move(models), buffer.sample_rate, options);
+  std::vector<Descriptor> out;
+  out.reserve(static_cast<std::size_t>(buffer.duration_s() / kHopSeconds) + 1);
+  // Blocks of 20 ms, as a live source would deliver them.
+  const std::size_t block = static_cast<std::size_t>(buffer.sample_rate / 50);
+  for (std::size_t i = 0; i < mono.size(); i += block)
+    analyzer.push(std::span<const float>(mono).subspan(i, std::min(block, mono.size() - i)), out);
+  return out;
+}
+
+}  // namespace dancecraft::analysis

@@ -1,0 +1,174 @@
+#include "dancecraft/analysis/analyzer.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "dancecraft/audio/decode.hpp"
+#include "dancecraft/audio/resample.hpp"
+#include "dancecraft/core/data_path.hpp"
+#include "dancecraft/core/error.hpp"
+
+namespace dancecraft::analysis {
+namespace {
+
+const std::filesystem::path kData = DANCECRAFT_TEST_DATA;
+
+std::shared_ptr<const AnalyzerModels> models() {
+  static std::shared_ptr<const AnalyzerModels> m = [] {
+    const auto dir = core::resolve_models_dir(std::nullopt);
+    return std::filesystem::exists(dir / "yamnet") ? load_analyzer_models(dir) : nullptr;
+  }();
+  return m;
+}
+
+struct Mono {
+  std::vector<float> samples;
+  int rate = 0;
+};
+
+Mono load(const std::filesystem::path& p, double max_s = 1e9) {
+  const audio::AudioBuffer b = audio::decode_file(p);
+  Mono m{audio::to_mono(b), b.sample_rate};
+  m.samples.resize(std::min(m.samples.size(), static_cast<std::size_t>(max_s * m.rate)));
+  return m;
+}
+
+std::vector<Descriptor> run(const std::vector<float>& x, double rate, std::size_t block) {
+  Analyzer a(models(), rate);
+  std::vector<Descriptor> out;
+  for (std::size_t i = 0; i < x.size(); i += block)
+    a.push(std::span<const float>(x).subspan(i, std::min(block, x.size() - i)), out);
+  return out;
+}
+
+#define NEED_MODELS_AND(file)                                                  \
+  if (!models() || !std::filesystem::exists(file)) {                           \
+    GTEST_SKIP() << "shared models or " << (file) << " not available";         \
+  }
+
+TEST(Analyzer, DancesToAKnownTempoAndCallsItFastMusic) {
+  const auto file = kData / "audio-examples" / "electronic_nekodex_welcome_to_osu.ogg";  // 120 BPM chart
+  NEED_MODELS_AND(file);
+  const Mono m = load(file, 20);
+  const auto hops = run(m.samples, m.rate, 441);
+  ASSERT_EQ(hops.size(), static_cast<std::size_t>(20 / 0.3));
+  int on_tempo = 0, fast = 0, counted = 0;
+  for (const auto& d : hops) {
+    if (d.time_s < 3) continue;
+    ++counted;
+    on_tempo += std::abs(d.tempo_bpm / 120 - 1) <= 0.04;
+    fast += d.type == MusicType::kFast;
+    EXPECT_NEAR(d.type_probability[0] + d.type_probability[1] + d.type_probability[2], 1, 1e-4);
+    EXPECT_GT(d.loudness_lufs, -30);
+    if (d.next_beat_s >= 0) {
+      EXPECT_GT(d.next_beat_s, d.time_s - 1e-9);
+      EXPECT_LE(d.next_beat_s, d.time_s + 60.0 / d.tempo_bpm + 1e-6);
+    }
+  }
+  EXPECT_GE(on_tempo, counted * 95 / 100);
+  EXPECT_GE(fast, counted * 95 / 100);
+  // The electronic genre classes light up, more than classical.
+  const auto& last = hops.back();
+  EXPECT_GT(last.genre[11], last.genre[10]);
+}
+
+TEST(Analyzer, SpeechIsNotMusic) {
+  const auto file = kData / "speech" / "en_librispeech_3436-172162-0000.ogg";
+  NEED_MODELS_AND(file);
+  const Mono m = load(file);
+  const auto hops = run(m.samples, m.rate, 1000);
+  int none = 0, speech = 0;
+  for (const auto& d : hops) {
+    none += d.type == MusicType::kNone;
+    speech += d.reason == NoneReason::kSpeech;
+  }
+  EXPECT_GE(none, static_cast<int>(hops.size()) * 9 / 10);
+  EXPECT_GE(speech, static_cast<int>(hops.size()) * 6 / 10);
+}
+
+TEST(Analyzer, ReportsMusicStartAndStopQuickly) {
+  const auto file = kData / "audio-examples" / "latin_tango_macleod_tango_de_manzana_first120s.ogg";
+  NEED_MODELS_AND(file);
+  const Mono music = load(file, 30);
+  // 6 s of room tone, 15 s of music (from 10 s into the track), 6 s of room tone.
+  const auto r = static_cast<std::size_t>(music.rate);
+  std::vector<float> x(6 * r, 0.f);
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = 1e-4f * static_cast<float>((i * 2654435761u) % 1000) / 1000.f;
+  const std::vector<float> room = x;
+  x.insert(x.end(), music.samples.begin() + 10 * r, music.samples.begin() + 25 * r);
+  x.insert(x.end(), room.begin(), room.end());
+  const auto hops = run(x, music.rate, 777);
+  double start = -1, stop = -1;
+  for (const auto& d : hops) {
+    if (start < 0 && d.type != MusicType::kNone) start = d.time_s;
+    if (start >= 0 && stop < 0 && d.time_s > 21 && d.type == MusicType::kNone) stop = d.time_s;
+    if (d.time_s < 6) {
+      EXPECT_EQ(d.type, MusicType::kNone) << d.time_s;
+    }
+  }
+  ASSERT_GE(start, 0);
+  EXPECT_LE(start - 6.0, 0.6);
+  ASSERT_GE(stop, 0);
+  EXPECT_LE(stop - 21.0, 1.0);
+  EXPECT_EQ(hops.back().reason, NoneReason::kSilence);
+}
+
+TEST(Analyzer, AnyInputRateAndBlockSizeGivesTheSameAnswer) {
+  const auto file = kData / "audio-examples" / "latin_samba_brid_M4-01-SA.flac";  // 80 BPM
+  NEED_MODELS_AND(file);
+  const Mono m = load(file);
+  const auto a = run(m.samples, m.rate, 512);
+  const auto b = run(m.samples, m.rate, 4099);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_NEAR(a[i].tempo_bpm, b[i].tempo_bpm, 0.05);
+    EXPECT_NEAR(a[i].type_probability[2], b[i].type_probability[2], 1e-3);
+  }
+  // 192 kHz keeps the tempo; 8 kHz (telephone band, no cymbals) may hear the double tempo.
+  const auto hi = run(audio::resample(m.samples, m.rate, 192000), 192000, 1024);
+  ASSERT_FALSE(hi.empty());
+  EXPECT_NEAR(hi.back().tempo_bpm, 80, 80 * 0.04);
+  const auto lo = run(audio::resample(m.samples, m.rate, 8000), 8000, 1024);
+  ASSERT_FALSE(lo.empty());
+  const float t = lo.back().tempo_bpm;
+  EXPECT_TRUE(std::abs(t / 80 - 1) <= 0.04 || std::abs(t / 160 - 1) <= 0.04) << t;
+}
+
+TEST(Analyzer, BadSamplesAndSilenceGiveADefinedDescriptor) {
+  if (!models()) GTEST_SKIP();
+  std::vector<float> x(48000 * 2, std::nanf(""));
+  auto hops = run(x, 48000, 4800);
+  ASSERT_FALSE(hops.empty());
+  for (const auto& d : hops) {
+    EXPECT_EQ(d.type, MusicType::kNone);
+    EXPECT_EQ(d.reason, NoneReason::kBadInput);
+    EXPECT_GT(d.bad_samples, 0u);
+    EXPECT_TRUE(std::isfinite(d.energy));
+  }
+  std::vector<float> loud(48000 * 2);
+  for (std::size_t i = 0; i < loud.size(); ++i) loud[i] = (i / 20) % 2 ? 3.f : -std::numeric_limits<float>::infinity();
+  hops = run(loud, 48000, 4800);
+  EXPECT_GT(hops.back().clipped_fraction, 0.4f);
+  hops = run(std::vector<float>(48000 * 4, 0.25f), 48000, 4800);  // pure DC offset
+  EXPECT_EQ(hops.back().type, MusicType::kNone);
+  EXPECT_THROW(Analyzer(models(), 4000), Error);
+  EXPECT_THROW(Analyzer(nullptr, 48000), Error);
+}
+
+TEST(Analyzer, MissingOrCorruptWeightsNameTheFile) {
+  const auto dir = std::filesystem::temp_directory_path() / ("dc_models_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir / "yamnet");
+  try {
+    load_analyzer_models(dir);
+    FAIL() << "loaded models from an empty folder";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("yamnet.safetensors"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace dancecraft::analysis
