@@ -4,3 +4,16 @@ add_executable(bench_library library_bench.cpp)
 target_link_libraries(bench_library PRIVATE dancecraft::motion nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_library PRIVATE DANCECRAFT_DEFAULT_DATA="${DANCECRAFT_DEFAULT_DATA}")
 dancecraft_warnings(bench_library)
+
+# Tempo against its peers on the audio corpus (docs/audio-corpus.md).
+add_subdirectory(tempo)
+
+# YAMNet front end and network per patch, against naive-loop and Eigen-GEMM baselines.
+add_executable(bench_yamnet yamnet_bench.cpp)
+target_link_libraries(bench_yamnet PRIVATE dancecraft::analysis nlohmann_json::nlohmann_json)
+dancecraft_warnings(bench_yamnet)
+
+# BeatNet features, CRNN and the two DBN decoders (per frame / per 3 s window).
+add_executable(bench_beatnet beatnet_bench.cpp)
+target_link_libraries(bench_beatnet PRIVATE dancecraft::analysis nlohmann_json::nlohmann_json)
+dancecraft_warnings(bench_beatnet)

@@ -7,5 +7,6 @@ namespace dancecraft::cli {
 void add_library_commands(CLI::App& app);
 void add_render_command(CLI::App& app);
 void add_analyze_command(CLI::App& app);
+void add_train_music_type_command(CLI::App& app);
 
 }  // namespace dancecraft::cli

@@ -33,6 +33,7 @@ std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem
   auto m = std::make_shared<AnalyzerModels>();
   m->yamnet.emplace(models_dir / "yamnet" / "yamnet.safetensors");
   for (int i = 0; i < 3; ++i) m->beatnet[static_cast<std::size_t>(i)].emplace(BeatNetModel::file_in(models_dir, i + 1));
+  if (head_file == "none") return m;  // the rule decides
   const std::filesystem::path head = head_file.empty() ? default_music_type_head() : head_file;
   if (std::filesystem::exists(head)) {
     m->head = load_music_type_head(head);
@@ -105,6 +106,7 @@ struct Analyzer::State {
   std::array<float, 10> hop_peaks{};  // per-hop activation peaks over the last 3 s
 
   double cpu_since_hop = 0;
+  std::vector<float> last_features;
 
   State(std::shared_ptr<const AnalyzerModels> m, double r, AnalyzerOptions o)
       : models(std::move(m)), options(o), rate(r),
@@ -211,6 +213,8 @@ struct Analyzer::State {
     in.energy = d.energy;
     in.loudness_lufs = d.loudness_lufs;
     in.beat_strength = beat_strength;
+    last_features.resize(static_cast<std::size_t>(kHeadFeatures));
+    analysis::head_features(in, last_features);
     MusicTypeDecision m;
     if (health.non_finite > health.samples / 10) {
       m.reason = NoneReason::kBadInput;
@@ -252,6 +256,8 @@ Analyzer::Analyzer(std::shared_ptr<const AnalyzerModels> models, double input_ra
 }
 
 Analyzer::~Analyzer() = default;
+
+std::span<const float> Analyzer::head_features() const { return state_->last_features; }
 
 double Analyzer::time_s() const { return static_cast<double>(state_->total_in) / state_->rate; }
 

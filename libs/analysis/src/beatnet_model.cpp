@@ -17,6 +17,9 @@ namespace dancecraft::analysis {
 namespace {
 
 using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+// Weights are kept column-major: Eigen's column-major matrix-vector kernel is ~15% faster here
+// than its row-major (dot-product) one (600 x 150, AVX-512).
+using Mat = Eigen::MatrixXf;
 using Vec = Eigen::VectorXf;
 constexpr int kIn = BeatNetModel::kInput;
 constexpr int kConvOut = BeatNetModel::kConvOut;
@@ -27,8 +30,8 @@ constexpr int kG = BeatNetModel::kGates;
 constexpr int kC = BeatNetModel::kClasses;
 constexpr int kKernel = 10;
 
-RowMat load_matrix(const core::SafeTensors& st, const std::string& name, int rows, int cols) {
-  const std::vector<float> v = st.floats(name, {rows, cols});
+Mat load_matrix(const core::SafeTensors& st, const std::string& name, int rows, int cols) {
+  const std::vector<float> v = st.floats(name, {rows, cols});  // PyTorch: row-major
   return Eigen::Map<const RowMat>(v.data(), rows, cols);
 }
 Vec load_vector(const core::SafeTensors& st, const std::string& name, int n) {
@@ -41,11 +44,11 @@ Vec load_vector(const core::SafeTensors& st, const std::string& name, int n) {
 struct BeatNetModel::Weights {
   std::array<float, 2 * kKernel> conv_w{};
   std::array<float, 2> conv_b{};
-  RowMat lin0_w;  // 150 x 262
+  Mat lin0_w;  // 150 x 262
   Vec lin0_b;
-  RowMat w_ih[2], w_hh[2];  // 600 x 150
-  Vec bias[2];              // b_ih + b_hh
-  RowMat out_w;             // 3 x 150
+  Mat w_ih[2], w_hh[2];  // 600 x 150
+  Vec bias[2];           // b_ih + b_hh
+  Mat out_w;             // 3 x 150
   Vec out_b;
 };
 
@@ -105,26 +108,28 @@ std::filesystem::path BeatNetModel::file_in(const std::filesystem::path& models_
 namespace {
 
 // conv1 (cross-correlation, kernel 10) + ReLU + max-pool 2 -> 262 values, channel-major.
+// Tap-outer loops so the compiler vectorises over the 263 outputs.
 void conv_pool(const std::array<float, 2 * kKernel>& w, const std::array<float, 2>& b,
                const float* x, float* pooled, float* conv_relu) {
+  alignas(32) float acc[kConvOut + 1];
   for (int o = 0; o < 2; ++o) {
     const float* wk = w.data() + o * kKernel;
-    float prev = 0.0f;
-    for (int j = 0; j < kConvOut; ++j) {
-      float acc = b[static_cast<std::size_t>(o)];
-      for (int k = 0; k < kKernel; ++k) acc += wk[k] * x[j + k];
-      const float r = std::max(acc, 0.0f);
-      if (conv_relu) conv_relu[o * kConvOut + j] = r;
-      // The odd tail value j = 262 has no partner and is dropped by the pool.
-      if (j & 1) pooled[o * kPooled + j / 2] = std::max(prev, r);
-      prev = r;
+    for (int j = 0; j < kConvOut; ++j) acc[j] = b[static_cast<std::size_t>(o)];
+    for (int k = 0; k < kKernel; ++k) {
+      const float wv = wk[k];
+      const float* xk = x + k;
+      for (int j = 0; j < kConvOut; ++j) acc[j] += wv * xk[j];
     }
+    for (int j = 0; j < kConvOut; ++j) acc[j] = std::max(acc[j], 0.0f);
+    if (conv_relu) std::copy(acc, acc + kConvOut, conv_relu + o * kConvOut);
+    // The odd tail value j = 262 has no partner and is dropped by the pool.
+    for (int j = 0; j < kPooled; ++j) pooled[o * kPooled + j] = std::max(acc[2 * j], acc[2 * j + 1]);
   }
 }
 
 // PyTorch LSTM cell, gate order i, f, g, o. `gates` holds W_ih x + b on entry; it is clobbered.
 template <class Gates>
-void lstm_cell(Gates&& gates, const RowMat& w_hh, float* h_ptr, float* c_ptr) {
+void lstm_cell(Gates&& gates, const Mat& w_hh, float* h_ptr, float* c_ptr) {
   Eigen::Map<Eigen::VectorXf> h(h_ptr, kH), c(c_ptr, kH);
   gates.noalias() += w_hh * h;
   auto a = gates.array();

@@ -70,6 +70,38 @@ void gemm_tile(const float* a, int lda, const float* panel, int k_len, const flo
   }
 }
 
+// One row (the classifier): a tile of one row has only two FMA chains and stalls on their
+// latency, so four panels are done side by side (eight chains).
+void gemv_packed(const float* a, int k_len, const float* packed, int n_pad, const float* bias, float* c) {
+  constexpr int kG = 4;
+  const int panels = n_pad / kNr;
+  int p = 0;
+  for (; p + kG <= panels; p += kG) {
+    Packet acc[2 * kG];
+    const float* pan[kG];
+#pragma GCC unroll 8
+    for (int g = 0; g < kG; ++g) {
+      pan[g] = packed + std::size_t(p + g) * k_len * kNr;
+      acc[2 * g] = Eigen::internal::pload<Packet>(bias + (p + g) * kNr);
+      acc[2 * g + 1] = Eigen::internal::pload<Packet>(bias + (p + g) * kNr + kLanes);
+    }
+    for (int k = 0; k < k_len; ++k) {
+      const Packet x = Eigen::internal::pset1<Packet>(a[k]);
+#pragma GCC unroll 8
+      for (int g = 0; g < kG; ++g) {
+        acc[2 * g] = Eigen::internal::pmadd(x, Eigen::internal::pload<Packet>(pan[g] + k * kNr), acc[2 * g]);
+        acc[2 * g + 1] =
+            Eigen::internal::pmadd(x, Eigen::internal::pload<Packet>(pan[g] + k * kNr + kLanes), acc[2 * g + 1]);
+      }
+    }
+#pragma GCC unroll 8
+    for (int g = 0; g < 2 * kG; ++g) Eigen::internal::pstoreu(c + p * kNr + g * kLanes, acc[g]);
+  }
+  for (; p < panels; ++p)
+    gemm_tile<1>(a, k_len, packed + std::size_t(p) * k_len * kNr, k_len, bias + p * kNr, c + p * kNr, n_pad,
+                 false);
+}
+
 void gemm_packed(const float* a, int m, int k_len, const float* packed, int n_pad,
                  const float* bias, float* c, int ldc, bool apply_relu) {
   // Panels outer, rows inner: one panel (K x kNr, at most 128 KB) stays in L2 while every
@@ -255,26 +287,31 @@ void YamnetModel::run(std::span<const float> patch, YamnetOutput& out, YamnetWor
   const Weights& w = *w_;
 
   // layer1: full 3x3 conv, 1 -> 32 channels, stride 2 (pad 0 before, 1 after) on 96 x 64.
+  // All 32 channels of a pixel accumulate at once, so the FMA chains are independent.
   {
+    constexpr int kP = kL1Channels / kLanes;
     const float* x = patch.data();
     for (int oh = 0; oh < kL1H; ++oh) {
       for (int ow = 0; ow < kL1W; ++ow) {
-        float* o = ws.layer1_.data() + (std::size_t(oh) * kL1W + ow) * kL1Channels;
-        for (int c0 = 0; c0 < kL1Channels; c0 += kLanes) {
-          Packet acc = Eigen::internal::pload<Packet>(w.l1_b.data() + c0);
-          for (int kh = 0; kh < 3; ++kh) {
-            const int ih = 2 * oh + kh;
-            if (ih >= kInputFrames) continue;
-            for (int kw = 0; kw < 3; ++kw) {
-              const int iw = 2 * ow + kw;
-              if (iw >= kInputBands) continue;
-              acc = Eigen::internal::pmadd(
-                  Eigen::internal::pset1<Packet>(x[ih * kInputBands + iw]),
-                  Eigen::internal::pload<Packet>(w.l1_w.data() + (kh * 3 + kw) * kL1Channels + c0), acc);
-            }
+        Packet acc[kP];
+#pragma GCC unroll 8
+        for (int q = 0; q < kP; ++q) acc[q] = Eigen::internal::pload<Packet>(w.l1_b.data() + q * kLanes);
+        for (int kh = 0; kh < 3; ++kh) {
+          const int ih = 2 * oh + kh;
+          if (ih >= kInputFrames) continue;
+          for (int kw = 0; kw < 3; ++kw) {
+            const int iw = 2 * ow + kw;
+            if (iw >= kInputBands) continue;
+            const Packet v = Eigen::internal::pset1<Packet>(x[ih * kInputBands + iw]);
+            const float* k = w.l1_w.data() + (kh * 3 + kw) * kL1Channels;
+#pragma GCC unroll 8
+            for (int q = 0; q < kP; ++q)
+              acc[q] = Eigen::internal::pmadd(v, Eigen::internal::pload<Packet>(k + q * kLanes), acc[q]);
           }
-          Eigen::internal::pstoreu(o + c0, relu(acc));
         }
+        float* o = ws.layer1_.data() + (std::size_t(oh) * kL1W + ow) * kL1Channels;
+#pragma GCC unroll 8
+        for (int q = 0; q < kP; ++q) Eigen::internal::pstore(o + q * kLanes, relu(acc[q]));
       }
     }
   }
@@ -301,8 +338,8 @@ void YamnetModel::run(std::span<const float> patch, YamnetOutput& out, YamnetWor
     for (int p = 0; p < positions; ++p) sum += cur[std::size_t(p) * YamnetOutput::kEmbedding + c];
     out.embedding[c] = sum / static_cast<float>(positions);
   }
-  gemm_packed(out.embedding.data(), 1, YamnetOutput::kEmbedding, w.cls_w.data(), kClassesPadded,
-              w.cls_b.data(), ws.logits_.data(), kClassesPadded, false);
+  gemv_packed(out.embedding.data(), YamnetOutput::kEmbedding, w.cls_w.data(), kClassesPadded, w.cls_b.data(),
+              ws.logits_.data());
   for (int j = 0; j < YamnetOutput::kClasses; ++j) {
     out.logits[j] = ws.logits_[j];
     out.scores[j] = 1.0f / (1.0f + std::exp(-ws.logits_[j]));

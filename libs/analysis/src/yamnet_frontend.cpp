@@ -3,6 +3,7 @@
 // from -5.0 to -3.1), so this port follows the formula instead (ARCHITECTURE.md, section 1).
 #include "dancecraft/analysis/yamnet.hpp"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <memory>
@@ -14,20 +15,26 @@ namespace dancecraft::analysis {
 // to the 0.001 offset of the log: on a full-scale tone it moves the near-empty bands' log-mel
 // by up to 4e-3 (1.05e-3 on GOLDEN.md's sine1k), past the 1e-3 the golden vectors allow.
 // In double the error is 2.5e-7. Done as one 256-point complex FFT of the even/odd samples
-// (radix 2, split re/im arrays, precomputed twiddles) plus the usual real-input split.
+// (radix 2 on split re/im arrays, vectorised with Eigen's double packets) plus the usual
+// real-input split.
 struct YamnetFrontend::Fft {
   static constexpr int kHalf = kFftLength / 2;  // 256
-  std::array<double, kHalf> re{}, im{};         // the complex work array
-  std::array<double, kHalf / 2> tw_re{}, tw_im{};  // e^{-2 pi i j / 256}, j < 128
+  using Packet = Eigen::internal::packet_traits<double>::type;
+  static constexpr int kLanes = Eigen::internal::packet_traits<double>::size;
+  std::array<double, kHalf> re{}, im{};  // the complex work array
+  // Twiddles of every stage laid out contiguously (stage with half-length h starts at h - 1),
+  // so the butterflies of a stage read them as whole packets: e^{-2 pi i j / (2h)}, j < h.
+  std::array<double, kHalf> tw_re{}, tw_im{};
   std::array<double, kHalf + 1> split_re{}, split_im{};  // e^{-2 pi i k / 512}, k <= 256
   std::array<int, kHalf> bitrev{};
 
   Fft() {
     constexpr double kTwoPi = 6.283185307179586476925286766559;
-    for (int j = 0; j < kHalf / 2; ++j) {
-      tw_re[j] = std::cos(kTwoPi * j / kHalf);
-      tw_im[j] = -std::sin(kTwoPi * j / kHalf);
-    }
+    for (int h = 1; h < kHalf; h *= 2)
+      for (int j = 0; j < h; ++j) {
+        tw_re[h - 1 + j] = std::cos(kTwoPi * j / (2 * h));
+        tw_im[h - 1 + j] = -std::sin(kTwoPi * j / (2 * h));
+      }
     for (int k = 0; k <= kHalf; ++k) {
       split_re[k] = std::cos(kTwoPi * k / kFftLength);
       split_im[k] = -std::sin(kTwoPi * k / kFftLength);
@@ -41,18 +48,35 @@ struct YamnetFrontend::Fft {
 
   // x: 512 real samples (in double). Writes |X[k]| for k = 0..256.
   void magnitude(const double* x, double* mag) {
+    using namespace Eigen::internal;
     for (int n = 0; n < kHalf; ++n) {
       re[bitrev[n]] = x[2 * n];
       im[bitrev[n]] = x[2 * n + 1];
     }
-    for (int len = 2; len <= kHalf; len *= 2) {
-      const int half = len / 2, step = kHalf / len;
-      for (int i = 0; i < kHalf; i += len) {
-        for (int j = 0; j < half; ++j) {
-          const double wr = tw_re[j * step], wi = tw_im[j * step];
+    for (int half = 1; half < kHalf; half *= 2) {
+      const double* wr_s = tw_re.data() + half - 1;
+      const double* wi_s = tw_im.data() + half - 1;
+      for (int i = 0; i < kHalf; i += 2 * half) {
+        int j = 0;
+        if (half >= kLanes) {
+          for (; j < half; j += kLanes) {
+            double *ar = re.data() + i + j, *ai = im.data() + i + j;
+            double *br = ar + half, *bi = ai + half;
+            const Packet wr = ploadu<Packet>(wr_s + j), wi = ploadu<Packet>(wi_s + j);
+            const Packet vbr = ploadu<Packet>(br), vbi = ploadu<Packet>(bi);
+            const Packet tr = psub(pmul(wr, vbr), pmul(wi, vbi));
+            const Packet ti = padd(pmul(wr, vbi), pmul(wi, vbr));
+            const Packet var = ploadu<Packet>(ar), vai = ploadu<Packet>(ai);
+            pstoreu(br, psub(var, tr));
+            pstoreu(bi, psub(vai, ti));
+            pstoreu(ar, padd(var, tr));
+            pstoreu(ai, padd(vai, ti));
+          }
+        }
+        for (; j < half; ++j) {
           const int a = i + j, b = a + half;
-          const double tr = wr * re[b] - wi * im[b];
-          const double ti = wr * im[b] + wi * re[b];
+          const double tr = wr_s[j] * re[b] - wi_s[j] * im[b];
+          const double ti = wr_s[j] * im[b] + wi_s[j] * re[b];
           re[b] = re[a] - tr;
           im[b] = im[a] - ti;
           re[a] += tr;
@@ -68,8 +92,12 @@ struct YamnetFrontend::Fft {
       const double or_ = 0.5 * (im[kk] + im[nk]), oi = -0.5 * (re[kk] - re[nk]);
       const double xr = er + split_re[k] * or_ - split_im[k] * oi;
       const double xi = ei + split_re[k] * oi + split_im[k] * or_;
-      mag[k] = std::sqrt(xr * xr + xi * xi);
+      mag[k] = xr * xr + xi * xi;
     }
+    // The square roots as packets: one scalar sqrt per bin was a fifth of the front end.
+    int k = 0;
+    for (; k + kLanes <= kBins; k += kLanes) pstoreu(mag + k, psqrt(ploadu<Packet>(mag + k)));
+    for (; k < kBins; ++k) mag[k] = std::sqrt(mag[k]);
   }
 };
 

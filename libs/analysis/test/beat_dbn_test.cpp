@@ -51,6 +51,207 @@ double median_interval(const std::vector<Beat>& beats, double from_s, double to_
   return d[d.size() / 2];
 }
 
+// A direct transcription of madmom's generic code path for comparison: BarStateSpace,
+// BarTransitionModel as a CSR matrix (rows = states, sorted predecessors), the per-state
+// pointer observation model, HiddenMarkovModel.viterbi with a back-pointer per state and frame,
+// and DBNDownBeatTrackingProcessor.process (threshold, best meter, `correct`).
+struct RefHmm {
+  int beats = 0, per_beat = 0;
+  std::vector<double> pos;
+  std::vector<int> om;
+  std::vector<std::uint32_t> ptr, prev_state;
+  std::vector<double> logp;
+};
+
+RefHmm ref_build(int beats, bool downbeat_model) {
+  RefHmm h;
+  h.beats = beats;
+  std::vector<int> iv;
+  for (int i = 14; i <= 55; ++i) iv.push_back(i);
+  std::vector<int> st_iv;
+  std::vector<std::vector<int>> first(static_cast<std::size_t>(beats)), last(static_cast<std::size_t>(beats));
+  for (int b = 0; b < beats; ++b)
+    for (int p : iv) {
+      first[static_cast<std::size_t>(b)].push_back(static_cast<int>(h.pos.size()));
+      for (int j = 0; j < p; ++j) {
+        h.pos.push_back(j * (1.0 / p) + b);
+        st_iv.push_back(p);
+      }
+      last[static_cast<std::size_t>(b)].push_back(static_cast<int>(h.pos.size()) - 1);
+    }
+  const auto n = h.pos.size();
+  struct Edge { std::uint32_t to, from; double p; };
+  std::vector<Edge> e;
+  std::vector<bool> is_first(n, false);
+  for (const auto& f : first)
+    for (int s : f) is_first[static_cast<std::size_t>(s)] = true;
+  for (std::size_t s = 0; s < n; ++s)
+    if (!is_first[s]) e.push_back({static_cast<std::uint32_t>(s), static_cast<std::uint32_t>(s - 1), 1.0});
+  for (int b = 0; b < beats; ++b) {
+    const auto& to = first[static_cast<std::size_t>(b)];
+    const auto& from = last[static_cast<std::size_t>((b + beats - 1) % beats)];
+    for (std::size_t i = 0; i < from.size(); ++i) {
+      std::vector<double> row(to.size());
+      double sum = 0;
+      for (std::size_t j = 0; j < to.size(); ++j) {
+        const double ratio = static_cast<double>(st_iv[static_cast<std::size_t>(to[j])]) / st_iv[static_cast<std::size_t>(from[i])];
+        double v = std::exp(-100.0 * std::abs(ratio - 1.0));
+        if (v <= std::numeric_limits<double>::epsilon()) v = 0;
+        row[j] = v;
+        sum += v;
+      }
+      for (std::size_t j = 0; j < to.size(); ++j)
+        if (row[j] != 0) e.push_back({static_cast<std::uint32_t>(to[j]), static_cast<std::uint32_t>(from[i]), row[j] / sum});
+    }
+  }
+  std::sort(e.begin(), e.end(), [](const Edge& a, const Edge& b) { return a.to != b.to ? a.to < b.to : a.from < b.from; });
+  h.ptr.assign(n + 1, 0);
+  for (const Edge& x : e) {
+    ++h.ptr[x.to + 1];
+    h.prev_state.push_back(x.from);
+    h.logp.push_back(std::log(x.p));
+  }
+  for (std::size_t s = 0; s < n; ++s) h.ptr[s + 1] += h.ptr[s];
+  h.om.assign(n, 0);
+  for (std::size_t s = 0; s < n; ++s) {
+    if (downbeat_model) {
+      if (std::fmod(h.pos[s], 1.0) < 1.0 / 16) h.om[s] = 1;
+      if (h.pos[s] < 1.0 / 16) h.om[s] = 2;
+    } else if (h.pos[s] < 1.0 / 16) {
+      h.om[s] = 1;
+    }
+  }
+  return h;
+}
+
+double ref_viterbi(const RefHmm& h, const std::vector<double>& dens, std::vector<std::uint32_t>& path) {
+  const std::size_t n = h.pos.size(), t_count = dens.size() / 3;
+  std::vector<double> prev(n, std::log(1.0 / static_cast<double>(n))), cur(n);
+  std::vector<std::uint32_t> bt(t_count * n, 0);
+  for (std::size_t t = 0; t < t_count; ++t) {
+    for (std::size_t s = 0; s < n; ++s) {
+      cur[s] = -std::numeric_limits<double>::infinity();
+      const double density = dens[3 * t + static_cast<std::size_t>(h.om[s])];
+      for (std::uint32_t k = h.ptr[s]; k < h.ptr[s + 1]; ++k) {
+        const double v = prev[h.prev_state[k]] + h.logp[k] + density;
+        if (v > cur[s]) {
+          cur[s] = v;
+          bt[t * n + s] = h.prev_state[k];
+        }
+      }
+    }
+    prev = cur;
+  }
+  auto state = static_cast<std::uint32_t>(std::max_element(cur.begin(), cur.end()) - cur.begin());
+  const double logp = cur[state];
+  path.assign(t_count, 0);
+  for (std::size_t t = t_count; t-- > 0;) {
+    path[t] = state;
+    state = bt[t * n + state];
+  }
+  return logp;
+}
+
+DbnResult ref_downbeats(const std::vector<float>& act, const std::vector<RefHmm>& hmms) {
+  DbnResult r;
+  const int t_all = static_cast<int>(act.size() / 2);
+  int first = 0, last = t_all;
+  std::vector<int> idx;
+  for (int t = 0; t < t_all; ++t)
+    for (int c = 0; c < 2; ++c)
+      if (act[2 * static_cast<std::size_t>(t) + static_cast<std::size_t>(c)] >= 0.05f) idx.push_back(t);
+  bool any = false;
+  for (int i : idx) any = any || i != 0;
+  if (any) {
+    first = *std::min_element(idx.begin(), idx.end());
+    last = *std::max_element(idx.begin(), idx.end()) + 1;
+  } else {
+    last = first;
+  }
+  const int count = last - first;
+  if (count <= 0) return r;
+  std::vector<double> dens(3 * static_cast<std::size_t>(count));
+  for (int t = 0; t < count; ++t) {
+    const float b = act[2 * static_cast<std::size_t>(t + first)], d = act[2 * static_cast<std::size_t>(t + first) + 1];
+    dens[3 * static_cast<std::size_t>(t)] = std::log((1.0f - (b + d)) / 15.0f);
+    dens[3 * static_cast<std::size_t>(t) + 1] = std::log(b);
+    dens[3 * static_cast<std::size_t>(t) + 2] = std::log(d);
+  }
+  std::vector<std::uint32_t> path, best_path;
+  int best = 0;
+  for (std::size_t m = 0; m < hmms.size(); ++m) {
+    const double lp = ref_viterbi(hmms[m], dens, path);
+    if (m == 0 || lp > r.log_probability) {
+      r.log_probability = lp;
+      best = static_cast<int>(m);
+      best_path = path;
+    }
+  }
+  const RefHmm& h = hmms[static_cast<std::size_t>(best)];
+  r.beats_per_bar = h.beats;
+  r.first_frame = first;
+  r.num_frames = count;
+  for (int t = 0; t < count;) {
+    if (h.om[best_path[static_cast<std::size_t>(t)]] == 0) {
+      ++t;
+      continue;
+    }
+    const int left = t;
+    while (t < count && h.om[best_path[static_cast<std::size_t>(t)]] != 0) ++t;
+    int peak = left;
+    float m = -1;
+    for (int f = left; f < t; ++f)
+      for (int c = 0; c < 2; ++c)
+        if (act[2 * static_cast<std::size_t>(f + first) + static_cast<std::size_t>(c)] > m) {
+          m = act[2 * static_cast<std::size_t>(f + first) + static_cast<std::size_t>(c)];
+          peak = f;
+        }
+    r.beats.push_back({(peak + first) / kFps, static_cast<int>(h.pos[best_path[static_cast<std::size_t>(peak)]]) + 1});
+  }
+  return r;
+}
+
+TEST(BeatDbn, SameAsMadmomsGenericViterbi) {
+  const std::vector<RefHmm> hmms = {ref_build(2, true), ref_build(3, true), ref_build(4, true)};
+  std::vector<std::vector<float>> inputs;
+  std::mt19937 rng(42);
+  std::uniform_real_distribution<float> u(0.0f, 0.5f);
+  for (int k = 0; k < 3; ++k) {  // pure noise: no structure, many near-ties
+    std::vector<float> a(300);
+    for (float& v : a) v = u(rng);
+    inputs.push_back(a);
+  }
+  inputs.push_back(synthetic(regular(23.7, 4, 150), 150, 3, 2));
+  inputs.push_back(synthetic(regular(41.0, 30, 150), 150, 4, 3));
+  std::vector<double> change = regular(18.0, 2, 90);
+  for (double x = change.back() + 18.0; x < 199.5; x += 26.0) change.push_back(x);
+  inputs.push_back(synthetic(change, 200, 2, 4));
+  const auto golden = core::resolve_models_dir(std::nullopt) / "beatnet" / "golden.safetensors";
+  if (std::filesystem::exists(golden)) {
+    const std::vector<float> soft = core::SafeTensors(golden).floats("model3.click.softmax", {300, 3});
+    std::vector<float> a(600);
+    for (std::size_t t = 0; t < 300; ++t) {
+      a[2 * t] = soft[3 * t];
+      a[2 * t + 1] = soft[3 * t + 1];
+    }
+    inputs.push_back(a);
+  }
+  DbnWorkspace ws;
+  for (std::size_t i = 0; i < inputs.size(); ++i) {
+    const DbnResult want = ref_downbeats(inputs[i], hmms);
+    const DbnResult got = decode_downbeats(inputs[i], DbnOptions{}, ws);
+    EXPECT_EQ(got.beats_per_bar, want.beats_per_bar) << "input " << i;
+    EXPECT_NEAR(got.log_probability, want.log_probability, 1e-9 * std::abs(want.log_probability)) << "input " << i;
+    EXPECT_EQ(got.first_frame, want.first_frame);
+    EXPECT_EQ(got.num_frames, want.num_frames);
+    ASSERT_EQ(got.beats.size(), want.beats.size()) << "input " << i;
+    for (std::size_t k = 0; k < want.beats.size(); ++k) {
+      EXPECT_EQ(got.beats[k].time_s, want.beats[k].time_s) << "input " << i << " beat " << k;
+      EXPECT_EQ(got.beats[k].number_in_bar, want.beats[k].number_in_bar) << "input " << i << " beat " << k;
+    }
+  }
+}
+
 TEST(BeatDbn, ClickTrackModel1BeatsAtTheActivationPeaks) {
   const auto golden = core::resolve_models_dir(std::nullopt) / "beatnet" / "golden.safetensors";
   if (!std::filesystem::exists(golden)) {

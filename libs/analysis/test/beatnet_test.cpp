@@ -159,7 +159,7 @@ TEST_P(BeatNetGolden, LogitsAndSoftmaxMatch) {
     float state_diff = 0;
     for (std::size_t l = 0; l < 2; ++l)
       for (std::size_t i = 0; i < 150; ++i)
-        // c is unbounded (it reaches ~10 on the random features), so relative to its size.
+        // The cell state c is unbounded (only h is squashed), so compare it relative to its size.
         state_diff = std::max({state_diff, std::abs(st.h[l][i] - st2.h[l][i]),
                                std::abs(st.c[l][i] - st2.c[l][i]) / (1.0f + std::abs(st.c[l][i]))});
     EXPECT_LT(state_diff, 1e-5f);

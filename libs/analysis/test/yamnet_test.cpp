@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -83,6 +84,12 @@ std::vector<float> clip_wave(const std::string& name) {
   return golden().floats(name + ".waveform", {48000});
 }
 
+std::string g3(float v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
 fs::path unique_temp_dir() {
   std::random_device rd;
   const auto now = std::chrono::steady_clock::now().time_since_epoch().count();
@@ -126,7 +133,7 @@ TEST(YamnetFrontend, LogMelMatchesGolden) {
     fe.log_mel_frames(wave, got);
     ASSERT_EQ(got.size(), ref.size());
     const float err = max_abs_diff(got, ref);
-    RecordProperty(name + "_log_mel_max_abs", std::to_string(err));
+    RecordProperty(name + "_log_mel_max_abs", g3(err));
     EXPECT_LT(err, 1e-3f) << name;
   }
 }
@@ -143,9 +150,9 @@ TEST(YamnetModel, LayersEmbeddingAndScoresMatchGolden) {
     const float ee = max_abs_diff(out.embedding, golden().floats(name + ".embedding", {1024}));
     const float el = max_abs_diff(out.logits, golden().floats(name + ".logits", {521}));
     const float es = max_abs_diff(out.scores, golden().floats(name + ".scores", {521}));
-    RecordProperty(name + "_errors", "l1 " + std::to_string(e1) + " l6 " + std::to_string(e6) +
-                                          " l14 " + std::to_string(e14) + " emb " + std::to_string(ee) +
-                                          " logits " + std::to_string(el) + " scores " + std::to_string(es));
+    RecordProperty(name + "_errors", "l1 " + g3(e1) + " l6 " + g3(e6) +
+                                          " l14 " + g3(e14) + " emb " + g3(ee) +
+                                          " logits " + g3(el) + " scores " + g3(es));
     EXPECT_LT(e1, 1e-4f) << name;
     EXPECT_LT(e6, 1e-4f) << name;
     EXPECT_LT(e14, 1e-4f) << name;
@@ -202,9 +209,9 @@ TEST(YamnetModel, ClipPatchesMatchGolden) {
     for (int p = 0; p < 6; ++p)
       e2e_scores = std::max(e2e_scores, max_abs_diff(clip.patches[p].scores,
                                                      std::span<const float>(ref_scores).subspan(p * 521, 521)));
-    RecordProperty(name + "_errors", "net scores " + std::to_string(net_scores) + " net emb " +
-                                         std::to_string(net_emb) + " log_mel " + std::to_string(mel_err) +
-                                         " e2e scores " + std::to_string(e2e_scores));
+    RecordProperty(name + "_errors", "net scores " + g3(net_scores) + " net emb " +
+                                         g3(net_emb) + " log_mel " + g3(mel_err) +
+                                         " e2e scores " + g3(e2e_scores));
     EXPECT_LT(mel_err, 1e-3f) << name;
     // The double-precision FFT keeps the front end within ~3e-7 of the reference, so end to
     // end needs no more slack than the network alone.

@@ -18,6 +18,7 @@ struct AnalyzerModels;  // YAMNet, BeatNet, the music-type head
 std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem::path& models_dir);
 // The same with the music-type head from `head_file` (must exist) instead of the repository's
 // models/music_type_head.json (used when present; without it a documented rule decides).
+// `head_file` = "none" loads no head: the rule decides (training, comparisons).
 std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem::path& models_dir,
                                                            const std::filesystem::path& head_file);
 bool has_music_type_head(const AnalyzerModels& models);
@@ -42,6 +43,10 @@ class Analyzer {
 
   // Seconds of audio pushed so far.
   double time_s() const;
+
+  // The music-type head's input at the last hop (kHeadFeatures values, see music_type.hpp),
+  // for training the head on a labelled corpus. Empty before the first hop.
+  std::span<const float> head_features() const;
 
  private:
   struct State;

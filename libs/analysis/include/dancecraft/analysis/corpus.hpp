@@ -1,0 +1,36 @@
+#pragma once
+// The labelled audio corpus that scripts/make_audio_corpus.sh renders (docs/audio-corpus.md):
+// a manifest.json naming each item's file, kind, split, music type, tempo map and the times
+// music starts and stops. Read by the music-type trainer and by bench/tempo and
+// bench/musictype, so all of them agree on labels and on which part is held out.
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "dancecraft/analysis/descriptor.hpp"
+
+namespace dancecraft::analysis {
+
+struct CorpusItem {
+  std::string id, kind, split, source, family;
+  std::filesystem::path path;  // absolute (resolved against the manifest's folder)
+  MusicType type = MusicType::kNone;  // the type while music plays
+  std::vector<std::pair<double, double>> tempo_map;  // (from time s, bpm), sorted
+  double onset_s = -1, offset_s = -1;  // music plays in [onset, offset); -1 = no music
+  double duration_s = 0;
+};
+
+// Throws Error naming the manifest on malformed JSON or items without path/kind/split.
+std::vector<CorpusItem> load_corpus(const std::filesystem::path& manifest);
+
+// The label of the audio at time t: the item's type while music plays, else none. Empty when
+// t lies within `margin_s` of a start or stop (the truth there is a matter of definition).
+std::optional<MusicType> type_at(const CorpusItem& item, double t, double margin_s);
+
+// The tempo over the window [t - window_s, t]: the tempo map's value if it holds one tempo
+// for the whole window inside the music, else empty (windows across a change are not scored).
+std::optional<double> tempo_over(const CorpusItem& item, double t, double window_s);
+
+}  // namespace dancecraft::analysis

@@ -1,0 +1,60 @@
+#include "dancecraft/analysis/corpus.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <unistd.h>
+
+#include "dancecraft/core/error.hpp"
+
+namespace dancecraft::analysis {
+namespace {
+
+std::filesystem::path write_manifest(const std::string& name, const std::string& text) {
+  const auto dir = std::filesystem::temp_directory_path() / ("dc_corpus_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto p = dir / name;
+  std::FILE* f = std::fopen(p.c_str(), "w");
+  std::fputs(text.c_str(), f);
+  std::fclose(f);
+  return p;
+}
+
+TEST(Corpus, ReadsItemsAndLabelsTimes) {
+  const auto p = write_manifest("m.json", R"({"items":[
+    {"id":"a","kind":"music","split":"train","path":"music/a.wav","music_type":"fast",
+     "tempo_map":[[0,120],[10,90]],"onset_s":6,"offset_s":21,"duration_s":27},
+    {"id":"b","kind":"speech","split":"heldout","path":"/abs/b.wav","music_type":"none"}]})");
+  const auto items = load_corpus(p);
+  ASSERT_EQ(items.size(), 2u);
+  EXPECT_EQ(items[0].path, p.parent_path() / "music/a.wav");
+  EXPECT_EQ(items[1].path, "/abs/b.wav");
+  EXPECT_EQ(items[0].type, MusicType::kFast);
+  EXPECT_EQ(type_at(items[0], 3, 0.5), MusicType::kNone);
+  EXPECT_EQ(type_at(items[0], 6.2, 0.5), std::nullopt);
+  EXPECT_EQ(type_at(items[0], 12, 0.5), MusicType::kFast);
+  EXPECT_EQ(type_at(items[0], 24, 0.5), MusicType::kNone);
+  EXPECT_EQ(type_at(items[1], 3, 0.5), MusicType::kNone);
+  // Tempo only for windows inside the music and inside one tempo segment.
+  EXPECT_EQ(tempo_over(items[0], 8, 3), std::nullopt);    // starts before the onset
+  EXPECT_EQ(tempo_over(items[0], 9.5, 3), 120.0);
+  EXPECT_EQ(tempo_over(items[0], 11, 3), std::nullopt);   // straddles the change at 10 s
+  EXPECT_EQ(tempo_over(items[0], 14, 3), 90.0);
+  EXPECT_EQ(tempo_over(items[0], 22, 3), std::nullopt);   // past the offset
+  EXPECT_EQ(tempo_over(items[1], 5, 3), std::nullopt);
+}
+
+TEST(Corpus, MalformedManifestNamesItself) {
+  const auto p = write_manifest("bad.json", R"({"items":[{"kind":"music"}]})");
+  try {
+    load_corpus(p);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.json: item 1"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(load_corpus(write_manifest("arr.json", "[1,2]")), Error);
+  std::filesystem::remove_all(p.parent_path());
+}
+
+}  // namespace
+}  // namespace dancecraft::analysis
