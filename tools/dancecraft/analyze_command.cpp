@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <map>
 #include <optional>
 #include <string>
 
@@ -61,6 +62,10 @@ void add_analyze_command(CLI::App& app) {
   cmd->add_option("--models", models, "Pretrained weights folder (default: ../shared/models or $DANCECRAFT_MODELS)");
   cmd->add_option("--head", head, "Music-type head JSON (default: models/music_type_head.json in the repository)");
   cmd->add_option("--beatnet", opt.beatnet_model, "BeatNet model 1, 2 or 3")->check(CLI::Range(1, 3));
+  static const std::map<std::string, analysis::TempoMethod> methods{{"comb", analysis::TempoMethod::kComb},
+                                                                   {"dbn", analysis::TempoMethod::kDbnWindow}};
+  cmd->add_option("--tempo", opt.tempo_method, "Tempo method: comb (ours, default) or dbn (the paper's)")
+      ->transform(CLI::CheckedTransformer(methods, CLI::ignore_case));
   cmd->callback([] {
     if (json && csv) fail("analyze", "choose one of --json and --csv");
     const auto m = analysis::load_analyzer_models(core::resolve_models_dir(models), head);

@@ -8,6 +8,7 @@
 #include <iostream>
 #include <optional>
 
+#include "dancecraft/analysis/beat_dbn.hpp"
 #include "dancecraft/analysis/beatnet.hpp"
 #include "dancecraft/analysis/energy.hpp"
 #include "dancecraft/analysis/music_type.hpp"
@@ -105,6 +106,14 @@ struct Analyzer::State {
   TempoTracker tempo;
   std::array<float, 10> hop_peaks{};  // per-hop activation peaks over the last 3 s
 
+  // The paper's method: the last 3 s of (beat, downbeat) activations for the DBN.
+  std::vector<float> act_ring, act_window;
+  std::size_t act_frames = 0;
+  DbnWorkspace dbn;
+  DbnOptions dbn_options;
+  std::array<float, 5> dbn_tempi{};
+  std::size_t dbn_count = 0;
+
   double cpu_since_hop = 0;
   std::vector<float> last_features;
 
@@ -114,6 +123,8 @@ struct Analyzer::State {
         energy(r, kWindowSeconds), to16(r, YamnetFrontend::kSampleRate), to22(r, BeatNetFeatures::kSampleRate),
         ring16(YamnetFrontend::kPatchSamples, 0.f), patch_wave(YamnetFrontend::kPatchSamples, 0.f),
         embedding_mean(YamnetOutput::kEmbedding, 0.f), previous_embedding(YamnetOutput::kEmbedding, 0.f) {
+    act_ring.assign(2 * 150, 0.f);
+    act_window.reserve(2 * 150);
     chunk.reserve(hop_samples);
     mel.reserve(static_cast<std::size_t>(YamnetModel::kPatchValues));
     out16.reserve(hop_samples + 1024);
@@ -147,6 +158,9 @@ struct Analyzer::State {
                                                             BeatNetModel::kInput),
                lstm, bout);
       activation.push_back(bout.softmax[0] + bout.softmax[1]);
+      const std::size_t slot = act_frames++ % 150;
+      act_ring[2 * slot] = bout.softmax[0];
+      act_ring[2 * slot + 1] = bout.softmax[1];
     }
     if (!activation.empty()) {
       float& peak = hop_peaks[hops % hop_peaks.size()];
@@ -182,6 +196,52 @@ struct Analyzer::State {
     }
   }
 
+  TempoEstimate dbn_tempo(double now_s) {
+    TempoEstimate est;
+    const std::size_t have = std::min<std::size_t>(act_frames, 150);
+    act_window.resize(2 * have);
+    for (std::size_t i = 0; i < have; ++i) {
+      const std::size_t slot = (act_frames - have + i) % 150;
+      act_window[2 * i] = act_ring[2 * slot];
+      act_window[2 * i + 1] = act_ring[2 * slot + 1];
+    }
+    const double t0 = static_cast<double>(act_frames - have) / BeatNetFeatures::kFps;
+    const DbnResult r = decode_downbeats(act_window, dbn_options, dbn);
+    // Beats on the first or last decoded frame are artefacts of the cut window (the path is in
+    // a beat state there): drop them before reading the intervals.
+    std::vector<double> times;
+    for (const Beat& b : r.beats) {
+      const double f = b.time_s * BeatNetFeatures::kFps;
+      if (f <= r.first_frame + 0.5 || f >= r.first_frame + r.num_frames - 1.5) continue;
+      times.push_back(t0 + b.time_s);
+    }
+    float window_bpm = 0;
+    if (times.size() >= 2) {
+      std::vector<double> ibi;
+      for (std::size_t i = 1; i < times.size(); ++i) ibi.push_back(times[i] - times[i - 1]);
+      std::nth_element(ibi.begin(), ibi.begin() + static_cast<std::ptrdiff_t>(ibi.size() / 2), ibi.end());
+      window_bpm = static_cast<float>(60.0 / ibi[ibi.size() / 2]);
+      est.last_beat_s = times.back();
+    }
+    dbn_tempi[dbn_count++ % dbn_tempi.size()] = window_bpm;
+    std::vector<float> recent;
+    for (std::size_t i = 0; i < std::min(dbn_count, dbn_tempi.size()); ++i)
+      if (dbn_tempi[i] > 0) recent.push_back(dbn_tempi[i]);
+    if (recent.empty()) return est;
+    std::nth_element(recent.begin(), recent.begin() + static_cast<std::ptrdiff_t>(recent.size() / 2), recent.end());
+    est.bpm = recent[recent.size() / 2];
+    est.raw_bpm = window_bpm;
+    est.confidence = static_cast<float>(recent.size()) / static_cast<float>(dbn_tempi.size());
+    if (est.last_beat_s >= 0) {
+      const double period = 60.0 / est.bpm;
+      double next = est.last_beat_s + period;
+      while (next <= now_s) next += period;
+      est.next_beat_s = next;
+      est.beat_phase = static_cast<float>(1.0 - (next - now_s) / period);
+    }
+    return est;
+  }
+
   Descriptor finish_hop() {
     Descriptor d;
     d.time_s = static_cast<double>(total_in) / rate;
@@ -191,7 +251,8 @@ struct Analyzer::State {
     d.bad_samples = health.non_finite;
     d.clipped_fraction = static_cast<float>(health.clipped_fraction());
 
-    const TempoEstimate t = tempo.update(d.time_s);
+    TempoEstimate t = tempo.update(d.time_s);
+    if (options.tempo_method == TempoMethod::kDbnWindow) t = dbn_tempo(d.time_s);
     d.tempo_bpm = t.bpm;
     d.tempo_confidence = t.confidence;
     d.beat_phase = t.beat_phase;

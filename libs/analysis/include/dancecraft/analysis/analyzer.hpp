@@ -24,7 +24,15 @@ std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem
 bool has_music_type_head(const AnalyzerModels& models);
 std::filesystem::path default_music_type_head();
 
+// How the tempo is estimated from BeatNet's activations.
+enum class TempoMethod {
+  kComb,       // ours: phase comb over the window + Bayes filter across hops (tempo_tracker.hpp)
+  kDbnWindow,  // the paper's: madmom's bar DBN on each 3 s window, tempo = 60 / median
+               // inter-beat interval, median over the last 5 hops (kept for comparison)
+};
+
 struct AnalyzerOptions {
+  TempoMethod tempo_method = TempoMethod::kComb;
   int beatnet_model = 1;  // 1, 2 or 3 (see shared/models/beatnet/SOURCE.md)
   bool run_yamnet = true;  // off: music type from energy and beat strength alone (tests, fuzzing)
 };
