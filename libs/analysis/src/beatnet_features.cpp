@@ -12,6 +12,7 @@
 #include <numbers>
 
 #include "dancecraft/core/error.hpp"
+#include "fftw_planner.hpp"
 
 namespace dancecraft::analysis {
 
@@ -99,10 +100,10 @@ const std::array<float, BeatNetFeatures::kFrameLength>& hann_window() {
 }
 
 // FFTW's planner is not thread-safe; executing a plan is. One plan is made once for the
-// process (under call_once) and never destroyed, and each BeatNetFeatures executes it on its
-// own fftwf_malloc'd arrays (same alignment as the planning arrays, as FFTW's new-array
-// execute requires). NB: yamnet_frontend.cpp plans under its own mutex; the two plannings can
-// only race if the first BeatNetFeatures and a YamnetFrontend are built at the same moment.
+// process (under call_once, and under the library-wide planner lock of fftw_planner.hpp, which
+// yamnet_frontend.cpp's planning also takes) and never destroyed, and each BeatNetFeatures
+// executes it on its own fftwf_malloc'd arrays (same alignment as the planning arrays, as
+// FFTW's new-array execute requires).
 fftwf_plan shared_plan() {
   static std::once_flag once;
   static fftwf_plan plan = nullptr;
@@ -110,7 +111,10 @@ fftwf_plan shared_plan() {
     float* in = fftwf_alloc_real(BeatNetFeatures::kFrameLength);
     fftwf_complex* out = fftwf_alloc_complex(BeatNetFeatures::kBins + 1);
     // FFTW_ESTIMATE: no timing runs, so the same plan (and rounding) on every run.
-    if (in && out) plan = fftwf_plan_dft_r2c_1d(BeatNetFeatures::kFrameLength, in, out, FFTW_ESTIMATE);
+    if (in && out) {
+      const detail::FftwPlannerLock lock;
+      plan = fftwf_plan_dft_r2c_1d(BeatNetFeatures::kFrameLength, in, out, FFTW_ESTIMATE);
+    }
     fftwf_free(in);
     fftwf_free(out);
   });

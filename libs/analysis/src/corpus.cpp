@@ -28,11 +28,13 @@ std::vector<CorpusItem> load_corpus(const std::filesystem::path& manifest) {
       if (c.path.is_relative()) c.path = manifest.parent_path() / c.path;
       const std::string t = i.value("music_type", "none");
       c.type = t == "fast" ? MusicType::kFast : t == "slow" ? MusicType::kSlow : MusicType::kNone;
+      c.pace_known = c.type != MusicType::kNone;
+      c.is_music = c.pace_known || t == "music";
       if (i.contains("tempo_map") && i["tempo_map"].is_array())
         for (const auto& seg : i["tempo_map"]) c.tempo_map.emplace_back(seg.at(0).get<double>(), seg.at(1).get<double>());
       std::sort(c.tempo_map.begin(), c.tempo_map.end());
       if (i.contains("duration_s") && i["duration_s"].is_number()) c.duration_s = i["duration_s"].get<double>();
-      if (c.type != MusicType::kNone) {
+      if (c.is_music) {
         c.onset_s = i.contains("onset_s") && i["onset_s"].is_number() ? i["onset_s"].get<double>() : 0.0;
         c.offset_s = i.contains("offset_s") && i["offset_s"].is_number() ? i["offset_s"].get<double>() : 1e12;
       }
@@ -44,10 +46,18 @@ std::vector<CorpusItem> load_corpus(const std::filesystem::path& manifest) {
   return out;
 }
 
-std::optional<MusicType> type_at(const CorpusItem& item, double t, double margin_s) {
-  if (item.type == MusicType::kNone || item.onset_s < 0) return MusicType::kNone;
+std::optional<bool> music_at(const CorpusItem& item, double t, double margin_s) {
+  if (!item.is_music || item.onset_s < 0) return false;
   if (std::abs(t - item.onset_s) < margin_s || std::abs(t - item.offset_s) < margin_s) return std::nullopt;
-  return t >= item.onset_s && t < item.offset_s ? item.type : MusicType::kNone;
+  return t >= item.onset_s && t < item.offset_s;
+}
+
+std::optional<MusicType> type_at(const CorpusItem& item, double t, double margin_s) {
+  const auto music = music_at(item, t, margin_s);
+  if (!music) return std::nullopt;
+  if (!*music) return MusicType::kNone;
+  if (!item.pace_known) return std::nullopt;
+  return item.type;
 }
 
 std::optional<double> tempo_over(const CorpusItem& item, double t, double window_s) {

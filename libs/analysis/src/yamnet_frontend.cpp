@@ -3,101 +3,73 @@
 // from -5.0 to -3.1), so this port follows the formula instead (ARCHITECTURE.md, section 1).
 #include "dancecraft/analysis/yamnet.hpp"
 
+#include <fftw3.h>
+
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <memory>
 
+#include "dancecraft/core/error.hpp"
+#include "fftw_planner.hpp"
+
 namespace dancecraft::analysis {
 
-// 512-point real FFT in double precision. FFTW is linked in single precision only, and a
-// float32 FFT's rounding noise (~1e-7 of the frame's energy in every bin) is not small next
-// to the 0.001 offset of the log: on a full-scale tone it moves the near-empty bands' log-mel
-// by up to 4e-3 (1.05e-3 on GOLDEN.md's sine1k), past the 1e-3 the golden vectors allow.
-// In double the error is 2.5e-7. Done as one 256-point complex FFT of the even/odd samples
-// (radix 2 on split re/im arrays, vectorised with Eigen's double packets) plus the usual
-// real-input split.
+// The 512-point real FFT, by FFTW in double precision. A float32 FFT's rounding noise (~1e-7
+// of the frame's energy in every bin) is not small next to the 0.001 offset of the log: on a
+// full-scale tone it moves the near-empty bands' log-mel by up to 4e-3 (1.05e-3 on GOLDEN.md's
+// sine1k), past the 1e-3 the golden vectors allow; in double the error is below float32's
+// resolution. Each frontend owns its plan and the plan's arrays (in: 512 reals, samples
+// 400..511 zero; out: 257 complex bins) and executes it on them with fftw_execute, which is
+// thread-safe; planning and destroying take the library-wide planner lock. FFTW_ESTIMATE: no
+// timing runs, so the same plan (and rounding) on every run.
 struct YamnetFrontend::Fft {
-  static constexpr int kHalf = kFftLength / 2;  // 256
-  using Packet = Eigen::internal::packet_traits<double>::type;
-  static constexpr int kLanes = Eigen::internal::packet_traits<double>::size;
-  std::array<double, kHalf> re{}, im{};  // the complex work array
-  // Twiddles of every stage laid out contiguously (stage with half-length h starts at h - 1),
-  // so the butterflies of a stage read them as whole packets: e^{-2 pi i j / (2h)}, j < h.
-  std::array<double, kHalf> tw_re{}, tw_im{};
-  std::array<double, kHalf + 1> split_re{}, split_im{};  // e^{-2 pi i k / 512}, k <= 256
-  std::array<int, kHalf> bitrev{};
+  double* in = nullptr;
+  fftw_complex* out = nullptr;
+  fftw_plan plan = nullptr;
 
   Fft() {
-    constexpr double kTwoPi = 6.283185307179586476925286766559;
-    for (int h = 1; h < kHalf; h *= 2)
-      for (int j = 0; j < h; ++j) {
-        tw_re[h - 1 + j] = std::cos(kTwoPi * j / (2 * h));
-        tw_im[h - 1 + j] = -std::sin(kTwoPi * j / (2 * h));
-      }
-    for (int k = 0; k <= kHalf; ++k) {
-      split_re[k] = std::cos(kTwoPi * k / kFftLength);
-      split_im[k] = -std::sin(kTwoPi * k / kFftLength);
+    in = fftw_alloc_real(kFftLength);
+    out = fftw_alloc_complex(kBins);
+    if (!in || !out) {
+      release();
+      fail("yamnet frontend", "out of memory for FFT buffers");
     }
-    for (int i = 0; i < kHalf; ++i) {
-      int r = 0;
-      for (int b = 0; b < 8; ++b) r |= ((i >> b) & 1) << (7 - b);
-      bitrev[i] = r;
+    {
+      const detail::FftwPlannerLock lock;
+      plan = fftw_plan_dft_r2c_1d(kFftLength, in, out, FFTW_ESTIMATE);
     }
+    if (!plan) {
+      release();
+      fail("yamnet frontend", "FFTW could not plan a 512-point real FFT");
+    }
+    // After planning (a planner may scribble on the arrays); an out-of-place r2c execution
+    // preserves its input, so the zero tail stays.
+    std::fill(in, in + kFftLength, 0.0);
+  }
+  ~Fft() { release(); }
+  Fft(const Fft&) = delete;
+  Fft& operator=(const Fft&) = delete;
+
+  void release() {
+    if (plan) {
+      const detail::FftwPlannerLock lock;
+      fftw_destroy_plan(plan);
+      plan = nullptr;
+    }
+    fftw_free(in);
+    fftw_free(out);
+    in = nullptr;
+    out = nullptr;
   }
 
-  // x: 512 real samples (in double). Writes |X[k]| for k = 0..256.
-  void magnitude(const double* x, double* mag) {
-    using namespace Eigen::internal;
-    for (int n = 0; n < kHalf; ++n) {
-      re[bitrev[n]] = x[2 * n];
-      im[bitrev[n]] = x[2 * n + 1];
-    }
-    for (int half = 1; half < kHalf; half *= 2) {
-      const double* wr_s = tw_re.data() + half - 1;
-      const double* wi_s = tw_im.data() + half - 1;
-      for (int i = 0; i < kHalf; i += 2 * half) {
-        int j = 0;
-        if (half >= kLanes) {
-          for (; j < half; j += kLanes) {
-            double *ar = re.data() + i + j, *ai = im.data() + i + j;
-            double *br = ar + half, *bi = ai + half;
-            const Packet wr = ploadu<Packet>(wr_s + j), wi = ploadu<Packet>(wi_s + j);
-            const Packet vbr = ploadu<Packet>(br), vbi = ploadu<Packet>(bi);
-            const Packet tr = psub(pmul(wr, vbr), pmul(wi, vbi));
-            const Packet ti = padd(pmul(wr, vbi), pmul(wi, vbr));
-            const Packet var = ploadu<Packet>(ar), vai = ploadu<Packet>(ai);
-            pstoreu(br, psub(var, tr));
-            pstoreu(bi, psub(vai, ti));
-            pstoreu(ar, padd(var, tr));
-            pstoreu(ai, padd(vai, ti));
-          }
-        }
-        for (; j < half; ++j) {
-          const int a = i + j, b = a + half;
-          const double tr = wr_s[j] * re[b] - wi_s[j] * im[b];
-          const double ti = wr_s[j] * im[b] + wi_s[j] * re[b];
-          re[b] = re[a] - tr;
-          im[b] = im[a] - ti;
-          re[a] += tr;
-          im[a] += ti;
-        }
-      }
-    }
-    // X[k] = E[k] + W^k O[k], with E, O the spectra of the even and odd samples:
-    // E = (Z[k] + conj Z[-k]) / 2, O = (Z[k] - conj Z[-k]) / 2i.
-    for (int k = 0; k <= kHalf; ++k) {
-      const int kk = k % kHalf, nk = (kHalf - k) % kHalf;
-      const double er = 0.5 * (re[kk] + re[nk]), ei = 0.5 * (im[kk] - im[nk]);
-      const double or_ = 0.5 * (im[kk] + im[nk]), oi = -0.5 * (re[kk] - re[nk]);
-      const double xr = er + split_re[k] * or_ - split_im[k] * oi;
-      const double xi = ei + split_re[k] * oi + split_im[k] * or_;
-      mag[k] = xr * xr + xi * xi;
-    }
+  // Transforms `in` (the windowed frame, already written) and writes |X[k]| for k = 0..256.
+  void magnitude(double* mag) {
+    fftw_execute(plan);
+    for (int k = 0; k < kBins; ++k) mag[k] = out[k][0] * out[k][0] + out[k][1] * out[k][1];
     // The square roots as packets: one scalar sqrt per bin was a fifth of the front end.
-    int k = 0;
-    for (; k + kLanes <= kBins; k += kLanes) pstoreu(mag + k, psqrt(ploadu<Packet>(mag + k)));
-    for (; k < kBins; ++k) mag[k] = std::sqrt(mag[k]);
+    Eigen::Map<Eigen::ArrayXd> m(mag, kBins);
+    m = m.sqrt();
   }
 };
 
@@ -111,7 +83,6 @@ YamnetFrontend::YamnetFrontend()
     : window_(kFrameLength),
       mel_(std::size_t{kBands} * kBins, 0.0f),
       mel_d_(std::size_t{kBands} * kBins, 0.0),
-      frame_(kFftLength, 0.0),  // samples 400..511 stay zero
       magnitude_(kBins),
       fft_(std::make_unique<Fft>()) {
   constexpr double kTwoPi = 6.283185307179586476925286766559;
@@ -152,12 +123,12 @@ void YamnetFrontend::log_mel_frames(std::span<const float> wave, std::vector<flo
   const std::size_t frames = frame_count(wave.size());
   const std::size_t base = out.size();
   out.resize(base + frames * kBands);
-  double* frame = frame_.data();
+  double* frame = fft_->in;  // samples 400..511 stay zero
   double* mag = magnitude_.data();
   for (std::size_t f = 0; f < frames; ++f) {
     const float* x = wave.data() + f * kHop;
     for (int n = 0; n < kFrameLength; ++n) frame[n] = x[n] * window_[n];
-    fft_->magnitude(frame, mag);
+    fft_->magnitude(mag);
     float* row = out.data() + base + f * kBands;
     for (int b = 0; b < kBands; ++b) {
       const double* w = mel_d_.data() + std::size_t(b) * kBins;

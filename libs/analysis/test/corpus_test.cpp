@@ -24,9 +24,14 @@ TEST(Corpus, ReadsItemsAndLabelsTimes) {
   const auto p = write_manifest("m.json", R"({"items":[
     {"id":"a","kind":"music","split":"train","path":"music/a.wav","music_type":"fast",
      "tempo_map":[[0,120],[10,90]],"onset_s":6,"offset_s":21,"duration_s":27},
-    {"id":"b","kind":"speech","split":"heldout","path":"/abs/b.wav","music_type":"none"}]})");
+    {"id":"b","kind":"speech","split":"heldout","path":"/abs/b.wav","music_type":"none"},
+    {"id":"c","kind":"music","split":"train","path":"c.ogg","music_type":"music"}]})");
   const auto items = load_corpus(p);
-  ASSERT_EQ(items.size(), 2u);
+  ASSERT_EQ(items.size(), 3u);
+  // Music of unknown pace: music, but no slow/fast label.
+  EXPECT_EQ(music_at(items[2], 5, 0.5), true);
+  EXPECT_EQ(type_at(items[2], 5, 0.5), std::nullopt);
+  EXPECT_EQ(music_at(items[1], 5, 0.5), false);
   EXPECT_EQ(items[0].path, p.parent_path() / "music/a.wav");
   EXPECT_EQ(items[1].path, "/abs/b.wav");
   EXPECT_EQ(items[0].type, MusicType::kFast);

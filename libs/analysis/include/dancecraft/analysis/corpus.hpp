@@ -16,7 +16,9 @@ namespace dancecraft::analysis {
 struct CorpusItem {
   std::string id, kind, split, source, family;
   std::filesystem::path path;  // absolute (resolved against the manifest's folder)
-  MusicType type = MusicType::kNone;  // the type while music plays
+  MusicType type = MusicType::kNone;  // the type while music plays (kNone: no music)
+  bool is_music = false;    // music plays in [onset, offset)
+  bool pace_known = false;  // false for music labelled only "music" (slow or fast unknown)
   std::vector<std::pair<double, double>> tempo_map;  // (from time s, bpm), sorted
   double onset_s = -1, offset_s = -1;  // music plays in [onset, offset); -1 = no music
   double duration_s = 0;
@@ -26,8 +28,11 @@ struct CorpusItem {
 std::vector<CorpusItem> load_corpus(const std::filesystem::path& manifest);
 
 // The label of the audio at time t: the item's type while music plays, else none. Empty when
-// t lies within `margin_s` of a start or stop (the truth there is a matter of definition).
+// t lies within `margin_s` of a start or stop (the truth there is a matter of definition),
+// and while music of unknown pace plays.
 std::optional<MusicType> type_at(const CorpusItem& item, double t, double margin_s);
+// Whether music plays at time t; empty within `margin_s` of a start or stop.
+std::optional<bool> music_at(const CorpusItem& item, double t, double margin_s);
 
 // The tempo over the window [t - window_s, t]: the tempo map's value if it holds one tempo
 // for the whole window inside the music, else empty (windows across a change are not scored).

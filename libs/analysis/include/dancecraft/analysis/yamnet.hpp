@@ -73,9 +73,8 @@ class YamnetFrontend {
   std::vector<double> mel_d_;             // [64][257], what the product uses
   std::array<int, kBands> band_begin_{};  // nonzero bin range of each band, so the
   std::array<int, kBands> band_end_{};    // product skips the zeros of the triangles
-  std::vector<double> frame_;             // scratch: windowed frame, 512 with zero tail
   std::vector<double> magnitude_;         // scratch, 257
-  std::unique_ptr<Fft> fft_;              // twiddles and work arrays
+  std::unique_ptr<Fft> fft_;              // FFTW plan and its arrays (the windowed frame)
 };
 
 struct YamnetOutput {
