@@ -17,3 +17,8 @@ dancecraft_warnings(bench_yamnet)
 add_executable(bench_beatnet beatnet_bench.cpp)
 target_link_libraries(bench_beatnet PRIVATE dancecraft::analysis nlohmann_json::nlohmann_json)
 dancecraft_warnings(bench_beatnet)
+
+# Music type (none / slow / fast) on the corpus' held-out split: trained head vs rule vs no YAMNet.
+add_executable(bench_musictype musictype/musictype_bench.cpp)
+target_link_libraries(bench_musictype PRIVATE dancecraft::analysis dancecraft::audio nlohmann_json::nlohmann_json)
+dancecraft_warnings(bench_musictype)

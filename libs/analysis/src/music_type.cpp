@@ -79,6 +79,7 @@ void save_music_type_head(const MusicTypeHead& head, const std::filesystem::path
   j["weight"] = head.weight;
   j["bias"] = std::vector<float>(head.bias.begin(), head.bias.end());
   const std::string text = j.dump();
+  if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path());
   core::write_file_atomic(file, std::as_bytes(std::span<const char>(text.data(), text.size())));
 }
 

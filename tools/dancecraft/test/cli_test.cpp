@@ -139,3 +139,59 @@ TEST_F(Cli, BadInputGetsAClearError) {
 }
 
 }  // namespace
+
+namespace {
+
+// Runs the CLI with stdout only (stderr, with progress lines, discarded).
+RunResult run_stdout(const std::string& args) {
+  const std::string cmd = kCli.string() + " " + args + " 2>/dev/null";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
+  const int status = pclose(p);
+  return {WEXITSTATUS(status), out};
+}
+
+TEST(AnalyzeCli, PrintsTheTimelineAsJsonAndCsvAndDrawsIt) {
+  const fs::path song = kData / "audio-examples" / "latin_samba_brid_M4-01-SA.flac";  // 80 BPM, 5.7 s
+  if (!fs::exists(song)) GTEST_SKIP() << song;
+  fs::create_directories(kTmp);
+  const fs::path png = kTmp / "samba.png";
+  const RunResult r = run_stdout("analyze " + song.string() + " --json --plot " + png.string());
+  ASSERT_EQ(r.code, 0) << r.out.substr(0, 500);
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["sample_rate"].get<int>(), 44100);
+  const auto& hops = j["hops"];
+  ASSERT_EQ(hops.size(), static_cast<std::size_t>(5.7 / 0.3));
+  EXPECT_NEAR(hops.back()["tempo_bpm"].get<double>(), 80, 3.2);
+  EXPECT_NE(hops.back()["type"].get<std::string>(), "none");
+  for (const auto& h : hops) {
+    const double p = h["type_probability"]["none"].get<double>() + h["type_probability"]["slow"].get<double>() +
+                     h["type_probability"]["fast"].get<double>();
+    EXPECT_NEAR(p, 1.0, 1e-3);
+  }
+  EXPECT_GT(fs::file_size(png), 10000u);
+  const RunResult csv = run_stdout("analyze " + song.string() + " --csv");
+  ASSERT_EQ(csv.code, 0);
+  EXPECT_EQ(std::count(csv.out.begin(), csv.out.end(), '\n'), static_cast<long>(hops.size()) + 1);
+  EXPECT_EQ(csv.out.rfind("time_s,energy,loudness_lufs,tempo_bpm", 0), 0u);
+  fs::remove_all(kTmp);
+}
+
+TEST(AnalyzeCli, RefusesBadInputNamingIt) {
+  fs::create_directories(kTmp);
+  const fs::path text = kTmp / "not_audio.wav";
+  std::ofstream(text) << "this is not a sound file";
+  RunResult r = run("analyze " + text.string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("not_audio.wav"), std::string::npos) << r.out;
+  r = run("analyze " + (kTmp / "missing.ogg").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("missing.ogg"), std::string::npos) << r.out;
+  r = run("analyze " + text.string() + " --json --csv");
+  EXPECT_NE(r.code, 0);
+  fs::remove_all(kTmp);
+}
+
+}  // namespace
