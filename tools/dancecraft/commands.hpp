@@ -8,5 +8,6 @@ void add_library_commands(CLI::App& app);
 void add_render_command(CLI::App& app);
 void add_analyze_command(CLI::App& app);
 void add_train_music_type_command(CLI::App& app);
+void add_listen_command(CLI::App& app);
 
 }  // namespace dancecraft::cli
