@@ -36,10 +36,17 @@ std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem
   for (int i = 0; i < 3; ++i) m->beatnet[static_cast<std::size_t>(i)].emplace(BeatNetModel::file_in(models_dir, i + 1));
   if (head_file == "none") return m;  // the rule decides
   const std::filesystem::path head = head_file.empty() ? default_music_type_head() : head_file;
-  if (std::filesystem::exists(head)) {
+  if (!head_file.empty()) {
+    if (!std::filesystem::exists(head)) fail(head.string(), "music-type head not found");
     m->head = load_music_type_head(head);
-  } else if (!head_file.empty()) {
-    fail(head.string(), "music-type head not found");
+  } else if (std::filesystem::exists(head)) {
+    // The repository's own head: if it is damaged, say so and let the rule decide rather
+    // than refuse to listen at all.
+    try {
+      m->head = load_music_type_head(head);
+    } catch (const Error& e) {
+      std::cerr << "warning: " << e.what() << "; music type falls back to the rule\n";
+    }
   }
   return m;
 }
@@ -251,8 +258,17 @@ struct Analyzer::State {
     d.bad_samples = health.non_finite;
     d.clipped_fraction = static_cast<float>(health.clipped_fraction());
 
+    const float hop_db = 10.f * std::log10(static_cast<float>(2.0 * hop_square_sum / static_cast<double>(std::max<std::size_t>(1, in_hop))) + 1e-12f);
     TempoEstimate t = tempo.update(d.time_s);
     if (options.tempo_method == TempoMethod::kDbnWindow) t = dbn_tempo(d.time_s);
+    // BeatNet finds faint "beats" in room tone; silence has no tempo, and the next song must
+    // not inherit the last one's.
+    if (hop_db < kSilentHopDb) {
+      tempo.reset();
+      dbn_count = 0;
+      dbn_tempi = {};
+      t = TempoEstimate{};
+    }
     d.tempo_bpm = t.bpm;
     d.tempo_confidence = t.confidence;
     d.beat_phase = t.beat_phase;
@@ -264,7 +280,6 @@ struct Analyzer::State {
     for (std::size_t i = 0; i < window_hops; ++i) beat_strength += hop_peaks[i];
     beat_strength /= static_cast<float>(window_hops);
 
-    const float hop_db = 10.f * std::log10(static_cast<float>(2.0 * hop_square_sum / static_cast<double>(std::max<std::size_t>(1, in_hop))) + 1e-12f);
     if (options.run_yamnet && models->yamnet) run_yamnet();
 
     MusicTypeInput in;
@@ -274,6 +289,10 @@ struct Analyzer::State {
     in.energy = d.energy;
     in.loudness_lufs = d.loudness_lufs;
     in.beat_strength = beat_strength;
+    if (have_scores) {
+      in.music_score = fast_scores[kYamnetMusic];
+      in.speech_score = fast_scores[kYamnetSpeech];
+    }
     last_features.resize(static_cast<std::size_t>(kHeadFeatures));
     analysis::head_features(in, last_features);
     MusicTypeDecision m;

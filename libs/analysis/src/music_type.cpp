@@ -19,6 +19,11 @@ std::array<float, 3> softmax(std::array<double, 3> z) {
 
 }  // namespace
 
+float rule_fast_probability(float tempo_bpm) {
+  // A steep logistic in log tempo around the boundary; an unknown tempo counts as slow.
+  return tempo_bpm > 0 ? 1.f / (1.f + std::exp(-25.f * std::log2(tempo_bpm / kFastTempoBpm))) : 0.f;
+}
+
 void head_features(const MusicTypeInput& in, std::span<float> out) {
   if (out.size() != static_cast<std::size_t>(kHeadFeatures) || in.embedding.size() != 1024)
     fail("music-type head", "feature sizes do not match");
@@ -30,6 +35,9 @@ void head_features(const MusicTypeInput& in, std::span<float> out) {
   out[1026] = in.energy;
   out[1027] = std::max(in.loudness_lufs, -70.f) / 70.f;
   out[1028] = in.beat_strength;
+  out[1029] = in.music_score;
+  out[1030] = in.speech_score;
+  out[1031] = rule_fast_probability(in.tempo_bpm);
 }
 
 std::array<float, 3> MusicTypeHead::predict(std::span<const float> x) const {
@@ -71,7 +79,8 @@ MusicTypeHead load_music_type_head(const std::filesystem::path& file) {
 void save_music_type_head(const MusicTypeHead& head, const std::filesystem::path& file) {
   nlohmann::json j;
   j["format"] = "dancecraft music-type head v1: p = softmax(W (x - mean) * inv_std + b)";
-  j["features"] = "YAMNet embedding (1024), log2(tempo/100), tempo confidence, energy, loudness/70, beat strength";
+  j["features"] = "YAMNet embedding (1024), log2(tempo/100), tempo confidence, energy, loudness/70, beat strength, "
+                  "YAMNet music, YAMNet speech, rule p(fast)";
   j["classes"] = {"none", "slow", "fast"};
   j["trained_on"] = head.trained_on;
   j["mean"] = head.mean;
@@ -164,9 +173,7 @@ MusicTypeDecision decide_music_type(const std::array<float, 521>& s, const Music
     const float m = s[kYamnetMusic];
     const float p_music = 1.f / (1.f + std::exp(-12.f * (m - rule.music_threshold)));
     // Slow versus fast from the tempo; an unknown tempo counts as slow.
-    const float p_fast = input.tempo_bpm > 0
-        ? 1.f / (1.f + std::exp(-25.f * std::log2(input.tempo_bpm / kFastTempoBpm)))
-        : 0.f;
+    const float p_fast = rule_fast_probability(input.tempo_bpm);
     d.probability = {1 - p_music, p_music * (1 - p_fast), p_music * p_fast};
   }
   const auto best = static_cast<std::size_t>(

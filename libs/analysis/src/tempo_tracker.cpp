@@ -37,6 +37,16 @@ TempoTracker::TempoTracker(TempoTrackerOptions options) : options_(options) {
   history_.assign(window_frames, 0.f);
   window_.assign(window_frames, 0.f);
   dilated_.assign(window_frames, 0.f);
+  const auto bar_frames = std::max<std::size_t>(
+      1, static_cast<std::size_t>(std::lround(options_.bar_window_s * options_.fps)));
+  down_history_.assign(bar_frames, 0.f);
+  down_window_.assign(bar_frames, 0.f);
+  bar_support_.assign(n, 1.f);
+  // S^a / n^(a-1) is maximised where S * n^(-(a-1)/a) is: one table lookup per phase.
+  count_norm_.resize(window_frames + 2);
+  for (std::size_t c = 0; c < count_norm_.size(); ++c)
+    count_norm_[c] = c == 0 ? 0.f
+                            : std::pow(static_cast<float>(c), -(options_.comb_exponent - 1) / options_.comb_exponent);
   reset();
 }
 
@@ -45,9 +55,24 @@ void TempoTracker::reset() {
   have_posterior_ = false;
 }
 
+namespace {
+float clean(float a) { return std::isfinite(a) ? std::clamp(a, 0.f, 1.f) : 0.f; }
+}  // namespace
+
 void TempoTracker::push(std::span<const float> activation) {
   for (float a : activation) {
-    history_[total_frames_ % history_.size()] = std::isfinite(a) ? std::clamp(a, 0.f, 1.f) : 0.f;
+    history_[total_frames_ % history_.size()] = clean(a);
+    down_history_[total_frames_ % down_history_.size()] = 0.f;
+    ++total_frames_;
+  }
+}
+
+void TempoTracker::push(std::span<const float> beat, std::span<const float> downbeat) {
+  if (beat.size() != downbeat.size()) fail("TempoTracker", "beat and downbeat spans differ in size");
+  for (std::size_t i = 0; i < beat.size(); ++i) {
+    const float d = clean(downbeat[i]);
+    history_[total_frames_ % history_.size()] = std::min(1.f, clean(beat[i]) + options_.downbeat_weight * d);
+    down_history_[total_frames_ % down_history_.size()] = d;
     ++total_frames_;
   }
 }
@@ -74,15 +99,54 @@ void TempoTracker::score_window(std::span<const float> w) {
         s += dilated_[static_cast<std::size_t>(std::lround(t))];
         ++count;
       }
-      const float v = count > 0 ? s * s / static_cast<float>(count) : 0.f;
+      const float v = s * count_norm_[static_cast<std::size_t>(count)];
       if (v > best) {
         best = v;
         best_f = f;
       }
     }
-    score_[b] = best;
+    score_[b] = options_.comb_exponent == 2.f ? best * best : std::pow(best, options_.comb_exponent);
     best_phase_[b] = best_f;
   }
+}
+
+bool TempoTracker::score_bars(std::size_t have) {
+  const std::size_t wn = down_history_.size();
+  const std::size_t n = std::min(have, wn);
+  float peak = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    // Dilated by a frame, like the beat comb.
+    const std::size_t age = n - i;  // 1 = newest
+    float m = down_history_[(total_frames_ - age) % wn];
+    if (age > 1) m = std::max(m, down_history_[(total_frames_ - age + 1) % wn]);
+    if (age < std::min(total_frames_, wn)) m = std::max(m, down_history_[(total_frames_ - age - 1) % wn]);
+    down_window_[i] = m;
+    peak = std::max(peak, m);
+  }
+  if (peak < options_.min_activation) return false;
+  float top = 0;
+  for (std::size_t b = 0; b < bpm_.size(); ++b) {
+    float best = 0;
+    for (int m = 2; m <= 4; ++m) {
+      const float q = period_[b] * static_cast<float>(m);
+      if (q * 1.5f > static_cast<float>(n)) break;  // under two bars in the window
+      const int phases = std::max(1, static_cast<int>(std::ceil(q)));
+      for (int f = 0; f < phases; ++f) {
+        float s = 0;
+        int count = 0;
+        for (float t = static_cast<float>(n - 1 - static_cast<std::size_t>(f)); t >= 0; t -= q) {
+          s += down_window_[static_cast<std::size_t>(std::lround(t))];
+          ++count;
+        }
+        best = std::max(best, s / static_cast<float>(count));
+      }
+    }
+    bar_support_[b] = best;
+    top = std::max(top, best);
+  }
+  if (top <= 0) return false;
+  for (float& v : bar_support_) v = std::exp(options_.bar_weight * (v / top - 1.f));
+  return true;
 }
 
 TempoEstimate TempoTracker::update(double now_s) {
@@ -104,6 +168,8 @@ TempoEstimate TempoTracker::update(double now_s) {
     const float best = *std::max_element(score_.begin(), score_.end());
     for (std::size_t b = 0; b < bpm_.size(); ++b)
       likelihood_[b] = best > 0 ? std::exp(options_.sharpness * (score_[b] / best - 1.f)) * prior_[b] : 0.f;
+    if (options_.bar_weight > 0 && score_bars(total_frames_))
+      for (std::size_t b = 0; b < bpm_.size(); ++b) likelihood_[b] *= bar_support_[b];
     std::size_t raw = 0;
     for (std::size_t b = 1; b < bpm_.size(); ++b)
       if (likelihood_[b] > likelihood_[raw]) raw = b;

@@ -22,8 +22,9 @@ struct RunResult {
   std::string out;
 };
 
-RunResult run(const std::string& args) {
-  const std::string cmd = kCli.string() + " " + args + " 2>&1";
+// stderr is merged into the output unless `keep_stderr` is false (then it is discarded).
+RunResult run(const std::string& args, bool keep_stderr = true) {
+  const std::string cmd = kCli.string() + " " + args + (keep_stderr ? " 2>&1" : " 2>/dev/null");
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   std::array<char, 4096> buf;
@@ -143,15 +144,7 @@ TEST_F(Cli, BadInputGetsAClearError) {
 namespace {
 
 // Runs the CLI with stdout only (stderr, with progress lines, discarded).
-RunResult run_stdout(const std::string& args) {
-  const std::string cmd = kCli.string() + " " + args + " 2>/dev/null";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WEXITSTATUS(status), out};
-}
+RunResult run_stdout(const std::string& args) { return run(args, false); }
 
 TEST(AnalyzeCli, PrintsTheTimelineAsJsonAndCsvAndDrawsIt) {
   const fs::path song = kData / "audio-examples" / "latin_samba_brid_M4-01-SA.flac";  // 80 BPM, 5.7 s

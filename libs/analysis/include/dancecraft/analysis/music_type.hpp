@@ -33,10 +33,18 @@ struct MusicTypeInput {
   float energy = 0;
   float loudness_lufs = -70;
   float beat_strength = 0;  // mean peak BeatNet activation over the window
+  float music_score = 0;    // smoothed YAMNet "Music"
+  float speech_score = 0;   // smoothed YAMNet "Speech"
 };
 
-inline constexpr int kHeadExtraFeatures = 5;
+// After the embedding: log2(tempo / 100), tempo confidence, energy, loudness / 70, beat
+// strength, YAMNet music and speech scores, and the rule's own slow/fast split, so that the
+// head starts from what the rule knows and learns corrections from the embedding.
+inline constexpr int kHeadExtraFeatures = 8;
 inline constexpr int kHeadFeatures = 1024 + kHeadExtraFeatures;
+
+// The rule's probability that music at this tempo is fast-paced.
+float rule_fast_probability(float tempo_bpm);
 
 // Writes the head's feature vector (kHeadFeatures values).
 void head_features(const MusicTypeInput& in, std::span<float> out);

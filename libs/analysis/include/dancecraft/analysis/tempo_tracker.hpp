@@ -39,14 +39,26 @@ struct TempoTrackerOptions {
   float prior_octaves = 1.0f;
   float min_activation = 0.15f;   // below this peak activation the window has no beats
   double reset_after_s = 3.0;     // forget the tempo after this long without beats
+  // Comb score S^a / n^(a-1): a = 2 is the classic S^2/n; a lower exponent weakens the pull
+  // of dense subdivisions (S grows with the number of grid points that land on activity).
+  float comb_exponent = 2.0f;
+  float downbeat_weight = 1.0f;   // the comb's activation = beat + downbeat_weight * downbeat
+  // Metrical support from the downbeat column (push with two spans): for each tempo, the best
+  // mean downbeat activation on a grid of 2, 3 or 4 beats over the last bar_window_s, relative
+  // to the best tempo's; the likelihood is multiplied by exp(bar_weight * (support - 1)).
+  float bar_weight = 0.0f;
+  double bar_window_s = 6.0;
 };
 
 class TempoTracker {
  public:
   explicit TempoTracker(TempoTrackerOptions options = {});
 
-  // Appends activation frames; frame i of the stream is centred at i / fps seconds.
+  // Appends activation frames; frame i of the stream is centred at i / fps seconds. The
+  // one-span form takes beat + downbeat combined (no downbeat column: no metrical support);
+  // the two-span form takes BeatNet's beat and downbeat probabilities (equal sizes).
   void push(std::span<const float> activation);
+  void push(std::span<const float> beat, std::span<const float> downbeat);
   // Runs the hop's observation and filter step over the last window_s seconds. `now_s` is
   // the stream time of the hop (used for the beat phase and the prediction).
   TempoEstimate update(double now_s);
@@ -60,6 +72,7 @@ class TempoTracker {
 
  private:
   void score_window(std::span<const float> window);
+  bool score_bars(std::size_t have);  // fills bar_support_; false without downbeats
 
   TempoTrackerOptions options_;
   std::vector<float> bpm_;        // bin centres
@@ -68,8 +81,10 @@ class TempoTracker {
   std::vector<float> kernel_;     // drift kernel
   std::vector<float> posterior_, predicted_, likelihood_, score_;
   std::vector<int> best_phase_;
+  std::vector<float> count_norm_;  // n^(-(a-1)/a) by grid-point count
   std::vector<float> history_;    // ring of the last window's activation
-  std::vector<float> window_, dilated_;
+  std::vector<float> down_history_;  // ring of the last bar window's downbeat activation
+  std::vector<float> window_, dilated_, down_window_, bar_support_;
   std::size_t total_frames_ = 0;
   double last_beat_seen_s_ = -1e9;
   bool have_posterior_ = false;
