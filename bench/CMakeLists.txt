@@ -22,3 +22,9 @@ dancecraft_warnings(bench_beatnet)
 add_executable(bench_musictype musictype/musictype_bench.cpp)
 target_link_libraries(bench_musictype PRIVATE dancecraft::analysis dancecraft::audio nlohmann_json::nlohmann_json)
 dancecraft_warnings(bench_musictype)
+
+# TempoTracker options on cached BeatNet activations of the corpus (tune on train, check heldout).
+add_executable(bench_tempo_tune tempo_tune.cpp)
+target_link_libraries(bench_tempo_tune PRIVATE dancecraft::analysis dancecraft::audio nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_tempo_tune PRIVATE DANCECRAFT_TUNE_BUILD_DIR="${CMAKE_BINARY_DIR}")
+dancecraft_warnings(bench_tempo_tune)

@@ -1,8 +1,9 @@
 // bench_musictype: music type (none / slow / fast) on the audio corpus' held-out split
 // (scripts/make_audio_corpus.sh, docs/audio-corpus.md), for three methods in the same run:
-//   head  - ours: YAMNet classes + the trained softmax head (models/music_type_head.json)
-//   rule  - YAMNet's "Music" score for presence, slow/fast by the tracked tempo (no training)
-//   beats - no YAMNet at all: presence from BeatNet's beat strength, pace by tempo (a floor)
+//   hybrid - ours: the trained head says whether music plays, the tracked tempo says slow/fast
+//   head   - the paper's: the trained softmax head on YAMNet embeddings decides all three
+//   rule   - YAMNet's "Music" score for presence, slow/fast by the tracked tempo (no training)
+//   beats  - no YAMNet at all: presence from BeatNet's beat strength, pace by tempo (a floor)
 // Prints per-hop and per-clip accuracy, the per-hop confusion matrix, music start/stop
 // detection delays (items with a music onset/offset inside them), and cost per hop.
 //
@@ -125,12 +126,18 @@ int main(int argc, char** argv) {
     const auto items = analysis::load_corpus(fs::path(corpus) / "manifest.json");
     const fs::path mdir = core::resolve_models_dir(models);
     std::vector<Method> methods;
-    methods.emplace_back("head (ours)", analysis::load_analyzer_models(mdir, head), analysis::AnalyzerOptions{});
-    if (!analysis::has_music_type_head(*methods[0].models)) methods[0].name = "head (missing: rule)";
-    methods.emplace_back("rule (YAMNet + tempo)", analysis::load_analyzer_models(mdir, "none"), analysis::AnalyzerOptions{});
-    analysis::AnalyzerOptions no_yamnet;
-    no_yamnet.run_yamnet = false;
-    methods.emplace_back("beats only (no YAMNet)", methods[1].models, no_yamnet);
+    const auto with_head = analysis::load_analyzer_models(mdir, head);
+    if (!analysis::has_music_type_head(*with_head)) throw Error("no trained head (models/music_type_head.json or --head)");
+    auto options = [](analysis::MusicTypeMethod m, bool yamnet) {
+      analysis::AnalyzerOptions o;
+      o.music_type_method = m;
+      o.run_yamnet = yamnet;
+      return o;
+    };
+    methods.emplace_back("hybrid (ours)", with_head, options(analysis::MusicTypeMethod::kHybrid, true));
+    methods.emplace_back("head (paper's)", with_head, options(analysis::MusicTypeMethod::kHead, true));
+    methods.emplace_back("rule (YAMNet + tempo)", with_head, options(analysis::MusicTypeMethod::kRule, true));
+    methods.emplace_back("beats only (no YAMNet)", with_head, options(analysis::MusicTypeMethod::kRule, false));
 
     std::size_t n = 0, total = 0;
     for (const auto& it : items) total += split == "all" || it.split == split;

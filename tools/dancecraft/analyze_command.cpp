@@ -66,6 +66,12 @@ void add_analyze_command(CLI::App& app) {
                                                                    {"dbn", analysis::TempoMethod::kDbnWindow}};
   cmd->add_option("--tempo", opt.tempo_method, "Tempo method: comb (ours, default) or dbn (the paper's)")
       ->transform(CLI::CheckedTransformer(methods, CLI::ignore_case));
+  static const std::map<std::string, analysis::MusicTypeMethod> types{{"hybrid", analysis::MusicTypeMethod::kHybrid},
+                                                                    {"head", analysis::MusicTypeMethod::kHead},
+                                                                    {"rule", analysis::MusicTypeMethod::kRule}};
+  cmd->add_option("--music-type", opt.music_type_method,
+                  "Music-type method: hybrid (default: head for presence, tempo for pace), head (the paper's) or rule")
+      ->transform(CLI::CheckedTransformer(types, CLI::ignore_case));
   cmd->callback([] {
     if (json && csv) fail("analyze", "choose one of --json and --csv");
     const auto m = analysis::load_analyzer_models(core::resolve_models_dir(models), head);

@@ -109,7 +109,8 @@ struct Analyzer::State {
   BeatNetState lstm;
   BeatNetOutput bout;
   std::vector<float> frames;
-  std::vector<float> activation;
+  std::vector<float> activation;      // beat + downbeat, per frame
+  std::vector<float> act_beat, act_down;
   TempoTracker tempo;
   std::array<float, 10> hop_peaks{};  // per-hop activation peaks over the last 3 s
 
@@ -138,6 +139,8 @@ struct Analyzer::State {
     out22.reserve(hop_samples + 1024);
     frames.reserve(64 * BeatNetFeatures::kFeatures);
     activation.reserve(64);
+    act_beat.reserve(64);
+    act_down.reserve(64);
   }
 
   void feed(std::span<const float> block) {
@@ -158,6 +161,8 @@ struct Analyzer::State {
     frames.clear();
     features.push(out22, frames);
     activation.clear();
+    act_beat.clear();
+    act_down.clear();
     const std::size_t n = frames.size() / BeatNetFeatures::kFeatures;
     const BeatNetModel& net = *models->beatnet[static_cast<std::size_t>(std::clamp(options.beatnet_model, 1, 3) - 1)];
     for (std::size_t f = 0; f < n; ++f) {
@@ -165,6 +170,8 @@ struct Analyzer::State {
                                                             BeatNetModel::kInput),
                lstm, bout);
       activation.push_back(bout.softmax[0] + bout.softmax[1]);
+      act_beat.push_back(bout.softmax[0]);
+      act_down.push_back(bout.softmax[1]);
       const std::size_t slot = act_frames++ % 150;
       act_ring[2 * slot] = bout.softmax[0];
       act_ring[2 * slot + 1] = bout.softmax[1];
@@ -173,7 +180,8 @@ struct Analyzer::State {
       float& peak = hop_peaks[hops % hop_peaks.size()];
       for (float a : activation) peak = std::max(peak, a);
     }
-    tempo.push(activation);
+    // Beats and downbeats apart: the tracker checks each tempo's fit to a bar of 2, 3 or 4.
+    tempo.push(act_beat, act_down);
   }
 
   void run_yamnet() {
@@ -301,7 +309,7 @@ struct Analyzer::State {
     } else if (hop_db < kSilentHopDb) {
       m.reason = NoneReason::kSilence;
     } else if (have_scores) {
-      m = decide_music_type(fast_scores, in, models->head ? &*models->head : nullptr);
+      m = decide_music_type(fast_scores, in, models->head ? &*models->head : nullptr, options.music_type_method);
     } else {
       // Without YAMNet: music when there is a clear beat, slow/fast by tempo.
       std::array<float, 521> s{};

@@ -158,22 +158,25 @@ MusicTypeHead train_music_type_head(std::span<const float> features, std::span<c
 }
 
 MusicTypeDecision decide_music_type(const std::array<float, 521>& s, const MusicTypeInput& input,
-                                    const MusicTypeHead* head, const MusicTypeRule& rule) {
+                                    const MusicTypeHead* head, MusicTypeMethod method, const MusicTypeRule& rule) {
   MusicTypeDecision d;
   if (input.loudness_lufs < rule.silence_lufs) {
     d.reason = NoneReason::kSilence;
     return d;
   }
-  if (head != nullptr) {
+  const float p_fast = rule_fast_probability(input.tempo_bpm);
+  if (head != nullptr && method != MusicTypeMethod::kRule) {
     std::array<float, kHeadFeatures> f;
     head_features(input, f);
     d.probability = head->predict(f);
+    if (method == MusicTypeMethod::kHybrid) {
+      const float p_music = 1.f - d.probability[0];
+      d.probability = {d.probability[0], p_music * (1 - p_fast), p_music * p_fast};
+    }
   } else {
     // Music evidence from YAMNet's "Music" score, mapped so the threshold is p = 0.5.
     const float m = s[kYamnetMusic];
     const float p_music = 1.f / (1.f + std::exp(-12.f * (m - rule.music_threshold)));
-    // Slow versus fast from the tempo; an unknown tempo counts as slow.
-    const float p_fast = rule_fast_probability(input.tempo_bpm);
     d.probability = {1 - p_music, p_music * (1 - p_fast), p_music * p_fast};
   }
   const auto best = static_cast<std::size_t>(

@@ -1,6 +1,7 @@
 #include "dancecraft/analysis/tempo_tracker.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numeric>
 
@@ -40,6 +41,8 @@ TempoTracker::TempoTracker(TempoTrackerOptions options) : options_(options) {
   const auto bar_frames = std::max<std::size_t>(
       1, static_cast<std::size_t>(std::lround(options_.bar_window_s * options_.fps)));
   down_history_.assign(bar_frames, 0.f);
+  long_history_.assign(bar_frames, 0.f);
+  long_window_.assign(bar_frames, 0.f);
   down_window_.assign(bar_frames, 0.f);
   bar_support_.assign(n, 1.f);
   // S^a / n^(a-1) is maximised where S * n^(-(a-1)/a) is: one table lookup per phase.
@@ -61,7 +64,7 @@ float clean(float a) { return std::isfinite(a) ? std::clamp(a, 0.f, 1.f) : 0.f; 
 
 void TempoTracker::push(std::span<const float> activation) {
   for (float a : activation) {
-    history_[total_frames_ % history_.size()] = clean(a);
+    history_[total_frames_ % history_.size()] = long_history_[total_frames_ % long_history_.size()] = clean(a);
     down_history_[total_frames_ % down_history_.size()] = 0.f;
     ++total_frames_;
   }
@@ -71,7 +74,8 @@ void TempoTracker::push(std::span<const float> beat, std::span<const float> down
   if (beat.size() != downbeat.size()) fail("TempoTracker", "beat and downbeat spans differ in size");
   for (std::size_t i = 0; i < beat.size(); ++i) {
     const float d = clean(downbeat[i]);
-    history_[total_frames_ % history_.size()] = std::min(1.f, clean(beat[i]) + options_.downbeat_weight * d);
+    history_[total_frames_ % history_.size()] = long_history_[total_frames_ % long_history_.size()] =
+        std::min(1.f, clean(beat[i]) + options_.downbeat_weight * d);
     down_history_[total_frames_ % down_history_.size()] = d;
     ++total_frames_;
   }
@@ -96,7 +100,7 @@ void TempoTracker::score_window(std::span<const float> w) {
       int count = 0;
       // Walk the grid back from the window's end so the phase is anchored at "now".
       for (float t = static_cast<float>(n - 1 - f); t >= 0; t -= p) {
-        s += dilated_[static_cast<std::size_t>(std::lround(t))];
+        s += dilated_[static_cast<std::size_t>(t + 0.5f)];
         ++count;
       }
       const float v = s * count_norm_[static_cast<std::size_t>(count)];
@@ -108,6 +112,23 @@ void TempoTracker::score_window(std::span<const float> w) {
     score_[b] = options_.comb_exponent == 2.f ? best * best : std::pow(best, options_.comb_exponent);
     best_phase_[b] = best_f;
   }
+}
+
+float TempoTracker::grid_mean(std::span<const float> w, float q) const {
+  const std::size_t n = w.size();
+  if (q * 1.5f > static_cast<float>(n)) return -1.f;  // under two periods in the window
+  const int phases = std::max(1, static_cast<int>(std::ceil(q)));
+  float best = 0;
+  for (int f = 0; f < phases; ++f) {
+    float s = 0;
+    int count = 0;
+    for (float t = static_cast<float>(n - 1 - static_cast<std::size_t>(f)); t >= 0; t -= q) {
+      s += w[static_cast<std::size_t>(t + 0.5f)];
+      ++count;
+    }
+    best = std::max(best, s / static_cast<float>(count));
+  }
+  return best;
 }
 
 bool TempoTracker::score_bars(std::size_t have) {
@@ -135,7 +156,7 @@ bool TempoTracker::score_bars(std::size_t have) {
         float s = 0;
         int count = 0;
         for (float t = static_cast<float>(n - 1 - static_cast<std::size_t>(f)); t >= 0; t -= q) {
-          s += down_window_[static_cast<std::size_t>(std::lround(t))];
+          s += down_window_[static_cast<std::size_t>(t + 0.5f)];
           ++count;
         }
         best = std::max(best, s / static_cast<float>(count));
@@ -157,7 +178,10 @@ TempoEstimate TempoTracker::update(double now_s) {
   // Unroll the ring into window_ (oldest first); the window may be short at the start.
   const std::span<float> w(window_.data(), have);
   for (std::size_t i = 0; i < have; ++i) w[i] = history_[(total_frames_ - have + i) % wn];
-  const float peak = *std::max_element(w.begin(), w.end());
+  // Beats present: judged on the newest 3 s whatever the comb's history, so a longer window
+  // does not delay the silence reset.
+  const std::size_t recent = std::min(have, static_cast<std::size_t>(std::lround(3.0 * options_.fps)));
+  const float peak = *std::max_element(w.end() - static_cast<std::ptrdiff_t>(recent), w.end());
   const double newest_frame_s = static_cast<double>(total_frames_ - 1) / options_.fps;
 
   if (peak < options_.min_activation) {
@@ -170,6 +194,32 @@ TempoEstimate TempoTracker::update(double now_s) {
       likelihood_[b] = best > 0 ? std::exp(options_.sharpness * (score_[b] / best - 1.f)) * prior_[b] : 0.f;
     if (options_.bar_weight > 0 && score_bars(total_frames_))
       for (std::size_t b = 0; b < bpm_.size(); ++b) likelihood_[b] *= bar_support_[b];
+    if (options_.triplet_penalty > 0 || options_.double_penalty > 0 || options_.triple_penalty > 0) {
+      const std::size_t ln = std::min(total_frames_, long_history_.size());
+      const std::size_t lw = long_history_.size();
+      for (std::size_t i = 0; i < ln; ++i) {
+        const std::size_t age = ln - i;
+        float m = long_history_[(total_frames_ - age) % lw];
+        if (age > 1) m = std::max(m, long_history_[(total_frames_ - age + 1) % lw]);
+        if (age < std::min(total_frames_, lw)) m = std::max(m, long_history_[(total_frames_ - age - 1) % lw]);
+        long_window_[i] = m;
+      }
+      const std::span<const float> lwin(long_window_.data(), ln);
+      const std::array<std::pair<float, float>, 3> ks = {{{1.5f, options_.triplet_penalty},
+                                                          {2.f, options_.double_penalty},
+                                                          {3.f, options_.triple_penalty}}};
+      for (std::size_t b = 0; b < bpm_.size(); ++b) {
+        const float own = grid_mean(lwin, period_[b]);
+        if (own <= 0) continue;
+        float pen = 0;
+        for (const auto& [k, weight] : ks) {
+          if (weight <= 0) continue;
+          const float other = grid_mean(lwin, period_[b] * k);
+          if (other > own) pen += weight * (other / own - 1.f);
+        }
+        likelihood_[b] *= std::exp(-pen);
+      }
+    }
     std::size_t raw = 0;
     for (std::size_t b = 1; b < bpm_.size(); ++b)
       if (likelihood_[b] > likelihood_[raw]) raw = b;

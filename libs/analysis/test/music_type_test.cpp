@@ -41,6 +41,26 @@ TEST(MusicType, RuleSeparatesSilenceSpeechAndSlowAndFastMusic) {
   EXPECT_EQ(decide_music_type(s, input_with(emb, 0), nullptr).reason, NoneReason::kNoise);
 }
 
+TEST(MusicType, HybridTakesPresenceFromTheHeadAndPaceFromTheTempo) {
+  // A head that always says "slow music" with p = 0.8 and "none" with p = 0.1.
+  MusicTypeHead head;
+  head.mean.assign(kHeadFeatures, 0.f);
+  head.inv_std.assign(kHeadFeatures, 1.f);
+  head.weight.assign(3 * kHeadFeatures, 0.f);
+  head.bias = {0.f, std::log(8.f), 0.f};
+  const std::vector<float> emb(1024, 0.f);
+  std::array<float, 521> s{};
+  const auto by_head = decide_music_type(s, input_with(emb, 140), &head, MusicTypeMethod::kHead);
+  EXPECT_EQ(by_head.type, MusicType::kSlow);
+  EXPECT_NEAR(by_head.probability[0], 0.1, 1e-5);
+  const auto hybrid = decide_music_type(s, input_with(emb, 140), &head, MusicTypeMethod::kHybrid);
+  EXPECT_EQ(hybrid.type, MusicType::kFast);
+  EXPECT_NEAR(hybrid.probability[0], 0.1, 1e-5);
+  EXPECT_NEAR(hybrid.probability[1] + hybrid.probability[2], 0.9, 1e-5);
+  // The rule ignores the head: YAMNet hears no music here.
+  EXPECT_EQ(decide_music_type(s, input_with(emb, 140), &head, MusicTypeMethod::kRule).type, MusicType::kNone);
+}
+
 TEST(MusicType, TrainedHeadLearnsSeparableClassesAndRoundTrips) {
   // Three clusters in embedding space; the head must separate them.
   std::mt19937 rng(4);

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "dancecraft/analysis/descriptor.hpp"
+#include "dancecraft/analysis/music_type.hpp"
 
 namespace dancecraft::analysis {
 
@@ -33,6 +34,8 @@ enum class TempoMethod {
 
 struct AnalyzerOptions {
   TempoMethod tempo_method = TempoMethod::kComb;
+  // kHybrid needs the trained head (models/music_type_head.json); without it the rule decides.
+  MusicTypeMethod music_type_method = MusicTypeMethod::kHybrid;
   int beatnet_model = 1;  // 1, 2 or 3 (see shared/models/beatnet/SOURCE.md)
   bool run_yamnet = true;  // off: music type from energy and beat strength alone (tests, fuzzing)
 };

@@ -81,13 +81,20 @@ struct MusicTypeDecision {
   std::array<float, 3> probability = {1, 0, 0};
 };
 
+// Which part decides: the rule alone; the trained head alone; or the head for "is there
+// music" and the tempo rule for "slow or fast" (the head's presence is quicker at starts, the
+// tempo rule is better at pace; docs/analysis.md has the held-out comparison).
+enum class MusicTypeMethod { kRule, kHead, kHybrid };
+
 struct MusicTypeRule {
   float silence_lufs = -55;       // quieter than this is silence whatever YAMNet says
   float music_threshold = 0.35f;  // smoothed YAMNet "Music" score for music to be present
 };
 
+// `head` may be null: then the rule decides whatever `method` says.
 MusicTypeDecision decide_music_type(const std::array<float, 521>& smoothed_scores,
                                     const MusicTypeInput& input, const MusicTypeHead* head,
+                                    MusicTypeMethod method = MusicTypeMethod::kHead,
                                     const MusicTypeRule& rule = {});
 
 }  // namespace dancecraft::analysis

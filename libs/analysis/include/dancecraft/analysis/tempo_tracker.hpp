@@ -28,26 +28,33 @@ struct TempoEstimate {
 
 struct TempoTrackerOptions {
   double fps = 50;
-  double window_s = 3.0;
+  double window_s = 5.0;          // comb history (nothing looks ahead; 5 s beat 3 s on train)
   float min_bpm = 55;
   float max_bpm = 215;
   float bins_per_octave = 72;     // about 1 % per bin
   float drift_bins = 1.0f;        // std of the per-hop drift, in bins
-  float jump_probability = 0.03f; // floor for a change of tempo at any hop
+  float jump_probability = 0.005f; // floor for a change of tempo at any hop
   float sharpness = 10;           // likelihood = exp(sharpness * (score/best - 1))
-  float prior_bpm = 120;          // a broad log-normal preference (listeners' preferred tempo)
+  float prior_bpm = 100;          // a broad log-normal preference (listeners' preferred tempo)
   float prior_octaves = 1.0f;
   float min_activation = 0.15f;   // below this peak activation the window has no beats
   double reset_after_s = 3.0;     // forget the tempo after this long without beats
   // Comb score S^a / n^(a-1): a = 2 is the classic S^2/n; a lower exponent weakens the pull
   // of dense subdivisions (S grows with the number of grid points that land on activity).
-  float comb_exponent = 2.0f;
+  float comb_exponent = 3.0f;
   float downbeat_weight = 1.0f;   // the comb's activation = beat + downbeat_weight * downbeat
   // Metrical support from the downbeat column (push with two spans): for each tempo, the best
   // mean downbeat activation on a grid of 2, 3 or 4 beats over the last bar_window_s, relative
   // to the best tempo's; the likelihood is multiplied by exp(bar_weight * (support - 1)).
-  float bar_weight = 0.0f;
+  float bar_weight = 10.0f;
   double bar_window_s = 6.0;
+  // Metrical consistency over the last bar_window_s: m(q) = best-phase mean activation on a
+  // grid of period q. A tempo whose grid at k periods (k = 1.5, 2, 3) is denser in activation
+  // than its own is a subdivision (1.5: the 3:2 of a triplet or 12/8 feel), so its likelihood is
+  // multiplied by exp(-penalty_k * max(0, m(k p) / m(p) - 1)).
+  float triplet_penalty = 30.0f;
+  float double_penalty = 0.0f;
+  float triple_penalty = 0.0f;
 };
 
 class TempoTracker {
@@ -73,6 +80,7 @@ class TempoTracker {
  private:
   void score_window(std::span<const float> window);
   bool score_bars(std::size_t have);  // fills bar_support_; false without downbeats
+  float grid_mean(std::span<const float> w, float period) const;
 
   TempoTrackerOptions options_;
   std::vector<float> bpm_;        // bin centres
@@ -83,6 +91,7 @@ class TempoTracker {
   std::vector<int> best_phase_;
   std::vector<float> count_norm_;  // n^(-(a-1)/a) by grid-point count
   std::vector<float> history_;    // ring of the last window's activation
+  std::vector<float> long_history_, long_window_;  // combined activation over bar_window_s
   std::vector<float> down_history_;  // ring of the last bar window's downbeat activation
   std::vector<float> window_, dilated_, down_window_, bar_support_;
   std::size_t total_frames_ = 0;

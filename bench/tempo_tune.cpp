@@ -1,0 +1,288 @@
+// bench_tempo_tune: tunes TempoTracker options on cached BeatNet activations of the audio corpus.
+//
+//   bench_tempo_tune [--split train|heldout] [--corpus DIR] [--models DIR] [--cache DIR]
+//                    [--set name=v1,v2,...]... [--verbose] [--items]
+//
+// Decodes each tempo-labelled music/mix item of the split once, resamples it to 22 050 Hz, runs
+// BeatNet model 1 over it and caches the (beat, downbeat) activations under build/cache/tempo_tune
+// (one file per item). Each configuration (the cartesian product of the --set values over the
+// default TempoTrackerOptions) is then scored as bench_tempo scores the analyzer: the tracker is fed
+// the frames the streaming front end has emitted by each 0.3 s hop, and its estimate at hop time
+// t = k * 0.3 s is compared with tempo_over(item, t, 3). ACC1: within 4 %; ACC2: also at x2, x1/2,
+// x3, x1/3. Tune on train; look at heldout once.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <map>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "dancecraft/analysis/beatnet.hpp"
+#include "dancecraft/analysis/corpus.hpp"
+#include "dancecraft/analysis/tempo_tracker.hpp"
+#include "dancecraft/audio/audio_buffer.hpp"
+#include "dancecraft/audio/decode.hpp"
+#include "dancecraft/audio/resample.hpp"
+#include "dancecraft/core/data_path.hpp"
+#include "dancecraft/core/error.hpp"
+
+namespace fs = std::filesystem;
+using namespace dancecraft;
+using analysis::TempoTracker;
+using analysis::TempoTrackerOptions;
+
+namespace {
+
+constexpr double kHop = 0.3;
+constexpr double kWin = 3.0;
+constexpr double kTol = 0.04;
+
+bool acc1(double est, double truth) { return est > 0 && std::abs(est - truth) <= kTol * truth; }
+bool acc2(double est, double truth) {
+  for (double f : {1.0, 2.0, 0.5, 3.0, 1.0 / 3.0})
+    if (acc1(est, truth * f)) return true;
+  return false;
+}
+
+struct Item {
+  analysis::CorpusItem meta;
+  std::vector<float> beat, downbeat;  // 50 fps
+  std::size_t samples22 = 0;
+};
+
+// Frames the streaming front end has emitted once `samples` samples at 22 050 Hz have arrived.
+std::size_t frames_ready(std::size_t samples, std::size_t total_frames) {
+  const auto s = static_cast<long>(samples) - analysis::BeatNetFeatures::kLookahead - 1;
+  if (s < 0) return 0;
+  return std::min(total_frames, static_cast<std::size_t>(s / analysis::BeatNetFeatures::kHop) + 1);
+}
+
+fs::path cache_file(const fs::path& dir, std::string id) {
+  std::replace(id.begin(), id.end(), '/', '_');
+  return dir / (id + ".act");
+}
+
+bool load_cache(const fs::path& f, Item& it) {
+  std::ifstream in(f, std::ios::binary);
+  if (!in) return false;
+  std::uint64_t n = 0, s = 0;
+  in.read(reinterpret_cast<char*>(&n), sizeof n);
+  in.read(reinterpret_cast<char*>(&s), sizeof s);
+  if (!in) return false;
+  it.beat.resize(n);
+  it.downbeat.resize(n);
+  in.read(reinterpret_cast<char*>(it.beat.data()), static_cast<std::streamsize>(n * sizeof(float)));
+  in.read(reinterpret_cast<char*>(it.downbeat.data()), static_cast<std::streamsize>(n * sizeof(float)));
+  it.samples22 = s;
+  return static_cast<bool>(in);
+}
+
+void save_cache(const fs::path& f, const Item& it) {
+  std::ofstream out(f, std::ios::binary);
+  const std::uint64_t n = it.beat.size(), s = it.samples22;
+  out.write(reinterpret_cast<const char*>(&n), sizeof n);
+  out.write(reinterpret_cast<const char*>(&s), sizeof s);
+  out.write(reinterpret_cast<const char*>(it.beat.data()), static_cast<std::streamsize>(n * sizeof(float)));
+  out.write(reinterpret_cast<const char*>(it.downbeat.data()), static_cast<std::streamsize>(n * sizeof(float)));
+}
+
+void compute(Item& it, const analysis::BeatNetModel& net) {
+  const auto buf = audio::decode_file(it.meta.path);
+  const auto mono = audio::to_mono(buf);
+  const std::vector<float> x = audio::resample(mono, buf.sample_rate, analysis::BeatNetFeatures::kSampleRate);
+  analysis::BeatNetFeatures feat;
+  std::vector<float> f, sm;
+  feat.compute(x, f);
+  analysis::BeatNetState st;
+  net.run(f, st, sm);
+  const std::size_t n = sm.size() / 3;
+  it.beat.resize(n);
+  it.downbeat.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    it.beat[i] = sm[3 * i];
+    it.downbeat[i] = sm[3 * i + 1];
+  }
+  it.samples22 = x.size();
+}
+
+struct Score {
+  long n = 0, a1 = 0, a2 = 0;
+};
+
+// Per-window estimates of one item under one configuration.
+Score eval_item(const Item& it, const TempoTrackerOptions& o, std::vector<std::pair<double, double>>* log) {
+  TempoTracker tr(o);
+  Score sc;
+  const std::size_t total = it.beat.size();
+  std::size_t fed = 0;
+  const double rate = analysis::BeatNetFeatures::kSampleRate;
+  for (int k = 1;; ++k) {
+    const double t = k * kHop;
+    const auto samples = static_cast<std::size_t>(std::llround(t * rate));
+    if (samples > it.samples22) break;
+    const std::size_t ready = frames_ready(samples, total);
+    if (ready > fed) {
+      tr.push(std::span<const float>(it.beat).subspan(fed, ready - fed),
+              std::span<const float>(it.downbeat).subspan(fed, ready - fed));
+      fed = ready;
+    }
+    const auto est = tr.update(t);
+    if (auto truth = analysis::tempo_over(it.meta, t, kWin)) {
+      ++sc.n;
+      sc.a1 += acc1(est.bpm, *truth);
+      sc.a2 += acc2(est.bpm, *truth);
+      if (log) log->push_back({est.bpm, *truth});
+    }
+  }
+  return sc;
+}
+
+bool set_option(TempoTrackerOptions& o, const std::string& name, double v) {
+  const std::map<std::string, std::function<void(double)>> setters = {
+      {"window_s", [&](double x) { o.window_s = x; }},
+      {"min_bpm", [&](double x) { o.min_bpm = static_cast<float>(x); }},
+      {"max_bpm", [&](double x) { o.max_bpm = static_cast<float>(x); }},
+      {"bins_per_octave", [&](double x) { o.bins_per_octave = static_cast<float>(x); }},
+      {"drift_bins", [&](double x) { o.drift_bins = static_cast<float>(x); }},
+      {"jump_probability", [&](double x) { o.jump_probability = static_cast<float>(x); }},
+      {"sharpness", [&](double x) { o.sharpness = static_cast<float>(x); }},
+      {"prior_bpm", [&](double x) { o.prior_bpm = static_cast<float>(x); }},
+      {"prior_octaves", [&](double x) { o.prior_octaves = static_cast<float>(x); }},
+      {"min_activation", [&](double x) { o.min_activation = static_cast<float>(x); }},
+      {"comb_exponent", [&](double x) { o.comb_exponent = static_cast<float>(x); }},
+      {"downbeat_weight", [&](double x) { o.downbeat_weight = static_cast<float>(x); }},
+      {"bar_weight", [&](double x) { o.bar_weight = static_cast<float>(x); }},
+      {"bar_window_s", [&](double x) { o.bar_window_s = x; }},
+      {"triplet_penalty", [&](double x) { o.triplet_penalty = static_cast<float>(x); }},
+      {"double_penalty", [&](double x) { o.double_penalty = static_cast<float>(x); }},
+      {"triple_penalty", [&](double x) { o.triple_penalty = static_cast<float>(x); }},
+  };
+  auto f = setters.find(name);
+  if (f == setters.end()) return false;
+  f->second(v);
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) try {
+  std::string split = "train";
+  fs::path corpus = fs::path(DANCECRAFT_TUNE_BUILD_DIR) / "cache/audio-corpus";
+  fs::path cache = fs::path(DANCECRAFT_TUNE_BUILD_DIR) / "cache/tempo_tune";
+  std::optional<std::string> models;
+  std::vector<std::pair<std::string, std::vector<double>>> grid;
+  bool verbose = false, items_out = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto val = [&]() -> std::string {
+      if (i + 1 >= argc) throw Error(a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "--split") split = val();
+    else if (a == "--corpus") corpus = val();
+    else if (a == "--cache") cache = val();
+    else if (a == "--models") models = val();
+    else if (a == "--verbose") verbose = true;
+    else if (a == "--items") items_out = true;
+    else if (a == "--set") {
+      const std::string s = val();
+      const auto eq = s.find('=');
+      if (eq == std::string::npos) throw Error("--set name=v1,v2");
+      std::vector<double> vs;
+      std::size_t p = eq + 1;
+      while (p <= s.size()) {
+        const auto c = s.find(',', p);
+        vs.push_back(std::stod(s.substr(p, c == std::string::npos ? std::string::npos : c - p)));
+        if (c == std::string::npos) break;
+        p = c + 1;
+      }
+      grid.push_back({s.substr(0, eq), vs});
+    } else throw Error("unknown argument " + a);
+  }
+  if (split != "train" && split != "heldout") throw Error("--split must be train or heldout");
+
+  std::vector<Item> items;
+  for (auto& m : analysis::load_corpus(corpus / "manifest.json")) {
+    if (m.split != split || (m.kind != "music" && m.kind != "mix") || m.tempo_map.empty()) continue;
+    items.push_back({m, {}, {}, 0});
+  }
+  fs::create_directories(cache);
+  {
+    std::optional<analysis::BeatNetModel> net;
+    std::vector<std::size_t> todo;
+    for (std::size_t i = 0; i < items.size(); ++i)
+      if (!load_cache(cache_file(cache, items[i].meta.id), items[i])) todo.push_back(i);
+    if (!todo.empty()) {
+      net.emplace(analysis::BeatNetModel::file_in(core::resolve_models_dir(models), 1));
+      std::cerr << "computing activations of " << todo.size() << " items\n";
+      std::vector<std::thread> th;
+      for (unsigned w = 0; w < 2; ++w)
+        th.emplace_back([&, w] {
+          for (std::size_t j = w; j < todo.size(); j += 2) {
+            Item& it = items[todo[j]];
+            compute(it, *net);
+            save_cache(cache_file(cache, it.meta.id), it);
+          }
+        });
+      for (auto& t : th) t.join();
+    }
+  }
+
+  std::vector<TempoTrackerOptions> configs(1);
+  std::vector<std::string> labels(1, "default");
+  for (auto& [name, vs] : grid) {
+    std::vector<TempoTrackerOptions> next;
+    std::vector<std::string> nl;
+    for (std::size_t c = 0; c < configs.size(); ++c)
+      for (double v : vs) {
+        TempoTrackerOptions o = configs[c];
+        if (!set_option(o, name, v)) throw Error("unknown option " + name);
+        next.push_back(o);
+        nl.push_back((labels[c] == "default" ? std::string() : labels[c] + " ") + name + "=" + std::to_string(v).substr(0, 6));
+      }
+    configs = std::move(next);
+    labels = std::move(nl);
+  }
+  std::printf("%zu items (%s), %zu configs\n", items.size(), split.c_str(), configs.size());
+  for (std::size_t c = 0; c < configs.size(); ++c) {
+    std::vector<Score> per(items.size());
+    std::vector<std::thread> th;
+    for (unsigned w = 0; w < 2; ++w)
+      th.emplace_back([&, w] {
+        for (std::size_t i = w; i < items.size(); i += 2) per[i] = eval_item(items[i], configs[c], nullptr);
+      });
+    for (auto& t : th) t.join();
+    Score tot;
+    for (auto& s : per) {
+      tot.n += s.n;
+      tot.a1 += s.a1;
+      tot.a2 += s.a2;
+    }
+    std::printf("ACC1 %5.1f  ACC2 %5.1f  (%ld windows)  %s\n", tot.n ? 100.0 * tot.a1 / tot.n : 0.0,
+                tot.n ? 100.0 * tot.a2 / tot.n : 0.0, tot.n, labels[c].c_str());
+    if (items_out || verbose)
+      for (std::size_t i = 0; i < items.size(); ++i) {
+        if (per[i].n == 0) continue;
+        if (!verbose && per[i].a1 == per[i].n) continue;
+        std::vector<std::pair<double, double>> log;
+        eval_item(items[i], configs[c], &log);
+        std::vector<double> est;
+        for (auto& [e, t] : log) est.push_back(e);
+        std::nth_element(est.begin(), est.begin() + static_cast<long>(est.size() / 2), est.end());
+        std::printf("  %-28s truth %6.1f  median %6.1f  ACC1 %5.1f  ACC2 %5.1f\n", items[i].meta.id.c_str(),
+                    log.front().second, est[est.size() / 2], 100.0 * per[i].a1 / per[i].n, 100.0 * per[i].a2 / per[i].n);
+      }
+    std::fflush(stdout);
+  }
+  return 0;
+} catch (const std::exception& e) {
+  std::cerr << "bench_tempo_tune: " << e.what() << "\n";
+  return 1;
+}
