@@ -247,13 +247,7 @@ struct Analyzer::State {
     est.bpm = recent[recent.size() / 2];
     est.raw_bpm = window_bpm;
     est.confidence = static_cast<float>(recent.size()) / static_cast<float>(dbn_tempi.size());
-    if (est.last_beat_s >= 0) {
-      const double period = 60.0 / est.bpm;
-      double next = est.last_beat_s + period;
-      while (next <= now_s) next += period;
-      est.next_beat_s = next;
-      est.beat_phase = static_cast<float>(1.0 - (next - now_s) / period);
-    }
+    predict_next_beat(est, now_s);
     return est;
   }
 

@@ -273,14 +273,19 @@ TempoEstimate TempoTracker::update(double now_s) {
       if (w[t] > w[beat]) beat = t;
     est.last_beat_s = newest_frame_s - static_cast<double>(have - 1 - beat) / options_.fps;
   }
-  if (est.last_beat_s >= 0) {
-    const double period_s = 60.0 / est.bpm;
-    double next = est.last_beat_s + period_s;
-    while (next <= now_s) next += period_s;
-    est.next_beat_s = next;
-    est.beat_phase = static_cast<float>(1.0 - (next - now_s) / period_s);
-  }
+  predict_next_beat(est, now_s);
   return est;
+}
+
+void predict_next_beat(TempoEstimate& est, double now_s) {
+  if (est.last_beat_s < 0 || est.bpm <= 0) return;
+  const double period_s = 60.0 / est.bpm;
+  // Whole periods at once: a stale last beat must not cost a loop per missed beat.
+  const double ahead = std::max(1.0, std::floor((now_s - est.last_beat_s) / period_s) + 1.0);
+  double next = est.last_beat_s + ahead * period_s;
+  if (next <= now_s) next += period_s;
+  est.next_beat_s = next;
+  est.beat_phase = static_cast<float>(1.0 - (next - now_s) / period_s);
 }
 
 }  // namespace dancecraft::analysis

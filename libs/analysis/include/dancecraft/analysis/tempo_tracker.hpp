@@ -26,6 +26,10 @@ struct TempoEstimate {
   float raw_bpm = 0;      // this window's best comb score alone, without the filter
 };
 
+// Fills next_beat_s (the first beat after now_s on the grid of last_beat_s and bpm) and
+// beat_phase; leaves them alone without a last beat or a tempo.
+void predict_next_beat(TempoEstimate& est, double now_s);
+
 struct TempoTrackerOptions {
   double fps = 50;
   double window_s = 5.0;          // comb history (nothing looks ahead; 5 s beat 3 s on train)
