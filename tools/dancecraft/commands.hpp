@@ -9,5 +9,6 @@ void add_render_command(CLI::App& app);
 void add_analyze_command(CLI::App& app);
 void add_train_music_type_command(CLI::App& app);
 void add_listen_command(CLI::App& app);
+void add_label_command(CLI::App& app);
 
 }  // namespace dancecraft::cli

@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   dancecraft::cli::add_analyze_command(app);
   dancecraft::cli::add_train_music_type_command(app);
   dancecraft::cli::add_listen_command(app);
+  dancecraft::cli::add_label_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -188,3 +188,28 @@ TEST(AnalyzeCli, RefusesBadInputNamingIt) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(LabelCli, LabelsEveryDanceWithMelodySequenceThatHasAnOnsetEnvelope) {
+  if (!fs::exists(kData / "dance-with-melody")) GTEST_SKIP();
+  const RunResult r = run("label-dwm-tempo --json --data " + kData.string(), false);
+  ASSERT_EQ(r.code, 0) << r.out.substr(0, 500);
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j.size(), 43u);  // 48 sequences with motion, 5 of them without a readable mp3
+  int waltzes = 0;
+  for (const auto& s : j) {
+    const double bpm = s["tempo_bpm"].get<double>();
+    EXPECT_GT(bpm, 60) << s.dump();
+    EXPECT_LT(bpm, 140) << s.dump();
+    // The shared SOURCE.md's check: waltz foot motion repeats at 83-94 BPM.
+    if (s["style"] == "waltz") {
+      ++waltzes;
+      EXPECT_GE(bpm, 80) << s.dump();
+      EXPECT_LE(bpm, 97) << s.dump();
+    }
+  }
+  EXPECT_EQ(waltzes, 30);
+}
+
+}  // namespace
