@@ -55,6 +55,22 @@ struct Item {
   analysis::CorpusItem meta;
   std::vector<float> beat, downbeat;  // 50 fps
   std::size_t samples22 = 0;
+  // Per hop k = 1, 2, ...: the DBN window tempo of the last 150 fed frames (as the analyzer's
+  // dbn_tempo() reads it) and its inner beat count; [0] bar decoder, [1] beat-only decoder.
+  std::vector<float> dbn_bpm[2];
+  std::vector<int> dbn_beats[2];
+};
+
+// How the bench fuses the DBN window tempo into the tracker (TempoTracker::hint()).
+struct HintConfig {
+  int dbn = 0;        // 0 none, 1 bar DBN, 2 beat-only DBN
+  int median = 1;     // hint = median of the last `median` hops' window tempi (0s skipped)
+  int min_beats = 2;  // a window tempo counts only with at least this many inner beats
+  int agree = 0;      // 1: hint only when every counted tempo of the last hops is within 4 % of the median
+};
+struct Config {
+  TempoTrackerOptions tracker;
+  HintConfig hint;
 };
 
 // Frames the streaming front end has emitted once `samples` samples at 22 050 Hz have arrived.
@@ -112,13 +128,81 @@ void compute(Item& it, const analysis::BeatNetModel& net) {
   it.samples22 = x.size();
 }
 
+constexpr std::size_t kDbnFrames = 150;
+
+// Hop times and the frames fed by each, as eval_item walks them.
+template <class F>
+void walk_hops(const Item& it, F&& f) {
+  const double rate = analysis::BeatNetFeatures::kSampleRate;
+  for (int k = 1;; ++k) {
+    const double t = k * kHop;
+    const auto samples = static_cast<std::size_t>(std::llround(t * rate));
+    if (samples > it.samples22) break;
+    f(t, frames_ready(samples, it.beat.size()));
+  }
+}
+
+void compute_dbn(Item& it) {
+  analysis::DbnWorkspace ws;
+  analysis::DbnOptions opt;
+  std::vector<double> scratch;
+  std::vector<float> win;
+  win.reserve(2 * kDbnFrames);
+  for (int m = 0; m < 2; ++m) {
+    it.dbn_bpm[m].clear();
+    it.dbn_beats[m].clear();
+  }
+  walk_hops(it, [&](double, std::size_t fed) {
+    const std::size_t have = std::min(fed, kDbnFrames);
+    win.resize(2 * have);
+    for (std::size_t i = 0; i < have; ++i) {
+      win[2 * i] = it.beat[fed - have + i];
+      win[2 * i + 1] = it.downbeat[fed - have + i];
+    }
+    const double t0 = static_cast<double>(fed - have) / analysis::BeatNetFeatures::kFps;
+    for (int m = 0; m < 2; ++m) {
+      analysis::DbnWindowTempo r;
+      if (have > 0) r = analysis::dbn_window_tempo(win, t0, m == 0, opt, ws, scratch);
+      it.dbn_bpm[m].push_back(r.bpm);
+      it.dbn_beats[m].push_back(r.beats);
+    }
+  });
+}
+
+bool load_dbn(const fs::path& f, Item& it) {
+  std::ifstream in(f, std::ios::binary);
+  if (!in) return false;
+  for (int m = 0; m < 2; ++m) {
+    std::uint64_t n = 0;
+    in.read(reinterpret_cast<char*>(&n), sizeof n);
+    if (!in || n > 10000000) return false;
+    it.dbn_bpm[m].resize(n);
+    it.dbn_beats[m].resize(n);
+    in.read(reinterpret_cast<char*>(it.dbn_bpm[m].data()), static_cast<std::streamsize>(n * sizeof(float)));
+    in.read(reinterpret_cast<char*>(it.dbn_beats[m].data()), static_cast<std::streamsize>(n * sizeof(int)));
+  }
+  return static_cast<bool>(in);
+}
+
+void save_dbn(const fs::path& f, const Item& it) {
+  std::ofstream out(f, std::ios::binary);
+  for (int m = 0; m < 2; ++m) {
+    const std::uint64_t n = it.dbn_bpm[m].size();
+    out.write(reinterpret_cast<const char*>(&n), sizeof n);
+    out.write(reinterpret_cast<const char*>(it.dbn_bpm[m].data()), static_cast<std::streamsize>(n * sizeof(float)));
+    out.write(reinterpret_cast<const char*>(it.dbn_beats[m].data()), static_cast<std::streamsize>(n * sizeof(int)));
+  }
+}
+
 struct Score {
   long n = 0, a1 = 0, a2 = 0;
 };
 
 // Per-window estimates of one item under one configuration.
-Score eval_item(const Item& it, const TempoTrackerOptions& o, std::vector<std::pair<double, double>>* log) {
-  TempoTracker tr(o);
+Score eval_item(const Item& it, const Config& cfg, std::vector<std::pair<double, double>>* log) {
+  TempoTracker tr(cfg.tracker);
+  const HintConfig& hc = cfg.hint;
+  std::vector<float> recent(static_cast<std::size_t>(std::max(1, hc.median)), 0.f), sorted;
   Score sc;
   const std::size_t total = it.beat.size();
   std::size_t fed = 0;
@@ -133,6 +217,23 @@ Score eval_item(const Item& it, const TempoTrackerOptions& o, std::vector<std::p
               std::span<const float>(it.downbeat).subspan(fed, ready - fed));
       fed = ready;
     }
+    if (hc.dbn > 0) {
+      const auto h = static_cast<std::size_t>(k - 1);
+      const int m = hc.dbn - 1;
+      const float w = it.dbn_beats[m][h] >= hc.min_beats ? it.dbn_bpm[m][h] : 0.f;
+      recent[h % recent.size()] = w;
+      sorted.clear();
+      for (float v : recent)
+        if (v > 0) sorted.push_back(v);
+      if (!sorted.empty()) {
+        std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
+        const float med = sorted[sorted.size() / 2];
+        bool ok = true;
+        if (hc.agree)
+          for (float v : recent) ok = ok && v > 0 && std::abs(v - med) <= 0.04f * med;
+        if (ok) tr.hint(med);
+      }
+    }
     const auto est = tr.update(t);
     if (auto truth = analysis::tempo_over(it.meta, t, kWin)) {
       ++sc.n;
@@ -144,7 +245,8 @@ Score eval_item(const Item& it, const TempoTrackerOptions& o, std::vector<std::p
   return sc;
 }
 
-bool set_option(TempoTrackerOptions& o, const std::string& name, double v) {
+bool set_option(Config& c, const std::string& name, double v) {
+  TempoTrackerOptions& o = c.tracker;
   const std::map<std::string, std::function<void(double)>> setters = {
       {"window_s", [&](double x) { o.window_s = x; }},
       {"min_bpm", [&](double x) { o.min_bpm = static_cast<float>(x); }},
@@ -163,6 +265,13 @@ bool set_option(TempoTrackerOptions& o, const std::string& name, double v) {
       {"triplet_penalty", [&](double x) { o.triplet_penalty = static_cast<float>(x); }},
       {"double_penalty", [&](double x) { o.double_penalty = static_cast<float>(x); }},
       {"triple_penalty", [&](double x) { o.triple_penalty = static_cast<float>(x); }},
+      {"hint_weight", [&](double x) { o.hint_weight = static_cast<float>(x); }},
+      {"hint_sigma_bins", [&](double x) { o.hint_sigma_bins = static_cast<float>(x); }},
+      {"hint_octave_weight", [&](double x) { o.hint_octave_weight = static_cast<float>(x); }},
+      {"hint_dbn", [&](double x) { c.hint.dbn = static_cast<int>(x); }},
+      {"hint_median", [&](double x) { c.hint.median = static_cast<int>(x); }},
+      {"hint_agree", [&](double x) { c.hint.agree = static_cast<int>(x); }},
+      {"hint_min_beats", [&](double x) { c.hint.min_beats = static_cast<int>(x); }},
   };
   auto f = setters.find(name);
   if (f == setters.end()) return false;
@@ -211,7 +320,7 @@ int main(int argc, char** argv) try {
   std::vector<Item> items;
   for (auto& m : analysis::load_corpus(corpus / "manifest.json")) {
     if (m.split != split || (m.kind != "music" && m.kind != "mix") || m.tempo_map.empty()) continue;
-    items.push_back({m, {}, {}, 0});
+    items.push_back({m, {}, {}, 0, {}, {}});
   }
   fs::create_directories(cache);
   {
@@ -233,16 +342,37 @@ int main(int argc, char** argv) try {
         });
       for (auto& t : th) t.join();
     }
+    std::vector<std::size_t> dbn_todo;
+    for (std::size_t i = 0; i < items.size(); ++i) {
+      fs::path f = cache_file(cache, items[i].meta.id);
+      f.replace_extension(".dbn");
+      if (!load_dbn(f, items[i])) dbn_todo.push_back(i);
+    }
+    if (!dbn_todo.empty()) {
+      std::cerr << "decoding DBN windows of " << dbn_todo.size() << " items\n";
+      std::vector<std::thread> th;
+      for (unsigned w = 0; w < 2; ++w)
+        th.emplace_back([&, w] {
+          for (std::size_t j = w; j < dbn_todo.size(); j += 2) {
+            Item& it = items[dbn_todo[j]];
+            compute_dbn(it);
+            fs::path f = cache_file(cache, it.meta.id);
+            f.replace_extension(".dbn");
+            save_dbn(f, it);
+          }
+        });
+      for (auto& t : th) t.join();
+    }
   }
 
-  std::vector<TempoTrackerOptions> configs(1);
+  std::vector<Config> configs(1);
   std::vector<std::string> labels(1, "default");
   for (auto& [name, vs] : grid) {
-    std::vector<TempoTrackerOptions> next;
+    std::vector<Config> next;
     std::vector<std::string> nl;
     for (std::size_t c = 0; c < configs.size(); ++c)
       for (double v : vs) {
-        TempoTrackerOptions o = configs[c];
+        Config o = configs[c];
         if (!set_option(o, name, v)) throw Error("unknown option " + name);
         next.push_back(o);
         nl.push_back((labels[c] == "default" ? std::string() : labels[c] + " ") + name + "=" + std::to_string(v).substr(0, 6));

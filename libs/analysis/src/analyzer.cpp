@@ -119,6 +119,7 @@ struct Analyzer::State {
   std::size_t act_frames = 0;
   DbnWorkspace dbn;
   DbnOptions dbn_options;
+  std::vector<double> dbn_scratch;
   std::array<float, 5> dbn_tempi{};
   std::size_t dbn_count = 0;
 
@@ -221,23 +222,9 @@ struct Analyzer::State {
       act_window[2 * i + 1] = act_ring[2 * slot + 1];
     }
     const double t0 = static_cast<double>(act_frames - have) / BeatNetFeatures::kFps;
-    const DbnResult r = decode_downbeats(act_window, dbn_options, dbn);
-    // Beats on the first or last decoded frame are artefacts of the cut window (the path is in
-    // a beat state there): drop them before reading the intervals.
-    std::vector<double> times;
-    for (const Beat& b : r.beats) {
-      const double f = b.time_s * BeatNetFeatures::kFps;
-      if (f <= r.first_frame + 0.5 || f >= r.first_frame + r.num_frames - 1.5) continue;
-      times.push_back(t0 + b.time_s);
-    }
-    float window_bpm = 0;
-    if (times.size() >= 2) {
-      std::vector<double> ibi;
-      for (std::size_t i = 1; i < times.size(); ++i) ibi.push_back(times[i] - times[i - 1]);
-      std::nth_element(ibi.begin(), ibi.begin() + static_cast<std::ptrdiff_t>(ibi.size() / 2), ibi.end());
-      window_bpm = static_cast<float>(60.0 / ibi[ibi.size() / 2]);
-      est.last_beat_s = times.back();
-    }
+    const DbnWindowTempo w = dbn_window_tempo(act_window, t0, /*bars=*/true, dbn_options, dbn, dbn_scratch);
+    const float window_bpm = w.bpm;
+    if (w.bpm > 0) est.last_beat_s = w.last_beat_s;
     dbn_tempi[dbn_count++ % dbn_tempi.size()] = window_bpm;
     std::vector<float> recent;
     for (std::size_t i = 0; i < std::min(dbn_count, dbn_tempi.size()); ++i)

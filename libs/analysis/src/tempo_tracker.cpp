@@ -220,6 +220,18 @@ TempoEstimate TempoTracker::update(double now_s) {
         likelihood_[b] *= std::exp(-pen);
       }
     }
+    if (hint_bpm_ > 0 && (options_.hint_weight > 0 || options_.hint_octave_weight > 0)) {
+      const float h = std::log2(hint_bpm_ / options_.min_bpm) * options_.bins_per_octave;
+      const float inv = 1.f / std::max(1e-3f, options_.hint_sigma_bins);
+      const float o = options_.bins_per_octave * inv;  // an octave, in sigmas
+      for (std::size_t b = 0; b < bpm_.size(); ++b) {
+        const float d = (static_cast<float>(b) - h) * inv;
+        float bump = options_.hint_weight * std::exp(-0.5f * d * d);
+        if (options_.hint_octave_weight > 0)
+          bump += options_.hint_octave_weight * (std::exp(-0.5f * (d - o) * (d - o)) + std::exp(-0.5f * (d + o) * (d + o)));
+        likelihood_[b] *= 1.f + bump;
+      }
+    }
     std::size_t raw = 0;
     for (std::size_t b = 1; b < bpm_.size(); ++b)
       if (likelihood_[b] > likelihood_[raw]) raw = b;
@@ -246,6 +258,7 @@ TempoEstimate TempoTracker::update(double now_s) {
       for (float& p : posterior_) p /= total;
     have_posterior_ = total > 0;
   }
+  hint_bpm_ = 0;
   if (!have_posterior_) return est;
 
   std::size_t map = 0;
@@ -275,6 +288,32 @@ TempoEstimate TempoTracker::update(double now_s) {
   }
   predict_next_beat(est, now_s);
   return est;
+}
+
+DbnWindowTempo dbn_window_tempo(std::span<const float> activations, double t0_s, bool bars,
+                                const DbnOptions& options, DbnWorkspace& workspace,
+                                std::vector<double>& scratch) {
+  DbnWindowTempo out;
+  const DbnResult r = bars ? decode_downbeats(activations, options, workspace)
+                           : decode_beats(activations, options, workspace);
+  // Beats on the first or last decoded frame are artefacts of the cut window (the path is in
+  // a beat state there): drop them before reading the intervals.
+  scratch.clear();
+  double previous = 0;
+  for (const Beat& b : r.beats) {
+    const double f = b.time_s * options.fps;
+    if (f <= r.first_frame + 0.5 || f >= r.first_frame + r.num_frames - 1.5) continue;
+    // Absolute times, as the analyzer always read them.
+    const double t = t0_s + b.time_s;
+    if (out.beats > 0) scratch.push_back(t - previous);
+    previous = t;
+    ++out.beats;
+  }
+  if (out.beats < 2) return out;
+  out.last_beat_s = previous;
+  std::nth_element(scratch.begin(), scratch.begin() + static_cast<std::ptrdiff_t>(scratch.size() / 2), scratch.end());
+  out.bpm = static_cast<float>(60.0 / scratch[scratch.size() / 2]);
+  return out;
 }
 
 void predict_next_beat(TempoEstimate& est, double now_s) {

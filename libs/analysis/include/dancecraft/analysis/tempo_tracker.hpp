@@ -15,6 +15,8 @@
 #include <span>
 #include <vector>
 
+#include "dancecraft/analysis/beat_dbn.hpp"
+
 namespace dancecraft::analysis {
 
 struct TempoEstimate {
@@ -59,7 +61,27 @@ struct TempoTrackerOptions {
   float triplet_penalty = 30.0f;
   float double_penalty = 0.0f;
   float triple_penalty = 0.0f;
+  // An outside tempo estimate (hint()) multiplies the next update's likelihood by
+  // 1 + w * exp(-0.5 * (d / hint_sigma_bins)^2), d the distance in bins from the hint; w is
+  // hint_weight at the hint and hint_octave_weight at its x2 and x1/2. 0 = hints ignored.
+  float hint_weight = 0.0f;
+  float hint_sigma_bins = 2.0f;
+  float hint_octave_weight = 0.0f;
 };
+
+// The tempo of one window of BeatNet (beat, downbeat) activations by madmom's DBN (the bar
+// decoder, or the beat-only one): 60 / median inter-beat interval, after dropping beats on the
+// first or last decoded frame (artefacts of the cut window). bpm = 0 with under two such beats.
+struct DbnWindowTempo {
+  float bpm = 0;
+  int beats = 0;             // beats left after dropping the edge ones
+  double last_beat_s = -1;   // the newest of them, window start = t0_s
+};
+// `activations`: T x 2 row-major (beat, downbeat); `t0_s`: the time of its first frame.
+// `scratch` is reused (no allocation once grown).
+DbnWindowTempo dbn_window_tempo(std::span<const float> activations, double t0_s, bool bars,
+                                const DbnOptions& options, DbnWorkspace& workspace,
+                                std::vector<double>& scratch);
 
 class TempoTracker {
  public:
@@ -74,6 +96,9 @@ class TempoTracker {
   // the stream time of the hop (used for the beat phase and the prediction).
   TempoEstimate update(double now_s);
   void reset();
+  // An outside estimate of the tempo for the next update() only (see hint_weight); bpm <= 0
+  // or a zero weight: none.
+  void hint(float bpm) { hint_bpm_ = bpm; }
 
   std::size_t bins() const { return bpm_.size(); }
   float bin_bpm(std::size_t i) const { return bpm_[i]; }
@@ -101,6 +126,7 @@ class TempoTracker {
   std::size_t total_frames_ = 0;
   double last_beat_seen_s_ = -1e9;
   bool have_posterior_ = false;
+  float hint_bpm_ = 0;
 };
 
 }  // namespace dancecraft::analysis
