@@ -374,6 +374,7 @@ struct Options {
   int essentia_stride = 20;  // essentia.js: every 20th hop (6 s); RhythmExtractor2013 costs ~0.5 s per window
   int jobs = 2;
   std::optional<std::string> models;
+  std::optional<bool> tempo_octave;  // override AnalyzerOptions::tempo_octave
 };
 
 bool has(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
@@ -442,7 +443,9 @@ struct Bench {
 
 #ifndef DANCECRAFT_BENCH_NO_OURS
     if (opt.ours) {
-      auto ds = dancecraft::analysis::analyze_file(t.path, models);
+      dancecraft::analysis::AnalyzerOptions aopt;
+      if (opt.tempo_octave) aopt.tempo_octave = *opt.tempo_octave;
+      auto ds = dancecraft::analysis::analyze_file(t.path, models, aopt);
       std::vector<double> hop_tempi;
       for (auto& [k, truth] : wins) {
         const double te = k * kHop;
@@ -554,7 +557,8 @@ struct Bench {
 void usage() {
   std::cerr << "usage: bench_tempo [--corpus DIR] [--split heldout|train|all] [--json] [--limit N] [--no-ours]\n"
                "                   [--peers aubio,qm,vamp-fixedtempo,bpm-tools,soundstretch,essentia|none]\n"
-               "                   [--cli-stride N] [--essentia-stride N] [--jobs N] [--models DIR]\n";
+               "                   [--cli-stride N] [--essentia-stride N] [--jobs N] [--models DIR]\n"
+               "                   [--tempo-octave | --no-tempo-octave]  (the tempo-octave corrector on/off)\n";
 }
 
 }  // namespace
@@ -579,6 +583,8 @@ int main(int argc, char** argv) {
       else if (a == "--essentia-stride") o.essentia_stride = std::max(1, std::stoi(val()));
       else if (a == "--jobs") o.jobs = std::max(1, std::stoi(val()));
       else if (a == "--models") o.models = val();
+      else if (a == "--tempo-octave") o.tempo_octave = true;
+      else if (a == "--no-tempo-octave") o.tempo_octave = false;
       else if (a == "--peers") {
         o.peers.clear();
         std::stringstream ss(val());

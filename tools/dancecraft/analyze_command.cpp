@@ -62,6 +62,7 @@ void add_analyze_command(CLI::App& app) {
   cmd->add_option("--models", models, "Pretrained weights folder (default: ../shared/models or $DANCECRAFT_MODELS)");
   cmd->add_option("--head", head, "Music-type head JSON (default: models/music_type_head.json in the repository)");
   cmd->add_option("--beatnet", opt.beatnet_model, "BeatNet model 1, 2 or 3")->check(CLI::Range(1, 3));
+  cmd->add_flag("--tempo-octave,!--no-tempo-octave", opt.tempo_octave, "Apply the tempo-octave corrector (models/tempo_octave.json; off by default)");
   static const std::map<std::string, analysis::TempoMethod> methods{{"comb", analysis::TempoMethod::kComb},
                                                                    {"dbn", analysis::TempoMethod::kDbnWindow}};
   cmd->add_option("--tempo", opt.tempo_method, "Tempo method: comb (ours, default) or dbn (the paper's)")

@@ -8,6 +8,7 @@ void add_library_commands(CLI::App& app);
 void add_render_command(CLI::App& app);
 void add_analyze_command(CLI::App& app);
 void add_train_music_type_command(CLI::App& app);
+void add_train_tempo_octave_command(CLI::App& app);
 void add_listen_command(CLI::App& app);
 void add_label_command(CLI::App& app);
 

@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
   dancecraft::cli::add_render_command(app);
   dancecraft::cli::add_analyze_command(app);
   dancecraft::cli::add_train_music_type_command(app);
+  dancecraft::cli::add_train_tempo_octave_command(app);
   dancecraft::cli::add_listen_command(app);
   dancecraft::cli::add_label_command(app);
   try {

@@ -12,6 +12,7 @@
 #include "dancecraft/analysis/beatnet.hpp"
 #include "dancecraft/analysis/energy.hpp"
 #include "dancecraft/analysis/music_type.hpp"
+#include "dancecraft/analysis/tempo_octave.hpp"
 #include "dancecraft/analysis/tempo_tracker.hpp"
 #include "dancecraft/analysis/yamnet.hpp"
 #include "dancecraft/audio/decode.hpp"
@@ -25,7 +26,10 @@ struct AnalyzerModels {
   std::optional<YamnetModel> yamnet;
   std::array<std::optional<BeatNetModel>, 3> beatnet;
   std::optional<MusicTypeHead> head;
+  std::optional<TempoOctaveCorrector> octave;
 };
+
+std::filesystem::path default_tempo_octave() { return std::filesystem::path(DANCECRAFT_REPO_MODELS) / "tempo_octave.json"; }
 
 std::filesystem::path default_music_type_head() { return std::filesystem::path(DANCECRAFT_REPO_MODELS) / "music_type_head.json"; }
 
@@ -34,6 +38,15 @@ std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem
   auto m = std::make_shared<AnalyzerModels>();
   m->yamnet.emplace(models_dir / "yamnet" / "yamnet.safetensors");
   for (int i = 0; i < 3; ++i) m->beatnet[static_cast<std::size_t>(i)].emplace(BeatNetModel::file_in(models_dir, i + 1));
+  // The repository's tempo-octave corrector: missing = no correction; damaged = a warning and
+  // no correction.
+  if (const auto oct = default_tempo_octave(); std::filesystem::exists(oct)) {
+    try {
+      m->octave = load_tempo_octave(oct);
+    } catch (const Error& e) {
+      std::cerr << "warning: " << e.what() << "; tempo is reported without octave correction\n";
+    }
+  }
   if (head_file == "none") return m;  // the rule decides
   const std::filesystem::path head = head_file.empty() ? default_music_type_head() : head_file;
   if (!head_file.empty()) {
@@ -56,6 +69,7 @@ std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem
 }
 
 bool has_music_type_head(const AnalyzerModels& models) { return models.head.has_value(); }
+bool has_tempo_octave(const AnalyzerModels& models) { return models.octave.has_value(); }
 
 namespace {
 
@@ -125,6 +139,10 @@ struct Analyzer::State {
 
   double cpu_since_hop = 0;
   std::vector<float> last_features;
+  std::vector<float> octave_features = std::vector<float>(static_cast<std::size_t>(kOctaveFeatures), 0.f);
+  std::array<float, kOctaveMultipliers.size()> octave_p{};
+  TempoOctaveSmoother octave_smoother;
+  float raw_bpm = 0;
 
   State(std::shared_ptr<const AnalyzerModels> m, double r, AnalyzerOptions o)
       : models(std::move(m)), options(o), rate(r),
@@ -258,12 +276,6 @@ struct Analyzer::State {
       dbn_tempi = {};
       t = TempoEstimate{};
     }
-    d.tempo_bpm = t.bpm;
-    d.tempo_confidence = t.confidence;
-    d.beat_phase = t.beat_phase;
-    d.next_beat_s = t.next_beat_s;
-    d.last_beat_s = t.last_beat_s;
-
     float beat_strength = 0;
     const std::size_t window_hops = std::min<std::size_t>(hops + 1, hop_peaks.size());
     for (std::size_t i = 0; i < window_hops; ++i) beat_strength += hop_peaks[i];
@@ -271,9 +283,38 @@ struct Analyzer::State {
 
     if (options.run_yamnet && models->yamnet) run_yamnet();
 
+    // The tempo-octave corrector (tempo_octave.hpp) on the comb tracker's tempo: the tracker
+    // keeps its own estimate; the Descriptor reports T * m and the beat grid follows it.
+    raw_bpm = t.bpm;
+    const float tracker_bpm = t.bpm;
+    if (options.tempo_method == TempoMethod::kComb) {
+      TempoOctaveInput oi;
+      oi.bpm = t.bpm;
+      oi.confidence = t.confidence;
+      oi.beat_strength = beat_strength;
+      oi.energy = d.energy;
+      if (have_scores) oi.embedding = embedding_mean;
+      analysis::tempo_octave_features(tempo, oi, octave_features);
+      if (t.bpm <= 0) {
+        octave_smoother.reset();
+      } else if (options.tempo_octave && models->octave) {
+        models->octave->model.predict(octave_features, octave_p);
+        const float mult = octave_smoother.update(octave_p, models->octave->smoothing);
+        if (mult != 1.f) {
+          t.bpm *= mult;
+          predict_next_beat(t, d.time_s);
+        }
+      }
+    }
+    d.tempo_bpm = t.bpm;
+    d.tempo_confidence = t.confidence;
+    d.beat_phase = t.beat_phase;
+    d.next_beat_s = t.next_beat_s;
+    d.last_beat_s = t.last_beat_s;
+
     MusicTypeInput in;
     in.embedding = embedding_mean;
-    in.tempo_bpm = t.bpm;
+    in.tempo_bpm = tracker_bpm;  // the head was trained on the tracker's tempo
     in.tempo_confidence = t.confidence;
     in.energy = d.energy;
     in.loudness_lufs = d.loudness_lufs;
@@ -327,6 +368,8 @@ Analyzer::Analyzer(std::shared_ptr<const AnalyzerModels> models, double input_ra
 Analyzer::~Analyzer() = default;
 
 std::span<const float> Analyzer::head_features() const { return state_->last_features; }
+std::span<const float> Analyzer::tempo_octave_features() const { return state_->octave_features; }
+float Analyzer::tracker_bpm() const { return state_->raw_bpm; }
 
 double Analyzer::time_s() const { return static_cast<double>(state_->total_in) / state_->rate; }
 

@@ -94,66 +94,12 @@ void save_music_type_head(const MusicTypeHead& head, const std::filesystem::path
 
 MusicTypeHead train_music_type_head(std::span<const float> features, std::span<const int> labels,
                                     const TrainOptions& options) {
-  const auto n = static_cast<std::size_t>(kHeadFeatures);
-  const std::size_t rows = labels.size();
-  if (rows == 0 || features.size() != rows * n) fail("train-music-type", "features and labels disagree");
+  const SoftmaxRegression r = train_softmax_regression(features, labels, static_cast<std::size_t>(kHeadFeatures), 3, options);
   MusicTypeHead h;
-  h.mean.assign(n, 0.f);
-  h.inv_std.assign(n, 1.f);
-  std::vector<double> mean(n, 0), var(n, 0);
-  for (std::size_t r = 0; r < rows; ++r)
-    for (std::size_t i = 0; i < n; ++i) mean[i] += features[r * n + i];
-  for (double& m : mean) m /= static_cast<double>(rows);
-  for (std::size_t r = 0; r < rows; ++r)
-    for (std::size_t i = 0; i < n; ++i) {
-      const double d = features[r * n + i] - mean[i];
-      var[i] += d * d;
-    }
-  for (std::size_t i = 0; i < n; ++i) {
-    h.mean[i] = static_cast<float>(mean[i]);
-    const double sd = std::sqrt(var[i] / static_cast<double>(rows));
-    h.inv_std[i] = sd > 1e-6 ? static_cast<float>(1.0 / sd) : 0.f;  // constant feature: ignored
-  }
-  std::array<double, 3> count{};
-  for (int l : labels) {
-    if (l < 0 || l > 2) fail("train-music-type", "labels must be 0, 1 or 2");
-    count[static_cast<std::size_t>(l)] += 1;
-  }
-  std::array<double, 3> class_w{1, 1, 1};
-  if (options.balance_classes)
-    for (std::size_t c = 0; c < 3; ++c) class_w[c] = count[c] > 0 ? rows / (3.0 * count[c]) : 0.0;
-
-  std::vector<float> x(rows * n);
-  for (std::size_t r = 0; r < rows; ++r)
-    for (std::size_t i = 0; i < n; ++i) x[r * n + i] = (features[r * n + i] - h.mean[i]) * h.inv_std[i];
-  std::vector<double> w(3 * n, 0.0), grad(3 * n);
-  std::array<double, 3> b{}, gb{};
-  double wsum = 0;
-  for (int l : labels) wsum += class_w[static_cast<std::size_t>(l)];
-  for (int it = 0; it < options.iterations; ++it) {
-    std::fill(grad.begin(), grad.end(), 0.0);
-    gb = {};
-    for (std::size_t r = 0; r < rows; ++r) {
-      const float* xr = x.data() + r * n;
-      std::array<double, 3> z = b;
-      for (std::size_t c = 0; c < 3; ++c) {
-        double s = 0;
-        for (std::size_t i = 0; i < n; ++i) s += w[c * n + i] * xr[i];
-        z[c] += s;
-      }
-      const auto p = softmax(z);
-      const auto l = static_cast<std::size_t>(labels[r]);
-      for (std::size_t c = 0; c < 3; ++c) {
-        const double g = class_w[l] * (p[c] - (c == l ? 1.0 : 0.0)) / wsum;
-        gb[c] += g;
-        for (std::size_t i = 0; i < n; ++i) grad[c * n + i] += g * xr[i];
-      }
-    }
-    for (std::size_t k = 0; k < w.size(); ++k) w[k] -= options.learning_rate * (grad[k] + options.l2 * w[k]);
-    for (std::size_t c = 0; c < 3; ++c) b[c] -= options.learning_rate * gb[c];
-  }
-  h.weight.assign(w.begin(), w.end());
-  for (std::size_t c = 0; c < 3; ++c) h.bias[c] = static_cast<float>(b[c]);
+  h.mean = r.mean;
+  h.inv_std = r.inv_std;
+  h.weight = r.weight;
+  std::copy(r.bias.begin(), r.bias.end(), h.bias.begin());
   return h;
 }
 

@@ -24,6 +24,9 @@ std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem
                                                            const std::filesystem::path& head_file);
 bool has_music_type_head(const AnalyzerModels& models);
 std::filesystem::path default_music_type_head();
+// The repository's models/tempo_octave.json (tempo_octave.hpp), loaded when present.
+bool has_tempo_octave(const AnalyzerModels& models);
+std::filesystem::path default_tempo_octave();
 
 // How the tempo is estimated from BeatNet's activations.
 enum class TempoMethod {
@@ -38,6 +41,8 @@ struct AnalyzerOptions {
   MusicTypeMethod music_type_method = MusicTypeMethod::kHybrid;
   int beatnet_model = 1;  // 1, 2 or 3 (see shared/models/beatnet/SOURCE.md)
   bool run_yamnet = true;  // off: music type from energy and beat strength alone (tests, fuzzing)
+  // Apply the tempo-octave corrector (models/tempo_octave.json) to the comb tracker's tempo.
+  bool tempo_octave = false;
 };
 
 class Analyzer {
@@ -58,6 +63,10 @@ class Analyzer {
   // The music-type head's input at the last hop (kHeadFeatures values, see music_type.hpp),
   // for training the head on a labelled corpus. Empty before the first hop.
   std::span<const float> head_features() const;
+  // The tempo-octave corrector's input at the last hop (kOctaveFeatures values) and the
+  // tracker's own tempo before any correction, for training the corrector.
+  std::span<const float> tempo_octave_features() const;
+  float tracker_bpm() const;
 
  private:
   struct State;

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "dancecraft/analysis/descriptor.hpp"
+#include "dancecraft/analysis/softmax_regression.hpp"
 
 namespace dancecraft::analysis {
 
@@ -64,12 +65,7 @@ struct MusicTypeHead {
 MusicTypeHead load_music_type_head(const std::filesystem::path& file);
 void save_music_type_head(const MusicTypeHead& head, const std::filesystem::path& file);
 
-struct TrainOptions {
-  float l2 = 1e-3f;
-  int iterations = 400;
-  float learning_rate = 0.5f;
-  bool balance_classes = true;
-};
+using TrainOptions = SoftmaxTrainOptions;
 // Full-batch gradient descent with L2, on rows of kHeadFeatures; labels 0/1/2. Deterministic.
 MusicTypeHead train_music_type_head(std::span<const float> features, std::span<const int> labels,
                                     const TrainOptions& options = {});

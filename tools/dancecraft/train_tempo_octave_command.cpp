@@ -1,0 +1,239 @@
+// dancecraft train-tempo-octave --corpus DIR [--out models/tempo_octave.json]
+// Trains the tempo-octave corrector (tempo_octave.hpp) on the training split of the corpus:
+// runs the Analyzer hop by hop, labels each hop with the multiplier that puts the tracker's
+// tempo within 4 % of the truth over the last 3 s, and fits a softmax regression. The
+// held-out split is never read here.
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "commands.hpp"
+#include "dancecraft/analysis/analyzer.hpp"
+#include "dancecraft/analysis/corpus.hpp"
+#include "dancecraft/analysis/tempo_octave.hpp"
+#include "dancecraft/audio/decode.hpp"
+#include "dancecraft/core/data_path.hpp"
+#include "dancecraft/core/error.hpp"
+
+namespace dancecraft::cli {
+namespace {
+
+struct ItemHops {
+  std::vector<float> features;  // hops x kOctaveFeatures
+  std::vector<float> bpm;       // the tracker's tempo per hop
+  std::vector<float> truth;     // the truth over the last 3 s, 0 = none
+};
+
+constexpr std::size_t kF = static_cast<std::size_t>(analysis::kOctaveFeatures);
+
+ItemHops collect(const analysis::CorpusItem& it, const std::shared_ptr<const analysis::AnalyzerModels>& m) {
+  ItemHops r;
+  audio::AudioBuffer b;
+  try {
+    b = audio::decode_file(it.path);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "skipping %s\n", e.what());
+    return r;
+  }
+  const auto mono = audio::to_mono(b);
+  analysis::Analyzer a(m, b.sample_rate);
+  std::vector<analysis::Descriptor> hops;
+  const std::size_t block = static_cast<std::size_t>(b.sample_rate / 50);
+  for (std::size_t i = 0; i < mono.size(); i += block) {
+    hops.clear();
+    if (a.push(std::span<const float>(mono).subspan(i, std::min(block, mono.size() - i)), hops) == 0) continue;
+    const double t = hops.back().time_s;
+    const auto f = a.tempo_octave_features();
+    r.features.insert(r.features.end(), f.begin(), f.end());
+    r.bpm.push_back(a.tracker_bpm());
+    const auto truth = analysis::tempo_over(it, t, 3.0);
+    r.truth.push_back(truth && t >= 1.0 ? static_cast<float>(*truth) : 0.f);
+  }
+  return r;
+}
+
+bool near(double bpm, double truth) { return bpm > 0 && std::abs(bpm - truth) <= 0.04 * truth; }
+bool near2(double bpm, double truth) {
+  for (double k : {1.0, 2.0, 0.5, 3.0, 1.0 / 3})
+    if (near(bpm, truth * k)) return true;
+  return false;
+}
+
+struct Score {
+  std::size_t n = 0, raw1 = 0, raw2 = 0, cor1 = 0, cor2 = 0;
+};
+
+// Replays the items through the corrector with the analyzer's smoothing.
+Score evaluate(const std::vector<ItemHops>& items, const std::vector<std::size_t>& which,
+               const analysis::TempoOctaveCorrector& c) {
+  Score s;
+  std::vector<float> p(static_cast<std::size_t>(analysis::kOctaveClasses));
+  for (std::size_t k : which) {
+    const ItemHops& h = items[k];
+    analysis::TempoOctaveSmoother sm;
+    for (std::size_t i = 0; i < h.bpm.size(); ++i) {
+      float bpm = h.bpm[i];
+      if (bpm <= 0) {
+        sm.reset();
+      } else {
+        c.model.predict(std::span<const float>(h.features).subspan(i * kF, kF), p);
+        bpm *= sm.update(p, c.smoothing);
+      }
+      if (h.truth[i] <= 0) continue;
+      ++s.n;
+      s.raw1 += near(h.bpm[i], h.truth[i]);
+      s.raw2 += near2(h.bpm[i], h.truth[i]);
+      s.cor1 += near(bpm, h.truth[i]);
+      s.cor2 += near2(bpm, h.truth[i]);
+    }
+  }
+  return s;
+}
+
+analysis::TempoOctaveCorrector fit(const std::vector<ItemHops>& items, const std::vector<std::size_t>& which,
+                                   int stride, const analysis::SoftmaxTrainOptions& o, std::size_t* rows_out) {
+  std::vector<float> x;
+  std::vector<int> y;
+  for (std::size_t k : which) {
+    const ItemHops& h = items[k];
+    for (std::size_t i = 0; i < h.bpm.size(); i += static_cast<std::size_t>(stride)) {
+      const int l = analysis::octave_label(h.bpm[i], h.truth[i]);
+      if (l < 0) continue;
+      x.insert(x.end(), h.features.begin() + static_cast<std::ptrdiff_t>(i * kF),
+               h.features.begin() + static_cast<std::ptrdiff_t>((i + 1) * kF));
+      y.push_back(l);
+    }
+  }
+  if (y.empty()) fail("train-tempo-octave", "no labelled hops");
+  if (rows_out) *rows_out = y.size();
+  analysis::TempoOctaveCorrector c;
+  c.model = analysis::train_softmax_regression(x, y, kF, static_cast<std::size_t>(analysis::kOctaveClasses), o);
+  return c;
+}
+
+void print(const char* what, const Score& s) {
+  const auto pc = [&](std::size_t v) { return 100.0 * static_cast<double>(v) / static_cast<double>(std::max<std::size_t>(1, s.n)); };
+  std::printf("%s: %zu hops; tracker ACC1 %.1f ACC2 %.1f; corrected ACC1 %.1f ACC2 %.1f\n", what, s.n, pc(s.raw1),
+              pc(s.raw2), pc(s.cor1), pc(s.cor2));
+}
+
+void save_cache(const std::vector<ItemHops>& items, const std::string& file) {
+  std::ofstream o(file, std::ios::binary);
+  const auto put = [&](const auto& v) {
+    const std::uint64_t n = v.size();
+    o.write(reinterpret_cast<const char*>(&n), sizeof n);
+    o.write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(n * sizeof(v[0])));
+  };
+  const std::uint64_t n = items.size();
+  o.write(reinterpret_cast<const char*>(&n), sizeof n);
+  for (const auto& h : items) {
+    put(h.features);
+    put(h.bpm);
+    put(h.truth);
+  }
+}
+
+std::optional<std::vector<ItemHops>> load_cache(const std::string& file, std::size_t expect) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return std::nullopt;
+  const auto get = [&](std::vector<float>& v) {
+    std::uint64_t n = 0;
+    in.read(reinterpret_cast<char*>(&n), sizeof n);
+    v.resize(n);
+    in.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(n * sizeof(float)));
+  };
+  std::uint64_t n = 0;
+  in.read(reinterpret_cast<char*>(&n), sizeof n);
+  if (n != expect) return std::nullopt;
+  std::vector<ItemHops> items(n);
+  for (auto& h : items) {
+    get(h.features);
+    get(h.bpm);
+    get(h.truth);
+  }
+  if (!in) return std::nullopt;
+  return items;
+}
+
+}  // namespace
+
+void add_train_tempo_octave_command(CLI::App& app) {
+  auto* cmd = app.add_subcommand("train-tempo-octave", "Train the tempo-octave corrector on the corpus' training split");
+  static std::string corpus = "build/cache/audio-corpus", out = "models/tempo_octave.json", cache;
+  static std::optional<std::string> models;
+  static analysis::SoftmaxTrainOptions topt{1e-2f, 300, 0.5f, false};
+  static int stride = 3, jobs = 2;
+  static bool use_embedding = true;
+  static float smoothing = 0.3f;
+  cmd->add_option("--corpus", corpus, "Corpus folder holding manifest.json (scripts/make_audio_corpus.sh)");
+  cmd->add_option("-o,--out", out, "Corrector weights to write (JSON)");
+  cmd->add_option("--models", models, "Pretrained weights folder (YAMNet, BeatNet)");
+  cmd->add_option("--iterations", topt.iterations, "Gradient steps");
+  cmd->add_option("--l2", topt.l2, "L2 weight");
+  cmd->add_option("--stride", stride, "Train on every n-th hop (neighbours are near copies)");
+  cmd->add_option("--smoothing", smoothing, "EMA weight of the newest hop's probabilities");
+  cmd->add_option("--jobs", jobs, "Items analysed in parallel");
+  cmd->add_option("--embedding", use_embedding, "Use the YAMNet embedding (off: its weights stay 0)");
+  cmd->add_option("--cache", cache, "Keep the gathered hops in this file and reuse them");
+  cmd->callback([] {
+    const auto all = analysis::load_corpus(std::filesystem::path(corpus) / "manifest.json");
+    std::vector<analysis::CorpusItem> train;
+    for (const auto& it : all)
+      if (it.split == "train" && it.is_music) train.push_back(it);
+    std::vector<ItemHops> items;
+    if (auto c = cache.empty() ? std::nullopt : load_cache(cache, train.size())) {
+      items = std::move(*c);
+    } else {
+      const auto m = analysis::load_analyzer_models(core::resolve_models_dir(models));
+      items.resize(train.size());
+      std::atomic<std::size_t> next{0}, done{0};
+      std::mutex io;
+      const auto t0 = std::chrono::steady_clock::now();
+      const auto work = [&] {
+        for (std::size_t k; (k = next++) < train.size();) {
+          items[k] = collect(train[k], m);
+          const std::lock_guard<std::mutex> lock(io);
+          const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          std::fprintf(stderr, "\r[%zu/%zu] %.0f s", ++done, train.size(), el);
+        }
+      };
+      std::vector<std::thread> pool;
+      for (int j = 0; j < std::max(1, jobs); ++j) pool.emplace_back(work);
+      for (auto& th : pool) th.join();
+      std::fprintf(stderr, "\n");
+      if (!cache.empty()) save_cache(items, cache);
+    }
+    if (!use_embedding)
+      for (auto& h : items)
+        for (std::size_t i = 0; i < h.bpm.size(); ++i)
+          std::fill_n(h.features.begin() + static_cast<std::ptrdiff_t>(i * kF + analysis::kOctaveExtraFeatures),
+                      kF - analysis::kOctaveExtraFeatures, 0.f);
+    std::vector<std::size_t> fit_part, check_part, every;
+    for (std::size_t k = 0; k < items.size(); ++k) {
+      (k % 4 == 0 ? check_part : fit_part).push_back(k);
+      every.push_back(k);
+    }
+    std::size_t rows = 0;
+    auto c = fit(items, fit_part, stride, topt, &rows);
+    c.smoothing = smoothing;
+    print("train items held out of the fit (every 4th)", evaluate(items, check_part, c));
+    c = fit(items, every, stride, topt, &rows);
+    c.smoothing = smoothing;
+    const Score s = evaluate(items, every, c);
+    print("all train items (fit on them)", s);
+    c.trained_on = "dancecraft train-tempo-octave on " + std::to_string(items.size()) + " training music items (" +
+                   std::to_string(rows) + " labelled hops, stride " + std::to_string(stride) +
+                   ") of the corpus made by scripts/make_audio_corpus.sh; " + std::to_string(topt.iterations) +
+                   " iterations, l2 " + std::to_string(topt.l2);
+    analysis::save_tempo_octave(c, out);
+    std::printf("wrote %s\n", out.c_str());
+  });
+}
+
+}  // namespace dancecraft::cli
