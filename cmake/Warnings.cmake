@@ -27,6 +27,8 @@ function(dancecraft_tests name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name}_test ${ARG_SOURCES})
   target_link_libraries(${name}_test PRIVATE ${ARG_DEPS} GTest::gtest_main)
+  # Helpers every stage's tests share (dancecraft/testing/*.hpp).
+  target_include_directories(${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/libs/core/test_support)
   target_compile_definitions(${name}_test PRIVATE
       DANCECRAFT_TEST_DATA="${DANCECRAFT_DEFAULT_DATA}")
   dancecraft_warnings(${name}_test)

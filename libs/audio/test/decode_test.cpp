@@ -1,6 +1,8 @@
 #include "dancecraft/audio/decode.hpp"
 
 #include <gtest/gtest.h>
+
+#include "dancecraft/testing/error_of.hpp"
 #include <sndfile.h>
 
 #include <cmath>
@@ -27,15 +29,7 @@ using testing::write_sound;
 
 const fs::path kData = DANCECRAFT_TEST_DATA;
 
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using dancecraft::testing_support::error_of;
 
 std::vector<float> sine(int rate, int channels, double seconds, double hz, float amp) {
   const auto frames = static_cast<std::size_t>(seconds * rate);

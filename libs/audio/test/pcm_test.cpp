@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "dancecraft/testing/error_of.hpp"
+
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -33,15 +35,7 @@ std::string f32(std::initializer_list<float> v) {
   return b;
 }
 
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using dancecraft::testing_support::error_of;
 
 TEST(Pcm, ParsesFormatNames) {
   EXPECT_EQ(parse_pcm_format("s16le"), PcmFormat::kS16LE);

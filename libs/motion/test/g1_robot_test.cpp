@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "dancecraft/testing/error_of.hpp"
+
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -63,15 +65,7 @@ fs::path temp_file(const std::string& name, const std::string& text) {
   return p;
 }
 
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using dancecraft::testing_support::error_of;
 
 // One standing frame: the MJCF's initial pelvis height, all hinges at zero.
 G1Clip zero_pose_clip(float pelvis_height = 0.793f) {
