@@ -54,11 +54,7 @@ double percentile(std::vector<double> v, double p) {
 }
 
 void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<float>& mono, int rate) {
-  analysis::Analyzer a(m.models, rate, m.options);
-  std::vector<analysis::Descriptor> hops;
-  const std::size_t block = static_cast<std::size_t>(rate / 50);
-  for (std::size_t i = 0; i < mono.size(); i += block)
-    a.push(std::span<const float>(mono).subspan(i, std::min(block, mono.size() - i)), hops);
+  const std::vector<analysis::Descriptor> hops = analysis::analyze_samples(mono, rate, m.models, m.options);
   std::array<long, 3> votes{};
   double started = -1, stopped = -1;
   for (const auto& d : hops) {

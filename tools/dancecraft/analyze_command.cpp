@@ -78,11 +78,7 @@ void add_analyze_command(CLI::App& app) {
     const auto m = analysis::load_analyzer_models(core::resolve_models_dir(models), head);
     const audio::AudioBuffer buffer = audio::decode_file(file);
     const std::vector<float> mono = audio::to_mono(buffer);
-    analysis::Analyzer analyzer(m, buffer.sample_rate, opt);
-    std::vector<analysis::Descriptor> hops;
-    const std::size_t block = static_cast<std::size_t>(buffer.sample_rate / 50);
-    for (std::size_t i = 0; i < mono.size(); i += block)
-      analyzer.push(std::span<const float>(mono).subspan(i, std::min(block, mono.size() - i)), hops);
+    const std::vector<analysis::Descriptor> hops = analysis::analyze_samples(mono, buffer.sample_rate, m, opt);
 
     if (json) {
       nlohmann::json j;

@@ -397,18 +397,22 @@ std::size_t Analyzer::push(std::span<const float> samples, std::vector<Descripto
   return emitted;
 }
 
+std::vector<Descriptor> analyze_samples(std::span<const float> mono, double rate,
+                                        std::shared_ptr<const AnalyzerModels> models, AnalyzerOptions options) {
+  Analyzer analyzer(std::move(models), rate, options);
+  std::vector<Descriptor> out;
+  out.reserve(static_cast<std::size_t>(static_cast<double>(mono.size()) / rate / kHopSeconds) + 1);
+  // Blocks of 20 ms, as a live source would deliver them.
+  const auto block = static_cast<std::size_t>(rate / 50);
+  for (std::size_t i = 0; i < mono.size(); i += block)
+    analyzer.push(mono.subspan(i, std::min(block, mono.size() - i)), out);
+  return out;
+}
+
 std::vector<Descriptor> analyze_file(const std::filesystem::path& path, std::shared_ptr<const AnalyzerModels> models,
                                      AnalyzerOptions options) {
   const audio::AudioBuffer buffer = audio::decode_file(path);
-  const std::vector<float> mono = audio::to_mono(buffer);
-  Analyzer analyzer(std::move(models), buffer.sample_rate, options);
-  std::vector<Descriptor> out;
-  out.reserve(static_cast<std::size_t>(buffer.duration_s() / kHopSeconds) + 1);
-  // Blocks of 20 ms, as a live source would deliver them.
-  const std::size_t block = static_cast<std::size_t>(buffer.sample_rate / 50);
-  for (std::size_t i = 0; i < mono.size(); i += block)
-    analyzer.push(std::span<const float>(mono).subspan(i, std::min(block, mono.size() - i)), out);
-  return out;
+  return analyze_samples(audio::to_mono(buffer), buffer.sample_rate, std::move(models), options);
 }
 
 }  // namespace dancecraft::analysis

@@ -73,7 +73,13 @@ class Analyzer {
   std::unique_ptr<State> state_;
 };
 
-// Whole-file convenience: decode, mix to mono, stream through an Analyzer.
+// Streams mono samples already in memory through a fresh Analyzer in 20 ms blocks, as a live
+// source would deliver them, and returns every hop's descriptor.
+std::vector<Descriptor> analyze_samples(std::span<const float> mono, double rate,
+                                        std::shared_ptr<const AnalyzerModels> models,
+                                        AnalyzerOptions options = {});
+
+// Whole-file convenience: decode, mix to mono, analyze_samples.
 std::vector<Descriptor> analyze_file(const std::filesystem::path& audio,
                                      std::shared_ptr<const AnalyzerModels> models,
                                      AnalyzerOptions options = {});
