@@ -18,3 +18,5 @@ pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 # Sound-device capture is optional: without PulseAudio's headers `--audio device` is refused.
 pkg_check_modules(PULSE_SIMPLE IMPORTED_TARGET libpulse-simple)
+# The transition network trains and runs on libtorch (Debian's libtorch-dev, CPU).
+find_package(Torch REQUIRED)

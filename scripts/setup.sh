@@ -9,6 +9,7 @@ packages=(
   libmeshoptimizer-dev libcairo2-dev libtinyxml2-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libsndfile1-dev libsoxr-dev libebur128-dev libfftw3-dev libpulse-dev
+  libtorch-dev
 )
 # `setup.sh --bench` adds the peers and the audio renderers that bench/tempo and
 # bench/musictype compare against and make their data with (never needed by the tests).
