@@ -38,6 +38,11 @@ motion::Motion canonical_window(const motion::Motion& clip, int begin, int lengt
                                  std::to_string(facing_frame) + " do not fit a clip of " +
                                  std::to_string(clip.num_frames) + " frames");
   motion::Motion w = clip.slice(begin, begin + length);
+  // As LAFAN1's BVH reader (remove_quat_discontinuities): each joint's quaternion keeps the
+  // hemisphere of the frame before, so that the sign-sensitive L2Q and NPSS and any
+  // interpolation see one continuous curve per joint.
+  for (int f = 1; f < length; ++f)
+    for (int j = 0; j < w.num_joints; ++j) w.rotation(f, j) = same_hemisphere(w.rotation(f - 1, j), w.rotation(f, j));
   // Centre: the mean root XZ over the whole window (height is kept).
   Vec3 centre = Vec3::Zero();
   for (const Vec3& p : w.root_translation) centre += p;

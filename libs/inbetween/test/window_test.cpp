@@ -62,6 +62,20 @@ TEST(CanonicalWindow, IsRigidAndKeepsHeightsAndLocalPoses) {
                   .isApprox(clip.rotation(15, motion::canonical::kLeftUpperArm)));
 }
 
+TEST(CanonicalWindow, MakesEveryJointsQuaternionsContinuousInSign) {
+  motion::Motion clip = test::walking_clip(60, 10.0f, Vec3::Zero());
+  for (int f = 0; f < 60; f += 3) clip.rotation(f, 7).coeffs() *= -1.0f;  // same poses
+  const motion::Motion w = canonical_window(clip, 0, 50, 9);
+  for (int f = 1; f < 50; ++f)
+    for (int j = 0; j < w.num_joints; ++j) {
+      EXPECT_GE(w.rotation(f, j).dot(w.rotation(f - 1, j)), 0.0f) << f << " " << j;
+      // The same rotations (the root's is turned by the window's yaw).
+      if (j > 0) {
+        EXPECT_NEAR(w.rotation(f, j).angularDistance(clip.rotation(f, j)), 0.0f, 1e-3f);
+      }
+    }
+}
+
 TEST(CanonicalWindow, RefusesRangesOutsideTheClip) {
   const motion::Motion clip = test::walking_clip(40, 0.0f, Vec3::Zero());
   EXPECT_NE(testing_support::error_of([&] { canonical_window(clip, 0, 41, 9); })

@@ -2,7 +2,8 @@
 // Windows cut from clips for the in-betweening benchmark and for training, prepared as the
 // LAFAN1 protocol prepares them (Harvey et al. 2020, `extract.py`): centred on the mean root
 // XZ over the window, then turned about Y so that the root at the last known past frame faces
-// +X. Both steps are rigid, so the metrics compare motions in one frame of reference.
+// +X. Both steps are rigid, so the metrics compare motions in one frame of reference. As in
+// LAFAN1's reader, every joint's quaternions are made continuous in sign over the window.
 #include <vector>
 
 #include "dancecraft/motion/motion.hpp"
@@ -18,7 +19,8 @@ std::vector<int> window_starts(int num_frames, int length, int stride);
 Vec3 facing_direction(const Quat& hips_rotation);
 
 // Frames [begin, begin + length) of `clip` (canonical skeleton, root = joint 0), centred and
-// turned so that the root at frame `facing_frame` (relative to begin) faces +X. Throws Error
+// turned so that the root at frame `facing_frame` (relative to begin) faces +X, each joint's
+// quaternion in the hemisphere of the frame before. Throws Error
 // if the range is outside the clip.
 motion::Motion canonical_window(const motion::Motion& clip, int begin, int length,
                                 int facing_frame);
