@@ -444,4 +444,49 @@ void render_contact_sheet(const motion::Skeleton& skeleton, const motion::Motion
   core::write_file_atomic(png_out, std::as_bytes(std::span<const char>(png)));
 }
 
+Image stack_vertically(const std::vector<Image>& images) {
+  if (images.empty()) fail(kSource, "no images to stack");
+  Image out;
+  for (const Image& i : images) {
+    out.width = std::max(out.width, i.width);
+    out.height += i.height;
+  }
+  const std::uint32_t bg = 0xff000000u | (static_cast<std::uint32_t>(kBackground.r * 255) << 16) |
+                           (static_cast<std::uint32_t>(kBackground.g * 255) << 8) |
+                           static_cast<std::uint32_t>(kBackground.b * 255);
+  out.pixels.assign(static_cast<std::size_t>(out.width) * static_cast<std::size_t>(out.height), bg);
+  int y0 = 0;
+  for (const Image& i : images) {
+    for (int y = 0; y < i.height; ++y)
+      std::memcpy(out.pixels.data() + static_cast<std::size_t>(y0 + y) * static_cast<std::size_t>(out.width),
+                  i.pixels.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(i.width),
+                  static_cast<std::size_t>(i.width) * sizeof(std::uint32_t));
+    y0 += i.height;
+  }
+  return out;
+}
+
+void write_png(const Image& image, const std::filesystem::path& png_out) {
+  if (image.width <= 0 || image.height <= 0 ||
+      image.pixels.size() != static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height))
+    fail(png_out.string(), "the image has no pixels or the wrong size");
+  SurfacePtr surface(cairo_image_surface_create(CAIRO_FORMAT_ARGB32, image.width, image.height),
+                     &cairo_surface_destroy);
+  if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS)
+    fail(png_out.string(), "cannot create the image");
+  cairo_surface_flush(surface.get());
+  const int stride = cairo_image_surface_get_stride(surface.get());
+  unsigned char* data = cairo_image_surface_get_data(surface.get());
+  for (int y = 0; y < image.height; ++y)
+    std::memcpy(data + static_cast<std::size_t>(y) * static_cast<std::size_t>(stride),
+                image.pixels.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width),
+                static_cast<std::size_t>(image.width) * sizeof(std::uint32_t));
+  cairo_surface_mark_dirty(surface.get());
+  std::string png;
+  const cairo_status_t status = cairo_surface_write_to_png_stream(surface.get(), append_png_bytes, &png);
+  if (status != CAIRO_STATUS_SUCCESS)
+    fail(png_out.string(), std::string("cannot encode PNG: ") + cairo_status_to_string(status));
+  core::write_file_atomic(png_out, std::as_bytes(std::span<const char>(png)));
+}
+
 }  // namespace dancecraft::preview

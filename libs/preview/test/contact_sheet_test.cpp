@@ -334,6 +334,38 @@ TEST(ContactSheet, WritesAPngOfARealClip) {
   fs::remove(out);
 }
 
+TEST(StackVertically, KeepsEachImageBelowTheLastAndPadsTheNarrowerOnes) {
+  const motion::Skeleton s = test_figure();
+  ContactSheetOptions wide, narrow;
+  wide.cell_px = 80;
+  wide.columns = 3;
+  wide.count = 3;
+  narrow = wide;
+  narrow.count = 1;
+  const Image a = render_contact_sheet_image(s, standing(s, 3), wide);
+  const Image b = render_contact_sheet_image(s, standing(s, 3), narrow);
+  const Image both = stack_vertically({a, b});
+  ASSERT_EQ(both.width, a.width);
+  ASSERT_EQ(both.height, a.height + b.height);
+  EXPECT_EQ(both.at(a.width / 2, a.height / 2), a.at(a.width / 2, a.height / 2));
+  EXPECT_EQ(both.at(b.width / 2, a.height + b.height / 2), b.at(b.width / 2, b.height / 2));
+  EXPECT_EQ(both.at(a.width - 1, a.height + b.height - 1), 0xffffffffu);  // padding is background
+  EXPECT_THROW(stack_vertically({}), Error);
+  // And it writes as a PNG of that size (width and height sit at bytes 16..23, big-endian).
+  const fs::path out = fs::temp_directory_path() / "dancecraft_stack_test.png";
+  write_png(both, out);
+  const std::string png = read_bytes(out);
+  ASSERT_GT(png.size(), 24u);
+  const auto be32 = [&](std::size_t i) {
+    return (static_cast<unsigned char>(png[i]) << 24) | (static_cast<unsigned char>(png[i + 1]) << 16) |
+           (static_cast<unsigned char>(png[i + 2]) << 8) | static_cast<unsigned char>(png[i + 3]);
+  };
+  EXPECT_EQ(be32(16), both.width);
+  EXPECT_EQ(be32(20), both.height);
+  fs::remove(out);
+  EXPECT_THROW(write_png(Image{}, out), Error);
+}
+
 TEST(ContactSheet, PngWriteToAMissingFolderThrows) {
   const motion::Skeleton s = test_figure();
   EXPECT_THROW(render_contact_sheet(s, standing(s, 1), {}, "/nonexistent-dir/x/sheet.png"), Error);

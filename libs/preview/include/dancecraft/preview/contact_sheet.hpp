@@ -76,4 +76,11 @@ Image render_contact_sheet_image(const motion::Skeleton& skeleton, const motion:
 void render_contact_sheet(const motion::Skeleton& skeleton, const motion::Motion& motion,
                           const ContactSheetOptions& options, const std::filesystem::path& png_out);
 
+// Images one above the other, left-aligned, on the sheets' background (for comparing sheets of
+// the same frames, e.g. the truth and two in-betweeners). Throws Error when given none.
+Image stack_vertically(const std::vector<Image>& images);
+
+// Writes an image as PNG (atomically). Throws Error naming the file.
+void write_png(const Image& image, const std::filesystem::path& png_out);
+
 }  // namespace dancecraft::preview
