@@ -1,0 +1,59 @@
+#pragma once
+// From what the analyzer hears to what the dancer may do next: the segments that match the
+// music's type, tempo, energy and genre, and a random pick among them (so two runs on the
+// same song differ, and one seed repeats a run).
+#include <array>
+#include <cstdint>
+#include <random>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "dancecraft/analysis/descriptor.hpp"
+#include "dancecraft/synth/segments.hpp"
+
+namespace dancecraft::synth {
+
+// Which library styles suit a genre (analysis::kGenreNames), with weights. The table is in
+// segment_lookup.cpp and docs/synth.md; styles not named for any heard genre weigh 1.
+struct StyleWeight {
+  std::string_view style;
+  float weight;
+};
+std::span<const StyleWeight> styles_for_genre(std::string_view genre);
+
+struct LookupOptions {
+  // A segment's pulse fits a music tempo T when pulse * k is within this fraction of T for a
+  // k in `pulse_ratios` (1: a step a beat; 2: a step every other beat; 3: a waltz's bar).
+  float tempo_tolerance = 0.15f;
+  std::array<float, 5> pulse_ratios{1.0f, 2.0f, 0.5f, 3.0f, 4.0f};
+  // Energy: segments within this distance of the music's energy quantile, in quantiles.
+  float energy_window = 0.3f;
+  // A genre counts when its smoothed YAMNet score reaches this.
+  float genre_threshold = 0.1f;
+};
+
+class SegmentLookup {
+ public:
+  SegmentLookup(const std::vector<Segment>& segments, LookupOptions options = {});
+
+  // Indices of the segments that suit the descriptor: idle ones when there is no music;
+  // otherwise dance segments, narrowed by tempo (when known), then energy, each narrowing
+  // kept only if it leaves some segment. Never empty while the index has a matching kind.
+  std::vector<int> candidates(const analysis::Descriptor& d) const;
+  // One candidate, weighted by how well its style suits the heard genres; -1 if none.
+  int pick(const analysis::Descriptor& d, std::mt19937_64& rng) const;
+
+  // The fraction of dance segments with energy below e (the music's energy is compared with
+  // this rank, so loud music picks the library's most energetic dance whatever the units).
+  float energy_rank(float segment_energy) const;
+  bool tempo_fits(const Segment& s, float music_bpm) const;
+  float style_weight(const Segment& s, const analysis::Descriptor& d) const;
+
+ private:
+  const std::vector<Segment>* segments_;
+  LookupOptions options_;
+  std::vector<float> dance_energies_;  // sorted
+};
+
+}  // namespace dancecraft::synth

@@ -1,0 +1,118 @@
+#include "dancecraft/synth/segment_lookup.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace dancecraft::synth {
+
+namespace {
+
+// Genre -> library styles. Styles come from the library's sources (docs/motion.md): ballroom
+// (Dance-with-Melody), salsa (CMU), modern/ballet (CMU 05), the G1 robot's named routines,
+// Bandai's and Mesh2Motion's freestyle. The pairings are a choreographer's common sense, not
+// a measurement; docs/synth.md repeats them.
+struct GenreStyles {
+  std::string_view genre;
+  std::array<StyleWeight, 6> styles;
+};
+constexpr StyleWeight kNone{"", 0.0f};
+constexpr std::array<GenreStyles, 16> kTable{{
+    {"pop", {{{"freestyle", 3}, {"party", 3}, {"tik-tok", 3}, {"single-ladies", 3}, {"step-touch", 2}, {"sassy", 2}}}},
+    {"hip-hop", {{{"hype", 3}, {"gnarly", 3}, {"blunt", 3}, {"woah", 2}, {"freestyle", 2}, {"lets-g-o", 2}}}},
+    {"rock", {{{"freestyle", 2}, {"hype", 2}, {"thrilling", 2}, {"nineties", 2}, kNone, kNone}}},
+    {"rhythm-and-blues", {{{"sassy", 3}, {"wiggle-dance", 2}, {"lush-life", 2}, {"rumba", 1}, kNone, kNone}}},
+    {"reggae", {{{"step-touch", 3}, {"wiggle-dance", 2}, {"shuffle", 2}, kNone, kNone, kNone}}},
+    {"country", {{{"step-touch", 3}, {"shuffle", 2}, {"dad-dance", 2}, kNone, kNone, kNone}}},
+    {"swing", {{{"charleston", 4}, {"jazz-walk", 3}, {"west-coast", 3}, {"broadway", 2}, kNone, kNone}}},
+    {"funk", {{{"disco", 3}, {"nineties", 2}, {"hype", 2}, {"wiggle-dance", 2}, kNone, kNone}}},
+    {"jazz", {{{"jazz-walk", 4}, {"broadway", 3}, {"west-coast", 2}, {"charleston", 2}, kNone, kNone}}},
+    {"disco", {{{"disco", 4}, {"party", 3}, {"freestyle", 2}, kNone, kNone, kNone}}},
+    {"classical", {{{"waltz", 4}, {"modern", 3}, {"spiral-dance", 2}, {"stretch-dance", 2}, {"midnight-sun", 2}, kNone}}},
+    {"electronic", {{{"freestyle", 3}, {"hype", 2}, {"long-dance", 2}, {"peace-maker", 2}, {"party", 2}, kNone}}},
+    {"latin", {{{"salsa", 3}, {"cha-cha", 3}, {"rumba", 3}, {"tango", 2}, kNone, kNone}}},
+    {"salsa", {{{"salsa", 5}, {"cha-cha", 2}, kNone, kNone, kNone, kNone}}},
+    {"flamenco", {{{"tango", 3}, {"modern", 2}, {"rumba", 2}, kNone, kNone, kNone}}},
+    {"blues", {{{"rumba", 2}, {"lush-life", 2}, {"sassy", 2}, {"jazz-walk", 2}, kNone, kNone}}},
+}};
+
+}  // namespace
+
+std::span<const StyleWeight> styles_for_genre(std::string_view genre) {
+  for (const GenreStyles& g : kTable)
+    if (g.genre == genre) {
+      std::size_t n = 0;
+      while (n < g.styles.size() && g.styles[n].weight > 0) ++n;
+      return {g.styles.data(), n};
+    }
+  return {};
+}
+
+SegmentLookup::SegmentLookup(const std::vector<Segment>& segments, LookupOptions options)
+    : segments_(&segments), options_(options) {
+  for (const Segment& s : segments)
+    if (s.dance) dance_energies_.push_back(s.energy);
+  std::sort(dance_energies_.begin(), dance_energies_.end());
+}
+
+float SegmentLookup::energy_rank(float e) const {
+  if (dance_energies_.empty()) return 0.5f;
+  const auto below = std::lower_bound(dance_energies_.begin(), dance_energies_.end(), e) - dance_energies_.begin();
+  return static_cast<float>(below) / static_cast<float>(dance_energies_.size());
+}
+
+bool SegmentLookup::tempo_fits(const Segment& s, float music_bpm) const {
+  if (s.pulse_bpm <= 0 || music_bpm <= 0) return false;
+  for (float k : options_.pulse_ratios)
+    if (std::abs(s.pulse_bpm * k - music_bpm) <= options_.tempo_tolerance * music_bpm) return true;
+  return false;
+}
+
+float SegmentLookup::style_weight(const Segment& s, const analysis::Descriptor& d) const {
+  float weight = 0, heard = 0;
+  for (std::size_t g = 0; g < analysis::kGenreNames.size(); ++g) {
+    const float score = d.genre[g];
+    if (score < options_.genre_threshold) continue;
+    heard += score;
+    for (const StyleWeight& w : styles_for_genre(analysis::kGenreNames[g]))
+      if (w.style == s.style) weight += score * w.weight;
+  }
+  // No genre heard: every style alike. A heard genre favours its styles but never rules out
+  // the others (weight 1 of a heard genre's score sum), so the whole library stays in play.
+  return heard > 0 ? weight + heard : 1.0f;
+}
+
+std::vector<int> SegmentLookup::candidates(const analysis::Descriptor& d) const {
+  const std::vector<Segment>& all = *segments_;
+  std::vector<int> out;
+  if (d.type == analysis::MusicType::kNone) {
+    for (std::size_t i = 0; i < all.size(); ++i)
+      if (all[i].idle) out.push_back(static_cast<int>(i));
+    return out;
+  }
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (all[i].dance) out.push_back(static_cast<int>(i));
+  const auto narrow = [&](auto keep) {
+    std::vector<int> kept;
+    for (int i : out)
+      if (keep(all[static_cast<std::size_t>(i)])) kept.push_back(i);
+    if (!kept.empty()) out.swap(kept);
+  };
+  if (d.tempo_bpm > 0) narrow([&](const Segment& s) { return tempo_fits(s, d.tempo_bpm); });
+  // Music energy is about 0..1 (Stevens); its place in that range picks the segments at the
+  // same place among the library's dance energies.
+  const float target = std::clamp(d.energy, 0.0f, 1.0f);
+  narrow([&](const Segment& s) { return std::abs(energy_rank(s.energy) - target) <= options_.energy_window; });
+  return out;
+}
+
+int SegmentLookup::pick(const analysis::Descriptor& d, std::mt19937_64& rng) const {
+  const std::vector<int> c = candidates(d);
+  if (c.empty()) return -1;
+  std::vector<double> weights;
+  weights.reserve(c.size());
+  for (int i : c) weights.push_back(d.type == analysis::MusicType::kNone ? 1.0 : style_weight((*segments_)[static_cast<std::size_t>(i)], d));
+  std::discrete_distribution<std::size_t> choose(weights.begin(), weights.end());
+  return c[choose(rng)];
+}
+
+}  // namespace dancecraft::synth

@@ -1,0 +1,106 @@
+#include "dancecraft/synth/segment_lookup.hpp"
+
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include "synth_test_clips.hpp"
+
+namespace dancecraft::synth {
+namespace {
+
+using motion::ClipKind;
+
+struct Fixture {
+  motion::Library lib;
+  std::vector<Segment> segments;
+  Fixture() {
+    // 120 and 75 BPM pulses, two energies, two styles, and an idle clip.
+    lib.clips.push_back(test::clip("a", ClipKind::kDance, "salsa", test::flapping(1.0f, 30.0f, 1.4f)));
+    lib.clips.push_back(test::clip("b", ClipKind::kDance, "waltz", test::flapping(1.6f, 30.0f, 1.2f)));
+    lib.clips.push_back(test::clip("c", ClipKind::kDance, "freestyle", test::flapping(1.0f, 30.0f, 0.8f)));
+    lib.clips.push_back(test::clip("i", ClipKind::kIdle, "idle", test::flapping(0.0f, 10.0f)));
+    segments = cut_segments(lib);
+  }
+  std::map<int, int> clips_of(const std::vector<int>& idx) const {
+    std::map<int, int> n;
+    for (int i : idx) n[segments[static_cast<std::size_t>(i)].clip]++;
+    return n;
+  }
+};
+
+analysis::Descriptor music(float bpm, float energy) {
+  analysis::Descriptor d;
+  d.type = analysis::MusicType::kFast;
+  d.tempo_bpm = bpm;
+  d.energy = energy;
+  return d;
+}
+
+TEST(SegmentLookup, NoMusicGivesIdleOnly) {
+  const Fixture f;
+  const SegmentLookup lookup(f.segments);
+  analysis::Descriptor silent;
+  for (const Segment& s : f.segments) {
+    if (s.clip < 3) {
+      EXPECT_FALSE(s.idle) << s.clip << " " << s.energy;  // the flapping dances all move
+    }
+  }
+  const auto c = f.clips_of(lookup.candidates(silent));
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c.begin()->first, 3);
+}
+
+TEST(SegmentLookup, TempoPicksSegmentsWhosePulseFitsAtARatio) {
+  const Fixture f;
+  const SegmentLookup lookup(f.segments);
+  // 75 BPM: only the 1.6 s flap (pulse 75) fits; 150 BPM: it fits at 2x.
+  const auto slow = f.clips_of(lookup.candidates(music(75, 0.5f)));
+  ASSERT_EQ(slow.size(), 1u);
+  EXPECT_EQ(slow.begin()->first, 1);
+  EXPECT_EQ(f.clips_of(lookup.candidates(music(150, 0.5f))).count(1), 1u);
+  EXPECT_EQ(f.clips_of(lookup.candidates(music(150, 0.5f))).count(0), 0u);
+  // 60 BPM: the 120 pulses fit at half; 97 BPM fits nothing within 15 %, so tempo is let go.
+  EXPECT_EQ(f.clips_of(lookup.candidates(music(60, 0.5f))).count(1), 0u);
+  EXPECT_FALSE(lookup.candidates(music(97, 0.5f)).empty());
+}
+
+TEST(SegmentLookup, LouderMusicPicksMoreEnergeticDance) {
+  const Fixture f;
+  const SegmentLookup lookup(f.segments);
+  // Both 120 BPM clips fit the tempo; the big flap (clip 0) has the more energy.
+  const auto loud = f.clips_of(lookup.candidates(music(120, 0.95f)));
+  const auto quiet = f.clips_of(lookup.candidates(music(120, 0.05f)));
+  EXPECT_EQ(loud.count(0), 1u);
+  EXPECT_EQ(loud.count(2), 0u);
+  EXPECT_EQ(quiet.count(2), 1u);
+  EXPECT_EQ(quiet.count(0), 0u);
+}
+
+TEST(SegmentLookup, HeardGenreFavoursItsStylesAndASeedRepeatsARun) {
+  const Fixture f;
+  const SegmentLookup lookup(f.segments);
+  analysis::Descriptor d = music(120, 0.5f);
+  d.energy = 0.5f;
+  std::mt19937_64 rng(7);
+  std::map<int, int> plain;
+  for (int i = 0; i < 2000; ++i) plain[f.segments[static_cast<std::size_t>(lookup.pick(d, rng))].clip]++;
+  d.genre[13] = 0.8f;  // salsa
+  std::map<int, int> salsa;
+  rng.seed(7);
+  std::vector<int> first;
+  for (int i = 0; i < 2000; ++i) {
+    const int p = lookup.pick(d, rng);
+    if (i < 20) first.push_back(p);
+    salsa[f.segments[static_cast<std::size_t>(p)].clip]++;
+  }
+  EXPECT_GT(salsa[0], plain[0] + 400) << plain[0] << " " << salsa[0];
+  EXPECT_GT(salsa[2], 0);  // other styles stay in play
+  rng.seed(7);
+  for (int i = 0; i < 20; ++i) EXPECT_EQ(lookup.pick(d, rng), first[static_cast<std::size_t>(i)]);
+  EXPECT_FALSE(styles_for_genre("salsa").empty());
+  EXPECT_TRUE(styles_for_genre("polka").empty());
+}
+
+}  // namespace
+}  // namespace dancecraft::synth
