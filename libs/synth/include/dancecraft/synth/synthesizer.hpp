@@ -1,0 +1,122 @@
+#pragma once
+// The real-time dancer (paper section 4.3): plays library segments that match the music and
+// jumps between them through the 30-frame transition network. update() takes the analyzer's
+// descriptor at every 0.3 s hop; next_frame() gives the pose at 30 fps on the canonical
+// skeleton. Transitions are computed on a worker thread a few frames ahead of the switch, so
+// next_frame() never waits on the network.
+#include <array>
+#include <cstdint>
+#include <deque>
+#include <future>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "dancecraft/analysis/descriptor.hpp"
+#include "dancecraft/inbetween/transition_net.hpp"
+#include "dancecraft/motion/canonical.hpp"
+#include "dancecraft/motion/library.hpp"
+#include "dancecraft/synth/segment_lookup.hpp"
+#include "dancecraft/synth/segments.hpp"
+
+namespace dancecraft::synth {
+
+// One output frame: local rotations of the canonical joints and the root's position.
+struct Pose {
+  std::array<Quat, motion::canonical::kJointCount> rotations;
+  Vec3 root = Vec3::Zero();
+};
+
+// What the dancer is doing, for the HUD, the report and the tests.
+enum class Activity : std::uint8_t { kIdle, kDance, kTransition };
+std::string_view to_string(Activity a);
+
+struct SynthOptions {
+  std::uint64_t seed = 1;
+  // Random transitions while dancing: after at least `min_bars` bars of 4 beats in one segment,
+  // each hop jumps with this probability.
+  float min_bars = 2.0f;
+  float jump_probability = 0.15f;
+  // A tempo change by more than this fraction jumps to a segment that fits the new tempo.
+  float tempo_change = 0.08f;
+  // Frames between deciding a transition and its first frame: the worker's head start.
+  int lead_frames = 6;
+  // Offline (files, tests): at the switch frame, wait for the worker, so a seed repeats a run
+  // exactly. Live: false, and a late worker delays the switch instead of the frame clock.
+  bool wait_for_worker = true;
+  // Time-warp: the playing segment's rate follows music tempo / (pulse x ratio) within this.
+  float max_rate_change = 0.15f;
+  // Breathing and weight shift added to idle (radians of chest/hips sway at ~0.25 Hz).
+  float idle_breath = 0.02f;
+};
+
+// A record of one switch, for the report and the benchmarks.
+struct TransitionEvent {
+  std::int64_t frame = 0;  // output frame of the transition's first frame
+  int from_segment = -1;
+  int to_segment = -1;
+  std::string reason;      // "music started", "silence", "tempo", "random", "segment end"
+  bool learned = false;    // through the network (else its SLERP fallback)
+};
+
+class Synthesizer {
+ public:
+  // `library` and `segments` must outlive the synthesizer.
+  Synthesizer(const motion::Library& library, const std::vector<Segment>& segments,
+              std::shared_ptr<const inbetween::TransitionGenerator> transitions,
+              SynthOptions options = {});
+  ~Synthesizer();
+  Synthesizer(const Synthesizer&) = delete;
+  Synthesizer& operator=(const Synthesizer&) = delete;
+
+  void update(const analysis::Descriptor& descriptor);
+  Pose next_frame();
+
+  Activity activity() const { return activity_; }
+  int current_segment() const { return segment_; }
+  std::int64_t frames_out() const { return frame_; }
+  float rate() const { return rate_; }
+  const std::vector<TransitionEvent>& transitions() const { return events_; }
+
+ private:
+  struct Planned;
+  Pose sample(int segment, double position) const;
+  void start_segment(int segment, const Pose& from, bool align);
+  void plan_transition(int to_segment, std::string reason);
+  void choose_rate();
+  Pose advance_segment();
+  void add_idle_layer(Pose& p) const;
+
+  const motion::Library* library_;
+  const std::vector<Segment>* segments_;
+  SegmentLookup lookup_;
+  std::shared_ptr<const inbetween::TransitionGenerator> transitions_;
+  SynthOptions options_;
+  std::mt19937_64 rng_;
+
+  analysis::Descriptor music_;   // the latest descriptor
+  bool heard_music_ = false;
+  float segment_tempo_ = 0;      // the music tempo the playing segment was chosen for
+
+  Activity activity_ = Activity::kIdle;
+  int segment_ = -1;
+  double position_ = 0;          // frame within the segment (fractional: time-warp)
+  float rate_ = 1.0f;
+  double segment_seconds_ = 0;   // time spent in the current segment
+  // Placement of the segment in the world: world = yaw * (clip - anchor) + offset.
+  Quat yaw_ = Quat::Identity();
+  Vec3 anchor_ = Vec3::Zero();
+  Vec3 offset_ = Vec3::Zero();
+
+  std::deque<Pose> history_;     // the last frames output, newest at the back
+  std::unique_ptr<Planned> planned_;  // a transition being computed
+  std::vector<Pose> gap_;        // transition frames being played
+  std::size_t gap_index_ = 0;
+  int gap_target_ = -1;
+  std::int64_t frame_ = 0;
+  bool segment_ending_ = false;
+  std::vector<TransitionEvent> events_;
+};
+
+}  // namespace dancecraft::synth

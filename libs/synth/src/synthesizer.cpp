@@ -1,0 +1,289 @@
+#include "dancecraft/synth/synthesizer.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "dancecraft/core/error.hpp"
+#include "dancecraft/inbetween/window.hpp"
+
+namespace dancecraft::synth {
+
+namespace {
+
+constexpr int kJoints = motion::canonical::kJointCount;
+constexpr int kPast = inbetween::TransitionGenerator::kPast;
+constexpr int kGap = inbetween::TransitionGenerator::kGap;
+constexpr int kFuture = inbetween::TransitionGenerator::kFuture;
+
+// The rotation about +Y that turns floor direction `from` onto `to`.
+Quat yaw_between(const Vec3& from, const Vec3& to) {
+  const float a = std::atan2(from.x(), from.z());
+  const float b = std::atan2(to.x(), to.z());
+  return Quat(Eigen::AngleAxisf(b - a, Vec3::UnitY()));
+}
+
+motion::Motion to_motion(const std::vector<Pose>& poses) {
+  motion::Motion m = motion::Motion::with_size(static_cast<int>(poses.size()), kJoints, 30.0f);
+  for (std::size_t f = 0; f < poses.size(); ++f) {
+    std::copy(poses[f].rotations.begin(), poses[f].rotations.end(), m.frame(static_cast<int>(f)).begin());
+    m.root_translation[f] = poses[f].root;
+  }
+  return m;
+}
+
+}  // namespace
+
+std::string_view to_string(Activity a) {
+  switch (a) {
+    case Activity::kIdle: return "idle";
+    case Activity::kDance: return "dance";
+    case Activity::kTransition: return "transition";
+  }
+  return "?";
+}
+
+// A transition being computed on the worker: where and how the target segment will play.
+struct Synthesizer::Planned {
+  std::future<motion::Motion> frames;
+  std::int64_t switch_frame = 0;
+  int to_segment = -1;
+  Quat yaw = Quat::Identity();
+  Vec3 anchor = Vec3::Zero();
+  Vec3 offset = Vec3::Zero();
+  float rate = 1.0f;
+  float tempo = 0;
+  std::string reason;
+};
+
+Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segment>& segments,
+                         std::shared_ptr<const inbetween::TransitionGenerator> transitions,
+                         SynthOptions options)
+    : library_(&library),
+      segments_(&segments),
+      lookup_(segments),
+      transitions_(std::move(transitions)),
+      options_(options),
+      rng_(options.seed) {
+  if (segments.empty()) fail("synthesizer", "the library has no segments to dance");
+  if (!transitions_) fail("synthesizer", "no transition generator");
+  for (const Segment& s : segments)
+    if (s.clip < 0 || static_cast<std::size_t>(s.clip) >= library.clips.size() ||
+        library.clips[static_cast<std::size_t>(s.clip)].motion.num_joints != kJoints)
+      fail("synthesizer", "a segment does not name a canonical clip of the library");
+  options_.lead_frames = std::clamp(options_.lead_frames, 1, kPast);
+  int first = lookup_.pick(music_, rng_);  // music_ says "no music": an idle segment
+  if (first < 0) first = 0;
+  Pose origin;
+  origin.rotations.fill(Quat::Identity());
+  start_segment(first, origin, true);
+  activity_ = (*segments_)[static_cast<std::size_t>(first)].idle ? Activity::kIdle : Activity::kDance;
+}
+
+Synthesizer::~Synthesizer() {
+  if (planned_ && planned_->frames.valid()) planned_->frames.wait();
+}
+
+Pose Synthesizer::sample(int segment, double position) const {
+  const Segment& s = (*segments_)[static_cast<std::size_t>(segment)];
+  const motion::Motion& m = library_->clips[static_cast<std::size_t>(s.clip)].motion;
+  // Past the segment's end the clip goes on (a transition may still be computing); past the
+  // clip's end its last frame holds.
+  const double f = std::clamp(s.begin + position, 0.0, static_cast<double>(m.num_frames - 1));
+  const int a = static_cast<int>(std::floor(f));
+  const int b = std::min(a + 1, m.num_frames - 1);
+  const float t = static_cast<float>(f - a);
+  Pose p;
+  for (int j = 0; j < kJoints; ++j) p.rotations[static_cast<std::size_t>(j)] = m.rotation(a, j).slerp(t, m.rotation(b, j));
+  const Vec3 root = m.root_translation[static_cast<std::size_t>(a)] * (1 - t) + m.root_translation[static_cast<std::size_t>(b)] * t;
+  p.rotations[0] = (yaw_ * p.rotations[0]).normalized();
+  p.root = yaw_ * (root - anchor_) + offset_;
+  return p;
+}
+
+void Synthesizer::add_idle_layer(Pose& p) const {
+  if (activity_ != Activity::kIdle || options_.idle_breath <= 0) return;
+  // Breathing (chest pitch, 0.27 Hz) and a slow weight shift (hips roll, 0.11 Hz), never in
+  // step, so a held idle pose still lives.
+  const double t = static_cast<double>(frame_) / 30.0;
+  const float breath = options_.idle_breath * static_cast<float>(std::sin(2 * kPi * 0.27 * t));
+  const float shift = 0.7f * options_.idle_breath * static_cast<float>(std::sin(2 * kPi * 0.11 * t));
+  auto& chest = p.rotations[motion::canonical::kChest];
+  chest = (chest * Quat(Eigen::AngleAxisf(breath, Vec3::UnitX()))).normalized();
+  auto& hips = p.rotations[motion::canonical::kHips];
+  hips = (hips * Quat(Eigen::AngleAxisf(shift, Vec3::UnitZ()))).normalized();
+}
+
+void Synthesizer::start_segment(int segment, const Pose& from, bool align) {
+  segment_ = segment;
+  position_ = 0;
+  segment_seconds_ = 0;
+  if (!align) return;
+  const Segment& s = (*segments_)[static_cast<std::size_t>(segment)];
+  const motion::Motion& m = library_->clips[static_cast<std::size_t>(s.clip)].motion;
+  yaw_ = yaw_between(inbetween::facing_direction(m.rotation(s.begin, 0)),
+                     inbetween::facing_direction(from.rotations[0]));
+  anchor_ = m.root_translation[static_cast<std::size_t>(s.begin)];
+  anchor_.y() = 0;
+  offset_ = from.root;
+  offset_.y() = 0;
+}
+
+void Synthesizer::choose_rate() {
+  rate_ = 1.0f;
+  if (segment_ < 0 || activity_ != Activity::kDance || music_.tempo_bpm <= 0) return;
+  const Segment& s = (*segments_)[static_cast<std::size_t>(segment_)];
+  if (s.pulse_bpm <= 0) return;
+  float best = 1.0f, best_err = 1e9f;
+  for (float k : LookupOptions{}.pulse_ratios) {
+    const float r = music_.tempo_bpm / (s.pulse_bpm * k);
+    const float err = std::abs(std::log(r));
+    if (err < best_err) best_err = err, best = r;
+  }
+  rate_ = std::clamp(best, 1.0f - options_.max_rate_change, 1.0f + options_.max_rate_change);
+}
+
+void Synthesizer::plan_transition(int to_segment, std::string reason) {
+  if (to_segment < 0 || planned_ || !gap_.empty()) return;
+  const int lead = options_.lead_frames;
+  // Past: what has been shown, then the `lead` frames the current segment will still show
+  // while the worker computes (the rate is frozen until the switch, so they are exact).
+  std::vector<Pose> past;
+  past.reserve(kPast);
+  const int from_history = kPast - lead;
+  const int have = static_cast<int>(history_.size());
+  for (int i = 0; i < from_history; ++i) {
+    const int h = have - from_history + i;
+    past.push_back(h >= 0 ? history_[static_cast<std::size_t>(h)]
+                          : (have > 0 ? history_.front() : sample(segment_, position_)));
+  }
+  const std::int64_t now = frame_;
+  for (int i = 0; i < lead; ++i) {
+    Pose p = sample(segment_, position_ + rate_ * i);
+    frame_ = now + i;
+    add_idle_layer(p);
+    past.push_back(p);
+  }
+  frame_ = now;
+  // Target: the new segment's first frames, placed where and as the dancer faces at the end
+  // of the past, at the rate it will play.
+  auto plan = std::make_unique<Planned>();
+  plan->to_segment = to_segment;
+  plan->switch_frame = now + lead;
+  plan->reason = std::move(reason);
+  plan->tempo = music_.tempo_bpm;
+  const Quat keep_yaw = yaw_;
+  const Vec3 keep_anchor = anchor_, keep_offset = offset_;
+  const int keep_segment = segment_;
+  const double keep_position = position_, keep_seconds = segment_seconds_;
+  const Activity keep_activity = activity_;
+  const float keep_rate = rate_;
+  start_segment(to_segment, past.back(), true);
+  activity_ = (*segments_)[static_cast<std::size_t>(to_segment)].idle ? Activity::kIdle : Activity::kDance;
+  choose_rate();
+  plan->yaw = yaw_;
+  plan->anchor = anchor_;
+  plan->offset = offset_;
+  plan->rate = rate_;
+  std::vector<Pose> target;
+  target.reserve(kFuture);
+  for (int i = 0; i < kFuture; ++i) {
+    Pose p = sample(to_segment, rate_ * i);
+    frame_ = now + lead + kGap + i;
+    add_idle_layer(p);
+    target.push_back(p);
+  }
+  frame_ = now;
+  yaw_ = keep_yaw, anchor_ = keep_anchor, offset_ = keep_offset;
+  segment_ = keep_segment, activity_ = keep_activity, rate_ = keep_rate;
+  position_ = keep_position, segment_seconds_ = keep_seconds;
+  auto generator = transitions_;
+  plan->frames = std::async(std::launch::async,
+                            [generator, p = to_motion(past), t = to_motion(target)] {
+                              return generator->generate(p, t);
+                            });
+  planned_ = std::move(plan);
+}
+
+void Synthesizer::update(const analysis::Descriptor& d) {
+  const bool was_music = heard_music_;
+  music_ = d;
+  heard_music_ = d.type != analysis::MusicType::kNone;
+  if (planned_ || !gap_.empty()) return;  // one transition at a time
+  if (activity_ == Activity::kIdle && heard_music_) {
+    plan_transition(lookup_.pick(d, rng_), "music started");
+  } else if (activity_ == Activity::kDance && !heard_music_) {
+    plan_transition(lookup_.pick(d, rng_), "silence");
+  } else if (activity_ == Activity::kDance && heard_music_) {
+    const float bars = static_cast<float>(segment_seconds_) * std::max(d.tempo_bpm, 60.0f) / 240.0f;
+    const bool tempo_moved = d.tempo_bpm > 0 && segment_tempo_ > 0 &&
+                             std::abs(d.tempo_bpm - segment_tempo_) > options_.tempo_change * segment_tempo_;
+    std::uniform_real_distribution<float> coin(0.0f, 1.0f);
+    if (tempo_moved && !lookup_.tempo_fits((*segments_)[static_cast<std::size_t>(segment_)], d.tempo_bpm)) {
+      plan_transition(lookup_.pick(d, rng_), "tempo");
+    } else if (bars >= options_.min_bars && coin(rng_) < options_.jump_probability) {
+      plan_transition(lookup_.pick(d, rng_), "random");
+    } else {
+      choose_rate();
+    }
+  }
+  (void)was_music;
+}
+
+Pose Synthesizer::advance_segment() {
+  Pose p = sample(segment_, position_);
+  add_idle_layer(p);
+  position_ += rate_;
+  segment_seconds_ += 1.0 / 30.0;
+  const Segment& s = (*segments_)[static_cast<std::size_t>(segment_)];
+  // Near the segment's end: move on to another, planned once this frame is out.
+  segment_ending_ = !planned_ && position_ + rate_ * (options_.lead_frames + 1) >= s.frames();
+  return p;
+}
+
+Pose Synthesizer::next_frame() {
+  Pose out;
+  if (!gap_.empty()) {
+    out = gap_[gap_index_++];
+    if (gap_index_ == gap_.size()) {
+      gap_.clear();
+      gap_index_ = 0;
+      activity_ = (*segments_)[static_cast<std::size_t>(segment_)].idle ? Activity::kIdle : Activity::kDance;
+    }
+  } else if (planned_ && frame_ >= planned_->switch_frame &&
+             (options_.wait_for_worker ||
+              planned_->frames.wait_for(std::chrono::seconds(0)) == std::future_status::ready)) {
+    const motion::Motion m = planned_->frames.get();
+    gap_.resize(static_cast<std::size_t>(m.num_frames));
+    for (int f = 0; f < m.num_frames; ++f) {
+      std::copy(m.frame(f).begin(), m.frame(f).end(), gap_[static_cast<std::size_t>(f)].rotations.begin());
+      gap_[static_cast<std::size_t>(f)].root = m.root_translation[static_cast<std::size_t>(f)];
+    }
+    events_.push_back({frame_, segment_, planned_->to_segment, planned_->reason, transitions_->learned()});
+    // The new segment starts right after the gap, placed as planned.
+    segment_ = planned_->to_segment;
+    position_ = 0;
+    segment_seconds_ = 0;
+    yaw_ = planned_->yaw, anchor_ = planned_->anchor, offset_ = planned_->offset;
+    rate_ = planned_->rate;
+    segment_tempo_ = planned_->tempo;
+    planned_.reset();
+    activity_ = Activity::kTransition;
+    out = gap_[gap_index_++];
+  } else {
+    // Also when a planned switch is due but the worker is late: the segment plays on.
+    out = advance_segment();
+  }
+  history_.push_back(out);
+  if (history_.size() > static_cast<std::size_t>(kPast)) history_.pop_front();
+  ++frame_;
+  if (segment_ending_) {
+    segment_ending_ = false;
+    analysis::Descriptor d = music_;  // the same kind: idle stays idle
+    if (activity_ == Activity::kIdle) d.type = analysis::MusicType::kNone;
+    plan_transition(lookup_.pick(d, rng_), "segment end");
+  }
+  return out;
+}
+
+}  // namespace dancecraft::synth

@@ -1,0 +1,147 @@
+#include "dancecraft/synth/synthesizer.hpp"
+
+#include <gtest/gtest.h>
+
+#include "synth_test_clips.hpp"
+
+namespace dancecraft::synth {
+namespace {
+
+using motion::ClipKind;
+
+struct World {
+  motion::Library lib;
+  std::vector<Segment> segments;
+  std::shared_ptr<const inbetween::TransitionGenerator> slerp =
+      std::make_shared<inbetween::TransitionGenerator>("/nonexistent/weights.safetensors");
+  World() {
+    lib.clips.push_back(test::clip("d/a", ClipKind::kDance, "salsa", test::flapping(1.0f, 20.0f, 1.4f)));
+    lib.clips.push_back(test::clip("d/b", ClipKind::kDance, "waltz", test::flapping(1.6f, 20.0f, 1.2f)));
+    lib.clips.push_back(test::clip("i/stand", ClipKind::kIdle, "idle", test::flapping(0.0f, 10.0f)));
+    segments = cut_segments(lib);
+  }
+};
+
+analysis::Descriptor music(float bpm) {
+  analysis::Descriptor d;
+  d.type = analysis::MusicType::kFast;
+  d.tempo_bpm = bpm;
+  d.energy = 0.5f;
+  return d;
+}
+
+// Runs `seconds` of hops with descriptor d, 9 frames a hop (0.3 s at 30 fps).
+std::vector<Activity> run(Synthesizer& s, const analysis::Descriptor& d, double seconds,
+                          std::vector<Pose>* poses = nullptr) {
+  std::vector<Activity> out;
+  for (int hop = 0; hop < static_cast<int>(seconds / 0.3); ++hop) {
+    s.update(d);
+    for (int f = 0; f < 9; ++f) {
+      const Pose p = s.next_frame();
+      if (poses) poses->push_back(p);
+      out.push_back(s.activity());
+    }
+  }
+  return out;
+}
+
+TEST(Synthesizer, IdlesWithoutMusicAndTheIdleBreathes) {
+  World w;
+  Synthesizer s(w.lib, w.segments, w.slerp);
+  std::vector<Pose> poses;
+  // Idle segments follow one another (through transitions); nothing else plays.
+  for (Activity a : run(s, analysis::Descriptor{}, 12.0, &poses)) EXPECT_NE(a, Activity::kDance);
+  EXPECT_FALSE(s.transitions().empty());
+  for (const TransitionEvent& e : s.transitions()) {
+    EXPECT_TRUE(w.segments[static_cast<std::size_t>(e.to_segment)].idle);
+    EXPECT_EQ(e.reason, "segment end");
+  }
+  // The idle clip stands still; the breathing layer still moves the chest.
+  float chest = 0;
+  for (const Pose& p : poses)
+    chest = std::max(chest, p.rotations[motion::canonical::kChest].angularDistance(Quat::Identity()));
+  EXPECT_GT(chest, 0.01f);
+  EXPECT_LT(chest, 0.05f);
+}
+
+TEST(Synthesizer, DancesWithinAHopOfMusicAndReturnsToIdleInSilence) {
+  World w;
+  SynthOptions o;
+  o.lead_frames = 6;
+  Synthesizer s(w.lib, w.segments, w.slerp, o);
+  run(s, analysis::Descriptor{}, 1.5);
+  s.update(music(120));
+  // The transition starts `lead_frames` after the hop that heard the music, within the hop.
+  int first_transition = -1;
+  for (int f = 0; f < 9; ++f) {
+    (void)s.next_frame();
+    if (first_transition < 0 && s.activity() == Activity::kTransition) first_transition = f;
+  }
+  EXPECT_EQ(first_transition, 6);
+  const std::vector<Activity> later = run(s, music(120), 3.0);
+  EXPECT_EQ(later.back(), Activity::kDance);
+  ASSERT_FALSE(s.transitions().empty());
+  EXPECT_EQ(s.transitions().front().reason, "music started");
+  EXPECT_FALSE(s.transitions().front().learned);  // the SLERP fallback here
+  EXPECT_FALSE(w.segments[static_cast<std::size_t>(s.current_segment())].idle);
+  // Silence: back to idle through a transition.
+  const std::vector<Activity> quiet = run(s, analysis::Descriptor{}, 3.0);
+  EXPECT_EQ(quiet.back(), Activity::kIdle);
+  bool saw_silence = false;
+  for (const TransitionEvent& e : s.transitions()) saw_silence |= e.reason == "silence";
+  EXPECT_TRUE(saw_silence);
+}
+
+TEST(Synthesizer, NeverJumpsBetweenFrames) {
+  World w;
+  Synthesizer s(w.lib, w.segments, w.slerp);
+  std::vector<Pose> poses;
+  run(s, analysis::Descriptor{}, 2.0, &poses);
+  run(s, music(120), 20.0, &poses);
+  run(s, music(75), 10.0, &poses);
+  run(s, analysis::Descriptor{}, 5.0, &poses);
+  EXPECT_GE(s.transitions().size(), 4u);
+  for (std::size_t f = 1; f < poses.size(); ++f) {
+    const Pose& a = poses[f - 1];
+    const Pose& b = poses[f];
+    ASSERT_TRUE(b.root.allFinite());
+    EXPECT_LT((b.root - a.root).norm(), 0.1f) << f;  // 3 m/s at most
+    for (int j = 0; j < motion::canonical::kJointCount; ++j)
+      EXPECT_LT(b.rotations[static_cast<std::size_t>(j)].angularDistance(a.rotations[static_cast<std::size_t>(j)]), 0.35f)
+          << f << " " << j;
+  }
+}
+
+TEST(Synthesizer, FollowsTheMusicTempoWithinFifteenPercent) {
+  World w;
+  Synthesizer s(w.lib, w.segments, w.slerp);
+  run(s, music(132), 6.0);
+  for (int f = 0; f < 60 && s.activity() != Activity::kDance; ++f) (void)s.next_frame();
+  ASSERT_EQ(s.activity(), Activity::kDance);
+  const Segment& seg = w.segments[static_cast<std::size_t>(s.current_segment())];
+  // 132 BPM on a 120 pulse plays 10 % fast; on a 75 pulse (x2 = 150) 12 % slow.
+  const float expected = seg.pulse_bpm > 100 ? 132.0f / seg.pulse_bpm : 132.0f / (2 * seg.pulse_bpm);
+  EXPECT_NEAR(s.rate(), expected, 0.02f);
+}
+
+TEST(Synthesizer, ASeedRepeatsARunAndAnotherSeedDiffers) {
+  World w;
+  auto trace = [&](std::uint64_t seed) {
+    SynthOptions o;
+    o.seed = seed;
+    Synthesizer s(w.lib, w.segments, w.slerp, o);
+    run(s, analysis::Descriptor{}, 1.0);
+    std::vector<Pose> poses;
+    run(s, music(120), 30.0, &poses);
+    std::vector<int> picks;
+    for (const TransitionEvent& e : s.transitions()) picks.push_back(e.to_segment);
+    return std::make_pair(picks, poses.back().rotations[motion::canonical::kLeftUpperArm]);
+  };
+  const auto a = trace(1), b = trace(1), c = trace(2);
+  EXPECT_EQ(a.first, b.first);
+  EXPECT_TRUE(a.second.isApprox(b.second));
+  EXPECT_NE(a.first, c.first);
+}
+
+}  // namespace
+}  // namespace dancecraft::synth
