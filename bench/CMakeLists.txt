@@ -28,3 +28,8 @@ add_executable(bench_tempo_tune tempo_tune.cpp)
 target_link_libraries(bench_tempo_tune PRIVATE dancecraft::analysis dancecraft::audio nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_tempo_tune PRIVATE DANCECRAFT_TUNE_BUILD_DIR="${CMAKE_BINARY_DIR}")
 dancecraft_warnings(bench_tempo_tune)
+
+# One transition (65 + 30 + 65) on one thread: network, ablation and SLERP fallback.
+add_executable(bench_transition_cost inbetween/transition_cost_bench.cpp)
+target_link_libraries(bench_transition_cost PRIVATE dancecraft::inbetween nlohmann_json::nlohmann_json)
+dancecraft_warnings(bench_transition_cost)

@@ -89,8 +89,9 @@ std::vector<int> SegmentLookup::candidates(const analysis::Descriptor& d) const 
       if (all[i].idle) out.push_back(static_cast<int>(i));
     return out;
   }
+  // Dance, not its standing-still stretches (those are idle material).
   for (std::size_t i = 0; i < all.size(); ++i)
-    if (all[i].dance) out.push_back(static_cast<int>(i));
+    if (all[i].dance && !all[i].idle) out.push_back(static_cast<int>(i));
   const auto narrow = [&](auto keep) {
     std::vector<int> kept;
     for (int i : out)

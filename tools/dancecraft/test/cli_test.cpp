@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <unistd.h>
@@ -121,6 +122,76 @@ TEST_F(Cli, AddAppendsWithoutRebuilding) {
   r = run("library add " + glb + " -l " + lib.string() + " --style mixed");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("added user/human-addon-animations/dance-body-roll"), std::string::npos) << r.out;
+}
+
+TEST_F(Cli, BenchInbetweenScoresTheBaselinesOnTheFixedSplit) {
+  ASSERT_EQ(build_.code, 0);
+  const RunResult r = run("bench inbetween --library " + (kTmp / "lib.dclib").string() +
+                              " --model none --ablation none --json --threads 2",
+                          false);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j.size(), 2u);
+  const auto& lafan = j[0];
+  EXPECT_EQ(lafan["setting"], "lafan1-bandai2");
+  // The split of the shared Bandai-2 subset: 991 clips, a quarter of the takes tested.
+  EXPECT_EQ(lafan["train_clips"].get<int>() + lafan["test_clips"].get<int>(), 991);
+  EXPECT_GT(lafan["test_windows"].get<int>(), 300);
+  EXPECT_EQ(lafan["rows"].size(), 8u);  // 2 methods x 4 gaps
+  for (const auto& row : lafan["rows"]) {
+    if (row["method"] == "interpolation") {
+      EXPECT_DOUBLE_EQ(row["l2p_ratio"].get<double>(), 1.0);
+    } else {
+      EXPECT_GT(row["l2p_ratio"].get<double>(), 1.5) << row.dump();  // zero-velocity
+    }
+  }
+  const auto& dance = j[1];
+  EXPECT_EQ(dance["past"], 65);
+  EXPECT_EQ(dance["future"], 65);
+  ASSERT_EQ(dance["rows"].size(), 2u);
+  EXPECT_EQ(dance["rows"][0]["n"], 30);
+  // Unknown settings and weights that do not load are errors naming them.
+  RunResult bad = run("bench inbetween --library " + (kTmp / "lib.dclib").string() +
+                      " --setting nope --model none --ablation none");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.out.find("nope"), std::string::npos) << bad.out;
+  bad = run("bench inbetween --library " + (kTmp / "lib.dclib").string() +
+            " --model /nonexistent/w.safetensors --ablation none");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.out.find("/nonexistent/w.safetensors"), std::string::npos) << bad.out;
+}
+
+TEST_F(Cli, DanceWritesABvhThatReimportsAndAReportOfItsTimeline) {
+  ASSERT_EQ(build_.code, 0);
+  const std::string song = (kData / "audio-examples/latin_samba_brid_M4-01-SA.flac").string();
+  const fs::path bvh = kTmp / "dance.bvh", report = kTmp / "dance.json";
+  const RunResult r = run("dance " + song + " -o " + bvh.string() + " --report " + report.string() +
+                          " --seed 3 --library " + (kTmp / "lib.dclib").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::ifstream in(report);
+  const auto j = nlohmann::json::parse(in);
+  // 5.7 s of samba at 30 fps; the music starts at once, so the dancer leaves idle.
+  EXPECT_EQ(j["frames"].get<int>(), 171);
+  ASSERT_FALSE(j["transitions"].empty());
+  EXPECT_EQ(j["transitions"][0]["reason"], "music started");
+  EXPECT_LT(j["transitions"][0]["time_s"].get<double>(), 1.0);
+  bool danced = false;
+  for (const auto& t : j["timeline"]) danced |= t["activity"] == "dance";
+  EXPECT_TRUE(danced);
+  // The BVH is the canonical skeleton's, one frame per output frame.
+  const fs::path copy = kTmp / "lib_dance.dclib";
+  fs::copy_file(kTmp / "lib.dclib", copy, fs::copy_options::overwrite_existing);
+  const RunResult add = run("library add " + bvh.string() + " --library " + copy.string() +
+                            " --style test --name user/danced");
+  EXPECT_EQ(add.code, 0) << add.out;
+  // The same seed dances the same dance.
+  const fs::path again = kTmp / "again.bvh";
+  ASSERT_EQ(run("dance " + song + " -o " + again.string() + " --seed 3 --library " +
+                (kTmp / "lib.dclib").string()).code, 0);
+  std::ifstream a(bvh), b(again);
+  const std::string sa((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
+  const std::string sb((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
+  EXPECT_TRUE(sa == sb) << "two runs with --seed 3 differ";
 }
 
 TEST_F(Cli, BadInputGetsAClearError) {
