@@ -11,5 +11,8 @@ void add_train_music_type_command(CLI::App& app);
 void add_train_tempo_octave_command(CLI::App& app);
 void add_listen_command(CLI::App& app);
 void add_label_command(CLI::App& app);
+void add_train_transition_command(CLI::App& app);
+void add_bench_command(CLI::App& app);
+void add_dance_command(CLI::App& app);
 
 }  // namespace dancecraft::cli

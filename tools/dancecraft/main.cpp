@@ -14,6 +14,9 @@ int main(int argc, char** argv) {
   dancecraft::cli::add_train_tempo_octave_command(app);
   dancecraft::cli::add_listen_command(app);
   dancecraft::cli::add_label_command(app);
+  dancecraft::cli::add_train_transition_command(app);
+  dancecraft::cli::add_bench_command(app);
+  dancecraft::cli::add_dance_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
