@@ -33,3 +33,8 @@ dancecraft_warnings(bench_tempo_tune)
 add_executable(bench_transition_cost inbetween/transition_cost_bench.cpp)
 target_link_libraries(bench_transition_cost PRIVATE dancecraft::inbetween nlohmann_json::nlohmann_json)
 dancecraft_warnings(bench_transition_cost)
+
+# The synthesizer's cost per frame and per hop, live mode, network vs SLERP fallback.
+add_executable(bench_synth_cost dance/synth_cost_bench.cpp)
+target_link_libraries(bench_synth_cost PRIVATE dancecraft::synth nlohmann_json::nlohmann_json)
+dancecraft_warnings(bench_synth_cost)

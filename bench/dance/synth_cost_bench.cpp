@@ -1,0 +1,110 @@
+// Cost of the synthesizer on one core: next_frame() per 30 fps frame and update() per 0.3 s
+// hop, over a minute of music with tempo changes, silence and restarts, with the transition
+// network (when its weights are there) and with the SLERP fallback, side by side.
+// Usage: bench_synth_cost [--library build/library.dclib] [--seconds S] [--json]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "dancecraft/core/error.hpp"
+#include "dancecraft/synth/synthesizer.hpp"
+
+using namespace dancecraft;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+struct Result {
+  std::string method;
+  double frame_median_us = 0, frame_p99_us = 0, frame_max_us = 0, update_median_us = 0;
+  std::size_t transitions = 0;
+};
+
+double pct(std::vector<double>& v, double p) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[std::min(v.size() - 1, static_cast<std::size_t>(p * v.size()))];
+}
+
+Result run(const motion::Library& lib, const std::vector<synth::Segment>& segments,
+           std::shared_ptr<const inbetween::TransitionGenerator> g, double seconds, std::string name) {
+  synth::SynthOptions o;
+  o.wait_for_worker = false;  // live mode: the frame clock never waits
+  synth::Synthesizer s(lib, segments, g, o);
+  std::vector<double> frame_us, update_us;
+  const int hops = static_cast<int>(seconds / 0.3);
+  for (int h = 0; h < hops; ++h) {
+    analysis::Descriptor d;
+    const double t = h * 0.3;
+    // 10 s silence, then music whose tempo steps every 15 s, a 5 s pause at 40 s.
+    const bool music = t >= 10 && !(t >= 40 && t < 45);
+    d.type = music ? analysis::MusicType::kFast : analysis::MusicType::kNone;
+    d.tempo_bpm = music ? static_cast<float>(90 + 15 * (static_cast<int>(t / 15) % 4)) : 0;
+    d.energy = music ? 0.6f : 0;
+    auto t0 = Clock::now();
+    s.update(d);
+    update_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+    for (int f = 0; f < 9; ++f) {
+      t0 = Clock::now();
+      (void)s.next_frame();
+      frame_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+      // Live pacing is 33 ms a frame; a short sleep lets the worker run as it would live.
+      std::this_thread::sleep_for(std::chrono::microseconds(500));
+    }
+  }
+  Result r{std::move(name)};
+  r.frame_median_us = pct(frame_us, 0.5);
+  r.frame_p99_us = pct(frame_us, 0.99);
+  r.frame_max_us = frame_us.empty() ? 0 : frame_us.back();
+  r.update_median_us = pct(update_us, 0.5);
+  r.transitions = s.transitions().size();
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string library = "build/library.dclib";
+  double seconds = 60;
+  bool json = false;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--library") && i + 1 < argc) library = argv[++i];
+    else if (!std::strcmp(argv[i], "--seconds") && i + 1 < argc) seconds = std::max(3.0, std::atof(argv[++i]));
+    else if (!std::strcmp(argv[i], "--json")) json = true;
+    else {
+      std::cerr << "usage: bench_synth_cost [--library FILE] [--seconds S] [--json]\n";
+      return 2;
+    }
+  }
+  try {
+    const motion::Library lib = motion::load_library(library);
+    const std::vector<synth::Segment> segments = synth::cut_segments(lib);
+    std::vector<Result> results;
+    auto net = std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights());
+    if (net->learned()) results.push_back(run(lib, segments, net, seconds, "synthesizer + transition net"));
+    results.push_back(run(lib, segments, std::make_shared<inbetween::TransitionGenerator>("/nonexistent/slerp"),
+                          seconds, "synthesizer + SLERP fallback"));
+    nlohmann::json out = nlohmann::json::array();
+    if (!json)
+      std::printf("%-32s %12s %12s %12s %12s %6s\n", "method (1 core, live mode)", "frame med us",
+                  "frame p99 us", "frame max us", "update med us", "jumps");
+    for (const Result& r : results) {
+      out.push_back({{"method", r.method}, {"frame_median_us", r.frame_median_us},
+                     {"frame_p99_us", r.frame_p99_us}, {"frame_max_us", r.frame_max_us},
+                     {"update_median_us", r.update_median_us}, {"transitions", r.transitions}});
+      if (!json)
+        std::printf("%-32s %12.2f %12.2f %12.2f %12.2f %6zu\n", r.method.c_str(), r.frame_median_us,
+                    r.frame_p99_us, r.frame_max_us, r.update_median_us, r.transitions);
+    }
+    if (json) std::cout << out.dump(2) << "\n";
+  } catch (const Error& e) {
+    std::cerr << "bench_synth_cost: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
