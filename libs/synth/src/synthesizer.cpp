@@ -134,18 +134,47 @@ void Synthesizer::choose_rate() {
   if (segment_ < 0 || activity_ != Activity::kDance || music_.tempo_bpm <= 0) return;
   const Segment& s = (*segments_)[static_cast<std::size_t>(segment_)];
   if (s.pulse_bpm <= 0) return;
-  float best = 1.0f, best_err = 1e9f;
+  float base = 1.0f, best_err = 1e9f;
   for (float k : LookupOptions{}.pulse_ratios) {
     const float r = music_.tempo_bpm / (s.pulse_bpm * k);
     const float err = std::abs(std::log(r));
-    if (err < best_err) best_err = err, best = r;
+    if (err < best_err) best_err = err, base = r;
   }
-  rate_ = std::clamp(best, 1.0f - options_.max_rate_change, 1.0f + options_.max_rate_change);
+  const float lo = 1.0f - options_.max_rate_change, hi = 1.0f + options_.max_rate_change;
+  base = std::clamp(base, lo, hi);
+  rate_ = base;
+  if (!options_.beat_sync || music_.next_beat_s < 0) return;
+  // Phase: the next kinematic beat of the segment should land on a music beat. Time to it at
+  // the base rate, against the time to the next music beat, modulo the beat period; half the
+  // error is taken out over the coming interval (a phase-locked loop, re-aimed every hop).
+  const double now = frame_ / 30.0 + options_.stream_offset_s;
+  const double period = 60.0 / music_.tempo_bpm;
+  double to_music = music_.next_beat_s - now;
+  if (to_music < 0) to_music += period * std::ceil(-to_music / period);
+  const auto next = std::upper_bound(s.beats.begin(), s.beats.end(), static_cast<int>(std::floor(position_)));
+  if (next == s.beats.end()) return;
+  const double to_kin = (*next - position_) / (30.0 * base);
+  if (to_kin < 0.1) return;  // too close to steer
+  double error = std::fmod(to_kin - to_music, period);
+  if (error > period / 2) error -= period;
+  if (error < -period / 2) error += period;
+  const double target = std::max(0.05, to_kin - 0.5 * error);
+  rate_ = std::clamp(static_cast<float>(base * to_kin / target), lo, hi);
 }
 
 void Synthesizer::plan_transition(int to_segment, std::string reason) {
   if (to_segment < 0 || planned_ || !gap_.empty()) return;
-  const int lead = options_.lead_frames;
+  int lead = options_.lead_frames;
+  if (options_.beat_sync && music_.tempo_bpm > 0 && music_.next_beat_s >= 0 &&
+      music_.type != analysis::MusicType::kNone) {
+    // Land the gap's end (the new segment's first frame) on a music beat: wait up to one beat
+    // more than the worker needs.
+    const double period = 60.0 / music_.tempo_bpm;
+    const double end = (frame_ + lead + kGap) / 30.0 + options_.stream_offset_s;
+    double wait = std::fmod(music_.next_beat_s - end, period);
+    if (wait < 0) wait += period;
+    lead = std::min(kPast, lead + static_cast<int>(std::lround(wait * 30.0)));
+  }
   // Past: what has been shown, then the `lead` frames the current segment will still show
   // while the worker computes (the rate is frozen until the switch, so they are exact).
   std::vector<Pose> past;
@@ -237,7 +266,9 @@ Pose Synthesizer::advance_segment() {
   segment_seconds_ += 1.0 / 30.0;
   const Segment& s = (*segments_)[static_cast<std::size_t>(segment_)];
   // Near the segment's end: move on to another, planned once this frame is out.
-  segment_ending_ = !planned_ && position_ + rate_ * (options_.lead_frames + 1) >= s.frames();
+  // (With beat sync a transition may wait up to a beat, about 30 frames at the slowest.)
+  const int margin = options_.lead_frames + 1 + (options_.beat_sync ? 30 : 0);
+  segment_ending_ = !planned_ && position_ + rate_ * margin >= s.frames();
   return p;
 }
 

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "dancecraft/synth/beat_align.hpp"
+#include "dancecraft/synth/kinematic_beats.hpp"
 #include "synth_test_clips.hpp"
 
 namespace dancecraft::synth {
@@ -141,6 +143,43 @@ TEST(Synthesizer, ASeedRepeatsARunAndAnotherSeedDiffers) {
   EXPECT_EQ(a.first, b.first);
   EXPECT_TRUE(a.second.isApprox(b.second));
   EXPECT_NE(a.first, c.first);
+}
+
+// BAS of the dance to a 120 BPM grid whose beats fall at 0.23 + k / 2 s, with and without sync.
+double grid_bas(bool sync) {
+  World w;
+  SynthOptions o;
+  o.beat_sync = sync;
+  Synthesizer s(w.lib, w.segments, w.slerp, o);
+  const double first = 0.23, period = 0.5;
+  std::vector<Pose> poses;
+  for (int hop = 0; hop < 100; ++hop) {
+    analysis::Descriptor d = music(120);
+    d.time_s = (hop + 1) * 0.3;
+    d.next_beat_s = first + period * std::ceil((d.time_s - first) / period);
+    s.update(d);
+    for (int f = 0; f < 9; ++f) poses.push_back(s.next_frame());
+  }
+  motion::Motion m = motion::Motion::with_size(static_cast<int>(poses.size()), motion::canonical::kJointCount, 30.0f);
+  for (std::size_t f = 0; f < poses.size(); ++f) {
+    std::copy(poses[f].rotations.begin(), poses[f].rotations.end(), m.frame(static_cast<int>(f)).begin());
+    m.root_translation[f] = poses[f].root;
+  }
+  // Score the last 20 s (after the first transition has settled).
+  std::vector<double> music_beats, motion_beats;
+  for (double t = first; t < poses.size() / 30.0; t += period)
+    if (t > 10) music_beats.push_back(t);
+  for (int b : kinematic_beats(m))
+    if (b / 30.0 > 9.5) motion_beats.push_back(b / 30.0);
+  return beat_align_score(music_beats, motion_beats);
+}
+
+TEST(Synthesizer, BeatSyncPutsKinematicBeatsOnTheMusicsBeats) {
+  const double with = grid_bas(true), without = grid_bas(false);
+  // Measured 0.58 against 0.16: transitions (a second each, every few bars) are not steered,
+  // so a perfect 1 is out of reach here.
+  EXPECT_GT(with, 0.5) << "without sync: " << without;
+  EXPECT_GT(with, without + 0.3);
 }
 
 }  // namespace

@@ -47,6 +47,11 @@ struct SynthOptions {
   bool wait_for_worker = true;
   // Time-warp: the playing segment's rate follows music tempo / (pulse x ratio) within this.
   float max_rate_change = 0.15f;
+  // Beat sync: steer the rate so kinematic beats land on the music's beats, and start each
+  // transition so that it ends on a beat. Needs the descriptors' next_beat_s.
+  bool beat_sync = true;
+  // Stream time of output frame 0 (descriptor times are stream times; offline this is 0).
+  double stream_offset_s = 0;
   // Breathing and weight shift added to idle (radians of chest/hips sway at ~0.25 Hz).
   float idle_breath = 0.02f;
 };
