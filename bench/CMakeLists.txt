@@ -38,3 +38,8 @@ dancecraft_warnings(bench_transition_cost)
 add_executable(bench_synth_cost dance/synth_cost_bench.cpp)
 target_link_libraries(bench_synth_cost PRIVATE dancecraft::synth nlohmann_json::nlohmann_json)
 dancecraft_warnings(bench_synth_cost)
+
+# Beat-align score of our dances (sync on/off) next to the real Dance-with-Melody dances.
+add_executable(bench_beat_align dance/beat_align_bench.cpp)
+target_link_libraries(bench_beat_align PRIVATE dancecraft::synth dancecraft::audio nlohmann_json::nlohmann_json)
+dancecraft_warnings(bench_beat_align)

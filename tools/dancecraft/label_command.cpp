@@ -22,26 +22,6 @@
 namespace dancecraft::cli {
 namespace {
 
-// "frame,onset" rows; throws Error naming the file and line on a malformed row.
-std::vector<float> read_onset_csv(const std::filesystem::path& file) {
-  std::istringstream in(core::read_file(file));
-  std::string line;
-  std::vector<float> out;
-  std::size_t n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    if (n == 1 || line.empty()) continue;  // header
-    const auto comma = line.find(',');
-    try {
-      if (comma == std::string::npos) throw std::invalid_argument("no comma");
-      out.push_back(std::stof(line.substr(comma + 1)));
-    } catch (const std::exception&) {
-      fail(file.string(), n, "expected 'frame,onset'");
-    }
-  }
-  return out;
-}
-
 // Dance-sport tempo ranges (WDSF, bars per minute times beats per bar), used to pick the octave
 // of a reading: an onset envelope pulses on eighth notes as readily as on beats.
 struct StyleRange {
@@ -92,7 +72,7 @@ void add_label_command(CLI::App& app) {
     if (!json) std::printf("sequence,style,tempo_bpm,raw_bpm,stability,second_bpm,hops\n");
     for (const auto& clip : motion::list_dwm_clips(folder)) {
       if (!clip.has_onset) continue;
-      const auto env = read_onset_csv(folder / clip.name / "music_onset_25fps.csv");
+      const auto env = analysis::read_onset_csv(folder / clip.name / "music_onset_25fps.csv");
       const auto a = static_cast<std::size_t>(std::max(0, clip.start_position));
       const auto b = std::min(env.size(), static_cast<std::size_t>(std::max(clip.end_position, 0)));
       const analysis::EnvelopeTempo t =

@@ -2,12 +2,35 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "dancecraft/analysis/tempo_tracker.hpp"
 #include "dancecraft/core/error.hpp"
+#include "dancecraft/core/file_io.hpp"
 
 namespace dancecraft::analysis {
+
+std::vector<float> read_onset_csv(const std::filesystem::path& file) {
+  std::istringstream in(core::read_file(file));
+  std::string line;
+  std::vector<float> out;
+  std::size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (n == 1 || line.empty()) continue;  // header
+    const auto comma = line.find(',');
+    try {
+      if (comma == std::string::npos) throw std::invalid_argument("no comma");
+      out.push_back(std::stof(line.substr(comma + 1)));
+    } catch (const std::exception&) {
+      fail(file.string(), n, "expected 'frame,onset'");
+    }
+  }
+  return out;
+}
 
 EnvelopeTempo envelope_tempo(std::span<const float> envelope, double fps) {
   if (!(fps > 0 && fps <= 1000)) fail("envelope_tempo", "frame rate out of range");

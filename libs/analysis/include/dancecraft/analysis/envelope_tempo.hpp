@@ -6,7 +6,9 @@
 // analyzer uses, hop by hop; the label is the median of the hop tempos once 5 s have been
 // heard, and its stability the fraction of hops within 4 % of that median.
 #include <cstddef>
+#include <filesystem>
 #include <span>
+#include <vector>
 
 namespace dancecraft::analysis {
 
@@ -16,6 +18,10 @@ struct EnvelopeTempo {
   float second_bpm = 0;   // the most common hop tempo more than 4 % away from bpm, 0 if none
   std::size_t hops = 0;   // hops that voted
 };
+
+// A Dance-with-Melody music_onset_25fps.csv: a header, then "frame,onset" rows. Throws Error
+// naming the file and line on a malformed row.
+std::vector<float> read_onset_csv(const std::filesystem::path& file);
 
 // `envelope`: onset strength, one value per frame at `fps`; non-finite values count as 0.
 EnvelopeTempo envelope_tempo(std::span<const float> envelope, double fps);
