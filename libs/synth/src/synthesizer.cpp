@@ -64,7 +64,8 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
       lookup_(segments),
       transitions_(std::move(transitions)),
       options_(options),
-      rng_(options.seed) {
+      rng_(options.seed),
+      face_(FaceOptions{.seed = options.seed ^ 0x9e3779b97f4a7c15ull}) {
   if (segments.empty()) fail("synthesizer", "the library has no segments to dance");
   if (!transitions_) fail("synthesizer", "no transition generator");
   for (const Segment& s : segments)
@@ -237,6 +238,7 @@ void Synthesizer::plan_transition(int to_segment, std::string reason) {
 void Synthesizer::update(const analysis::Descriptor& d) {
   const bool was_music = heard_music_;
   music_ = d;
+  face_.update(d, activity_ != Activity::kIdle);
   heard_music_ = d.type != analysis::MusicType::kNone;
   if (planned_ || !gap_.empty()) return;  // one transition at a time
   if (activity_ == Activity::kIdle && heard_music_) {
@@ -305,6 +307,7 @@ Pose Synthesizer::next_frame() {
     // Also when a planned switch is due but the worker is late: the segment plays on.
     out = advance_segment();
   }
+  out.face = face_.next_frame();
   history_.push_back(out);
   if (history_.size() > static_cast<std::size_t>(kPast)) history_.pop_front();
   ++frame_;

@@ -64,6 +64,13 @@ TEST(Synthesizer, IdlesWithoutMusicAndTheIdleBreathes) {
     chest = std::max(chest, p.rotations[motion::canonical::kChest].angularDistance(Quat::Identity()));
   EXPECT_GT(chest, 0.01f);
   EXPECT_LT(chest, 0.05f);
+  // Every frame carries the face channel: a calm face that blinks.
+  float blink = 0;
+  for (const Pose& p : poses) {
+    blink = std::max(blink, p.face[kBlink]);
+    EXPECT_NEAR(p.face[kRelaxed], 0.3f, 0.01f);
+  }
+  EXPECT_GT(blink, 0.9f);
 }
 
 TEST(Synthesizer, DancesWithinAHopOfMusicAndReturnsToIdleInSilence) {

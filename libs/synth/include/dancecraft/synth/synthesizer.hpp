@@ -17,6 +17,7 @@
 #include "dancecraft/inbetween/transition_net.hpp"
 #include "dancecraft/motion/canonical.hpp"
 #include "dancecraft/motion/library.hpp"
+#include "dancecraft/synth/face.hpp"
 #include "dancecraft/synth/segment_lookup.hpp"
 #include "dancecraft/synth/segments.hpp"
 
@@ -26,6 +27,7 @@ namespace dancecraft::synth {
 struct Pose {
   std::array<Quat, motion::canonical::kJointCount> rotations;
   Vec3 root = Vec3::Zero();
+  FaceWeights face{};  // expression weights (face.hpp)
 };
 
 // What the dancer is doing, for the HUD, the report and the tests.
@@ -99,6 +101,7 @@ class Synthesizer {
   std::shared_ptr<const inbetween::TransitionGenerator> transitions_;
   SynthOptions options_;
   std::mt19937_64 rng_;
+  FaceAnimator face_;
 
   analysis::Descriptor music_;   // the latest descriptor
   bool heard_music_ = false;
