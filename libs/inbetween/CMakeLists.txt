@@ -12,5 +12,8 @@ target_compile_definitions(dancecraft_inbetween PRIVATE
   DANCECRAFT_REPO_MODELS="${CMAKE_SOURCE_DIR}/models")
 
 dancecraft_tests(inbetween SOURCES ${INBETWEEN_TESTS} DEPS dancecraft::inbetween)
-target_include_directories(inbetween_test SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
-target_link_libraries(inbetween_test PRIVATE ${TORCH_LIBRARIES})
+if(TARGET inbetween_test)
+  # The network's tests reach into its private torch header.
+  target_include_directories(inbetween_test SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+  target_link_libraries(inbetween_test PRIVATE ${TORCH_LIBRARIES})
+endif()
