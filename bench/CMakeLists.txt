@@ -43,3 +43,8 @@ dancecraft_warnings(bench_synth_cost)
 add_executable(bench_beat_align dance/beat_align_bench.cpp)
 target_link_libraries(bench_beat_align PRIVATE dancecraft::synth dancecraft::audio nlohmann_json::nlohmann_json)
 dancecraft_warnings(bench_beat_align)
+
+# Coverage of the dance clips (paper Fig. 5): tempos 80-160 BPM, N transitions each.
+add_executable(bench_coverage dance/coverage_bench.cpp)
+target_link_libraries(bench_coverage PRIVATE dancecraft::synth dancecraft::preview nlohmann_json::nlohmann_json)
+dancecraft_warnings(bench_coverage)

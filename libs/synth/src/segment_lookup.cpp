@@ -61,7 +61,9 @@ float SegmentLookup::energy_rank(float e) const {
 }
 
 bool SegmentLookup::tempo_fits(const Segment& s, float music_bpm) const {
-  if (s.pulse_bpm <= 0 || music_bpm <= 0) return false;
+  if (music_bpm <= 0) return false;
+  // No measurable pulse (free-form modern dance, a one-second loop): no beat to clash with.
+  if (s.pulse_bpm <= 0) return true;
   for (float k : options_.pulse_ratios)
     if (std::abs(s.pulse_bpm * k - music_bpm) <= options_.tempo_tolerance * music_bpm) return true;
   return false;
@@ -106,12 +108,17 @@ std::vector<int> SegmentLookup::candidates(const analysis::Descriptor& d) const 
   return out;
 }
 
-int SegmentLookup::pick(const analysis::Descriptor& d, std::mt19937_64& rng) const {
+int SegmentLookup::pick(const analysis::Descriptor& d, std::mt19937_64& rng,
+                        std::span<const int> play_counts) const {
   const std::vector<int> c = candidates(d);
   if (c.empty()) return -1;
   std::vector<double> weights;
   weights.reserve(c.size());
-  for (int i : c) weights.push_back(d.type == analysis::MusicType::kNone ? 1.0 : style_weight((*segments_)[static_cast<std::size_t>(i)], d));
+  for (int i : c) {
+    double w = d.type == analysis::MusicType::kNone ? 1.0 : style_weight((*segments_)[static_cast<std::size_t>(i)], d);
+    if (static_cast<std::size_t>(i) < play_counts.size()) w /= 1.0 + play_counts[static_cast<std::size_t>(i)];
+    weights.push_back(w);
+  }
   std::discrete_distribution<std::size_t> choose(weights.begin(), weights.end());
   return c[choose(rng)];
 }

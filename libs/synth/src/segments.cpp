@@ -39,7 +39,11 @@ std::vector<Segment> cut_segments(const motion::Library& library, const SegmentO
     travel[0] = travel[1];
     const int length = std::min(m.num_frames, std::max(2, static_cast<int>(std::lround(o.length_s * m.fps))));
     const int hop = std::max(1, static_cast<int>(std::lround(o.hop_s * m.fps)));
-    for (int b = 0; b + length <= m.num_frames; b += hop) {
+    // Starts every hop, and one more ending at the clip's last frame so no tail is left out.
+    std::vector<int> starts;
+    for (int b = 0; b + length <= m.num_frames; b += hop) starts.push_back(b);
+    if (starts.empty() || starts.back() + length < m.num_frames) starts.push_back(m.num_frames - length);
+    for (int b : starts) {
       Segment s;
       s.clip = static_cast<int>(c);
       s.begin = b;
@@ -54,9 +58,11 @@ std::vector<Segment> cut_segments(const motion::Library& library, const SegmentO
       s.dance = dance;
       // Transition material is kept only where it is idle: walking and waving are not dance.
       if (!dance && !s.idle) continue;
-      const MotionTempo t = motion_tempo(std::span<const float>(body).subspan(static_cast<std::size_t>(b),
-                                                                              static_cast<std::size_t>(length)),
-                                         m.fps);
+      const std::span<const float> window = std::span<const float>(body).subspan(
+          static_cast<std::size_t>(b), static_cast<std::size_t>(length));
+      MotionTempo t = motion_tempo(window, m.fps);
+      // Too short for two periods at 25 BPM (a clip of a few seconds): look for faster pulses.
+      if (t.bpm <= 0) t = motion_tempo(window, m.fps, 50.0f);
       s.pulse_bpm = t.bpm;
       s.pulse_strength = t.strength;
       s.style = clip.info.style;

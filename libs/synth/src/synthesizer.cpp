@@ -73,7 +73,8 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
         library.clips[static_cast<std::size_t>(s.clip)].motion.num_joints != kJoints)
       fail("synthesizer", "a segment does not name a canonical clip of the library");
   options_.lead_frames = std::clamp(options_.lead_frames, 1, kPast);
-  int first = lookup_.pick(music_, rng_);  // music_ says "no music": an idle segment
+  play_counts_.assign(segments.size(), 0);
+  int first = pick(music_);  // music_ says "no music": an idle segment
   if (first < 0) first = 0;
   Pose origin;
   origin.rotations.fill(Quat::Identity());
@@ -83,6 +84,12 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
 
 Synthesizer::~Synthesizer() {
   if (planned_ && planned_->frames.valid()) planned_->frames.wait();
+}
+
+int Synthesizer::pick(const analysis::Descriptor& d) {
+  const int i = lookup_.pick(d, rng_, play_counts_);
+  if (i >= 0) ++play_counts_[static_cast<std::size_t>(i)];
+  return i;
 }
 
 Pose Synthesizer::sample(int segment, double position) const {
@@ -174,7 +181,12 @@ void Synthesizer::plan_transition(int to_segment, std::string reason) {
     const double end = (frame_ + lead + kGap) / 30.0 + options_.stream_offset_s;
     double wait = std::fmod(music_.next_beat_s - end, period);
     if (wait < 0) wait += period;
-    lead = std::min(kPast, lead + static_cast<int>(std::lround(wait * 30.0)));
+    // ... but never past the end of the clip the current segment is cut from.
+    const Segment& seg = (*segments_)[static_cast<std::size_t>(segment_)];
+    const int clip_frames = library_->clips[static_cast<std::size_t>(seg.clip)].motion.num_frames;
+    const int room = static_cast<int>((clip_frames - 1 - seg.begin - position_) / std::max(rate_, 0.01f));
+    const int extra = std::min(static_cast<int>(std::lround(wait * 30.0)), std::max(0, room - lead));
+    lead = std::min(kPast, lead + extra);
   }
   // Past: what has been shown, then the `lead` frames the current segment will still show
   // while the worker computes (the rate is frozen until the switch, so they are exact).
@@ -242,18 +254,18 @@ void Synthesizer::update(const analysis::Descriptor& d) {
   heard_music_ = d.type != analysis::MusicType::kNone;
   if (planned_ || !gap_.empty()) return;  // one transition at a time
   if (activity_ == Activity::kIdle && heard_music_) {
-    plan_transition(lookup_.pick(d, rng_), "music started");
+    plan_transition(pick(d), "music started");
   } else if (activity_ == Activity::kDance && !heard_music_) {
-    plan_transition(lookup_.pick(d, rng_), "silence");
+    plan_transition(pick(d), "silence");
   } else if (activity_ == Activity::kDance && heard_music_) {
     const float bars = static_cast<float>(segment_seconds_) * std::max(d.tempo_bpm, 60.0f) / 240.0f;
     const bool tempo_moved = d.tempo_bpm > 0 && segment_tempo_ > 0 &&
                              std::abs(d.tempo_bpm - segment_tempo_) > options_.tempo_change * segment_tempo_;
     std::uniform_real_distribution<float> coin(0.0f, 1.0f);
     if (tempo_moved && !lookup_.tempo_fits((*segments_)[static_cast<std::size_t>(segment_)], d.tempo_bpm)) {
-      plan_transition(lookup_.pick(d, rng_), "tempo");
+      plan_transition(pick(d), "tempo");
     } else if (bars >= options_.min_bars && coin(rng_) < options_.jump_probability) {
-      plan_transition(lookup_.pick(d, rng_), "random");
+      plan_transition(pick(d), "random");
     } else {
       choose_rate();
     }
@@ -263,13 +275,19 @@ void Synthesizer::update(const analysis::Descriptor& d) {
 
 Pose Synthesizer::advance_segment() {
   Pose p = sample(segment_, position_);
+  {
+    const Segment& seg = (*segments_)[static_cast<std::size_t>(segment_)];
+    const int n = library_->clips[static_cast<std::size_t>(seg.clip)].motion.num_frames;
+    shown_clip_ = seg.clip;
+    shown_frame_ = std::min(n - 1, seg.begin + static_cast<int>(std::lround(position_)));
+  }
   add_idle_layer(p);
   position_ += rate_;
   segment_seconds_ += 1.0 / 30.0;
   const Segment& s = (*segments_)[static_cast<std::size_t>(segment_)];
   // Near the segment's end: move on to another, planned once this frame is out.
-  // (With beat sync a transition may wait up to a beat, about 30 frames at the slowest.)
-  const int margin = options_.lead_frames + 1 + (options_.beat_sync ? 30 : 0);
+  // (With beat sync the transition may wait up to a beat longer, played on into the clip.)
+  const int margin = options_.lead_frames + 1;
   segment_ending_ = !planned_ && position_ + rate_ * margin >= s.frames();
   return p;
 }
@@ -277,6 +295,7 @@ Pose Synthesizer::advance_segment() {
 Pose Synthesizer::next_frame() {
   Pose out;
   if (!gap_.empty()) {
+    shown_clip_ = shown_frame_ = -1;
     out = gap_[gap_index_++];
     if (gap_index_ == gap_.size()) {
       gap_.clear();
@@ -302,6 +321,7 @@ Pose Synthesizer::next_frame() {
     segment_tempo_ = planned_->tempo;
     planned_.reset();
     activity_ = Activity::kTransition;
+    shown_clip_ = shown_frame_ = -1;
     out = gap_[gap_index_++];
   } else {
     // Also when a planned switch is due but the worker is late: the segment plays on.
@@ -315,7 +335,7 @@ Pose Synthesizer::next_frame() {
     segment_ending_ = false;
     analysis::Descriptor d = music_;  // the same kind: idle stays idle
     if (activity_ == Activity::kIdle) d.type = analysis::MusicType::kNone;
-    plan_transition(lookup_.pick(d, rng_), "segment end");
+    plan_transition(pick(d), "segment end");
   }
   return out;
 }

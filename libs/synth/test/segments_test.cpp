@@ -29,7 +29,7 @@ TEST(CutSegments, CutsDanceEveryHopWithItsPulseAndStyle) {
     if (s.clip != 0) continue;
     ++fast;
     EXPECT_EQ(s.frames(), 180);
-    EXPECT_EQ(s.begin % 60, 0);
+    EXPECT_TRUE(s.begin % 60 == 0 || s.end == 600) << s.begin;
     EXPECT_TRUE(s.dance);
     EXPECT_FALSE(s.idle);
     EXPECT_EQ(s.style, "salsa");
@@ -40,7 +40,7 @@ TEST(CutSegments, CutsDanceEveryHopWithItsPulseAndStyle) {
       EXPECT_LT(b, s.frames());
     }
   }
-  EXPECT_EQ(fast, (600 - 180) / 60 + 1);
+  EXPECT_EQ(fast, (600 - 180) / 60 + 1);  // 420 is a multiple of 60: the last one ends at 600
 }
 
 TEST(CutSegments, KeepsIdleStretchesAndDropsOtherMotion) {

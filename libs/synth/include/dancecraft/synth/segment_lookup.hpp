@@ -25,6 +25,7 @@ std::span<const StyleWeight> styles_for_genre(std::string_view genre);
 struct LookupOptions {
   // A segment's pulse fits a music tempo T when pulse * k is within this fraction of T for a
   // k in `pulse_ratios` (1: a step a beat; 2: a step every other beat; 3: a waltz's bar).
+  // A segment with no measurable pulse fits every tempo.
   float tempo_tolerance = 0.15f;
   std::array<float, 5> pulse_ratios{1.0f, 2.0f, 0.5f, 3.0f, 4.0f};
   // Energy: segments within this distance of the music's energy quantile, in quantiles.
@@ -41,8 +42,11 @@ class SegmentLookup {
   // otherwise dance segments, narrowed by tempo (when known), then energy, each narrowing
   // kept only if it leaves some segment. Never empty while the index has a matching kind.
   std::vector<int> candidates(const analysis::Descriptor& d) const;
-  // One candidate, weighted by how well its style suits the heard genres; -1 if none.
-  int pick(const analysis::Descriptor& d, std::mt19937_64& rng) const;
+  // One candidate, weighted by how well its style suits the heard genres and, when
+  // `play_counts` (one per segment) is given, by 1 / (1 + times played): the dancer prefers
+  // what it has not shown yet, which spreads it over the whole library. -1 if none.
+  int pick(const analysis::Descriptor& d, std::mt19937_64& rng,
+           std::span<const int> play_counts = {}) const;
 
   // The fraction of dance segments with energy below e (the music's energy is compared with
   // this rank, so loud music picks the library's most energetic dance whatever the units).

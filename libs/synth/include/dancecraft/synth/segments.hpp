@@ -35,8 +35,9 @@ struct Segment {
   int frames() const { return end - begin; }
 };
 
-// Segments of every dance and idle clip, and the idle stretches of every other clip. Clips
-// shorter than one segment give one segment of their whole length.
+// Segments of every dance and idle clip, and the idle stretches of every other clip: one
+// every hop, plus one ending at the clip's last frame. Clips shorter than one segment give one
+// segment of their whole length.
 std::vector<Segment> cut_segments(const motion::Library& library, const SegmentOptions& options = {});
 
 }  // namespace dancecraft::synth

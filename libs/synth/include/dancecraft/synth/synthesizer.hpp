@@ -82,12 +82,16 @@ class Synthesizer {
 
   Activity activity() const { return activity_; }
   int current_segment() const { return segment_; }
+  // The library frame shown last (clip index and frame), or clip -1 during a transition.
+  int shown_clip() const { return shown_clip_; }
+  int shown_frame() const { return shown_frame_; }
   std::int64_t frames_out() const { return frame_; }
   float rate() const { return rate_; }
   const std::vector<TransitionEvent>& transitions() const { return events_; }
 
  private:
   struct Planned;
+  int pick(const analysis::Descriptor& d);
   Pose sample(int segment, double position) const;
   void start_segment(int segment, const Pose& from, bool align);
   void plan_transition(int to_segment, std::string reason);
@@ -124,6 +128,8 @@ class Synthesizer {
   int gap_target_ = -1;
   std::int64_t frame_ = 0;
   bool segment_ending_ = false;
+  std::vector<int> play_counts_;  // picks per segment: the lookup prefers fresh ones
+  int shown_clip_ = -1, shown_frame_ = -1;
   std::vector<TransitionEvent> events_;
 };
 
