@@ -48,3 +48,8 @@ dancecraft_warnings(bench_beat_align)
 add_executable(bench_coverage dance/coverage_bench.cpp)
 target_link_libraries(bench_coverage PRIVATE dancecraft::synth dancecraft::preview nlohmann_json::nlohmann_json)
 dancecraft_warnings(bench_coverage)
+
+# Seam quality: acceleration and jerk at transition seams against the mocap, and foot skating.
+add_executable(bench_seams dance/seam_bench.cpp)
+target_link_libraries(bench_seams PRIVATE dancecraft::synth nlohmann_json::nlohmann_json)
+dancecraft_warnings(bench_seams)

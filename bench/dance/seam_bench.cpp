@@ -1,0 +1,167 @@
+// Seam quality: how much a transition's two seams (into the 30 generated frames, and out of
+// them into the new segment) jolt the body, against the same statistic everywhere inside the
+// captured dance. Per frame f: the mean over joints of the acceleration |p[f+1] - 2p[f] + p[f-1]|
+// (a jump in velocity) and of the jerk (a jump in acceleration); a seam's value is the largest
+// over the two frames that touch it. Foot skating: mean horizontal speed of a foot that is
+// within 3 cm of its lowest height, in the 15 frames either side of a seam, against the mocap.
+// Usage: bench_seams [--library build/library.dclib] [--minutes M] [--json]
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "dancecraft/core/error.hpp"
+#include "dancecraft/motion/canonical.hpp"
+#include "dancecraft/motion/forward_kinematics.hpp"
+#include "dancecraft/synth/synthesizer.hpp"
+
+using namespace dancecraft;
+namespace canon = motion::canonical;
+
+namespace {
+
+constexpr int J = canon::kJointCount;
+
+struct Curves {
+  std::vector<double> accel, jerk, skate;  // per frame (skate: NaN where no foot is planted)
+};
+
+// Per-frame statistics of a motion given as world joint positions (frames x J), 30 fps.
+Curves curves(const std::vector<Vec3>& p, int frames) {
+  Curves c;
+  c.accel.assign(static_cast<std::size_t>(frames), 0.0);
+  c.jerk.assign(static_cast<std::size_t>(frames), 0.0);
+  c.skate.assign(static_cast<std::size_t>(frames), std::nan(""));
+  const double fps = 30.0;
+  auto at = [&](int f, int j) -> const Vec3& { return p[static_cast<std::size_t>(f) * J + static_cast<std::size_t>(j)]; };
+  for (int f = 1; f + 1 < frames; ++f) {
+    double a = 0;
+    for (int j = 0; j < J; ++j) a += (at(f + 1, j) - 2 * at(f, j) + at(f - 1, j)).norm();
+    c.accel[static_cast<std::size_t>(f)] = a / J * fps * fps;
+  }
+  for (int f = 2; f + 1 < frames; ++f) c.jerk[static_cast<std::size_t>(f)] = std::abs(c.accel[static_cast<std::size_t>(f)] - c.accel[static_cast<std::size_t>(f - 1)]) * fps;
+  // Foot contact: the toe within 3 cm of the lowest toe height over the clip.
+  for (int toe : {canon::kLeftToes, canon::kRightToes}) {
+    float floor = 1e9f;
+    for (int f = 0; f < frames; ++f) floor = std::min(floor, at(f, toe).y());
+    for (int f = 1; f < frames; ++f) {
+      if (at(f, toe).y() > floor + 0.03f) continue;
+      Vec3 d = at(f, toe) - at(f - 1, toe);
+      d.y() = 0;
+      const double v = d.norm() * fps;
+      double& s = c.skate[static_cast<std::size_t>(f)];
+      s = std::isnan(s) ? v : std::max(s, v);
+    }
+  }
+  return c;
+}
+
+std::vector<Vec3> positions(const motion::Motion& m) { return motion::joint_positions(canon::skeleton(), m); }
+
+double percentile(std::vector<double> v, double q) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return std::isnan(x); }), v.end());
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+}
+
+double mean_of(const std::vector<double>& v) {
+  double s = 0;
+  std::size_t n = 0;
+  for (double x : v)
+    if (!std::isnan(x)) s += x, ++n;
+  return n ? s / static_cast<double>(n) : 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string library_path = "build/library.dclib";
+  double minutes = 10;
+  bool json = false;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--library") && i + 1 < argc) library_path = argv[++i];
+    else if (!std::strcmp(argv[i], "--minutes") && i + 1 < argc) minutes = std::max(0.5, std::atof(argv[++i]));
+    else if (!std::strcmp(argv[i], "--json")) json = true;
+    else {
+      std::cerr << "usage: bench_seams [--library FILE] [--minutes M] [--json]\n";
+      return 2;
+    }
+  }
+  try {
+    const motion::Library lib = motion::load_library(library_path);
+    const std::vector<synth::Segment> segments = synth::cut_segments(lib);
+    // The mocap reference: every frame of every dance clip (max over two frames, as at seams).
+    std::vector<double> ref_accel, ref_jerk, ref_skate;
+    for (const motion::LibraryClip& clip : lib.clips) {
+      if (clip.info.kind != motion::ClipKind::kDance || clip.motion.num_frames < 4) continue;
+      const Curves c = curves(positions(clip.motion), clip.motion.num_frames);
+      for (std::size_t f = 3; f + 1 < c.accel.size(); ++f) {
+        ref_accel.push_back(std::max(c.accel[f - 1], c.accel[f]));
+        ref_jerk.push_back(std::max(c.jerk[f - 1], c.jerk[f]));
+      }
+      ref_skate.insert(ref_skate.end(), c.skate.begin(), c.skate.end());
+    }
+    struct Method {
+      std::string name;
+      std::shared_ptr<const inbetween::TransitionGenerator> g;
+    };
+    std::vector<Method> methods;
+    auto net = std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights());
+    if (net->learned()) methods.push_back({"transition net", net});
+    methods.push_back({"SLERP fallback", std::make_shared<inbetween::TransitionGenerator>("/nonexistent/slerp")});
+    const double ra = percentile(ref_accel, 0.95), rj = percentile(ref_jerk, 0.95), rs = mean_of(ref_skate);
+    nlohmann::json out{{"mocap", {{"accel_p95", ra}, {"jerk_p95", rj}, {"skate_mean", rs}}}, {"methods", nlohmann::json::array()}};
+    if (!json) {
+      std::printf("%-20s %8s %12s %8s %12s %8s %14s %8s\n", "", "seams", "accel p95", "ratio", "jerk p95", "ratio",
+                  "skate m/s", "ratio");
+      std::printf("%-20s %8s %12.2f %8s %12.1f %8s %14.3f %8s\n", "mocap (every frame)", "", ra, "1", rj, "1", rs, "1");
+    }
+    for (const Method& m : methods) {
+      synth::SynthOptions o;
+      o.seed = 11;
+      synth::Synthesizer s(lib, segments, m.g, o);
+      const int frames = static_cast<int>(minutes * 60 * 30);
+      motion::Motion dance = motion::Motion::with_size(frames, J, 30.0f);
+      for (int f = 0; f < frames; ++f) {
+        if (f % 9 == 0) {
+          analysis::Descriptor d;
+          d.type = analysis::MusicType::kFast;
+          const int block = f / (30 * 20);  // the tempo steps every 20 s
+          d.tempo_bpm = static_cast<float>(90 + 10 * (block % 7));
+          d.energy = 0.2f + 0.1f * static_cast<float>(block % 7);
+          s.update(d);
+        }
+        const synth::Pose p = s.next_frame();
+        std::copy(p.rotations.begin(), p.rotations.end(), dance.frame(f).begin());
+        dance.root_translation[static_cast<std::size_t>(f)] = p.root;
+      }
+      const Curves c = curves(positions(dance), frames);
+      std::vector<double> accel, jerk, skate;
+      for (const synth::TransitionEvent& e : s.transitions()) {
+        for (std::int64_t seam : {e.frame, e.frame + inbetween::TransitionGenerator::kGap}) {
+          const auto f = static_cast<std::size_t>(seam);
+          if (f < 3 || f + 2 >= c.accel.size()) continue;
+          accel.push_back(std::max(c.accel[f - 1], c.accel[f]));
+          jerk.push_back(std::max(c.jerk[f - 1], c.jerk[f]));
+          for (std::size_t g = f >= 15 ? f - 15 : 0; g < std::min(c.skate.size(), f + 16); ++g) skate.push_back(c.skate[g]);
+        }
+      }
+      const double a = percentile(accel, 0.95), j = percentile(jerk, 0.95), k = mean_of(skate);
+      out["methods"].push_back({{"method", m.name}, {"seams", accel.size()}, {"accel_p95", a}, {"accel_ratio", a / ra},
+                                {"jerk_p95", j}, {"jerk_ratio", j / rj}, {"skate_mean", k}, {"skate_ratio", k / rs}});
+      if (!json)
+        std::printf("%-20s %8zu %12.2f %8.2f %12.1f %8.2f %14.3f %8.2f\n", m.name.c_str(), accel.size(), a, a / ra, j,
+                    j / rj, k, k / rs);
+    }
+    if (json) std::cout << out.dump(2) << "\n";
+  } catch (const Error& e) {
+    std::cerr << "bench_seams: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
