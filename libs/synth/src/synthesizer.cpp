@@ -248,7 +248,6 @@ void Synthesizer::plan_transition(int to_segment, std::string reason) {
 }
 
 void Synthesizer::update(const analysis::Descriptor& d) {
-  const bool was_music = heard_music_;
   music_ = d;
   face_.update(d, activity_ != Activity::kIdle);
   heard_music_ = d.type != analysis::MusicType::kNone;
@@ -270,7 +269,6 @@ void Synthesizer::update(const analysis::Descriptor& d) {
       choose_rate();
     }
   }
-  (void)was_music;
 }
 
 Pose Synthesizer::advance_segment() {
