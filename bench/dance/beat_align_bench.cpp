@@ -156,14 +156,7 @@ int main(int argc, char** argv) {
           o.seed = static_cast<std::uint64_t>(seed);
           o.beat_sync = sync != 0;
           synth::Synthesizer dancer(library, segments, transitions, o);
-          motion::Motion m = motion::Motion::with_size(frames, motion::canonical::kJointCount, 30.0f);
-          std::size_t next = 0;
-          for (int f = 0; f < frames; ++f) {
-            while (next < hops.size() && hops[next].time_s <= f / 30.0) dancer.update(hops[next++]);
-            const synth::Pose p = dancer.next_frame();
-            std::copy(p.rotations.begin(), p.rotations.end(), m.frame(f).begin());
-            m.root_translation[static_cast<std::size_t>(f)] = p.root;
-          }
+          const motion::Motion m = synth::dance_offline(dancer, hops, frames);
           sum += synth::beat_align_score(grid, motion_beat_times(m, 0.0));
         }
         Row& r = sync ? with : without;

@@ -136,9 +136,7 @@ int main(int argc, char** argv) {
           d.energy = 0.2f + 0.1f * static_cast<float>(block % 7);
           s.update(d);
         }
-        const synth::Pose p = s.next_frame();
-        std::copy(p.rotations.begin(), p.rotations.end(), dance.frame(f).begin());
-        dance.root_translation[static_cast<std::size_t>(f)] = p.root;
+        synth::write_pose(s.next_frame(), dance, f);
       }
       const Curves c = curves(positions(dance), frames);
       std::vector<double> accel, jerk, skate;

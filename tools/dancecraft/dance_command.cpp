@@ -46,17 +46,10 @@ void run(const DanceOptions& o) {
   synth::Synthesizer dancer(library, segments, transitions, options);
   const double fps = 30.0;
   const int frames = static_cast<int>(buffer.duration_s() * fps);
-  motion::Motion out = motion::Motion::with_size(frames, motion::canonical::kJointCount, 30.0f);
   nlohmann::json timeline = nlohmann::json::array();
-  std::size_t next_hop = 0;
   synth::Activity last = dancer.activity();
   int last_segment = -1;
-  for (int f = 0; f < frames; ++f) {
-    // Every descriptor the analyzer has produced by this frame's time, in order.
-    while (next_hop < hops.size() && hops[next_hop].time_s <= f / fps) dancer.update(hops[next_hop++]);
-    const synth::Pose p = dancer.next_frame();
-    std::copy(p.rotations.begin(), p.rotations.end(), out.frame(f).begin());
-    out.root_translation[static_cast<std::size_t>(f)] = p.root;
+  const motion::Motion out = synth::dance_offline(dancer, hops, frames, [&](int f) {
     if (dancer.activity() != last || dancer.current_segment() != last_segment) {
       last = dancer.activity();
       last_segment = dancer.current_segment();
@@ -66,7 +59,7 @@ void run(const DanceOptions& o) {
                           {"clip_frames", {s.begin, s.end}}, {"style", s.style},
                           {"pulse_bpm", s.pulse_bpm}, {"rate", dancer.rate()}});
     }
-  }
+  });
   motion::export_bvh(o.out, motion::canonical::skeleton(), out);
   std::cerr << "dance: " << frames << " frames (" << buffer.duration_s() << " s), "
             << dancer.transitions().size() << " transitions"

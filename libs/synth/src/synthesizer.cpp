@@ -23,15 +23,6 @@ Quat yaw_between(const Vec3& from, const Vec3& to) {
   return Quat(Eigen::AngleAxisf(b - a, Vec3::UnitY()));
 }
 
-motion::Motion to_motion(const std::vector<Pose>& poses) {
-  motion::Motion m = motion::Motion::with_size(static_cast<int>(poses.size()), kJoints, 30.0f);
-  for (std::size_t f = 0; f < poses.size(); ++f) {
-    std::copy(poses[f].rotations.begin(), poses[f].rotations.end(), m.frame(static_cast<int>(f)).begin());
-    m.root_translation[f] = poses[f].root;
-  }
-  return m;
-}
-
 }  // namespace
 
 std::string_view to_string(Activity a) {
@@ -336,6 +327,29 @@ Pose Synthesizer::next_frame() {
     plan_transition(pick(d), "segment end");
   }
   return out;
+}
+
+void write_pose(const Pose& pose, motion::Motion& m, int f) {
+  std::copy(pose.rotations.begin(), pose.rotations.end(), m.frame(f).begin());
+  m.root_translation[static_cast<std::size_t>(f)] = pose.root;
+}
+
+motion::Motion to_motion(std::span<const Pose> poses) {
+  motion::Motion m = motion::Motion::with_size(static_cast<int>(poses.size()), kJoints, 30.0f);
+  for (std::size_t f = 0; f < poses.size(); ++f) write_pose(poses[f], m, static_cast<int>(f));
+  return m;
+}
+
+motion::Motion dance_offline(Synthesizer& dancer, std::span<const analysis::Descriptor> hops, int frames,
+                             const std::function<void(int)>& after_frame) {
+  motion::Motion m = motion::Motion::with_size(std::max(0, frames), kJoints, 30.0f);
+  std::size_t next = 0;
+  for (int f = 0; f < frames; ++f) {
+    while (next < hops.size() && hops[next].time_s <= f / 30.0) dancer.update(hops[next++]);
+    write_pose(dancer.next_frame(), m, f);
+    if (after_frame) after_frame(f);
+  }
+  return m;
 }
 
 }  // namespace dancecraft::synth

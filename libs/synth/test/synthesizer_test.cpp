@@ -167,11 +167,7 @@ double grid_bas(bool sync) {
     s.update(d);
     for (int f = 0; f < 9; ++f) poses.push_back(s.next_frame());
   }
-  motion::Motion m = motion::Motion::with_size(static_cast<int>(poses.size()), motion::canonical::kJointCount, 30.0f);
-  for (std::size_t f = 0; f < poses.size(); ++f) {
-    std::copy(poses[f].rotations.begin(), poses[f].rotations.end(), m.frame(static_cast<int>(f)).begin());
-    m.root_translation[f] = poses[f].root;
-  }
+  const motion::Motion m = to_motion(poses);
   // Score the last 20 s (after the first transition has settled).
   std::vector<double> music_beats, motion_beats;
   for (double t = first; t < poses.size() / 30.0; t += period)

@@ -7,9 +7,11 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <future>
 #include <memory>
 #include <random>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -132,5 +134,16 @@ class Synthesizer {
   int shown_clip_ = -1, shown_frame_ = -1;
   std::vector<TransitionEvent> events_;
 };
+
+// Writes a pose into frame f of a canonical motion (rotations and root).
+void write_pose(const Pose& pose, motion::Motion& m, int f);
+// Poses as a canonical motion at 30 fps.
+motion::Motion to_motion(std::span<const Pose> poses);
+
+// Offline dancing (files, benchmarks): `frames` frames at 30 fps, each descriptor handed to
+// update() once the frame clock reaches its time_s, as the live analyzer would deliver it.
+// `after_frame(f)` runs after frame f is written, for callers that log the dancer's state.
+motion::Motion dance_offline(Synthesizer& dancer, std::span<const analysis::Descriptor> hops, int frames,
+                             const std::function<void(int)>& after_frame = {});
 
 }  // namespace dancecraft::synth
