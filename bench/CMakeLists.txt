@@ -31,7 +31,9 @@ dancecraft_warnings(bench_tempo_tune)
 
 # One transition (65 + 30 + 65) on one thread: network, ablation and SLERP fallback.
 add_executable(bench_transition_cost inbetween/transition_cost_bench.cpp)
-target_link_libraries(bench_transition_cost PRIVATE dancecraft::inbetween nlohmann_json::nlohmann_json)
+target_link_libraries(bench_transition_cost PRIVATE dancecraft::inbetween nlohmann_json::nlohmann_json ${TORCH_LIBRARIES})
+# Its full-decoder baseline reaches into the network's private torch header, as the tests do.
+target_include_directories(bench_transition_cost SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 dancecraft_warnings(bench_transition_cost)
 
 # The synthesizer's cost per frame and per hop, live mode, network vs SLERP fallback.

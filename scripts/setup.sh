@@ -10,6 +10,10 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libsndfile1-dev libsoxr-dev libebur128-dev libfftw3-dev libpulse-dev
   libtorch-dev
+  # libtorch's GEMMs go through the libblas.so.3 alternative; Debian's default there is
+  # ATLAS, which makes a transition twice as slow (bench_transition_cost prints which).
+  # OpenBLAS's priority puts it first as soon as it is installed.
+  libopenblas0-serial
 )
 # `setup.sh --bench` adds the peers and the audio renderers that bench/tempo and
 # bench/musictype compare against and make their data with (never needed by the tests).

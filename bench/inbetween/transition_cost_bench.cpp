@@ -1,12 +1,17 @@
 // Cost of one transition as the synthesizer asks for it (65 past + 65 target frames in, 30
 // out), on one thread: the transition network, its no-transformer ablation and the SLERP
-// fallback, side by side on the same inputs cut from the library's held-out dance.
+// fallback, side by side on the same inputs cut from the library's held-out dance. The
+// network also runs with its decoder over all 160 frames (the training-time forward), next
+// to inference's decoder restricted to the gap's receptive field, and the table names the
+// BLAS that libtorch loaded (Debian switches it with update-alternatives: ATLAS is about
+// twice as slow as OpenBLAS here).
 // Usage: bench_transition_cost [--library build/library.dclib] [--runs N] [--json]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -15,7 +20,10 @@
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/inbetween/split.hpp"
 #include "dancecraft/inbetween/transition_net.hpp"
+#include "dancecraft/inbetween/window.hpp"
 #include "dancecraft/motion/library.hpp"
+// The full-decoder baseline needs the model itself (a bench, like the tests, may look inside).
+#include "../../libs/inbetween/src/transition_net_impl.hpp"
 
 using namespace dancecraft;
 using namespace dancecraft::inbetween;
@@ -27,19 +35,32 @@ struct Stats {
   double median_ms = 0, p95_ms = 0, max_ms = 0;
 };
 
-Stats time_runs(const TransitionGenerator& g, const std::vector<motion::Motion>& past,
-                const std::vector<motion::Motion>& target, int runs) {
-  (void)g.generate(past[0], target[0]);  // warm up: first-call allocations, page-in
+template <class Run>
+Stats time_runs(const Run& run, std::size_t inputs, int runs) {
+  run(0);  // warm up: first-call allocations, page-in
   std::vector<double> ms;
   for (int i = 0; i < runs; ++i) {
-    const std::size_t k = static_cast<std::size_t>(i) % past.size();
     const auto t0 = Clock::now();
-    const motion::Motion out = g.generate(past[k], target[k]);
+    run(static_cast<std::size_t>(i) % inputs);
     ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-    if (out.num_frames != TransitionGenerator::kGap) fail("bench", "wrong transition length");
   }
   std::sort(ms.begin(), ms.end());
   return {ms[ms.size() / 2], ms[std::min(ms.size() - 1, ms.size() * 95 / 100)], ms.back()};
+}
+
+// The BLAS shared object mapped into this process (libtorch's GEMMs go through it).
+std::string loaded_blas() {
+  std::ifstream maps("/proc/self/maps");
+  std::string line;
+  while (std::getline(maps, line)) {
+    const auto slash = line.find('/');
+    if (slash == std::string::npos) continue;
+    const std::string path = line.substr(slash);
+    if (path.find("libblas.so") != std::string::npos || path.find("libopenblas") != std::string::npos)
+      return std::filesystem::path(path).parent_path().filename().string() + "/" +
+             std::filesystem::path(path).filename().string();
+  }
+  return "unknown";
 }
 
 }  // namespace
@@ -79,21 +100,58 @@ int main(int argc, char** argv) {
     const Entry entries[] = {{"transition net", dir / "transition_net.safetensors"},
                              {"no-transformer ablation", dir / "transition_net_notransformer.safetensors"},
                              {"SLERP fallback", "/nonexistent/slerp-fallback"}};
+    const std::string blas = loaded_blas();
     nlohmann::json out = nlohmann::json::array();
-    if (!json) std::printf("%-26s %10s %10s %10s  %s\n", "method (1 thread)", "median ms", "p95 ms", "max ms", "weights");
+    if (!json) std::printf("%-34s %10s %10s %10s  %s\n", "method (1 thread)", "median ms", "p95 ms", "max ms", "weights");
+    auto report = [&](const std::string& name, const Stats& s, bool learned, const std::string& weights) {
+      out.push_back({{"method", name}, {"median_ms", s.median_ms}, {"p95_ms", s.p95_ms}, {"max_ms", s.max_ms},
+                     {"runs", runs}, {"learned", learned}, {"blas", blas}});
+      if (!json)
+        std::printf("%-34s %10.3f %10.3f %10.3f  %s\n", name.c_str(), s.median_ms, s.p95_ms, s.max_ms, weights.c_str());
+    };
     for (const Entry& e : entries) {
       const TransitionGenerator g(e.weights);
       if (!g.learned() && e.name != "SLERP fallback") {
         std::cerr << "bench: " << e.name << ": " << g.warning() << "\n";
         continue;
       }
-      const Stats s = time_runs(g, past, target, runs);
-      out.push_back({{"method", e.name}, {"median_ms", s.median_ms}, {"p95_ms", s.p95_ms},
-                     {"max_ms", s.max_ms}, {"runs", runs}, {"learned", g.learned()}});
-      if (!json)
-        std::printf("%-26s %10.3f %10.3f %10.3f  %s\n", e.name.c_str(), s.median_ms, s.p95_ms,
-                    s.max_ms, g.learned() ? e.weights.filename().c_str() : "(none)");
+      const Stats s = time_runs(
+          [&](std::size_t k) {
+            if (g.generate(past[k], target[k]).num_frames != G) fail("bench", "wrong transition length");
+          },
+          past.size(), runs);
+      report(e.name, s, g.learned(), g.learned() ? e.weights.filename().string() : "(none)");
+      if (e.name != "transition net") continue;
+      // Baseline: the same network's forward over every frame, as training runs it, on the
+      // same canonical windows (features and placeholders included, pose write-back not).
+      inbetween::detail::TransitionModel model = inbetween::detail::load_weights(e.weights.string());
+      model->eval();
+      std::vector<motion::Motion> windows;
+      for (std::size_t k = 0; k < past.size(); ++k) {
+        motion::Motion w = motion::Motion::with_size(P + G + F, past[k].num_joints, past[k].fps);
+        for (int f = 0; f < P; ++f) {
+          std::copy(past[k].frame(f).begin(), past[k].frame(f).end(), w.frame(f).begin());
+          w.root_translation[static_cast<std::size_t>(f)] = past[k].root_translation[static_cast<std::size_t>(f)];
+        }
+        for (int f = 0; f < F; ++f) {
+          std::copy(target[k].frame(f).begin(), target[k].frame(f).end(), w.frame(P + G + f).begin());
+          w.root_translation[static_cast<std::size_t>(P + G + f)] = target[k].root_translation[static_cast<std::size_t>(f)];
+        }
+        windows.push_back(canonical_window(w, 0, P + G + F, P - 1));
+      }
+      const Stats full = time_runs(
+          [&](std::size_t k) {
+            c10::InferenceMode guard;
+            motion::Motion w = windows[k];
+            inbetween::detail::fill_placeholders(w, P, G);
+            const auto batch = inbetween::detail::make_batch({&w}, P, G);
+            const auto res = model->forward(batch.input);
+            if (res.size(2) != P + G + F) fail("bench", "wrong forward length");
+          },
+          windows.size(), runs);
+      report("  same, decoder on all 160 frames", full, true, e.weights.filename().string());
     }
+    if (!json) std::printf("BLAS loaded by libtorch: %s\n", blas.c_str());
     if (json) std::cout << out.dump(2) << "\n";
   } catch (const Error& e) {
     std::cerr << "bench_transition_cost: " << e.what() << "\n";

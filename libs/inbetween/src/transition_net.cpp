@@ -226,6 +226,18 @@ torch::Tensor SkeletalConvImpl::forward(const torch::Tensor& x) {
   return torch::conv1d(x, is_training() ? weight * mask : weight, bias, stride, padding);
 }
 
+torch::Tensor SkeletalConvImpl::forward_range(const torch::Tensor& x, int64_t lo, int64_t hi) {
+  using torch::indexing::Slice;
+  if (stride != 1) fail("transition network", "forward_range needs a stride-1 convolution");
+  const int64_t t = x.size(2);
+  const int64_t a = lo - padding, b = hi + padding;  // input frames seen by [lo, hi)
+  auto in = x.index({Slice(), Slice(), Slice(std::max<int64_t>(a, 0), std::min(b, t))});
+  if (a < 0 || b > t)
+    in = torch::constant_pad_nd(in, {std::max<int64_t>(-a, 0), std::max<int64_t>(b - t, 0)}, 0.0);
+  const int unit_stride = 1, no_padding = 0;
+  return torch::conv1d(in, is_training() ? weight * mask : weight, bias, unit_stride, no_padding);
+}
+
 torch::Tensor skeletal_pool(const torch::Tensor& x, const torch::Tensor& pool, int channels) {
   const auto b = x.size(0), t = x.size(2);
   return torch::matmul(pool, x.reshape({b, pool.size(1), channels * t}))
@@ -307,6 +319,35 @@ torch::Tensor TransitionModelImpl::forward(const torch::Tensor& x) {
   auto d1 = leaky(dec1(cat_nodes(u1, p1, topology().nodes(1))));  // [B, 12*c1, T/2]
   auto u2 = upsample2(skeletal_unpool(d1, unpool10, c.c1));         // [B, 23*c1, T]
   return dec2(cat_nodes(u2, x, kNodes));                            // [B, 23*6, T]
+}
+
+torch::Tensor TransitionModelImpl::forward_range(const torch::Tensor& x, int64_t lo, int64_t hi) {
+  using torch::indexing::Slice;
+  const auto& c = config;
+  const int64_t t = x.size(2), t2 = t / 2;
+  if (lo < 0 || hi > t || lo >= hi) fail("transition network", "bad frame range");
+  auto p1 = skeletal_pool(leaky(enc1(x)), pool01, c.c1);
+  auto p2 = skeletal_pool(leaky(enc2(p1)), pool12, c.c2);
+  auto z = latent_norm(p2.permute({2, 0, 1}));
+  if (c.use_transformer) z = z + positional_encoding(z.size(0), z.size(2)).unsqueeze(1);
+  for (const auto& m : *blocks) {
+    if (c.use_transformer)
+      z = m->as<AttentionBlock>()->forward(z);
+    else
+      z = m->as<ConvBlock>()->forward(z);
+  }
+  z = z.permute({1, 2, 0}).contiguous();
+  auto u1 = upsample2(skeletal_unpool(z, unpool21, c.c2));
+  // dec2 at [lo, hi) reads u2 at [lo - 1, hi + 1); linear x2 upsampling (align_corners
+  // false) makes full frame i from half frames floor(i/2 - 1/4) and the next, so d1 is
+  // needed on [(lo - 1) / 2 - 1, (hi + 1) / 2 + 1), clamped; the rest of d1 stays zero and
+  // is never read by the frames kept.
+  const int64_t a = std::max<int64_t>((lo - 1) / 2 - 1, 0), b = std::min<int64_t>((hi + 2) / 2 + 1, t2);
+  auto d1 = torch::zeros({x.size(0), p1.size(1), t2}, x.options());
+  d1.index_put_({Slice(), Slice(), Slice(a, b)},
+                leaky(dec1->forward_range(cat_nodes(u1, p1, topology().nodes(1)), a, b)));
+  auto u2 = upsample2(skeletal_unpool(d1, unpool10, c.c1));
+  return dec2->forward_range(cat_nodes(u2, x, kNodes), lo, hi);
 }
 
 // --- features ----------------------------------------------------------------------------
@@ -621,7 +662,7 @@ void TransitionNet::fill(motion::Motion& window, int past, int count) const {
   using torch::indexing::Slice;
   const auto batch = detail::make_batch({&window}, past, count);
   // predict() restricted to the gap frames (the only ones written).
-  auto res = impl_->model->forward(batch.input).index({0, Slice(), Slice(past, past + count)});
+  auto res = impl_->model->forward_range(batch.input, past, past + count).index({0});
   res = res.reshape({detail::kNodes, 6, count}).permute({2, 0, 1});  // [n, 23, 6]
   const auto gap = Slice(past, past + count);
   auto rot = detail::matrix_from_rot6(batch.place_rot6.index({0, gap}) + res.index({Slice(), Slice(0, detail::kJoints)}))

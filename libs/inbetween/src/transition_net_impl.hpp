@@ -67,6 +67,9 @@ class SkeletalConvImpl : public torch::nn::Module {
   SkeletalConvImpl(const std::vector<std::vector<int>>& adjacency, int in_channels,
                    int out_channels, int kernel, int stride, int radius = 2);
   torch::Tensor forward(const torch::Tensor& x);  // [B, N*Cin, T] -> [B, N*Cout, T/stride]
+  // Output frames [lo, hi) of a stride-1 forward(x), computed from only the input frames
+  // they see (zero padding where those fall outside x, as forward's padding does).
+  torch::Tensor forward_range(const torch::Tensor& x, int64_t lo, int64_t hi);
   torch::Tensor weight, bias, mask;
   int stride = 1, padding = 0;
 };
@@ -108,6 +111,11 @@ class TransitionModelImpl : public torch::nn::Module {
   explicit TransitionModelImpl(const NetConfig& config);
   // x: [B, 23*7, T] with T a multiple of 4. Returns the residual [B, 23*6, T].
   torch::Tensor forward(const torch::Tensor& x);
+  // The same residual on frames [lo, hi) only: [B, 23*6, hi - lo], equal to
+  // forward(x)[..., lo:hi] up to float rounding. Inference wants only the gap, and the
+  // decoder's convolutions at full resolution are most of the work, so they run only where
+  // the gap's receptive field reaches (the encoder and the transformer still see every frame).
+  torch::Tensor forward_range(const torch::Tensor& x, int64_t lo, int64_t hi);
 
   NetConfig config;
   SkeletalConv enc1{nullptr}, enc2{nullptr}, dec1{nullptr}, dec2{nullptr};

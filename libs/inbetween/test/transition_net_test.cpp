@@ -269,6 +269,28 @@ TEST(TransitionNet, SaveLoadReproducesOutputsExactly) {
   }
 }
 
+// Inference runs the decoder only where the gap's receptive field reaches; it must give the
+// full forward's frames, at the window's edges too.
+TEST(TransitionNet, ForwardOnARangeEqualsTheFullForward) {
+  for (bool transformer : {true, false}) {
+    torch::manual_seed(5);
+    detail::TransitionModel model(small_config(transformer));
+    model->eval();
+    torch::NoGradGuard g;
+    for (auto& p : model->parameters()) p.normal_(0.0, 0.3);
+    const auto x = torch::randn({1, 23 * 7, 160});
+    const auto full = model->forward(x);
+    for (auto [lo, hi] : {std::pair<int64_t, int64_t>{65, 95}, {0, 7}, {1, 2}, {150, 160}, {64, 96}, {0, 160}, {33, 34}}) {
+      const auto part = model->forward_range(x, lo, hi);
+      ASSERT_EQ(part.size(2), hi - lo);
+      const float err = (part - full.index({torch::indexing::Slice(), torch::indexing::Slice(),
+                                            torch::indexing::Slice(lo, hi)})).abs().max().item<float>();
+      EXPECT_LT(err, 1e-4f * std::max(1.0f, full.abs().max().item<float>())) << transformer << " [" << lo << ", " << hi << ")";
+    }
+    EXPECT_NE(error_of([&] { (void)model->forward_range(x, 10, 5); }), "");
+  }
+}
+
 TEST(TransitionNet, BadWeightsAreErrorsNamingTheFile) {
   const auto good = random_weights("good.safetensors", small_config());
   std::string bytes;
