@@ -110,8 +110,21 @@ int main(int argc, char** argv) {
       mean_all += all_frames;
       lo_all = std::min(lo_all, all_frames);
       if (cov < lo) lo = cov, worst = lib.clips[static_cast<std::size_t>(c)].info.name;
+      // The dance frames never shown, as [begin, end) runs: where a clip's coverage is lost.
+      nlohmann::json never = nlohmann::json::array();
+      const auto& mask = dance_frame[static_cast<std::size_t>(c)];
+      for (std::size_t f = 0; f < v.size();) {
+        if (!mask[f] || v[f] > 0) {
+          ++f;
+          continue;
+        }
+        std::size_t e = f;
+        while (e < v.size() && mask[e] && v[e] == 0) ++e;
+        never.push_back({f, e});
+        f = e;
+      }
       per_clip.push_back({{"clip", lib.clips[static_cast<std::size_t>(c)].info.name}, {"coverage", cov},
-                          {"coverage_all_frames", all_frames}});
+                          {"coverage_all_frames", all_frames}, {"frames", v.size()}, {"never_shown", never}});
     }
     mean /= static_cast<double>(dance_clips.size());
     mean_all /= static_cast<double>(dance_clips.size());

@@ -109,14 +109,17 @@ std::vector<int> SegmentLookup::candidates(const analysis::Descriptor& d) const 
 }
 
 int SegmentLookup::pick(const analysis::Descriptor& d, std::mt19937_64& rng,
-                        std::span<const int> play_counts) const {
+                        std::span<const int> play_counts, std::span<const float> unseen) const {
   const std::vector<int> c = candidates(d);
   if (c.empty()) return -1;
   std::vector<double> weights;
   weights.reserve(c.size());
   for (int i : c) {
     double w = d.type == analysis::MusicType::kNone ? 1.0 : style_weight((*segments_)[static_cast<std::size_t>(i)], d);
-    if (static_cast<std::size_t>(i) < play_counts.size()) w /= 1.0 + play_counts[static_cast<std::size_t>(i)];
+    if (static_cast<std::size_t>(i) < play_counts.size())
+      w /= std::pow(1.0 + play_counts[static_cast<std::size_t>(i)], static_cast<double>(options_.repeat_penalty));
+    if (static_cast<std::size_t>(i) < unseen.size())
+      w *= options_.novelty_floor + std::clamp(unseen[static_cast<std::size_t>(i)], 0.0f, 1.0f);
     weights.push_back(w);
   }
   std::discrete_distribution<std::size_t> choose(weights.begin(), weights.end());

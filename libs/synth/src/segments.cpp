@@ -43,6 +43,7 @@ std::vector<Segment> cut_segments(const motion::Library& library, const SegmentO
     std::vector<int> starts;
     for (int b = 0; b + length <= m.num_frames; b += hop) starts.push_back(b);
     if (starts.empty() || starts.back() + length < m.num_frames) starts.push_back(m.num_frames - length);
+    const std::size_t first = out.size();
     for (int b : starts) {
       Segment s;
       s.clip = static_cast<int>(c);
@@ -70,6 +71,13 @@ std::vector<Segment> cut_segments(const motion::Library& library, const SegmentO
         if (beat >= b && beat < s.end) s.beats.push_back(beat - b);
       out.push_back(std::move(s));
     }
+    // Segments are cut in order of their start: the last of each kind plays to its end.
+    for (const bool idle : {false, true})
+      for (std::size_t i = out.size(); i-- > first;)
+        if (out[i].idle == idle) {
+          out[i].plays_to_end = true;
+          break;
+        }
   }
   return out;
 }

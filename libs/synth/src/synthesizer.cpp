@@ -65,6 +65,14 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
       fail("synthesizer", "a segment does not name a canonical clip of the library");
   options_.lead_frames = std::clamp(options_.lead_frames, 1, kPast);
   play_counts_.assign(segments.size(), 0);
+  unseen_.assign(segments.size(), 1.0f);
+  shown_.resize(library.clips.size());
+  clip_segments_.resize(library.clips.size());
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    const std::size_t c = static_cast<std::size_t>(segments[i].clip);
+    if (shown_[c].empty()) shown_[c].assign(static_cast<std::size_t>(library.clips[c].motion.num_frames), 0);
+    clip_segments_[c].push_back(static_cast<int>(i));
+  }
   int first = pick(music_);  // music_ says "no music": an idle segment
   if (first < 0) first = 0;
   Pose origin;
@@ -78,7 +86,7 @@ Synthesizer::~Synthesizer() {
 }
 
 int Synthesizer::pick(const analysis::Descriptor& d) {
-  const int i = lookup_.pick(d, rng_, play_counts_);
+  const int i = lookup_.pick(d, rng_, play_counts_, unseen_);
   if (i >= 0) ++play_counts_[static_cast<std::size_t>(i)];
   return i;
 }
@@ -254,7 +262,8 @@ void Synthesizer::update(const analysis::Descriptor& d) {
     std::uniform_real_distribution<float> coin(0.0f, 1.0f);
     if (tempo_moved && !lookup_.tempo_fits((*segments_)[static_cast<std::size_t>(segment_)], d.tempo_bpm)) {
       plan_transition(pick(d), "tempo");
-    } else if (bars >= options_.min_bars && coin(rng_) < options_.jump_probability) {
+    } else if (bars >= options_.min_bars && !(*segments_)[static_cast<std::size_t>(segment_)].plays_to_end &&
+               coin(rng_) < options_.jump_probability) {
       plan_transition(pick(d), "random");
     } else {
       choose_rate();
@@ -269,6 +278,7 @@ Pose Synthesizer::advance_segment() {
     const int n = library_->clips[static_cast<std::size_t>(seg.clip)].motion.num_frames;
     shown_clip_ = seg.clip;
     shown_frame_ = std::min(n - 1, seg.begin + static_cast<int>(std::lround(position_)));
+    mark_shown(shown_clip_, shown_frame_);
   }
   add_idle_layer(p);
   position_ += rate_;
@@ -279,6 +289,17 @@ Pose Synthesizer::advance_segment() {
   const int margin = options_.lead_frames + 1;
   segment_ending_ = !planned_ && position_ + rate_ * margin >= s.frames();
   return p;
+}
+
+void Synthesizer::mark_shown(int clip, int frame) {
+  char& seen = shown_[static_cast<std::size_t>(clip)][static_cast<std::size_t>(frame)];
+  if (seen) return;
+  seen = 1;
+  for (int i : clip_segments_[static_cast<std::size_t>(clip)]) {
+    const Segment& s = (*segments_)[static_cast<std::size_t>(i)];
+    if (frame >= s.begin && frame < s.end)
+      unseen_[static_cast<std::size_t>(i)] = std::max(0.0f, unseen_[static_cast<std::size_t>(i)] - 1.0f / static_cast<float>(s.frames()));
+  }
 }
 
 Pose Synthesizer::next_frame() {

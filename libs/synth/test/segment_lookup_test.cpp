@@ -102,5 +102,35 @@ TEST(SegmentLookup, HeardGenreFavoursItsStylesAndASeedRepeatsARun) {
   EXPECT_TRUE(styles_for_genre("polka").empty());
 }
 
+
+TEST(SegmentLookup, RepeatsWeighLessAndUnseenFramesWeighMore) {
+  const Fixture f;
+  const SegmentLookup lookup(f.segments);
+  const analysis::Descriptor d = music(120, 0.5f);
+  const std::vector<int> c = lookup.candidates(d);
+  ASSERT_GE(c.size(), 4u);
+  const auto share = [&](const std::vector<int>& plays, const std::vector<float>& unseen, int which) {
+    std::mt19937_64 rng(3);
+    int hits = 0;
+    for (int i = 0; i < 4000; ++i) hits += lookup.pick(d, rng, plays, unseen) == which;
+    return static_cast<double>(hits) / 4000.0;
+  };
+  const int a = c[0], b = c[1];
+  const double even = 1.0 / static_cast<double>(c.size());
+  std::vector<int> plays(f.segments.size(), 0);
+  EXPECT_NEAR(share(plays, {}, a), even, 0.03);
+  // Played once: a quarter of the weight (repeat_penalty 2).
+  plays[static_cast<std::size_t>(a)] = 1;
+  const double once = share(plays, {}, a);
+  EXPECT_NEAR(once, 0.25 / (static_cast<double>(c.size()) - 0.75), 0.02);
+  // Every frame of every candidate shown except b's: b is ten times as likely as another.
+  std::vector<float> unseen(f.segments.size(), 0.0f);
+  unseen[static_cast<std::size_t>(b)] = 1.0f;
+  std::fill(plays.begin(), plays.end(), 0);
+  const double fresh = share(plays, unseen, b);
+  EXPECT_NEAR(fresh, 11.0 / (11.0 + 1.0 * (static_cast<double>(c.size()) - 1)), 0.03);
+  EXPECT_GT(fresh, 3 * even);
+}
+
 }  // namespace
 }  // namespace dancecraft::synth

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include "synth_test_clips.hpp"
 
 namespace dancecraft::synth {
@@ -41,6 +43,28 @@ TEST(CutSegments, CutsDanceEveryHopWithItsPulseAndStyle) {
     }
   }
   EXPECT_EQ(fast, (600 - 180) / 60 + 1);  // 420 is a multiple of 60: the last one ends at 600
+}
+
+TEST(CutSegments, OnlyTheLastSegmentOfEachKindInAClipPlaysToItsEnd) {
+  const motion::Library lib = small_library();
+  const std::vector<Segment> segments = cut_segments(lib);
+  std::map<std::pair<int, bool>, int> last_begin, flagged;
+  for (const Segment& s : segments) {
+    auto& b = last_begin.try_emplace({s.clip, s.idle}, -1).first->second;
+    b = std::max(b, s.begin);
+  }
+  for (const Segment& s : segments) {
+    if (s.plays_to_end) {
+      ++flagged[{s.clip, s.idle}];
+      EXPECT_EQ(s.begin, (last_begin[{s.clip, s.idle}])) << s.clip;
+    }
+  }
+  for (const auto& [key, begin] : last_begin) EXPECT_EQ(flagged[key], 1) << key.first << " " << key.second;
+  // The 20 s dance's last segment ends at the clip's end; the ones before it do not play on.
+  for (const Segment& s : segments)
+    if (s.clip == 0) {
+      EXPECT_EQ(s.plays_to_end, s.end == 600) << s.begin;
+    }
 }
 
 TEST(CutSegments, KeepsIdleStretchesAndDropsOtherMotion) {

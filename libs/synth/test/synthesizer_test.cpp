@@ -121,6 +121,37 @@ TEST(Synthesizer, NeverJumpsBetweenFrames) {
   }
 }
 
+// Coverage: the dancer works through a clip's every frame, its first and last seconds
+// included (those belong to one segment each), and never jumps at random out of a clip's last
+// segment.
+TEST(Synthesizer, ShowsEveryFrameOfAFittingClipAndPlaysItsLastSegmentOut) {
+  World w;
+  Synthesizer s(w.lib, w.segments, w.slerp);
+  std::vector<char> seen(600, 0);
+  analysis::Descriptor d = music(120);  // only clip d/a fits 120 BPM
+  d.energy = 0.75f;                      // and this energy admits all of its segments
+  ASSERT_EQ(SegmentLookup(w.segments).candidates(d).size(), 8u);
+  for (int hop = 0; hop < 200; ++hop) {  // one minute
+    s.update(d);
+    for (int f = 0; f < 9; ++f) {
+      (void)s.next_frame();
+      if (s.shown_clip() == 0) seen[static_cast<std::size_t>(s.shown_frame())] = 1;
+    }
+  }
+  int missing = 0;
+  for (char c : seen) missing += !c;
+  EXPECT_LE(missing, 6) << "frames of the fitting clip never shown";  // a rate > 1 may step over a few
+  EXPECT_TRUE(seen.front());
+  EXPECT_TRUE(seen[590]);
+  int random = 0;
+  for (const TransitionEvent& e : s.transitions())
+    if (e.reason == "random") {
+      ++random;
+      EXPECT_FALSE(w.segments[static_cast<std::size_t>(e.from_segment)].plays_to_end) << e.frame;
+    }
+  EXPECT_GT(random, 0);
+}
+
 TEST(Synthesizer, FollowsTheMusicTempoWithinFifteenPercent) {
   World w;
   Synthesizer s(w.lib, w.segments, w.slerp);

@@ -32,6 +32,11 @@ struct LookupOptions {
   float energy_window = 0.3f;
   // A genre counts when its smoothed YAMNet score reaches this.
   float genre_threshold = 0.1f;
+  // A pick's weight is divided by (1 + times played) ^ this: with 2, a segment played once
+  // weighs a quarter of one not yet shown, so a dancer works through the whole library
+  // before it repeats much, while a 3-5x style preference still outweighs one repeat.
+  float repeat_penalty = 2.0f;
+  float novelty_floor = 0.1f;
 };
 
 class SegmentLookup {
@@ -43,10 +48,13 @@ class SegmentLookup {
   // kept only if it leaves some segment. Never empty while the index has a matching kind.
   std::vector<int> candidates(const analysis::Descriptor& d) const;
   // One candidate, weighted by how well its style suits the heard genres and, when
-  // `play_counts` (one per segment) is given, by 1 / (1 + times played): the dancer prefers
+  // `play_counts` (one per segment) is given, by 1 / (1 + times played)^repeat_penalty: the dancer prefers
   // what it has not shown yet, which spreads it over the whole library. -1 if none.
-  int pick(const analysis::Descriptor& d, std::mt19937_64& rng,
-           std::span<const int> play_counts = {}) const;
+  // When `unseen` (one per segment: the fraction of its frames not shown yet) is given, the
+  // weight is also multiplied by novelty_floor + unseen, so a segment holding frames nothing
+  // else shows (a clip's first and last seconds) wins over ones whose frames all played.
+  int pick(const analysis::Descriptor& d, std::mt19937_64& rng, std::span<const int> play_counts = {},
+           std::span<const float> unseen = {}) const;
 
   // The fraction of dance segments with energy below e (the music's energy is compared with
   // this rank, so loud music picks the library's most energetic dance whatever the units).

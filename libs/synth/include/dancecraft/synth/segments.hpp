@@ -31,6 +31,10 @@ struct Segment {
   bool dance = false;        // cut from a dance clip (else idle or transition material)
   std::string style;         // the clip's style
   std::vector<int> beats;    // kinematic beats, frames relative to begin
+  // The clip's last segment of its kind (dance, or idle): no later segment covers its tail,
+  // so the dancer plays it to its end instead of jumping out at random (else the clip's
+  // last seconds would show only when a coin came up the other way).
+  bool plays_to_end = false;
 
   int frames() const { return end - begin; }
 };

@@ -39,7 +39,7 @@ std::string_view to_string(Activity a);
 struct SynthOptions {
   std::uint64_t seed = 1;
   // Random transitions while dancing: after at least `min_bars` bars of 4 beats in one segment,
-  // each hop jumps with this probability.
+  // each hop jumps with this probability (never out of a segment that plays to its end).
   float min_bars = 2.0f;
   float jump_probability = 0.15f;
   // A tempo change by more than this fraction jumps to a segment that fits the new tempo.
@@ -131,6 +131,12 @@ class Synthesizer {
   std::int64_t frame_ = 0;
   bool segment_ending_ = false;
   std::vector<int> play_counts_;  // picks per segment: the lookup prefers fresh ones
+  // Frames of each clip shown so far, and per segment the fraction of its frames not yet
+  // shown (updated as a frame first shows: a handful of segments overlap any frame).
+  std::vector<std::vector<char>> shown_;
+  std::vector<std::vector<int>> clip_segments_;  // segment indices of each clip
+  std::vector<float> unseen_;
+  void mark_shown(int clip, int frame);
   int shown_clip_ = -1, shown_frame_ = -1;
   std::vector<TransitionEvent> events_;
 };
