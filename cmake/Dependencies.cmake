@@ -20,3 +20,6 @@ pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 pkg_check_modules(PULSE_SIMPLE IMPORTED_TARGET libpulse-simple)
 # The transition network trains and runs on libtorch (Debian's libtorch-dev, CPU).
 find_package(Torch REQUIRED)
+# The server: Boost.Beast/Asio (header-only, Debian's libboost-dev) on threads.
+find_package(Boost 1.74 REQUIRED)
+find_package(Threads REQUIRED)

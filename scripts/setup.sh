@@ -14,6 +14,7 @@ packages=(
   # ATLAS, which makes a transition twice as slow (bench_transition_cost prints which).
   # OpenBLAS's priority puts it first as soon as it is installed.
   libopenblas0-serial
+  libboost-dev
 )
 # `setup.sh --bench` adds the peers and the audio renderers that bench/tempo and
 # bench/musictype compare against and make their data with (never needed by the tests).

@@ -1,7 +1,8 @@
 file(GLOB DANCECRAFT_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(dancecraft ${DANCECRAFT_CLI_SOURCES})
-target_link_libraries(dancecraft PRIVATE dancecraft::motion dancecraft::audio dancecraft::analysis dancecraft::inbetween dancecraft::synth dancecraft::preview CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(dancecraft PRIVATE dancecraft::motion dancecraft::audio dancecraft::analysis dancecraft::inbetween dancecraft::synth dancecraft::server dancecraft::preview CLI11::CLI11 nlohmann_json::nlohmann_json)
 dancecraft_warnings(dancecraft)
+target_compile_definitions(dancecraft PRIVATE DANCECRAFT_REPO_WEB="${CMAKE_SOURCE_DIR}/web")
 
 dancecraft_tests(cli SOURCES test/cli_test.cpp DEPS nlohmann_json::nlohmann_json)
 if(DANCECRAFT_TESTS)

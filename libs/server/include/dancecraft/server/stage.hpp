@@ -1,0 +1,82 @@
+#pragma once
+// The stage: one listener and one dancer. Audio goes in as it arrives (any thread, any block
+// size); the frame clock takes one pose frame every 1/30 s. The analyzer runs on the clock's
+// thread, draining what audio came since the last frame, so network threads never wait on a
+// 3 ms analysis hop and the dancer sees each hop's descriptor as soon as it completes.
+//
+// A kiosk session is one stage; a gathering is one stage whose frames many viewers receive.
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "dancecraft/analysis/analyzer.hpp"
+#include "dancecraft/inbetween/transition_net.hpp"
+#include "dancecraft/motion/library.hpp"
+#include "dancecraft/server/pose_frame.hpp"
+#include "dancecraft/synth/segments.hpp"
+#include "dancecraft/synth/synthesizer.hpp"
+
+namespace dancecraft::server {
+
+struct StageOptions {
+  synth::SynthOptions synth;
+  analysis::AnalyzerOptions analyzer;
+  // Audio waiting for the clock beyond this many seconds is dropped (oldest first) and
+  // counted: a source that floods cannot grow memory or put the dance behind the music.
+  double max_pending_s = 2.0;
+};
+
+// What the HUD and /api/status show.
+struct StageStatus {
+  std::uint32_t frames = 0;
+  double time_s = 0;
+  synth::Activity activity = synth::Activity::kIdle;
+  std::string clip;   // the library clip shown ("" during a transition)
+  std::string style;  // its style
+  analysis::Descriptor music;  // the last hop's descriptor
+  double input_rate = 0;
+  std::uint64_t samples_in = 0, samples_dropped = 0;
+  std::size_t transitions = 0;
+};
+
+class Stage {
+ public:
+  // `library` and `segments` must outlive the stage.
+  Stage(const motion::Library& library, const std::vector<synth::Segment>& segments,
+        std::shared_ptr<const inbetween::TransitionGenerator> transitions,
+        std::shared_ptr<const analysis::AnalyzerModels> models, double input_rate, StageOptions options = {});
+
+  // Mono samples in [-1, 1] at the current input rate (thread-safe).
+  void push_audio(std::span<const float> mono);
+  // A new source with another rate: the analyzer starts over (thread-safe). Throws Error for
+  // a rate outside 8 000 .. 192 000 Hz.
+  void set_input_rate(double rate);
+  // The frame clock's call: analyses pending audio, then the next 30 fps frame.
+  PoseFrame next_frame();
+  StageStatus status() const;  // thread-safe
+
+ private:
+  const motion::Library* library_;
+  const std::vector<synth::Segment>* segments_;
+  std::shared_ptr<const analysis::AnalyzerModels> models_;
+  StageOptions options_;
+  synth::Synthesizer dancer_;
+
+  mutable std::mutex audio_mutex_;  // guards pending_, rate_, counters
+  std::vector<float> pending_;
+  double rate_ = 0, pending_rate_ = 0;
+  std::uint64_t samples_in_ = 0, samples_dropped_ = 0;
+
+  std::unique_ptr<analysis::Analyzer> analyzer_;  // clock thread only
+  std::vector<float> block_;
+  std::vector<analysis::Descriptor> hops_;
+
+  mutable std::mutex status_mutex_;
+  StageStatus status_;
+  std::uint32_t sequence_ = 0;
+};
+
+}  // namespace dancecraft::server

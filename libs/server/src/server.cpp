@@ -1,0 +1,524 @@
+#include "dancecraft/server/server.hpp"
+
+// Boost 1.74's asio/awaitable.hpp uses std::exchange without including <utility>.
+#include <utility>
+
+#include <boost/asio.hpp>
+#include <boost/beast.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <optional>
+#include <cstring>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <string>
+
+#include "dancecraft/core/error.hpp"
+#include "static_files.hpp"
+
+namespace dancecraft::server {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+using Frame = std::shared_ptr<const std::array<std::byte, kPoseFrameBytes>>;
+
+namespace {
+constexpr std::size_t kHeaderLimit = 8 * 1024;
+constexpr std::size_t kBodyLimit = 64 * 1024;
+constexpr std::size_t kViewerMessageLimit = 4 * 1024;
+constexpr std::size_t kAudioMessageLimit = 1024 * 1024;
+constexpr auto kHttpTimeout = std::chrono::seconds(30);
+}  // namespace
+
+class ViewerSession;
+class AudioSession;
+
+// Sessions hold a plain pointer to the Impl: it owns the io_context, whose destruction
+// (after the threads are joined) destroys every session still waiting on it, and the members
+// sessions touch are declared before the io_context so they outlive it.
+struct Server::Impl {
+  ServerOptions options;
+  Stage* stage = nullptr;
+  LoopedAudio looped;
+  std::atomic<bool> running{false};
+  std::atomic<std::size_t> connections{0};
+  std::atomic<std::uint64_t> frames_sent{0}, frames_dropped{0}, bad_requests{0}, bad_messages{0};
+  std::atomic<std::size_t> viewer_count{0}, audio_count{0};
+  // Network thread only.
+  std::set<std::shared_ptr<ViewerSession>> viewers;
+  std::set<std::shared_ptr<AudioSession>> audio_sources;
+
+  asio::io_context ioc{1};
+  tcp::acceptor acceptor{ioc};
+  std::thread network, clock;
+
+  ~Impl();
+
+  void accept();
+  void broadcast(const Frame& frame);
+  void run_clock();
+  std::string status_json() const;
+};
+
+// --- viewers -----------------------------------------------------------------------------
+
+class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
+ public:
+  ViewerSession(Server::Impl* server, websocket::stream<beast::tcp_stream> ws)
+      : server_(server), ws_(std::move(ws)) {}
+
+  void start(http::request<http::string_body> request) {
+    ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    ws_.read_message_max(kViewerMessageLimit);
+    ws_.async_accept(request, [self = shared_from_this()](beast::error_code ec) {
+      if (ec) return;
+      self->server_->viewers.insert(self);
+      self->server_->viewer_count = self->server_->viewers.size();
+      nlohmann::json hello = {{"type", "hello"}, {"frame_version", kPoseFrameVersion},
+                              {"frame_bytes", kPoseFrameBytes}, {"fps", self->server_->options.fps}};
+      self->text_ = std::make_shared<std::string>(hello.dump());
+      self->writing_ = true;
+      self->ws_.text(true);
+      self->ws_.async_write(asio::buffer(*self->text_), [self](beast::error_code e, std::size_t) {
+        self->writing_ = false;
+        if (e) return self->close();
+        self->ws_.binary(true);
+        self->write_next();
+      });
+      self->read();
+    });
+  }
+
+  // A new frame: queued; when the viewer is behind by a full queue, its oldest frame goes.
+  void send(const Frame& frame) {
+    if (closed_) return;
+    if (queue_.size() >= server_->options.viewer_queue_frames) {
+      queue_.pop_front();
+      ++server_->frames_dropped;
+    }
+    queue_.push_back(frame);
+    if (!writing_) write_next();
+  }
+
+  void close() {
+    if (closed_) return;
+    closed_ = true;
+    server_->viewers.erase(shared_from_this());
+    server_->viewer_count = server_->viewers.size();
+    beast::error_code ec;
+    beast::get_lowest_layer(ws_).socket().close(ec);
+  }
+
+ private:
+  void write_next() {
+    if (closed_ || queue_.empty()) return;
+    writing_ = true;
+    Frame f = queue_.front();
+    queue_.pop_front();
+    ws_.async_write(asio::buffer(f->data(), f->size()), [self = shared_from_this(), f](beast::error_code ec, std::size_t) {
+      self->writing_ = false;
+      if (ec) return self->close();
+      ++self->server_->frames_sent;
+      self->write_next();
+    });
+  }
+
+  // Viewers say nothing the server needs yet; reading keeps pings and the close handshake
+  // working, and anything over the message limit ends the connection.
+  void read() {
+    ws_.async_read(in_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) {
+        if (ec != websocket::error::closed && ec != asio::error::operation_aborted) ++self->server_->bad_messages;
+        return self->close();
+      }
+      self->in_.consume(self->in_.size());
+      self->read();
+    });
+  }
+
+  Server::Impl* server_;
+  websocket::stream<beast::tcp_stream> ws_;
+  beast::flat_buffer in_;
+  std::deque<Frame> queue_;
+  std::shared_ptr<std::string> text_;
+  bool writing_ = false, closed_ = false;
+};
+
+// --- audio in ----------------------------------------------------------------------------
+
+class AudioSession : public std::enable_shared_from_this<AudioSession> {
+ public:
+  AudioSession(Server::Impl* server, websocket::stream<beast::tcp_stream> ws)
+      : server_(server), ws_(std::move(ws)) {}
+
+  void start(http::request<http::string_body> request) {
+    ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    ws_.read_message_max(kAudioMessageLimit);
+    ws_.async_accept(request, [self = shared_from_this()](beast::error_code ec) {
+      if (ec) return;
+      self->server_->audio_sources.insert(self);
+      self->server_->audio_count = self->server_->audio_sources.size();
+      self->read();
+    });
+  }
+
+  void close() {
+    beast::error_code ec;
+    beast::get_lowest_layer(ws_).socket().close(ec);
+  }
+
+ private:
+  void read() {
+    ws_.async_read(in_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) return self->finish(ec != websocket::error::closed && ec != asio::error::operation_aborted);
+      std::string error;
+      try {
+        self->handle();
+      } catch (const Error& e) {
+        error = e.what();
+      }
+      self->in_.consume(self->in_.size());
+      if (!error.empty()) return self->refuse(error);
+      self->read();
+    });
+  }
+
+  void handle() {
+    const auto data = in_.cdata();
+    const auto* bytes = static_cast<const std::byte*>(data.data());
+    if (ws_.got_text()) {
+      const std::string text(reinterpret_cast<const char*>(bytes), data.size());
+      const nlohmann::json h = nlohmann::json::parse(text, nullptr, false);
+      if (h.is_discarded() || !h.is_object()) fail("audio header", "not a JSON object");
+      const auto rate = h.value("rate", 0.0);
+      const auto channels = h.value("channels", 1);
+      const std::string format = h.value("format", std::string("f32"));
+      if (format != "f32" && format != "s16") fail("audio header", "format '" + format + "' (use f32 or s16)");
+      if (channels < 1 || channels > 32) fail("audio header", "channels " + std::to_string(channels) + " (1..32)");
+      server_->stage->set_input_rate(rate);  // throws for a bad rate
+      channels_ = channels;
+      s16_ = format == "s16";
+      configured_ = true;
+      return;
+    }
+    if (!configured_) fail("audio", "PCM before the JSON header");
+    const std::size_t sample_bytes = s16_ ? 2 : 4;
+    const std::size_t frame_bytes = sample_bytes * static_cast<std::size_t>(channels_);
+    if (data.size() % frame_bytes != 0)
+      fail("audio", "a block of " + std::to_string(data.size()) + " bytes is not whole " +
+                        std::to_string(channels_) + "-channel frames");
+    const std::size_t frames = data.size() / frame_bytes;
+    mono_.assign(frames, 0.0f);
+    for (std::size_t i = 0; i < frames; ++i) {
+      float sum = 0;
+      for (int c = 0; c < channels_; ++c) {
+        const std::byte* p = bytes + i * frame_bytes + static_cast<std::size_t>(c) * sample_bytes;
+        if (s16_) {
+          std::int16_t v;
+          std::memcpy(&v, p, 2);
+          sum += static_cast<float>(v) / 32768.0f;
+        } else {
+          float v;
+          std::memcpy(&v, p, 4);
+          sum += std::isfinite(v) ? std::clamp(v, -4.0f, 4.0f) : 0.0f;
+        }
+      }
+      mono_[i] = sum / static_cast<float>(channels_);
+    }
+    server_->stage->push_audio(mono_);
+  }
+
+  void refuse(const std::string& why) {
+    ++server_->bad_messages;
+    std::cerr << "dancecraft serve: audio connection refused: " << why << "\n";
+    ws_.async_close(websocket::close_reason(websocket::close_code::policy_error, why.substr(0, 120)),
+                    [self = shared_from_this()](beast::error_code) { self->finish(false); });
+  }
+
+  void finish(bool bad) {
+    if (bad) ++server_->bad_messages;
+    server_->audio_sources.erase(shared_from_this());
+    server_->audio_count = server_->audio_sources.size();
+  }
+
+  Server::Impl* server_;
+  websocket::stream<beast::tcp_stream> ws_;
+  beast::flat_buffer in_;
+  std::vector<float> mono_;
+  int channels_ = 1;
+  bool s16_ = false, configured_ = false;
+};
+
+// --- HTTP --------------------------------------------------------------------------------
+
+class HttpSession : public std::enable_shared_from_this<HttpSession> {
+ public:
+  HttpSession(Server::Impl* server, tcp::socket socket)
+      : server_(server), stream_(std::move(socket)) {
+    ++server_->connections;
+  }
+  ~HttpSession() { --server_->connections; }
+
+  void read() {
+    parser_.emplace();
+    parser_->header_limit(kHeaderLimit);
+    parser_->body_limit(kBodyLimit);
+    stream_.expires_after(kHttpTimeout);
+    http::async_read(stream_, buffer_, *parser_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec == http::error::end_of_stream || ec == asio::error::operation_aborted || ec == beast::error::timeout) {
+        beast::error_code ignored;
+        self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+        return;
+      }
+      if (ec) {
+        // Malformed or oversized: one 400 and the connection ends.
+        ++self->server_->bad_requests;
+        http::response<http::string_body> r{http::status::bad_request, 11};
+        r.set(http::field::content_type, "text/plain");
+        r.body() = "bad request: " + ec.message() + "\n";
+        r.keep_alive(false);
+        return self->write(std::move(r));
+      }
+      self->handle(self->parser_->release());
+    });
+  }
+
+ private:
+  void handle(http::request<http::string_body> req) {
+    const std::string target(req.target());
+    const std::string path = target.substr(0, target.find('?'));
+    if (websocket::is_upgrade(req)) {
+      stream_.expires_never();
+      websocket::stream<beast::tcp_stream> ws(std::move(stream_));
+      if (path == "/ws") return std::make_shared<ViewerSession>(server_, std::move(ws))->start(std::move(req));
+      if (path == "/ws/audio") return std::make_shared<AudioSession>(server_, std::move(ws))->start(std::move(req));
+      ++server_->bad_requests;
+      return;  // an unknown socket path: dropped
+    }
+    http::response<http::string_body> r{http::status::ok, req.version()};
+    r.keep_alive(req.keep_alive());
+    r.set(http::field::server, "dancecraft");
+    if (req.method() != http::verb::get && req.method() != http::verb::head) {
+      r.result(http::status::method_not_allowed);
+      r.set(http::field::content_type, "text/plain");
+      r.body() = "GET only\n";
+      return write(std::move(r));
+    }
+    if (path == "/api/status") {
+      r.set(http::field::content_type, "application/json");
+      r.set(http::field::cache_control, "no-store");
+      r.body() = server_->status_json();
+    } else if (path == "/api/avatars") {
+      r.set(http::field::content_type, "application/json");
+      nlohmann::json list = nlohmann::json::array();
+      for (const std::string& name : list_avatars(server_->options.avatars_dir))
+        list.push_back({{"name", name}, {"url", "/avatars/" + name}});
+      r.body() = list.dump();
+    } else {
+      const StaticFile f = path.rfind("/avatars/", 0) == 0
+                               ? read_avatar(server_->options.avatars_dir, path.substr(9))
+                               : read_static(server_->options.web_root, path);
+      if (!f.found) {
+        r.result(http::status::not_found);
+        r.set(http::field::content_type, "text/plain");
+        r.body() = "not found: " + path.substr(0, 200) + "\n";
+      } else {
+        r.set(http::field::content_type, f.content_type);
+        r.body() = std::move(f.body);
+      }
+    }
+    if (req.method() == http::verb::head) {
+      r.content_length(r.body().size());
+      r.body().clear();
+    }
+    write(std::move(r));
+  }
+
+  void write(http::response<http::string_body> r) {
+    r.prepare_payload();
+    auto res = std::make_shared<http::response<http::string_body>>(std::move(r));
+    stream_.expires_after(kHttpTimeout);
+    http::async_write(stream_, *res, [self = shared_from_this(), res](beast::error_code ec, std::size_t) {
+      if (ec) return;
+      if (!res->keep_alive()) {
+        beast::error_code ignored;
+        self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+        return;
+      }
+      self->read();
+    });
+  }
+
+  Server::Impl* server_;
+  beast::tcp_stream stream_;
+  beast::flat_buffer buffer_{kHeaderLimit + kBodyLimit};
+  std::optional<http::request_parser<http::string_body>> parser_;
+};
+
+// --- the server --------------------------------------------------------------------------
+
+void Server::Impl::accept() {
+  acceptor.async_accept([self = this](beast::error_code ec, tcp::socket socket) {
+    if (!self->running) return;
+    if (!ec) {
+      if (self->connections >= self->options.max_connections) {
+        beast::error_code ignored;
+        socket.close(ignored);  // at capacity: refuse rather than queue
+      } else {
+        std::make_shared<HttpSession>(self, std::move(socket))->read();
+      }
+    }
+    self->accept();
+  });
+}
+
+void Server::Impl::broadcast(const Frame& frame) {
+  // Copy: a send that fails closes its viewer, which leaves the set.
+  const std::vector<std::shared_ptr<ViewerSession>> now(viewers.begin(), viewers.end());
+  for (const auto& v : now) v->send(frame);
+}
+
+void Server::Impl::run_clock() {
+  using Clock = std::chrono::steady_clock;
+  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / options.fps));
+  auto next = Clock::now();
+  double owed = 0;  // looped-audio samples due, fractional
+  std::size_t cursor = 0;
+  std::vector<float> block;
+  while (running) {
+    if (!looped.mono.empty()) {
+      owed += looped.rate / options.fps;
+      const auto n = static_cast<std::size_t>(owed);
+      owed -= static_cast<double>(n);
+      block.resize(n);
+      for (std::size_t i = 0; i < n; ++i) {
+        block[i] = looped.mono[cursor];
+        cursor = (cursor + 1) % looped.mono.size();
+      }
+      stage->push_audio(block);
+    }
+    const PoseFrame f = stage->next_frame();
+    auto bytes = std::make_shared<std::array<std::byte, kPoseFrameBytes>>();
+    encode_pose_frame(f, *bytes);
+    asio::post(ioc, [self = this, frame = Frame(std::move(bytes))] { self->broadcast(frame); });
+    next += period;
+    const auto now = Clock::now();
+    if (now - next > std::chrono::seconds(1)) next = now;  // far behind (a stall): start the beat again
+    std::this_thread::sleep_until(next);
+  }
+}
+
+std::string Server::Impl::status_json() const {
+  const StageStatus s = stage->status();
+  const analysis::Descriptor& m = s.music;
+  nlohmann::json genres = nlohmann::json::object(), moods = nlohmann::json::object();
+  for (std::size_t g = 0; g < analysis::kGenreNames.size(); ++g) genres[std::string(analysis::kGenreNames[g])] = m.genre[g];
+  for (std::size_t g = 0; g < analysis::kMoodNames.size(); ++g) moods[std::string(analysis::kMoodNames[g])] = m.mood[g];
+  nlohmann::json j = {
+      {"frames", s.frames},
+      {"time_s", s.time_s},
+      {"fps", options.fps},
+      {"activity", synth::to_string(s.activity)},
+      {"clip", s.clip},
+      {"style", s.style},
+      {"transitions", s.transitions},
+      {"music",
+       {{"time_s", m.time_s},
+        {"type", analysis::to_string(m.type)},
+        {"reason", analysis::to_string(m.reason)},
+        {"tempo_bpm", m.tempo_bpm},
+        {"tempo_confidence", m.tempo_confidence},
+        {"energy", m.energy},
+        {"loudness_lufs", m.loudness_lufs},
+        {"genre", genres},
+        {"mood", moods}}},
+      {"audio",
+       {{"rate", s.input_rate},
+        {"samples_in", s.samples_in},
+        {"samples_dropped", s.samples_dropped},
+        {"sources", audio_count.load()},
+        {"looped_file", !looped.mono.empty()}}},
+      {"viewers", viewer_count.load()},
+      {"connections", connections.load()},
+      {"frames_sent", frames_sent.load()},
+      {"frames_dropped", frames_dropped.load()},
+      {"bad_requests", bad_requests.load()},
+      {"bad_messages", bad_messages.load()}};
+  return j.dump();
+}
+
+Server::Impl::~Impl() {
+  viewers.clear();
+  audio_sources.clear();
+}
+
+Server::Server(ServerOptions options, Stage& stage, LoopedAudio looped) : impl_(std::make_unique<Impl>()) {
+  impl_->options = std::move(options);
+  impl_->stage = &stage;
+  impl_->looped = std::move(looped);
+  if (!(impl_->options.fps > 0 && impl_->options.fps <= 240)) fail("server", "fps must be in (0, 240]");
+  if (!impl_->looped.mono.empty() && !(impl_->looped.rate >= 8000 && impl_->looped.rate <= 192000))
+    fail("server", "looped audio needs a rate in 8000..192000 Hz");
+  const std::string where = impl_->options.address + ":" + std::to_string(impl_->options.port);
+  try {
+    const tcp::endpoint endpoint(asio::ip::make_address(impl_->options.address), impl_->options.port);
+    impl_->acceptor.open(endpoint.protocol());
+    impl_->acceptor.set_option(asio::socket_base::reuse_address(true));
+    impl_->acceptor.bind(endpoint);
+    impl_->acceptor.listen(asio::socket_base::max_listen_connections);
+  } catch (const boost::system::system_error& e) {
+    fail(where, std::string("cannot listen: ") + e.what());
+  }
+}
+
+Server::~Server() { stop(); }
+
+void Server::start() {
+  if (impl_->running.exchange(true)) return;
+  impl_->accept();
+  impl_->network = std::thread([impl = impl_.get()] { impl->ioc.run(); });
+  impl_->clock = std::thread([impl = impl_.get()] { impl->run_clock(); });
+}
+
+void Server::stop() {
+  if (!impl_->running.exchange(false)) return;
+  impl_->clock.join();
+  asio::post(impl_->ioc, [impl = impl_.get()] {
+    beast::error_code ec;
+    impl->acceptor.close(ec);
+    const std::vector<std::shared_ptr<ViewerSession>> v(impl->viewers.begin(), impl->viewers.end());
+    for (const auto& s : v) s->close();
+    const std::vector<std::shared_ptr<AudioSession>> a(impl->audio_sources.begin(), impl->audio_sources.end());
+    for (const auto& s : a) s->close();
+    impl->ioc.stop();  // what is still pending is destroyed with the io_context
+  });
+  impl_->network.join();
+}
+
+unsigned short Server::port() const { return impl_->acceptor.local_endpoint().port(); }
+
+ServerCounters Server::counters() const {
+  ServerCounters c;
+  c.viewers = impl_->viewer_count;
+  c.audio_sources = impl_->audio_count;
+  c.connections = impl_->connections;
+  c.frames_sent = impl_->frames_sent;
+  c.frames_dropped = impl_->frames_dropped;
+  c.bad_requests = impl_->bad_requests;
+  c.bad_messages = impl_->bad_messages;
+  return c;
+}
+
+}  // namespace dancecraft::server

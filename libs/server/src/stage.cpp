@@ -1,0 +1,100 @@
+#include "dancecraft/server/stage.hpp"
+
+#include <algorithm>
+#include <string>
+
+#include "dancecraft/core/error.hpp"
+
+namespace dancecraft::server {
+
+namespace {
+void check_rate(double rate) {
+  if (!(rate >= 8000 && rate <= 192000)) fail("audio input", "sample rate " + std::to_string(rate) + " Hz is outside 8000..192000");
+}
+}  // namespace
+
+Stage::Stage(const motion::Library& library, const std::vector<synth::Segment>& segments,
+             std::shared_ptr<const inbetween::TransitionGenerator> transitions,
+             std::shared_ptr<const analysis::AnalyzerModels> models, double input_rate, StageOptions options)
+    : library_(&library),
+      segments_(&segments),
+      models_(std::move(models)),
+      options_(options),
+      dancer_(library, segments, std::move(transitions), options.synth) {
+  check_rate(input_rate);
+  rate_ = pending_rate_ = input_rate;
+  analyzer_ = std::make_unique<analysis::Analyzer>(models_, rate_, options_.analyzer);
+  status_.input_rate = rate_;
+}
+
+void Stage::push_audio(std::span<const float> mono) {
+  const std::lock_guard lock(audio_mutex_);
+  samples_in_ += mono.size();
+  pending_.insert(pending_.end(), mono.begin(), mono.end());
+  const auto cap = static_cast<std::size_t>(options_.max_pending_s * pending_rate_);
+  if (pending_.size() > cap) {
+    const std::size_t drop = pending_.size() - cap;
+    pending_.erase(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(drop));
+    samples_dropped_ += drop;
+  }
+}
+
+void Stage::set_input_rate(double rate) {
+  check_rate(rate);
+  const std::lock_guard lock(audio_mutex_);
+  pending_.clear();
+  pending_rate_ = rate;
+}
+
+PoseFrame Stage::next_frame() {
+  double rate = 0;
+  std::uint64_t in = 0, dropped = 0;
+  {
+    const std::lock_guard lock(audio_mutex_);
+    block_.swap(pending_);
+    pending_.clear();
+    rate = pending_rate_;
+    in = samples_in_;
+    dropped = samples_dropped_;
+  }
+  if (rate != rate_) {
+    rate_ = rate;
+    analyzer_ = std::make_unique<analysis::Analyzer>(models_, rate_, options_.analyzer);
+  }
+  hops_.clear();
+  if (!block_.empty()) analyzer_->push(block_, hops_);
+  block_.clear();
+  for (const analysis::Descriptor& d : hops_) dancer_.update(d);
+
+  PoseFrame f;
+  f.pose = dancer_.next_frame();
+  f.sequence = sequence_++;
+  f.time_s = static_cast<double>(dancer_.frames_out()) / 30.0;
+  f.activity = dancer_.activity();
+  {
+    const std::lock_guard lock(status_mutex_);
+    if (!hops_.empty()) status_.music = hops_.back();
+    f.music_type = status_.music.type;
+    f.tempo_bpm = status_.music.tempo_bpm;
+    f.energy = status_.music.energy;
+    status_.frames = sequence_;
+    status_.time_s = f.time_s;
+    status_.activity = f.activity;
+    const int c = dancer_.shown_clip();
+    status_.clip = c >= 0 ? library_->clips[static_cast<std::size_t>(c)].info.name : "";
+    const int s = dancer_.current_segment();
+    status_.style = s >= 0 ? (*segments_)[static_cast<std::size_t>(s)].style : "";
+    status_.input_rate = rate_;
+    status_.samples_in = in;
+    status_.samples_dropped = dropped;
+    status_.transitions = dancer_.transitions().size();
+  }
+  return f;
+}
+
+StageStatus Stage::status() const {
+  const std::lock_guard lock(status_mutex_);
+  return status_;
+}
+
+}  // namespace dancecraft::server

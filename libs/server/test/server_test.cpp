@@ -1,0 +1,266 @@
+// The server end to end on loopback: pages, the status API, avatars, the viewer socket's
+// frames, audio in over a socket making the dancer dance, and hostile input.
+#include "dancecraft/server/server.hpp"
+
+#include <gtest/gtest.h>
+
+#include <utility>  // before Boost 1.74's asio (it uses std::exchange unincluded)
+
+#include <boost/asio.hpp>
+#include <boost/beast.hpp>
+#include <boost/beast/websocket.hpp>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "../../synth/test/synth_test_clips.hpp"
+#include "dancecraft/audio/audio_buffer.hpp"
+#include "dancecraft/audio/decode.hpp"
+#include "dancecraft/core/data_path.hpp"
+#include "dancecraft/core/error.hpp"
+
+namespace dancecraft::server {
+namespace {
+
+namespace fs = std::filesystem;
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+using motion::ClipKind;
+
+const fs::path kData = DANCECRAFT_TEST_DATA;
+
+struct World {
+  motion::Library lib;
+  std::vector<synth::Segment> segments;
+  std::shared_ptr<const inbetween::TransitionGenerator> slerp =
+      std::make_shared<inbetween::TransitionGenerator>("/nonexistent/weights.safetensors");
+  std::shared_ptr<const analysis::AnalyzerModels> models =
+      analysis::load_analyzer_models(core::resolve_models_dir(std::nullopt));
+  fs::path web = fs::temp_directory_path() / "dancecraft_server_test_web";
+  std::unique_ptr<Stage> stage;
+  std::unique_ptr<Server> server;
+
+  explicit World(double rate = 44100) {
+    lib.clips.push_back(synth::test::clip("d/a", ClipKind::kDance, "salsa", synth::test::flapping(0.5f, 20.0f, 1.4f)));
+    lib.clips.push_back(synth::test::clip("d/b", ClipKind::kDance, "waltz", synth::test::flapping(1.0f, 20.0f, 1.2f)));
+    lib.clips.push_back(synth::test::clip("i/stand", ClipKind::kIdle, "idle", synth::test::flapping(0.0f, 10.0f)));
+    segments = synth::cut_segments(lib);
+    fs::create_directories(web);
+    std::ofstream(web / "index.html") << "<!doctype html><title>DanceCraft</title>";
+    stage = std::make_unique<Stage>(lib, segments, slerp, models, rate);
+    ServerOptions o;
+    o.port = 0;
+    o.web_root = web;
+    o.avatars_dir = kData / "avatars";
+    server = std::make_unique<Server>(o, *stage);
+    server->start();
+  }
+  ~World() {
+    server->stop();
+    fs::remove_all(web);
+  }
+  unsigned short port() const { return server->port(); }
+};
+
+struct Reply {
+  unsigned status = 0;
+  std::string body, type;
+};
+
+Reply get(unsigned short port, const std::string& target, http::verb verb = http::verb::get) {
+  asio::io_context ioc;
+  beast::tcp_stream s(ioc);
+  s.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+  http::request<http::string_body> req{verb, target, 11};
+  req.set(http::field::host, "localhost");
+  http::write(s, req);
+  beast::flat_buffer buf;
+  http::response_parser<http::string_body> p;
+  p.body_limit(64 * 1024 * 1024);
+  http::read(s, buf, p);
+  return {p.get().result_int(), p.get().body(), std::string(p.get()[http::field::content_type])};
+}
+
+// Sends raw bytes and returns whatever comes back before the server closes the connection.
+std::string raw(unsigned short port, const std::string& bytes) {
+  asio::io_context ioc;
+  tcp::socket s(ioc);
+  s.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+  asio::write(s, asio::buffer(bytes));
+  std::string out;
+  beast::error_code ec;
+  char chunk[4096];
+  for (;;) {
+    const std::size_t n = s.read_some(asio::buffer(chunk), ec);
+    if (ec) break;
+    out.append(chunk, n);
+  }
+  return out;
+}
+
+nlohmann::json status(unsigned short port) { return nlohmann::json::parse(get(port, "/api/status").body); }
+
+TEST(Server, ServesThePageTheStatusAndTheAvatars) {
+  World w;
+  const Reply page = get(w.port(), "/");
+  EXPECT_EQ(page.status, 200u);
+  EXPECT_NE(page.body.find("DanceCraft"), std::string::npos);
+  EXPECT_EQ(get(w.port(), "/missing.js").status, 404u);
+  EXPECT_EQ(get(w.port(), "/../../etc/passwd").status, 404u);
+  EXPECT_EQ(get(w.port(), "/", http::verb::post).status, 405u);
+  const Reply s = get(w.port(), "/api/status");
+  EXPECT_EQ(s.type, "application/json");
+  const auto j = nlohmann::json::parse(s.body);
+  EXPECT_EQ(j.at("activity"), "idle");  // no audio yet
+  EXPECT_EQ(j.at("music").at("type"), "none");
+  const auto avatars = nlohmann::json::parse(get(w.port(), "/api/avatars").body);
+  ASSERT_GE(avatars.size(), 10u);
+  const Reply glb = get(w.port(), avatars[0].at("url").get<std::string>());
+  EXPECT_EQ(glb.status, 200u);
+  EXPECT_EQ(glb.body.substr(0, 4), "glTF");
+  EXPECT_EQ(get(w.port(), "/avatars/README.md").status, 404u);
+}
+
+TEST(Server, AViewerGetsAHelloThenThirtyFramesASecondInOrder) {
+  World w;
+  asio::io_context ioc;
+  websocket::stream<tcp::socket> ws(ioc);
+  ws.next_layer().connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), w.port()));
+  ws.handshake("localhost", "/ws");
+  beast::flat_buffer buf;
+  ws.read(buf);
+  ASSERT_TRUE(ws.got_text());
+  const auto hello = nlohmann::json::parse(beast::buffers_to_string(buf.data()));
+  EXPECT_EQ(hello.at("frame_bytes"), kPoseFrameBytes);
+  EXPECT_EQ(hello.at("fps"), 30.0);
+  buf.clear();
+  std::vector<PoseFrame> frames;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (frames.size() < 31) {
+    ws.read(buf);
+    ASSERT_TRUE(ws.got_binary());
+    const auto d = buf.cdata();
+    frames.push_back(decode_pose_frame({static_cast<const std::byte*>(d.data()), d.size()}, "ws"));
+    buf.clear();
+  }
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GT(elapsed, 0.8);  // 30 intervals at 30 fps
+  EXPECT_LT(elapsed, 2.0);
+  for (std::size_t i = 1; i < frames.size(); ++i) {
+    EXPECT_EQ(frames[i].sequence, frames[i - 1].sequence + 1);
+    EXPECT_NEAR(frames[i].time_s - frames[i - 1].time_s, 1.0 / 30.0, 1e-9);
+    EXPECT_NEAR(frames[i].pose.rotations[0].norm(), 1.0f, 1e-4f);
+  }
+  EXPECT_GE(status(w.port()).at("viewers"), 1);
+  ws.close(websocket::close_code::normal);
+}
+
+TEST(Server, MusicOverTheAudioSocketMakesItDance) {
+  World w;
+  const audio::AudioBuffer song = audio::decode_file(kData / "audio-examples" / "electronic_nekodex_welcome_to_osu.ogg");
+  ASSERT_EQ(song.channels, 2);
+  asio::io_context ioc;
+  websocket::stream<tcp::socket> ws(ioc);
+  ws.next_layer().connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), w.port()));
+  ws.handshake("localhost", "/ws/audio");
+  ws.text(true);
+  ws.write(asio::buffer(nlohmann::json{{"rate", song.sample_rate}, {"channels", 2}, {"format", "s16"}}.dump()));
+  ws.binary(true);
+  // 12 s of the song from 20 s in, as 16-bit stereo in 50 ms blocks, four times real time.
+  const std::size_t block = static_cast<std::size_t>(song.sample_rate / 20);
+  std::vector<std::int16_t> pcm(block * 2);
+  bool danced = false;
+  std::string type;
+  for (std::size_t b = 0; b < 240 && !danced; ++b) {
+    const std::size_t first = static_cast<std::size_t>(20 * song.sample_rate) + b * block;
+    for (std::size_t i = 0; i < block * 2; ++i)
+      pcm[i] = static_cast<std::int16_t>(std::clamp(song.samples[first * 2 + i], -1.0f, 1.0f) * 32767.0f);
+    ws.write(asio::buffer(pcm.data(), pcm.size() * 2));
+    std::this_thread::sleep_for(std::chrono::microseconds(12500));
+    if (b % 10 == 9) {
+      const auto s = status(w.port());
+      type = s.at("music").at("type").get<std::string>();
+      danced = s.at("activity") != "idle";
+    }
+  }
+  EXPECT_TRUE(danced) << "music type " << type;
+  EXPECT_NE(type, "none");
+  const auto s = status(w.port());
+  EXPECT_EQ(s.at("audio").at("rate"), song.sample_rate);
+  EXPECT_GT(s.at("music").at("tempo_bpm").get<double>(), 0.0);
+  EXPECT_EQ(s.at("audio").at("samples_dropped"), 0);
+  ws.close(websocket::close_code::normal);
+}
+
+TEST(Server, HostileInputGetsAnAnswerOrAClosedSocketAndTheServerGoesOn) {
+  World w;
+  EXPECT_NE(raw(w.port(), "GARBAGE\r\n\r\n").find("400"), std::string::npos);
+  EXPECT_NE(raw(w.port(), "GET / HTTP/1.1\r\nX-Big: " + std::string(20000, 'a') + "\r\n\r\n").find("400"), std::string::npos);
+  EXPECT_NE(raw(w.port(), "GET / HTTP/1.1\r\nContent-Length: 999999999\r\n\r\n").find("400"), std::string::npos);
+  // Audio sockets that break the protocol are closed with a reason.
+  auto audio_session = [&](const std::function<void(websocket::stream<tcp::socket>&)>& send) {
+    asio::io_context ioc;
+    websocket::stream<tcp::socket> ws(ioc);
+    ws.next_layer().connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), w.port()));
+    ws.handshake("localhost", "/ws/audio");
+    send(ws);
+    beast::flat_buffer buf;
+    beast::error_code ec;
+    ws.read(buf, ec);
+    return ec == websocket::error::closed ? std::string(ws.reason().reason.c_str()) : "not closed: " + ec.message();
+  };
+  const auto text = [](websocket::stream<tcp::socket>& ws, const std::string& t) {
+    ws.text(true);
+    ws.write(asio::buffer(t));
+  };
+  EXPECT_NE(audio_session([&](auto& ws) { text(ws, "{not json"); }).find("JSON"), std::string::npos);
+  EXPECT_NE(audio_session([&](auto& ws) { text(ws, R"({"rate": 5, "channels": 1})"); }).find("rate"), std::string::npos);
+  EXPECT_NE(audio_session([&](auto& ws) { text(ws, R"({"rate": 48000, "format": "mp3"})"); }).find("format"), std::string::npos);
+  EXPECT_NE(audio_session([&](auto& ws) {
+              ws.binary(true);
+              ws.write(asio::buffer(std::string(64, 'x')));
+            }).find("header"),
+            std::string::npos);
+  EXPECT_NE(audio_session([&](auto& ws) {
+              text(ws, R"({"rate": 48000, "channels": 2, "format": "f32"})");
+              ws.binary(true);
+              ws.write(asio::buffer(std::string(12, '\0')));  // 1.5 stereo float frames
+            }).find("whole"),
+            std::string::npos);
+  // NaN samples are not an error: they become silence, and the socket stays open.
+  const auto before = status(w.port()).at("audio").at("samples_in").get<std::uint64_t>();
+  {
+    asio::io_context ioc;
+    websocket::stream<tcp::socket> ws(ioc);
+    ws.next_layer().connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), w.port()));
+    ws.handshake("localhost", "/ws/audio");
+    text(ws, R"({"rate": 48000, "channels": 1, "format": "f32"})");
+    ws.binary(true);
+    const std::vector<float> nan(480, std::nanf(""));
+    ws.write(asio::buffer(nan.data(), nan.size() * 4));
+    ws.write(asio::buffer(nan.data(), nan.size() * 4));
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    EXPECT_TRUE(ws.is_open());
+    ws.close(websocket::close_code::normal);
+  }
+  EXPECT_EQ(status(w.port()).at("audio").at("samples_in").get<std::uint64_t>(), before + 960);
+  const auto s = status(w.port());
+  EXPECT_GE(s.at("bad_requests").get<int>(), 3);
+  EXPECT_GE(s.at("bad_messages").get<int>(), 5);
+  EXPECT_EQ(get(w.port(), "/").status, 200u);
+}
+
+TEST(Server, RefusesAnAddressItCannotListenOn) {
+  World w;
+  ServerOptions o;
+  o.port = w.port();  // taken
+  EXPECT_THROW(Server(o, *w.stage), dancecraft::Error);
+}
+
+}  // namespace
+}  // namespace dancecraft::server

@@ -1,0 +1,128 @@
+// dancecraft serve: the web page, its avatars, and one dancer that listens to the browser's
+// microphone (default), the machine's sound device, or an audio file played in a loop.
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <optional>
+#include <thread>
+
+#include "commands.hpp"
+#include "dancecraft/analysis/analyzer.hpp"
+#include "dancecraft/audio/audio_buffer.hpp"
+#include "dancecraft/audio/capture.hpp"
+#include "dancecraft/audio/decode.hpp"
+#include "dancecraft/core/data_path.hpp"
+#include "dancecraft/core/error.hpp"
+#include "dancecraft/inbetween/transition_net.hpp"
+#include "dancecraft/motion/library.hpp"
+#include "dancecraft/server/server.hpp"
+#include "dancecraft/server/stage.hpp"
+
+namespace dancecraft::cli {
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) { g_stop = true; }
+
+struct ServeOptions {
+  std::string address = "127.0.0.1";
+  unsigned short port = 8080;
+  std::string audio = "browser";
+  std::optional<std::string> data;
+  std::optional<std::string> models;
+  std::string library = "build/library.dclib";
+  std::string web = DANCECRAFT_REPO_WEB "/dist";
+  std::string weights;
+  std::uint64_t seed = 1;
+  double seconds = 0;  // 0: until Ctrl-C
+};
+
+void run(const ServeOptions& o) {
+  const std::filesystem::path data = core::resolve_data_dir(o.data);
+  if (!std::filesystem::exists(std::filesystem::path(o.web) / "index.html"))
+    fail(o.web, "no built web client here (scripts/build.sh runs `npm run build` in web/)");
+  const motion::Library library = motion::load_library(o.library);
+  const std::vector<synth::Segment> segments = synth::cut_segments(library);
+  const auto transitions = std::make_shared<inbetween::TransitionGenerator>(
+      o.weights.empty() ? inbetween::default_transition_weights() : std::filesystem::path(o.weights));
+  const auto models = analysis::load_analyzer_models(core::resolve_models_dir(o.models));
+
+  server::LoopedAudio looped;
+  double rate = 48000;
+  if (o.audio != "browser" && o.audio != "device") {
+    const audio::AudioBuffer buffer = audio::decode_file(o.audio);
+    looped.mono = audio::to_mono(buffer);
+    looped.rate = buffer.sample_rate;
+    rate = buffer.sample_rate;
+    if (looped.mono.empty()) fail(o.audio, "no audio in the file");
+  }
+  server::StageOptions stage_options;
+  stage_options.synth.seed = o.seed;
+  server::Stage stage(library, segments, transitions, models, rate, stage_options);
+
+  server::ServerOptions so;
+  so.address = o.address;
+  so.port = o.port;
+  so.web_root = o.web;
+  so.avatars_dir = data / "avatars";
+  server::Server srv(so, stage, std::move(looped));
+  srv.start();
+  std::fprintf(stderr, "dancecraft serve: http://%s:%u/  (audio: %s, %zu segments, transitions: %s)\n",
+               o.address == "0.0.0.0" ? "localhost" : o.address.c_str(), srv.port(), o.audio.c_str(),
+               segments.size(), transitions->learned() ? "network" : "SLERP fallback");
+
+  std::thread device;
+  std::atomic<bool> device_failed{false};
+  if (o.audio == "device") {
+    device = std::thread([&] {
+      try {
+        audio::DeviceCapture capture(48000);
+        std::vector<float> block(960);  // 20 ms
+        while (!g_stop) {
+          capture.read(block);
+          stage.push_audio(block);
+        }
+      } catch (const Error& e) {
+        std::cerr << "dancecraft serve: sound device: " << e.what() << "\n";
+        device_failed = true;
+      }
+    });
+  }
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const auto start = std::chrono::steady_clock::now();
+  while (!g_stop && !device_failed) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (o.seconds > 0 && std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.seconds)) break;
+  }
+  g_stop = true;
+  srv.stop();
+  if (device.joinable()) device.join();
+  const server::ServerCounters c = srv.counters();
+  std::fprintf(stderr, "dancecraft serve: stopped; %llu frames sent, %llu dropped, %llu bad requests\n",
+               static_cast<unsigned long long>(c.frames_sent), static_cast<unsigned long long>(c.frames_dropped),
+               static_cast<unsigned long long>(c.bad_requests));
+  if (device_failed) fail("serve", "the sound device stopped");
+}
+
+}  // namespace
+
+void add_serve_command(CLI::App& app) {
+  auto o = std::make_shared<ServeOptions>();
+  auto* cmd = app.add_subcommand("serve", "Serve the web page and dance live to the music it hears");
+  cmd->add_option("--address", o->address, "Address to listen on (0.0.0.0: every interface)");
+  cmd->add_option("--port", o->port, "TCP port (0: any free one)");
+  cmd->add_option("--audio", o->audio, "browser (the page's microphone), device (this machine's), or an audio file, looped");
+  cmd->add_option("--data", o->data, "Shared data folder (avatars)");
+  cmd->add_option("--models", o->models, "Pretrained analyzer weights folder (default: ../shared/models)");
+  cmd->add_option("--library", o->library, "Library file (dancecraft library build)");
+  cmd->add_option("--web", o->web, "The built web client folder");
+  cmd->add_option("--transition-weights", o->weights, "Transition network weights (default: the repository's)");
+  cmd->add_option("--seed", o->seed, "Random seed of the dancer");
+  cmd->add_option("--seconds", o->seconds, "Stop after this many seconds (0: at Ctrl-C)");
+  cmd->callback([o] { run(*o); });
+}
+
+}  // namespace dancecraft::cli
