@@ -7,3 +7,13 @@ werror=OFF
 cmake -S "$root" -B "$root/build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DDANCECRAFT_WERROR=$werror "$@" >/dev/null
 cmake --build "$root/build" --parallel "$(nproc)"
+# The browser client (web/): npm packages from the registry, bundled by esbuild into web/dist.
+if command -v npm >/dev/null; then
+  (cd "$root/web"
+   if [ ! -d node_modules ] || [ package-lock.json -nt node_modules/.package-lock.json ]; then
+     npm ci --no-audit --no-fund --loglevel=error
+   fi
+   npm run --silent build)
+else
+  echo "build: npm not found; the web client (web/dist) is not built" >&2
+fi

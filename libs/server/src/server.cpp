@@ -23,6 +23,7 @@
 #include <string>
 
 #include "dancecraft/core/error.hpp"
+#include "dancecraft/motion/canonical.hpp"
 #include "static_files.hpp"
 
 namespace dancecraft::server {
@@ -86,8 +87,15 @@ class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
       if (ec) return;
       self->server_->viewers.insert(self);
       self->server_->viewer_count = self->server_->viewers.size();
+      nlohmann::json joints = nlohmann::json::array(), face = nlohmann::json::array();
+      for (int j = 0; j < motion::canonical::kJointCount; ++j) joints.push_back(motion::canonical::joint_name(j));
+      for (std::string_view e : synth::kExpressionNames) face.push_back(e);
+      // The skeleton the frames are on: VRM humanoid names, T-pose rest with identity
+      // rotations, Y up, facing +Z; the hips' rest height scales the root to an avatar.
       nlohmann::json hello = {{"type", "hello"}, {"frame_version", kPoseFrameVersion},
-                              {"frame_bytes", kPoseFrameBytes}, {"fps", self->server_->options.fps}};
+                              {"frame_bytes", kPoseFrameBytes}, {"fps", self->server_->options.fps},
+                              {"joints", joints}, {"face", face},
+                              {"hips_height", motion::canonical::skeleton().offsets[0].y()}};
       self->text_ = std::make_shared<std::string>(hello.dump());
       self->writing_ = true;
       self->ws_.text(true);

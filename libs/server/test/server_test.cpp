@@ -138,6 +138,11 @@ TEST(Server, AViewerGetsAHelloThenThirtyFramesASecondInOrder) {
   const auto hello = nlohmann::json::parse(beast::buffers_to_string(buf.data()));
   EXPECT_EQ(hello.at("frame_bytes"), kPoseFrameBytes);
   EXPECT_EQ(hello.at("fps"), 30.0);
+  ASSERT_EQ(hello.at("joints").size(), 22u);
+  EXPECT_EQ(hello.at("joints")[0], "hips");
+  EXPECT_EQ(hello.at("joints")[21], "rightToes");
+  EXPECT_EQ(hello.at("face")[5], "blink");
+  EXPECT_NEAR(hello.at("hips_height").get<double>(), 0.95, 1e-6);
   buf.clear();
   std::vector<PoseFrame> frames;
   const auto t0 = std::chrono::steady_clock::now();

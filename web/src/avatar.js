@@ -1,0 +1,29 @@
+// Loads an avatar (VRM 0.x/1.0 or plain glTF binary) from a URL or a dropped file and wraps
+// it in the rig that applies canonical poses to it.
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
+import { VRMLoaderPlugin, VRMUtils } from '@pixiv/three-vrm';
+import { VrmRig, GltfRig } from './retarget.js';
+
+const loader = new GLTFLoader();
+loader.setMeshoptDecoder(MeshoptDecoder); // VALID avatars need EXT_meshopt_compression
+loader.register((parser) => new VRMLoaderPlugin(parser));
+
+// { object, rig, name } or throws an Error naming the avatar.
+export async function loadAvatar(url, name = url) {
+  let gltf;
+  try {
+    gltf = await loader.loadAsync(url);
+  } catch (e) {
+    throw new Error(`${name}: cannot load (${e.message ?? e})`);
+  }
+  const vrm = gltf.userData.vrm;
+  if (vrm) {
+    VRMUtils.removeUnnecessaryVertices?.(gltf.scene);
+    VRMUtils.rotateVRM0(vrm); // VRM 0.x faces -Z: turn it to face +Z like the canonical dancer
+    vrm.scene.traverse((o) => { o.frustumCulled = false; });
+    return { object: vrm.scene, rig: new VrmRig(vrm), name };
+  }
+  gltf.scene.traverse((o) => { o.frustumCulled = false; });
+  return { object: gltf.scene, rig: new GltfRig(gltf.scene, name), name };
+}

@@ -1,0 +1,152 @@
+// DanceCraft's page: a life-size avatar in a portrait kiosk frame, dancing to the pose frames
+// the server streams over /ws, with a HUD and the controls for audio and avatar choice.
+import * as THREE from 'three';
+import { parsePoseFrame, FrameBuffer } from './pose-frame.js';
+import { loadAvatar } from './avatar.js';
+import { AudioLink } from './audio-input.js';
+
+const $ = (id) => document.getElementById(id);
+const wsBase = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}`;
+const message = (text) => { $('message').textContent = text; if (text) console.warn(text); };
+
+// --- scene: portrait framing, soft key light, a floor to stand on ---
+const canvas = $('stage');
+const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+renderer.setPixelRatio(Math.min(devicePixelRatio, 2));
+renderer.outputColorSpace = THREE.SRGBColorSpace;
+const scene = new THREE.Scene();
+scene.background = new THREE.Color(0x1b1e26);
+const camera = new THREE.PerspectiveCamera(30, 1, 0.1, 50);
+scene.add(new THREE.HemisphereLight(0xdde6ff, 0x30241c, 1.2));
+const key = new THREE.DirectionalLight(0xffffff, 2.0);
+key.position.set(1.5, 3, 2.5);
+scene.add(key);
+const rim = new THREE.DirectionalLight(0x88aaff, 0.8);
+rim.position.set(-2, 2, -2);
+scene.add(rim);
+const floor = new THREE.Mesh(new THREE.CircleGeometry(3, 48), new THREE.MeshStandardMaterial({ color: 0x2a2f3a, roughness: 0.9 }));
+floor.rotation.x = -Math.PI / 2;
+scene.add(floor);
+
+let avatar = null;
+let height = 1.7;
+function frame() {
+  const w = innerWidth, h = innerHeight;
+  renderer.setSize(w, h, false);
+  camera.aspect = w / h;
+  // The whole body with a little room, whatever the window's shape.
+  const fit = (height * 1.25) / (2 * Math.tan(THREE.MathUtils.degToRad(camera.fov / 2)));
+  const dist = camera.aspect < 1 ? fit / Math.max(camera.aspect, 0.45) * 0.6 : fit;
+  camera.position.set(0, height * 0.55, Math.max(dist, 2.2));
+  camera.lookAt(0, height * 0.5, 0);
+  camera.updateProjectionMatrix();
+}
+addEventListener('resize', frame);
+
+async function useAvatar(url, name) {
+  message(`loading ${name} …`);
+  try {
+    const a = await loadAvatar(url, name);
+    if (avatar) scene.remove(avatar.object);
+    avatar = a;
+    scene.add(a.object);
+    const box = new THREE.Box3().setFromObject(a.object);
+    height = Math.max(0.5, box.max.y - Math.min(0, box.min.y));
+    frame();
+    message(a.rig.missing?.length ? `${name}: no bones for ${a.rig.missing.join(', ')}` : '');
+    document.body.dataset.avatar = name;
+  } catch (e) {
+    message(e.message);
+  }
+}
+
+// --- avatars: the server's list, a URL, or a dropped file ---
+async function listAvatars() {
+  const list = await (await fetch('/api/avatars')).json();
+  const select = $('avatar-list');
+  for (const a of list) select.append(new Option(a.name, a.url));
+  const preferred = list.find((a) => a.name.startsWith('m2m-quaternius-female')) ?? list[0];
+  if (preferred) { select.value = preferred.url; await useAvatar(preferred.url, preferred.name); }
+  select.onchange = () => useAvatar(select.value, select.selectedOptions[0].text);
+}
+$('avatar-url').addEventListener('change', (e) => { const u = e.target.value.trim(); if (u) useAvatar(u, u); });
+addEventListener('dragover', (e) => { e.preventDefault(); document.body.classList.add('drop'); });
+addEventListener('dragleave', () => document.body.classList.remove('drop'));
+addEventListener('drop', (e) => {
+  e.preventDefault();
+  document.body.classList.remove('drop');
+  const f = e.dataTransfer.files[0];
+  if (f) useAvatar(URL.createObjectURL(f), f.name);
+});
+
+// --- poses from the server ---
+const frames = new FrameBuffer(0.05);
+let hello = null;
+let received = 0;
+function connect() {
+  const ws = new WebSocket(`${wsBase}/ws`);
+  ws.binaryType = 'arraybuffer';
+  ws.onmessage = (e) => {
+    if (typeof e.data === 'string') { hello = JSON.parse(e.data); return; }
+    try {
+      frames.push(parsePoseFrame(e.data), performance.now() / 1000);
+      ++received;
+    } catch (err) { message(err.message); }
+  };
+  ws.onclose = () => { $('hud-link').textContent = 'reconnecting …'; setTimeout(connect, 1000); };
+  ws.onopen = () => { $('hud-link').textContent = ''; };
+}
+
+// --- HUD ---
+function hud(f) {
+  $('hud-type').textContent = f.musicType === 'none' ? 'none' : `${f.musicType}-paced`;
+  $('hud-tempo').textContent = f.tempo > 0 ? `${f.tempo.toFixed(0)} BPM` : '—';
+  $('hud-energy').style.width = `${Math.round(Math.min(1, Math.max(0, f.energy)) * 100)}%`;
+  $('hud-activity').textContent = f.activity;
+  document.body.dataset.activity = f.activity;
+}
+setInterval(async () => {
+  try {
+    const s = await (await fetch('/api/status')).json();
+    $('hud-clip').textContent = s.clip ? `${s.style} · ${s.clip}` : s.activity;
+  } catch { /* the server may be restarting */ }
+}, 1000);
+
+// --- audio ---
+const link = new AudioLink(`${wsBase}/ws/audio`);
+$('mic').onclick = async () => {
+  try {
+    if ($('mic').classList.toggle('on')) await link.microphone(); else link.stop();
+  } catch (e) { message(`microphone: ${e.message}`); $('mic').classList.remove('on'); }
+};
+$('music-file').onchange = async (e) => {
+  const f = e.target.files[0];
+  if (!f) return;
+  const player = $('player');
+  player.hidden = false;
+  player.src = URL.createObjectURL(f);
+  try { await link.element(player); await player.play(); } catch (err) { message(`music: ${err.message}`); }
+};
+
+// --- the render loop: display rate, poses interpolated between server frames ---
+const clock = new THREE.Clock();
+let shown = null;
+renderer.setAnimationLoop(() => {
+  const dt = clock.getDelta();
+  const pose = frames.sample(performance.now() / 1000);
+  if (pose && avatar) {
+    avatar.rig.apply(pose);
+    if (hello?.face) avatar.rig.face(pose.face, hello.face);
+    if (pose.frame !== shown) { shown = pose.frame; hud(shown); }
+  }
+  avatar?.rig.update(dt);
+  renderer.render(scene, camera);
+});
+
+// For the browser tests and the curious: what the page is doing.
+window.dancecraft = { frames, get received() { return received; }, get avatar() { return avatar?.name; },
+  bone: (name) => { let found = null; avatar?.object.traverse((o) => { if (o.name === name) found = o; }); return found?.quaternion.toArray(); } };
+
+frame();
+connect();
+listAvatars().catch((e) => message(`avatars: ${e.message}`));

@@ -1,0 +1,162 @@
+// Poses on the canonical skeleton (VRM humanoid joints, T-pose rest with identity rotations,
+// Y up, facing +Z, hips 0.95 m high) onto an avatar.
+//  - VRM: its normalized humanoid bones share that convention, so a local rotation is set as
+//    is (mirrored about the vertical for VRM 0.x, which faces -Z and is turned by rotateVRM0).
+//  - Other GLB rigs: each mapped bone's world rotation becomes G * A * R, with G the canonical
+//    joint's world rotation, R the bone's rest world rotation and A the rotation that turns
+//    the bone's rest direction onto the canonical rest direction (so A-pose and arms-down rigs
+//    dance like T-posed ones); the local rotation follows from the parent's new world rotation.
+import { Quaternion, Vector3, Matrix4, Box3 } from 'three';
+import { CANONICAL_JOINTS, CANONICAL_PARENTS, guessHumanoid } from './bone-map.js';
+
+export const CANONICAL_HIPS_HEIGHT = 0.95;
+// Rest direction of each canonical joint's bone (toward its main child), from
+// libs/motion/src/canonical.cpp.
+const REST_DIR = {
+  hips: [0, 1, 0], spine: [0, 1, 0], chest: [0, 1, 0], upperChest: [0, 1, 0], neck: [0, 1, 0], head: [0, 1, 0],
+  leftShoulder: [1, 0, 0], leftUpperArm: [1, 0, 0], leftLowerArm: [1, 0, 0], leftHand: [1, 0, 0],
+  rightShoulder: [-1, 0, 0], rightUpperArm: [-1, 0, 0], rightLowerArm: [-1, 0, 0], rightHand: [-1, 0, 0],
+  leftUpperLeg: [0, -1, 0], leftLowerLeg: [0, -1, 0], leftFoot: [0, -0.359, 0.933], leftToes: [0, -0.359, 0.933],
+  rightUpperLeg: [0, -1, 0], rightLowerLeg: [0, -1, 0], rightFoot: [0, -0.359, 0.933], rightToes: [0, -0.359, 0.933],
+};
+const CHILD = { hips: 'spine', spine: 'chest', chest: 'upperChest', upperChest: 'neck', neck: 'head',
+  leftShoulder: 'leftUpperArm', leftUpperArm: 'leftLowerArm', leftLowerArm: 'leftHand',
+  rightShoulder: 'rightUpperArm', rightUpperArm: 'rightLowerArm', rightLowerArm: 'rightHand',
+  leftUpperLeg: 'leftLowerLeg', leftLowerLeg: 'leftFoot', leftFoot: 'leftToes',
+  rightUpperLeg: 'rightLowerLeg', rightLowerLeg: 'rightFoot', rightFoot: 'rightToes' };
+
+const q = (r, j) => new Quaternion(r[4 * j], r[4 * j + 1], r[4 * j + 2], r[4 * j + 3]);
+
+export class VrmRig {
+  constructor(vrm) {
+    this.vrm = vrm;
+    this.mirror = vrm.meta?.metaVersion === '0';
+    this.bones = CANONICAL_JOINTS.map((n) => vrm.humanoid.getNormalizedBoneNode(n));
+    const hips = this.bones[0];
+    this.hipsRest = hips.position.clone();
+    this.scale = this.hipsRest.y / CANONICAL_HIPS_HEIGHT;
+    this.tmp = new Quaternion();
+  }
+  apply(pose) {
+    const r = pose.rotations;
+    for (let j = 0; j < this.bones.length; ++j) {
+      const b = this.bones[j];
+      if (!b) continue;
+      const s = this.mirror ? -1 : 1;
+      b.quaternion.set(s * r[4 * j], r[4 * j + 1], s * r[4 * j + 2], r[4 * j + 3]);
+    }
+    const s = this.mirror ? -1 : 1;
+    this.bones[0].position.set(s * pose.root[0] * this.scale, pose.root[1] * this.scale, s * pose.root[2] * this.scale);
+  }
+  face(weights, names) {
+    const em = this.vrm.expressionManager;
+    if (!em) return;
+    names.forEach((n, i) => { if (em.getExpression(n)) em.setValue(n, weights[i]); });
+  }
+  update(dt) { this.vrm.update(dt); }
+}
+
+export class GltfRig {
+  constructor(root, source) {
+    root.updateMatrixWorld(true);
+    const bones = [];
+    root.traverse((o) => { if (o.isBone || o.type === 'Bone') bones.push(o); });
+    const byName = new Map(bones.map((b) => [b.name, b]));
+    const { map, missing } = guessHumanoid(bones.map((b) => b.name), source);
+    this.missing = missing;
+    this.joint = new Map(); // bone -> canonical joint index
+    const world = (o) => o.getWorldQuaternion(new Quaternion());
+    const pos = (o) => o.getWorldPosition(new Vector3());
+    this.entries = [];
+    for (const [name, boneName] of Object.entries(map)) {
+      const bone = byName.get(boneName);
+      const j = CANONICAL_JOINTS.indexOf(name);
+      const rest = world(bone);
+      let align = new Quaternion();
+      const child = CHILD[name] && map[CHILD[name]] && byName.get(map[CHILD[name]]);
+      if (child) {
+        const dir = pos(child).sub(pos(bone));
+        if (dir.lengthSq() > 1e-10) align.setFromUnitVectors(dir.normalize(), new Vector3(...REST_DIR[name]).normalize());
+      }
+      if (name === 'hips') align = this.hipsAlign(map, byName, pos) ?? align;
+      this.joint.set(bone, j);
+      this.entries.push({ bone, j, target: align.multiply(rest) });
+    }
+    // Top-down order: a parent's new world rotation is known before its children's.
+    const depth = (o) => { let d = 0; for (let p = o.parent; p; p = p.parent) ++d; return d; };
+    this.entries.sort((a, b) => depth(a.bone) - depth(b.bone));
+    this.root = root;
+    this.hips = byName.get(map.hips);
+    const box = new Box3().setFromObject(root);
+    const hipsY = pos(this.hips).y;
+    this.ground = Number.isFinite(box.min.y) ? Math.min(box.min.y, hipsY) : 0;
+    this.scale = (hipsY - this.ground) / CANONICAL_HIPS_HEIGHT;
+    this.worldNow = new Map();
+    this.global = Array.from({ length: CANONICAL_JOINTS.length }, () => new Quaternion());
+    this.tmp = new Quaternion();
+    this.v = new Vector3();
+  }
+
+  // The hips: match the whole frame (up along the spine, left across the thighs), not just one
+  // direction, so an avatar modelled facing +X still faces where the dancer faces.
+  hipsAlign(map, byName, pos) {
+    const l = byName.get(map.leftUpperLeg), r = byName.get(map.rightUpperLeg), s = byName.get(map.spine);
+    const h = byName.get(map.hips);
+    if (!l || !r || !s || !h) return null;
+    const left = pos(l).sub(pos(r)).normalize();
+    const up = pos(s).sub(pos(h));
+    up.addScaledVector(left, -up.dot(left)).normalize();
+    if (up.lengthSq() < 0.5) return null;
+    const fwd = new Vector3().crossVectors(left, up);
+    const avatar = new Matrix4().makeBasis(left, up, fwd);
+    return new Quaternion().setFromRotationMatrix(avatar).invert(); // avatar frame -> canonical axes
+  }
+
+  apply(pose) {
+    const r = pose.rotations;
+    for (let j = 0; j < CANONICAL_JOINTS.length; ++j) {
+      const p = CANONICAL_PARENTS[j];
+      if (p < 0) this.global[j].copy(q(r, j));
+      else this.global[j].copy(this.global[p]).multiply(q(r, j));
+    }
+    this.worldNow.clear();
+    const parentWorld = (o) => {
+      const p = o.parent;
+      if (!p) return new Quaternion();
+      if (this.worldNow.has(p)) return this.worldNow.get(p);
+      // An unmapped node: its rest local rotation under its parent's new world rotation.
+      const w = parentWorld(p).clone().multiply(p.quaternion);
+      this.worldNow.set(p, w);
+      return w;
+    };
+    for (const e of this.entries) {
+      const w = this.global[e.j].clone().multiply(e.target);
+      const pw = parentWorld(e.bone);
+      e.bone.quaternion.copy(pw.clone().invert().multiply(w));
+      this.worldNow.set(e.bone, w);
+    }
+    // The hips' place: the canonical root scaled to this avatar's leg length.
+    const hp = this.hips.parent;
+    this.v.set(pose.root[0] * this.scale, this.ground + pose.root[1] * this.scale, pose.root[2] * this.scale);
+    if (hp) { hp.updateWorldMatrix(true, false); hp.worldToLocal(this.v); }
+    this.hips.position.copy(this.v);
+  }
+
+  face(weights, names) {
+    // ARKit blend shapes where the avatar has them (the same table as synth::to_arkit).
+    const w = Object.fromEntries(names.map((n, i) => [n, weights[i]]));
+    const smile = w.happy ?? 0, frown = Math.max(w.sad ?? 0, 0.5 * (w.angry ?? 0));
+    const arkit = { mouthSmileLeft: smile, mouthSmileRight: smile, cheekSquintLeft: 0.6 * smile, cheekSquintRight: 0.6 * smile,
+      browDownLeft: w.angry ?? 0, browDownRight: w.angry ?? 0, mouthFrownLeft: frown, mouthFrownRight: frown,
+      browInnerUp: Math.max(w.sad ?? 0, w.surprised ?? 0), eyeWideLeft: w.surprised ?? 0, eyeWideRight: w.surprised ?? 0,
+      eyeBlinkLeft: w.blink ?? 0, eyeBlinkRight: w.blink ?? 0 };
+    this.root.traverse((o) => {
+      if (!o.morphTargetDictionary) return;
+      for (const [name, value] of Object.entries(arkit)) {
+        const i = o.morphTargetDictionary[name];
+        if (i !== undefined) o.morphTargetInfluences[i] = value;
+      }
+    });
+  }
+  update() {}
+}
