@@ -51,6 +51,18 @@ add_subdirectory(bench)
 find_program(NODE_EXECUTABLE node)
 if(DANCECRAFT_TESTS AND NODE_EXECUTABLE)
   add_test(NAME web.unit COMMAND ${NODE_EXECUTABLE} --test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
+  # The page in headless Chromium against `dancecraft serve`, on a library built for it.
+  find_program(CHROMIUM_EXECUTABLE NAMES chromium chromium-browser)
+  if(CHROMIUM_EXECUTABLE AND EXISTS ${CMAKE_SOURCE_DIR}/web/node_modules/playwright-core)
+    add_test(NAME web.library COMMAND dancecraft library build --out ${CMAKE_BINARY_DIR}/web-test-library.dclib)
+    set_tests_properties(web.library PROPERTIES FIXTURES_SETUP web_library TIMEOUT 300)
+    add_test(NAME web.kiosk
+             COMMAND ${NODE_EXECUTABLE} browser-test/kiosk.mjs $<TARGET_FILE:dancecraft>
+                     ${DANCECRAFT_DEFAULT_DATA}/audio-examples/latin_tango_macleod_tango_de_manzana_first120s.ogg
+                     ${CMAKE_BINARY_DIR}/kiosk.png --library ${CMAKE_BINARY_DIR}/web-test-library.dclib
+             WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
+    set_tests_properties(web.kiosk PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
+  endif()
 endif()
 if(DANCECRAFT_FUZZ)
   add_subdirectory(fuzz)

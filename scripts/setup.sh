@@ -15,6 +15,8 @@ packages=(
   # OpenBLAS's priority puts it first as soon as it is installed.
   libopenblas0-serial
   libboost-dev
+  # The browser tests drive Debian's headless Chromium (WebGL2 through SwiftShader).
+  chromium
 )
 # `setup.sh --bench` adds the peers and the audio renderers that bench/tempo and
 # bench/musictype compare against and make their data with (never needed by the tests).

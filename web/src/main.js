@@ -30,16 +30,22 @@ scene.add(floor);
 
 let avatar = null;
 let height = 1.7;
+const target = new THREE.Vector3(0, 0, 0); // where the camera looks: follows the dancer, smoothed
 function frame() {
   const w = innerWidth, h = innerHeight;
   renderer.setSize(w, h, false);
   camera.aspect = w / h;
-  // The whole body with a little room, whatever the window's shape.
-  const fit = (height * 1.25) / (2 * Math.tan(THREE.MathUtils.degToRad(camera.fov / 2)));
-  const dist = camera.aspect < 1 ? fit / Math.max(camera.aspect, 0.45) * 0.6 : fit;
-  camera.position.set(0, height * 0.55, Math.max(dist, 2.2));
-  camera.lookAt(0, height * 0.5, 0);
   camera.updateProjectionMatrix();
+}
+// The whole body with some room, life size on a portrait kiosk; the view follows the dancer's
+// travel slowly so steps across the floor stay in frame without the camera bobbing on beats.
+function aim(dt) {
+  const hips = avatar?.rig.hipsWorld?.();
+  if (hips) target.lerp(new THREE.Vector3(hips.x, 0, hips.z), 1 - Math.exp(-dt / 1.5));
+  const fit = (height * 1.2) / (2 * Math.tan(THREE.MathUtils.degToRad(camera.fov / 2)));
+  const dist = fit * Math.max(1, 0.5 / camera.aspect);
+  camera.position.set(target.x, height * 0.5, target.z + Math.max(dist, 2.0));
+  camera.lookAt(target.x, height * 0.48, target.z);
 }
 addEventListener('resize', frame);
 
@@ -140,6 +146,7 @@ renderer.setAnimationLoop(() => {
     if (pose.frame !== shown) { shown = pose.frame; hud(shown); }
   }
   avatar?.rig.update(dt);
+  aim(dt);
   renderer.render(scene, camera);
 });
 

@@ -54,6 +54,7 @@ export class VrmRig {
     names.forEach((n, i) => { if (em.getExpression(n)) em.setValue(n, weights[i]); });
   }
   update(dt) { this.vrm.update(dt); }
+  hipsWorld() { return this.vrm.humanoid.getRawBoneNode('hips')?.getWorldPosition(new Vector3()); }
 }
 
 export class GltfRig {
@@ -159,4 +160,5 @@ export class GltfRig {
     });
   }
   update() {}
+  hipsWorld() { return this.hips.getWorldPosition(new Vector3()); }
 }
