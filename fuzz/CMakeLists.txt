@@ -39,3 +39,12 @@ dancecraft_fuzzer(gltf_fuzz SOURCE gltf_fuzz.cpp DEPS dancecraft::motion)
 dancecraft_fuzzer(library_fuzz SOURCE library_fuzz.cpp DEPS dancecraft::motion ZLIB::ZLIB)
 dancecraft_fuzzer(audio_decode_fuzz SOURCE audio_decode_fuzz.cpp DEPS dancecraft::audio)
 dancecraft_fuzzer(safetensors_fuzz SOURCE safetensors_fuzz.cpp DEPS dancecraft::core)
+# The server's input parsers, compiled in directly so the fuzz build need not link libtorch.
+dancecraft_fuzzer(server_input_fuzz SOURCE server_input_fuzz.cpp DEPS dancecraft::core)
+target_sources(server_input_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/libs/server/src/pose_frame.cpp
+                                         ${PROJECT_SOURCE_DIR}/libs/server/src/static_files.cpp)
+target_include_directories(server_input_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/libs/server/include
+    ${PROJECT_SOURCE_DIR}/libs/synth/include ${PROJECT_SOURCE_DIR}/libs/analysis/include
+    ${PROJECT_SOURCE_DIR}/libs/inbetween/include ${PROJECT_SOURCE_DIR}/libs/motion/include
+    ${PROJECT_SOURCE_DIR}/libs/audio/include)
+target_link_libraries(server_input_fuzz PRIVATE Eigen3::Eigen)
