@@ -62,6 +62,18 @@ if(DANCECRAFT_TESTS AND NODE_EXECUTABLE)
                      ${CMAKE_BINARY_DIR}/kiosk.png --library ${CMAKE_BINARY_DIR}/web-test-library.dclib
              WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
     set_tests_properties(web.kiosk PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
+    # A fake microphone: 20 s of the tango, then 15 s of silence.
+    add_test(NAME web.mic_wav
+             COMMAND dancecraft convert-audio
+                     ${DANCECRAFT_DEFAULT_DATA}/audio-examples/latin_tango_macleod_tango_de_manzana_first120s.ogg
+                     -o ${CMAKE_BINARY_DIR}/web-test-mic.wav --start 20 --seconds 20 --then-silence 15)
+    set_tests_properties(web.mic_wav PROPERTIES FIXTURES_SETUP web_mic)
+    add_test(NAME web.microphone
+             COMMAND ${NODE_EXECUTABLE} browser-test/microphone.mjs $<TARGET_FILE:dancecraft>
+                     ${CMAKE_BINARY_DIR}/web-test-mic.wav ${CMAKE_BINARY_DIR}/microphone.png
+                     --library ${CMAKE_BINARY_DIR}/web-test-library.dclib
+             WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
+    set_tests_properties(web.microphone PROPERTIES FIXTURES_REQUIRED "web_library;web_mic" TIMEOUT 200 RUN_SERIAL TRUE)
   endif()
 endif()
 if(DANCECRAFT_FUZZ)

@@ -15,5 +15,6 @@ void add_train_transition_command(CLI::App& app);
 void add_bench_command(CLI::App& app);
 void add_dance_command(CLI::App& app);
 void add_serve_command(CLI::App& app);
+void add_convert_audio_command(CLI::App& app);
 
 }  // namespace dancecraft::cli

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   dancecraft::cli::add_bench_command(app);
   dancecraft::cli::add_dance_command(app);
   dancecraft::cli::add_serve_command(app);
+  dancecraft::cli::add_convert_audio_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

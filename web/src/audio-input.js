@@ -25,6 +25,11 @@ export class AudioLink {
     };
     this.source = await makeSource(this.ctx);
     this.source.connect(this.node);
+    // A node that reaches no destination is not pulled, and its worklet stops running:
+    // end the chain in a silent gain.
+    const mute = this.ctx.createGain();
+    mute.gain.value = 0;
+    this.node.connect(mute).connect(this.ctx.destination);
     await this.ctx.resume();
   }
   async microphone() {

@@ -3,7 +3,8 @@
 class PcmSender extends AudioWorkletProcessor {
   constructor() {
     super();
-    this.block = new Float32Array(Math.round(sampleRate / 50));
+    this.size = Math.round(sampleRate / 50);
+    this.block = new Float32Array(this.size);
     this.filled = 0;
   }
   process(inputs) {
@@ -16,7 +17,7 @@ class PcmSender extends AudioWorkletProcessor {
       this.block[this.filled++] = sum / input.length;
       if (this.filled === this.block.length) {
         this.port.postMessage(this.block.buffer, [this.block.buffer]);
-        this.block = new Float32Array(this.block.length);
+        this.block = new Float32Array(this.size); // the old one went with the message
         this.filled = 0;
       }
     }
