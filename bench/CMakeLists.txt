@@ -60,3 +60,8 @@ dancecraft_warnings(bench_seams)
 add_executable(bench_load load/load_bench.cpp)
 target_link_libraries(bench_load PRIVATE dancecraft::server Boost::headers Threads::Threads nlohmann_json::nlohmann_json)
 dancecraft_warnings(bench_load)
+
+# Reaction to music start/stop/tempo change, and diversity between seeds.
+add_executable(bench_reaction dance/reaction_bench.cpp)
+target_link_libraries(bench_reaction PRIVATE dancecraft::synth dancecraft::audio nlohmann_json::nlohmann_json)
+dancecraft_warnings(bench_reaction)

@@ -172,7 +172,9 @@ void Synthesizer::choose_rate() {
 void Synthesizer::plan_transition(int to_segment, std::string reason) {
   if (to_segment < 0 || planned_ || !gap_.empty()) return;
   int lead = options_.lead_frames;
-  if (options_.beat_sync && music_.tempo_bpm > 0 && music_.next_beat_s >= 0 &&
+  // Reactions (music started, silence) go at once; other jumps wait for a beat to land on.
+  const bool reaction = reason == "music started" || reason == "silence";
+  if (!reaction && options_.beat_sync && music_.tempo_bpm > 0 && music_.next_beat_s >= 0 &&
       music_.type != analysis::MusicType::kNone) {
     // Land the gap's end (the new segment's first frame) on a music beat: wait up to one beat
     // more than the worker needs.
@@ -311,6 +313,9 @@ Pose Synthesizer::next_frame() {
       gap_.clear();
       gap_index_ = 0;
       activity_ = (*segments_)[static_cast<std::size_t>(segment_)].idle ? Activity::kIdle : Activity::kDance;
+      // Music that started or stopped during the transition is answered now, not at the
+      // next hop.
+      gap_ended_ = true;
     }
   } else if (planned_ && frame_ >= planned_->switch_frame &&
              (options_.wait_for_worker ||
@@ -341,6 +346,14 @@ Pose Synthesizer::next_frame() {
   history_.push_back(out);
   if (history_.size() > static_cast<std::size_t>(kPast)) history_.pop_front();
   ++frame_;
+  if (gap_ended_) {
+    gap_ended_ = false;
+    if (activity_ == Activity::kIdle && heard_music_) {
+      plan_transition(pick(music_), "music started");
+    } else if (activity_ == Activity::kDance && !heard_music_) {
+      plan_transition(pick(music_), "silence");
+    }
+  }
   if (segment_ending_) {
     segment_ending_ = false;
     analysis::Descriptor d = music_;  // the same kind: idle stays idle

@@ -101,6 +101,25 @@ TEST(Synthesizer, DancesWithinAHopOfMusicAndReturnsToIdleInSilence) {
   EXPECT_TRUE(saw_silence);
 }
 
+// Silence that arrives while a transition plays is answered as soon as it ends, without
+// waiting for the next hop; reactions do not wait for a beat.
+TEST(Synthesizer, SilenceDuringATransitionIsAnsweredWhenItEnds) {
+  World w;
+  Synthesizer s(w.lib, w.segments, w.slerp);
+  run(s, analysis::Descriptor{}, 1.5);
+  analysis::Descriptor d = music(120);
+  d.next_beat_s = s.frames_out() / 30.0 + 0.45;  // a beat grid that a jump would wait for
+  s.update(d);
+  while (s.activity() != Activity::kTransition) (void)s.next_frame();
+  EXPECT_LE(s.transitions().back().frame, 1 + 3 + 45);  // lead 3 frames, not a beat's wait
+  s.update(analysis::Descriptor{});  // silence, mid-transition: ignored for now
+  while (s.activity() == Activity::kTransition) (void)s.next_frame();
+  const std::size_t before = s.transitions().size();
+  for (int f = 0; f < 5; ++f) (void)s.next_frame();  // no update() in between
+  ASSERT_EQ(s.transitions().size(), before + 1);
+  EXPECT_EQ(s.transitions().back().reason, "silence");
+}
+
 TEST(Synthesizer, NeverJumpsBetweenFrames) {
   World w;
   Synthesizer s(w.lib, w.segments, w.slerp);

@@ -44,8 +44,10 @@ struct SynthOptions {
   float jump_probability = 0.15f;
   // A tempo change by more than this fraction jumps to a segment that fits the new tempo.
   float tempo_change = 0.08f;
-  // Frames between deciding a transition and its first frame: the worker's head start.
-  int lead_frames = 6;
+  // Frames between deciding a transition and its first frame: the worker's head start. One
+  // transition takes 3 ms (bench_transition_cost), so 100 ms is ample; a late worker delays
+  // the switch (live), never the frame clock.
+  int lead_frames = 3;
   // Offline (files, tests): at the switch frame, wait for the worker, so a seed repeats a run
   // exactly. Live: false, and a late worker delays the switch instead of the frame clock.
   bool wait_for_worker = true;
@@ -130,6 +132,7 @@ class Synthesizer {
   int gap_target_ = -1;
   std::int64_t frame_ = 0;
   bool segment_ending_ = false;
+  bool gap_ended_ = false;  // a transition just finished: check the music again
   std::vector<int> play_counts_;  // picks per segment: the lookup prefers fresh ones
   // Frames of each clip shown so far, and per segment the fraction of its frames not yet
   // shown (updated as a frame first shows: a handful of segments overlap any frame).

@@ -1,0 +1,210 @@
+// How fast the dancer reacts to the music, and how different two seeds dance the same song.
+//  - Start/stop: 6 s of silence, 20 s of a charted song, 6 s of silence, streamed through the
+//    live analyzer and the synthesizer as `dancecraft dance` does. Delays from the music's
+//    start to the analyzer's first music hop and to the dancer leaving idle; from its end to
+//    the analyzer's first "none" hop and to the dancer's "silence" transition.
+//  - Tempo change: 20 s of one charted song cut straight into 20 s of another of a different
+//    tempo. Delays to the analyzer's tempo reaching the new one (within 8 %, at x1, x2 or x1/2)
+//    and to the dancer's first transition after the cut.
+//  - Diversity: two seeds on the same song; mean distance between their root-relative joint
+//    positions frame by frame, next to the same seed twice (0: deterministic) and, as a scale,
+//    the distance between one dance and itself 4 s later.
+// Usage: bench_reaction [--library build/library.dclib] [--data DIR] [--json]
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "charted_songs.hpp"
+#include "dancecraft/analysis/analyzer.hpp"
+#include "dancecraft/audio/audio_buffer.hpp"
+#include "dancecraft/audio/decode.hpp"
+#include "dancecraft/audio/resample.hpp"
+#include "dancecraft/core/data_path.hpp"
+#include "dancecraft/core/error.hpp"
+#include "dancecraft/motion/canonical.hpp"
+#include "dancecraft/motion/forward_kinematics.hpp"
+#include "dancecraft/synth/synthesizer.hpp"
+
+using namespace dancecraft;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kRate = 44100;
+
+std::vector<float> excerpt(const fs::path& file, double start_s, double seconds) {
+  const audio::AudioBuffer b = audio::decode_file(file);
+  std::vector<float> mono = audio::resample(audio::to_mono(b), b.sample_rate, kRate);
+  const auto first = std::min(mono.size(), static_cast<std::size_t>(start_s * kRate));
+  const auto n = std::min(mono.size() - first, static_cast<std::size_t>(seconds * kRate));
+  return {mono.begin() + static_cast<std::ptrdiff_t>(first), mono.begin() + static_cast<std::ptrdiff_t>(first + n)};
+}
+
+struct Run {
+  std::vector<analysis::Descriptor> hops;
+  std::vector<synth::TransitionEvent> events;
+  motion::Motion dance;
+};
+
+struct World {
+  const motion::Library& library;
+  const std::vector<synth::Segment>& segments;
+  std::shared_ptr<const inbetween::TransitionGenerator> transitions;
+  std::shared_ptr<const analysis::AnalyzerModels> models;
+
+  Run dance(const std::vector<float>& audio, std::uint64_t seed) const {
+    Run r;
+    r.hops = analysis::analyze_samples(audio, kRate, models);
+    synth::SynthOptions o;
+    o.seed = seed;
+    synth::Synthesizer dancer(library, segments, transitions, o);
+    const int frames = static_cast<int>(static_cast<double>(audio.size()) / kRate * 30.0);
+    r.dance = synth::dance_offline(dancer, r.hops, frames);
+    r.events = dancer.transitions();
+    return r;
+  }
+};
+
+bool near_tempo(double got, double want) {
+  for (double k : {1.0, 2.0, 0.5})
+    if (std::abs(got * k - want) <= 0.08 * want) return true;
+  return false;
+}
+
+// Mean distance (m) between root-relative joint positions of two dances over frames [a, b).
+double pose_distance(const motion::Motion& x, int x0, const motion::Motion& y, int y0, int frames) {
+  const auto& sk = motion::canonical::skeleton();
+  std::vector<Transform> wx(static_cast<std::size_t>(sk.size())), wy(static_cast<std::size_t>(sk.size()));
+  double sum = 0;
+  int n = 0;
+  for (int f = 0; f < frames; ++f) {
+    if (x0 + f >= x.num_frames || y0 + f >= y.num_frames) break;
+    motion::forward_kinematics(sk, x, x0 + f, wx);
+    motion::forward_kinematics(sk, y, y0 + f, wy);
+    for (std::size_t j = 1; j < wx.size(); ++j) {
+      // Root-relative and yaw-free would be stricter; root-relative already ignores where on
+      // the floor each dancer stands.
+      const Vec3 a = wx[j].translation - wx[0].translation, b = wy[j].translation - wy[0].translation;
+      sum += (a - b).norm();
+      ++n;
+    }
+  }
+  return n > 0 ? sum / n : 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string library_path = "build/library.dclib";
+  std::optional<std::string> data_flag;
+  bool json = false;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--library") && i + 1 < argc) library_path = argv[++i];
+    else if (!std::strcmp(argv[i], "--data") && i + 1 < argc) data_flag = argv[++i];
+    else if (!std::strcmp(argv[i], "--json")) json = true;
+    else {
+      std::cerr << "usage: bench_reaction [--library FILE] [--data DIR] [--json]\n";
+      return 2;
+    }
+  }
+  try {
+    const fs::path data = core::resolve_data_dir(data_flag);
+    const motion::Library library = motion::load_library(library_path);
+    const std::vector<synth::Segment> segments = synth::cut_segments(library);
+    const World w{library, segments,
+                  std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights()),
+                  analysis::load_analyzer_models(core::resolve_models_dir(std::nullopt))};
+    std::vector<bench::Charted> songs;
+    for (const bench::Charted& s : bench::charted_songs(data / "audio-examples/tempo.csv"))
+      if (s.duration >= 45) songs.push_back(s);
+    if (songs.size() < 2) fail("bench_reaction", "needs two charted songs of 45 s or more");
+
+    nlohmann::json out;
+    // --- start and stop ---
+    nlohmann::json starts = nlohmann::json::array();
+    if (!json)
+      std::printf("%-44s %12s %12s %12s %12s\n", "start/stop (delays in s)", "heard start", "danced", "heard stop",
+                  "to idle");
+    std::vector<double> danced_all, idle_all;
+    for (const bench::Charted& s : songs) {
+      std::vector<float> audio(static_cast<std::size_t>(6 * kRate), 0.0f);
+      const std::vector<float> music = excerpt(data / "audio-examples" / s.file, 20, 20);
+      audio.insert(audio.end(), music.begin(), music.end());
+      audio.resize(audio.size() + static_cast<std::size_t>(6 * kRate), 0.0f);
+      const Run r = w.dance(audio, 1);
+      const double t_on = 6, t_off = 6 + static_cast<double>(music.size()) / kRate;
+      double heard = -1, heard_stop = -1, danced = -1, idle = -1;
+      for (const auto& d : r.hops) {
+        if (heard < 0 && d.time_s >= t_on && d.type != analysis::MusicType::kNone) heard = d.time_s - t_on;
+        if (heard_stop < 0 && d.time_s >= t_off && d.type == analysis::MusicType::kNone) heard_stop = d.time_s - t_off;
+      }
+      // The dancer reacts when its transition out of idle (or back to it) starts showing;
+      // idle-to-idle transitions at a segment's end are not reactions.
+      for (const auto& e : r.events) {
+        const double t = static_cast<double>(e.frame) / 30.0;
+        if (danced < 0 && t >= t_on && e.reason == "music started") danced = t - t_on;
+        if (idle < 0 && t >= t_off && e.reason == "silence") idle = t - t_off;
+      }
+      if (danced >= 0) danced_all.push_back(danced);
+      if (idle >= 0) idle_all.push_back(idle);
+      starts.push_back({{"song", s.file}, {"heard_start_s", heard}, {"danced_s", danced}, {"heard_stop_s", heard_stop},
+                        {"to_idle_s", idle}});
+      if (!json) std::printf("%-44s %12.2f %12.2f %12.2f %12.2f\n", s.file.c_str(), heard, danced, heard_stop, idle);
+    }
+    out["start_stop"] = starts;
+    // --- tempo changes ---
+    nlohmann::json changes = nlohmann::json::array();
+    if (!json) std::printf("%-44s %12s %12s %12s\n", "tempo change (delays in s)", "BPM", "heard", "jumped");
+    for (std::size_t i = 0; i < songs.size(); ++i) {
+      const bench::Charted& a = songs[i];
+      const bench::Charted& b = songs[(i + 2) % songs.size()];
+      if (near_tempo(a.bpm, b.bpm)) continue;  // not a change the dancer must react to
+      std::vector<float> audio = excerpt(data / "audio-examples" / a.file, 20, 20);
+      const double cut = static_cast<double>(audio.size()) / kRate;
+      const std::vector<float> second = excerpt(data / "audio-examples" / b.file, 20, 20);
+      audio.insert(audio.end(), second.begin(), second.end());
+      const Run r = w.dance(audio, 1);
+      double heard = -1, jumped = -1;
+      for (const auto& d : r.hops)
+        if (heard < 0 && d.time_s >= cut && d.tempo_bpm > 0 && near_tempo(d.tempo_bpm, b.bpm)) heard = d.time_s - cut;
+      for (const auto& e : r.events) {
+        const double t = static_cast<double>(e.frame) / 30.0;
+        if (jumped < 0 && t >= cut) jumped = t - cut;
+      }
+      const std::string name = a.file.substr(0, 20) + " -> " + b.file.substr(0, 20);
+      char bpm[32];
+      std::snprintf(bpm, sizeof bpm, "%.0f->%.0f", a.bpm, b.bpm);
+      changes.push_back({{"from", a.file}, {"to", b.file}, {"from_bpm", a.bpm}, {"to_bpm", b.bpm},
+                         {"heard_s", heard}, {"jumped_s", jumped}});
+      if (!json) std::printf("%-44s %12s %12.2f %12.2f\n", name.c_str(), bpm, heard, jumped);
+    }
+    out["tempo_change"] = changes;
+    // --- diversity ---
+    nlohmann::json diversity = nlohmann::json::array();
+    if (!json)
+      std::printf("%-44s %12s %12s %12s\n", "diversity (mean joint distance, m)", "seed 1 v 2", "seed 1 v 1",
+                  "self +4 s");
+    for (const bench::Charted& s : songs) {
+      std::vector<float> audio = excerpt(data / "audio-examples" / s.file, 0, 40);
+      const Run r1 = w.dance(audio, 1), r1b = w.dance(audio, 1), r2 = w.dance(audio, 2);
+      const int from = 8 * 30, frames = r1.dance.num_frames - from;  // past the first idle seconds
+      const double d12 = pose_distance(r1.dance, from, r2.dance, from, frames);
+      const double d11 = pose_distance(r1.dance, from, r1b.dance, from, frames);
+      const double self = pose_distance(r1.dance, from, r1.dance, from + 120, frames - 120);
+      diversity.push_back({{"song", s.file}, {"seed1_vs_seed2_m", d12}, {"seed1_vs_seed1_m", d11}, {"self_4s_later_m", self}});
+      if (!json) std::printf("%-44s %12.3f %12.3f %12.3f\n", s.file.c_str(), d12, d11, self);
+    }
+    out["diversity"] = diversity;
+    if (json) std::cout << out.dump(2) << "\n";
+  } catch (const Error& e) {
+    std::cerr << "bench_reaction: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
