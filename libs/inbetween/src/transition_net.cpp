@@ -302,7 +302,7 @@ TransitionModelImpl::TransitionModelImpl(const NetConfig& c) : config(c) {
   unpool21 = register_buffer("unpool21", unpool_matrix(topo.groups[1], topo.nodes(1)));
 }
 
-torch::Tensor TransitionModelImpl::forward(const torch::Tensor& x) {
+TransitionModelImpl::Encoded TransitionModelImpl::encode(const torch::Tensor& x) {
   const auto& c = config;
   auto p1 = skeletal_pool(leaky(enc1(x)), pool01, c.c1);    // [B, 12*c1, T/2]
   auto p2 = skeletal_pool(leaky(enc2(p1)), pool12, c.c2);   // [B, 6*c2, T/4]
@@ -315,7 +315,12 @@ torch::Tensor TransitionModelImpl::forward(const torch::Tensor& x) {
       z = m->as<ConvBlock>()->forward(z);
   }
   z = z.permute({1, 2, 0}).contiguous();                      // [B, d, T/4]
-  auto u1 = upsample2(skeletal_unpool(z, unpool21, c.c2));
+  return {std::move(p1), upsample2(skeletal_unpool(z, unpool21, c.c2))};
+}
+
+torch::Tensor TransitionModelImpl::forward(const torch::Tensor& x) {
+  const auto& c = config;
+  const auto [p1, u1] = encode(x);
   auto d1 = leaky(dec1(cat_nodes(u1, p1, topology().nodes(1))));  // [B, 12*c1, T/2]
   auto u2 = upsample2(skeletal_unpool(d1, unpool10, c.c1));         // [B, 23*c1, T]
   return dec2(cat_nodes(u2, x, kNodes));                            // [B, 23*6, T]
@@ -326,18 +331,7 @@ torch::Tensor TransitionModelImpl::forward_range(const torch::Tensor& x, int64_t
   const auto& c = config;
   const int64_t t = x.size(2), t2 = t / 2;
   if (lo < 0 || hi > t || lo >= hi) fail("transition network", "bad frame range");
-  auto p1 = skeletal_pool(leaky(enc1(x)), pool01, c.c1);
-  auto p2 = skeletal_pool(leaky(enc2(p1)), pool12, c.c2);
-  auto z = latent_norm(p2.permute({2, 0, 1}));
-  if (c.use_transformer) z = z + positional_encoding(z.size(0), z.size(2)).unsqueeze(1);
-  for (const auto& m : *blocks) {
-    if (c.use_transformer)
-      z = m->as<AttentionBlock>()->forward(z);
-    else
-      z = m->as<ConvBlock>()->forward(z);
-  }
-  z = z.permute({1, 2, 0}).contiguous();
-  auto u1 = upsample2(skeletal_unpool(z, unpool21, c.c2));
+  const auto [p1, u1] = encode(x);
   // dec2 at [lo, hi) reads u2 at [lo - 1, hi + 1); linear x2 upsampling (align_corners
   // false) makes full frame i from half frames floor(i/2 - 1/4) and the next, so d1 is
   // needed on [(lo - 1) / 2 - 1, (hi + 1) / 2 + 1), clamped; the rest of d1 stays zero and

@@ -117,6 +117,13 @@ class TransitionModelImpl : public torch::nn::Module {
   // the gap's receptive field reaches (the encoder and the transformer still see every frame).
   torch::Tensor forward_range(const torch::Tensor& x, int64_t lo, int64_t hi);
 
+  // The encoder and the middle, shared by both: the first block's pooled output (the
+  // decoder's skip) and the latent unpooled and upsampled to T/2 (the decoder's input).
+  struct Encoded {
+    torch::Tensor p1, u1;
+  };
+  Encoded encode(const torch::Tensor& x);
+
   NetConfig config;
   SkeletalConv enc1{nullptr}, enc2{nullptr}, dec1{nullptr}, dec2{nullptr};
   torch::nn::LayerNorm latent_norm{nullptr};  // on the pooled latent, before the middle
