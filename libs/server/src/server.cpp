@@ -23,6 +23,7 @@
 #include <string>
 
 #include "dancecraft/core/error.hpp"
+#include "dancecraft/motion/bvh.hpp"
 #include "dancecraft/motion/canonical.hpp"
 #include "static_files.hpp"
 
@@ -328,6 +329,13 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       r.set(http::field::content_type, "application/json");
       r.set(http::field::cache_control, "no-store");
       r.body() = server_->status_json();
+    } else if (path == "/api/export.bvh") {
+      // The dance so far on the canonical skeleton, as a download.
+      const std::vector<synth::Pose> poses = server_->stage->recorded();
+      r.set(http::field::content_type, "application/octet-stream");
+      r.set(http::field::content_disposition, "attachment; filename=\"dancecraft.bvh\"");
+      r.set(http::field::cache_control, "no-store");
+      r.body() = motion::write_bvh(motion::canonical::skeleton(), synth::to_motion(poses));
     } else if (path == "/api/avatars") {
       r.set(http::field::content_type, "application/json");
       nlohmann::json list = nlohmann::json::array();

@@ -88,8 +88,15 @@ PoseFrame Stage::next_frame() {
     status_.samples_in = in;
     status_.samples_dropped = dropped;
     status_.transitions = dancer_.transitions().size();
+    recorded_.push_back(f.pose);
+    if (recorded_.size() > options_.record_frames) recorded_.pop_front();
   }
   return f;
+}
+
+std::vector<synth::Pose> Stage::recorded() const {
+  const std::lock_guard lock(status_mutex_);
+  return {recorded_.begin(), recorded_.end()};
 }
 
 StageStatus Stage::status() const {

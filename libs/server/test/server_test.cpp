@@ -20,6 +20,7 @@
 #include "dancecraft/audio/decode.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
+#include "dancecraft/motion/bvh.hpp"
 
 namespace dancecraft::server {
 namespace {
@@ -124,6 +125,19 @@ TEST(Server, ServesThePageTheStatusAndTheAvatars) {
   EXPECT_EQ(glb.status, 200u);
   EXPECT_EQ(glb.body.substr(0, 4), "glTF");
   EXPECT_EQ(get(w.port(), "/avatars/README.md").status, 404u);
+}
+
+TEST(Server, ExportsTheDanceSoFarAsBvhThatReimports) {
+  World w;
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  const Reply r = get(w.port(), "/api/export.bvh");
+  ASSERT_EQ(r.status, 200u);
+  const motion::BvhClip clip = motion::parse_bvh(r.body, "export.bvh");
+  EXPECT_GE(clip.motion.num_frames, 15);
+  EXPECT_EQ(clip.motion.num_joints, 22);
+  EXPECT_NEAR(clip.motion.fps, 30.0f, 1e-3f);
+  const auto frames = status(w.port()).at("frames").get<int>();
+  EXPECT_LE(clip.motion.num_frames, frames);
 }
 
 TEST(Server, AViewerGetsAHelloThenThirtyFramesASecondInOrder) {

@@ -6,6 +6,7 @@
 //
 // A kiosk session is one stage; a gathering is one stage whose frames many viewers receive.
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <mutex>
 #include <span>
@@ -27,6 +28,8 @@ struct StageOptions {
   // Audio waiting for the clock beyond this many seconds is dropped (oldest first) and
   // counted: a source that floods cannot grow memory or put the dance behind the music.
   double max_pending_s = 2.0;
+  // The dance so far, for export: the last this many frames are kept (10 min at 30 fps).
+  std::size_t record_frames = 18000;
 };
 
 // What the HUD and /api/status show.
@@ -57,6 +60,8 @@ class Stage {
   // The frame clock's call: analyses pending audio, then the next 30 fps frame.
   PoseFrame next_frame();
   StageStatus status() const;  // thread-safe
+  // The recorded poses, oldest first (thread-safe): what "export the dance so far" writes.
+  std::vector<synth::Pose> recorded() const;
 
  private:
   const motion::Library* library_;
@@ -74,8 +79,9 @@ class Stage {
   std::vector<float> block_;
   std::vector<analysis::Descriptor> hops_;
 
-  mutable std::mutex status_mutex_;
+  mutable std::mutex status_mutex_;  // guards status_ and recorded_
   StageStatus status_;
+  std::deque<synth::Pose> recorded_;
   std::uint32_t sequence_ = 0;
 };
 
