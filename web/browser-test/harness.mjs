@@ -35,7 +35,7 @@ export class Harness {
     this.browser = await chromium.launch({ executablePath: browserPath,
       args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist',
         '--autoplay-policy=no-user-gesture-required', ...extraArgs] });
-    const page = await this.browser.newPage({ viewport: { width: 720, height: 1080 } });
+    const page = await this.browser.newPage({ viewport: { width: 720, height: 1080 }, acceptDownloads: true });
     this.errors = [];
     page.on('pageerror', (e) => this.errors.push(e.message));
     page.on('console', (m) => { if (m.type() === 'error') this.errors.push(m.text()); });

@@ -2,6 +2,7 @@
 // server: the avatar loads, frames arrive, the dancer dances, the avatar's bones move, and
 // the screenshot is not blank.
 // Usage: node browser-test/kiosk.mjs DANCECRAFT_BINARY SONG SCREENSHOT.png [--library FILE]
+import { readFileSync } from 'node:fs';
 import { Harness } from './harness.mjs';
 
 const [binary, song, screenshot, ...rest] = process.argv.slice(2);
@@ -18,11 +19,22 @@ await page.waitForFunction(() => document.body.dataset.activity === 'dance', nul
   .catch(() => h.fail('the dancer never danced to the song'));
 const moved = await Harness.motion(page, 'upperarm_l');
 if (!(moved > 0.02)) h.fail(`the arm did not move (${moved})`);
+// Export: the download is a BVH of the canonical skeleton with the frames danced so far
+// (the C++ test re-imports the same endpoint through the BVH parser).
+const [download] = await Promise.all([page.waitForEvent('download'), page.click('#export')]);
+const bvh = readFileSync(await download.path(), 'utf8');
+const framesLine = bvh.match(/^Frames:\s*(\d+)/m);
+const joints = (bvh.match(/^\s*(ROOT|JOINT)\s/gm) ?? []).length;
+if (!bvh.startsWith('HIERARCHY') || !framesLine || Number(framesLine[1]) < 60 || joints !== 22)
+  h.fail(`the export is not the dance so far (${joints} joints, ${framesLine?.[1]} frames)`);
+const lastLine = bvh.trim().split('\n').pop().trim().split(/\s+/);
+if (lastLine.length !== 6 + 3 * 21 || lastLine.some((x) => !Number.isFinite(Number(x))))
+  h.fail(`the export's last frame has ${lastLine.length} bad values`);
 await page.waitForTimeout(500);
 await page.screenshot({ path: screenshot });
 const colours = await Harness.colours(page);
 if (colours < 20) h.fail(`the screenshot looks blank (${colours} colours)`);
-console.log(`kiosk: ok — avatar ${avatar}, dancing, arm moved ${moved.toFixed(3)}, ${colours} colours, ` +
+console.log(`kiosk: ok — avatar ${avatar}, dancing, arm moved ${moved.toFixed(3)}, export ${framesLine[1]} frames, ${colours} colours, ` +
             `${h.errors.length} page errors -> ${screenshot}`);
 if (h.errors.length) console.log(h.errors.join('\n'));
 h.close();
