@@ -23,3 +23,5 @@ find_package(Torch REQUIRED)
 # The server: Boost.Beast/Asio (header-only, Debian's libboost-dev) on threads.
 find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
+# Avatars by URL are fetched with libcurl (Debian's libcurl4-openssl-dev).
+pkg_check_modules(CURL REQUIRED IMPORTED_TARGET libcurl)

@@ -75,7 +75,19 @@ async function listAvatars() {
   if (preferred) { select.value = preferred.url; await useAvatar(preferred.url, preferred.name); }
   select.onchange = () => useAvatar(select.value, select.selectedOptions[0].text);
 }
-$('avatar-url').addEventListener('change', (e) => { const u = e.target.value.trim(); if (u) useAvatar(u, u); });
+// A URL elsewhere is fetched by the server (/api/avatar: http(s) only, no private addresses,
+// size and time bounds, glTF checked), which also spares the avatar's host a CORS setup.
+$('avatar-url').addEventListener('change', async (e) => {
+  const u = e.target.value.trim();
+  if (!u) return;
+  let elsewhere = false;
+  try { elsewhere = new URL(u, location.href).origin !== location.origin; } catch { return message(`not a URL: ${u}`); }
+  if (!elsewhere) return useAvatar(u, u);
+  message(`fetching ${u} …`);
+  const res = await fetch(`/api/avatar?url=${encodeURIComponent(u)}`);
+  if (!res.ok) return message(await res.text());
+  useAvatar(URL.createObjectURL(new Blob([await res.arrayBuffer()])), u);
+});
 addEventListener('dragover', (e) => { e.preventDefault(); document.body.classList.add('drop'); });
 addEventListener('dragleave', () => document.body.classList.remove('drop'));
 addEventListener('drop', (e) => {

@@ -8,6 +8,7 @@
 #include <boost/beast/websocket.hpp>
 
 #include <algorithm>
+#include <cctype>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -65,6 +66,7 @@ struct Server::Impl {
   asio::io_context ioc{1};
   tcp::acceptor acceptor{ioc};
   std::thread network, clock;
+  std::atomic<std::size_t> fetching{0};  // avatar fetches in flight (stop waits for them)
 
   ~Impl();
 
@@ -272,6 +274,33 @@ class AudioSession : public std::enable_shared_from_this<AudioSession> {
 
 // --- HTTP --------------------------------------------------------------------------------
 
+// The value of `key` in a query string, percent-decoded ("" if absent or malformed).
+std::string query_value(std::string_view target, std::string_view key) {
+  const auto q = target.find('?');
+  if (q == std::string_view::npos) return "";
+  std::string_view rest = target.substr(q + 1);
+  while (!rest.empty()) {
+    const auto amp = rest.find('&');
+    const std::string_view pair = rest.substr(0, amp);
+    rest = amp == std::string_view::npos ? std::string_view{} : rest.substr(amp + 1);
+    const auto eq = pair.find('=');
+    if (pair.substr(0, eq) != key || eq == std::string_view::npos) continue;
+    std::string out;
+    const std::string_view v = pair.substr(eq + 1);
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      if (v[i] == '+') out += ' ';
+      else if (v[i] == '%' && i + 2 < v.size() + 0 && std::isxdigit(static_cast<unsigned char>(v[i + 1])) &&
+               std::isxdigit(static_cast<unsigned char>(v[i + 2]))) {
+        out += static_cast<char>(std::stoi(std::string(v.substr(i + 1, 2)), nullptr, 16));
+        i += 2;
+      } else if (v[i] == '%') return "";
+      else out += v[i];
+    }
+    return out;
+  }
+  return "";
+}
+
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
   HttpSession(Server::Impl* server, tcp::socket socket)
@@ -325,6 +354,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       r.body() = "GET only\n";
       return write(std::move(r));
     }
+    if (path == "/api/avatar") return fetch_avatar_for(std::move(req), query_value(target, "url"));
     if (path == "/api/status") {
       r.set(http::field::content_type, "application/json");
       r.set(http::field::cache_control, "no-store");
@@ -360,6 +390,42 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       r.body().clear();
     }
     write(std::move(r));
+  }
+
+  // The fetch blocks (DNS, connect, up to its timeout), so it runs on a thread of its own and
+  // the answer is written back on the network thread.
+  void fetch_avatar_for(http::request<http::string_body> req, std::string url) {
+    http::response<http::string_body> r{http::status::ok, req.version()};
+    r.keep_alive(req.keep_alive());
+    r.set(http::field::server, "dancecraft");
+    if (url.empty()) {
+      r.result(http::status::bad_request);
+      r.set(http::field::content_type, "text/plain");
+      r.body() = "/api/avatar needs ?url=<http(s) URL of a .vrm or .glb>\n";
+      return write(std::move(r));
+    }
+    if (server_->fetching >= server_->options.max_fetches) {
+      r.result(http::status::service_unavailable);
+      r.set(http::field::content_type, "text/plain");
+      r.body() = "too many avatar fetches at once; try again\n";
+      return write(std::move(r));
+    }
+    ++server_->fetching;
+    Server::Impl* server = server_;
+    std::thread([self = shared_from_this(), server, r = std::move(r), url = std::move(url)]() mutable {
+      try {
+        r.body() = fetch_avatar(url, server->options.fetch);
+        r.set(http::field::content_type, "model/gltf-binary");
+      } catch (const Error& e) {
+        r.result(http::status::forbidden);
+        r.set(http::field::content_type, "text/plain");
+        r.body() = std::string(e.what()) + "\n";
+      }
+      // The session moves into the handler, so nothing of it is left on this thread, and the
+      // count drops last: stop() waits for it before the io_context goes.
+      asio::post(server->ioc, [self = std::move(self), r = std::move(r)]() mutable { self->write(std::move(r)); });
+      --server->fetching;
+    }).detach();
   }
 
   void write(http::response<http::string_body> r) {
@@ -511,6 +577,8 @@ void Server::start() {
 void Server::stop() {
   if (!impl_->running.exchange(false)) return;
   impl_->clock.join();
+  // Fetches end by their own timeouts; their answers post to the io_context, still alive.
+  while (impl_->fetching > 0) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   asio::post(impl_->ioc, [impl = impl_.get()] {
     beast::error_code ec;
     impl->acceptor.close(ec);

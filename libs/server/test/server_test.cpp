@@ -12,6 +12,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -46,7 +47,7 @@ struct World {
   std::unique_ptr<Stage> stage;
   std::unique_ptr<Server> server;
 
-  explicit World(double rate = 44100) {
+  explicit World(double rate = 44100, std::vector<std::string> fetch_allow = {}) {
     lib.clips.push_back(synth::test::clip("d/a", ClipKind::kDance, "salsa", synth::test::flapping(0.5f, 20.0f, 1.4f)));
     lib.clips.push_back(synth::test::clip("d/b", ClipKind::kDance, "waltz", synth::test::flapping(1.0f, 20.0f, 1.2f)));
     lib.clips.push_back(synth::test::clip("i/stand", ClipKind::kIdle, "idle", synth::test::flapping(0.0f, 10.0f)));
@@ -58,6 +59,7 @@ struct World {
     o.port = 0;
     o.web_root = web;
     o.avatars_dir = kData / "avatars";
+    o.fetch.allow_addresses = std::move(fetch_allow);
     server = std::make_unique<Server>(o, *stage);
     server->start();
   }
@@ -102,6 +104,15 @@ std::string raw(unsigned short port, const std::string& bytes) {
     out.append(chunk, n);
   }
   return out;
+}
+
+std::string testing_err(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const dancecraft::Error& e) {
+    return e.what();
+  }
+  return "";
 }
 
 nlohmann::json status(unsigned short port) { return nlohmann::json::parse(get(port, "/api/status").body); }
@@ -195,7 +206,8 @@ TEST(Server, MusicOverTheAudioSocketMakesItDance) {
   std::vector<std::int16_t> pcm(block * 2);
   bool danced = false;
   std::string type;
-  for (std::size_t b = 0; b < 240 && !danced; ++b) {
+  // At least 6 s of it: the dancer reacts within a second, the tempo needs a full window.
+  for (std::size_t b = 0; b < 240 && !(danced && b >= 120); ++b) {
     const std::size_t first = static_cast<std::size_t>(20 * song.sample_rate) + b * block;
     for (std::size_t i = 0; i < block * 2; ++i)
       pcm[i] = static_cast<std::int16_t>(std::clamp(song.samples[first * 2 + i], -1.0f, 1.0f) * 32767.0f);
@@ -204,7 +216,7 @@ TEST(Server, MusicOverTheAudioSocketMakesItDance) {
     if (b % 10 == 9) {
       const auto s = status(w.port());
       type = s.at("music").at("type").get<std::string>();
-      danced = s.at("activity") != "idle";
+      danced = danced || s.at("activity") != "idle";
     }
   }
   EXPECT_TRUE(danced) << "music type " << type;
@@ -272,6 +284,61 @@ TEST(Server, HostileInputGetsAnAnswerOrAClosedSocketAndTheServerGoesOn) {
   EXPECT_GE(s.at("bad_requests").get<int>(), 3);
   EXPECT_GE(s.at("bad_messages").get<int>(), 5);
   EXPECT_EQ(get(w.port(), "/").status, 200u);
+}
+
+TEST(AvatarFetch, ForbiddenAddressClasses) {
+  for (const char* a : {"127.0.0.1", "127.9.9.9", "10.1.2.3", "172.16.0.1", "172.31.255.255", "192.168.1.1",
+                        "169.254.169.254", "100.64.0.1", "0.0.0.0", "224.0.0.1", "255.255.255.255", "::1", "::",
+                        "fe80::1", "fc00::1", "fd00:ec2::254", "::ffff:127.0.0.1", "::ffff:10.0.0.1", "ff02::1"})
+    EXPECT_TRUE(is_forbidden_address(a)) << a;
+  for (const char* a : {"8.8.8.8", "93.184.216.34", "172.32.0.1", "192.169.0.1", "2606:4700::1111", "::ffff:8.8.8.8"})
+    EXPECT_FALSE(is_forbidden_address(a)) << a;
+  EXPECT_FALSE(is_forbidden_address("not an address"));
+}
+
+TEST(AvatarFetch, RefusesWhatIsNotAnHttpGlbFromAPublicAddress) {
+  const auto err = [](const std::string& url, const FetchPolicy& p = {}) {
+    try {
+      (void)fetch_avatar(url, p);
+    } catch (const dancecraft::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(err("file:///etc/passwd").find("only http"), std::string::npos);
+  EXPECT_NE(err("ftp://example.com/a.glb").find("only http"), std::string::npos);
+  EXPECT_NE(err("http://169.254.169.254/latest/meta-data/").find("refused to connect to 169.254.169.254"), std::string::npos);
+  EXPECT_NE(err("http://127.0.0.1:9/a.glb").find("refused to connect to 127.0.0.1"), std::string::npos);
+  EXPECT_NE(err("http://[::1]:9/a.glb").find("refused to connect to ::1"), std::string::npos);
+  World w;  // a loopback server with the shared avatars, allowed by name below
+  FetchPolicy allow;
+  allow.allow_addresses = {"127.0.0.1"};
+  const std::string base = "http://127.0.0.1:" + std::to_string(w.port());
+  const std::string glb = fetch_avatar(base + "/avatars/khronos-cesiumman.glb", allow);
+  EXPECT_EQ(glb, get(w.port(), "/avatars/khronos-cesiumman.glb").body);
+  EXPECT_NE(err(base + "/", allow).find("not a glTF binary"), std::string::npos);
+  EXPECT_NE(err(base + "/avatars/missing.glb", allow).find("404"), std::string::npos);
+  FetchPolicy small = allow;
+  small.max_bytes = 1000;
+  EXPECT_NE(err(base + "/avatars/khronos-cesiumman.glb", small).find("larger than"), std::string::npos);
+  EXPECT_NO_THROW(check_glb(glb, "cesium"));
+  std::string truncated = glb.substr(0, glb.size() - 10);
+  EXPECT_NE(testing_err([&] { check_glb(truncated, "cut.glb"); }).find("cut.glb"), std::string::npos);
+}
+
+TEST(Server, FetchesAVisitorsAvatarOnlyWhereThePolicyAllows) {
+  World strict;  // default policy: its own loopback address is refused
+  const std::string self_url = "http://127.0.0.1:" + std::to_string(strict.port()) + "/avatars/khronos-cesiumman.glb";
+  const Reply refused = get(strict.port(), "/api/avatar?url=" + self_url);
+  EXPECT_EQ(refused.status, 403u);
+  EXPECT_NE(refused.body.find("refused to connect to 127.0.0.1"), std::string::npos);
+  EXPECT_EQ(get(strict.port(), "/api/avatar").status, 400u);
+  World open(44100, {"127.0.0.1"});
+  const std::string url = "http%3A%2F%2F127.0.0.1%3A" + std::to_string(open.port()) + "%2Favatars%2Fkhronos-cesiumman.glb";
+  const Reply ok = get(open.port(), "/api/avatar?url=" + url);
+  EXPECT_EQ(ok.status, 200u);
+  EXPECT_EQ(ok.type, "model/gltf-binary");
+  EXPECT_EQ(ok.body.substr(0, 4), "glTF");
 }
 
 TEST(Server, RefusesAnAddressItCannotListenOn) {

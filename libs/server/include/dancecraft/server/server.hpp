@@ -19,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "dancecraft/server/avatar_fetch.hpp"
 #include "dancecraft/server/stage.hpp"
 
 namespace dancecraft::server {
@@ -31,6 +32,8 @@ struct ServerOptions {
   std::size_t max_connections = 4096;
   std::size_t viewer_queue_frames = 8;  // frames a viewer may fall behind before losing some
   double fps = 30.0;
+  FetchPolicy fetch;              // GET /api/avatar?url=: the visitor's avatar, fetched safely
+  std::size_t max_fetches = 8;    // at once; more get 503
 };
 
 // Audio the server plays to its own stage, looped (`serve --audio FILE`).
