@@ -45,14 +45,22 @@ export class Harness {
     return page;
   }
 
-  // How far a bone's rotation wanders over `ms` (max quaternion distance from the first sample).
-  static async motion(page, bone, ms = 1000) {
-    const samples = [];
+  // How much the body moves: the mean, over the main limb and spine bones the avatar has, of
+  // the rotation path length per second (quaternion distance summed over 100 ms steps).
+  static async motion(page, ms = 2000) {
+    const bones = ['upperarm_l', 'upperarm_r', 'lowerarm_l', 'lowerarm_r', 'thigh_l', 'thigh_r', 'calf_l', 'calf_r',
+      'spine_01', 'spine_02', 'neck_01', 'head'];
+    const take = () => page.evaluate((names) => names.map((n) => window.dancecraft.bone(n)), bones);
+    let prev = await take();
+    const path = bones.map(() => 0);
     for (let t = 0; t < ms; t += 100) {
-      samples.push(await page.evaluate((b) => window.dancecraft.bone(b), bone));
       await page.waitForTimeout(100);
+      const now = await take();
+      now.forEach((q, i) => { if (q && prev[i]) path[i] += Math.hypot(...q.map((x, k) => x - prev[i][k])); });
+      prev = now;
     }
-    return Math.max(...samples.map((q) => Math.hypot(...q.map((x, k) => x - samples[0][k]))));
+    const present = path.filter((_, i) => prev[i]);
+    return present.reduce((a, b) => a + b, 0) / Math.max(1, present.length) / (ms / 1000);
   }
 
   // Distinct colours in a downscaled copy of the canvas: a blank or black frame has few.

@@ -17,8 +17,8 @@ const page = await h.page(port);
 const avatar = await page.evaluate(() => window.dancecraft.avatar);
 await page.waitForFunction(() => document.body.dataset.activity === 'dance', null, { timeout: 30_000 })
   .catch(() => h.fail('the dancer never danced to the song'));
-const moved = await Harness.motion(page, 'upperarm_l');
-if (!(moved > 0.02)) h.fail(`the arm did not move (${moved})`);
+const moved = await Harness.motion(page);
+if (!(moved > 0.1)) h.fail(`the body did not move (${moved} rad/s per bone)`);
 // Export: the download is a BVH of the canonical skeleton with the frames danced so far
 // (the C++ test re-imports the same endpoint through the BVH parser).
 const [download] = await Promise.all([page.waitForEvent('download'), page.click('#export')]);
@@ -34,7 +34,7 @@ await page.waitForTimeout(500);
 await page.screenshot({ path: screenshot });
 const colours = await Harness.colours(page);
 if (colours < 20) h.fail(`the screenshot looks blank (${colours} colours)`);
-console.log(`kiosk: ok — avatar ${avatar}, dancing, arm moved ${moved.toFixed(3)}, export ${framesLine[1]} frames, ${colours} colours, ` +
+console.log(`kiosk: ok — avatar ${avatar}, dancing, body motion ${moved.toFixed(3)} rad/s per bone, export ${framesLine[1]} frames, ${colours} colours, ` +
             `${h.errors.length} page errors -> ${screenshot}`);
 if (h.errors.length) console.log(h.errors.join('\n'));
 h.close();

@@ -1,7 +1,7 @@
 // The kiosk as a visitor uses it: Chromium's fake microphone plays a WAV (music, then
 // silence); the page is told to listen; its audio goes to `dancecraft serve --audio browser`
-// over /ws/audio. The avatar must dance while the music plays (bones moving) and go back to
-// idle in the silence (bones settling).
+// over /ws/audio. The avatar must dance while the music plays (its bones moving) and go back
+// to idle in the silence (their motion at most half of the dance's).
 // Usage: node browser-test/microphone.mjs DANCECRAFT_BINARY MIC.wav SCREENSHOT.png [--library FILE]
 import { Harness } from './harness.mjs';
 
@@ -15,23 +15,23 @@ setTimeout(() => h.fail('timed out after 150 s'), 150_000).unref();
 const port = await h.serve(binary, ['--audio', 'browser', ...rest]);
 const page = await h.page(port, ['--use-fake-ui-for-media-stream', '--use-fake-device-for-media-stream',
   `--use-file-for-fake-audio-capture=${wav}%noloop`]);
-const idleBefore = await Harness.motion(page, 'upperarm_l');
+const idleBefore = await Harness.motion(page);
 await page.click('#mic');
 const t0 = Date.now();
 await page.waitForFunction(() => document.body.dataset.activity === 'dance', null, { timeout: 30_000 })
   .catch(() => h.fail(`never danced to the microphone: ${h.errors.join(' | ')}`));
 const startDelay = (Date.now() - t0) / 1000;
-const dancing = await Harness.motion(page, 'upperarm_l');
+const dancing = await Harness.motion(page);
 await page.screenshot({ path: screenshot });
 await page.waitForFunction(() => document.body.dataset.activity === 'idle', null, { timeout: 45_000 })
   .catch(() => h.fail('did not go back to idle in the silence'));
 const stopAt = (Date.now() - t0) / 1000;
 await page.waitForTimeout(1500);
-const settled = await Harness.motion(page, 'upperarm_l');
-if (!(dancing > 0.05)) h.fail(`the arm hardly moved while dancing (${dancing})`);
-if (!(settled < dancing / 3)) h.fail(`the arm did not settle in silence (${settled} vs ${dancing} dancing)`);
+const settled = await Harness.motion(page);
+if (!(dancing > 0.1)) h.fail(`the body hardly moved while dancing (${dancing})`);
+if (!(settled < dancing / 2)) h.fail(`the body did not settle in silence (${settled} vs ${dancing} dancing)`);
 console.log(`microphone: ok — danced ${startDelay.toFixed(1)} s after listening began, idle again at ${stopAt.toFixed(1)} s; ` +
-            `arm motion idle ${idleBefore.toFixed(3)}, dancing ${dancing.toFixed(3)}, settled ${settled.toFixed(3)}; ` +
+            `body motion (rad/s per bone) idle ${idleBefore.toFixed(3)}, dancing ${dancing.toFixed(3)}, settled ${settled.toFixed(3)}; ` +
             `${h.errors.length} page errors`);
 h.close();
 process.exit(0);
