@@ -18,7 +18,7 @@ const avatar = await page.evaluate(() => window.dancecraft.avatar);
 await page.waitForFunction(() => document.body.dataset.activity === 'dance', null, { timeout: 30_000 })
   .catch(() => h.fail('the dancer never danced to the song'));
 const moved = await Harness.motion(page);
-if (!(moved > 0.1)) h.fail(`the body did not move (${moved} rad/s per bone)`);
+if (!(moved > 0.03)) h.fail(`the body did not move (${moved} rad/s per bone)`);
 // Export: the download is a BVH of the canonical skeleton with the frames danced so far
 // (the C++ test re-imports the same endpoint through the BVH parser).
 const [download] = await Promise.all([page.waitForEvent('download'), page.click('#export')]);

@@ -1,7 +1,7 @@
 // The kiosk as a visitor uses it: Chromium's fake microphone plays a WAV (music, then
 // silence); the page is told to listen; its audio goes to `dancecraft serve --audio browser`
 // over /ws/audio. The avatar must dance while the music plays (its bones moving) and go back
-// to idle in the silence (their motion at most half of the dance's).
+// to idle in the silence (their motion back to the idle's level).
 // Usage: node browser-test/microphone.mjs DANCECRAFT_BINARY MIC.wav SCREENSHOT.png [--library FILE]
 import { Harness } from './harness.mjs';
 
@@ -29,7 +29,10 @@ const stopAt = (Date.now() - t0) / 1000;
 await page.waitForTimeout(1500);
 const settled = await Harness.motion(page);
 if (!(dancing > 0.1)) h.fail(`the body hardly moved while dancing (${dancing})`);
-if (!(settled < dancing / 2)) h.fail(`the body did not settle in silence (${settled} vs ${dancing} dancing)`);
+// Settled: back to the motion of idle material (which breathes and shifts its weight), not
+// necessarily below the dance, whose slow passages can be calmer than an idle's weight shift.
+if (!(settled <= Math.max(2 * idleBefore, dancing / 2)))
+  h.fail(`the body did not settle in silence (${settled} vs ${idleBefore} idle before, ${dancing} dancing)`);
 console.log(`microphone: ok — danced ${startDelay.toFixed(1)} s after listening began, idle again at ${stopAt.toFixed(1)} s; ` +
             `body motion (rad/s per bone) idle ${idleBefore.toFixed(3)}, dancing ${dancing.toFixed(3)}, settled ${settled.toFixed(3)}; ` +
             `${h.errors.length} page errors`);
