@@ -373,7 +373,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
         list.push_back({{"name", name}, {"url", "/avatars/" + name}});
       r.body() = list.dump();
     } else {
-      const StaticFile f = path.rfind("/avatars/", 0) == 0
+      StaticFile f = path.rfind("/avatars/", 0) == 0
                                ? read_avatar(server_->options.avatars_dir, path.substr(9))
                                : read_static(server_->options.web_root, path);
       if (!f.found) {
@@ -467,9 +467,9 @@ void Server::Impl::accept() {
 }
 
 void Server::Impl::broadcast(const Frame& frame) {
-  // Copy: a send that fails closes its viewer, which leaves the set.
-  const std::vector<std::shared_ptr<ViewerSession>> now(viewers.begin(), viewers.end());
-  for (const auto& v : now) v->send(frame);
+  // No copy of the set per frame: send() only queues and starts an asynchronous write, whose
+  // failure (which erases the viewer) is handled later on this thread, never inside send().
+  for (const auto& v : viewers) v->send(frame);
 }
 
 void Server::Impl::run_clock() {

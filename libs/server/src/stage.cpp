@@ -51,8 +51,7 @@ PoseFrame Stage::next_frame() {
   std::uint64_t in = 0, dropped = 0;
   {
     const std::lock_guard lock(audio_mutex_);
-    block_.swap(pending_);
-    pending_.clear();
+    block_.swap(pending_);  // pending_ takes the empty block_: both buffers keep their capacity
     rate = pending_rate_;
     in = samples_in_;
     dropped = samples_dropped_;
