@@ -1,7 +1,9 @@
-// dancecraft serve: the web page, its avatars, and one dancer that listens to the browser's
-// microphone (default), the machine's sound device, or an audio file played in a loop.
+// dancecraft serve: the web page, its avatars, and the "main" dancer that listens to the
+// browser's microphone (default), the machine's sound device, or an audio file played in a
+// loop; pages that name a session (/?session=NAME) get a dancer of their own.
 #include <atomic>
 #include <csignal>
+#include <functional>
 #include <cstdio>
 #include <iostream>
 #include <optional>
@@ -67,7 +69,14 @@ void run(const ServeOptions& o) {
   so.port = o.port;
   so.web_root = o.web;
   so.avatars_dir = data / "avatars";
-  server::Server srv(so, stage, std::move(looped));
+  // A kiosk (or a gathering) that names its own session gets its own dancer, listening to
+  // its own audio socket; the seed differs by name so two kiosks do not dance alike.
+  const server::StageFactory factory = [&](const std::string& name) {
+    server::StageOptions opt = stage_options;
+    opt.synth.seed = o.seed + std::hash<std::string>{}(name);
+    return std::make_unique<server::Stage>(library, segments, transitions, models, 48000.0, opt);
+  };
+  server::Server srv(so, stage, std::move(looped), factory);
   srv.start();
   std::fprintf(stderr, "dancecraft serve: http://%s:%u/  (audio: %s, %zu segments, transitions: %s)\n",
                o.address == "0.0.0.0" ? "localhost" : o.address.c_str(), srv.port(), o.audio.c_str(),

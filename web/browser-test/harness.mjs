@@ -30,7 +30,7 @@ export class Harness {
     });
   }
 
-  async page(port, extraArgs = []) {
+  async page(port, extraArgs = [], query = '') {
     if (!browserPath) this.fail('no chromium (scripts/setup.sh installs it)');
     this.browser = await chromium.launch({ executablePath: browserPath,
       args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist',
@@ -39,7 +39,7 @@ export class Harness {
     this.errors = [];
     page.on('pageerror', (e) => this.errors.push(e.message));
     page.on('console', (m) => { if (m.type() === 'error') this.errors.push(m.text()); });
-    await page.goto(`http://127.0.0.1:${port}/`);
+    await page.goto(`http://127.0.0.1:${port}/${query}`);
     await page.waitForFunction(() => window.dancecraft?.avatar && window.dancecraft.received > 30, null, { timeout: 60_000 })
       .catch(() => this.fail(`no avatar or frames: ${this.errors.join(' | ')}`));
     return page;

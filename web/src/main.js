@@ -7,6 +7,10 @@ import { AudioLink } from './audio-input.js';
 
 const $ = (id) => document.getElementById(id);
 const wsBase = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}`;
+// Which dancer this page shows and feeds: ?session=NAME (a kiosk's own, or a gathering's),
+// "main" when absent. The server makes a named session on first use.
+const session = new URLSearchParams(location.search).get('session') || 'main';
+const sessionQuery = `?session=${encodeURIComponent(session)}`;
 const message = (text) => { $('message').textContent = text; if (text) console.warn(text); };
 
 // --- scene: portrait framing, soft key light, a floor to stand on ---
@@ -102,7 +106,7 @@ const frames = new FrameBuffer(0.05);
 let hello = null;
 let received = 0;
 function connect() {
-  const ws = new WebSocket(`${wsBase}/ws`);
+  const ws = new WebSocket(`${wsBase}/ws${sessionQuery}`);
   ws.binaryType = 'arraybuffer';
   ws.onmessage = (e) => {
     if (typeof e.data === 'string') { hello = JSON.parse(e.data); return; }
@@ -125,13 +129,15 @@ function hud(f) {
 }
 setInterval(async () => {
   try {
-    const s = await (await fetch('/api/status')).json();
+    const s = await (await fetch(`/api/status${sessionQuery}`)).json();
     $('hud-clip').textContent = s.clip ? `${s.style} · ${s.clip}` : s.activity;
   } catch { /* the server may be restarting */ }
 }, 1000);
 
 // --- audio ---
-const link = new AudioLink(`${wsBase}/ws/audio`);
+const link = new AudioLink(`${wsBase}/ws/audio${sessionQuery}`);
+$('export').href = `/api/export.bvh${sessionQuery}`;
+if (session !== 'main') document.title = `DanceCraft · ${session}`;
 $('mic').onclick = async () => {
   try {
     if ($('mic').classList.toggle('on')) await link.microphone(); else link.stop();
@@ -163,7 +169,7 @@ renderer.setAnimationLoop(() => {
 });
 
 // For the browser tests and the curious: what the page is doing.
-window.dancecraft = { frames, get received() { return received; }, get avatar() { return avatar?.name; },
+window.dancecraft = { frames, session, get received() { return received; }, get avatar() { return avatar?.name; },
   bone: (name) => { let found = null; avatar?.object.traverse((o) => { if (o.name === name) found = o; }); return found?.quaternion.toArray(); } };
 
 frame();

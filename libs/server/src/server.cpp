@@ -15,6 +15,7 @@
 #include <deque>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <cstring>
@@ -48,20 +49,40 @@ constexpr auto kHttpTimeout = std::chrono::seconds(30);
 class ViewerSession;
 class AudioSession;
 
+// One dancer and whoever watches or feeds it. The viewer and audio sets are touched on the
+// network thread only; the clock thread reaches `stage` through a snapshot of the map.
+struct SessionState {
+  std::string name;
+  Stage* stage = nullptr;
+  std::unique_ptr<Stage> owned;  // null for main (the caller's stage)
+  std::set<std::shared_ptr<ViewerSession>> viewers;
+  std::set<std::shared_ptr<AudioSession>> audio_sources;
+  bool idle = false;  // unused since idle_since (network thread)
+  std::chrono::steady_clock::time_point idle_since{};
+};
+using SessionPtr = std::shared_ptr<SessionState>;
+
+// Letters, digits, '-' and '_', 1..40 characters: safe in URLs, logs and JSON.
+bool valid_session_name(std::string_view n) {
+  if (n.empty() || n.size() > 40) return false;
+  return std::all_of(n.begin(), n.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_'; });
+}
+
 // Sessions hold a plain pointer to the Impl: it owns the io_context, whose destruction
 // (after the threads are joined) destroys every session still waiting on it, and the members
 // sessions touch are declared before the io_context so they outlive it.
 struct Server::Impl {
   ServerOptions options;
-  Stage* stage = nullptr;
   LoopedAudio looped;
+  StageFactory factory;
+  SessionPtr main_session;
+  mutable std::mutex sessions_mutex;  // guards `sessions`: changed on the network thread, read by the clock
+  std::map<std::string, SessionPtr> sessions;
+  std::atomic<std::size_t> session_count{1};
   std::atomic<bool> running{false};
   std::atomic<std::size_t> connections{0};
   std::atomic<std::uint64_t> frames_sent{0}, frames_dropped{0}, bad_requests{0}, bad_messages{0};
   std::atomic<std::size_t> viewer_count{0}, audio_count{0};
-  // Network thread only.
-  std::set<std::shared_ptr<ViewerSession>> viewers;
-  std::set<std::shared_ptr<AudioSession>> audio_sources;
 
   asio::io_context ioc{1};
   tcp::acceptor acceptor{ioc};
@@ -71,25 +92,29 @@ struct Server::Impl {
   ~Impl();
 
   void accept();
-  void broadcast(const Frame& frame);
   void run_clock();
-  std::string status_json() const;
+  void sweep_idle_sessions();  // network thread
+  // The session a request names (main without ?session=), made on first use when `create`;
+  // null with an HTTP status and a message when refused. Network thread.
+  SessionPtr session_for(std::string_view target, bool create, http::status& status, std::string& why);
+  std::string status_json(const SessionState& session) const;
+  std::string sessions_json() const;
 };
 
 // --- viewers -----------------------------------------------------------------------------
 
 class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
  public:
-  ViewerSession(Server::Impl* server, websocket::stream<beast::tcp_stream> ws)
-      : server_(server), ws_(std::move(ws)) {}
+  ViewerSession(Server::Impl* server, SessionPtr session, websocket::stream<beast::tcp_stream> ws)
+      : server_(server), session_(std::move(session)), ws_(std::move(ws)) {}
 
   void start(http::request<http::string_body> request) {
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
     ws_.read_message_max(kViewerMessageLimit);
     ws_.async_accept(request, [self = shared_from_this()](beast::error_code ec) {
       if (ec) return;
-      self->server_->viewers.insert(self);
-      self->server_->viewer_count = self->server_->viewers.size();
+      self->session_->viewers.insert(self);
+      ++self->server_->viewer_count;
       nlohmann::json joints = nlohmann::json::array(), face = nlohmann::json::array();
       for (int j = 0; j < motion::canonical::kJointCount; ++j) joints.push_back(motion::canonical::joint_name(j));
       for (std::string_view e : synth::kExpressionNames) face.push_back(e);
@@ -97,6 +122,7 @@ class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
       // rotations, Y up, facing +Z; the hips' rest height scales the root to an avatar.
       nlohmann::json hello = {{"type", "hello"}, {"frame_version", kPoseFrameVersion},
                               {"frame_bytes", kPoseFrameBytes}, {"fps", self->server_->options.fps},
+                              {"session", self->session_->name},
                               {"joints", joints}, {"face", face},
                               {"hips_height", motion::canonical::skeleton().offsets[0].y()}};
       self->text_ = std::make_shared<std::string>(hello.dump());
@@ -126,8 +152,7 @@ class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
   void close() {
     if (closed_) return;
     closed_ = true;
-    server_->viewers.erase(shared_from_this());
-    server_->viewer_count = server_->viewers.size();
+    if (session_->viewers.erase(shared_from_this()) > 0) --server_->viewer_count;
     beast::error_code ec;
     beast::get_lowest_layer(ws_).socket().close(ec);
   }
@@ -160,6 +185,7 @@ class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
   }
 
   Server::Impl* server_;
+  SessionPtr session_;
   websocket::stream<beast::tcp_stream> ws_;
   beast::flat_buffer in_;
   std::deque<Frame> queue_;
@@ -171,16 +197,16 @@ class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
 
 class AudioSession : public std::enable_shared_from_this<AudioSession> {
  public:
-  AudioSession(Server::Impl* server, websocket::stream<beast::tcp_stream> ws)
-      : server_(server), ws_(std::move(ws)) {}
+  AudioSession(Server::Impl* server, SessionPtr session, websocket::stream<beast::tcp_stream> ws)
+      : server_(server), session_(std::move(session)), ws_(std::move(ws)) {}
 
   void start(http::request<http::string_body> request) {
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
     ws_.read_message_max(kAudioMessageLimit);
     ws_.async_accept(request, [self = shared_from_this()](beast::error_code ec) {
       if (ec) return;
-      self->server_->audio_sources.insert(self);
-      self->server_->audio_count = self->server_->audio_sources.size();
+      self->session_->audio_sources.insert(self);
+      ++self->server_->audio_count;
       self->read();
     });
   }
@@ -218,7 +244,7 @@ class AudioSession : public std::enable_shared_from_this<AudioSession> {
       const std::string format = h.value("format", std::string("f32"));
       if (format != "f32" && format != "s16") fail("audio header", "format '" + format + "' (use f32 or s16)");
       if (channels < 1 || channels > 32) fail("audio header", "channels " + std::to_string(channels) + " (1..32)");
-      server_->stage->set_input_rate(rate);  // throws for a bad rate
+      session_->stage->set_input_rate(rate);  // throws for a bad rate
       channels_ = channels;
       s16_ = format == "s16";
       configured_ = true;
@@ -248,7 +274,7 @@ class AudioSession : public std::enable_shared_from_this<AudioSession> {
       }
       mono_[i] = sum / static_cast<float>(channels_);
     }
-    server_->stage->push_audio(mono_);
+    session_->stage->push_audio(mono_);
   }
 
   void refuse(const std::string& why) {
@@ -260,11 +286,11 @@ class AudioSession : public std::enable_shared_from_this<AudioSession> {
 
   void finish(bool bad) {
     if (bad) ++server_->bad_messages;
-    server_->audio_sources.erase(shared_from_this());
-    server_->audio_count = server_->audio_sources.size();
+    if (session_->audio_sources.erase(shared_from_this()) > 0) --server_->audio_count;
   }
 
   Server::Impl* server_;
+  SessionPtr session_;
   websocket::stream<beast::tcp_stream> ws_;
   beast::flat_buffer in_;
   std::vector<float> mono_;
@@ -337,17 +363,32 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void handle(http::request<http::string_body> req) {
     const std::string target(req.target());
     const std::string path = target.substr(0, target.find('?'));
-    if (websocket::is_upgrade(req)) {
-      stream_.expires_never();
-      websocket::stream<beast::tcp_stream> ws(std::move(stream_));
-      if (path == "/ws") return std::make_shared<ViewerSession>(server_, std::move(ws))->start(std::move(req));
-      if (path == "/ws/audio") return std::make_shared<AudioSession>(server_, std::move(ws))->start(std::move(req));
-      ++server_->bad_requests;
-      return;  // an unknown socket path: dropped
-    }
     http::response<http::string_body> r{http::status::ok, req.version()};
     r.keep_alive(req.keep_alive());
     r.set(http::field::server, "dancecraft");
+    const auto refuse = [&](http::status status, const std::string& why) {
+      ++server_->bad_requests;
+      r.result(status);
+      r.set(http::field::content_type, "text/plain");
+      r.body() = why + "\n";
+      r.keep_alive(false);
+      write(std::move(r));
+    };
+    if (websocket::is_upgrade(req)) {
+      if (path != "/ws" && path != "/ws/audio") {
+        ++server_->bad_requests;
+        return;  // an unknown socket path: dropped
+      }
+      http::status status = http::status::ok;
+      std::string why;
+      SessionPtr session = server_->session_for(target, true, status, why);
+      if (!session) return refuse(status, why);
+      stream_.expires_never();
+      websocket::stream<beast::tcp_stream> ws(std::move(stream_));
+      if (path == "/ws")
+        return std::make_shared<ViewerSession>(server_, std::move(session), std::move(ws))->start(std::move(req));
+      return std::make_shared<AudioSession>(server_, std::move(session), std::move(ws))->start(std::move(req));
+    }
     if (req.method() != http::verb::get && req.method() != http::verb::head) {
       r.result(http::status::method_not_allowed);
       r.set(http::field::content_type, "text/plain");
@@ -355,13 +396,24 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       return write(std::move(r));
     }
     if (path == "/api/avatar") return fetch_avatar_for(std::move(req), query_value(target, "url"));
+    SessionPtr session;
+    if (path == "/api/status" || path == "/api/export.bvh") {
+      http::status status = http::status::ok;
+      std::string why;
+      session = server_->session_for(target, false, status, why);
+      if (!session) return refuse(status, why);
+    }
     if (path == "/api/status") {
       r.set(http::field::content_type, "application/json");
       r.set(http::field::cache_control, "no-store");
-      r.body() = server_->status_json();
+      r.body() = server_->status_json(*session);
+    } else if (path == "/api/sessions") {
+      r.set(http::field::content_type, "application/json");
+      r.set(http::field::cache_control, "no-store");
+      r.body() = server_->sessions_json();
     } else if (path == "/api/export.bvh") {
       // The dance so far on the canonical skeleton, as a download.
-      const std::vector<synth::Pose> poses = server_->stage->recorded();
+      const std::vector<synth::Pose> poses = session->stage->recorded();
       r.set(http::field::content_type, "application/octet-stream");
       r.set(http::field::content_disposition, "attachment; filename=\"dancecraft.bvh\"");
       r.set(http::field::cache_control, "no-store");
@@ -466,10 +518,68 @@ void Server::Impl::accept() {
   });
 }
 
-void Server::Impl::broadcast(const Frame& frame) {
-  // No copy of the set per frame: send() only queues and starts an asynchronous write, whose
-  // failure (which erases the viewer) is handled later on this thread, never inside send().
-  for (const auto& v : viewers) v->send(frame);
+SessionPtr Server::Impl::session_for(std::string_view target, bool create, http::status& status, std::string& why) {
+  std::string name = query_value(target, "session");
+  if (name.empty()) name = "main";
+  if (!valid_session_name(name)) {
+    status = http::status::bad_request;
+    why = "bad session name (use 1-40 letters, digits, '-' or '_')";
+    return nullptr;
+  }
+  std::unique_lock lock(sessions_mutex);
+  if (const auto it = sessions.find(name); it != sessions.end()) return it->second;
+  const std::size_t count = sessions.size();
+  // Only this thread adds sessions, so the stage is made without holding up the clock.
+  lock.unlock();
+  if (!create || !factory) {
+    status = http::status::not_found;
+    why = "no session '" + name + "'" + (factory ? "" : " (this server has only main)");
+    return nullptr;
+  }
+  if (count > options.max_sessions) {
+    status = http::status::service_unavailable;
+    why = "too many sessions (" + std::to_string(options.max_sessions) + "); try again later";
+    return nullptr;
+  }
+  auto s = std::make_shared<SessionState>();
+  s->name = name;
+  try {
+    s->owned = factory(name);
+  } catch (const Error& e) {
+    status = http::status::internal_server_error;
+    why = std::string("cannot start session '") + name + "': " + e.what();
+    return nullptr;
+  }
+  if (!s->owned) {
+    status = http::status::internal_server_error;
+    why = "cannot start session '" + name + "'";
+    return nullptr;
+  }
+  s->stage = s->owned.get();
+  lock.lock();
+  sessions.emplace(name, s);
+  session_count = sessions.size();
+  return s;
+}
+
+void Server::Impl::sweep_idle_sessions() {
+  const auto now = std::chrono::steady_clock::now();
+  const auto limit = std::chrono::duration<double>(options.session_idle_s);
+  std::lock_guard lock(sessions_mutex);
+  for (auto it = sessions.begin(); it != sessions.end();) {
+    SessionState& s = *it->second;
+    if (it->second == main_session || !s.viewers.empty() || !s.audio_sources.empty()) {
+      s.idle = false;
+    } else if (!s.idle) {
+      s.idle = true;
+      s.idle_since = now;
+    } else if (now - s.idle_since > limit) {
+      it = sessions.erase(it);  // its stage goes with the last frame the clock still holds
+      continue;
+    }
+    ++it;
+  }
+  session_count = sessions.size();
 }
 
 void Server::Impl::run_clock() {
@@ -479,7 +589,14 @@ void Server::Impl::run_clock() {
   double owed = 0;  // looped-audio samples due, fractional
   std::size_t cursor = 0;
   std::vector<float> block;
+  std::vector<SessionPtr> snapshot;
+  std::uint64_t tick = 0;
   while (running) {
+    {
+      std::lock_guard lock(sessions_mutex);
+      snapshot.clear();
+      for (const auto& [name, s] : sessions) snapshot.push_back(s);
+    }
     if (!looped.mono.empty()) {
       owed += looped.rate / options.fps;
       const auto n = static_cast<std::size_t>(owed);
@@ -489,12 +606,20 @@ void Server::Impl::run_clock() {
         block[i] = looped.mono[cursor];
         cursor = (cursor + 1) % looped.mono.size();
       }
-      stage->push_audio(block);
+      main_session->stage->push_audio(block);
     }
-    const PoseFrame f = stage->next_frame();
-    auto bytes = std::make_shared<std::array<std::byte, kPoseFrameBytes>>();
-    encode_pose_frame(f, *bytes);
-    asio::post(ioc, [self = this, frame = Frame(std::move(bytes))] { self->broadcast(frame); });
+    for (SessionPtr& s : snapshot) {
+      const PoseFrame f = s->stage->next_frame();
+      auto bytes = std::make_shared<std::array<std::byte, kPoseFrameBytes>>();
+      encode_pose_frame(f, *bytes);
+      // No copy of the viewer set per frame: send() only queues and starts an asynchronous
+      // write, whose failure (which erases the viewer) is handled later on this thread.
+      asio::post(ioc, [s = std::move(s), frame = Frame(std::move(bytes))] {
+        for (const auto& v : s->viewers) v->send(frame);
+      });
+    }
+    if (++tick % static_cast<std::uint64_t>(std::max(1.0, options.fps)) == 0)
+      asio::post(ioc, [self = this] { self->sweep_idle_sessions(); });
     next += period;
     const auto now = Clock::now();
     if (now - next > std::chrono::seconds(1)) next = now;  // far behind (a stall): start the beat again
@@ -502,13 +627,31 @@ void Server::Impl::run_clock() {
   }
 }
 
-std::string Server::Impl::status_json() const {
-  const StageStatus s = stage->status();
+std::string Server::Impl::sessions_json() const {
+  nlohmann::json list = nlohmann::json::array();
+  std::lock_guard lock(sessions_mutex);
+  for (const auto& [name, session] : sessions) {
+    const StageStatus s = session->stage->status();
+    list.push_back({{"name", name},
+                    {"viewers", session->viewers.size()},
+                    {"audio_sources", session->audio_sources.size()},
+                    {"activity", synth::to_string(s.activity)},
+                    {"music", analysis::to_string(s.music.type)},
+                    {"tempo_bpm", s.music.tempo_bpm},
+                    {"frames", s.frames}});
+  }
+  return nlohmann::json{{"sessions", list}, {"max_sessions", options.max_sessions}, {"named_sessions", bool(factory)}}.dump();
+}
+
+std::string Server::Impl::status_json(const SessionState& session) const {
+  const StageStatus s = session.stage->status();
   const analysis::Descriptor& m = s.music;
   nlohmann::json genres = nlohmann::json::object(), moods = nlohmann::json::object();
   for (std::size_t g = 0; g < analysis::kGenreNames.size(); ++g) genres[std::string(analysis::kGenreNames[g])] = m.genre[g];
   for (std::size_t g = 0; g < analysis::kMoodNames.size(); ++g) moods[std::string(analysis::kMoodNames[g])] = m.mood[g];
   nlohmann::json j = {
+      {"session", session.name},
+      {"sessions", session_count.load()},
       {"frames", s.frames},
       {"time_s", s.time_s},
       {"fps", options.fps},
@@ -530,9 +673,10 @@ std::string Server::Impl::status_json() const {
        {{"rate", s.input_rate},
         {"samples_in", s.samples_in},
         {"samples_dropped", s.samples_dropped},
-        {"sources", audio_count.load()},
-        {"looped_file", !looped.mono.empty()}}},
-      {"viewers", viewer_count.load()},
+        {"sources", session.audio_sources.size()},
+        {"looped_file", &session == main_session.get() && !looped.mono.empty()}}},
+      {"viewers", session.viewers.size()},
+      {"all_viewers", viewer_count.load()},
       {"connections", connections.load()},
       {"frames_sent", frames_sent.load()},
       {"frames_dropped", frames_dropped.load()},
@@ -541,15 +685,23 @@ std::string Server::Impl::status_json() const {
   return j.dump();
 }
 
+// Viewers and audio sources hold their session: clearing the sets breaks those cycles.
 Server::Impl::~Impl() {
-  viewers.clear();
-  audio_sources.clear();
+  for (auto& [name, s] : sessions) {
+    s->viewers.clear();
+    s->audio_sources.clear();
+  }
 }
 
-Server::Server(ServerOptions options, Stage& stage, LoopedAudio looped) : impl_(std::make_unique<Impl>()) {
+Server::Server(ServerOptions options, Stage& stage, LoopedAudio looped, StageFactory factory)
+    : impl_(std::make_unique<Impl>()) {
   impl_->options = std::move(options);
-  impl_->stage = &stage;
   impl_->looped = std::move(looped);
+  impl_->factory = std::move(factory);
+  impl_->main_session = std::make_shared<SessionState>();
+  impl_->main_session->name = "main";
+  impl_->main_session->stage = &stage;
+  impl_->sessions.emplace("main", impl_->main_session);
   if (!(impl_->options.fps > 0 && impl_->options.fps <= 240)) fail("server", "fps must be in (0, 240]");
   if (!impl_->looped.mono.empty() && !(impl_->looped.rate >= 8000 && impl_->looped.rate <= 192000))
     fail("server", "looped audio needs a rate in 8000..192000 Hz");
@@ -582,10 +734,17 @@ void Server::stop() {
   asio::post(impl_->ioc, [impl = impl_.get()] {
     beast::error_code ec;
     impl->acceptor.close(ec);
-    const std::vector<std::shared_ptr<ViewerSession>> v(impl->viewers.begin(), impl->viewers.end());
-    for (const auto& s : v) s->close();
-    const std::vector<std::shared_ptr<AudioSession>> a(impl->audio_sources.begin(), impl->audio_sources.end());
-    for (const auto& s : a) s->close();
+    std::vector<SessionPtr> all;
+    {
+      std::lock_guard lock(impl->sessions_mutex);
+      for (const auto& [name, s] : impl->sessions) all.push_back(s);
+    }
+    for (const auto& session : all) {
+      const std::vector<std::shared_ptr<ViewerSession>> v(session->viewers.begin(), session->viewers.end());
+      for (const auto& s : v) s->close();
+      const std::vector<std::shared_ptr<AudioSession>> a(session->audio_sources.begin(), session->audio_sources.end());
+      for (const auto& s : a) s->close();
+    }
     impl->ioc.stop();  // what is still pending is destroyed with the io_context
   });
   impl_->network.join();
@@ -598,6 +757,7 @@ ServerCounters Server::counters() const {
   c.viewers = impl_->viewer_count;
   c.audio_sources = impl_->audio_count;
   c.connections = impl_->connections;
+  c.sessions = impl_->session_count;
   c.frames_sent = impl_->frames_sent;
   c.frames_dropped = impl_->frames_dropped;
   c.bad_requests = impl_->bad_requests;

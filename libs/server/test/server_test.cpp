@@ -14,6 +14,7 @@
 #include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <thread>
 
 #include "../../synth/test/synth_test_clips.hpp"
@@ -47,7 +48,9 @@ struct World {
   std::unique_ptr<Stage> stage;
   std::unique_ptr<Server> server;
 
-  explicit World(double rate = 44100, std::vector<std::string> fetch_allow = {}) {
+  // `sessions`: named sessions allowed (a factory like serve's), with these limits.
+  explicit World(double rate = 44100, std::vector<std::string> fetch_allow = {}, bool sessions = false,
+                 std::size_t max_sessions = 64, double idle_s = 60) {
     lib.clips.push_back(synth::test::clip("d/a", ClipKind::kDance, "salsa", synth::test::flapping(0.5f, 20.0f, 1.4f)));
     lib.clips.push_back(synth::test::clip("d/b", ClipKind::kDance, "waltz", synth::test::flapping(1.0f, 20.0f, 1.2f)));
     lib.clips.push_back(synth::test::clip("i/stand", ClipKind::kIdle, "idle", synth::test::flapping(0.0f, 10.0f)));
@@ -60,7 +63,12 @@ struct World {
     o.web_root = web;
     o.avatars_dir = kData / "avatars";
     o.fetch.allow_addresses = std::move(fetch_allow);
-    server = std::make_unique<Server>(o, *stage);
+    o.max_sessions = max_sessions;
+    o.session_idle_s = idle_s;
+    StageFactory factory;
+    if (sessions)
+      factory = [this](const std::string&) { return std::make_unique<Stage>(lib, segments, slerp, models, 48000.0); };
+    server = std::make_unique<Server>(o, *stage, LoopedAudio{}, factory);
     server->start();
   }
   ~World() {
@@ -226,6 +234,127 @@ TEST(Server, MusicOverTheAudioSocketMakesItDance) {
   EXPECT_GT(s.at("music").at("tempo_bpm").get<double>(), 0.0);
   EXPECT_EQ(s.at("audio").at("samples_dropped"), 0);
   ws.close(websocket::close_code::normal);
+}
+
+// Streams `seconds` of a song from `from_s` as 16-bit stereo into session `name`, four times
+// real time, in 50 ms blocks; returns the socket, still open.
+std::unique_ptr<websocket::stream<tcp::socket>> feed(asio::io_context& ioc, unsigned short port,
+                                                     const std::string& name, const audio::AudioBuffer& song,
+                                                     double from_s, double seconds) {
+  auto ws = std::make_unique<websocket::stream<tcp::socket>>(ioc);
+  ws->next_layer().connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+  ws->handshake("localhost", "/ws/audio?session=" + name);
+  ws->text(true);
+  ws->write(asio::buffer(nlohmann::json{{"rate", song.sample_rate}, {"channels", song.channels}, {"format", "s16"}}.dump()));
+  ws->binary(true);
+  const auto block = static_cast<std::size_t>(song.sample_rate / 20);
+  const auto ch = static_cast<std::size_t>(song.channels);
+  std::vector<std::int16_t> pcm(block * ch);
+  for (std::size_t b = 0; b < static_cast<std::size_t>(seconds * 20); ++b) {
+    const std::size_t first = static_cast<std::size_t>(from_s * song.sample_rate) + b * block;
+    for (std::size_t i = 0; i < block * ch; ++i)
+      pcm[i] = static_cast<std::int16_t>(std::clamp(song.samples[first * ch + i], -1.0f, 1.0f) * 32767.0f);
+    ws->write(asio::buffer(pcm.data(), pcm.size() * 2));
+    std::this_thread::sleep_for(std::chrono::microseconds(12500));
+  }
+  return ws;
+}
+
+TEST(Server, EachKioskSessionDancesToItsOwnAudio) {
+  World w(44100, {}, true);
+  const audio::AudioBuffer song = audio::decode_file(kData / "audio-examples" / "electronic_nekodex_welcome_to_osu.ogg");
+  // Session b exists (a viewer watches it) but hears nothing; session a gets 8 s of music.
+  asio::io_context ioc;
+  websocket::stream<tcp::socket> viewer(ioc);
+  viewer.next_layer().connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), w.port()));
+  viewer.handshake("localhost", "/ws?session=b");
+  beast::flat_buffer buf;
+  viewer.read(buf);
+  EXPECT_EQ(nlohmann::json::parse(beast::buffers_to_string(buf.data())).at("session"), "b");
+  auto a = feed(ioc, w.port(), "a", song, 20, 8);
+  const auto sa = nlohmann::json::parse(get(w.port(), "/api/status?session=a").body);
+  const auto sb = nlohmann::json::parse(get(w.port(), "/api/status?session=b").body);
+  const auto sm = status(w.port());
+  EXPECT_EQ(sa.at("session"), "a");
+  EXPECT_NE(sa.at("activity"), "idle");
+  EXPECT_NE(sa.at("music").at("type"), "none");
+  EXPECT_EQ(sa.at("audio").at("sources"), 1);
+  EXPECT_EQ(sb.at("activity"), "idle");
+  EXPECT_EQ(sb.at("audio").at("samples_in"), 0);
+  EXPECT_EQ(sb.at("viewers"), 1);
+  EXPECT_EQ(sm.at("session"), "main");
+  EXPECT_EQ(sm.at("audio").at("samples_in"), 0);  // main heard none of it
+  EXPECT_EQ(sm.at("sessions"), 3);
+  const auto list = nlohmann::json::parse(get(w.port(), "/api/sessions").body).at("sessions");
+  std::set<std::string> names;
+  for (const auto& s : list) names.insert(s.at("name").get<std::string>());
+  EXPECT_EQ(names, (std::set<std::string>{"a", "b", "main"}));
+  // The viewer of b gets b's frames, in order.
+  std::uint32_t last = 0;
+  for (int i = 0; i < 10; ++i) {
+    buf.clear();
+    viewer.read(buf);
+    const auto d = buf.cdata();
+    const PoseFrame f = decode_pose_frame({static_cast<const std::byte*>(d.data()), d.size()}, "ws");
+    if (i > 0) {
+      EXPECT_EQ(f.sequence, last + 1);
+    }
+    last = f.sequence;
+  }
+  // Each session exports its own dance.
+  EXPECT_EQ(get(w.port(), "/api/export.bvh?session=a").status, 200u);
+  a->close(websocket::close_code::normal);
+  viewer.close(websocket::close_code::normal);
+}
+
+TEST(Server, RefusesBadUnknownAndTooManySessionsAndClosesIdleOnes) {
+  {
+    World only_main;  // no factory: main only
+    EXPECT_EQ(get(only_main.port(), "/api/status?session=main").status, 200u);
+    EXPECT_EQ(get(only_main.port(), "/api/status?session=other").status, 404u);
+    const std::string upgrade = "GET /ws?session=other HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                                "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n";
+    const std::string reply = raw(only_main.port(), upgrade);
+    EXPECT_NE(reply.find("404"), std::string::npos) << reply;
+    EXPECT_NE(reply.find("only main"), std::string::npos) << reply;
+  }
+  World w(44100, {}, true, 2, 0.5);
+  EXPECT_EQ(get(w.port(), "/api/status?session=../etc").status, 400u);
+  EXPECT_EQ(get(w.port(), "/api/status?session=" + std::string(41, 'a')).status, 400u);
+  EXPECT_EQ(get(w.port(), "/api/status?session=never").status, 404u);  // status does not create
+  const auto open_viewer = [&](asio::io_context& ioc, const std::string& name) {
+    auto ws = std::make_unique<websocket::stream<tcp::socket>>(ioc);
+    ws->next_layer().connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), w.port()));
+    beast::error_code ec;
+    ws->handshake("localhost", "/ws?session=" + name, ec);
+    return ec ? nullptr : std::move(ws);
+  };
+  asio::io_context ioc;
+  auto x = open_viewer(ioc, "x");
+  auto y = open_viewer(ioc, "y");
+  ASSERT_TRUE(x && y);
+  EXPECT_EQ(open_viewer(ioc, "z"), nullptr);  // past max_sessions = 2 named ones
+  const std::string reply = raw(w.port(), "GET /ws?session=z HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\n"
+                                          "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+                                          "Sec-WebSocket-Version: 13\r\n\r\n");
+  EXPECT_NE(reply.find("503"), std::string::npos) << reply;
+  EXPECT_NE(reply.find("too many sessions"), std::string::npos) << reply;
+  // x is left: closed after 0.5 s unused (the sweep runs each second); y is still watched.
+  x->close(websocket::close_code::normal);
+  x.reset();
+  bool gone = false;
+  for (int i = 0; i < 40 && !gone; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    gone = get(w.port(), "/api/status?session=x").status == 404u;
+  }
+  EXPECT_TRUE(gone);
+  EXPECT_EQ(get(w.port(), "/api/status?session=y").status, 200u);
+  EXPECT_EQ(get(w.port(), "/api/status?session=main").status, 200u);  // main is never closed
+  EXPECT_EQ(w.server->counters().sessions, 2u);
+  auto z = open_viewer(ioc, "z");  // room again
+  EXPECT_NE(z, nullptr);
+  y->close(websocket::close_code::normal);
+  if (z) z->close(websocket::close_code::normal);
 }
 
 TEST(Server, HostileInputGetsAnAnswerOrAClosedSocketAndTheServerGoesOn) {

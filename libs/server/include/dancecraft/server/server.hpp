@@ -1,19 +1,28 @@
 #pragma once
 // The HTTP and WebSocket server (Boost.Beast on one Asio thread) and the 30 fps frame clock
-// (its own thread) around one Stage:
+// (its own thread) around sessions, each one Stage (one listener, one dancer):
 //   GET  /                 the web client (web/dist), and its other static files
-//   GET  /api/status       the stage's state as JSON (music, activity, viewers, counters)
+//   GET  /api/status       a session's state as JSON (music, activity, viewers, counters)
+//   GET  /api/sessions     every session: name, viewers, audio sources, activity, music
 //   GET  /api/avatars      the avatars under the avatars folder, as JSON
 //   GET  /avatars/NAME     one of them
+//   GET  /api/export.bvh   a session's dance so far
 //   WS   /ws               viewer: a JSON hello, then binary pose frames (pose_frame.hpp)
 //   WS   /ws/audio         audio in: a JSON header {"rate", "channels", "format": "f32"|"s16"},
 //                          then binary PCM blocks, interleaved, little endian
+// Every endpoint but the avatars takes ?session=NAME (letters, digits, '-' and '_', at most
+// 40): "main" when absent. A kiosk opens its own session (its page's microphone drives its
+// own dancer); a gathering is one session whose audio comes from one source and whose frames
+// go to every viewer that names it. Named sessions are made on first use by the StageFactory
+// and closed when no viewer and no audio source has used them for session_idle_s; "main"
+// always exists (its stage is the one given to the constructor, with the looped audio).
 // Every input is bounded: request headers 8 KiB, request bodies 64 KiB, WebSocket messages
 // 4 KiB for viewers and 1 MiB for audio, idle connections time out, a slow viewer loses its
 // oldest frames (counted), never the server's memory.
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <span>
 #include <thread>
@@ -34,7 +43,13 @@ struct ServerOptions {
   double fps = 30.0;
   FetchPolicy fetch;              // GET /api/avatar?url=: the visitor's avatar, fetched safely
   std::size_t max_fetches = 8;    // at once; more get 503
+  std::size_t max_sessions = 64;  // named sessions besides main; a new one past this gets 503
+  double session_idle_s = 60;     // a named session unused this long is closed
 };
+
+// Makes the stage of a new named session (its name, e.g. to seed its dancer); empty: only
+// "main" exists, and other names get 404.
+using StageFactory = std::function<std::unique_ptr<Stage>(const std::string& name)>;
 
 // Audio the server plays to its own stage, looped (`serve --audio FILE`).
 struct LoopedAudio {
@@ -43,14 +58,14 @@ struct LoopedAudio {
 };
 
 struct ServerCounters {
-  std::size_t viewers = 0, audio_sources = 0, connections = 0;
+  std::size_t viewers = 0, audio_sources = 0, connections = 0, sessions = 0;  // sessions: with main
   std::uint64_t frames_sent = 0, frames_dropped = 0, bad_requests = 0, bad_messages = 0;
 };
 
 class Server {
  public:
   // Binds and listens (throws Error naming the address if it cannot); serves once start()ed.
-  Server(ServerOptions options, Stage& stage, LoopedAudio looped = {});
+  Server(ServerOptions options, Stage& stage, LoopedAudio looped = {}, StageFactory factory = {});
   ~Server();
   Server(const Server&) = delete;
   Server& operator=(const Server&) = delete;
