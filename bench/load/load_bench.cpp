@@ -3,8 +3,12 @@
 // connects N viewer WebSockets from this process on one thread, and measures for each viewer
 // the intervals between the pose frames it receives, sequence gaps, and the server's memory
 // before and after the viewers joined. Side by side: the same with 1 viewer (the baseline).
+// With --sessions N: kiosk load instead. N sessions each get a song streamed in real time
+// over their own audio socket (mono f32, 20 ms blocks) and one viewer; the table gives the
+// frame intervals, whether every session's analyzer kept up (no audio dropped, music heard,
+// dancing) and the server's CPU; side by side with 1 session.
 // Usage: bench_load [--cli build/tools/dancecraft/dancecraft] [--song FILE] [--viewers 1000]
-//                   [--seconds 20] [--library build/library.dclib] [--json]
+//                   [--sessions N] [--seconds 20] [--library build/library.dclib] [--json]
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -23,10 +27,13 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "dancecraft/audio/audio_buffer.hpp"
+#include "dancecraft/audio/decode.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/server/pose_frame.hpp"
 
@@ -51,7 +58,7 @@ Child start_server(const std::string& cli, const std::string& song, const std::s
   if (pid == 0) {
     dup2(fds[1], STDERR_FILENO);
     close(fds[0]);
-    execl(cli.c_str(), cli.c_str(), "serve", "--port", "0", "--audio", song.c_str(), "--library", library.c_str(),
+    execl(cli.c_str(), cli.c_str(), "serve", "--port", "0", "--audio", song.empty() ? "browser" : song.c_str(), "--library", library.c_str(),
           "--seconds", "600", static_cast<char*>(nullptr));
     _exit(127);
   }
@@ -96,12 +103,13 @@ struct Viewer : std::enable_shared_from_this<Viewer> {
   std::uint64_t gaps = 0, frames = 0;
   const Clock::time_point* t0 = nullptr;
   const bool* measuring = nullptr;
+  std::string target = "/ws";
 
   void start(const tcp::endpoint& ep) {
     beast::get_lowest_layer(ws).async_connect(ep, [self = shared_from_this()](beast::error_code ec) {
       if (ec) return void(self->failed = true);
       beast::get_lowest_layer(self->ws).expires_never();
-      self->ws.async_handshake("127.0.0.1", "/ws", [self](beast::error_code e) {
+      self->ws.async_handshake("127.0.0.1", self->target, [self](beast::error_code e) {
         if (e) return void(self->failed = true);
         self->open = true;
         self->read();
@@ -131,15 +139,114 @@ struct Viewer : std::enable_shared_from_this<Viewer> {
   static bool buf_ok(const beast::flat_buffer& b) { return b.size() == dancecraft::server::kPoseFrameBytes; }
 };
 
+// A kiosk's browser: streams the song in real time (a 20 ms block per 20 ms of a steady
+// timer, so a late tick sends what is due) over /ws/audio?session=NAME.
+struct AudioSender : std::enable_shared_from_this<AudioSender> {
+  AudioSender(asio::io_context& ioc, const std::vector<float>& pcm, double pcm_rate, std::size_t offset)
+      : ws(ioc), timer(ioc), song(pcm), rate(pcm_rate), cursor(offset % pcm.size()) {}
+  websocket::stream<beast::tcp_stream> ws;
+  asio::steady_timer timer;
+  const std::vector<float>& song;
+  double rate;
+  std::size_t cursor;
+  std::string target, header;
+  std::vector<float> block;
+  Clock::time_point started;
+  std::uint64_t sent = 0;  // samples
+  bool open = false, failed = false, writing = false;
+
+  void start(const tcp::endpoint& ep) {
+    beast::get_lowest_layer(ws).async_connect(ep, [self = shared_from_this()](beast::error_code ec) {
+      if (ec) return void(self->failed = true);
+      beast::get_lowest_layer(self->ws).expires_never();
+      self->ws.async_handshake("127.0.0.1", self->target, [self](beast::error_code e) {
+        if (e) return void(self->failed = true);
+        self->header = nlohmann::json{{"rate", self->rate}, {"channels", 1}, {"format", "f32"}}.dump();
+        self->ws.text(true);
+        self->ws.async_write(asio::buffer(self->header), [self](beast::error_code e2, std::size_t) {
+          if (e2) return void(self->failed = true);
+          self->open = true;
+          self->ws.binary(true);
+          self->started = Clock::now();
+          self->tick();
+        });
+      });
+    });
+  }
+  void tick() {
+    timer.expires_after(std::chrono::milliseconds(20));
+    timer.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (ec || !self->open) return;
+      if (!self->writing) {
+        const double due_s = std::chrono::duration<double>(Clock::now() - self->started).count();
+        const auto due = static_cast<std::uint64_t>(due_s * self->rate);
+        const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(due - std::min(due, self->sent), 48000));
+        if (n > 0) {
+          self->block.resize(n);
+          for (std::size_t i = 0; i < n; ++i) {
+            self->block[i] = self->song[self->cursor];
+            self->cursor = (self->cursor + 1) % self->song.size();
+          }
+          self->sent += n;
+          self->writing = true;
+          self->ws.async_write(asio::buffer(self->block.data(), n * sizeof(float)), [self](beast::error_code e, std::size_t) {
+            self->writing = false;
+            if (e) self->open = false;
+          });
+        }
+      }
+      self->tick();
+    });
+  }
+};
+
+// GET on loopback, synchronously (after the measurement).
+nlohmann::json get_json(unsigned short port, const std::string& target) {
+  namespace http = beast::http;
+  asio::io_context ioc;
+  beast::tcp_stream s(ioc);
+  s.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+  http::request<http::string_body> req{http::verb::get, target, 11};
+  req.set(http::field::host, "localhost");
+  http::write(s, req);
+  beast::flat_buffer buf;
+  http::response<http::string_body> res;
+  http::read(s, buf, res);
+  return nlohmann::json::parse(res.body(), nullptr, false);
+}
+
+// Utime + stime of a process, in seconds.
+double cpu_s(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto close = text.rfind(')');
+  if (close == std::string::npos) return 0;
+  std::istringstream rest(text.substr(close + 2));
+  std::string field;
+  double utime = 0, stime = 0;
+  for (int i = 3; i <= 15 && rest >> field; ++i) {
+    if (i == 14) utime = std::stod(field);
+    if (i == 15) stime = std::stod(field);
+  }
+  return (utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
 struct Result {
   int viewers = 0, connected = 0;
   double seconds = 0, p50_ms = 0, p99_ms = 0, max_ms = 0, frames_per_viewer_per_s = 0;
   std::uint64_t gaps = 0;
   long rss_before_kib = 0, rss_after_kib = 0;
+  // Kiosk sessions (--sessions): how many heard music and danced, audio the server dropped
+  // (an analyzer that fell behind), the server's CPU per second of wall time.
+  int sessions = 0, hearing = 0, dancing = 0;
+  std::uint64_t samples_sent = 0, samples_in = 0, samples_dropped = 0;
+  double server_cpu = 0;
 };
 
-Result run(const std::string& cli, const std::string& song, const std::string& library, int viewers, double seconds) {
-  const Child server = start_server(cli, song, library);
+// `sessions` > 0: kiosk load (one viewer and one audio sender per session, main idle).
+Result run(const std::string& cli, const std::string& song, const std::string& library, int viewers, double seconds,
+           int sessions = 0, const std::vector<float>* audio = nullptr, double audio_rate = 0) {
+  const Child server = start_server(cli, sessions > 0 ? "" : song, library);
   std::this_thread::sleep_for(std::chrono::seconds(2));  // the library loaded, the clock ticking
   Result r;
   r.viewers = viewers;
@@ -149,12 +256,23 @@ Result run(const std::string& cli, const std::string& song, const std::string& l
   Clock::time_point t0 = Clock::now();
   bool measuring = false;
   std::vector<std::shared_ptr<Viewer>> all;
+  std::vector<std::shared_ptr<AudioSender>> senders;
+  if (sessions > 0) viewers = sessions;
   for (int i = 0; i < viewers; ++i) {
     auto v = std::make_shared<Viewer>(ioc);
     v->t0 = &t0;
     v->measuring = &measuring;
+    if (sessions > 0) v->target = "/ws?session=k" + std::to_string(i);
     v->start(ep);
     all.push_back(v);
+  }
+  for (int i = 0; i < sessions; ++i) {
+    // Each kiosk plays the song from its own place, so the analyzers' hops do not all coincide
+    // by content (their timing still does: all started together).
+    auto a = std::make_shared<AudioSender>(ioc, *audio, audio_rate, static_cast<std::size_t>(i * 7.3 * audio_rate));
+    a->target = "/ws/audio?session=k" + std::to_string(i);
+    a->start(ep);
+    senders.push_back(a);
   }
   // Connect everyone (bounded), then measure for `seconds`.
   const auto connect_deadline = Clock::now() + std::chrono::seconds(30);
@@ -163,12 +281,25 @@ Result run(const std::string& cli, const std::string& song, const std::string& l
     const auto n = std::count_if(all.begin(), all.end(), [](const auto& v) { return v->open || v->failed; });
     if (n == viewers) break;
   }
-  ioc.run_for(std::chrono::seconds(1));  // settle
+  // Settle: kiosks need their first 3 s window and a transition before they dance.
+  ioc.run_for(std::chrono::seconds(sessions > 0 ? 5 : 1));
   t0 = Clock::now();
+  const double cpu0 = cpu_s(server.pid);
   measuring = true;
   ioc.run_for(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds)));
   measuring = false;
+  r.server_cpu = (cpu_s(server.pid) - cpu0) / std::chrono::duration<double>(Clock::now() - t0).count();
   r.rss_after_kib = rss_kib(server.pid);
+  r.sessions = sessions;
+  for (int i = 0; i < sessions; ++i) {
+    const auto st = get_json(server.port, "/api/status?session=k" + std::to_string(i));
+    if (!st.is_object() || !st.contains("audio")) continue;
+    r.hearing += st.at("music").at("type") != "none" ? 1 : 0;
+    r.dancing += st.at("activity") != "idle" ? 1 : 0;
+    r.samples_in += st.at("audio").at("samples_in").get<std::uint64_t>();
+    r.samples_dropped += st.at("audio").at("samples_dropped").get<std::uint64_t>();
+    r.samples_sent += senders[static_cast<std::size_t>(i)]->sent;
+  }
   r.seconds = seconds;
   std::vector<double> intervals;
   std::uint64_t frames = 0;
@@ -189,6 +320,12 @@ Result run(const std::string& cli, const std::string& song, const std::string& l
     beast::error_code ec;
     beast::get_lowest_layer(v->ws).socket().close(ec);
   }
+  for (const auto& a : senders) {
+    a->open = false;
+    beast::error_code ec;
+    a->timer.cancel();
+    beast::get_lowest_layer(a->ws).socket().close(ec);
+  }
   kill(server.pid, SIGTERM);
   waitpid(server.pid, nullptr, 0);
   return r;
@@ -200,7 +337,7 @@ int main(int argc, char** argv) {
   std::string cli = "build/tools/dancecraft/dancecraft", library = "build/library.dclib";
   std::string song = (dancecraft::core::default_data_dir() / "audio-examples" /
                       "latin_tango_macleod_tango_de_manzana_first120s.ogg").string();
-  int viewers = 1000;
+  int viewers = 1000, sessions = 0;
   double seconds = 20;
   bool json = false;
   for (int i = 1; i < argc; ++i) {
@@ -210,10 +347,11 @@ int main(int argc, char** argv) {
     else if (a == "--song") song = next();
     else if (a == "--library") library = next();
     else if (a == "--viewers") viewers = std::clamp(std::atoi(next().c_str()), 1, 10000);
+    else if (a == "--sessions") sessions = std::clamp(std::atoi(next().c_str()), 1, 64);
     else if (a == "--seconds") seconds = std::clamp(std::atof(next().c_str()), 1.0, 300.0);
     else if (a == "--json") json = true;
     else {
-      std::cerr << "usage: bench_load [--cli FILE] [--song FILE] [--library FILE] [--viewers N] [--seconds S] [--json]\n";
+      std::cerr << "usage: bench_load [--cli FILE] [--song FILE] [--library FILE] [--viewers N | --sessions N] [--seconds S] [--json]\n";
       return 2;
     }
   }
@@ -224,6 +362,30 @@ int main(int argc, char** argv) {
   setrlimit(RLIMIT_NOFILE, &lim);
   std::signal(SIGPIPE, SIG_IGN);
   try {
+    if (sessions > 0) {
+      const dancecraft::audio::AudioBuffer buf = dancecraft::audio::decode_file(song);
+      const std::vector<float> mono = dancecraft::audio::to_mono(buf);
+      std::vector<Result> results;
+      for (int n : {1, sessions}) results.push_back(run(cli, song, library, 0, seconds, n, &mono, buf.sample_rate));
+      nlohmann::json out = nlohmann::json::array();
+      if (!json)
+        std::printf("%8s %8s %8s %10s %10s %10s %6s %14s %10s %14s\n", "sessions", "hearing", "dancing", "p50 ms",
+                    "p99 ms", "max ms", "gaps", "audio dropped", "server CPU", "server RSS MiB");
+      for (const Result& r : results) {
+        out.push_back({{"sessions", r.sessions}, {"hearing_music", r.hearing}, {"dancing", r.dancing},
+                       {"p50_interval_ms", r.p50_ms}, {"p99_interval_ms", r.p99_ms}, {"max_interval_ms", r.max_ms},
+                       {"sequence_gaps", r.gaps}, {"samples_sent", r.samples_sent}, {"samples_in", r.samples_in},
+                       {"samples_dropped", r.samples_dropped}, {"server_cpu_cores", r.server_cpu},
+                       {"seconds", r.seconds}, {"server_rss_after_kib", r.rss_after_kib}});
+        if (!json)
+          std::printf("%8d %8d %8d %10.1f %10.1f %10.1f %6llu %13.2f%% %9.2f %14.0f\n", r.sessions, r.hearing, r.dancing,
+                      r.p50_ms, r.p99_ms, r.max_ms, static_cast<unsigned long long>(r.gaps),
+                      r.samples_in ? 100.0 * static_cast<double>(r.samples_dropped) / static_cast<double>(r.samples_in) : 0.0,
+                      r.server_cpu, r.rss_after_kib / 1024.0);
+      }
+      if (json) std::cout << out.dump(2) << "\n";
+      return 0;
+    }
     std::vector<Result> results;
     for (int n : {1, viewers}) results.push_back(run(cli, song, library, n, seconds));
     nlohmann::json out = nlohmann::json::array();

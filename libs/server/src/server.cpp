@@ -12,6 +12,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <deque>
 #include <fstream>
 #include <iostream>
@@ -58,6 +59,7 @@ struct SessionState {
   std::set<std::shared_ptr<ViewerSession>> viewers;
   std::set<std::shared_ptr<AudioSession>> audio_sources;
   bool idle = false;  // unused since idle_since (network thread)
+  std::atomic<bool> queued{false};  // waiting for or inside an analysis worker
   std::chrono::steady_clock::time_point idle_since{};
 };
 using SessionPtr = std::shared_ptr<SessionState>;
@@ -87,12 +89,18 @@ struct Server::Impl {
   asio::io_context ioc{1};
   tcp::acceptor acceptor{ioc};
   std::thread network, clock;
+  // Analysis workers (Stage::analyse), fed by the clock with sessions that have new audio.
+  std::vector<std::thread> analysts;
+  std::mutex jobs_mutex;
+  std::condition_variable jobs_ready;
+  std::deque<SessionPtr> jobs;
   std::atomic<std::size_t> fetching{0};  // avatar fetches in flight (stop waits for them)
 
   ~Impl();
 
   void accept();
   void run_clock();
+  void run_analyst();
   void sweep_idle_sessions();  // network thread
   // The session a request names (main without ?session=), made on first use when `create`;
   // null with an HTTP status and a message when refused. Network thread.
@@ -545,6 +553,7 @@ SessionPtr Server::Impl::session_for(std::string_view target, bool create, http:
   s->name = name;
   try {
     s->owned = factory(name);
+    if (s->owned) s->owned->set_inline_analysis(false);
   } catch (const Error& e) {
     status = http::status::internal_server_error;
     why = std::string("cannot start session '") + name + "': " + e.what();
@@ -608,6 +617,12 @@ void Server::Impl::run_clock() {
       }
       main_session->stage->push_audio(block);
     }
+    for (const SessionPtr& s : snapshot)
+      if (s->stage->has_pending_audio() && !s->queued.exchange(true)) {
+        const std::lock_guard lock(jobs_mutex);
+        jobs.push_back(s);
+        jobs_ready.notify_one();
+      }
     for (SessionPtr& s : snapshot) {
       const PoseFrame f = s->stage->next_frame();
       auto bytes = std::make_shared<std::array<std::byte, kPoseFrameBytes>>();
@@ -624,6 +639,25 @@ void Server::Impl::run_clock() {
     const auto now = Clock::now();
     if (now - next > std::chrono::seconds(1)) next = now;  // far behind (a stall): start the beat again
     std::this_thread::sleep_until(next);
+  }
+}
+
+void Server::Impl::run_analyst() {
+  for (;;) {
+    SessionPtr s;
+    {
+      std::unique_lock lock(jobs_mutex);
+      jobs_ready.wait(lock, [&] { return !jobs.empty() || !running; });
+      if (!running) return;
+      s = std::move(jobs.front());
+      jobs.pop_front();
+    }
+    try {
+      s->stage->analyse();
+    } catch (const std::exception& e) {
+      std::cerr << "dancecraft serve: session " << s->name << ": analysis failed: " << e.what() << "\n";
+    }
+    s->queued = false;
   }
 }
 
@@ -701,6 +735,7 @@ Server::Server(ServerOptions options, Stage& stage, LoopedAudio looped, StageFac
   impl_->main_session = std::make_shared<SessionState>();
   impl_->main_session->name = "main";
   impl_->main_session->stage = &stage;
+  stage.set_inline_analysis(false);
   impl_->sessions.emplace("main", impl_->main_session);
   if (!(impl_->options.fps > 0 && impl_->options.fps <= 240)) fail("server", "fps must be in (0, 240]");
   if (!impl_->looped.mono.empty() && !(impl_->looped.rate >= 8000 && impl_->looped.rate <= 192000))
@@ -724,11 +759,20 @@ void Server::start() {
   impl_->accept();
   impl_->network = std::thread([impl = impl_.get()] { impl->ioc.run(); });
   impl_->clock = std::thread([impl = impl_.get()] { impl->run_clock(); });
+  const unsigned workers = std::clamp(impl_->options.analysis_threads, 1u, 16u);
+  for (unsigned i = 0; i < workers; ++i) impl_->analysts.emplace_back([impl = impl_.get()] { impl->run_analyst(); });
 }
 
 void Server::stop() {
   if (!impl_->running.exchange(false)) return;
   impl_->clock.join();
+  {
+    const std::lock_guard lock(impl_->jobs_mutex);
+    impl_->jobs_ready.notify_all();
+  }
+  for (auto& t : impl_->analysts) t.join();
+  impl_->analysts.clear();
+  impl_->jobs.clear();
   // Fetches end by their own timeouts; their answers post to the io_context, still alive.
   while (impl_->fetching > 0) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   asio::post(impl_->ioc, [impl = impl_.get()] {

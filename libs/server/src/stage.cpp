@@ -22,8 +22,8 @@ Stage::Stage(const motion::Library& library, const std::vector<synth::Segment>& 
       options_(options),
       dancer_(library, segments, std::move(transitions), options.synth) {
   check_rate(input_rate);
-  rate_ = pending_rate_ = input_rate;
-  analyzer_ = std::make_unique<analysis::Analyzer>(models_, rate_, options_.analyzer);
+  rate_ = pending_rate_ = analysed_rate_ = input_rate;
+  analyzer_ = std::make_unique<analysis::Analyzer>(models_, analysed_rate_, options_.analyzer);
   status_.input_rate = rate_;
 }
 
@@ -46,23 +46,48 @@ void Stage::set_input_rate(double rate) {
   pending_rate_ = rate;
 }
 
-PoseFrame Stage::next_frame() {
+bool Stage::has_pending_audio() const {
+  const std::lock_guard lock(audio_mutex_);
+  return !pending_.empty() || pending_rate_ != analysed_rate_;
+}
+
+std::size_t Stage::analyse() {
   double rate = 0;
-  std::uint64_t in = 0, dropped = 0;
   {
     const std::lock_guard lock(audio_mutex_);
     block_.swap(pending_);  // pending_ takes the empty block_: both buffers keep their capacity
     rate = pending_rate_;
+  }
+  if (rate != analysed_rate_) {
+    analysed_rate_ = rate;
+    analyzer_ = std::make_unique<analysis::Analyzer>(models_, analysed_rate_, options_.analyzer);
+  }
+  made_.clear();
+  if (!block_.empty()) analyzer_->push(block_, made_);
+  block_.clear();
+  if (!made_.empty()) {
+    const std::lock_guard lock(ready_mutex_);
+    ready_.insert(ready_.end(), made_.begin(), made_.end());
+  }
+  return made_.size();
+}
+
+PoseFrame Stage::next_frame() {
+  if (inline_analysis_) analyse();
+  double rate = 0;
+  std::uint64_t in = 0, dropped = 0;
+  {
+    const std::lock_guard lock(audio_mutex_);
+    rate = pending_rate_;
     in = samples_in_;
     dropped = samples_dropped_;
   }
-  if (rate != rate_) {
-    rate_ = rate;
-    analyzer_ = std::make_unique<analysis::Analyzer>(models_, rate_, options_.analyzer);
-  }
+  rate_ = rate;
   hops_.clear();
-  if (!block_.empty()) analyzer_->push(block_, hops_);
-  block_.clear();
+  {
+    const std::lock_guard lock(ready_mutex_);
+    hops_.swap(ready_);
+  }
   for (const analysis::Descriptor& d : hops_) dancer_.update(d);
 
   PoseFrame f;

@@ -45,6 +45,7 @@ struct ServerOptions {
   std::size_t max_fetches = 8;    // at once; more get 503
   std::size_t max_sessions = 64;  // named sessions besides main; a new one past this gets 503
   double session_idle_s = 60;     // a named session unused this long is closed
+  unsigned analysis_threads = 2;  // workers that run the sessions' analyzers, off the frame clock
 };
 
 // Makes the stage of a new named session (its name, e.g. to seed its dancer); empty: only

@@ -1,10 +1,13 @@
 #pragma once
 // The stage: one listener and one dancer. Audio goes in as it arrives (any thread, any block
-// size); the frame clock takes one pose frame every 1/30 s. The analyzer runs on the clock's
-// thread, draining what audio came since the last frame, so network threads never wait on a
-// 3 ms analysis hop and the dancer sees each hop's descriptor as soon as it completes.
+// size); the frame clock takes one pose frame every 1/30 s. analyse() drains the audio that
+// came since and runs the analyzer; the next frame hands its descriptors to the dancer. Alone,
+// a stage analyses inside next_frame(); the server instead runs analyse() on its analysis
+// workers (set_inline_analysis(false)), so fifty kiosks' 3 ms hops falling due in the same
+// frame never hold up the frame clock.
 //
 // A kiosk session is one stage; a gathering is one stage whose frames many viewers receive.
+#include <atomic>
 #include <cstdint>
 #include <deque>
 #include <memory>
@@ -57,8 +60,15 @@ class Stage {
   // A new source with another rate: the analyzer starts over (thread-safe). Throws Error for
   // a rate outside 8 000 .. 192 000 Hz.
   void set_input_rate(double rate);
-  // The frame clock's call: analyses pending audio, then the next 30 fps frame.
+  // The frame clock's call: the descriptors analysed since the last frame go to the dancer
+  // (after analysing pending audio itself when inline), then the next 30 fps frame.
   PoseFrame next_frame();
+  // Analyses the audio pushed so far (any one thread at a time; thread-safe against the
+  // other calls). Returns the number of descriptors it made.
+  std::size_t analyse();
+  bool has_pending_audio() const;  // thread-safe
+  // false: next_frame() no longer analyses; someone must call analyse().
+  void set_inline_analysis(bool on) { inline_analysis_ = on; }
   StageStatus status() const;  // thread-safe
   // The recorded poses, oldest first (thread-safe): what "export the dance so far" writes.
   std::vector<synth::Pose> recorded() const;
@@ -75,9 +85,16 @@ class Stage {
   double rate_ = 0, pending_rate_ = 0;
   std::uint64_t samples_in_ = 0, samples_dropped_ = 0;
 
-  std::unique_ptr<analysis::Analyzer> analyzer_;  // clock thread only
+  std::atomic<bool> inline_analysis_{true};
+  // The analysing thread only.
+  std::unique_ptr<analysis::Analyzer> analyzer_;
   std::vector<float> block_;
-  std::vector<analysis::Descriptor> hops_;
+  std::vector<analysis::Descriptor> made_;
+  double analysed_rate_ = 0;
+
+  std::mutex ready_mutex_;  // guards ready_: descriptors made, not yet given to the dancer
+  std::vector<analysis::Descriptor> ready_;
+  std::vector<analysis::Descriptor> hops_;  // the clock thread's copy
 
   mutable std::mutex status_mutex_;  // guards status_ and recorded_
   StageStatus status_;
