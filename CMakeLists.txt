@@ -74,6 +74,12 @@ if(DANCECRAFT_TESTS AND NODE_EXECUTABLE)
                      --library ${CMAKE_BINARY_DIR}/web-test-library.dclib
              WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
     set_tests_properties(web.microphone PROPERTIES FIXTURES_REQUIRED "web_library;web_mic" TIMEOUT 200 RUN_SERIAL TRUE)
+    # A fake camera showing a QR code, a USB scanner typing, and junk codes.
+    add_test(NAME web.qr
+             COMMAND ${NODE_EXECUTABLE} browser-test/qr.mjs $<TARGET_FILE:dancecraft> ${CMAKE_BINARY_DIR}/qr.png
+                     --library ${CMAKE_BINARY_DIR}/web-test-library.dclib
+             WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
+    set_tests_properties(web.qr PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
   endif()
 endif()
 if(DANCECRAFT_FUZZ)

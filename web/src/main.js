@@ -4,6 +4,7 @@ import * as THREE from 'three';
 import { parsePoseFrame, FrameBuffer } from './pose-frame.js';
 import { loadAvatar } from './avatar.js';
 import { AudioLink } from './audio-input.js';
+import { avatarUrlFromCode, CameraScanner, listenForScanner } from './qr-input.js';
 
 const $ = (id) => document.getElementById(id);
 const wsBase = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}`;
@@ -81,9 +82,7 @@ async function listAvatars() {
 }
 // A URL elsewhere is fetched by the server (/api/avatar: http(s) only, no private addresses,
 // size and time bounds, glTF checked), which also spares the avatar's host a CORS setup.
-$('avatar-url').addEventListener('change', async (e) => {
-  const u = e.target.value.trim();
-  if (!u) return;
+async function avatarFromUrl(u) {
   let elsewhere = false;
   try { elsewhere = new URL(u, location.href).origin !== location.origin; } catch { return message(`not a URL: ${u}`); }
   if (!elsewhere) return useAvatar(u, u);
@@ -91,7 +90,26 @@ $('avatar-url').addEventListener('change', async (e) => {
   const res = await fetch(`/api/avatar?url=${encodeURIComponent(u)}`);
   if (!res.ok) return message(await res.text());
   useAvatar(URL.createObjectURL(new Blob([await res.arrayBuffer()])), u);
+}
+$('avatar-url').addEventListener('change', (e) => {
+  const u = e.target.value.trim();
+  if (u) avatarFromUrl(u);
 });
+// A QR code holding the avatar's URL: from the camera, or typed by a USB scanner.
+function avatarFromCode(text) {
+  const r = avatarUrlFromCode(text, location.href);
+  if (r.error) return message(r.error);
+  avatarFromUrl(r.url);
+}
+const cameraScanner = new CameraScanner((code) => { $('qr').classList.remove('on'); avatarFromCode(code); });
+$('qr').onclick = async () => {
+  if (cameraScanner.running) { cameraScanner.stop(); $('qr').classList.remove('on'); return; }
+  try {
+    $('qr').classList.add('on');
+    await cameraScanner.start();
+  } catch (e) { message(`camera: ${e.message}`); $('qr').classList.remove('on'); }
+};
+listenForScanner((code) => { $('qr').classList.remove('on'); avatarFromCode(code); });
 addEventListener('dragover', (e) => { e.preventDefault(); document.body.classList.add('drop'); });
 addEventListener('dragleave', () => document.body.classList.remove('drop'));
 addEventListener('drop', (e) => {
