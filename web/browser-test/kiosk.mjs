@@ -1,6 +1,6 @@
 // The page in a real browser against `dancecraft serve` dancing to a song looped on the
-// server: the avatar loads, frames arrive, the dancer dances, the avatar's bones move, and
-// the screenshot is not blank.
+// server: the avatar loads, frames arrive, the dancer dances, the avatar's bones move, the
+// BVH and GLB exports hold the dance, and the screenshot is not blank.
 // Usage: node browser-test/kiosk.mjs DANCECRAFT_BINARY SONG SCREENSHOT.png [--library FILE]
 import { readFileSync } from 'node:fs';
 import { Harness } from './harness.mjs';
@@ -10,6 +10,32 @@ if (!binary || !song || !screenshot) {
   console.error('usage: kiosk.mjs DANCECRAFT_BINARY SONG SCREENSHOT.png [--library FILE]');
   process.exit(2);
 }
+// The GLB's JSON chunk and the spread of its first rotation channel's keys.
+function checkGlb(buf) {
+  if (buf.length < 20 || buf.toString('ascii', 0, 4) !== 'glTF' || buf.readUInt32LE(4) !== 2) return { error: 'not a glTF 2 binary' };
+  const jsonLength = buf.readUInt32LE(12);
+  const gltf = JSON.parse(buf.toString('utf8', 20, 20 + jsonLength));
+  const binStart = 20 + jsonLength + 8;
+  const anim = gltf.animations?.[0];
+  if (!gltf.skins?.length || !gltf.meshes?.length) return { error: 'no skinned mesh' };
+  if (!anim || anim.channels.length < 10) return { error: `animation has ${anim?.channels.length ?? 0} channels` };
+  const rot = anim.channels.filter((c) => c.target.path === 'rotation');
+  const keys = gltf.accessors[anim.samplers[rot[0].sampler].input].count;
+  if (keys < 60) return { error: `${keys} keyframes` };
+  // The largest change of any rotation component over the clip, across the rotation channels.
+  let spread = 0;
+  for (const c of rot) {
+    const acc = gltf.accessors[anim.samplers[c.sampler].output];
+    const view = gltf.bufferViews[acc.bufferView];
+    const base = binStart + (view.byteOffset ?? 0) + (acc.byteOffset ?? 0);
+    const first = [0, 1, 2, 3].map((k) => buf.readFloatLE(base + 4 * k));
+    for (let i = 1; i < acc.count; ++i)
+      for (let k = 0; k < 4; ++k) spread = Math.max(spread, Math.abs(buf.readFloatLE(base + 16 * i + 4 * k) - first[k]));
+  }
+  if (!(spread > 0.05)) return { error: `the animation does not move (largest key change ${spread})` };
+  return { channels: anim.channels.length, keys, spread, bytes: buf.length };
+}
+
 const h = new Harness('kiosk');
 setTimeout(() => h.fail('timed out after 100 s'), 100_000).unref();
 const port = await h.serve(binary, ['--audio', song, ...rest]);
@@ -30,11 +56,18 @@ if (!bvh.startsWith('HIERARCHY') || !framesLine || Number(framesLine[1]) < 60 ||
 const lastLine = bvh.trim().split('\n').pop().trim().split(/\s+/);
 if (lastLine.length !== 6 + 3 * 21 || lastLine.some((x) => !Number.isFinite(Number(x))))
   h.fail(`the export's last frame has ${lastLine.length} bad values`);
+// GLB export: the viewer's own avatar (mesh, skin) with the dance so far as an animation
+// whose keys move: parsed here from the binary glTF.
+const [glbDownload] = await Promise.all([page.waitForEvent('download'), page.click('#export-glb')]);
+const glb = readFileSync(await glbDownload.path());
+const glbReport = checkGlb(glb);
+if (glbReport.error) h.fail(`GLB export: ${glbReport.error}`);
 await page.waitForTimeout(500);
 await page.screenshot({ path: screenshot });
 const colours = await Harness.colours(page);
 if (colours < 20) h.fail(`the screenshot looks blank (${colours} colours)`);
-console.log(`kiosk: ok — avatar ${avatar}, dancing, body motion ${moved.toFixed(3)} rad/s per bone, export ${framesLine[1]} frames, ${colours} colours, ` +
+console.log(`kiosk: ok — avatar ${avatar}, dancing, body motion ${moved.toFixed(3)} rad/s per bone, export ${framesLine[1]} frames, GLB ${glbReport.channels} channels x ${glbReport.keys} keys ` +
+            `(${(glbReport.bytes / 1024).toFixed(0)} KiB), ${colours} colours, ` +
             `${h.errors.length} page errors -> ${screenshot}`);
 if (h.errors.length) console.log(h.errors.join('\n'));
 h.close();

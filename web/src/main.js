@@ -5,6 +5,7 @@ import { parsePoseFrame, FrameBuffer } from './pose-frame.js';
 import { loadAvatar } from './avatar.js';
 import { AudioLink } from './audio-input.js';
 import { avatarUrlFromCode, CameraScanner, listenForScanner } from './qr-input.js';
+import { DanceRecorder } from './dance-recorder.js';
 
 const $ = (id) => document.getElementById(id);
 const wsBase = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}`;
@@ -34,6 +35,7 @@ floor.rotation.x = -Math.PI / 2;
 scene.add(floor);
 
 let avatar = null;
+const recorder = new DanceRecorder();
 let height = 1.7;
 const target = new THREE.Vector3(0, 0, 0); // where the camera looks: follows the dancer, smoothed
 function frame() {
@@ -129,7 +131,9 @@ function connect() {
   ws.onmessage = (e) => {
     if (typeof e.data === 'string') { hello = JSON.parse(e.data); return; }
     try {
-      frames.push(parsePoseFrame(e.data), performance.now() / 1000);
+      const f = parsePoseFrame(e.data);
+      frames.push(f, performance.now() / 1000);
+      recorder.record(f);
       ++received;
     } catch (err) { message(err.message); }
   };
@@ -155,6 +159,17 @@ setInterval(async () => {
 // --- audio ---
 const link = new AudioLink(`${wsBase}/ws/audio${sessionQuery}`);
 $('export').href = `/api/export.bvh${sessionQuery}`;
+// The dance so far on this page's avatar, as a GLB (the BVH above is the canonical skeleton's).
+$('export-glb').onclick = async () => {
+  try {
+    const glb = await recorder.exportGlb(avatar);
+    const a = document.createElement('a');
+    a.href = URL.createObjectURL(new Blob([glb], { type: 'model/gltf-binary' }));
+    a.download = 'dancecraft.glb';
+    a.click();
+    setTimeout(() => URL.revokeObjectURL(a.href), 10_000);
+  } catch (e) { message(`export: ${e.message}`); }
+};
 if (session !== 'main') document.title = `DanceCraft · ${session}`;
 $('mic').onclick = async () => {
   try {
@@ -187,7 +202,7 @@ renderer.setAnimationLoop(() => {
 });
 
 // For the browser tests and the curious: what the page is doing.
-window.dancecraft = { frames, session, get received() { return received; }, get avatar() { return avatar?.name; },
+window.dancecraft = { frames, session, recorder, get received() { return received; }, get avatar() { return avatar?.name; },
   bone: (name) => { let found = null; avatar?.object.traverse((o) => { if (o.name === name) found = o; }); return found?.quaternion.toArray(); } };
 
 frame();
