@@ -11,6 +11,7 @@
 // t = k * 0.3 s is compared with tempo_over(item, t, 3). ACC1: within 4 %; ACC2: also at x2, x1/2,
 // x3, x1/3. Tune on train; look at heldout once.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -26,6 +27,7 @@
 
 #include "dancecraft/analysis/beatnet.hpp"
 #include "dancecraft/analysis/corpus.hpp"
+#include "dancecraft/analysis/tempo_likelihood.hpp"
 #include "dancecraft/analysis/tempo_tracker.hpp"
 #include "dancecraft/audio/audio_buffer.hpp"
 #include "dancecraft/audio/decode.hpp"
@@ -245,6 +247,98 @@ Score eval_item(const Item& it, const Config& cfg, std::vector<std::pair<double,
   return sc;
 }
 
+// The item played r times faster: activations resampled by linear interpolation, the tempo
+// map's times divided and its tempi multiplied by r. More tempi per groove for the trainer.
+Item stretched(const Item& it, double r) {
+  Item out;
+  out.meta = it.meta;
+  const auto n = static_cast<std::size_t>(static_cast<double>(it.beat.size()) / r);
+  out.beat.resize(n);
+  out.downbeat.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = static_cast<double>(i) * r;
+    const auto j = std::min(static_cast<std::size_t>(x), it.beat.size() - 1);
+    const std::size_t k = std::min(j + 1, it.beat.size() - 1);
+    const auto a = static_cast<float>(x - static_cast<double>(j));
+    out.beat[i] = (1 - a) * it.beat[j] + a * it.beat[k];
+    out.downbeat[i] = (1 - a) * it.downbeat[j] + a * it.downbeat[k];
+  }
+  out.samples22 = static_cast<std::size_t>(static_cast<double>(it.samples22) / r);
+  for (auto& [t, bpm] : out.meta.tempo_map) {
+    t /= r;
+    bpm *= r;
+  }
+  out.meta.onset_s /= r;
+  out.meta.offset_s /= r;
+  out.meta.duration_s /= r;
+  return out;
+}
+
+// Appends every `every`-th scored hop's feature matrix and labelled bin to `set`.
+void collect_features(const Item& it, const TempoTrackerOptions& base, int every, analysis::TempoTrainingSet& set) {
+  TempoTrackerOptions o = base;
+  o.keep_features = true;
+  o.learned = nullptr;
+  TempoTracker tr(o);
+  set.bins = tr.bins();
+  const std::size_t total = it.beat.size();
+  std::size_t fed = 0;
+  const double rate = analysis::BeatNetFeatures::kSampleRate;
+  for (int k = 1;; ++k) {
+    const double t = k * kHop;
+    const auto samples = static_cast<std::size_t>(std::llround(t * rate));
+    if (samples > it.samples22) break;
+    const std::size_t ready = frames_ready(samples, total);
+    if (ready > fed) {
+      tr.push(std::span<const float>(it.beat).subspan(fed, ready - fed),
+              std::span<const float>(it.downbeat).subspan(fed, ready - fed));
+      fed = ready;
+    }
+    const auto est = tr.update(t);
+    if (k % every != 0 || est.raw_bpm <= 0) continue;  // raw_bpm: this hop saw beats
+    const auto truth = analysis::tempo_over(it.meta, t, kWin);
+    if (!truth) continue;
+    const double bin = std::log2(*truth / o.min_bpm) * o.bins_per_octave;
+    if (bin < 0 || bin > static_cast<double>(tr.bins() - 1)) continue;
+    const auto f = tr.features();
+    set.features.insert(set.features.end(), f.begin(), f.end());
+    set.target_bin.push_back(static_cast<float>(bin));
+  }
+}
+
+// Items of fold k of n by family (so a style's two tempi stay together): FNV-1a of the family.
+bool in_fold(const analysis::CorpusItem& m, int k, int n) {
+  if (n <= 1) return true;
+  std::uint32_t h = 2166136261u;
+  for (char c : (m.family.empty() ? m.id : m.family)) h = (h ^ static_cast<unsigned char>(c)) * 16777619u;
+  return static_cast<int>(h % static_cast<std::uint32_t>(n)) == k;
+}
+
+// Where the windows that miss ACC1 went: the ratio estimate / truth, by the nearest simple
+// ratio (within 4 %), so a tuning run shows which metrical error dominates.
+void print_errors(const std::vector<Item>& items, const std::vector<Score>& per, const Config& cfg) {
+  const std::pair<const char*, double> ratios[] = {{"x2", 2.0},     {"x1/2", 0.5}, {"x3/2", 1.5}, {"x2/3", 2.0 / 3},
+                                                   {"x3", 3.0},     {"x1/3", 1.0 / 3}, {"x4/3", 4.0 / 3},
+                                                   {"x3/4", 0.75},  {"x4", 4.0},   {"x1/4", 0.25}};
+  std::map<std::string, long> count;
+  long wrong = 0;
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    if (per[i].n == per[i].a1) continue;
+    std::vector<std::pair<double, double>> log;
+    eval_item(items[i], cfg, &log);
+    for (auto& [e, t] : log) {
+      if (acc1(e, t)) continue;
+      ++wrong;
+      std::string name = e <= 0 ? "none" : "other";
+      for (auto& [n, r] : ratios)
+        if (e > 0 && acc1(e, t * r)) name = n;
+      ++count[name];
+    }
+  }
+  std::printf("  ACC1 misses: %ld\n", wrong);
+  for (auto& [n, k] : count) std::printf("    %-6s %6ld  %5.1f %%\n", n.c_str(), k, 100.0 * k / std::max(1L, wrong));
+}
+
 bool set_option(Config& c, const std::string& name, double v) {
   TempoTrackerOptions& o = c.tracker;
   const std::map<std::string, std::function<void(double)>> setters = {
@@ -287,7 +381,12 @@ int main(int argc, char** argv) try {
   fs::path cache = fs::path(DANCECRAFT_TUNE_BUILD_DIR) / "cache/tempo_tune";
   std::optional<std::string> models;
   std::vector<std::pair<std::string, std::vector<double>>> grid;
-  bool verbose = false, items_out = false;
+  bool verbose = false, items_out = false, errors_out = false;
+  std::string model_file, train_out;
+  int fold = 0, folds = 1, every = 2, iterations = 300;
+  float learning_rate = 0.05f;
+  int search_rounds = 0;
+  std::vector<double> stretches = {1.0};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto val = [&]() -> std::string {
@@ -300,6 +399,31 @@ int main(int argc, char** argv) try {
     else if (a == "--models") models = val();
     else if (a == "--verbose") verbose = true;
     else if (a == "--items") items_out = true;
+    else if (a == "--errors") errors_out = true;
+    else if (a == "--model") model_file = val();
+    else if (a == "--train-likelihood") train_out = val();
+    else if (a == "--every") every = std::max(1, std::stoi(val()));
+    else if (a == "--iterations") iterations = std::stoi(val());
+    else if (a == "--lr") learning_rate = std::stof(val());
+    else if (a == "--search") search_rounds = std::stoi(val());
+    else if (a == "--fold") {
+      const std::string f = val();
+      const auto sl = f.find('/');
+      if (sl == std::string::npos) throw Error("--fold k/n");
+      fold = std::stoi(f.substr(0, sl));
+      folds = std::stoi(f.substr(sl + 1));
+      if (folds < 1 || fold < 0 || fold >= folds) throw Error("--fold k/n with 0 <= k < n");
+    } else if (a == "--stretch") {
+      stretches.clear();
+      std::string v = val();
+      std::size_t p = 0;
+      while (p <= v.size()) {
+        const auto c = v.find(',', p);
+        stretches.push_back(std::stod(v.substr(p, c == std::string::npos ? std::string::npos : c - p)));
+        if (c == std::string::npos) break;
+        p = c + 1;
+      }
+    }
     else if (a == "--set") {
       const std::string s = val();
       const auto eq = s.find('=');
@@ -365,8 +489,117 @@ int main(int argc, char** argv) try {
     }
   }
 
+  std::shared_ptr<const analysis::TempoLikelihoodModel> learned;
+  if (!train_out.empty() && search_rounds == 0) {
+    // Fit on the items outside the evaluation fold (all of the split when --fold is not given).
+    std::vector<const Item*> fit_items;
+    for (const auto& it : items)
+      if (folds <= 1 || !in_fold(it.meta, fold, folds)) fit_items.push_back(&it);
+    std::vector<analysis::TempoTrainingSet> parts(2);
+    std::vector<std::thread> th;
+    for (unsigned w = 0; w < 2; ++w)
+      th.emplace_back([&, w] {
+        for (std::size_t j = w; j < fit_items.size(); j += 2)
+          for (double r : stretches)
+            collect_features(r == 1.0 ? *fit_items[j] : stretched(*fit_items[j], r), TempoTrackerOptions{}, every,
+                             parts[w]);
+      });
+    for (auto& t : th) t.join();
+    analysis::TempoTrainingSet set = std::move(parts[0]);
+    set.bins = std::max(set.bins, parts[1].bins);
+    set.features.insert(set.features.end(), parts[1].features.begin(), parts[1].features.end());
+    set.target_bin.insert(set.target_bin.end(), parts[1].target_bin.begin(), parts[1].target_bin.end());
+    std::fprintf(stderr, "training on %zu items x %zu stretches: %zu windows\n", fit_items.size(), stretches.size(),
+                 set.windows());
+    analysis::TempoFitOptions fo;
+    fo.iterations = iterations;
+    fo.learning_rate = learning_rate;
+    auto model = analysis::fit_tempo_likelihood(set, fo, [](int i, double loss) {
+      std::fprintf(stderr, "  iteration %4d  loss %.4f\n", i, loss);
+    });
+    model.trained_on = "bench_tempo_tune --split " + split + " (" + std::to_string(fit_items.size()) +
+                       " items, stretches " + std::to_string(stretches.size()) + ", every " + std::to_string(every) +
+                       " hops, fold " + std::to_string(fold) + "/" + std::to_string(folds) + " left out)";
+    analysis::save_tempo_likelihood(model, train_out);
+    std::fprintf(stderr, "wrote %s\n", train_out.c_str());
+    for (int k = 0; k < analysis::kTempoFeatures; ++k)
+      std::fprintf(stderr, "  %8.3f  %s\n", model.weight[static_cast<std::size_t>(k)],
+                   analysis::tempo_feature_names()[static_cast<std::size_t>(k)]);
+    learned = std::make_shared<analysis::TempoLikelihoodModel>(model);
+  } else if (!model_file.empty()) {
+    learned = std::make_shared<analysis::TempoLikelihoodModel>(analysis::load_tempo_likelihood(model_file));
+  }
+  if (search_rounds > 0) {
+    // Coordinate search of the learned likelihood's weights on the items outside the fold,
+    // scored through the tracker's filter as the benchmark scores it (ACC1 + ACC2), starting
+    // from the hand-set rule written as weights.
+    std::vector<const Item*> fit_items;
+    for (const auto& it : items)
+      if (folds <= 1 || !in_fold(it.meta, fold, folds)) fit_items.push_back(&it);
+    analysis::TempoLikelihoodModel m;
+    if (learned) m = *learned;
+    else {
+      m.weight[0] = 10.f;
+      m.weight[2] = 10.f;
+      m.weight[3] = -30.f;
+      m.weight[14] = 1.f;
+    }
+    const auto score = [&](const analysis::TempoLikelihoodModel& mm) {
+      Config c;
+      c.tracker.learned = std::make_shared<analysis::TempoLikelihoodModel>(mm);
+      std::vector<Score> per(fit_items.size());
+      std::vector<std::thread> th;
+      for (unsigned w = 0; w < 2; ++w)
+        th.emplace_back([&, w] {
+          for (std::size_t i = w; i < fit_items.size(); i += 2) per[i] = eval_item(*fit_items[i], c, nullptr);
+        });
+      for (auto& t : th) t.join();
+      Score tot;
+      for (auto& s : per) {
+        tot.n += s.n;
+        tot.a1 += s.a1;
+        tot.a2 += s.a2;
+      }
+      return tot.n ? 50.0 * static_cast<double>(tot.a1 + tot.a2) / static_cast<double>(tot.n) : 0.0;
+    };
+    double best = score(m);
+    std::fprintf(stderr, "search start: %.2f (mean of ACC1 and ACC2 on %zu items)\n", best, fit_items.size());
+    std::array<float, analysis::kTempoFeatures> step{};
+    for (int k = 0; k < analysis::kTempoFeatures; ++k)
+      step[static_cast<std::size_t>(k)] = std::max(1.f, 0.5f * std::abs(m.weight[static_cast<std::size_t>(k)]));
+    for (int round = 0; round < search_rounds; ++round) {
+      for (int k = 0; k < analysis::kTempoFeatures; ++k) {
+        const auto kk = static_cast<std::size_t>(k);
+        for (float dir : {1.f, -1.f}) {
+          analysis::TempoLikelihoodModel t = m;
+          t.weight[kk] += dir * step[kk];
+          const double v = score(t);
+          if (v > best + 0.05) {
+            best = v;
+            m = t;
+            std::fprintf(stderr, "  round %d  w[%d] = %.3f  -> %.2f  (%s)\n", round, k, m.weight[kk], best,
+                         analysis::tempo_feature_names()[kk]);
+            break;
+          }
+        }
+      }
+      for (float& st : step) st *= 0.5f;
+    }
+    m.trained_on = "bench_tempo_tune --search on split " + split + ", fold " + std::to_string(fold) + "/" +
+                   std::to_string(folds) + " left out";
+    if (!train_out.empty()) analysis::save_tempo_likelihood(m, train_out);
+    learned = std::make_shared<analysis::TempoLikelihoodModel>(m);
+  }
+  if (folds > 1) {
+    std::vector<Item> kept;
+    for (auto& it : items)
+      if (in_fold(it.meta, fold, folds)) kept.push_back(std::move(it));
+    items = std::move(kept);
+  }
+
   std::vector<Config> configs(1);
-  std::vector<std::string> labels(1, "default");
+  configs[0].tracker.learned = learned;
+  std::vector<std::string> labels(1, learned ? "learned" : "default");
   for (auto& [name, vs] : grid) {
     std::vector<Config> next;
     std::vector<std::string> nl;
@@ -375,7 +608,7 @@ int main(int argc, char** argv) try {
         Config o = configs[c];
         if (!set_option(o, name, v)) throw Error("unknown option " + name);
         next.push_back(o);
-        nl.push_back((labels[c] == "default" ? std::string() : labels[c] + " ") + name + "=" + std::to_string(v).substr(0, 6));
+        nl.push_back((labels[c] == "default" || labels[c] == "learned" ? std::string() : labels[c] + " ") + name + "=" + std::to_string(v).substr(0, 6));
       }
     configs = std::move(next);
     labels = std::move(nl);
@@ -397,6 +630,7 @@ int main(int argc, char** argv) try {
     }
     std::printf("ACC1 %5.1f  ACC2 %5.1f  (%ld windows)  %s\n", tot.n ? 100.0 * tot.a1 / tot.n : 0.0,
                 tot.n ? 100.0 * tot.a2 / tot.n : 0.0, tot.n, labels[c].c_str());
+    if (errors_out) print_errors(items, per, configs[c]);
     if (items_out || verbose)
       for (std::size_t i = 0; i < items.size(); ++i) {
         if (per[i].n == 0) continue;

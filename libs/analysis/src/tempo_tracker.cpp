@@ -45,6 +45,7 @@ TempoTracker::TempoTracker(TempoTrackerOptions options) : options_(options) {
   long_window_.assign(bar_frames, 0.f);
   down_window_.assign(bar_frames, 0.f);
   bar_support_.assign(n, 1.f);
+  bar_relative_.assign(n, 1.f);
   // S^a / n^(a-1) is maximised where S * n^(-(a-1)/a) is: one table lookup per phase.
   count_norm_.resize(window_frames + 2);
   for (std::size_t c = 0; c < count_norm_.size(); ++c)
@@ -166,8 +167,64 @@ bool TempoTracker::score_bars(std::size_t have) {
     top = std::max(top, best);
   }
   if (top <= 0) return false;
-  for (float& v : bar_support_) v = std::exp(options_.bar_weight * (v / top - 1.f));
+  for (std::size_t b = 0; b < bpm_.size(); ++b) {
+    bar_relative_[b] = bar_support_[b] / top;
+    bar_support_[b] = std::exp(options_.bar_weight * (bar_relative_[b] - 1.f));
+  }
   return true;
+}
+
+// The combined activation of the last bar_window_s, dilated by a frame like the comb's.
+void TempoTracker::fill_long_window() {
+  const std::size_t ln = std::min(total_frames_, long_history_.size());
+  const std::size_t lw = long_history_.size();
+  for (std::size_t i = 0; i < ln; ++i) {
+    const std::size_t age = ln - i;
+    float m = long_history_[(total_frames_ - age) % lw];
+    if (age > 1) m = std::max(m, long_history_[(total_frames_ - age + 1) % lw]);
+    if (age < std::min(total_frames_, lw)) m = std::max(m, long_history_[(total_frames_ - age - 1) % lw]);
+    long_window_[i] = m;
+  }
+  long_frames_ = ln;
+}
+
+// The learned likelihood's inputs (tempo_likelihood.hpp lists them in order).
+void TempoTracker::compute_features(float best, bool have_bars) {
+  const std::size_t nb = bpm_.size();
+  features_.resize(nb * kTempoFeatures);
+  const std::span<const float> lwin(long_window_.data(), long_frames_);
+  const auto rel = [&](long b) { return best > 0 ? score_[static_cast<std::size_t>(b)] / best : 0.f; };
+  // Bin offsets of the context tempi: 2x, 1/2x, 3/2x, 2/3x, 3x, 1/3x.
+  const float bpo = options_.bins_per_octave;
+  const std::array<long, 6> offsets = {std::lround(bpo),  -std::lround(bpo),  std::lround(bpo * std::log2(1.5f)),
+                                       -std::lround(bpo * std::log2(1.5f)), std::lround(bpo * std::log2(3.f)),
+                                       -std::lround(bpo * std::log2(3.f))};
+  const auto ratio = [](float other, float own) { return own > 0 && other >= 0 ? other / own : 0.f; };
+  for (std::size_t b = 0; b < nb; ++b) {
+    float* f = features_.data() + b * kTempoFeatures;
+    const float r = rel(static_cast<long>(b));
+    f[0] = r - 1.f;
+    f[1] = std::log(std::max(r, 1e-3f));
+    f[2] = have_bars ? bar_relative_[b] - 1.f : 0.f;
+    const float p = period_[b];
+    const float own = grid_mean(lwin, p);
+    f[3] = std::max(0.f, ratio(grid_mean(lwin, 1.5f * p), own) - 1.f);
+    f[4] = std::max(0.f, ratio(grid_mean(lwin, 2.f * p), own) - 1.f);
+    f[5] = std::max(0.f, ratio(grid_mean(lwin, 3.f * p), own) - 1.f);
+    f[6] = std::min(4.f, ratio(grid_mean(lwin, p / 2.f), own));
+    f[7] = std::min(4.f, ratio(grid_mean(lwin, p / 3.f), own));
+    for (std::size_t k = 0; k < offsets.size(); ++k) {
+      const long o = static_cast<long>(b) + offsets[k];
+      f[8 + k] = o >= 0 && o < static_cast<long>(nb) ? rel(o) - r : 0.f;
+    }
+    const float lo = std::log2(bpm_[b] / 100.f);
+    f[14] = -0.5f * lo * lo;
+    for (int j = 0; j < 6; ++j) {
+      const float d = (std::log2(bpm_[b] / 55.f) - 0.4f * static_cast<float>(j)) / 0.3f;
+      f[15 + j] = std::exp(-0.5f * d * d);
+    }
+    f[21] = have_bars ? 0.f : 1.f;
+  }
 }
 
 TempoEstimate TempoTracker::update(double now_s) {
@@ -190,34 +247,40 @@ TempoEstimate TempoTracker::update(double now_s) {
     last_beat_seen_s_ = now_s;
     score_window(w);
     const float best = *std::max_element(score_.begin(), score_.end());
-    for (std::size_t b = 0; b < bpm_.size(); ++b)
-      likelihood_[b] = best > 0 ? std::exp(options_.sharpness * (score_[b] / best - 1.f)) * prior_[b] : 0.f;
-    if (options_.bar_weight > 0 && score_bars(total_frames_))
-      for (std::size_t b = 0; b < bpm_.size(); ++b) likelihood_[b] *= bar_support_[b];
-    if (options_.triplet_penalty > 0 || options_.double_penalty > 0 || options_.triple_penalty > 0) {
-      const std::size_t ln = std::min(total_frames_, long_history_.size());
-      const std::size_t lw = long_history_.size();
-      for (std::size_t i = 0; i < ln; ++i) {
-        const std::size_t age = ln - i;
-        float m = long_history_[(total_frames_ - age) % lw];
-        if (age > 1) m = std::max(m, long_history_[(total_frames_ - age + 1) % lw]);
-        if (age < std::min(total_frames_, lw)) m = std::max(m, long_history_[(total_frames_ - age - 1) % lw]);
-        long_window_[i] = m;
-      }
-      const std::span<const float> lwin(long_window_.data(), ln);
-      const std::array<std::pair<float, float>, 3> ks = {{{1.5f, options_.triplet_penalty},
-                                                          {2.f, options_.double_penalty},
-                                                          {3.f, options_.triple_penalty}}};
+    const bool penalties = options_.triplet_penalty > 0 || options_.double_penalty > 0 || options_.triple_penalty > 0;
+    const bool want_features = options_.learned || options_.keep_features;
+    const bool bars = (options_.bar_weight > 0 || want_features) && score_bars(total_frames_);
+    if (penalties || want_features) fill_long_window();
+    if (want_features) compute_features(best, bars);
+    if (options_.learned) {
+      float top = -1e30f;
       for (std::size_t b = 0; b < bpm_.size(); ++b) {
-        const float own = grid_mean(lwin, period_[b]);
-        if (own <= 0) continue;
-        float pen = 0;
-        for (const auto& [k, weight] : ks) {
-          if (weight <= 0) continue;
-          const float other = grid_mean(lwin, period_[b] * k);
-          if (other > own) pen += weight * (other / own - 1.f);
+        likelihood_[b] = options_.learned->log_likelihood(
+            std::span<const float>(features_).subspan(b * kTempoFeatures, kTempoFeatures));
+        top = std::max(top, likelihood_[b]);
+      }
+      for (float& l : likelihood_) l = std::exp(l - top);
+    } else {
+      for (std::size_t b = 0; b < bpm_.size(); ++b)
+        likelihood_[b] = best > 0 ? std::exp(options_.sharpness * (score_[b] / best - 1.f)) * prior_[b] : 0.f;
+      if (options_.bar_weight > 0 && bars)
+        for (std::size_t b = 0; b < bpm_.size(); ++b) likelihood_[b] *= bar_support_[b];
+      if (penalties) {
+        const std::span<const float> lwin(long_window_.data(), long_frames_);
+        const std::array<std::pair<float, float>, 3> ks = {{{1.5f, options_.triplet_penalty},
+                                                            {2.f, options_.double_penalty},
+                                                            {3.f, options_.triple_penalty}}};
+        for (std::size_t b = 0; b < bpm_.size(); ++b) {
+          const float own = grid_mean(lwin, period_[b]);
+          if (own <= 0) continue;
+          float pen = 0;
+          for (const auto& [k, weight] : ks) {
+            if (weight <= 0) continue;
+            const float other = grid_mean(lwin, period_[b] * k);
+            if (other > own) pen += weight * (other / own - 1.f);
+          }
+          likelihood_[b] *= std::exp(-pen);
         }
-        likelihood_[b] *= std::exp(-pen);
       }
     }
     if (hint_bpm_ > 0 && (options_.hint_weight > 0 || options_.hint_octave_weight > 0)) {

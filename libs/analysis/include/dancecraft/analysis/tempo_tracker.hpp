@@ -12,10 +12,12 @@
 // flickers nor leaps between octaves on one ambiguous window, yet follows a real change
 // within a few hops.
 #include <cstddef>
+#include <memory>
 #include <span>
 #include <vector>
 
 #include "dancecraft/analysis/beat_dbn.hpp"
+#include "dancecraft/analysis/tempo_likelihood.hpp"
 
 namespace dancecraft::analysis {
 
@@ -67,6 +69,12 @@ struct TempoTrackerOptions {
   float hint_weight = 0.0f;
   float hint_sigma_bins = 2.0f;
   float hint_octave_weight = 0.0f;
+  // A learned per-bin likelihood (tempo_likelihood.hpp) in place of the hand-set combination
+  // of comb, bar support, subdivision penalties and prior above; null = the hand-set one.
+  std::shared_ptr<const TempoLikelihoodModel> learned;
+  // Keep each update's per-bin feature matrix (features()) even without a learned model:
+  // the trainer reads it.
+  bool keep_features = false;
 };
 
 // The tempo of one window of BeatNet (beat, downbeat) activations by madmom's DBN (the bar
@@ -105,11 +113,16 @@ class TempoTracker {
   std::span<const float> observation() const { return likelihood_; }
   std::span<const float> posterior() const { return posterior_; }
   std::size_t frames() const { return total_frames_; }
+  // bins() x kTempoFeatures, row-major, from the last update() that saw beats (learned or
+  // keep_features only; empty otherwise).
+  std::span<const float> features() const { return features_; }
 
  private:
   void score_window(std::span<const float> window);
   bool score_bars(std::size_t have);  // fills bar_support_; false without downbeats
   float grid_mean(std::span<const float> w, float period) const;
+  void fill_long_window();
+  void compute_features(float best_score, bool have_bars);
 
   TempoTrackerOptions options_;
   std::vector<float> bpm_;        // bin centres
@@ -122,7 +135,9 @@ class TempoTracker {
   std::vector<float> history_;    // ring of the last window's activation
   std::vector<float> long_history_, long_window_;  // combined activation over bar_window_s
   std::vector<float> down_history_;  // ring of the last bar window's downbeat activation
-  std::vector<float> window_, dilated_, down_window_, bar_support_;
+  std::vector<float> window_, dilated_, down_window_, bar_support_, bar_relative_;
+  std::vector<float> features_;
+  std::size_t long_frames_ = 0;  // valid frames in long_window_
   std::size_t total_frames_ = 0;
   double last_beat_seen_s_ = -1e9;
   bool have_posterior_ = false;
