@@ -9,6 +9,7 @@
 #include <boost/asio.hpp>
 #include <boost/beast.hpp>
 #include <boost/beast/websocket.hpp>
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -453,6 +454,66 @@ TEST(AvatarFetch, RefusesWhatIsNotAnHttpGlbFromAPublicAddress) {
   EXPECT_NO_THROW(check_glb(glb, "cesium"));
   std::string truncated = glb.substr(0, glb.size() - 10);
   EXPECT_NE(testing_err([&] { check_glb(truncated, "cut.glb"); }).find("cut.glb"), std::string::npos);
+}
+
+// A one-shot HTTP server on 127.0.0.1 that answers one request with a redirect to `to`.
+struct Redirector {
+  asio::io_context ioc;
+  tcp::acceptor acceptor{ioc, tcp::endpoint(asio::ip::make_address("127.0.0.1"), 0)};
+  std::atomic<bool> served{false};
+  std::thread thread;
+  explicit Redirector(std::string to) {
+    thread = std::thread([this, to = std::move(to)] {
+      beast::error_code ec;
+      tcp::socket s(ioc);
+      acceptor.accept(s, ec);
+      served = true;
+      if (ec) return;
+      beast::flat_buffer buf;
+      http::request<http::string_body> req;
+      http::read(s, buf, req, ec);
+      http::response<http::string_body> r{http::status::found, 11};
+      r.set(http::field::location, to);
+      r.keep_alive(false);
+      r.prepare_payload();
+      http::write(s, r, ec);
+    });
+  }
+  ~Redirector() {
+    if (!served) {  // nobody came: wake the blocking accept with a connection of our own
+      asio::io_context c;
+      tcp::socket s(c);
+      beast::error_code ec;
+      s.connect(acceptor.local_endpoint(), ec);
+    }
+    thread.join();
+  }
+  std::string url() const { return "http://127.0.0.1:" + std::to_string(acceptor.local_endpoint().port()) + "/me.glb"; }
+};
+
+TEST(AvatarFetch, ChecksTheAddressOfEveryRedirect) {
+  World w;  // serves the shared avatars on 127.0.0.1 and, being loopback, is reachable as 127.0.0.2 too
+  FetchPolicy allow;
+  allow.allow_addresses = {"127.0.0.1"};  // the first hop is allowed, 127.0.0.2 is not
+  const std::string avatar = "/avatars/khronos-cesiumman.glb";
+  {
+    Redirector r("http://127.0.0.1:" + std::to_string(w.port()) + avatar);
+    EXPECT_EQ(fetch_avatar(r.url(), allow).substr(0, 4), "glTF");  // an allowed redirect is followed
+  }
+  {
+    Redirector r("http://127.0.0.2:" + std::to_string(w.port()) + avatar);
+    const std::string e = testing_err([&] { (void)fetch_avatar(r.url(), allow); });
+    EXPECT_NE(e.find("refused to connect to 127.0.0.2"), std::string::npos) << e;
+  }
+  {
+    Redirector r("http://169.254.169.254/latest/meta-data/");
+    const std::string e = testing_err([&] { (void)fetch_avatar(r.url(), allow); });
+    EXPECT_NE(e.find("refused to connect to 169.254.169.254"), std::string::npos) << e;
+  }
+  {
+    Redirector r("file:///etc/passwd");
+    EXPECT_FALSE(testing_err([&] { (void)fetch_avatar(r.url(), allow); }).empty());
+  }
 }
 
 TEST(Server, FetchesAVisitorsAvatarOnlyWhereThePolicyAllows) {
