@@ -80,6 +80,15 @@ if(DANCECRAFT_TESTS AND NODE_EXECUTABLE)
                      --library ${CMAKE_BINARY_DIR}/web-test-library.dclib
              WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
     set_tests_properties(web.qr PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
+    # A gathering over NATS (issue 8): nats-server on loopback, one conductor, three edges and
+    # 300 viewers spread over them; every viewer must get every frame, in order.
+    find_program(NATS_SERVER_EXECUTABLE nats-server PATHS /usr/sbin /usr/bin)
+    if(NATS_SERVER_EXECUTABLE)
+      add_test(NAME gathering.integration
+               COMMAND bench_gathering --cli $<TARGET_FILE:dancecraft> --nats-server ${NATS_SERVER_EXECUTABLE}
+                       --library ${CMAKE_BINARY_DIR}/web-test-library.dclib --edges 3 --viewers 300 --seconds 5 --check)
+      set_tests_properties(gathering.integration PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
+    endif()
   endif()
 endif()
 if(DANCECRAFT_FUZZ)

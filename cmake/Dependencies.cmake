@@ -25,3 +25,5 @@ find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
 # Avatars by URL are fetched with libcurl (Debian's libcurl4-openssl-dev).
 pkg_check_modules(CURL REQUIRED IMPORTED_TARGET libcurl)
+# NATS (libnats, core pub/sub): a gathering fanned out over edge processes (issue 8).
+pkg_check_modules(NATS REQUIRED IMPORTED_TARGET libnats)

@@ -18,6 +18,7 @@
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/inbetween/transition_net.hpp"
 #include "dancecraft/motion/library.hpp"
+#include "dancecraft/server/nats_link.hpp"
 #include "dancecraft/server/server.hpp"
 #include "dancecraft/server/stage.hpp"
 
@@ -39,9 +40,50 @@ struct ServeOptions {
   std::string weights;
   std::uint64_t seed = 1;
   double seconds = 0;  // 0: until Ctrl-C
+  std::string nats;    // "": no NATS
+  bool edge = false;
 };
 
+// An edge (issue 8): the page and its viewers, with every gathering's frames from NATS. It
+// loads no library and no models, and takes no audio.
+void run_edge(const ServeOptions& o) {
+  const std::filesystem::path data = core::resolve_data_dir(o.data);
+  if (o.nats.empty()) fail("serve --edge", "needs --nats URL (the NATS server the conductor publishes to)");
+  if (!std::filesystem::exists(std::filesystem::path(o.web) / "index.html"))
+    fail(o.web, "no built web client here (scripts/build.sh runs `npm run build` in web/)");
+  server::ServerOptions so;
+  so.address = o.address;
+  so.port = o.port;
+  so.web_root = o.web;
+  so.avatars_dir = data / "avatars";
+  server::Server srv(so);
+  server::NatsLink link(o.nats);
+  std::atomic<std::uint64_t> foreign{0};
+  link.subscribe(std::string(server::kAllGatherings), [&](std::string_view subject, std::span<const std::byte> bytes) {
+    const std::string session = server::session_of_subject(subject);
+    if (session.empty()) ++foreign;  // not ours: dropped, counted
+    else srv.deliver(session, bytes);
+  });
+  srv.start();
+  std::fprintf(stderr, "dancecraft serve: edge http://%s:%u/  (gatherings from %s)\n",
+               o.address == "0.0.0.0" ? "localhost" : o.address.c_str(), srv.port(), o.nats.c_str());
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const auto start = std::chrono::steady_clock::now();
+  while (!g_stop) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (o.seconds > 0 && std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.seconds)) break;
+  }
+  srv.stop();
+  const server::ServerCounters c = srv.counters();
+  const server::NatsCounters n = link.counters();
+  std::fprintf(stderr, "dancecraft serve: edge stopped; %llu frames from NATS, %llu delivered, %llu refused, %llu sent\n",
+               static_cast<unsigned long long>(n.received), static_cast<unsigned long long>(c.frames_delivered),
+               static_cast<unsigned long long>(c.foreign_messages + foreign), static_cast<unsigned long long>(c.frames_sent));
+}
+
 void run(const ServeOptions& o) {
+  if (o.edge) return run_edge(o);
   const std::filesystem::path data = core::resolve_data_dir(o.data);
   if (!std::filesystem::exists(std::filesystem::path(o.web) / "index.html"))
     fail(o.web, "no built web client here (scripts/build.sh runs `npm run build` in web/)");
@@ -76,6 +118,14 @@ void run(const ServeOptions& o) {
     opt.synth.seed = o.seed + std::hash<std::string>{}(name);
     return std::make_unique<server::Stage>(library, segments, transitions, models, 48000.0, opt);
   };
+  // Conductor: with --nats, every session's frames also go to NATS for the edges.
+  std::unique_ptr<server::NatsLink> link;
+  if (!o.nats.empty()) {
+    link = std::make_unique<server::NatsLink>(o.nats);
+    so.frame_sink = [l = link.get()](const std::string& session, std::span<const std::byte> frame) {
+      l->publish(server::gathering_subject(session), frame);
+    };
+  }
   server::Server srv(so, stage, std::move(looped), factory);
   srv.start();
   std::fprintf(stderr, "dancecraft serve: http://%s:%u/  (audio: %s, %zu segments, transitions: %s)\n",
@@ -131,6 +181,8 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--transition-weights", o->weights, "Transition network weights (default: the repository's)");
   cmd->add_option("--seed", o->seed, "Random seed of the dancer");
   cmd->add_option("--seconds", o->seconds, "Stop after this many seconds (0: at Ctrl-C)");
+  cmd->add_option("--nats", o->nats, "NATS server URL (nats://host:4222): publish every session's frames there, or with --edge read them");
+  cmd->add_flag("--edge", o->edge, "Run as an edge: serve viewers the gatherings' frames from --nats (no audio, no dancer)");
   cmd->callback([o] { run(*o); });
 }
 

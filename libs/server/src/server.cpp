@@ -54,7 +54,9 @@ class AudioSession;
 // network thread only; the clock thread reaches `stage` through a snapshot of the map.
 struct SessionState {
   std::string name;
-  Stage* stage = nullptr;
+  Stage* stage = nullptr;  // null on an edge: frames come from Server::deliver
+  PoseFrame last{};        // edge: the newest delivered frame (network thread)
+  std::uint64_t delivered = 0;
   std::unique_ptr<Stage> owned;  // null for main (the caller's stage)
   std::set<std::shared_ptr<ViewerSession>> viewers;
   std::set<std::shared_ptr<AudioSession>> audio_sources;
@@ -81,6 +83,8 @@ struct Server::Impl {
   mutable std::mutex sessions_mutex;  // guards `sessions`: changed on the network thread, read by the clock
   std::map<std::string, SessionPtr> sessions;
   std::atomic<std::size_t> session_count{1};
+  bool edge = false;
+  std::atomic<std::uint64_t> frames_delivered{0}, foreign_messages{0};
   std::atomic<bool> running{false};
   std::atomic<std::size_t> connections{0};
   std::atomic<std::uint64_t> frames_sent{0}, frames_dropped{0}, bad_requests{0}, bad_messages{0};
@@ -387,6 +391,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
         ++server_->bad_requests;
         return;  // an unknown socket path: dropped
       }
+      if (path == "/ws/audio" && server_->edge)
+        return refuse(http::status::not_found, "an edge takes no audio: send it to the gathering's conductor");
       http::status status = http::status::ok;
       std::string why;
       SessionPtr session = server_->session_for(target, true, status, why);
@@ -419,6 +425,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       r.set(http::field::content_type, "application/json");
       r.set(http::field::cache_control, "no-store");
       r.body() = server_->sessions_json();
+    } else if (path == "/api/export.bvh" && !session->stage) {
+      return refuse(http::status::not_found, "an edge keeps no recording: export from the gathering's conductor");
     } else if (path == "/api/export.bvh") {
       // The dance so far on the canonical skeleton, as a download.
       const std::vector<synth::Pose> poses = session->stage->recorded();
@@ -539,9 +547,9 @@ SessionPtr Server::Impl::session_for(std::string_view target, bool create, http:
   const std::size_t count = sessions.size();
   // Only this thread adds sessions, so the stage is made without holding up the clock.
   lock.unlock();
-  if (!create || !factory) {
+  if (!create || (!factory && !edge)) {
     status = http::status::not_found;
-    why = "no session '" + name + "'" + (factory ? "" : " (this server has only main)");
+    why = "no session '" + name + "'" + (factory || edge ? "" : " (this server has only main)");
     return nullptr;
   }
   if (count > options.max_sessions) {
@@ -551,6 +559,12 @@ SessionPtr Server::Impl::session_for(std::string_view target, bool create, http:
   }
   auto s = std::make_shared<SessionState>();
   s->name = name;
+  if (edge) {  // a viewer's session on an edge: it shows what the conductor sends
+    lock.lock();
+    sessions.emplace(name, s);
+    session_count = sessions.size();
+    return s;
+  }
   try {
     s->owned = factory(name);
     if (s->owned) s->owned->set_inline_analysis(false);
@@ -606,7 +620,7 @@ void Server::Impl::run_clock() {
       snapshot.clear();
       for (const auto& [name, s] : sessions) snapshot.push_back(s);
     }
-    if (!looped.mono.empty()) {
+    if (!looped.mono.empty() && main_session->stage) {
       owed += looped.rate / options.fps;
       const auto n = static_cast<std::size_t>(owed);
       owed -= static_cast<double>(n);
@@ -618,15 +632,17 @@ void Server::Impl::run_clock() {
       main_session->stage->push_audio(block);
     }
     for (const SessionPtr& s : snapshot)
-      if (s->stage->has_pending_audio() && !s->queued.exchange(true)) {
+      if (s->stage && s->stage->has_pending_audio() && !s->queued.exchange(true)) {
         const std::lock_guard lock(jobs_mutex);
         jobs.push_back(s);
         jobs_ready.notify_one();
       }
     for (SessionPtr& s : snapshot) {
+      if (!s->stage) continue;  // an edge's session: frames arrive through deliver()
       const PoseFrame f = s->stage->next_frame();
       auto bytes = std::make_shared<std::array<std::byte, kPoseFrameBytes>>();
       encode_pose_frame(f, *bytes);
+      if (options.frame_sink) options.frame_sink(s->name, *bytes);
       // No copy of the viewer set per frame: send() only queues and starts an asynchronous
       // write, whose failure (which erases the viewer) is handled later on this thread.
       asio::post(ioc, [s = std::move(s), frame = Frame(std::move(bytes))] {
@@ -665,7 +681,14 @@ std::string Server::Impl::sessions_json() const {
   nlohmann::json list = nlohmann::json::array();
   std::lock_guard lock(sessions_mutex);
   for (const auto& [name, session] : sessions) {
-    const StageStatus s = session->stage->status();
+    StageStatus s;
+    if (session->stage) s = session->stage->status();
+    else {
+      s.frames = session->last.sequence;
+      s.activity = session->last.activity;
+      s.music.type = session->last.music_type;
+      s.music.tempo_bpm = session->last.tempo_bpm;
+    }
     list.push_back({{"name", name},
                     {"viewers", session->viewers.size()},
                     {"audio_sources", session->audio_sources.size()},
@@ -678,7 +701,16 @@ std::string Server::Impl::sessions_json() const {
 }
 
 std::string Server::Impl::status_json(const SessionState& session) const {
-  const StageStatus s = session.stage->status();
+  StageStatus s;
+  if (session.stage) s = session.stage->status();
+  else {  // an edge: what the last delivered frame says
+    s.frames = static_cast<std::uint32_t>(session.delivered);
+    s.time_s = session.last.time_s;
+    s.activity = session.last.activity;
+    s.music.type = session.last.music_type;
+    s.music.tempo_bpm = session.last.tempo_bpm;
+    s.music.energy = session.last.energy;
+  }
   const analysis::Descriptor& m = s.music;
   nlohmann::json genres = nlohmann::json::object(), moods = nlohmann::json::object();
   for (std::size_t g = 0; g < analysis::kGenreNames.size(); ++g) genres[std::string(analysis::kGenreNames[g])] = m.genre[g];
@@ -686,6 +718,9 @@ std::string Server::Impl::status_json(const SessionState& session) const {
   nlohmann::json j = {
       {"session", session.name},
       {"sessions", session_count.load()},
+      {"edge", edge},
+      {"frames_delivered", frames_delivered.load()},
+      {"foreign_messages", foreign_messages.load()},
       {"frames", s.frames},
       {"time_s", s.time_s},
       {"fps", options.fps},
@@ -752,6 +787,55 @@ Server::Server(ServerOptions options, Stage& stage, LoopedAudio looped, StageFac
   }
 }
 
+Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>()) {
+  impl_->options = std::move(options);
+  impl_->edge = true;
+  impl_->main_session = std::make_shared<SessionState>();
+  impl_->main_session->name = "main";
+  impl_->sessions.emplace("main", impl_->main_session);
+  if (!(impl_->options.fps > 0 && impl_->options.fps <= 240)) fail("server", "fps must be in (0, 240]");
+  const std::string where = impl_->options.address + ":" + std::to_string(impl_->options.port);
+  try {
+    const tcp::endpoint endpoint(asio::ip::make_address(impl_->options.address), impl_->options.port);
+    impl_->acceptor.open(endpoint.protocol());
+    impl_->acceptor.set_option(asio::socket_base::reuse_address(true));
+    impl_->acceptor.bind(endpoint);
+    impl_->acceptor.listen(asio::socket_base::max_listen_connections);
+  } catch (const boost::system::system_error& e) {
+    fail(where, std::string("cannot listen: ") + e.what());
+  }
+}
+
+void Server::deliver(std::string_view session, std::span<const std::byte> frame) {
+  Impl* impl = impl_.get();
+  if (!impl->running || !valid_session_name(session) || frame.size() != kPoseFrameBytes) {
+    ++impl->foreign_messages;
+    return;
+  }
+  PoseFrame f;
+  try {
+    f = decode_pose_frame(frame, "gathering frame");
+  } catch (const Error&) {
+    ++impl->foreign_messages;
+    return;
+  }
+  auto bytes = std::make_shared<std::array<std::byte, kPoseFrameBytes>>();
+  std::memcpy(bytes->data(), frame.data(), kPoseFrameBytes);
+  ++impl->frames_delivered;
+  asio::post(impl->ioc, [impl, name = std::string(session), f, frame = Frame(std::move(bytes))] {
+    SessionPtr s;
+    {
+      std::lock_guard lock(impl->sessions_mutex);
+      const auto it = impl->sessions.find(name);
+      if (it == impl->sessions.end()) return;  // nobody here watches that gathering
+      s = it->second;
+    }
+    s->last = f;
+    ++s->delivered;
+    for (const auto& v : s->viewers) v->send(frame);
+  });
+}
+
 Server::~Server() { stop(); }
 
 void Server::start() {
@@ -802,6 +886,8 @@ ServerCounters Server::counters() const {
   c.audio_sources = impl_->audio_count;
   c.connections = impl_->connections;
   c.sessions = impl_->session_count;
+  c.frames_delivered = impl_->frames_delivered;
+  c.foreign_messages = impl_->foreign_messages;
   c.frames_sent = impl_->frames_sent;
   c.frames_dropped = impl_->frames_dropped;
   c.bad_requests = impl_->bad_requests;

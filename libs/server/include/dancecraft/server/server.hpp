@@ -25,6 +25,7 @@
 #include <functional>
 #include <memory>
 #include <span>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -46,6 +47,9 @@ struct ServerOptions {
   std::size_t max_sessions = 64;  // named sessions besides main; a new one past this gets 503
   double session_idle_s = 60;     // a named session unused this long is closed
   unsigned analysis_threads = 2;  // workers that run the sessions' analyzers, off the frame clock
+  // Conductor (issue 8): every session's encoded frame, as the clock makes it (clock thread;
+  // must not block: NatsLink::publish never does).
+  std::function<void(const std::string& session, std::span<const std::byte> frame)> frame_sink;
 };
 
 // Makes the stage of a new named session (its name, e.g. to seed its dancer); empty: only
@@ -61,12 +65,16 @@ struct LoopedAudio {
 struct ServerCounters {
   std::size_t viewers = 0, audio_sources = 0, connections = 0, sessions = 0;  // sessions: with main
   std::uint64_t frames_sent = 0, frames_dropped = 0, bad_requests = 0, bad_messages = 0;
+  std::uint64_t frames_delivered = 0, foreign_messages = 0;  // edge: frames from deliver(), and refused ones
 };
 
 class Server {
  public:
   // Binds and listens (throws Error naming the address if it cannot); serves once start()ed.
   Server(ServerOptions options, Stage& stage, LoopedAudio looped = {}, StageFactory factory = {});
+  // An edge (issue 8): no stages and no audio; its sessions' frames come from deliver(), and
+  // a session exists while a viewer watches it.
+  explicit Server(ServerOptions options);
   ~Server();
   Server(const Server&) = delete;
   Server& operator=(const Server&) = delete;
@@ -75,6 +83,9 @@ class Server {
   void stop();   // closes every connection and joins the threads (also on destruction)
   unsigned short port() const;
   ServerCounters counters() const;
+  // Edge: one encoded pose frame for `session` from elsewhere (any thread). A frame that does
+  // not decode, or names no valid session, is dropped and counted, never sent on.
+  void deliver(std::string_view session, std::span<const std::byte> frame);
 
   struct Impl;
 

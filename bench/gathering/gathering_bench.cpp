@@ -1,0 +1,208 @@
+// A gathering spread over edge processes through NATS, on loopback: starts `nats-server`, one
+// conductor (`dancecraft serve --audio SONG --nats URL`) and E edges (`serve --edge --nats
+// URL`), connects V viewers spread round-robin over the edges plus one reference viewer on
+// the conductor itself, and measures for the edge viewers: frames in order (sequence gaps,
+// reordering), frame intervals, and the latency a frame gains on its way through NATS and an
+// edge (arrival at an edge viewer minus arrival of the same frame at the reference viewer,
+// which the conductor sends as the synthesizer makes it). NATS bytes per second come from the
+// server's /varz. Side by side: the same viewers on the conductor directly (no NATS).
+// With --check it is the integration test: exit 1 unless every viewer connected and got
+// frames, gaps stay within --max-loss of the frames, and nothing arrived out of order.
+// Usage: bench_gathering [--cli FILE] [--nats-server FILE] [--song FILE] [--library FILE]
+//                        [--edges 3] [--viewers 300] [--seconds 10] [--check] [--max-loss 0.001] [--json]
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <random>
+
+#include "../common_loopback.hpp"
+#include "dancecraft/core/data_path.hpp"
+
+using namespace dancecraft::bench;
+
+namespace {
+
+struct Stats {
+  std::string setup;
+  int viewers = 0, connected = 0, got_frames = 0;
+  std::uint64_t frames = 0, gaps = 0, reordered = 0;
+  double p50_ms = 0, p99_ms = 0, max_ms = 0, lat_p50_ms = 0, lat_p99_ms = 0;
+  double nats_in_bytes_s = 0, nats_out_bytes_s = 0;
+};
+
+double pct(std::vector<double>& v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size())))];
+}
+
+// Viewers on `ports` (round-robin) plus one reference viewer on `reference`; frames keyed by
+// sequence to compare arrivals.
+Stats measure(const std::string& setup, unsigned short reference, const std::vector<unsigned short>& ports, int viewers,
+              double seconds) {
+  Stats st;
+  st.setup = setup;
+  st.viewers = viewers;
+  asio::io_context ioc;
+  Clock::time_point t0 = Clock::now();
+  bool measuring = false;
+  const auto make = [&](unsigned short port) {
+    auto v = std::make_shared<Viewer>(ioc);
+    v->t0 = &t0;
+    v->measuring = &measuring;
+    v->keep_sequences = true;
+    v->start(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+    return v;
+  };
+  auto ref = make(reference);
+  std::vector<std::shared_ptr<Viewer>> all;
+  for (int i = 0; i < viewers; ++i) all.push_back(make(ports[static_cast<std::size_t>(i) % ports.size()]));
+  const auto deadline = Clock::now() + std::chrono::seconds(30);
+  while (Clock::now() < deadline) {
+    ioc.run_for(std::chrono::milliseconds(100));
+    if (std::all_of(all.begin(), all.end(), [](const auto& v) { return v->open || v->failed; }) && (ref->open || ref->failed)) break;
+  }
+  ioc.run_for(std::chrono::seconds(1));
+  t0 = Clock::now();
+  measuring = true;
+  ioc.run_for(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds)));
+  measuring = false;
+  std::map<std::uint32_t, double> ref_at;
+  for (std::size_t i = 0; i < ref->sequences.size(); ++i) ref_at[ref->sequences[i]] = ref->arrivals[i];
+  std::vector<double> intervals, latency;
+  for (const auto& v : all) {
+    st.connected += v->open ? 1 : 0;
+    st.got_frames += v->frames > 0 ? 1 : 0;
+    st.frames += v->frames;
+    st.gaps += v->gaps;
+    for (std::size_t i = 1; i < v->arrivals.size(); ++i) {
+      intervals.push_back(1000.0 * (v->arrivals[i] - v->arrivals[i - 1]));
+      if (v->sequences[i] <= v->sequences[i - 1]) ++st.reordered;
+    }
+    for (std::size_t i = 0; i < v->sequences.size(); ++i)
+      if (const auto it = ref_at.find(v->sequences[i]); it != ref_at.end())
+        latency.push_back(1000.0 * (v->arrivals[i] - it->second));
+  }
+  st.p50_ms = pct(intervals, 0.5);
+  st.p99_ms = pct(intervals, 0.99);
+  st.max_ms = intervals.empty() ? 0 : intervals.back();
+  st.lat_p50_ms = pct(latency, 0.5);
+  st.lat_p99_ms = pct(latency, 0.99);
+  for (auto& v : all) {
+    beast::error_code ec;
+    beast::get_lowest_layer(v->ws).socket().close(ec);
+  }
+  beast::error_code ec;
+  beast::get_lowest_layer(ref->ws).socket().close(ec);
+  return st;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string cli = "build/tools/dancecraft/dancecraft", nats_server = "/usr/sbin/nats-server", library = "build/library.dclib";
+  std::string song = (dancecraft::core::default_data_dir() / "audio-examples" /
+                      "latin_tango_macleod_tango_de_manzana_first120s.ogg").string();
+  int edges = 3, viewers = 300;
+  double seconds = 10, max_loss = 0.001;
+  bool json = false, check = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
+    if (a == "--cli") cli = next();
+    else if (a == "--nats-server") nats_server = next();
+    else if (a == "--song") song = next();
+    else if (a == "--library") library = next();
+    else if (a == "--edges") edges = std::clamp(std::atoi(next().c_str()), 1, 16);
+    else if (a == "--viewers") viewers = std::clamp(std::atoi(next().c_str()), 1, 5000);
+    else if (a == "--seconds") seconds = std::clamp(std::atof(next().c_str()), 1.0, 120.0);
+    else if (a == "--max-loss") max_loss = std::atof(next().c_str());
+    else if (a == "--check") check = true;
+    else if (a == "--json") json = true;
+    else {
+      std::cerr << "usage: bench_gathering [--cli FILE] [--nats-server FILE] [--song FILE] [--library FILE] [--edges N] "
+                   "[--viewers N] [--seconds S] [--check] [--max-loss F] [--json]\n";
+      return 2;
+    }
+  }
+  rlimit lim{};
+  getrlimit(RLIMIT_NOFILE, &lim);
+  lim.rlim_cur = std::min<rlim_t>(lim.rlim_max, static_cast<rlim_t>(4 * viewers + 256));
+  setrlimit(RLIMIT_NOFILE, &lim);
+  std::signal(SIGPIPE, SIG_IGN);
+  std::vector<Child> children;
+  int rc = 0;
+  try {
+    // Ports for NATS from the process id, so parallel runs on one machine do not collide.
+    const int port = 20000 + static_cast<int>(getpid() % 20000), monitor = port + 20000;
+    const std::string url = "nats://127.0.0.1:" + std::to_string(port);
+    const pid_t nats = fork();
+    if (nats == 0) {
+      execl(nats_server.c_str(), nats_server.c_str(), "-a", "127.0.0.1", "-p", std::to_string(port).c_str(), "-m",
+            std::to_string(monitor).c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    children.push_back({nats, 0});
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    const Child conductor = start_child(cli, {"serve", "--port", "0", "--audio", song, "--library", library, "--nats", url,
+                                              "--seconds", "600"});
+    children.push_back(conductor);
+    std::vector<unsigned short> edge_ports;
+    for (int e = 0; e < edges; ++e) {
+      const Child c = start_child(cli, {"serve", "--edge", "--port", "0", "--nats", url, "--seconds", "600"});
+      children.push_back(c);
+      edge_ports.push_back(c.port);
+    }
+    std::this_thread::sleep_for(std::chrono::seconds(2));  // subscriptions in place, the clock ticking
+    const auto varz = [&] { return get_json(static_cast<unsigned short>(monitor), "/varz"); };
+    const nlohmann::json v0 = varz();
+    const auto w0 = Clock::now();
+    Stats through = measure(std::to_string(edges) + " edges via NATS", conductor.port, edge_ports, viewers, seconds);
+    const nlohmann::json v1 = varz();
+    const double dt = std::chrono::duration<double>(Clock::now() - w0).count();
+    through.nats_in_bytes_s = (v1.value("in_bytes", 0.0) - v0.value("in_bytes", 0.0)) / dt;
+    through.nats_out_bytes_s = (v1.value("out_bytes", 0.0) - v0.value("out_bytes", 0.0)) / dt;
+    const Stats direct = measure("conductor directly", conductor.port, {conductor.port}, viewers, seconds);
+    const std::vector<Stats> rows = {direct, through};
+    nlohmann::json out = nlohmann::json::array();
+    if (!json)
+      std::printf("%-22s %7s %9s %9s %9s %8s %8s %8s %9s %9s %12s %12s\n", "setup", "viewers", "connected", "frames",
+                  "gaps", "reorder", "p50 ms", "p99 ms", "lat p50", "lat p99", "NATS in B/s", "NATS out B/s");
+    for (const Stats& r : rows) {
+      out.push_back({{"setup", r.setup}, {"viewers", r.viewers}, {"connected", r.connected}, {"got_frames", r.got_frames},
+                     {"frames", r.frames}, {"sequence_gaps", r.gaps}, {"reordered", r.reordered},
+                     {"p50_interval_ms", r.p50_ms}, {"p99_interval_ms", r.p99_ms}, {"max_interval_ms", r.max_ms},
+                     {"latency_p50_ms", r.lat_p50_ms}, {"latency_p99_ms", r.lat_p99_ms},
+                     {"nats_in_bytes_per_s", r.nats_in_bytes_s}, {"nats_out_bytes_per_s", r.nats_out_bytes_s},
+                     {"seconds", seconds}});
+      if (!json)
+        std::printf("%-22s %7d %9d %9llu %9llu %8llu %8.1f %8.1f %9.2f %9.2f %12.0f %12.0f\n", r.setup.c_str(), r.viewers,
+                    r.connected, static_cast<unsigned long long>(r.frames), static_cast<unsigned long long>(r.gaps),
+                    static_cast<unsigned long long>(r.reordered), r.p50_ms, r.p99_ms, r.lat_p50_ms, r.lat_p99_ms,
+                    r.nats_in_bytes_s, r.nats_out_bytes_s);
+    }
+    if (json) std::cout << out.dump(2) << "\n";
+    if (check) {
+      const double loss = through.frames ? static_cast<double>(through.gaps) / static_cast<double>(through.frames) : 1.0;
+      if (through.connected != viewers || through.got_frames != viewers || through.reordered > 0 || loss > max_loss) {
+        std::fprintf(stderr,
+                     "bench_gathering: FAIL — %d/%d connected, %d got frames, %llu reordered, loss %.4f (max %.4f)\n",
+                     through.connected, viewers, through.got_frames, static_cast<unsigned long long>(through.reordered),
+                     loss, max_loss);
+        rc = 1;
+      } else {
+        std::fprintf(stderr, "bench_gathering: ok — %d viewers on %d edges, every frame in order (loss %.4f)\n", viewers,
+                     edges, loss);
+      }
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "bench_gathering: " << e.what() << "\n";
+    rc = 1;
+  }
+  for (auto it = children.rbegin(); it != children.rend(); ++it) stop_child(*it);
+  return rc;
+}

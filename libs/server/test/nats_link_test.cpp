@@ -1,0 +1,175 @@
+// The NATS link and the edge's frame delivery: subjects, a link that never blocks while NATS
+// is absent, a round trip through a real nats-server that is killed and restarted, and an edge
+// server that drops malformed frames and passes good ones to its viewers in order.
+#include "dancecraft/server/nats_link.hpp"
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <utility>  // before Boost 1.74's asio (it uses std::exchange unincluded)
+
+#include <array>
+#include <atomic>
+#include <boost/asio.hpp>
+#include <boost/beast.hpp>
+#include <boost/beast/websocket.hpp>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "dancecraft/server/pose_frame.hpp"
+#include "dancecraft/server/server.hpp"
+
+namespace dancecraft::server {
+namespace {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+using namespace std::chrono_literals;
+
+const char* kNatsServer = "/usr/sbin/nats-server";
+
+pid_t start_nats(int port) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    execl(kNatsServer, kNatsServer, "-a", "127.0.0.1", "-p", std::to_string(port).c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  std::this_thread::sleep_for(400ms);
+  return pid;
+}
+void stop(pid_t pid) {
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+}
+template <class F>
+bool eventually(F&& f, std::chrono::milliseconds limit = 5000ms) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < end) {
+    if (f()) return true;
+    std::this_thread::sleep_for(20ms);
+  }
+  return f();
+}
+
+std::array<std::byte, kPoseFrameBytes> frame(std::uint32_t sequence) {
+  PoseFrame f;
+  f.sequence = sequence;
+  f.time_s = sequence / 30.0;
+  for (auto& q : f.pose.rotations) q = Quat::Identity();
+  std::array<std::byte, kPoseFrameBytes> b{};
+  encode_pose_frame(f, b);
+  return b;
+}
+
+TEST(NatsLink, SubjectsNameOneSessionEach) {
+  EXPECT_EQ(gathering_subject("party-1"), "dancecraft.gathering.party-1.frames");
+  EXPECT_EQ(session_of_subject(gathering_subject("party-1")), "party-1");
+  for (const char* s : {"dancecraft.gathering..frames", "dancecraft.gathering.a.b.frames", "other.gathering.a.frames",
+                        "dancecraft.gathering.a.audio", "dancecraft.gathering.a b.frames", ""})
+    EXPECT_EQ(session_of_subject(s), "") << s;
+}
+
+TEST(NatsLink, NeverBlocksAndCountsWhatItDropsWhileNatsIsAbsent) {
+  const auto t0 = std::chrono::steady_clock::now();
+  NatsLink link("nats://127.0.0.1:9");  // nothing listens there
+  for (int i = 0; i < 100; ++i) link.publish(gathering_subject("main"), frame(static_cast<std::uint32_t>(i)));
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 3s);
+  const NatsCounters c = link.counters();
+  EXPECT_FALSE(c.connected);
+  EXPECT_EQ(c.dropped, 100u);
+  EXPECT_EQ(c.published, 0u);
+}
+
+TEST(NatsLink, RoundTripSurvivesTheNatsServerDyingAndComingBack) {
+  if (!std::filesystem::exists(kNatsServer)) GTEST_SKIP() << "no nats-server (scripts/setup.sh installs it)";
+  const int port = 24000 + static_cast<int>(getpid() % 5000);
+  const std::string url = "nats://127.0.0.1:" + std::to_string(port);
+  pid_t nats = start_nats(port);
+  NatsLink publisher(url), subscriber(url);
+  std::mutex m;
+  std::vector<std::string> got;
+  subscriber.subscribe(std::string(kAllGatherings), [&](std::string_view subject, std::span<const std::byte> data) {
+    std::lock_guard lock(m);
+    got.push_back(std::string(subject) + ":" + std::to_string(data.size()));
+  });
+  ASSERT_TRUE(eventually([&] { return publisher.counters().connected && subscriber.counters().connected; }));
+  std::this_thread::sleep_for(200ms);  // the subscription reaches the server
+  publisher.publish(gathering_subject("a"), frame(1));
+  publisher.publish("dancecraft.other", frame(2));  // not matched by the subscription
+  ASSERT_TRUE(eventually([&] { std::lock_guard lock(m); return got.size() == 1; }));
+  EXPECT_EQ(got[0], gathering_subject("a") + ":416");
+  // NATS dies: publishing goes on without blocking (frames dropped, counted), then resumes.
+  stop(nats);
+  ASSERT_TRUE(eventually([&] { return !publisher.counters().connected; }));
+  for (int i = 0; i < 10; ++i) publisher.publish(gathering_subject("a"), frame(3));
+  EXPECT_GE(publisher.counters().dropped, 10u);
+  nats = start_nats(port);
+  ASSERT_TRUE(eventually([&] { return publisher.counters().connected && subscriber.counters().connected; }, 10000ms));
+  EXPECT_GE(publisher.counters().reconnects, 1u);
+  std::this_thread::sleep_for(300ms);
+  publisher.publish(gathering_subject("b"), frame(4));
+  EXPECT_TRUE(eventually([&] {
+    std::lock_guard lock(m);
+    return !got.empty() && got.back() == gathering_subject("b") + ":416";
+  }));
+  stop(nats);
+}
+
+TEST(EdgeServer, PassesGoodFramesToItsViewersInOrderAndDropsTheRest) {
+  const auto web = std::filesystem::temp_directory_path() / "dancecraft_edge_test_web";
+  std::filesystem::create_directories(web);
+  std::ofstream(web / "index.html") << "<!doctype html>";
+  ServerOptions o;
+  o.port = 0;
+  o.web_root = web;
+  Server edge(o);
+  edge.start();
+  asio::io_context ioc;
+  websocket::stream<tcp::socket> ws(ioc);
+  ws.next_layer().connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), edge.port()));
+  ws.handshake("localhost", "/ws?session=party");
+  beast::flat_buffer buf;
+  ws.read(buf);  // the hello
+  ASSERT_TRUE(ws.got_text());
+  // An edge takes no audio.
+  websocket::stream<tcp::socket> audio(ioc);
+  audio.next_layer().connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), edge.port()));
+  beast::error_code ec;
+  audio.handshake("localhost", "/ws/audio?session=party", ec);
+  EXPECT_TRUE(ec);
+  std::this_thread::sleep_for(100ms);
+  std::array<std::byte, kPoseFrameBytes> bad = frame(7);
+  bad[0] = std::byte{'X'};  // wrong magic
+  edge.deliver("party", bad);
+  edge.deliver("party", std::span<const std::byte>(bad).first(100));  // truncated
+  edge.deliver("../etc", frame(8));                                    // not a session name
+  edge.deliver("nobody-watches", frame(9));                            // fine, but no viewer: dropped
+  // Paced like a conductor (a burst past the viewer's 8-frame queue would lose the oldest).
+  for (std::uint32_t s = 10; s < 20; ++s) {
+    edge.deliver("party", frame(s));
+    std::this_thread::sleep_for(5ms);
+  }
+  for (std::uint32_t s = 10; s < 20; ++s) {
+    buf.clear();
+    ws.read(buf);
+    const auto d = buf.cdata();
+    EXPECT_EQ(decode_pose_frame({static_cast<const std::byte*>(d.data()), d.size()}, "edge").sequence, s);
+  }
+  const ServerCounters c = edge.counters();
+  EXPECT_EQ(c.foreign_messages, 3u);
+  EXPECT_EQ(c.frames_delivered, 11u);
+  ws.close(websocket::close_code::normal);
+  edge.stop();
+  std::filesystem::remove_all(web);
+}
+
+}  // namespace
+}  // namespace dancecraft::server
