@@ -16,6 +16,8 @@ pkg_check_modules(SOXR REQUIRED IMPORTED_TARGET soxr)
 pkg_check_modules(EBUR128 REQUIRED IMPORTED_TARGET libebur128)
 pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
+# Audio fingerprints (song identification for authored routines): Debian's libchromaprint-dev.
+pkg_check_modules(CHROMAPRINT REQUIRED IMPORTED_TARGET libchromaprint)
 # Sound-device capture is optional: without PulseAudio's headers `--audio device` is refused.
 pkg_check_modules(PULSE_SIMPLE IMPORTED_TARGET libpulse-simple)
 # The transition network trains and runs on libtorch (Debian's libtorch-dev, CPU).

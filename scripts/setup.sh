@@ -9,6 +9,8 @@ packages=(
   libmeshoptimizer-dev libcairo2-dev libtinyxml2-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libsndfile1-dev libsoxr-dev libebur128-dev libfftw3-dev libpulse-dev
+  # Audio fingerprints: which song plays, and where in it (authored routines).
+  libchromaprint-dev
   libtorch-dev
   # libtorch's GEMMs go through the libblas.so.3 alternative; Debian's default there is
   # ATLAS, which makes a transition twice as slow (bench_transition_cost prints which).

@@ -5,7 +5,7 @@ file(GLOB ANALYSIS_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test/*_te
 dancecraft_library(analysis
   SOURCES ${ANALYSIS_SOURCES}
   DEPS dancecraft::audio dancecraft::core
-  PRIVATE_DEPS PkgConfig::FFTW3F PkgConfig::FFTW3 PkgConfig::EBUR128 nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS PkgConfig::FFTW3F PkgConfig::FFTW3 PkgConfig::EBUR128 PkgConfig::CHROMAPRINT nlohmann_json::nlohmann_json)
 # Weights trained by this project (the music-type head) ship in the repository.
 target_compile_definitions(dancecraft_analysis PRIVATE
   DANCECRAFT_REPO_MODELS="${CMAKE_SOURCE_DIR}/models")

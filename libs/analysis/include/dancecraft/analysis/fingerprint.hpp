@@ -1,0 +1,125 @@
+#pragma once
+// Which song is playing, and where in it: raw chromaprint fingerprints (libchromaprint) of
+// reference tracks, and a live locator that aligns the last seconds of the input against
+// them by bit error rate. Authored routines (synth/routine.hpp) play when their range does.
+//
+// A raw fingerprint is one 32-bit word per item, item i describing the audio from i * item_s
+// on (item_s = 1365 / 11025 s, 0.124 s): the same convention for a whole file and for a
+// window of the live input, so an alignment's offset in items is an offset in time.
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace dancecraft::analysis {
+
+// Chromaprint's own rate: everything is resampled to it (soxr) before fingerprinting, so
+// the library never resamples and the item grid is exact.
+inline constexpr int kFingerprintRate = 11025;
+
+// One chromaprint context, reused: each compute() restarts it.
+class Fingerprinter {
+ public:
+  Fingerprinter();
+  ~Fingerprinter();
+  Fingerprinter(const Fingerprinter&) = delete;
+  Fingerprinter& operator=(const Fingerprinter&) = delete;
+
+  // Raw sub-fingerprints of mono samples at kFingerprintRate (floats, clipped to [-1, 1]),
+  // written over `items`. Under about 3 s of audio gives few or no items.
+  void compute(std::span<const float> pcm, std::vector<std::uint32_t>& items);
+  // Seconds between items, and of audio before the first item (its context).
+  static double item_seconds();
+  static double delay_seconds();
+
+ private:
+  void check_constants() const;  // throws if the library's grid is not the assumed one
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The whole signal at any rate (resampled to kFingerprintRate first).
+std::vector<std::uint32_t> fingerprint(std::span<const float> mono, double sample_rate);
+
+// A song the locator knows: its fingerprint from the first sample.
+struct ReferenceTrack {
+  std::string name;            // the file's stem, or what the caller named it
+  std::filesystem::path path;  // the audio file ("" when built from samples)
+  double duration_s = 0;
+  std::vector<std::uint32_t> items;
+};
+
+// Decodes and fingerprints a file; errors name it (missing, undecodable, too short).
+ReferenceTrack load_reference_track(const std::filesystem::path& audio);
+ReferenceTrack reference_track(std::string name, std::span<const float> mono, double sample_rate);
+
+// Fraction of differing bits between query item i and reference item i + offset, over the
+// items both have; 1 when fewer than `min_overlap` overlap. Unrelated audio reads about 0.5.
+float bit_error_rate(std::span<const std::uint32_t> query, std::span<const std::uint32_t> reference,
+                     int offset, int min_overlap);
+
+struct Alignment {
+  int offset = 0;      // reference item that query item 0 falls on (may be negative)
+  double refined = 0;  // the same to a fraction of an item (parabola through the minimum)
+  float bit_error_rate = 1;
+};
+
+// The offset with the lowest bit error rate, over every offset with at least `min_overlap`
+// items in common (so a query may hang over either end of the reference).
+Alignment align(std::span<const std::uint32_t> query, std::span<const std::uint32_t> reference,
+                int min_overlap);
+
+// Where the input is in a reference track: at stream time `time_s` (seconds of input pushed
+// into the locator when it was asked) the track is at `position_s`.
+struct SongMatch {
+  int track = -1;
+  double position_s = 0;
+  double time_s = 0;
+  float bit_error_rate = 1;
+};
+
+struct LocatorOptions {
+  double window_s = 8.0;      // the last seconds of input matched
+  double min_window_s = 5.0;  // nothing is matched on less input, nor on less overlap
+  // A full match at most this often; between matches locate() returns the last one.
+  double match_every_s = 0.3;
+  // Matches worse than this are none. bench_routines, 12 s excerpts of the 17 songs with
+  // white noise 10 dB below the music: the right song's best offset reads 0.04 (median) to
+  // 0.12 (worst); songs and noises not among the references never read below 0.18.
+  float max_bit_error_rate = 0.15f;
+  // A window quieter than this RMS is never matched: the fingerprint of silence is a
+  // constant word that would align with any silent stretch of a reference.
+  float min_rms = 0.003f;
+  // Continuity: while the predicted offset (last match + elapsed time) is within this of
+  // the best offset's error, the prediction stands, so a repeated chorus does not jump.
+  float keep_margin = 0.05f;
+};
+
+// Fed live input block by block; locate() says which track plays and where. Per match it
+// fingerprints the window (one chromaprint pass) and aligns it against every track; the
+// buffers are kept between matches (chromaprint itself allocates inside).
+class SongLocator {
+ public:
+  explicit SongLocator(std::vector<ReferenceTrack> tracks, LocatorOptions options = {});
+  ~SongLocator();
+  SongLocator(SongLocator&&) noexcept;
+  SongLocator& operator=(SongLocator&&) noexcept;
+
+  // Mono samples at `sample_rate` (the rate of the first push; a different one restarts
+  // the stream). Non-finite samples count as 0.
+  void push(std::span<const float> mono, double sample_rate);
+  std::optional<SongMatch> locate();
+
+  const std::vector<ReferenceTrack>& tracks() const;
+  double time_s() const;  // stream seconds pushed
+  int matches() const;    // full matches run so far (for the cost measurements)
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace dancecraft::analysis

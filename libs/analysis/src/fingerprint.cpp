@@ -1,0 +1,291 @@
+#include "dancecraft/analysis/fingerprint.hpp"
+
+#include <chromaprint.h>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+
+#include "dancecraft/audio/audio_buffer.hpp"
+#include "dancecraft/audio/decode.hpp"
+#include "dancecraft/audio/resample.hpp"
+#include "dancecraft/core/error.hpp"
+
+namespace dancecraft::analysis {
+
+namespace {
+
+// Chromaprint's frame hop at 11025 Hz, and the samples before its first item
+// (chromaprint_get_item_duration / chromaprint_get_delay of the default algorithm; the
+// tests check both against the library).
+constexpr int kItemSamples = 1365;
+constexpr int kDelaySamples = 28666;
+
+// Items chromaprint gives for `seconds` of audio.
+int items_for(double seconds) {
+  return std::max(
+      0, static_cast<int>((seconds * kFingerprintRate - kDelaySamples) / kItemSamples) + 1);
+}
+
+}  // namespace
+
+struct Fingerprinter::Impl {
+  ChromaprintContext* ctx = nullptr;
+  std::vector<std::int16_t> pcm16;
+};
+
+Fingerprinter::Fingerprinter() : impl_(std::make_unique<Impl>()) {
+  impl_->ctx = chromaprint_new(CHROMAPRINT_ALGORITHM_DEFAULT);
+  if (!impl_->ctx) fail("chromaprint", "could not create a fingerprint context");
+  check_constants();
+}
+
+Fingerprinter::~Fingerprinter() {
+  if (impl_ && impl_->ctx) chromaprint_free(impl_->ctx);
+}
+
+double Fingerprinter::item_seconds() {
+  return static_cast<double>(kItemSamples) / kFingerprintRate;
+}
+double Fingerprinter::delay_seconds() {
+  return static_cast<double>(kDelaySamples) / kFingerprintRate;
+}
+
+void Fingerprinter::check_constants() const {
+  if (chromaprint_get_item_duration(impl_->ctx) != kItemSamples ||
+      chromaprint_get_delay(impl_->ctx) != kDelaySamples)
+    fail("chromaprint", "this libchromaprint's item grid differs from the one the locator assumes");
+}
+
+void Fingerprinter::compute(std::span<const float> pcm, std::vector<std::uint32_t>& items) {
+  items.clear();
+  std::vector<std::int16_t>& s = impl_->pcm16;
+  s.resize(pcm.size());
+  for (std::size_t i = 0; i < pcm.size(); ++i) {
+    const float x = std::isfinite(pcm[i]) ? std::clamp(pcm[i], -1.0f, 1.0f) : 0.0f;
+    s[i] = static_cast<std::int16_t>(std::lround(x * 32767.0f));
+  }
+  ChromaprintContext* ctx = impl_->ctx;
+  if (!chromaprint_start(ctx, kFingerprintRate, 1)) fail("chromaprint", "start failed");
+  // Fed in blocks: chromaprint takes an int count.
+  constexpr std::size_t kBlock = 1 << 20;
+  for (std::size_t i = 0; i < s.size(); i += kBlock) {
+    const int n = static_cast<int>(std::min(kBlock, s.size() - i));
+    if (!chromaprint_feed(ctx, s.data() + i, n)) fail("chromaprint", "feed failed");
+  }
+  if (!chromaprint_finish(ctx)) fail("chromaprint", "finish failed");
+  std::uint32_t* raw = nullptr;
+  int size = 0;
+  if (!chromaprint_get_raw_fingerprint(ctx, &raw, &size)) fail("chromaprint", "no fingerprint");
+  items.assign(raw, raw + std::max(0, size));
+  chromaprint_dealloc(raw);
+}
+
+std::vector<std::uint32_t> fingerprint(std::span<const float> mono, double sample_rate) {
+  std::vector<std::uint32_t> items;
+  Fingerprinter f;
+  if (sample_rate == kFingerprintRate) {
+    f.compute(mono, items);
+  } else {
+    const std::vector<float> pcm = audio::resample(mono, sample_rate, kFingerprintRate);
+    f.compute(pcm, items);
+  }
+  return items;
+}
+
+ReferenceTrack reference_track(std::string name, std::span<const float> mono, double sample_rate) {
+  ReferenceTrack t;
+  t.name = std::move(name);
+  t.duration_s = sample_rate > 0 ? static_cast<double>(mono.size()) / sample_rate : 0.0;
+  t.items = fingerprint(mono, sample_rate);
+  return t;
+}
+
+ReferenceTrack load_reference_track(const std::filesystem::path& audio) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(audio, ec))
+    fail(audio.string(), "reference audio not found");
+  const audio::AudioBuffer buffer = audio::decode_file(audio);  // names the file on failure
+  ReferenceTrack t =
+      reference_track(audio.stem().string(), audio::to_mono(buffer), buffer.sample_rate);
+  t.path = audio;
+  if (t.items.size() < 16)
+    fail(audio.string(), "too short to fingerprint (" + std::to_string(t.duration_s) + " s)");
+  return t;
+}
+
+float bit_error_rate(std::span<const std::uint32_t> query, std::span<const std::uint32_t> reference,
+                     int offset, int min_overlap) {
+  const int n = static_cast<int>(query.size()), l = static_cast<int>(reference.size());
+  const int i0 = std::max(0, -offset), i1 = std::min(n, l - offset);
+  if (i1 - i0 < std::max(1, min_overlap)) return 1.0f;
+  int bits = 0;
+  for (int i = i0; i < i1; ++i)
+    bits += std::popcount(query[static_cast<std::size_t>(i)] ^
+                          reference[static_cast<std::size_t>(i + offset)]);
+  return static_cast<float>(bits) / (32.0f * static_cast<float>(i1 - i0));
+}
+
+Alignment align(std::span<const std::uint32_t> query, std::span<const std::uint32_t> reference,
+                int min_overlap) {
+  Alignment best;
+  const int n = static_cast<int>(query.size()), l = static_cast<int>(reference.size());
+  min_overlap = std::max(1, min_overlap);
+  for (int o = min_overlap - n; o <= l - min_overlap; ++o) {
+    const float e = bit_error_rate(query, reference, o, min_overlap);
+    if (e < best.bit_error_rate) best.bit_error_rate = e, best.offset = o;
+  }
+  best.refined = best.offset;
+  if (best.bit_error_rate >= 1) return best;
+  // The items overlap in time (each sees 16 frames of chroma), so the error rate is smooth
+  // across offsets and a parabola through the minimum finds the fraction of an item.
+  const float a = bit_error_rate(query, reference, best.offset - 1, min_overlap);
+  const float c = bit_error_rate(query, reference, best.offset + 1, min_overlap);
+  const float curve = a - 2 * best.bit_error_rate + c;
+  if (a < 1 && c < 1 && curve > 1e-6f) best.refined += std::clamp(0.5 * (a - c) / curve, -0.5, 0.5);
+  return best;
+}
+
+struct SongLocator::Impl {
+  std::vector<ReferenceTrack> tracks;
+  LocatorOptions options;
+  double in_rate = 0;
+  std::optional<audio::StreamResampler> resampler;
+  std::vector<float> scratch;        // resampler output of one push
+  std::vector<float> recent;         // the last input at kFingerprintRate (up to 2 windows)
+  std::int64_t recent_start = 0;     // stream sample (kFingerprintRate) of recent[0]
+  std::int64_t pushed_in = 0;        // input samples pushed
+  std::int64_t last_match_end = -1;  // stream sample the last match ended at
+  std::optional<SongMatch> last;
+  Fingerprinter fingerprinter;
+  std::vector<std::uint32_t> query;
+  int matches = 0;
+
+  std::int64_t stream_end() const {
+    return recent_start + static_cast<std::int64_t>(recent.size());
+  }
+  std::optional<SongMatch> match();
+};
+
+SongLocator::SongLocator(std::vector<ReferenceTrack> tracks, LocatorOptions options)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->tracks = std::move(tracks);
+  impl_->options = options;
+  const std::size_t window = static_cast<std::size_t>(options.window_s * kFingerprintRate);
+  impl_->recent.reserve(2 * window + kFingerprintRate);
+}
+
+SongLocator::~SongLocator() = default;
+SongLocator::SongLocator(SongLocator&&) noexcept = default;
+SongLocator& SongLocator::operator=(SongLocator&&) noexcept = default;
+
+const std::vector<ReferenceTrack>& SongLocator::tracks() const { return impl_->tracks; }
+double SongLocator::time_s() const {
+  return impl_->in_rate > 0 ? impl_->pushed_in / impl_->in_rate : 0.0;
+}
+int SongLocator::matches() const { return impl_->matches; }
+
+void SongLocator::push(std::span<const float> mono, double sample_rate) {
+  Impl& m = *impl_;
+  if (!(sample_rate > 0) || !std::isfinite(sample_rate)) fail("song locator", "bad sample rate");
+  if (sample_rate != m.in_rate) {
+    // A new stream: nothing before it is comparable.
+    m.in_rate = sample_rate;
+    m.resampler.reset();
+    if (sample_rate != kFingerprintRate) m.resampler.emplace(sample_rate, kFingerprintRate);
+    m.recent.clear();
+    m.recent_start = 0;
+    m.pushed_in = 0;
+    m.last_match_end = -1;
+    m.last.reset();
+  }
+  m.pushed_in += static_cast<std::int64_t>(mono.size());
+  if (m.resampler) {
+    m.scratch.clear();
+    m.resampler->push(mono, m.scratch);
+    m.recent.insert(m.recent.end(), m.scratch.begin(), m.scratch.end());
+  } else {
+    m.recent.insert(m.recent.end(), mono.begin(), mono.end());
+  }
+  // Keep one window; trim only past two, so the move is rare (and never reallocates).
+  const std::size_t window = static_cast<std::size_t>(m.options.window_s * kFingerprintRate);
+  if (m.recent.size() > 2 * window) {
+    const std::size_t drop = m.recent.size() - window;
+    m.recent.erase(m.recent.begin(), m.recent.begin() + static_cast<std::ptrdiff_t>(drop));
+    m.recent_start += static_cast<std::int64_t>(drop);
+  }
+}
+
+std::optional<SongMatch> SongLocator::locate() {
+  Impl& m = *impl_;
+  const std::int64_t end = m.stream_end();
+  const auto every = static_cast<std::int64_t>(m.options.match_every_s * kFingerprintRate);
+  if (m.last_match_end >= 0 && end - m.last_match_end < every) {
+    if (!m.last) return std::nullopt;
+    // Between matches: the last one, carried on by the time since.
+    SongMatch s = *m.last;
+    const double now = static_cast<double>(m.pushed_in) / m.in_rate;
+    s.position_s += now - s.time_s;
+    s.time_s = now;
+    return s;
+  }
+  m.last_match_end = end;
+  m.last = m.match();
+  return m.last;
+}
+
+std::optional<SongMatch> SongLocator::Impl::match() {
+  const std::size_t window = static_cast<std::size_t>(options.window_s * kFingerprintRate);
+  const std::size_t have = std::min(window, recent.size());
+  if (tracks.empty() || have < static_cast<std::size_t>(options.min_window_s * kFingerprintRate))
+    return std::nullopt;
+  const std::span<const float> pcm(recent.data() + (recent.size() - have), have);
+  double energy = 0;
+  for (float x : pcm) energy += static_cast<double>(x) * x;
+  if (std::sqrt(energy / static_cast<double>(have)) < options.min_rms) return std::nullopt;
+  ++matches;
+  fingerprinter.compute(pcm, query);
+  const double item_s = Fingerprinter::item_seconds();
+  const int min_overlap = std::max(8, items_for(options.min_window_s));
+  if (static_cast<int>(query.size()) < min_overlap) return std::nullopt;
+  const std::int64_t start = stream_end() - static_cast<std::int64_t>(have);
+  const double t0 = static_cast<double>(start) / kFingerprintRate;  // stream time of item 0
+  // Resampled sample n is input time n / 11025 (soxr aligns them); the resampler only holds
+  // the newest input back, so the match is carried to the input's end: the song is at
+  // position_s as the last pushed sample plays.
+  const double now = static_cast<double>(pushed_in) / in_rate;
+
+  int best_track = -1;
+  Alignment best;
+  for (std::size_t t = 0; t < tracks.size(); ++t) {
+    const Alignment a = align(query, tracks[t].items, min_overlap);
+    if (a.bit_error_rate < best.bit_error_rate) best = a, best_track = static_cast<int>(t);
+  }
+  // Continuity: the offset the last match predicts, if it still fits about as well.
+  if (last) {
+    const std::span<const std::uint32_t> ref = tracks[static_cast<std::size_t>(last->track)].items;
+    const double predicted = (last->position_s + (t0 - last->time_s)) / item_s;
+    const int o = static_cast<int>(std::lround(predicted));
+    Alignment keep;
+    for (int d = -1; d <= 1; ++d) {
+      const float e = bit_error_rate(query, ref, o + d, min_overlap);
+      if (e < keep.bit_error_rate) keep.bit_error_rate = e, keep.offset = o + d;
+    }
+    if (keep.bit_error_rate <= options.max_bit_error_rate &&
+        keep.bit_error_rate <= best.bit_error_rate + options.keep_margin &&
+        !(best_track == last->track && std::abs(best.offset - keep.offset) <= 1)) {
+      keep.refined = keep.offset;
+      best = keep;
+      best_track = last->track;
+    }
+  }
+  if (best_track < 0 || best.bit_error_rate > options.max_bit_error_rate) return std::nullopt;
+  SongMatch s;
+  s.track = best_track;
+  s.bit_error_rate = best.bit_error_rate;
+  s.time_s = now;
+  s.position_s = best.refined * item_s + (now - t0);
+  return s;
+}
+
+}  // namespace dancecraft::analysis

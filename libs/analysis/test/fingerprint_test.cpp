@@ -1,0 +1,178 @@
+#include "dancecraft/analysis/fingerprint.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <random>
+#include <vector>
+
+#include "dancecraft/audio/audio_buffer.hpp"
+#include "dancecraft/audio/decode.hpp"
+#include "dancecraft/testing/error_of.hpp"
+
+namespace dancecraft::analysis {
+namespace {
+
+namespace fs = std::filesystem;
+using testing_support::error_of;
+
+const fs::path kSongs = fs::path(DANCECRAFT_TEST_DATA) / "audio-examples";
+
+struct Song {
+  std::vector<float> mono;
+  int rate = 0;
+};
+
+// Decoded once per test binary: each song is used by several tests.
+const Song& song(const std::string& file) {
+  static std::map<std::string, Song> cache;
+  auto it = cache.find(file);
+  if (it == cache.end()) {
+    const audio::AudioBuffer b = audio::decode_file(kSongs / file);
+    it = cache.emplace(file, Song{audio::to_mono(b), b.sample_rate}).first;
+  }
+  return it->second;
+}
+
+const char* kTango = "latin_tango_macleod_tango_de_manzana_first120s.ogg";
+const char* kWaltz = "waltz_setuniman_sweet_waltz.ogg";
+const char* kJazz = "jazz_macleod_vibe_ace.ogg";
+
+// `seconds` of a song from `from_s`, times `gain`, with white noise `snr_db` below it.
+std::vector<float> excerpt(const Song& s, double from_s, double seconds, float gain, float snr_db,
+                           std::uint64_t seed = 7) {
+  const auto a = static_cast<std::size_t>(from_s * s.rate);
+  const auto n = static_cast<std::size_t>(seconds * s.rate);
+  std::vector<float> out(s.mono.begin() + static_cast<std::ptrdiff_t>(a),
+                         s.mono.begin() + static_cast<std::ptrdiff_t>(a + n));
+  double energy = 0;
+  for (float x : out) energy += static_cast<double>(x) * x;
+  const double rms = std::sqrt(energy / static_cast<double>(n));
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<float> noise(0.0f,
+                                        static_cast<float>(rms * std::pow(10.0, -snr_db / 20.0)));
+  for (float& x : out) x = gain * (x + noise(rng));
+  return out;
+}
+
+// Pushes in 0.3 s blocks, as the live input arrives, and asks at the end.
+std::optional<SongMatch> locate(SongLocator& l, std::span<const float> pcm, int rate) {
+  const auto block = static_cast<std::size_t>(0.3 * rate);
+  std::optional<SongMatch> m;
+  for (std::size_t i = 0; i < pcm.size(); i += block) {
+    l.push(pcm.subspan(i, std::min(block, pcm.size() - i)), rate);
+    m = l.locate();
+  }
+  return m;
+}
+
+ReferenceTrack track(const char* file) {
+  const Song& s = song(file);
+  return reference_track(file, s.mono, s.rate);
+}
+
+TEST(Fingerprint, BitErrorRateAndAlignmentOnBuiltWords) {
+  std::mt19937 rng(3);
+  std::vector<std::uint32_t> ref(400);
+  for (auto& w : ref) w = static_cast<std::uint32_t>(rng());
+  // A query cut at item 150 with 4 bits of 32 flipped per word: 12.5 % errors.
+  std::vector<std::uint32_t> q(ref.begin() + 150, ref.begin() + 200);
+  for (auto& w : q) w ^= 0x01010101u;
+  EXPECT_FLOAT_EQ(bit_error_rate(q, ref, 150, 10), 0.125f);
+  EXPECT_NEAR(bit_error_rate(q, ref, 10, 10), 0.5f, 0.05f);
+  const Alignment a = align(q, ref, 20);
+  EXPECT_EQ(a.offset, 150);
+  EXPECT_FLOAT_EQ(a.bit_error_rate, 0.125f);
+  // Hanging over the reference's start: only the overlap counts, and too little is none.
+  std::vector<std::uint32_t> early(30, 0xdeadbeefu);
+  early.insert(early.end(), ref.begin(), ref.begin() + 40);
+  EXPECT_EQ(align(early, ref, 20).offset, -30);
+  EXPECT_EQ(bit_error_rate(early, ref, -60, 20), 1.0f);
+  EXPECT_EQ(bit_error_rate({}, ref, 0, 1), 1.0f);
+}
+
+TEST(Fingerprint, ItemsFollowTheAudioAtAFixedRate) {
+  const Song& s = song(kTango);
+  const std::vector<std::uint32_t> items =
+      fingerprint(std::span(s.mono).first(30 * static_cast<std::size_t>(s.rate)), s.rate);
+  // 30 s at 0.124 s an item, less the last frames' classifier context.
+  EXPECT_NEAR(Fingerprinter::item_seconds(), 0.1238, 0.0001);
+  EXPECT_NEAR(Fingerprinter::delay_seconds(), 2.6, 0.01);
+  EXPECT_GT(items.size(), 200u);
+  EXPECT_LT(items.size(), 245u);
+}
+
+TEST(Fingerprint, LocatesANoisyQuieterExcerptWithinAThirdOfASecond) {
+  SongLocator l({track(kWaltz), track(kTango), track(kJazz)});
+  const Song& s = song(kTango);
+  // 6 s from 37.37 s (between items), at half the level with noise 10 dB below the music.
+  const std::vector<float> q = excerpt(s, 37.37, 6.0, 0.5f, 10.0f);
+  const std::optional<SongMatch> m = locate(l, q, s.rate);
+  ASSERT_TRUE(m.has_value());
+  EXPECT_EQ(m->track, 1);
+  // At stream time t the tango is at 37.37 + t.
+  EXPECT_NEAR(m->position_s - m->time_s, 37.37, 0.3);
+  EXPECT_LT(m->bit_error_rate, 0.3f);
+  EXPECT_NEAR(m->time_s, 6.0, 0.05);
+}
+
+TEST(Fingerprint, FollowsASongFromItsStartAndCarriesThePositionBetweenMatches) {
+  LocatorOptions o;
+  o.match_every_s = 1.0;
+  SongLocator l({track(kTango)}, o);
+  const Song& s = song(kTango);
+  const auto block = static_cast<std::size_t>(0.3 * s.rate);
+  int located = 0;
+  for (std::size_t i = 0; i + block <= 40 * static_cast<std::size_t>(s.rate); i += block) {
+    l.push(std::span(s.mono).subspan(i, block), s.rate);
+    const std::optional<SongMatch> m = l.locate();
+    if (!m) continue;
+    ++located;
+    EXPECT_NEAR(m->position_s, m->time_s, 0.15) << "at " << l.time_s();
+    EXPECT_DOUBLE_EQ(m->time_s, l.time_s());
+  }
+  // Located from the first full window on (5 s of input), every hop after.
+  EXPECT_GT(located, (40 - 7) * 10 / 3);
+  EXPECT_LT(l.matches(), 40);  // about one a second, not one a hop
+}
+
+TEST(Fingerprint, AnotherSongSilenceAndNoiseAreNotMatched) {
+  SongLocator l({track(kTango), track(kWaltz)});
+  EXPECT_FALSE(
+      locate(l, excerpt(song(kJazz), 20.0, 8.0, 1.0f, 60.0f), song(kJazz).rate).has_value());
+  SongLocator quiet({track(kTango), track(kWaltz)});
+  EXPECT_FALSE(locate(quiet, std::vector<float>(44100 * 8, 0.0f), 44100).has_value());
+  // Loud white noise: no song, and no crash on an odd rate.
+  SongLocator noisy({track(kTango), track(kWaltz)});
+  std::mt19937 rng(5);
+  std::normal_distribution<float> n(0.0f, 0.2f);
+  std::vector<float> hiss(32000 * 8);
+  for (float& x : hiss) x = n(rng);
+  EXPECT_FALSE(locate(noisy, hiss, 32000).has_value());
+  // Too little input yet.
+  SongLocator early({track(kTango)});
+  EXPECT_FALSE(
+      locate(early, excerpt(song(kTango), 10.0, 3.0, 1.0f, 60.0f), song(kTango).rate).has_value());
+}
+
+TEST(Fingerprint, ReferenceErrorsNameTheFile) {
+  EXPECT_NE(
+      error_of([] { load_reference_track("/nonexistent/song.ogg"); }).find("/nonexistent/song.ogg"),
+      std::string::npos);
+  const fs::path bad = fs::temp_directory_path() / "dancecraft_fingerprint_corrupt.ogg";
+  std::ofstream(bad) << "not an ogg file at all";
+  const std::string e = error_of([&] { load_reference_track(bad); });
+  EXPECT_NE(e.find(bad.string()), std::string::npos) << e;
+  fs::remove(bad);
+  SongLocator l({});
+  EXPECT_NE(error_of([&] { l.push(std::vector<float>(10), 0.0); }), "");
+  const ReferenceTrack t = load_reference_track(kSongs / kTango);
+  EXPECT_EQ(t.name, "latin_tango_macleod_tango_de_manzana_first120s");
+  EXPECT_NEAR(t.duration_s, 120.0, 1.0);
+}
+
+}  // namespace
+}  // namespace dancecraft::analysis
