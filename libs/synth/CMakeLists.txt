@@ -8,3 +8,7 @@ dancecraft_library(synth
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 
 dancecraft_tests(synth SOURCES ${SYNTH_TESTS} DEPS dancecraft::synth)
+if(DANCECRAFT_TESTS)
+  # The committed example routines (routines/ at the repository root).
+  target_compile_definitions(synth_test PRIVATE DANCECRAFT_REPO_ROUTINES="${CMAKE_SOURCE_DIR}/routines")
+endif()
