@@ -92,7 +92,7 @@ int Synthesizer::pick(const analysis::Descriptor& d) {
 }
 
 Pose Synthesizer::sample(int segment, double position) const {
-  const Segment& s = (*segments_)[static_cast<std::size_t>(segment)];
+  const Segment& s = segment_at(segment);
   const motion::Motion& m = library_->clips[static_cast<std::size_t>(s.clip)].motion;
   // Past the segment's end the clip goes on (a transition may still be computing); past the
   // clip's end its last frame holds.
@@ -126,7 +126,7 @@ void Synthesizer::start_segment(int segment, const Pose& from, bool align) {
   position_ = 0;
   segment_seconds_ = 0;
   if (!align) return;
-  const Segment& s = (*segments_)[static_cast<std::size_t>(segment)];
+  const Segment& s = segment_at(segment);
   const motion::Motion& m = library_->clips[static_cast<std::size_t>(s.clip)].motion;
   yaw_ = yaw_between(inbetween::facing_direction(m.rotation(s.begin, 0)),
                      inbetween::facing_direction(from.rotations[0]));
@@ -139,7 +139,7 @@ void Synthesizer::start_segment(int segment, const Pose& from, bool align) {
 void Synthesizer::choose_rate() {
   rate_ = 1.0f;
   if (segment_ < 0 || activity_ != Activity::kDance || music_.tempo_bpm <= 0) return;
-  const Segment& s = (*segments_)[static_cast<std::size_t>(segment_)];
+  const Segment& s = segment_at(segment_);
   if (s.pulse_bpm <= 0) return;
   float base = 1.0f, best_err = 1e9f;
   for (float k : LookupOptions{}.pulse_ratios) {
@@ -169,12 +169,12 @@ void Synthesizer::choose_rate() {
   rate_ = std::clamp(static_cast<float>(base * to_kin / target), lo, hi);
 }
 
-void Synthesizer::plan_transition(int to_segment, std::string reason) {
+void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_lead) {
   if (to_segment < 0 || planned_ || !gap_.empty()) return;
-  int lead = options_.lead_frames;
+  int lead = exact_lead >= 0 ? std::clamp(exact_lead, 1, kPast) : options_.lead_frames;
   // Reactions (music started, silence) go at once; other jumps wait for a beat to land on.
   const bool reaction = reason == "music started" || reason == "silence";
-  if (!reaction && options_.beat_sync && music_.tempo_bpm > 0 && music_.next_beat_s >= 0 &&
+  if (exact_lead < 0 && !reaction && options_.beat_sync && music_.tempo_bpm > 0 && music_.next_beat_s >= 0 &&
       music_.type != analysis::MusicType::kNone) {
     // Land the gap's end (the new segment's first frame) on a music beat: wait up to one beat
     // more than the worker needs.
@@ -183,7 +183,7 @@ void Synthesizer::plan_transition(int to_segment, std::string reason) {
     double wait = std::fmod(music_.next_beat_s - end, period);
     if (wait < 0) wait += period;
     // ... but never past the end of the clip the current segment is cut from.
-    const Segment& seg = (*segments_)[static_cast<std::size_t>(segment_)];
+    const Segment& seg = segment_at(segment_);
     const int clip_frames = library_->clips[static_cast<std::size_t>(seg.clip)].motion.num_frames;
     const int room = static_cast<int>((clip_frames - 1 - seg.begin - position_) / std::max(rate_, 0.01f));
     const int extra = std::min(static_cast<int>(std::lround(wait * 30.0)), std::max(0, room - lead));
@@ -222,7 +222,7 @@ void Synthesizer::plan_transition(int to_segment, std::string reason) {
   const Activity keep_activity = activity_;
   const float keep_rate = rate_;
   start_segment(to_segment, past.back(), true);
-  activity_ = (*segments_)[static_cast<std::size_t>(to_segment)].idle ? Activity::kIdle : Activity::kDance;
+  activity_ = segment_at(to_segment).idle ? Activity::kIdle : Activity::kDance;
   choose_rate();
   plan->yaw = yaw_;
   plan->anchor = anchor_;
@@ -248,11 +248,97 @@ void Synthesizer::plan_transition(int to_segment, std::string reason) {
   planned_ = std::move(plan);
 }
 
+void Synthesizer::set_routines(std::vector<BoundRoutine> routines) {
+  for (const BoundRoutine& r : routines)
+    if (r.clip < 0 || static_cast<std::size_t>(r.clip) >= library_->clips.size() ||
+        library_->clips[static_cast<std::size_t>(r.clip)].motion.num_joints != kJoints)
+      fail("synthesizer", "routine \"" + r.name + "\" does not name a canonical clip of the library");
+  routines_ = std::move(routines);
+  shown_.resize(library_->clips.size());
+}
+
+void Synthesizer::set_song_position(const std::optional<analysis::SongMatch>& song) { song_ = song; }
+
+int Synthesizer::routine() const {
+  const bool entering = planned_ && planned_->to_segment == routine_index();
+  return segment_ == routine_index() || entering ? routine_ : -1;
+}
+
+std::optional<double> Synthesizer::song_now() const {
+  if (!song_) return std::nullopt;
+  return song_->position_s + (frame_ / 30.0 + options_.stream_offset_s - song_->time_s);
+}
+
+// The routines' part of a hop: enter one when its range comes, follow the song while it
+// plays, leave at its end or when the song is lost. True when it decided the hop (the
+// improvisation's own decisions then wait).
+bool Synthesizer::update_routine() {
+  if (routines_.empty()) return false;
+  const double now = frame_ / 30.0 + options_.stream_offset_s;
+  const std::optional<double> song = song_now();
+  if (segment_ == routine_index()) {
+    const BoundRoutine& r = routines_[static_cast<std::size_t>(routine_)];
+    const bool located = song && song_->track == r.track;
+    if (located) song_seen_s_ = now;
+    // Where the song is: located, else carried on by the routine's own clock.
+    const double clip_s = (routine_segment_.begin + position_) / 30.0;
+    const double at = located ? *song : r.start_s + clip_s - r.clip_start_s;
+    const double error = (r.clip_start_s + at - r.start_s - clip_s) * 30.0;  // frames behind
+    // A jump (the song was sought) or a song lost for long: leave, and enter again if the
+    // range still plays.
+    if (now - song_seen_s_ > options_.routine_grace_s || std::abs(error) > 30.0) {
+      plan_transition(pick(music_), "routine lost");
+      return true;
+    }
+    // Follow the song: half the error out over the next hop (9 frames).
+    const float m = options_.routine_max_rate_change;
+    rate_ = std::clamp(static_cast<float>(1.0 + 0.5 * error / 9.0), 1.0f - m, 1.0f + m);
+    // Leave so that the exit transition's first frame is the range's end.
+    const int left = static_cast<int>(std::lround((r.end_s - at) * 30.0));
+    if (left <= kPast) plan_transition(pick(music_), "routine end", std::max(left, options_.lead_frames));
+    return true;
+  }
+  if (!song) return false;
+  bool soon = false;
+  for (std::size_t i = 0; i < routines_.size(); ++i) {
+    const BoundRoutine& r = routines_[i];
+    if (r.track != song_->track) continue;
+    // Frames until the entry transition must start for the routine's first frame to show
+    // at start_s: the transition fills the second before the range.
+    const int until = static_cast<int>(std::lround((r.start_s - *song) * 30.0)) - kGap;
+    if (until > kPast) {
+      // Coming within two hops of the window: no other jump now, so none is still
+      // playing when the entry is due.
+      soon |= until <= kPast + 2 * 9 + kGap + options_.lead_frames;
+      continue;
+    }
+    const int lead = std::max(until, options_.lead_frames);
+    const double first_s = *song + (lead + kGap) / 30.0;  // song time of its first frame
+    if (first_s > r.end_s - 1.0) continue;  // too little of the range left
+    const motion::Motion& m = library_->clips[static_cast<std::size_t>(r.clip)].motion;
+    Segment s;
+    s.clip = r.clip;
+    s.begin = std::clamp(static_cast<int>(std::lround((r.clip_start_s + first_s - r.start_s) * 30.0)), 0,
+                         m.num_frames - 2);
+    s.end = m.num_frames;
+    s.dance = true;
+    s.style = library_->clips[static_cast<std::size_t>(r.clip)].info.style;
+    routine_segment_ = std::move(s);
+    routine_ = static_cast<int>(i);
+    song_seen_s_ = now;
+    plan_transition(routine_index(), "routine:" + r.name, lead);
+    return true;
+  }
+  if (soon) choose_rate();
+  return soon;
+}
+
 void Synthesizer::update(const analysis::Descriptor& d) {
   music_ = d;
   face_.update(d, activity_ != Activity::kIdle);
   heard_music_ = d.type != analysis::MusicType::kNone;
   if (planned_ || !gap_.empty()) return;  // one transition at a time
+  if (update_routine()) return;
   if (activity_ == Activity::kIdle && heard_music_) {
     plan_transition(pick(d), "music started");
   } else if (activity_ == Activity::kDance && !heard_music_) {
@@ -276,7 +362,7 @@ void Synthesizer::update(const analysis::Descriptor& d) {
 Pose Synthesizer::advance_segment() {
   Pose p = sample(segment_, position_);
   {
-    const Segment& seg = (*segments_)[static_cast<std::size_t>(segment_)];
+    const Segment& seg = segment_at(segment_);
     const int n = library_->clips[static_cast<std::size_t>(seg.clip)].motion.num_frames;
     shown_clip_ = seg.clip;
     shown_frame_ = std::min(n - 1, seg.begin + static_cast<int>(std::lround(position_)));
@@ -285,7 +371,7 @@ Pose Synthesizer::advance_segment() {
   add_idle_layer(p);
   position_ += rate_;
   segment_seconds_ += 1.0 / 30.0;
-  const Segment& s = (*segments_)[static_cast<std::size_t>(segment_)];
+  const Segment& s = segment_at(segment_);
   // Near the segment's end: move on to another, planned once this frame is out.
   // (With beat sync the transition may wait up to a beat longer, played on into the clip.)
   const int margin = options_.lead_frames + 1;
@@ -294,6 +380,7 @@ Pose Synthesizer::advance_segment() {
 }
 
 void Synthesizer::mark_shown(int clip, int frame) {
+  if (shown_[static_cast<std::size_t>(clip)].empty()) return;  // a routine's own clip: no segments
   char& seen = shown_[static_cast<std::size_t>(clip)][static_cast<std::size_t>(frame)];
   if (seen) return;
   seen = 1;
@@ -312,7 +399,7 @@ Pose Synthesizer::next_frame() {
     if (gap_index_ == gap_.size()) {
       gap_.clear();
       gap_index_ = 0;
-      activity_ = (*segments_)[static_cast<std::size_t>(segment_)].idle ? Activity::kIdle : Activity::kDance;
+      activity_ = segment_at(segment_).idle ? Activity::kIdle : Activity::kDance;
       // Music that started or stopped during the transition is answered now, not at the
       // next hop.
       gap_ended_ = true;
@@ -348,7 +435,9 @@ Pose Synthesizer::next_frame() {
   ++frame_;
   if (gap_ended_) {
     gap_ended_ = false;
-    if (activity_ == Activity::kIdle && heard_music_) {
+    if (segment_ == routine_index()) {
+      // A routine follows the song, not the music type (update_routine decides).
+    } else if (activity_ == Activity::kIdle && heard_music_) {
       plan_transition(pick(music_), "music started");
     } else if (activity_ == Activity::kDance && !heard_music_) {
       plan_transition(pick(music_), "silence");
@@ -375,11 +464,16 @@ motion::Motion to_motion(std::span<const Pose> poses) {
 }
 
 motion::Motion dance_offline(Synthesizer& dancer, std::span<const analysis::Descriptor> hops, int frames,
-                             const std::function<void(int)>& after_frame) {
+                             const std::function<void(int)>& after_frame,
+                             std::span<const std::optional<analysis::SongMatch>> songs) {
+  if (!songs.empty() && songs.size() != hops.size()) fail("dance", "one song position per hop expected");
   motion::Motion m = motion::Motion::with_size(std::max(0, frames), kJoints, 30.0f);
   std::size_t next = 0;
   for (int f = 0; f < frames; ++f) {
-    while (next < hops.size() && hops[next].time_s <= f / 30.0) dancer.update(hops[next++]);
+    while (next < hops.size() && hops[next].time_s <= f / 30.0) {
+      if (!songs.empty()) dancer.set_song_position(songs[next]);
+      dancer.update(hops[next++]);
+    }
     write_pose(dancer.next_frame(), m, f);
     if (after_frame) after_frame(f);
   }

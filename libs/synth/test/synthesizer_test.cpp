@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "dancecraft/core/error.hpp"
 #include "dancecraft/synth/beat_align.hpp"
 #include "dancecraft/synth/kinematic_beats.hpp"
 #include "synth_test_clips.hpp"
@@ -233,6 +234,128 @@ TEST(Synthesizer, BeatSyncPutsKinematicBeatsOnTheMusicsBeats) {
   // so a perfect 1 is out of reach here.
   EXPECT_GT(with, 0.5) << "without sync: " << without;
   EXPECT_GT(with, without + 0.3);
+}
+
+// Routines: a world whose song is at `song_at(t)` seconds at stream time t, with a routine
+// bound to its 40 .. 55 s on a clip of its own (not among the segments).
+struct RoutineWorld : World {
+  BoundRoutine routine{.name = "steps", .track = 0, .start_s = 40, .end_s = 55, .clip = 3, .clip_start_s = 2};
+  RoutineWorld() {
+    lib.clips.push_back(test::clip("r/steps", ClipKind::kDance, "tango", test::flapping(0.7f, 30.0f, 1.0f)));
+  }
+};
+
+struct Trace {
+  std::vector<int> shown_clip, shown_frame, routine;
+  std::vector<double> song;  // song time of each frame
+};
+
+// Hops of 120 BPM music for `seconds`; the locator's answer comes from `song_at` (none where
+// it returns a negative time).
+template <typename F>
+Trace run_song(Synthesizer& s, double seconds, F song_at) {
+  Trace t;
+  for (int hop = 0; hop < static_cast<int>(seconds / 0.3); ++hop) {
+    const double now = s.frames_out() / 30.0;
+    const double at = song_at(now);
+    s.set_song_position(at < 0 ? std::nullopt
+                               : std::optional<analysis::SongMatch>({.track = 0, .position_s = at, .time_s = now,
+                                                                     .bit_error_rate = 0.2f}));
+    s.update(music(120));
+    for (int f = 0; f < 9; ++f) {
+      (void)s.next_frame();
+      t.shown_clip.push_back(s.shown_clip());
+      t.shown_frame.push_back(s.shown_frame());
+      t.routine.push_back(s.routine());
+      t.song.push_back(song_at(static_cast<double>(s.frames_out() - 1) / 30.0));
+    }
+  }
+  return t;
+}
+
+const TransitionEvent* find_event(const Synthesizer& s, const std::string& reason) {
+  for (const TransitionEvent& e : s.transitions())
+    if (e.reason == reason) return &e;
+  return nullptr;
+}
+
+TEST(Synthesizer, EntersARoutineAtItsRangePlaysItInStepAndLeavesAtItsEnd) {
+  RoutineWorld w;
+  Synthesizer s(w.lib, w.segments, w.slerp);
+  s.set_routines({w.routine});
+  // The song started 30 s before the stream: its 40 s come at stream time 10 s.
+  const Trace t = run_song(s, 40.0, [](double now) { return now + 30.0; });
+  const TransitionEvent* in = find_event(s, "routine:steps");
+  const TransitionEvent* out = find_event(s, "routine end");
+  ASSERT_NE(in, nullptr);
+  ASSERT_NE(out, nullptr);
+  // The entry transition fills the second before the range; the exit starts at its end.
+  EXPECT_NEAR((in->frame + 30) / 30.0 + 30.0, 40.0, 1.5 / 30);
+  EXPECT_NEAR(out->frame / 30.0 + 30.0, 55.0, 1.5 / 30);
+  EXPECT_EQ(in->to_segment, static_cast<int>(w.segments.size()));
+  // Inside the range every frame is the routine's clip at the song's time (to a frame).
+  int inside = 0;
+  for (std::size_t f = 0; f < t.song.size(); ++f) {
+    if (t.song[f] < 40.05 || t.song[f] > 54.95) continue;
+    ++inside;
+    ASSERT_EQ(t.shown_clip[f], 3) << t.song[f];
+    EXPECT_NEAR(t.shown_frame[f], (2 + t.song[f] - 40) * 30, 1.0) << t.song[f];
+    EXPECT_EQ(t.routine[f], 0);
+  }
+  EXPECT_GT(inside, 440);
+  // Before and after: improvisation, never the routine's clip.
+  for (std::size_t f = 0; f < t.song.size(); ++f)
+    if (t.song[f] < 39 || t.song[f] > 56.1) {
+      EXPECT_NE(t.shown_clip[f], 3) << t.song[f];
+    }
+  EXPECT_EQ(s.routine(), -1);
+  EXPECT_GE(s.current_segment(), 0);
+  EXPECT_EQ(s.activity(), Activity::kDance);
+}
+
+TEST(Synthesizer, ARoutineFollowsASongThatRunsFastAndLeavesWhenTheSongIsLost) {
+  RoutineWorld w;
+  Synthesizer s(w.lib, w.segments, w.slerp);
+  s.set_routines({w.routine});
+  // The song runs 4 % fast against the frame clock (a drifting source) and is lost at 48 s.
+  const Trace t = run_song(s, 30.0, [](double now) {
+    const double at = 30.0 + 1.04 * now;
+    return at > 48 ? -1.0 : at;
+  });
+  ASSERT_NE(find_event(s, "routine:steps"), nullptr);
+  int checked = 0;
+  for (std::size_t f = 0; f < t.song.size(); ++f) {
+    if (t.song[f] < 41 || t.song[f] > 47.9) continue;
+    ASSERT_EQ(t.shown_clip[f], 3);
+    EXPECT_NEAR(t.shown_frame[f], (2 + t.song[f] - 40) * 30, 3.0) << t.song[f];
+    ++checked;
+  }
+  EXPECT_GT(checked, 150);
+  // Lost: the routine plays on by its own clock for the grace (1.5 s), then the dancer leaves.
+  const TransitionEvent* lost = find_event(s, "routine lost");
+  ASSERT_NE(lost, nullptr);
+  const double lost_at = (48.0 - 30.0) / 1.04;
+  EXPECT_GT(lost->frame / 30.0, lost_at + 1.4);
+  EXPECT_LT(lost->frame / 30.0, lost_at + 2.0);
+  EXPECT_EQ(find_event(s, "routine end"), nullptr);
+}
+
+TEST(Synthesizer, NoRoutineWithoutTheSongOrOnAnotherTrack) {
+  RoutineWorld w;
+  Synthesizer s(w.lib, w.segments, w.slerp);
+  s.set_routines({w.routine});
+  (void)run_song(s, 20.0, [](double) { return -1.0; });
+  BoundRoutine other = w.routine;
+  other.track = 1;  // the song locator's track 0 is not this routine's
+  Synthesizer s2(w.lib, w.segments, w.slerp);
+  s2.set_routines({other});
+  (void)run_song(s2, 20.0, [](double now) { return now + 35; });
+  for (const Synthesizer* d : {&s, &s2})
+    for (const TransitionEvent& e : d->transitions()) EXPECT_EQ(e.reason.rfind("routine", 0), std::string::npos);
+  // A routine on a clip the library lacks is refused.
+  BoundRoutine bad = w.routine;
+  bad.clip = 9;
+  EXPECT_THROW(s.set_routines({bad}), dancecraft::Error);
 }
 
 }  // namespace

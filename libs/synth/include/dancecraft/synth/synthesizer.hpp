@@ -10,16 +10,19 @@
 #include <functional>
 #include <future>
 #include <memory>
+#include <optional>
 #include <random>
 #include <span>
 #include <string>
 #include <vector>
 
 #include "dancecraft/analysis/descriptor.hpp"
+#include "dancecraft/analysis/fingerprint.hpp"
 #include "dancecraft/inbetween/transition_net.hpp"
 #include "dancecraft/motion/canonical.hpp"
 #include "dancecraft/motion/library.hpp"
 #include "dancecraft/synth/face.hpp"
+#include "dancecraft/synth/routine.hpp"
 #include "dancecraft/synth/segment_lookup.hpp"
 #include "dancecraft/synth/segments.hpp"
 
@@ -60,6 +63,11 @@ struct SynthOptions {
   double stream_offset_s = 0;
   // Breathing and weight shift added to idle (radians of chest/hips sway at ~0.25 Hz).
   float idle_breath = 0.02f;
+  // Routines: one plays on by its own clock this long after the song is lost (a noisy
+  // stretch the locator cannot place), then the dancer leaves it.
+  double routine_grace_s = 1.5;
+  // The routine's rate follows the song position within this (drift and locator jitter).
+  float routine_max_rate_change = 0.15f;
 };
 
 // A record of one switch, for the report and the benchmarks.
@@ -67,7 +75,9 @@ struct TransitionEvent {
   std::int64_t frame = 0;  // output frame of the transition's first frame
   int from_segment = -1;
   int to_segment = -1;
-  std::string reason;      // "music started", "silence", "tempo", "random", "segment end"
+  // "music started", "silence", "tempo", "random", "segment end"; "routine:NAME" into a
+  // routine (to_segment is then segments.size()), "routine end" or "routine lost" out of it.
+  std::string reason;
   bool learned = false;    // through the network (else its SLERP fallback)
 };
 
@@ -82,10 +92,18 @@ class Synthesizer {
   Synthesizer& operator=(const Synthesizer&) = delete;
 
   void update(const analysis::Descriptor& descriptor);
+  // Authored routines (routine.hpp), their clips in the library. Without routines, or
+  // without set_song_position() calls, the dancer only improvises.
+  void set_routines(std::vector<BoundRoutine> routines);
+  // The song locator's answer at this hop (none: no known song plays), before update().
+  void set_song_position(const std::optional<analysis::SongMatch>& song);
   Pose next_frame();
 
   Activity activity() const { return activity_; }
-  int current_segment() const { return segment_; }
+  // The segment playing, or -1 while a routine plays.
+  int current_segment() const { return segment_ == routine_index() ? -1 : segment_; }
+  // The routine playing or being entered through a transition, or -1.
+  int routine() const;
   // The library frame shown last (clip index and frame), or clip -1 during a transition.
   int shown_clip() const { return shown_clip_; }
   int shown_frame() const { return shown_frame_; }
@@ -98,10 +116,18 @@ class Synthesizer {
   int pick(const analysis::Descriptor& d);
   Pose sample(int segment, double position) const;
   void start_segment(int segment, const Pose& from, bool align);
-  void plan_transition(int to_segment, std::string reason);
+  // lead >= 0: switch after exactly that many frames (routines), not on a beat.
+  void plan_transition(int to_segment, std::string reason, int lead = -1);
   void choose_rate();
   Pose advance_segment();
   void add_idle_layer(Pose& p) const;
+  // Segment i, where i == routine_index() is the routine's clip from its entry frame on.
+  const Segment& segment_at(int i) const {
+    return i == routine_index() ? routine_segment_ : (*segments_)[static_cast<std::size_t>(i)];
+  }
+  int routine_index() const { return static_cast<int>(segments_->size()); }
+  bool update_routine();
+  std::optional<double> song_now() const;
 
   const motion::Library* library_;
   const std::vector<Segment>* segments_;
@@ -142,6 +168,12 @@ class Synthesizer {
   void mark_shown(int clip, int frame);
   int shown_clip_ = -1, shown_frame_ = -1;
   std::vector<TransitionEvent> events_;
+
+  std::vector<BoundRoutine> routines_;
+  std::optional<analysis::SongMatch> song_;  // the locator's last answer
+  double song_seen_s_ = -1e9;  // frame time the routine's song was last located
+  Segment routine_segment_;    // the routine's clip, from the frame it was entered at
+  int routine_ = -1;           // the routine routine_segment_ belongs to
 };
 
 // Writes a pose into frame f of a canonical motion (rotations and root).
@@ -152,7 +184,10 @@ motion::Motion to_motion(std::span<const Pose> poses);
 // Offline dancing (files, benchmarks): `frames` frames at 30 fps, each descriptor handed to
 // update() once the frame clock reaches its time_s, as the live analyzer would deliver it.
 // `after_frame(f)` runs after frame f is written, for callers that log the dancer's state.
+// `songs` (empty, or one per hop): the song locator's answer at each hop, handed to
+// set_song_position() before that hop's update().
 motion::Motion dance_offline(Synthesizer& dancer, std::span<const analysis::Descriptor> hops, int frames,
-                             const std::function<void(int)>& after_frame = {});
+                             const std::function<void(int)>& after_frame = {},
+                             std::span<const std::optional<analysis::SongMatch>> songs = {});
 
 }  // namespace dancecraft::synth
