@@ -278,6 +278,12 @@ bool Synthesizer::update_routine() {
   const std::optional<double> song = song_now();
   if (segment_ == routine_index()) {
     const BoundRoutine& r = routines_[static_cast<std::size_t>(routine_)];
+    // Silence is answered at once, as out of improvisation: the locator's 8 s window goes on
+    // matching the song for seconds after it stops.
+    if (!heard_music_) {
+      plan_transition(pick(music_), "silence");
+      return true;
+    }
     const bool located = song && song_->track == r.track;
     if (located) song_seen_s_ = now;
     // Where the song is: located, else carried on by the routine's own clock.
@@ -298,7 +304,8 @@ bool Synthesizer::update_routine() {
     if (left <= kPast) plan_transition(pick(music_), "routine end", std::max(left, options_.lead_frames));
     return true;
   }
-  if (!song) return false;
+  // No entry in silence either, though the locator may still place the song's last seconds.
+  if (!song || !heard_music_) return false;
   bool soon = false;
   for (std::size_t i = 0; i < routines_.size(); ++i) {
     const BoundRoutine& r = routines_[i];

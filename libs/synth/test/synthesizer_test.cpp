@@ -340,6 +340,31 @@ TEST(Synthesizer, ARoutineFollowsASongThatRunsFastAndLeavesWhenTheSongIsLost) {
   EXPECT_EQ(find_event(s, "routine end"), nullptr);
 }
 
+TEST(Synthesizer, SilenceLeavesARoutineAtOnce) {
+  RoutineWorld w;
+  Synthesizer s(w.lib, w.segments, w.slerp);
+  s.set_routines({w.routine});
+  (void)run_song(s, 14.0, [](double now) { return now + 30.0; });
+  ASSERT_EQ(s.routine(), 0);
+  ASSERT_EQ(s.shown_clip(), 3);
+  // The song stops at 44 s, but the locator still places it (its window holds the song).
+  const std::int64_t stop = s.frames_out();
+  s.set_song_position(analysis::SongMatch{.track = 0, .position_s = 44.0, .time_s = stop / 30.0});
+  s.update(analysis::Descriptor{});
+  for (int f = 0; f < 9; ++f) (void)s.next_frame();
+  ASSERT_FALSE(s.transitions().empty());
+  EXPECT_EQ(s.transitions().back().reason, "silence");
+  EXPECT_LE(s.transitions().back().frame - stop, 4);
+  // Nor is the routine entered again while the locator goes on placing the song in silence.
+  for (int hop = 0; hop < 20; ++hop) {
+    s.set_song_position(analysis::SongMatch{.track = 0, .position_s = 44.3 + 0.3 * hop,
+                                            .time_s = s.frames_out() / 30.0});
+    s.update(analysis::Descriptor{});
+    for (int f = 0; f < 9; ++f) (void)s.next_frame();
+    EXPECT_EQ(s.routine(), -1);
+  }
+}
+
 TEST(Synthesizer, NoRoutineWithoutTheSongOrOnAnotherTrack) {
   RoutineWorld w;
   Synthesizer s(w.lib, w.segments, w.slerp);
