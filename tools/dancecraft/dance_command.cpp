@@ -89,14 +89,17 @@ void run(const DanceOptions& o) {
   nlohmann::json timeline = nlohmann::json::array();
   synth::Activity last = dancer.activity();
   int last_segment = -1, last_routine = -1;
-  // Per routine: the frames that showed its clip, and how far each was from the song's time
-  // (the danced file's own time: right when it is the routine's reference audio).
+  // Per routine: the frames that showed its clip, and how far each was from the song position
+  // the locator gave (its last answer, carried on to the frame's time).
   struct Played {
     int first = -1, last = -1;
+    double first_song_s = 0, last_song_s = 0;
     double error_sum = 0, error_max = 0;
     int frames = 0;
   };
   std::vector<Played> played(routines.routines.size());
+  std::size_t next_hop = 0;
+  std::optional<analysis::SongMatch> song;
   const motion::Motion out = synth::dance_offline(dancer, hops, frames, [&](int f) {
     // The routine from its entry transition's first frame on (routine() is >= 0 from the
     // planning, while the old segment still plays its lead frames).
@@ -120,12 +123,14 @@ void run(const DanceOptions& o) {
       }
       timeline.push_back(std::move(e));
     }
-    if (r >= 0 && dancer.shown_clip() == routines.routines[static_cast<std::size_t>(r)].clip) {
+    while (next_hop < hops.size() && hops[next_hop].time_s <= f / fps) song = located.songs[next_hop++];
+    if (r >= 0 && song && dancer.shown_clip() == routines.routines[static_cast<std::size_t>(r)].clip) {
       const synth::BoundRoutine& b = routines.routines[static_cast<std::size_t>(r)];
       Played& p = played[static_cast<std::size_t>(r)];
-      if (p.first < 0) p.first = f;
-      p.last = f;
-      const double want = (b.clip_start_s + f / fps - b.start_s) * fps;
+      const double at = song->position_s + (f / fps - song->time_s);  // song time of frame f
+      if (p.first < 0) p.first = f, p.first_song_s = at;
+      p.last = f, p.last_song_s = at;
+      const double want = (b.clip_start_s + at - b.start_s) * fps;
       const double err = std::abs(dancer.shown_frame() - want) / fps;
       p.error_sum += err, p.error_max = std::max(p.error_max, err), ++p.frames;
     }
@@ -145,12 +150,15 @@ void run(const DanceOptions& o) {
     if (p.first >= 0) {
       j["first_frame_s"] = p.first / fps;
       j["last_frame_s"] = p.last / fps;
-      j["entry_delay_s"] = p.first / fps - b.start_s;
-      j["exit_delay_s"] = (p.last + 1) / fps - b.end_s;
+      // In song time: how far into the range the routine's first frame came, and how far
+      // from its end the frame after its last one.
+      j["entry_delay_s"] = p.first_song_s - b.start_s;
+      j["exit_delay_s"] = p.last_song_s + 1 / fps - b.end_s;
       j["sync_error_mean_s"] = p.error_sum / p.frames;
       j["sync_error_max_s"] = p.error_max;
       std::cerr << "dance: routine " << b.name << " played " << p.first / fps << " .. " << (p.last + 1) / fps
-                << " s (range " << b.start_s << " .. " << b.end_s << " s)\n";
+                << " s, song time " << p.first_song_s << " .. " << p.last_song_s + 1 / fps << " s (range "
+                << b.start_s << " .. " << b.end_s << " s)\n";
     } else {
       std::cerr << "dance: routine " << b.name << " did not play\n";
     }
