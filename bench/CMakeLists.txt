@@ -65,3 +65,8 @@ dancecraft_warnings(bench_load)
 add_executable(bench_reaction dance/reaction_bench.cpp)
 target_link_libraries(bench_reaction PRIVATE dancecraft::synth dancecraft::audio nlohmann_json::nlohmann_json)
 dancecraft_warnings(bench_reaction)
+
+# The song locator behind authored routines: locate accuracy, delay, false matches, cost.
+add_executable(bench_routines dance/routines_bench.cpp)
+target_link_libraries(bench_routines PRIVATE dancecraft::analysis dancecraft::audio nlohmann_json::nlohmann_json)
+dancecraft_warnings(bench_routines)
