@@ -37,14 +37,18 @@ struct ServeOptions {
   std::string weights;
   std::uint64_t seed = 1;
   double seconds = 0;  // 0: until Ctrl-C
+  std::string routines;  // "" = none
 };
 
 void run(const ServeOptions& o) {
   const std::filesystem::path data = core::resolve_data_dir(o.data);
   if (!std::filesystem::exists(std::filesystem::path(o.web) / "index.html"))
     fail(o.web, "no built web client here (scripts/build.sh runs `npm run build` in web/)");
-  const motion::Library library = motion::load_library(o.library);
+  motion::Library library = motion::load_library(o.library);
+  // Segments first: a routine's own motion file plays only as that routine.
   const std::vector<synth::Segment> segments = synth::cut_segments(library);
+  synth::RoutineSet routines;
+  if (!o.routines.empty()) routines = synth::bind_routines(synth::load_routines(o.routines, data), library);
   const auto transitions = std::make_shared<inbetween::TransitionGenerator>(
       o.weights.empty() ? inbetween::default_transition_weights() : std::filesystem::path(o.weights));
   const auto models = analysis::load_analyzer_models(core::resolve_models_dir(o.models));
@@ -60,6 +64,7 @@ void run(const ServeOptions& o) {
   }
   server::StageOptions stage_options;
   stage_options.synth.seed = o.seed;
+  stage_options.routines = std::move(routines);
   server::Stage stage(library, segments, transitions, models, rate, stage_options);
 
   server::ServerOptions so;
@@ -122,6 +127,7 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--transition-weights", o->weights, "Transition network weights (default: the repository's)");
   cmd->add_option("--seed", o->seed, "Random seed of the dancer");
   cmd->add_option("--seconds", o->seconds, "Stop after this many seconds (0: at Ctrl-C)");
+  cmd->add_option("--routines", o->routines, "Folder of authored routines (*.json, e.g. routines/); default: none");
   cmd->callback([o] { run(*o); });
 }
 

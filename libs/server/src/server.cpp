@@ -515,6 +515,7 @@ std::string Server::Impl::status_json() const {
       {"activity", synth::to_string(s.activity)},
       {"clip", s.clip},
       {"style", s.style},
+      {"routine", s.routine},
       {"transitions", s.transitions},
       {"music",
        {{"time_s", m.time_s},

@@ -25,6 +25,10 @@ Stage::Stage(const motion::Library& library, const std::vector<synth::Segment>& 
   rate_ = pending_rate_ = input_rate;
   analyzer_ = std::make_unique<analysis::Analyzer>(models_, rate_, options_.analyzer);
   status_.input_rate = rate_;
+  if (!options_.routines.routines.empty()) {
+    dancer_.set_routines(options_.routines.routines);
+    locator_ = std::make_unique<analysis::SongLocator>(options_.routines.tracks);
+  }
 }
 
 void Stage::push_audio(std::span<const float> mono) {
@@ -62,6 +66,14 @@ PoseFrame Stage::next_frame() {
   }
   hops_.clear();
   if (!block_.empty()) analyzer_->push(block_, hops_);
+  if (locator_ && !block_.empty()) {
+    locator_->push(block_, rate_);  // a new rate restarts its stream
+    // The song is at position_s as the newest input plays, that is now on the frame clock
+    // (the analyzer's descriptors live with the same transport delay).
+    std::optional<analysis::SongMatch> song = locator_->locate();
+    if (song) song->time_s = dancer_.frames_out() / 30.0 + options_.synth.stream_offset_s;
+    dancer_.set_song_position(song);
+  }
   block_.clear();
   for (const analysis::Descriptor& d : hops_) dancer_.update(d);
 
@@ -87,6 +99,8 @@ PoseFrame Stage::next_frame() {
     status_.samples_in = in;
     status_.samples_dropped = dropped;
     status_.transitions = dancer_.transitions().size();
+    const int r = dancer_.routine();
+    status_.routine = r >= 0 ? options_.routines.routines[static_cast<std::size_t>(r)].name : "";
     recorded_.push_back(f.pose);
     if (recorded_.size() > options_.record_frames) recorded_.pop_front();
   }

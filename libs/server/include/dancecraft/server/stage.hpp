@@ -14,9 +14,11 @@
 #include <vector>
 
 #include "dancecraft/analysis/analyzer.hpp"
+#include "dancecraft/analysis/fingerprint.hpp"
 #include "dancecraft/inbetween/transition_net.hpp"
 #include "dancecraft/motion/library.hpp"
 #include "dancecraft/server/pose_frame.hpp"
+#include "dancecraft/synth/routine.hpp"
 #include "dancecraft/synth/segments.hpp"
 #include "dancecraft/synth/synthesizer.hpp"
 
@@ -30,6 +32,9 @@ struct StageOptions {
   double max_pending_s = 2.0;
   // The dance so far, for export: the last this many frames are kept (10 min at 30 fps).
   std::size_t record_frames = 18000;
+  // Authored routines (synth/routine.hpp), their clips in the library: the stage then runs
+  // the song locator on the input too (about 1-2 ms every 0.3 s on the clock's thread).
+  synth::RoutineSet routines;
 };
 
 // What the HUD and /api/status show.
@@ -43,6 +48,7 @@ struct StageStatus {
   double input_rate = 0;
   std::uint64_t samples_in = 0, samples_dropped = 0;
   std::size_t transitions = 0;
+  std::string routine;  // the routine playing or being entered, or ""
 };
 
 class Stage {
@@ -76,6 +82,7 @@ class Stage {
   std::uint64_t samples_in_ = 0, samples_dropped_ = 0;
 
   std::unique_ptr<analysis::Analyzer> analyzer_;  // clock thread only
+  std::unique_ptr<analysis::SongLocator> locator_;  // clock thread only; null without routines
   std::vector<float> block_;
   std::vector<analysis::Descriptor> hops_;
 
