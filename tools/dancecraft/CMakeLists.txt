@@ -6,6 +6,7 @@ target_compile_definitions(dancecraft PRIVATE DANCECRAFT_REPO_WEB="${CMAKE_SOURC
 
 dancecraft_tests(cli SOURCES test/cli_test.cpp DEPS nlohmann_json::nlohmann_json)
 if(DANCECRAFT_TESTS)
-  target_compile_definitions(cli_test PRIVATE DANCECRAFT_CLI="$<TARGET_FILE:dancecraft>")
+  target_compile_definitions(cli_test PRIVATE DANCECRAFT_CLI="$<TARGET_FILE:dancecraft>"
+                                              DANCECRAFT_REPO_ROUTINES="${CMAKE_SOURCE_DIR}/routines")
   add_dependencies(cli_test dancecraft)
 endif()

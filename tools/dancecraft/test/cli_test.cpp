@@ -194,6 +194,42 @@ TEST_F(Cli, DanceWritesABvhThatReimportsAndAReportOfItsTimeline) {
   EXPECT_TRUE(sa == sb) << "two runs with --seed 3 differ";
 }
 
+// The committed routine on its song: entered at its range's start, left at its end.
+TEST_F(Cli, DanceWithRoutinesPlaysTheTangoRoutineInItsRange) {
+  ASSERT_EQ(build_.code, 0);
+  const std::string song =
+      (kData / "audio-examples/latin_tango_macleod_tango_de_manzana_first120s.ogg").string();
+  const fs::path report = kTmp / "tango.json";
+  const RunResult r = run("dance " + song + " -o " + (kTmp / "tango.bvh").string() + " --report " +
+                          report.string() + " --routines " + DANCECRAFT_REPO_ROUTINES + " --data " +
+                          kData.string() + " --library " + (kTmp / "lib.dclib").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::ifstream in(report);
+  const auto j = nlohmann::json::parse(in);
+  ASSERT_EQ(j["routines"].size(), 1u);
+  const auto& routine = j["routines"][0];
+  EXPECT_TRUE(routine["played"].get<bool>());
+  EXPECT_NEAR(routine["entry_delay_s"].get<double>(), 0.0, 0.1);
+  EXPECT_NEAR(routine["exit_delay_s"].get<double>(), 0.0, 0.1);
+  EXPECT_LT(routine["sync_error_max_s"].get<double>(), 0.1);
+  bool marked = false;
+  for (const auto& t : j["timeline"]) marked |= t["activity"] == "routine:tango-de-manzana";
+  EXPECT_TRUE(marked);
+  // Bad routines stop the dance with the file's name.
+  RunResult bad = run("dance " + song + " -o " + (kTmp / "x.bvh").string() +
+                      " --routines /nonexistent/routines --library " + (kTmp / "lib.dclib").string());
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.out.find("/nonexistent/routines"), std::string::npos) << bad.out;
+  fs::create_directories(kTmp / "routines");
+  std::ofstream(kTmp / "routines" / "typo.json")
+      << R"({"audio": ")" << song << R"(", "start_s": 10, "end_s": 20, "clip": "no/such-clip"})";
+  bad = run("dance " + song + " -o " + (kTmp / "x.bvh").string() + " --routines " +
+            (kTmp / "routines").string() + " --library " + (kTmp / "lib.dclib").string());
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.out.find("typo.json"), std::string::npos) << bad.out;
+  EXPECT_NE(bad.out.find("no/such-clip"), std::string::npos) << bad.out;
+}
+
 TEST_F(Cli, BadInputGetsAClearError) {
   const fs::path bad = kTmp / "broken.bvh";
   std::ofstream(bad) << "HIERARCHY\nROOT hip\n{\n OFFSET 0 0 0\n CHANNELS 2 Xrotation Yrotation\n}\n";
