@@ -115,6 +115,9 @@ RoutineSet bind_routines(const std::vector<Routine>& routines, motion::Library& 
     b.start_s = r.start_s, b.end_s = r.end_s, b.clip_start_s = r.clip_start_s;
     // The cheap checks first: a routine file with a typo fails before any song is decoded.
     const fs::path key = fs::weakly_canonical(r.audio);
+    for (const BoundRoutine& o : set.routines)
+      if (o.name == r.name)
+        fail(r.file.string(), "another routine is already named \"" + r.name + "\"");
     for (std::size_t i = 0; i < set.routines.size(); ++i)
       if (audio_of[i] == key && r.start_s < set.routines[i].end_s &&
           set.routines[i].start_s < r.end_s)

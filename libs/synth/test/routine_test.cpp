@@ -110,7 +110,8 @@ TEST(Routine, BindsClipsAndTracksAndChecksRangesAgainstThem) {
   motion::Library lib = library();
   const fs::path a =
       f.write("a.json", routine_json(R"("clip": "d/long", "clip_start_s": 5)", 20, 35));
-  const fs::path b = f.write("b.json", routine_json(R"("clip": "d/short")", 60, 64));
+  const fs::path b = f.write("b.json", R"({"name": "later", "audio": ")" + kTango +
+                                           R"(", "start_s": 60, "end_s": 64, "clip": "d/short"})");
   const RoutineSet set = bind_routines(load_routines(f.dir, kData), lib);
   // One song, fingerprinted once, for both.
   ASSERT_EQ(set.tracks.size(), 1u);
@@ -139,10 +140,19 @@ TEST(Routine, BindsClipsAndTracksAndChecksRangesAgainstThem) {
                 .find("the range needs"),
             std::string::npos);
   // Overlapping ranges on one song.
-  f.write("c.json", routine_json(R"("clip": "d/long")", 30, 40));
+  f.write("c.json", R"({"name": "other", "audio": ")" + kTango +
+                        R"(", "start_s": 30, "end_s": 40, "clip": "d/long"})");
   const std::string e = error_of([&] { bind_routines(load_routines(f.dir, kData), lib); });
   EXPECT_NE(e.find("c.json"), std::string::npos) << e;
   EXPECT_NE(e.find("overlaps routine \"steps\""), std::string::npos) << e;
+  fs::remove(f.dir / "c.json");
+  // Two routines of one name (the report and an imported clip's name go by it).
+  f.write("c.json", R"({"name": "steps", "audio": ")" + kTango +
+                        R"(", "start_s": 70, "end_s": 75, "clip": "d/long"})");
+  const std::string e3 = error_of([&] { bind_routines(load_routines(f.dir, kData), lib); });
+  EXPECT_NE(e3.find("c.json"), std::string::npos) << e3;
+  EXPECT_NE(e3.find("already named \"steps\""), std::string::npos) << e3;
+  fs::remove(f.dir / "c.json");
   // Audio that is no song: the decoder's error, under the routine's name.
   f.write("song.ogg", "this is not audio");
   const fs::path d =

@@ -56,8 +56,8 @@ struct RoutineSet {
 
 // Fingerprints each distinct audio file, finds each clip in `library` (motion files are
 // imported and appended to it, named "routine/<name>"), and checks what only then can be:
-// the range lies inside the song, the clip covers it from clip_start_s, and no two routines
-// on one song overlap. Errors name the routine's JSON file.
+// the range lies inside the song, the clip covers it from clip_start_s, no two routines on
+// one song overlap, and no two share a name. Errors name the routine's JSON file.
 RoutineSet bind_routines(const std::vector<Routine>& routines, motion::Library& library);
 
 }  // namespace dancecraft::synth
