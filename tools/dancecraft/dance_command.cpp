@@ -123,7 +123,7 @@ void run(const DanceOptions& o) {
       }
       timeline.push_back(std::move(e));
     }
-    while (next_hop < hops.size() && hops[next_hop].time_s <= f / fps) song = located.songs[next_hop++];
+    while (next_hop < located.songs.size() && hops[next_hop].time_s <= f / fps) song = located.songs[next_hop++];
     if (r >= 0 && song && dancer.shown_clip() == routines.routines[static_cast<std::size_t>(r)].clip) {
       const synth::BoundRoutine& b = routines.routines[static_cast<std::size_t>(r)];
       Played& p = played[static_cast<std::size_t>(r)];
