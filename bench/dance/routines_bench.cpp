@@ -11,7 +11,8 @@
 //    names a song is a false positive.
 //  - Cost: microseconds per full match (one chromaprint pass over the window plus the
 //    alignment against every reference), over all matches run.
-// Usage: bench_routines [--data DIR] [--seconds 12] [--snr 10] [--max-ber B] [--window S] [--json]
+// Usage: bench_routines [--data DIR] [--seconds 12] [--snr 10] [--max-ber B] [--window S]
+// [--min-window S] [--json]
 // (--max-ber 0.5 accepts every best alignment: the error rates of right and wrong matches.)
 #include <algorithm>
 #include <chrono>
@@ -163,6 +164,8 @@ int main(int argc, char** argv) {
       snr = static_cast<float>(std::atof(argv[++i]));
     else if (!std::strcmp(argv[i], "--max-ber") && i + 1 < argc)
       options.max_bit_error_rate = static_cast<float>(std::atof(argv[++i]));
+    else if (!std::strcmp(argv[i], "--min-window") && i + 1 < argc)
+      options.min_window_s = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--window") && i + 1 < argc)
       options.window_s = std::atof(argv[++i]);
     else {
