@@ -42,6 +42,7 @@ struct ServeOptions {
   double seconds = 0;  // 0: until Ctrl-C
   std::string nats;    // "": no NATS
   bool edge = false;
+  std::string routines;  // "" = none
 };
 
 // An edge (issue 8): the page and its viewers, with every gathering's frames from NATS. It
@@ -87,8 +88,11 @@ void run(const ServeOptions& o) {
   const std::filesystem::path data = core::resolve_data_dir(o.data);
   if (!std::filesystem::exists(std::filesystem::path(o.web) / "index.html"))
     fail(o.web, "no built web client here (scripts/build.sh runs `npm run build` in web/)");
-  const motion::Library library = motion::load_library(o.library);
+  motion::Library library = motion::load_library(o.library);
+  // Segments first: a routine's own motion file plays only as that routine.
   const std::vector<synth::Segment> segments = synth::cut_segments(library);
+  synth::RoutineSet routines;
+  if (!o.routines.empty()) routines = synth::bind_routines(synth::load_routines(o.routines, data), library);
   const auto transitions = std::make_shared<inbetween::TransitionGenerator>(
       o.weights.empty() ? inbetween::default_transition_weights() : std::filesystem::path(o.weights));
   const auto models = analysis::load_analyzer_models(core::resolve_models_dir(o.models));
@@ -104,6 +108,7 @@ void run(const ServeOptions& o) {
   }
   server::StageOptions stage_options;
   stage_options.synth.seed = o.seed;
+  stage_options.routines = std::move(routines);
   server::Stage stage(library, segments, transitions, models, rate, stage_options);
 
   server::ServerOptions so;
@@ -183,6 +188,7 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--seconds", o->seconds, "Stop after this many seconds (0: at Ctrl-C)");
   cmd->add_option("--nats", o->nats, "NATS server URL (nats://host:4222): publish every session's frames there, or with --edge read them");
   cmd->add_flag("--edge", o->edge, "Run as an edge: serve viewers the gatherings' frames from --nats (no audio, no dancer)");
+  cmd->add_option("--routines", o->routines, "Folder of authored routines (*.json, e.g. routines/); default: none");
   cmd->callback([o] { run(*o); });
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <string>
+#include <utility>
 
 #include "dancecraft/core/error.hpp"
 
@@ -25,6 +26,10 @@ Stage::Stage(const motion::Library& library, const std::vector<synth::Segment>& 
   rate_ = pending_rate_ = analysed_rate_ = input_rate;
   analyzer_ = std::make_unique<analysis::Analyzer>(models_, analysed_rate_, options_.analyzer);
   status_.input_rate = rate_;
+  if (!options_.routines.routines.empty()) {
+    dancer_.set_routines(options_.routines.routines);
+    locator_ = std::make_unique<analysis::SongLocator>(options_.routines.tracks);
+  }
 }
 
 void Stage::push_audio(std::span<const float> mono) {
@@ -64,10 +69,20 @@ std::size_t Stage::analyse() {
   }
   made_.clear();
   if (!block_.empty()) analyzer_->push(block_, made_);
+  std::optional<analysis::SongMatch> song;
+  const bool located = locator_ && !block_.empty();
+  if (located) {
+    locator_->push(block_, analysed_rate_);  // a new rate restarts its stream
+    song = locator_->locate();
+  }
   block_.clear();
-  if (!made_.empty()) {
+  if (!made_.empty() || located) {
     const std::lock_guard lock(ready_mutex_);
     ready_.insert(ready_.end(), made_.begin(), made_.end());
+    if (located) {
+      ready_song_ = song;
+      song_ready_ = true;
+    }
   }
   return made_.size();
 }
@@ -84,9 +99,19 @@ PoseFrame Stage::next_frame() {
   }
   rate_ = rate;
   hops_.clear();
+  std::optional<analysis::SongMatch> song;
+  bool song_ready = false;
   {
     const std::lock_guard lock(ready_mutex_);
     hops_.swap(ready_);
+    song_ready = std::exchange(song_ready_, false);
+    song = ready_song_;
+  }
+  if (song_ready) {
+    // The song is at position_s as the newest input plays, that is now on the frame clock
+    // (the analyzer's descriptors live with the same transport delay).
+    if (song) song->time_s = dancer_.frames_out() / 30.0 + options_.synth.stream_offset_s;
+    dancer_.set_song_position(song);
   }
   for (const analysis::Descriptor& d : hops_) dancer_.update(d);
 
@@ -112,6 +137,8 @@ PoseFrame Stage::next_frame() {
     status_.samples_in = in;
     status_.samples_dropped = dropped;
     status_.transitions = dancer_.transitions().size();
+    const int r = dancer_.routine();
+    status_.routine = r >= 0 ? options_.routines.routines[static_cast<std::size_t>(r)].name : "";
     recorded_.push_back(f.pose);
     if (recorded_.size() > options_.record_frames) recorded_.pop_front();
   }

@@ -12,14 +12,17 @@
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
 #include "dancecraft/analysis/analyzer.hpp"
+#include "dancecraft/analysis/fingerprint.hpp"
 #include "dancecraft/inbetween/transition_net.hpp"
 #include "dancecraft/motion/library.hpp"
 #include "dancecraft/server/pose_frame.hpp"
+#include "dancecraft/synth/routine.hpp"
 #include "dancecraft/synth/segments.hpp"
 #include "dancecraft/synth/synthesizer.hpp"
 
@@ -33,6 +36,9 @@ struct StageOptions {
   double max_pending_s = 2.0;
   // The dance so far, for export: the last this many frames are kept (10 min at 30 fps).
   std::size_t record_frames = 18000;
+  // Authored routines (synth/routine.hpp), their clips in the library: the stage then runs
+  // the song locator on the input too (about 1-2 ms every 0.3 s on the clock's thread).
+  synth::RoutineSet routines;
 };
 
 // What the HUD and /api/status show.
@@ -46,6 +52,7 @@ struct StageStatus {
   double input_rate = 0;
   std::uint64_t samples_in = 0, samples_dropped = 0;
   std::size_t transitions = 0;
+  std::string routine;  // the routine playing or being entered, or ""
 };
 
 class Stage {
@@ -88,12 +95,15 @@ class Stage {
   std::atomic<bool> inline_analysis_{true};
   // The analysing thread only.
   std::unique_ptr<analysis::Analyzer> analyzer_;
+  std::unique_ptr<analysis::SongLocator> locator_;  // null without routines
   std::vector<float> block_;
   std::vector<analysis::Descriptor> made_;
   double analysed_rate_ = 0;
 
   std::mutex ready_mutex_;  // guards ready_: descriptors made, not yet given to the dancer
   std::vector<analysis::Descriptor> ready_;
+  std::optional<analysis::SongMatch> ready_song_;  // the locator's newest answer, with ready_
+  bool song_ready_ = false;
   std::vector<analysis::Descriptor> hops_;  // the clock thread's copy
 
   mutable std::mutex status_mutex_;  // guards status_ and recorded_
