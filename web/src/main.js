@@ -6,6 +6,7 @@ import { loadAvatar } from './avatar.js';
 import { AudioLink } from './audio-input.js';
 import { avatarUrlFromCode, CameraScanner, listenForScanner } from './qr-input.js';
 import { DanceRecorder } from './dance-recorder.js';
+import { StallIdle } from './stall-idle.js';
 
 const $ = (id) => document.getElementById(id);
 const wsBase = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}`;
@@ -123,6 +124,8 @@ addEventListener('drop', (e) => {
 
 // --- poses from the server ---
 const frames = new FrameBuffer(0.05);
+const stall = new StallIdle(); // frames stopped: ease to an idle of our own, never freeze
+let lastArrival = 0;
 let hello = null;
 let received = 0;
 function connect() {
@@ -133,6 +136,7 @@ function connect() {
     try {
       const f = parsePoseFrame(e.data);
       frames.push(f, performance.now() / 1000);
+      lastArrival = performance.now() / 1000;
       recorder.record(f);
       ++received;
     } catch (err) { message(err.message); }
@@ -190,11 +194,17 @@ const clock = new THREE.Clock();
 let shown = null;
 renderer.setAnimationLoop(() => {
   const dt = clock.getDelta();
-  const pose = frames.sample(performance.now() / 1000);
+  const now = performance.now() / 1000;
+  const streamed = frames.sample(now);
+  const pose = streamed ? stall.apply(streamed, lastArrival, now) : null;
   if (pose && avatar) {
     avatar.rig.apply(pose);
     if (hello?.face) avatar.rig.face(pose.face, hello.face);
-    if (pose.frame !== shown) { shown = pose.frame; hud(shown); }
+    if (stall.stalled) {
+      document.body.dataset.activity = 'idle';
+      $('hud-activity').textContent = 'waiting for the dancer';
+      shown = null;
+    } else if (pose.frame !== shown) { shown = pose.frame; hud(shown); }
   }
   avatar?.rig.update(dt);
   aim(dt);
@@ -202,7 +212,7 @@ renderer.setAnimationLoop(() => {
 });
 
 // For the browser tests and the curious: what the page is doing.
-window.dancecraft = { frames, session, recorder, get received() { return received; }, get avatar() { return avatar?.name; },
+window.dancecraft = { frames, session, recorder, stall, get received() { return received; }, get avatar() { return avatar?.name; },
   bone: (name) => { let found = null; avatar?.object.traverse((o) => { if (o.name === name) found = o; }); return found?.quaternion.toArray(); } };
 
 frame();

@@ -35,7 +35,8 @@ export function parsePoseFrame(buffer) {
   };
 }
 
-function slerpInto(out, o, a, b, t) {
+// Quaternion `o..o+3` of `out` = slerp(a, b, t) (arrays of x, y, z, w quadruples).
+export function slerpInto(out, o, a, b, t) {
   let ax = a[o], ay = a[o + 1], az = a[o + 2], aw = a[o + 3];
   let bx = b[o], by = b[o + 1], bz = b[o + 2], bw = b[o + 3];
   let dot = ax * bx + ay * by + az * bz + aw * bw;
@@ -58,11 +59,20 @@ export class FrameBuffer {
     this.delay = delay;
     this.frames = [];
     this.dropped = 0;
+    this.restarts = 0;
     this.offset = null; // stream time - local clock, from the newest frame
     this.out = { rotations: new Float32Array(JOINTS * 4), root: [0, 0, 0], face: new Float32Array(FACE) };
   }
   push(frame, now) {
-    const last = this.frames[this.frames.length - 1];
+    let last = this.frames[this.frames.length - 1];
+    // A stream that starts over (a conductor that came back restarts its clock) is followed
+    // at once; only frames a little older than the newest are late ones.
+    if (last && frame.time < last.time - 1.0) {
+      this.frames = [];
+      this.offset = null;
+      ++this.restarts;
+      last = undefined;
+    }
     if (last && frame.time <= last.time) { ++this.dropped; return false; } // late or repeated
     this.frames.push(frame);
     if (this.frames.length > 8) this.frames.shift();
