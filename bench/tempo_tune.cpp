@@ -200,25 +200,28 @@ struct Score {
   long n = 0, a1 = 0, a2 = 0;
 };
 
+// Walks the item's 0.3 s hops as the live analyzer sees them: before on_hop(k, t), the
+// tracker has been fed every activation frame the streaming front end has emitted by t.
+template <class F>
+void feed_hops(const Item& it, TempoTracker& tr, F&& on_hop) {
+  std::size_t fed = 0;
+  walk_hops(it, [&](double t, std::size_t ready) {
+    if (ready > fed) {
+      tr.push(std::span<const float>(it.beat).subspan(fed, ready - fed),
+              std::span<const float>(it.downbeat).subspan(fed, ready - fed));
+      fed = ready;
+    }
+    on_hop(static_cast<int>(std::lround(t / kHop)), t);
+  });
+}
+
 // Per-window estimates of one item under one configuration.
 Score eval_item(const Item& it, const Config& cfg, std::vector<std::pair<double, double>>* log) {
   TempoTracker tr(cfg.tracker);
   const HintConfig& hc = cfg.hint;
   std::vector<float> recent(static_cast<std::size_t>(std::max(1, hc.median)), 0.f), sorted;
   Score sc;
-  const std::size_t total = it.beat.size();
-  std::size_t fed = 0;
-  const double rate = analysis::BeatNetFeatures::kSampleRate;
-  for (int k = 1;; ++k) {
-    const double t = k * kHop;
-    const auto samples = static_cast<std::size_t>(std::llround(t * rate));
-    if (samples > it.samples22) break;
-    const std::size_t ready = frames_ready(samples, total);
-    if (ready > fed) {
-      tr.push(std::span<const float>(it.beat).subspan(fed, ready - fed),
-              std::span<const float>(it.downbeat).subspan(fed, ready - fed));
-      fed = ready;
-    }
+  feed_hops(it, tr, [&](int k, double t) {
     if (hc.dbn > 0) {
       const auto h = static_cast<std::size_t>(k - 1);
       const int m = hc.dbn - 1;
@@ -243,7 +246,7 @@ Score eval_item(const Item& it, const Config& cfg, std::vector<std::pair<double,
       sc.a2 += acc2(est.bpm, *truth);
       if (log) log->push_back({est.bpm, *truth});
     }
-  }
+  });
   return sc;
 }
 
@@ -281,29 +284,17 @@ void collect_features(const Item& it, const TempoTrackerOptions& base, int every
   o.learned = nullptr;
   TempoTracker tr(o);
   set.bins = tr.bins();
-  const std::size_t total = it.beat.size();
-  std::size_t fed = 0;
-  const double rate = analysis::BeatNetFeatures::kSampleRate;
-  for (int k = 1;; ++k) {
-    const double t = k * kHop;
-    const auto samples = static_cast<std::size_t>(std::llround(t * rate));
-    if (samples > it.samples22) break;
-    const std::size_t ready = frames_ready(samples, total);
-    if (ready > fed) {
-      tr.push(std::span<const float>(it.beat).subspan(fed, ready - fed),
-              std::span<const float>(it.downbeat).subspan(fed, ready - fed));
-      fed = ready;
-    }
+  feed_hops(it, tr, [&](int k, double t) {
     const auto est = tr.update(t);
-    if (k % every != 0 || est.raw_bpm <= 0) continue;  // raw_bpm: this hop saw beats
+    if (k % every != 0 || est.raw_bpm <= 0) return;  // raw_bpm: this hop saw beats
     const auto truth = analysis::tempo_over(it.meta, t, kWin);
-    if (!truth) continue;
+    if (!truth) return;
     const double bin = std::log2(*truth / o.min_bpm) * o.bins_per_octave;
-    if (bin < 0 || bin > static_cast<double>(tr.bins() - 1)) continue;
+    if (bin < 0 || bin > static_cast<double>(tr.bins() - 1)) return;
     const auto f = tr.features();
     set.features.insert(set.features.end(), f.begin(), f.end());
     set.target_bin.push_back(static_cast<float>(bin));
-  }
+  });
 }
 
 // Items of fold k of n by family (so a style's two tempi stay together): FNV-1a of the family.

@@ -102,6 +102,7 @@ struct Server::Impl {
 
   ~Impl();
 
+  void listen();
   void accept();
   void run_clock();
   void run_analyst();
@@ -755,6 +756,21 @@ std::string Server::Impl::status_json(const SessionState& session) const {
   return j.dump();
 }
 
+// Checks the options and binds; throws Error naming the address if it cannot listen.
+void Server::Impl::listen() {
+  if (!(options.fps > 0 && options.fps <= 240)) fail("server", "fps must be in (0, 240]");
+  const std::string where = options.address + ":" + std::to_string(options.port);
+  try {
+    const tcp::endpoint endpoint(asio::ip::make_address(options.address), options.port);
+    acceptor.open(endpoint.protocol());
+    acceptor.set_option(asio::socket_base::reuse_address(true));
+    acceptor.bind(endpoint);
+    acceptor.listen(asio::socket_base::max_listen_connections);
+  } catch (const boost::system::system_error& e) {
+    fail(where, std::string("cannot listen: ") + e.what());
+  }
+}
+
 // Viewers and audio sources hold their session: clearing the sets breaks those cycles.
 Server::Impl::~Impl() {
   for (auto& [name, s] : sessions) {
@@ -773,19 +789,9 @@ Server::Server(ServerOptions options, Stage& stage, LoopedAudio looped, StageFac
   impl_->main_session->stage = &stage;
   stage.set_inline_analysis(false);
   impl_->sessions.emplace("main", impl_->main_session);
-  if (!(impl_->options.fps > 0 && impl_->options.fps <= 240)) fail("server", "fps must be in (0, 240]");
   if (!impl_->looped.mono.empty() && !(impl_->looped.rate >= 8000 && impl_->looped.rate <= 192000))
     fail("server", "looped audio needs a rate in 8000..192000 Hz");
-  const std::string where = impl_->options.address + ":" + std::to_string(impl_->options.port);
-  try {
-    const tcp::endpoint endpoint(asio::ip::make_address(impl_->options.address), impl_->options.port);
-    impl_->acceptor.open(endpoint.protocol());
-    impl_->acceptor.set_option(asio::socket_base::reuse_address(true));
-    impl_->acceptor.bind(endpoint);
-    impl_->acceptor.listen(asio::socket_base::max_listen_connections);
-  } catch (const boost::system::system_error& e) {
-    fail(where, std::string("cannot listen: ") + e.what());
-  }
+  impl_->listen();
 }
 
 Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>()) {
@@ -794,17 +800,7 @@ Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>()) {
   impl_->main_session = std::make_shared<SessionState>();
   impl_->main_session->name = "main";
   impl_->sessions.emplace("main", impl_->main_session);
-  if (!(impl_->options.fps > 0 && impl_->options.fps <= 240)) fail("server", "fps must be in (0, 240]");
-  const std::string where = impl_->options.address + ":" + std::to_string(impl_->options.port);
-  try {
-    const tcp::endpoint endpoint(asio::ip::make_address(impl_->options.address), impl_->options.port);
-    impl_->acceptor.open(endpoint.protocol());
-    impl_->acceptor.set_option(asio::socket_base::reuse_address(true));
-    impl_->acceptor.bind(endpoint);
-    impl_->acceptor.listen(asio::socket_base::max_listen_connections);
-  } catch (const boost::system::system_error& e) {
-    fail(where, std::string("cannot listen: ") + e.what());
-  }
+  impl_->listen();
 }
 
 void Server::deliver(std::string_view session, std::span<const std::byte> frame) {
