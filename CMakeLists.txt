@@ -88,6 +88,13 @@ if(DANCECRAFT_TESTS AND NODE_EXECUTABLE)
                COMMAND bench_gathering --cli $<TARGET_FILE:dancecraft> --nats-server ${NATS_SERVER_EXECUTABLE}
                        --library ${CMAKE_BINARY_DIR}/web-test-library.dclib --edges 3 --viewers 300 --seconds 5 --check)
       set_tests_properties(gathering.integration PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
+      # The conductor killed and restarted under a viewer on an edge, in the browser.
+      add_test(NAME web.gathering
+               COMMAND ${NODE_EXECUTABLE} browser-test/gathering.mjs $<TARGET_FILE:dancecraft> ${NATS_SERVER_EXECUTABLE}
+                       ${DANCECRAFT_DEFAULT_DATA}/audio-examples/latin_tango_macleod_tango_de_manzana_first120s.ogg
+                       --library ${CMAKE_BINARY_DIR}/web-test-library.dclib
+               WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
+      set_tests_properties(web.gathering PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
     endif()
   endif()
 endif()
