@@ -330,6 +330,25 @@ void print_errors(const std::vector<Item>& items, const std::vector<Score>& per,
   for (auto& [n, k] : count) std::printf("    %-6s %6ld  %5.1f %%\n", n.c_str(), k, 100.0 * k / std::max(1L, wrong));
 }
 
+// Every item under one configuration, on two threads: per-item scores in `per`, the total
+// returned.
+Score score_items(const std::vector<const Item*>& items, const Config& cfg, std::vector<Score>& per) {
+  per.assign(items.size(), Score{});
+  std::vector<std::thread> th;
+  for (unsigned w = 0; w < 2; ++w)
+    th.emplace_back([&, w] {
+      for (std::size_t i = w; i < items.size(); i += 2) per[i] = eval_item(*items[i], cfg, nullptr);
+    });
+  for (auto& t : th) t.join();
+  Score tot;
+  for (const Score& s : per) {
+    tot.n += s.n;
+    tot.a1 += s.a1;
+    tot.a2 += s.a2;
+  }
+  return tot;
+}
+
 bool set_option(Config& c, const std::string& name, double v) {
   TempoTrackerOptions& o = c.tracker;
   const std::map<std::string, std::function<void(double)>> setters = {
@@ -538,19 +557,8 @@ int main(int argc, char** argv) try {
     const auto score = [&](const analysis::TempoLikelihoodModel& mm) {
       Config c;
       c.tracker.learned = std::make_shared<analysis::TempoLikelihoodModel>(mm);
-      std::vector<Score> per(fit_items.size());
-      std::vector<std::thread> th;
-      for (unsigned w = 0; w < 2; ++w)
-        th.emplace_back([&, w] {
-          for (std::size_t i = w; i < fit_items.size(); i += 2) per[i] = eval_item(*fit_items[i], c, nullptr);
-        });
-      for (auto& t : th) t.join();
-      Score tot;
-      for (auto& s : per) {
-        tot.n += s.n;
-        tot.a1 += s.a1;
-        tot.a2 += s.a2;
-      }
+      std::vector<Score> per;
+      const Score tot = score_items(fit_items, c, per);
       return tot.n ? 50.0 * static_cast<double>(tot.a1 + tot.a2) / static_cast<double>(tot.n) : 0.0;
     };
     double best = score(m);
@@ -605,20 +613,11 @@ int main(int argc, char** argv) try {
     labels = std::move(nl);
   }
   std::printf("%zu items (%s), %zu configs\n", items.size(), split.c_str(), configs.size());
+  std::vector<const Item*> all_items;
+  for (const auto& it : items) all_items.push_back(&it);
   for (std::size_t c = 0; c < configs.size(); ++c) {
-    std::vector<Score> per(items.size());
-    std::vector<std::thread> th;
-    for (unsigned w = 0; w < 2; ++w)
-      th.emplace_back([&, w] {
-        for (std::size_t i = w; i < items.size(); i += 2) per[i] = eval_item(items[i], configs[c], nullptr);
-      });
-    for (auto& t : th) t.join();
-    Score tot;
-    for (auto& s : per) {
-      tot.n += s.n;
-      tot.a1 += s.a1;
-      tot.a2 += s.a2;
-    }
+    std::vector<Score> per;
+    const Score tot = score_items(all_items, configs[c], per);
     std::printf("ACC1 %5.1f  ACC2 %5.1f  (%ld windows)  %s\n", tot.n ? 100.0 * tot.a1 / tot.n : 0.0,
                 tot.n ? 100.0 * tot.a2 / tot.n : 0.0, tot.n, labels[c].c_str());
     if (errors_out) print_errors(items, per, configs[c]);

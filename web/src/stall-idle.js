@@ -30,7 +30,10 @@ export class StallIdle {
   constructor({ after = 0.5, blend = 1.0 } = {}) {
     this.after = after;
     this.blend = blend;
-    this.last = null; // the last streamed pose, copied
+    // The last streamed pose, copied into buffers kept for the page's life (no allocation
+    // per displayed frame).
+    this.last = { rotations: new Float32Array(JOINTS * 4), root: [0, 0.95, 0] };
+    this.haveLast = false;
     this.idle = idlePose(0);
     this.out = { rotations: new Float32Array(JOINTS * 4), root: [0, 0.95, 0], face: new Float32Array(6), frame: null };
     this.weight = 0; // 0: the stream, 1: the idle
@@ -41,11 +44,13 @@ export class StallIdle {
   apply(pose, lastArrival, now) {
     const stalled = pose === null ? 1 : smoothstep((now - lastArrival - this.after) / this.blend);
     if (pose && stalled === 0) {
-      this.last = { rotations: Float32Array.from(pose.rotations), root: [...pose.root], face: Float32Array.from(pose.face ?? []) };
+      this.last.rotations.set(pose.rotations);
+      for (let k = 0; k < 3; ++k) this.last.root[k] = pose.root[k];
+      this.haveLast = true;
       this.weight = 0;
       return pose;
     }
-    const from = this.last ?? pose;
+    const from = this.haveLast ? this.last : pose;
     if (!from) return null;
     this.weight = stalled;
     idlePose(now, this.idle);
