@@ -57,6 +57,14 @@ struct SessionState {
   Stage* stage = nullptr;  // null on an edge: frames come from Server::deliver
   PoseFrame last{};        // edge: the newest delivered frame (network thread)
   std::uint64_t delivered = 0;
+  // The last ServerOptions::recent_frames frames with their sequence numbers, oldest first
+  // (network thread): what a joining or failing-over viewer is sent first.
+  std::deque<std::pair<std::uint32_t, Frame>> recent;
+  void remember(std::uint32_t sequence, const Frame& f, std::size_t keep) {
+    if (keep == 0) return;
+    if (recent.size() >= keep) recent.pop_front();
+    recent.emplace_back(sequence, f);
+  }
   std::unique_ptr<Stage> owned;  // null for main (the caller's stage)
   std::set<std::shared_ptr<ViewerSession>> viewers;
   std::set<std::shared_ptr<AudioSession>> audio_sources;
@@ -84,7 +92,7 @@ struct Server::Impl {
   std::map<std::string, SessionPtr> sessions;
   std::atomic<std::size_t> session_count{1};
   bool edge = false;
-  std::atomic<std::uint64_t> frames_delivered{0}, foreign_messages{0};
+  std::atomic<std::uint64_t> frames_delivered{0}, foreign_messages{0}, frames_replayed{0};
   std::atomic<bool> running{false};
   std::atomic<std::size_t> connections{0};
   std::atomic<std::uint64_t> frames_sent{0}, frames_dropped{0}, bad_requests{0}, bad_messages{0};
@@ -118,8 +126,9 @@ struct Server::Impl {
 
 class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
  public:
-  ViewerSession(Server::Impl* server, SessionPtr session, websocket::stream<beast::tcp_stream> ws)
-      : server_(server), session_(std::move(session)), ws_(std::move(ws)) {}
+  ViewerSession(Server::Impl* server, SessionPtr session, websocket::stream<beast::tcp_stream> ws,
+                std::optional<std::uint32_t> since)
+      : server_(server), session_(std::move(session)), ws_(std::move(ws)), since_(since) {}
 
   void start(http::request<http::string_body> request) {
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
@@ -147,6 +156,7 @@ class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
         self->ws_.binary(true);
         self->write_next();
       });
+      self->replay();
       self->read();
     });
   }
@@ -154,7 +164,7 @@ class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
   // A new frame: queued; when the viewer is behind by a full queue, its oldest frame goes.
   void send(const Frame& frame) {
     if (closed_) return;
-    if (queue_.size() >= server_->options.viewer_queue_frames) {
+    if (queue_.size() >= server_->options.viewer_queue_frames + replaying_) {
       queue_.pop_front();
       ++server_->frames_dropped;
     }
@@ -180,8 +190,28 @@ class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
       self->writing_ = false;
       if (ec) return self->close();
       ++self->server_->frames_sent;
+      if (self->replaying_ > 0) --self->replaying_;
       self->write_next();
     });
+  }
+
+  // Queued behind the hello: the kept frames after ?since= (a viewer back from another edge
+  // misses nothing), or, for a new viewer, the last join_frames, so it has two poses to draw
+  // between before the next frame is made. A stream that restarted (every kept sequence below
+  // `since`) counts as new. The queue may hold these on top of its usual bound until sent.
+  void replay() {
+    const auto& recent = session_->recent;
+    std::size_t first = recent.size();
+    const bool restarted = since_ && !recent.empty() && recent.back().first < *since_;
+    if (since_ && !restarted) {
+      while (first > 0 && recent[first - 1].first > *since_) --first;
+    } else {
+      first = recent.size() - std::min(recent.size(), server_->options.join_frames);
+    }
+    replaying_ = recent.size() - first;
+    server_->frames_replayed += replaying_;
+    for (std::size_t i = first; i < recent.size(); ++i) queue_.push_back(recent[i].second);
+    if (!writing_) write_next();
   }
 
   // Viewers say nothing the server needs yet; reading keeps pings and the close handshake
@@ -203,6 +233,8 @@ class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
   beast::flat_buffer in_;
   std::deque<Frame> queue_;
   std::shared_ptr<std::string> text_;
+  std::optional<std::uint32_t> since_;
+  std::size_t replaying_ = 0;  // replayed frames still queued
   bool writing_ = false, closed_ = false;
 };
 
@@ -400,8 +432,14 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       if (!session) return refuse(status, why);
       stream_.expires_never();
       websocket::stream<beast::tcp_stream> ws(std::move(stream_));
-      if (path == "/ws")
-        return std::make_shared<ViewerSession>(server_, std::move(session), std::move(ws))->start(std::move(req));
+      if (path == "/ws") {
+        std::optional<std::uint32_t> since;
+        const std::string s = query_value(target, "since");
+        if (!s.empty() && s.size() <= 10 && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; }) &&
+            std::stoull(s) <= 0xffffffffull)
+          since = static_cast<std::uint32_t>(std::stoull(s));
+        return std::make_shared<ViewerSession>(server_, std::move(session), std::move(ws), since)->start(std::move(req));
+      }
       return std::make_shared<AudioSession>(server_, std::move(session), std::move(ws))->start(std::move(req));
     }
     if (req.method() != http::verb::get && req.method() != http::verb::head) {
@@ -421,7 +459,14 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     if (path == "/api/status") {
       r.set(http::field::content_type, "application/json");
       r.set(http::field::cache_control, "no-store");
+      r.set(http::field::access_control_allow_origin, "*");  // a page that failed over reads it from its new edge
       r.body() = server_->status_json(*session);
+    } else if (path == "/api/edges") {
+      // Read by pages served from another edge: any origin may.
+      r.set(http::field::content_type, "application/json");
+      r.set(http::field::cache_control, "no-store");
+      r.set(http::field::access_control_allow_origin, "*");
+      r.body() = server_->options.edges ? server_->options.edges->json() : R"({"edges":[]})";
     } else if (path == "/api/sessions") {
       r.set(http::field::content_type, "application/json");
       r.set(http::field::cache_control, "no-store");
@@ -646,7 +691,8 @@ void Server::Impl::run_clock() {
       if (options.frame_sink) options.frame_sink(s->name, *bytes);
       // No copy of the viewer set per frame: send() only queues and starts an asynchronous
       // write, whose failure (which erases the viewer) is handled later on this thread.
-      asio::post(ioc, [s = std::move(s), frame = Frame(std::move(bytes))] {
+      asio::post(ioc, [self = this, s = std::move(s), sequence = f.sequence, frame = Frame(std::move(bytes))] {
+        s->remember(sequence, frame, self->options.recent_frames);
         for (const auto& v : s->viewers) v->send(frame);
       });
     }
@@ -722,6 +768,7 @@ std::string Server::Impl::status_json(const SessionState& session) const {
       {"edge", edge},
       {"frames_delivered", frames_delivered.load()},
       {"foreign_messages", foreign_messages.load()},
+      {"frames_replayed", frames_replayed.load()},
       {"frames", s.frames},
       {"time_s", s.time_s},
       {"fps", options.fps},
@@ -824,11 +871,22 @@ void Server::deliver(std::string_view session, std::span<const std::byte> frame)
     {
       std::lock_guard lock(impl->sessions_mutex);
       const auto it = impl->sessions.find(name);
-      if (it == impl->sessions.end()) return;  // nobody here watches that gathering
-      s = it->second;
+      if (it != impl->sessions.end()) {
+        s = it->second;
+      } else {
+        // Kept even while nobody here watches, so a viewer failing over from another edge
+        // finds its recent frames; past the cap the gathering's frames are dropped.
+        if (impl->sessions.size() > impl->options.max_sessions) return;
+        s = std::make_shared<SessionState>();
+        s->name = name;
+        impl->sessions.emplace(name, s);
+        impl->session_count = impl->sessions.size();
+      }
     }
     s->last = f;
     ++s->delivered;
+    s->idle = false;  // frames still come: the sweep keeps it
+    s->remember(f.sequence, frame, impl->options.recent_frames);
     for (const auto& v : s->viewers) v->send(frame);
   });
 }
@@ -885,6 +943,7 @@ ServerCounters Server::counters() const {
   c.sessions = impl_->session_count;
   c.frames_delivered = impl_->frames_delivered;
   c.foreign_messages = impl_->foreign_messages;
+  c.frames_replayed = impl_->frames_replayed;
   c.frames_sent = impl_->frames_sent;
   c.frames_dropped = impl_->frames_dropped;
   c.bad_requests = impl_->bad_requests;

@@ -151,7 +151,7 @@ TEST(EdgeServer, PassesGoodFramesToItsViewersInOrderAndDropsTheRest) {
   edge.deliver("party", bad);
   edge.deliver("party", std::span<const std::byte>(bad).first(100));  // truncated
   edge.deliver("../etc", frame(8));                                    // not a session name
-  edge.deliver("nobody-watches", frame(9));                            // fine, but no viewer: dropped
+  edge.deliver("nobody-watches", frame(9));                            // fine: kept, nobody to send it to
   // Paced like a conductor (a burst past the viewer's 8-frame queue would lose the oldest).
   for (std::uint32_t s = 10; s < 20; ++s) {
     edge.deliver("party", frame(s));
@@ -167,6 +167,103 @@ TEST(EdgeServer, PassesGoodFramesToItsViewersInOrderAndDropsTheRest) {
   EXPECT_EQ(c.foreign_messages, 3u);
   EXPECT_EQ(c.frames_delivered, 11u);
   ws.close(websocket::close_code::normal);
+  edge.stop();
+  std::filesystem::remove_all(web);
+}
+
+// A viewer's socket on `port`, its hello read.
+struct TestViewer {
+  asio::io_context ioc;
+  websocket::stream<tcp::socket> ws{ioc};
+  TestViewer(unsigned short port, const std::string& target) {
+    ws.next_layer().connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+    ws.handshake("localhost", target);
+    beast::flat_buffer buf;
+    ws.read(buf);
+    EXPECT_TRUE(ws.got_text());
+  }
+  // The sequence numbers of the next `n` frames.
+  std::vector<std::uint32_t> read(std::size_t n) {
+    std::vector<std::uint32_t> out;
+    for (std::size_t i = 0; i < n; ++i) {
+      beast::flat_buffer buf;
+      ws.read(buf);
+      const auto d = buf.cdata();
+      out.push_back(decode_pose_frame({static_cast<const std::byte*>(d.data()), d.size()}, "viewer").sequence);
+    }
+    return out;
+  }
+};
+
+std::vector<std::uint32_t> range(std::uint32_t from, std::uint32_t to) {  // [from, to]
+  std::vector<std::uint32_t> v;
+  for (std::uint32_t s = from; s <= to; ++s) v.push_back(s);
+  return v;
+}
+
+TEST(EdgeServer, KeepsRecentFramesForLateJoinersAndForViewersBackFromAnotherEdge) {
+  const auto web = std::filesystem::temp_directory_path() / "dancecraft_edge_recent_test_web";
+  std::filesystem::create_directories(web);
+  std::ofstream(web / "index.html") << "<!doctype html>";
+  ServerOptions o;
+  o.port = 0;
+  o.web_root = web;
+  o.recent_frames = 90;
+  o.join_frames = 2;
+  Server edge(o);
+  edge.start();
+  // Frames for a gathering nobody on this edge watches yet: kept all the same.
+  for (std::uint32_t s = 0; s < 100; ++s) edge.deliver("party", frame(s));
+  std::this_thread::sleep_for(100ms);
+  TestViewer joiner(edge.port(), "/ws?session=party");
+  EXPECT_EQ(joiner.read(2), range(98, 99));  // at once: two poses to draw between
+  // Back from an edge that died after frame 50: everything since, past the 8-frame queue.
+  TestViewer back(edge.port(), "/ws?session=party&since=50");
+  EXPECT_EQ(back.read(49), range(51, 99));
+  // Missed more than is kept: from the oldest kept (the last 90).
+  TestViewer far(edge.port(), "/ws?session=party&since=3");
+  EXPECT_EQ(far.read(90), range(10, 99));
+  // A stream that restarted (a new conductor) while the viewer was away: treated as new.
+  TestViewer restarted(edge.port(), "/ws?session=party&since=5000");
+  EXPECT_EQ(restarted.read(2), range(98, 99));
+  // Up to date already: nothing again, only what comes next. A bad since is ignored.
+  TestViewer current(edge.port(), "/ws?session=party&since=99");
+  TestViewer junk(edge.port(), "/ws?session=party&since=99999999999");
+  edge.deliver("party", frame(100));
+  EXPECT_EQ(current.read(1), range(100, 100));
+  EXPECT_EQ(junk.read(3), range(98, 100));
+  EXPECT_EQ(joiner.read(1), range(100, 100));
+  EXPECT_EQ(back.read(1), range(100, 100));
+  EXPECT_EQ(edge.counters().frames_replayed, 2u + 49u + 90u + 2u + 0u + 2u);
+  edge.stop();
+  std::filesystem::remove_all(web);
+}
+
+TEST(EdgeServer, ServesItsEdgeDirectoryToAnyOrigin) {
+  const auto web = std::filesystem::temp_directory_path() / "dancecraft_edge_dir_test_web";
+  std::filesystem::create_directories(web);
+  std::ofstream(web / "index.html") << "<!doctype html>";
+  auto directory = std::make_shared<EdgeDirectory>();
+  const std::string a = EdgeDirectory::announcement("http://127.0.0.1:9001", 4);
+  directory->heard(std::as_bytes(std::span(a.data(), a.size())));
+  ServerOptions o;
+  o.port = 0;
+  o.web_root = web;
+  o.edges = directory;
+  Server edge(o);
+  edge.start();
+  asio::io_context ioc;
+  beast::tcp_stream s(ioc);
+  s.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), edge.port()));
+  beast::http::request<beast::http::empty_body> req{beast::http::verb::get, "/api/edges", 11};
+  req.set(beast::http::field::host, "localhost");
+  beast::http::write(s, req);
+  beast::flat_buffer buf;
+  beast::http::response<beast::http::string_body> res;
+  beast::http::read(s, buf, res);
+  EXPECT_EQ(res.result_int(), 200);
+  EXPECT_EQ(res[beast::http::field::access_control_allow_origin], "*");
+  EXPECT_NE(res.body().find("\"url\":\"http://127.0.0.1:9001\""), std::string::npos) << res.body();
   edge.stop();
   std::filesystem::remove_all(web);
 }

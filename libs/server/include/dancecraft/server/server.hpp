@@ -7,7 +7,11 @@
 //   GET  /api/avatars      the avatars under the avatars folder, as JSON
 //   GET  /avatars/NAME     one of them
 //   GET  /api/export.bvh   a session's dance so far
-//   WS   /ws               viewer: a JSON hello, then binary pose frames (pose_frame.hpp)
+//   GET  /api/edges        the gathering's live edges (ServerOptions::edges), for failover
+//   WS   /ws               viewer: a JSON hello, then binary pose frames (pose_frame.hpp);
+//                          ?since=SEQ (a viewer back from another edge) first gets the kept
+//                          frames after SEQ, so it misses none; without it the last
+//                          join_frames, so a late joiner can draw at once
 //   WS   /ws/audio         audio in: a JSON header {"rate", "channels", "format": "f32"|"s16"},
 //                          then binary PCM blocks, interleaved, little endian
 // Every endpoint but the avatars takes ?session=NAME (letters, digits, '-' and '_', at most
@@ -30,6 +34,7 @@
 #include <vector>
 
 #include "dancecraft/server/avatar_fetch.hpp"
+#include "dancecraft/server/edge_directory.hpp"
 #include "dancecraft/server/stage.hpp"
 
 namespace dancecraft::server {
@@ -47,6 +52,11 @@ struct ServerOptions {
   std::size_t max_sessions = 64;  // named sessions besides main; a new one past this gets 503
   double session_idle_s = 60;     // a named session unused this long is closed
   unsigned analysis_threads = 2;  // workers that run the sessions' analyzers, off the frame clock
+  // Every session keeps its last recent_frames (3 s at 30 fps); an edge keeps them for every
+  // gathering it hears, watched here or not, so a viewer failing over finds them.
+  std::size_t recent_frames = 90;
+  std::size_t join_frames = 2;  // kept frames a new viewer gets at once (0: it waits for the next)
+  std::shared_ptr<const EdgeDirectory> edges;  // GET /api/edges; null: an empty list
   // Conductor (issue 8): every session's encoded frame, as the clock makes it (clock thread;
   // must not block: NatsLink::publish never does).
   std::function<void(const std::string& session, std::span<const std::byte> frame)> frame_sink;
@@ -66,6 +76,7 @@ struct ServerCounters {
   std::size_t viewers = 0, audio_sources = 0, connections = 0, sessions = 0;  // sessions: with main
   std::uint64_t frames_sent = 0, frames_dropped = 0, bad_requests = 0, bad_messages = 0;
   std::uint64_t frames_delivered = 0, foreign_messages = 0;  // edge: frames from deliver(), and refused ones
+  std::uint64_t frames_replayed = 0;  // kept frames sent to joining viewers (join_frames, ?since=)
 };
 
 class Server {
@@ -73,7 +84,7 @@ class Server {
   // Binds and listens (throws Error naming the address if it cannot); serves once start()ed.
   Server(ServerOptions options, Stage& stage, LoopedAudio looped = {}, StageFactory factory = {});
   // An edge (issue 8): no stages and no audio; its sessions' frames come from deliver(), and
-  // a session exists while a viewer watches it.
+  // a session exists while a viewer watches it or frames arrive for it.
   explicit Server(ServerOptions options);
   ~Server();
   Server(const Server&) = delete;
@@ -84,7 +95,8 @@ class Server {
   unsigned short port() const;
   ServerCounters counters() const;
   // Edge: one encoded pose frame for `session` from elsewhere (any thread). A frame that does
-  // not decode, or names no valid session, is dropped and counted, never sent on.
+  // not decode, or names no valid session, is dropped and counted, never sent on. A session
+  // new to this edge is made (within max_sessions) so that its recent frames are kept.
   void deliver(std::string_view session, std::span<const std::byte> frame);
 
   struct Impl;

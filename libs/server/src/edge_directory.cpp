@@ -1,0 +1,75 @@
+#include "dancecraft/server/edge_directory.hpp"
+
+#include <algorithm>
+#include <nlohmann/json.hpp>
+
+namespace dancecraft::server {
+
+namespace {
+constexpr std::size_t kMaxUrl = 200;
+constexpr double kMaxViewers = 1e7;
+
+bool plausible_url(const std::string& u) {
+  if (u.size() > kMaxUrl) return false;
+  if (u.rfind("http://", 0) != 0 && u.rfind("https://", 0) != 0) return false;
+  const std::size_t host = u.find("://") + 3;
+  if (host >= u.size()) return false;
+  return std::all_of(u.begin(), u.end(), [](char c) { return c > 0x20 && c < 0x7f && c != '"' && c != '\\'; });
+}
+}  // namespace
+
+std::string EdgeDirectory::announcement(std::string_view url, std::size_t viewers) {
+  return nlohmann::json{{"url", url}, {"viewers", viewers}}.dump();
+}
+
+bool EdgeDirectory::heard(std::span<const std::byte> message, Clock::time_point now) {
+  const std::string_view text(reinterpret_cast<const char*>(message.data()), message.size());
+  const nlohmann::json j = message.size() <= 1024 ? nlohmann::json::parse(text, nullptr, false) : nlohmann::json();
+  const bool ok = j.is_object() && j.contains("url") && j["url"].is_string() && j.contains("viewers") &&
+                  j["viewers"].is_number() && j["viewers"].get<double>() >= 0 && j["viewers"].get<double>() <= kMaxViewers &&
+                  plausible_url(j["url"].get<std::string>());
+  std::lock_guard lock(mutex_);
+  if (!ok) {
+    ++malformed_;
+    return false;
+  }
+  forget_expired(now);
+  const std::string url = j["url"].get<std::string>();
+  const auto it = edges_.find(url);
+  if (it == edges_.end() && edges_.size() >= kMaxEdges) {
+    ++malformed_;  // full of live edges: a newcomer waits until one expires
+    return false;
+  }
+  edges_[url] = Entry{static_cast<std::size_t>(j["viewers"].get<double>()), now};
+  return true;
+}
+
+void EdgeDirectory::forget_expired(Clock::time_point now) {
+  const auto limit = std::chrono::duration<double>(expiry_s_);
+  std::erase_if(edges_, [&](const auto& e) { return now - e.second.seen > limit; });
+}
+
+std::vector<EdgeInfo> EdgeDirectory::live(Clock::time_point now) const {
+  std::vector<EdgeInfo> out;
+  {
+    std::lock_guard lock(mutex_);
+    const auto limit = std::chrono::duration<double>(expiry_s_);
+    for (const auto& [url, e] : edges_)
+      if (now - e.seen <= limit) out.push_back({url, e.viewers, std::chrono::duration<double>(now - e.seen).count()});
+  }
+  std::stable_sort(out.begin(), out.end(), [](const EdgeInfo& a, const EdgeInfo& b) { return a.viewers < b.viewers; });
+  return out;
+}
+
+std::string EdgeDirectory::json(Clock::time_point now) const {
+  nlohmann::json list = nlohmann::json::array();
+  for (const EdgeInfo& e : live(now)) list.push_back({{"url", e.url}, {"viewers", e.viewers}, {"age_s", e.age_s}});
+  return nlohmann::json{{"edges", list}}.dump();
+}
+
+std::uint64_t EdgeDirectory::malformed() const {
+  std::lock_guard lock(mutex_);
+  return malformed_;
+}
+
+}  // namespace dancecraft::server
