@@ -8,6 +8,7 @@
 #include <iostream>
 #include <optional>
 #include <thread>
+#include <unistd.h>
 
 #include "commands.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
@@ -42,6 +43,8 @@ struct ServeOptions {
   double seconds = 0;  // 0: until Ctrl-C
   std::string nats;    // "": no NATS
   bool edge = false;
+  std::string public_url;  // edge: how browsers reach it; "": http://ADDRESS:PORT
+  std::size_t keep_frames = 90;
   std::string routines;  // "" = none
 };
 
@@ -57,6 +60,10 @@ void run_edge(const ServeOptions& o) {
   so.port = o.port;
   so.web_root = o.web;
   so.avatars_dir = data / "avatars";
+  so.recent_frames = o.keep_frames;
+  if (o.keep_frames == 0) so.join_frames = 0;
+  const auto directory = std::make_shared<server::EdgeDirectory>();
+  so.edges = directory;
   server::Server srv(so);
   server::NatsLink link(o.nats);
   std::atomic<std::uint64_t> foreign{0};
@@ -65,13 +72,29 @@ void run_edge(const ServeOptions& o) {
     if (session.empty()) ++foreign;  // not ours: dropped, counted
     else srv.deliver(session, bytes);
   });
+  link.subscribe(std::string(server::kEdgeSubject),
+                 [&](std::string_view, std::span<const std::byte> bytes) { directory->heard(bytes); });
   srv.start();
-  std::fprintf(stderr, "dancecraft serve: edge http://%s:%u/  (gatherings from %s)\n",
-               o.address == "0.0.0.0" ? "localhost" : o.address.c_str(), srv.port(), o.nats.c_str());
+  std::string host = o.address;
+  if (host == "0.0.0.0") {
+    char name[256] = {};
+    host = gethostname(name, sizeof name - 1) == 0 ? name : "localhost";
+  }
+  const std::string public_url = o.public_url.empty() ? "http://" + host + ":" + std::to_string(srv.port()) : o.public_url;
+  std::fprintf(stderr, "dancecraft serve: edge http://%s:%u/  (gatherings from %s; announced as %s)\n",
+               o.address == "0.0.0.0" ? "localhost" : o.address.c_str(), srv.port(), o.nats.c_str(), public_url.c_str());
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   const auto start = std::chrono::steady_clock::now();
+  // Once a second, on NATS: this edge's address and load, for the gathering's other pages.
+  auto next_announcement = start;
   while (!g_stop) {
+    const auto now = std::chrono::steady_clock::now();
+    if (now >= next_announcement) {
+      const std::string a = server::EdgeDirectory::announcement(public_url, srv.counters().viewers);
+      link.publish(std::string(server::kEdgeSubject), std::as_bytes(std::span(a.data(), a.size())));
+      next_announcement = now + std::chrono::seconds(1);
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     if (o.seconds > 0 && std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.seconds)) break;
   }
@@ -124,12 +147,19 @@ void run(const ServeOptions& o) {
     return std::make_unique<server::Stage>(library, segments, transitions, models, 48000.0, opt);
   };
   // Conductor: with --nats, every session's frames also go to NATS for the edges.
+  so.recent_frames = o.keep_frames;
+  if (o.keep_frames == 0) so.join_frames = 0;
   std::unique_ptr<server::NatsLink> link;
   if (!o.nats.empty()) {
     link = std::make_unique<server::NatsLink>(o.nats);
     so.frame_sink = [l = link.get()](const std::string& session, std::span<const std::byte> frame) {
       l->publish(server::gathering_subject(session), frame);
     };
+    // The conductor lists the gathering's edges too (GET /api/edges), for its operator.
+    const auto directory = std::make_shared<server::EdgeDirectory>();
+    link->subscribe(std::string(server::kEdgeSubject),
+                    [directory](std::string_view, std::span<const std::byte> bytes) { directory->heard(bytes); });
+    so.edges = directory;
   }
   server::Server srv(so, stage, std::move(looped), factory);
   srv.start();
@@ -188,6 +218,9 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--seconds", o->seconds, "Stop after this many seconds (0: at Ctrl-C)");
   cmd->add_option("--nats", o->nats, "NATS server URL (nats://host:4222): publish every session's frames there, or with --edge read them");
   cmd->add_flag("--edge", o->edge, "Run as an edge: serve viewers the gatherings' frames from --nats (no audio, no dancer)");
+  cmd->add_option("--public-url", o->public_url, "Edge: the address browsers reach it at, announced to the gathering's other edges for failover (default http://ADDRESS:PORT)");
+  cmd->add_option("--keep-frames", o->keep_frames, "Frames each session keeps for late joiners and viewers failing over from another edge (0: none)")
+      ->check(CLI::Range(0, 9000));
   cmd->add_option("--routines", o->routines, "Folder of authored routines (*.json, e.g. routines/); default: none");
   cmd->callback([o] { run(*o); });
 }

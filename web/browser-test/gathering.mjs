@@ -1,8 +1,9 @@
-// A gathering's conductor dies and comes back, seen by a viewer on an edge: nats-server, a
-// conductor dancing to a looped song (`serve --nats`), an edge (`serve --edge --nats`), and
-// the page on the edge. The avatar must dance; when the conductor is killed it must go to
-// idle within 2 s and keep moving (never frozen); when a new conductor starts, it must dance
-// again.
+// A gathering's edge dies, then its conductor dies and comes back, seen by one viewer:
+// nats-server, a conductor dancing to a looped song (`serve --nats`), two edges (`serve --edge
+// --nats`), and the page on the first edge. The avatar must dance. When its edge is killed the
+// page must move to the other edge (which it learnt of from /api/edges) with at most 1 s
+// without frames and no frame missed. When the conductor is killed it must go to idle within
+// 2 s and keep moving (never frozen); when a new conductor starts, it must dance again.
 // Usage: node browser-test/gathering.mjs DANCECRAFT_BINARY NATS_SERVER SONG [--library FILE]
 import { spawn } from 'node:child_process';
 import { Harness } from './harness.mjs';
@@ -40,9 +41,28 @@ await new Promise((r) => setTimeout(r, 500));
 const conductorArgs = ['--audio', song, '--nats', url, ...rest];
 let conductor = await serve(conductorArgs);
 const edge = await serve(['--edge', '--nats', url]);
+const spare = await serve(['--edge', '--nats', url]);
 const page = await h.page(edge.port);
 await page.waitForFunction(() => document.body.dataset.activity === 'dance', null, { timeout: 40_000 })
   .catch(() => fail('the viewer on the edge never saw the dance'));
+
+// The edge dies under the page: it goes on from the spare one.
+const spareOrigin = `http://127.0.0.1:${spare.port}`;
+await page.waitForFunction((o) => window.dancecraft.edges.edges.includes(o), spareOrigin, { timeout: 10_000 })
+  .catch(() => fail('the page never learnt of the second edge from /api/edges'));
+await page.evaluate(() => { window.dancecraft.link.longestSilence = 0; window.dancecraft.link.gaps = 0; });
+const before = await page.evaluate(() => window.dancecraft.received);
+edge.proc.kill('SIGKILL');
+const edgeKilledAt = Date.now();
+await page.waitForFunction(([o, n]) => window.dancecraft.edges.current === o && window.dancecraft.received > n + 30,
+  [spareOrigin, before], { timeout: 5_000 })
+  .catch(() => fail('the page did not move to the other edge when its edge died'));
+const failover = await page.evaluate(() => ({ silence: window.dancecraft.link.longestSilence, gaps: window.dancecraft.link.gaps,
+  switches: window.dancecraft.edges.switches, stalled: window.dancecraft.stall.stalled }));
+if (failover.silence > 1.0) fail(`${failover.silence.toFixed(2)} s without frames when the edge died (at most 1 s)`);
+if (failover.gaps > 0) fail(`${failover.gaps} frames missed moving to the other edge`);
+const failoverWall = (Date.now() - edgeKilledAt) / 1000;
+
 conductor.proc.kill('SIGKILL');
 const killedAt = Date.now();
 await page.waitForFunction(() => window.dancecraft.stall.stalled && document.body.dataset.activity === 'idle', null, { timeout: 5_000 })
@@ -58,7 +78,8 @@ await page.waitForFunction(() => !window.dancecraft.stall.stalled && document.bo
   .catch(() => fail('the dance did not resume when a conductor came back'));
 const resumed = (Date.now() - restartedAt) / 1000;
 const restarts = await page.evaluate(() => window.dancecraft.frames.restarts);
-console.log(`gathering: ok — conductor killed: idle after ${toIdle.toFixed(2)} s, still moving (${idleMotion.toFixed(4)} rad/s per bone); ` +
+console.log(`gathering: ok — edge killed: on the other edge with ${(failover.silence * 1000).toFixed(0)} ms without frames, ` +
+            `${failover.gaps} frames missed (checked ${failoverWall.toFixed(1)} s after the kill); conductor killed: idle after ${toIdle.toFixed(2)} s, still moving (${idleMotion.toFixed(4)} rad/s per bone); ` +
             `new conductor: dancing again ${resumed.toFixed(1)} s after it started (stream restarts followed: ${restarts}); ${h.errors.length} page errors`);
 cleanup();
 h.close();

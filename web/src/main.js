@@ -7,9 +7,10 @@ import { AudioLink } from './audio-input.js';
 import { avatarUrlFromCode, CameraScanner, listenForScanner } from './qr-input.js';
 import { DanceRecorder } from './dance-recorder.js';
 import { StallIdle } from './stall-idle.js';
+import { EdgeList, socketBase } from './edge-list.js';
 
 const $ = (id) => document.getElementById(id);
-const wsBase = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}`;
+const wsBase = socketBase(location.origin);
 // Which dancer this page shows and feeds: ?session=NAME (a kiosk's own, or a gathering's),
 // "main" when absent. The server makes a named session on first use.
 const session = new URLSearchParams(location.search).get('session') || 'main';
@@ -122,28 +123,46 @@ addEventListener('drop', (e) => {
   if (f) useAvatar(URL.createObjectURL(f), f.name);
 });
 
-// --- poses from the server ---
+// --- poses from the server, or from the gathering's edges ---
 const frames = new FrameBuffer(0.05);
 const stall = new StallIdle(); // frames stopped: ease to an idle of our own, never freeze
+// Where frames come from: this page's server, or, when it is an edge that dies, another live
+// edge of the gathering (GET /api/edges). Reconnecting with ?since= the last sequence seen
+// gets the frames missed on the way from the new edge's recent ones.
+const edges = new EdgeList(location.origin);
+const link = { gaps: 0, longestSilence: 0, lastSequence: null };
 let lastArrival = 0;
 let hello = null;
 let received = 0;
 function connect() {
-  const ws = new WebSocket(`${wsBase}/ws${sessionQuery}`);
+  const since = link.lastSequence === null ? '' : `&since=${link.lastSequence}`;
+  const ws = new WebSocket(`${socketBase(edges.current)}/ws${sessionQuery}${since}`);
   ws.binaryType = 'arraybuffer';
   ws.onmessage = (e) => {
     if (typeof e.data === 'string') { hello = JSON.parse(e.data); return; }
     try {
       const f = parsePoseFrame(e.data);
-      frames.push(f, performance.now() / 1000);
-      lastArrival = performance.now() / 1000;
+      const now = performance.now() / 1000;
+      const restarted = frames.restarts;
+      if (!frames.push(f, now)) return; // late or repeated (a replay overlapping what we have)
+      if (link.lastSequence !== null && frames.restarts === restarted && f.sequence !== link.lastSequence + 1) ++link.gaps;
+      link.lastSequence = f.sequence;
+      if (lastArrival > 0) link.longestSilence = Math.max(link.longestSilence, now - lastArrival);
+      lastArrival = now;
       recorder.record(f);
       ++received;
     } catch (err) { message(err.message); }
   };
-  ws.onclose = () => { $('hud-link').textContent = 'reconnecting …'; setTimeout(connect, 1000); };
-  ws.onopen = () => { $('hud-link').textContent = ''; };
+  ws.onclose = () => {
+    const { delay } = edges.next();
+    $('hud-link').textContent = 'reconnecting …';
+    setTimeout(connect, delay);
+  };
+  ws.onopen = () => { edges.opened(); $('hud-link').textContent = ''; };
 }
+setInterval(async () => {
+  try { edges.update(await (await fetch(`${edges.current}/api/edges`)).json()); } catch { /* that edge may be gone */ }
+}, 2000);
 
 // --- HUD ---
 function hud(f) {
@@ -155,13 +174,13 @@ function hud(f) {
 }
 setInterval(async () => {
   try {
-    const s = await (await fetch(`/api/status${sessionQuery}`)).json();
+    const s = await (await fetch(`${edges.current}/api/status${sessionQuery}`)).json();
     $('hud-clip').textContent = s.clip ? `${s.style} · ${s.clip}` : s.activity;
   } catch { /* the server may be restarting */ }
 }, 1000);
 
 // --- audio ---
-const link = new AudioLink(`${wsBase}/ws/audio${sessionQuery}`);
+const audioLink = new AudioLink(`${wsBase}/ws/audio${sessionQuery}`);
 $('export').href = `/api/export.bvh${sessionQuery}`;
 // The dance so far on this page's avatar, as a GLB (the BVH above is the canonical skeleton's).
 $('export-glb').onclick = async () => {
@@ -177,7 +196,7 @@ $('export-glb').onclick = async () => {
 if (session !== 'main') document.title = `DanceCraft · ${session}`;
 $('mic').onclick = async () => {
   try {
-    if ($('mic').classList.toggle('on')) await link.microphone(); else link.stop();
+    if ($('mic').classList.toggle('on')) await audioLink.microphone(); else audioLink.stop();
   } catch (e) { message(`microphone: ${e.message}`); $('mic').classList.remove('on'); }
 };
 $('music-file').onchange = async (e) => {
@@ -186,7 +205,7 @@ $('music-file').onchange = async (e) => {
   const player = $('player');
   player.hidden = false;
   player.src = URL.createObjectURL(f);
-  try { await link.element(player); await player.play(); } catch (err) { message(`music: ${err.message}`); }
+  try { await audioLink.element(player); await player.play(); } catch (err) { message(`music: ${err.message}`); }
 };
 
 // --- the render loop: display rate, poses interpolated between server frames ---
@@ -212,7 +231,7 @@ renderer.setAnimationLoop(() => {
 });
 
 // For the browser tests and the curious: what the page is doing.
-window.dancecraft = { frames, session, recorder, stall, get received() { return received; }, get avatar() { return avatar?.name; },
+window.dancecraft = { frames, session, recorder, stall, edges, link, get received() { return received; }, get avatar() { return avatar?.name; },
   bone: (name) => { let found = null; avatar?.object.traverse((o) => { if (o.name === name) found = o; }); return found?.quaternion.toArray(); } };
 
 frame();
