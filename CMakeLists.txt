@@ -81,12 +81,14 @@ if(DANCECRAFT_TESTS AND NODE_EXECUTABLE)
              WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
     set_tests_properties(web.qr PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
     # A gathering over NATS (issue 8): nats-server on loopback, one conductor, three edges and
-    # 300 viewers spread over them; every viewer must get every frame, in order.
+    # 300 viewers spread over them; every viewer must get every frame, in order. Then the faults:
+    # late joiners start within a frame interval, an edge killed under 100 viewers costs them
+    # under 1 s and no frame, NATS killed and restarted leaves the conductor's viewers alone.
     find_program(NATS_SERVER_EXECUTABLE nats-server PATHS /usr/sbin /usr/bin)
     if(NATS_SERVER_EXECUTABLE)
       add_test(NAME gathering.integration
                COMMAND bench_gathering --cli $<TARGET_FILE:dancecraft> --nats-server ${NATS_SERVER_EXECUTABLE}
-                       --library ${CMAKE_BINARY_DIR}/web-test-library.dclib --edges 3 --viewers 300 --seconds 5 --check)
+                       --library ${CMAKE_BINARY_DIR}/web-test-library.dclib --edges 3 --viewers 300 --seconds 5 --faults --check)
       set_tests_properties(gathering.integration PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
       # The conductor killed and restarted under a viewer on an edge, in the browser.
       add_test(NAME web.gathering

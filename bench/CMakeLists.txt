@@ -57,7 +57,7 @@ target_link_libraries(bench_seams PRIVATE dancecraft::synth nlohmann_json::nlohm
 dancecraft_warnings(bench_seams)
 
 # Viewer load on one gathering (loopback): runs `dancecraft serve` as a child process.
-add_executable(bench_gathering gathering/gathering_bench.cpp)
+add_executable(bench_gathering gathering/gathering_bench.cpp gathering/faults.cpp)
 target_link_libraries(bench_gathering PRIVATE dancecraft::server Boost::headers Threads::Threads nlohmann_json::nlohmann_json)
 dancecraft_warnings(bench_gathering)
 add_executable(bench_load load/load_bench.cpp)

@@ -6,10 +6,13 @@
 // edge (arrival at an edge viewer minus arrival of the same frame at the reference viewer,
 // which the conductor sends as the synthesizer makes it). NATS bytes per second come from the
 // server's /varz. Side by side: the same viewers on the conductor directly (no NATS).
+// With --faults it then measures the fault cases (faults.hpp): late joiners, an edge killed
+// under its viewers, NATS killed and restarted.
 // With --check it is the integration test: exit 1 unless every viewer connected and got
-// frames, gaps stay within --max-loss of the frames, and nothing arrived out of order.
+// frames, gaps stay within --max-loss of the frames, nothing arrived out of order, and (with
+// --faults) every fault case stayed within the bounds.
 // Usage: bench_gathering [--cli FILE] [--nats-server FILE] [--song FILE] [--library FILE]
-//                        [--edges 3] [--viewers 300] [--seconds 10] [--check] [--max-loss 0.001] [--json]
+//                        [--edges 3] [--viewers 300] [--seconds 10] [--faults] [--check] [--max-loss 0.001] [--json]
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -20,6 +23,7 @@
 #include <random>
 
 #include "../common_loopback.hpp"
+#include "faults.hpp"
 #include "dancecraft/core/data_path.hpp"
 
 using namespace dancecraft::bench;
@@ -109,7 +113,7 @@ int main(int argc, char** argv) {
                       "latin_tango_macleod_tango_de_manzana_first120s.ogg").string();
   int edges = 3, viewers = 300;
   double seconds = 10, max_loss = 0.001;
-  bool json = false, check = false;
+  bool json = false, check = false, faults = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
@@ -122,10 +126,11 @@ int main(int argc, char** argv) {
     else if (a == "--seconds") seconds = std::clamp(std::atof(next().c_str()), 1.0, 120.0);
     else if (a == "--max-loss") max_loss = std::atof(next().c_str());
     else if (a == "--check") check = true;
+    else if (a == "--faults") faults = true;
     else if (a == "--json") json = true;
     else {
       std::cerr << "usage: bench_gathering [--cli FILE] [--nats-server FILE] [--song FILE] [--library FILE] [--edges N] "
-                   "[--viewers N] [--seconds S] [--check] [--max-loss F] [--json]\n";
+                   "[--viewers N] [--seconds S] [--faults] [--check] [--max-loss F] [--json]\n";
       return 2;
     }
   }
@@ -140,14 +145,20 @@ int main(int argc, char** argv) {
     // Ports for NATS from the process id, so parallel runs on one machine do not collide.
     const int port = 20000 + static_cast<int>(getpid() % 20000), monitor = port + 20000;
     const std::string url = "nats://127.0.0.1:" + std::to_string(port);
-    const pid_t nats = fork();
-    if (nats == 0) {
-      execl(nats_server.c_str(), nats_server.c_str(), "-a", "127.0.0.1", "-p", std::to_string(port).c_str(), "-m",
-            std::to_string(monitor).c_str(), static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    children.push_back({nats, 0});
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    // `settle`: wait for it to listen. The restart in the fault cases does not, so the bench
+    // keeps reading its viewers' sockets meanwhile.
+    const auto start_nats = [&](bool settle) {
+      const pid_t pid = fork();
+      if (pid == 0) {
+        execl(nats_server.c_str(), nats_server.c_str(), "-a", "127.0.0.1", "-p", std::to_string(port).c_str(), "-m",
+              std::to_string(monitor).c_str(), static_cast<char*>(nullptr));
+        _exit(127);
+      }
+      if (settle) std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      return pid;
+    };
+    children.push_back({start_nats(true), 0});
+    const std::size_t nats_child = children.size() - 1;
     const Child conductor = start_child(cli, {"serve", "--port", "0", "--audio", song, "--library", library, "--nats", url,
                                               "--seconds", "600"});
     children.push_back(conductor);
@@ -169,6 +180,30 @@ int main(int argc, char** argv) {
     const Stats direct = measure("conductor directly", conductor.port, {conductor.port}, viewers, seconds);
     const std::vector<Stats> rows = {direct, through};
     nlohmann::json out = nlohmann::json::array();
+    nlohmann::json fault_json = nlohmann::json::object();
+    FaultChecks fault_checks;
+    const auto run_fault_cases = [&] {
+      FaultSetup f;
+      f.conductor = conductor.port;
+      f.keeping = edge_ports[0];
+      const Child forgetful = start_child(cli, {"serve", "--edge", "--port", "0", "--nats", url, "--seconds", "600", "--keep-frames", "0"});
+      children.push_back(forgetful);
+      const Child doomed = start_child(cli, {"serve", "--edge", "--port", "0", "--nats", url, "--seconds", "600"});
+      children.push_back(doomed);
+      const std::size_t doomed_child = children.size() - 1;
+      std::this_thread::sleep_for(std::chrono::seconds(2));  // subscribed, frames kept
+      f.forgetful = forgetful.port;
+      f.doomed = doomed.port;
+      const auto kill_child = [&](std::size_t i) {
+        kill(children[i].pid, SIGKILL);
+        waitpid(children[i].pid, nullptr, 0);
+        children[i].pid = -1;
+      };
+      f.kill_doomed = [&] { kill_child(doomed_child); };
+      f.kill_nats = [&] { kill_child(nats_child); };
+      f.restart_nats = [&] { children[nats_child].pid = start_nats(false); };
+      run_faults(f, !json, fault_json, fault_checks);
+    };
     if (!json)
       std::printf("%-22s %7s %9s %9s %9s %8s %8s %8s %9s %9s %12s %12s\n", "setup", "viewers", "connected", "frames",
                   "gaps", "reorder", "p50 ms", "p99 ms", "lat p50", "lat p99", "NATS in B/s", "NATS out B/s");
@@ -185,7 +220,12 @@ int main(int argc, char** argv) {
                     static_cast<unsigned long long>(r.reordered), r.p50_ms, r.p99_ms, r.lat_p50_ms, r.lat_p99_ms,
                     r.nats_in_bytes_s, r.nats_out_bytes_s);
     }
-    if (json) std::cout << out.dump(2) << "\n";
+    if (faults) run_fault_cases();
+    if (json) std::cout << (faults ? nlohmann::json{{"load", out}, {"faults", fault_json}} : out).dump(2) << "\n";
+    if (check && !fault_checks.ok) {
+      for (const std::string& f : fault_checks.failures) std::fprintf(stderr, "bench_gathering: FAIL — %s\n", f.c_str());
+      rc = 1;
+    }
     if (check) {
       const double loss = through.frames ? static_cast<double>(through.gaps) / static_cast<double>(through.frames) : 1.0;
       if (through.connected != viewers || through.got_frames != viewers || through.reordered > 0 || loss > max_loss) {

@@ -107,7 +107,17 @@ TEST(NatsLink, RoundTripSurvivesTheNatsServerDyingAndComingBack) {
   ASSERT_TRUE(eventually([&] { std::lock_guard lock(m); return got.size() == 1; }));
   EXPECT_EQ(got[0], gathering_subject("a") + ":416");
   // NATS dies: publishing goes on without blocking (frames dropped, counted), then resumes.
+  // Published at a frame clock's pace across the loss: no call may hold its caller (the
+  // conductor's frame clock) while libnats handles the lost connection.
   stop(nats);
+  std::chrono::steady_clock::duration slowest{};
+  for (int i = 0; i < 60; ++i) {
+    const auto t = std::chrono::steady_clock::now();
+    publisher.publish(gathering_subject("a"), frame(static_cast<std::uint32_t>(100 + i)));
+    slowest = std::max(slowest, std::chrono::steady_clock::now() - t);
+    std::this_thread::sleep_for(16ms);
+  }
+  EXPECT_LT(slowest, 20ms);
   ASSERT_TRUE(eventually([&] { return !publisher.counters().connected; }));
   for (int i = 0; i < 10; ++i) publisher.publish(gathering_subject("a"), frame(3));
   EXPECT_GE(publisher.counters().dropped, 10u);
