@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <atomic>
 #include <memory>
 #include <optional>
+#include <thread>
 
 #include "../common_loopback.hpp"
 
@@ -28,7 +30,8 @@ struct Watcher : std::enable_shared_from_this<Watcher> {
   beast::flat_buffer buf;
   std::vector<unsigned short> fallback;
   std::optional<std::uint32_t> last_seq;
-  std::uint64_t frames = 0, gaps = 0;
+  double last_time = 0;  // stream time of the newest frame
+  std::uint64_t frames = 0, gaps = 0, restarts = 0;
   bool open = false, failed = false;
   int connections = 0;
   Clock::time_point opened_at{}, first_at{}, second_at{}, last_at{}, closed_at{};
@@ -73,7 +76,15 @@ struct Watcher : std::enable_shared_from_this<Watcher> {
       if (self->ws->got_binary() && self->buf.size() == server::kPoseFrameBytes) {
         const auto now = Clock::now();
         std::uint32_t seq;
+        double time;
         std::memcpy(&seq, static_cast<const char*>(self->buf.cdata().data()) + 8, 4);
+        std::memcpy(&time, static_cast<const char*>(self->buf.cdata().data()) + 12, 8);
+        // A stream that starts over (a new conductor) is followed, as the page's FrameBuffer does.
+        if (self->last_seq && time < self->last_time - 1.0) {
+          self->last_seq.reset();
+          ++self->restarts;
+        }
+        self->last_time = time;
         if (!self->last_seq || seq > *self->last_seq) {  // a replay overlapping what it has is skipped
           if (self->last_seq && seq != *self->last_seq + 1) ++self->gaps;
           if (self->frames > 0) self->longest_silence_ms = std::max(self->longest_silence_ms, ms_between(self->last_at, now));
@@ -261,6 +272,55 @@ void run_faults(const FaultSetup& s, bool print, nlohmann::json& json, FaultChec
     if (resumed != s.nats_viewers) fail("NATS lost: not every edge viewer got frames again");
     if (r["resume_max_ms"].get<double>() > 5000.0) fail("NATS lost: frames took over 5 s to return after NATS did");
     if (direct_silence > 200.0 || direct_gaps > 0) fail("NATS lost: the conductor's own viewers noticed");
+  }
+
+  // 4. The conductor killed; a new one started (it loads its library and models first).
+  {
+    asio::io_context ioc;
+    std::vector<WatcherPtr> edge_viewers;
+    for (int i = 0; i < s.nats_viewers; ++i) {
+      auto e = std::make_shared<Watcher>(ioc);
+      e->connect(s.keeping);
+      edge_viewers.push_back(e);
+    }
+    run_until(ioc, 2.0);
+    s.kill_conductor();
+    run_until(ioc, 1.0);
+    for (auto& e : edge_viewers) e->mark();
+    std::atomic<bool> listening{false};
+    Clock::time_point started{};
+    std::thread restart([&] {
+      s.restart_conductor();
+      started = Clock::now();
+      listening = true;
+    });
+    run_until(ioc, 60.0, [&] {
+      return listening && std::all_of(edge_viewers.begin(), edge_viewers.end(), [](const auto& e) { return e->resumed_after.has_value(); });
+    });
+    restart.join();
+    std::vector<double> resume;
+    int still_connected = 0, resumed = 0, followed = 0;
+    for (const auto& e : edge_viewers) {
+      still_connected += (e->open && e->connections == 1) ? 1 : 0;
+      followed += e->restarts == 1 ? 1 : 0;
+      if (e->resumed_after) {
+        ++resumed;
+        resume.push_back(ms_between(started, *e->resumed_after));
+      }
+      e->close();
+    }
+    run_until(ioc, 0.1);
+    const nlohmann::json r = {{"edge_viewers", s.nats_viewers}, {"kept_their_socket", still_connected}, {"resumed", resumed},
+                              {"followed_the_restart", followed}, {"resume_after_listen_p50_ms", pct(resume, 0.5)},
+                              {"resume_after_listen_max_ms", resume.empty() ? 0.0 : *std::max_element(resume.begin(), resume.end())}};
+    json["conductor_killed"] = r;
+    if (print)
+      std::printf("\nthe conductor killed, a new one started\n%12s %10s %8s %9s %24s %24s\n%12d %10d %8d %9d %24.0f %24.0f\n",
+                  "edge viewers", "kept sock", "resumed", "followed", "after it listens p50 ms", "after it listens max ms",
+                  s.nats_viewers, still_connected, resumed, followed, r["resume_after_listen_p50_ms"].get<double>(),
+                  r["resume_after_listen_max_ms"].get<double>());
+    if (still_connected != s.nats_viewers) fail("conductor killed: edge viewers lost their sockets");
+    if (resumed != s.nats_viewers || followed != s.nats_viewers) fail("conductor killed: not every edge viewer followed the new conductor");
   }
 }
 

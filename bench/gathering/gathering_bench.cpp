@@ -159,9 +159,11 @@ int main(int argc, char** argv) {
     };
     children.push_back({start_nats(true), 0});
     const std::size_t nats_child = children.size() - 1;
-    const Child conductor = start_child(cli, {"serve", "--port", "0", "--audio", song, "--library", library, "--nats", url,
-                                              "--seconds", "600"});
+    const std::vector<std::string> conductor_args = {"serve", "--port", "0", "--audio", song, "--library", library,
+                                                     "--nats", url, "--seconds", "600"};
+    const Child conductor = start_child(cli, conductor_args);
     children.push_back(conductor);
+    const std::size_t conductor_child = children.size() - 1;
     std::vector<unsigned short> edge_ports;
     for (int e = 0; e < edges; ++e) {
       const Child c = start_child(cli, {"serve", "--edge", "--port", "0", "--nats", url, "--seconds", "600"});
@@ -202,6 +204,8 @@ int main(int argc, char** argv) {
       f.kill_doomed = [&] { kill_child(doomed_child); };
       f.kill_nats = [&] { kill_child(nats_child); };
       f.restart_nats = [&] { children[nats_child].pid = start_nats(false); };
+      f.kill_conductor = [&] { kill_child(conductor_child); };
+      f.restart_conductor = [&] { children[conductor_child] = start_child(cli, conductor_args); };
       run_faults(f, !json, fault_json, fault_checks);
     };
     if (!json)
