@@ -83,6 +83,22 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
 
 Synthesizer::~Synthesizer() {
   if (planned_ && planned_->frames.valid()) planned_->frames.wait();
+  for (auto& f : abandoned_) f.wait();
+}
+
+bool Synthesizer::plan_contradicts_music() const {
+  if (!planned_) return false;
+  const bool to_idle = planned_->to_segment != routine_index() && segment_at(planned_->to_segment).idle;
+  return to_idle == heard_music_;
+}
+
+void Synthesizer::cancel_planned() {
+  if (planned_->to_segment != routine_index()) --play_counts_[static_cast<std::size_t>(planned_->to_segment)];
+  // The worker cannot be stopped; its answer is dropped when it comes (std::async's future
+  // would block here until then).
+  abandoned_.push_back(std::move(planned_->frames));
+  planned_.reset();
+  std::erase_if(abandoned_, [](const auto& f) { return f.wait_for(std::chrono::seconds(0)) == std::future_status::ready; });
 }
 
 int Synthesizer::pick(const analysis::Descriptor& d) {
@@ -344,6 +360,7 @@ void Synthesizer::update(const analysis::Descriptor& d) {
   music_ = d;
   face_.update(d, activity_ != Activity::kIdle);
   heard_music_ = d.type != analysis::MusicType::kNone;
+  if (gap_.empty() && plan_contradicts_music()) cancel_planned();
   if (planned_ || !gap_.empty()) return;  // one transition at a time
   if (update_routine()) return;
   if (activity_ == Activity::kIdle && heard_music_) {

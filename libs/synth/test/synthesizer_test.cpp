@@ -121,6 +121,40 @@ TEST(Synthesizer, SilenceDuringATransitionIsAnsweredWhenItEnds) {
   EXPECT_EQ(s.transitions().back().reason, "silence");
 }
 
+// Silence that arrives while a jump is planned but not yet showing (waiting for its beat)
+// drops that jump: the dancer goes to idle at once instead of dancing on into it first.
+TEST(Synthesizer, SilenceCancelsAPlannedJumpThatIsNotShowingYet) {
+  World w;
+  SynthOptions o;
+  o.jump_probability = 1.0f;  // a random jump at every hop once min_bars have played
+  Synthesizer s(w.lib, w.segments, w.slerp, o);
+  run(s, analysis::Descriptor{}, 1.5);
+  run(s, music(120), 3.0);
+  ASSERT_EQ(s.activity(), Activity::kDance);
+  bool planned = false;
+  for (int hop = 0; hop < 40 && !planned; ++hop) {
+    analysis::Descriptor d = music(120);
+    // The beat a jump lands on is 0.45 s past the earliest it could end: it waits.
+    d.next_beat_s = (s.frames_out() + 3 + 30) / 30.0 + 0.45;
+    s.update(d);
+    planned = s.transition_planned() && s.activity() == Activity::kDance;
+    if (!planned)
+      for (int f = 0; f < 9; ++f) (void)s.next_frame();
+  }
+  ASSERT_TRUE(planned);
+  const std::size_t before = s.transitions().size();
+  (void)s.next_frame();
+  const std::int64_t quiet_at = s.frames_out();
+  s.update(analysis::Descriptor{});
+  while (s.transitions().size() == before) (void)s.next_frame();
+  EXPECT_EQ(s.transitions().back().reason, "silence");
+  EXPECT_LE(s.transitions().back().frame, quiet_at + 3);  // lead 3: no waiting for the old jump
+  EXPECT_EQ(s.transitions().size(), before + 1);
+  for (int f = 0; f < 60; ++f) (void)s.next_frame();
+  EXPECT_EQ(s.activity(), Activity::kIdle);
+  EXPECT_EQ(s.transitions().size(), before + 1);  // the dropped jump never shows
+}
+
 TEST(Synthesizer, NeverJumpsBetweenFrames) {
   World w;
   Synthesizer s(w.lib, w.segments, w.slerp);

@@ -108,6 +108,8 @@ class Synthesizer {
   int shown_clip() const { return shown_clip_; }
   int shown_frame() const { return shown_frame_; }
   std::int64_t frames_out() const { return frame_; }
+  // A transition is decided and being computed, not yet showing.
+  bool transition_planned() const { return planned_ != nullptr; }
   float rate() const { return rate_; }
   const std::vector<TransitionEvent>& transitions() const { return events_; }
 
@@ -118,6 +120,10 @@ class Synthesizer {
   void start_segment(int segment, const Pose& from, bool align);
   // lead >= 0: switch after exactly that many frames (routines), not on a beat.
   void plan_transition(int to_segment, std::string reason, int lead = -1);
+  // A planned transition not yet showing whose target no longer suits the music (to a dance
+  // in silence, to idle once music plays) is dropped, so the reaction need not wait for it.
+  bool plan_contradicts_music() const;
+  void cancel_planned();
   void choose_rate();
   Pose advance_segment();
   void add_idle_layer(Pose& p) const;
@@ -153,6 +159,7 @@ class Synthesizer {
 
   std::deque<Pose> history_;     // the last frames output, newest at the back
   std::unique_ptr<Planned> planned_;  // a transition being computed
+  std::vector<std::future<motion::Motion>> abandoned_;  // cancelled ones, still computing
   std::vector<Pose> gap_;        // transition frames being played
   std::size_t gap_index_ = 0;
   int gap_target_ = -1;
