@@ -31,7 +31,7 @@ struct Watcher : std::enable_shared_from_this<Watcher> {
   std::vector<unsigned short> fallback;
   std::optional<std::uint32_t> last_seq;
   double last_time = 0;  // stream time of the newest frame
-  std::uint64_t frames = 0, gaps = 0, restarts = 0;
+  std::uint64_t frames = 0, gaps = 0, restarts = 0;  // gaps: frames missed, by sequence
   bool open = false, failed = false;
   int connections = 0;
   Clock::time_point opened_at{}, first_at{}, second_at{}, last_at{}, closed_at{};
@@ -86,7 +86,7 @@ struct Watcher : std::enable_shared_from_this<Watcher> {
         }
         self->last_time = time;
         if (!self->last_seq || seq > *self->last_seq) {  // a replay overlapping what it has is skipped
-          if (self->last_seq && seq != *self->last_seq + 1) ++self->gaps;
+          if (self->last_seq) self->gaps += seq - *self->last_seq - 1;  // frames missed
           if (self->frames > 0) self->longest_silence_ms = std::max(self->longest_silence_ms, ms_between(self->last_at, now));
           if (self->frames == 0) self->first_at = now;
           if (self->frames == 1) self->second_at = now;
@@ -287,7 +287,10 @@ void run_faults(const FaultSetup& s, bool print, nlohmann::json& json, FaultChec
     s.kill_conductor();
     run_until(ioc, 1.0);
     for (auto& e : edge_viewers) e->mark();
+    // Timed from the new conductor's start (it loads its library and models first) and from
+    // the line it prints once it listens (it may already publish just before).
     std::atomic<bool> listening{false};
+    const Clock::time_point launched = Clock::now();
     Clock::time_point started{};
     std::thread restart([&] {
       s.restart_conductor();
@@ -298,7 +301,7 @@ void run_faults(const FaultSetup& s, bool print, nlohmann::json& json, FaultChec
       return listening && std::all_of(edge_viewers.begin(), edge_viewers.end(), [](const auto& e) { return e->resumed_after.has_value(); });
     });
     restart.join();
-    std::vector<double> resume;
+    std::vector<double> resume, from_launch;
     int still_connected = 0, resumed = 0, followed = 0;
     for (const auto& e : edge_viewers) {
       still_connected += (e->open && e->connections == 1) ? 1 : 0;
@@ -306,19 +309,22 @@ void run_faults(const FaultSetup& s, bool print, nlohmann::json& json, FaultChec
       if (e->resumed_after) {
         ++resumed;
         resume.push_back(ms_between(started, *e->resumed_after));
+        from_launch.push_back(ms_between(launched, *e->resumed_after));
       }
       e->close();
     }
     run_until(ioc, 0.1);
     const nlohmann::json r = {{"edge_viewers", s.nats_viewers}, {"kept_their_socket", still_connected}, {"resumed", resumed},
-                              {"followed_the_restart", followed}, {"resume_after_listen_p50_ms", pct(resume, 0.5)},
-                              {"resume_after_listen_max_ms", resume.empty() ? 0.0 : *std::max_element(resume.begin(), resume.end())}};
+                              {"followed_the_restart", followed},
+                              {"resume_after_launch_max_ms", from_launch.empty() ? 0.0 : *std::max_element(from_launch.begin(), from_launch.end())},
+                              {"resume_after_its_log_line_p50_ms", pct(resume, 0.5)},
+                              {"resume_after_its_log_line_max_ms", resume.empty() ? 0.0 : *std::max_element(resume.begin(), resume.end())}};
     json["conductor_killed"] = r;
     if (print)
-      std::printf("\nthe conductor killed, a new one started\n%12s %10s %8s %9s %24s %24s\n%12d %10d %8d %9d %24.0f %24.0f\n",
-                  "edge viewers", "kept sock", "resumed", "followed", "after it listens p50 ms", "after it listens max ms",
-                  s.nats_viewers, still_connected, resumed, followed, r["resume_after_listen_p50_ms"].get<double>(),
-                  r["resume_after_listen_max_ms"].get<double>());
+      std::printf("\nthe conductor killed, a new one started\n%12s %10s %8s %9s %22s %26s\n%12d %10d %8d %9d %22.0f %26.0f\n",
+                  "edge viewers", "kept sock", "resumed", "followed", "after launch max ms", "after its log line max ms",
+                  s.nats_viewers, still_connected, resumed, followed, r["resume_after_launch_max_ms"].get<double>(),
+                  r["resume_after_its_log_line_max_ms"].get<double>());
     if (still_connected != s.nats_viewers) fail("conductor killed: edge viewers lost their sockets");
     if (resumed != s.nats_viewers || followed != s.nats_viewers) fail("conductor killed: not every edge viewer followed the new conductor");
   }

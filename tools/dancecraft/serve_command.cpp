@@ -81,6 +81,8 @@ void run_edge(const ServeOptions& o) {
     host = gethostname(name, sizeof name - 1) == 0 ? name : "localhost";
   }
   const std::string public_url = o.public_url.empty() ? "http://" + host + ":" + std::to_string(srv.port()) : o.public_url;
+  if (!server::EdgeDirectory::valid_url(public_url))
+    fail("serve --public-url", "'" + public_url.substr(0, 80) + "' is not an http(s) URL other edges would accept");
   std::fprintf(stderr, "dancecraft serve: edge http://%s:%u/  (gatherings from %s; announced as %s)\n",
                o.address == "0.0.0.0" ? "localhost" : o.address.c_str(), srv.port(), o.nats.c_str(), public_url.c_str());
   std::signal(SIGINT, on_signal);
@@ -98,6 +100,9 @@ void run_edge(const ServeOptions& o) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     if (o.seconds > 0 && std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.seconds)) break;
   }
+  // The last word: the other edges and pages forget this one now, not 3 s later.
+  const std::string bye = server::EdgeDirectory::announcement(public_url, 0, true);
+  link.publish(std::string(server::kEdgeSubject), std::as_bytes(std::span(bye.data(), bye.size())));
   srv.stop();
   const server::ServerCounters c = srv.counters();
   const server::NatsCounters n = link.counters();
@@ -218,9 +223,9 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--seconds", o->seconds, "Stop after this many seconds (0: at Ctrl-C)");
   cmd->add_option("--nats", o->nats, "NATS server URL (nats://host:4222): publish every session's frames there, or with --edge read them");
   cmd->add_flag("--edge", o->edge, "Run as an edge: serve viewers the gatherings' frames from --nats (no audio, no dancer)");
-  cmd->add_option("--public-url", o->public_url, "Edge: the address browsers reach it at, announced to the gathering's other edges for failover (default http://ADDRESS:PORT)");
+  cmd->add_option("--public-url", o->public_url, "Edge: the address browsers reach it at, announced to the gathering's other edges for failover (default http://ADDRESS:PORT; with --address 0.0.0.0, this machine's host name)");
   cmd->add_option("--keep-frames", o->keep_frames, "Frames each session keeps for late joiners and viewers failing over from another edge (0: none)")
-      ->check(CLI::Range(0, 9000));
+      ->check(CLI::Range(0, 300));
   cmd->add_option("--routines", o->routines, "Folder of authored routines (*.json, e.g. routines/); default: none");
   cmd->callback([o] { run(*o); });
 }

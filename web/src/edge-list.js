@@ -1,9 +1,12 @@
 // The gathering's edges, for a viewer whose edge dies (issue 8). The page asks its edge for
-// /api/edges now and then (live edges, fewest viewers first). When its frame socket closes it
-// goes at once to the first live edge that has not failed lately, so a dead edge costs a
-// viewer a reconnect, not a reload; when every edge failed lately it waits a second between
-// tries and goes round them all, the page's own origin included.
+// /api/edges at load and now and then (live edges, fewest viewers first). When its frame
+// socket closes (or does not open in time) it goes to a live edge that has not failed lately:
+// one of the least loaded few at random, after a short random wait, so the viewers of a dead
+// edge spread over the others instead of landing on one together. When every edge failed
+// lately it waits a second between tries and goes round them all, its own origin included.
 const FAILED_LATELY_MS = 5000;
+const SPREAD = 3;         // pick among this many of the least loaded
+const JITTER_MS = 200;    // at most this long before the move
 
 // The origin of an http(s) URL, or null for anything else.
 export function edgeOrigin(url, base) {
@@ -17,16 +20,21 @@ export function edgeOrigin(url, base) {
 export function socketBase(origin) { return origin.replace(/^http/, 'ws'); }
 
 export class EdgeList {
-  constructor(home) {
+  // `random`: a source of [0, 1) numbers (tests pass their own).
+  constructor(home, random = Math.random) {
     this.home = home;
     this.current = home;
     this.edges = [home];
     this.failed = new Map(); // origin -> when its socket last closed
     this.switches = 0;
+    this.random = random;
   }
-  // The answer of GET /api/edges; a malformed one changes nothing.
+  // The answer of GET /api/edges; a malformed one changes nothing. Only edges of the page's
+  // own scheme: an https page may not open ws:// sockets or fetch from http:// (mixed content).
   update(json) {
-    const urls = Array.isArray(json?.edges) ? json.edges.map((e) => edgeOrigin(e?.url)).filter(Boolean) : [];
+    const scheme = this.home.slice(0, this.home.indexOf(':'));
+    const urls = Array.isArray(json?.edges)
+      ? json.edges.map((e) => edgeOrigin(e?.url)).filter((u) => u && u.startsWith(`${scheme}:`)) : [];
     if (urls.length) this.edges = [...new Set(urls)];
   }
   // The socket to `current` opened: it is good again.
@@ -37,13 +45,15 @@ export class EdgeList {
     this.failed.set(this.current, now);
     const fresh = this.edges.filter((u) => u !== this.current && !failedLately(u));
     const before = this.current;
+    let delay = 1000;
     if (fresh.length) {
-      this.current = fresh[0];
+      this.current = fresh[Math.floor(this.random() * Math.min(SPREAD, fresh.length))];
+      delay = Math.floor(this.random() * JITTER_MS);
     } else {
       const all = [...new Set([...this.edges, this.home])];
       this.current = all[(all.indexOf(this.current) + 1) % all.length];
     }
     if (this.current !== before) ++this.switches;
-    return { origin: this.current, delay: fresh.length ? 0 : 1000 };
+    return { origin: this.current, delay };
   }
 }

@@ -130,7 +130,7 @@ const stall = new StallIdle(); // frames stopped: ease to an idle of our own, ne
 // edge of the gathering (GET /api/edges). Reconnecting with ?since= the last sequence seen
 // gets the frames missed on the way from the new edge's recent ones.
 const edges = new EdgeList(location.origin);
-const link = { gaps: 0, longestSilence: 0, lastSequence: null };
+const link = { gaps: 0, longestSilence: 0, lastSequence: null }; // gaps: frames missed
 let lastArrival = 0;
 let hello = null;
 let received = 0;
@@ -145,7 +145,8 @@ function connect() {
       const now = performance.now() / 1000;
       const restarted = frames.restarts;
       if (!frames.push(f, now)) return; // late or repeated (a replay overlapping what we have)
-      if (link.lastSequence !== null && frames.restarts === restarted && f.sequence !== link.lastSequence + 1) ++link.gaps;
+      // Frames missed (a restarted stream starts its count again).
+      if (link.lastSequence !== null && frames.restarts === restarted) link.gaps += f.sequence - link.lastSequence - 1;
       link.lastSequence = f.sequence;
       if (lastArrival > 0) link.longestSilence = Math.max(link.longestSilence, now - lastArrival);
       lastArrival = now;
@@ -153,16 +154,21 @@ function connect() {
       ++received;
     } catch (err) { message(err.message); }
   };
+  // An edge whose machine is gone does not refuse: it never answers. Give up on it in time.
+  const opening = setTimeout(() => ws.close(), 1500);
   ws.onclose = () => {
+    clearTimeout(opening);
     const { delay } = edges.next();
     $('hud-link').textContent = 'reconnecting …';
     setTimeout(connect, delay);
   };
-  ws.onopen = () => { edges.opened(); $('hud-link').textContent = ''; };
+  ws.onopen = () => { clearTimeout(opening); edges.opened(); $('hud-link').textContent = ''; };
 }
-setInterval(async () => {
+async function refreshEdges() {
   try { edges.update(await (await fetch(`${edges.current}/api/edges`)).json()); } catch { /* that edge may be gone */ }
-}, 2000);
+}
+refreshEdges();
+setInterval(refreshEdges, 2000);
 
 // --- HUD ---
 function hud(f) {

@@ -9,17 +9,20 @@ namespace {
 constexpr std::size_t kMaxUrl = 200;
 constexpr double kMaxViewers = 1e7;
 
-bool plausible_url(const std::string& u) {
+}  // namespace
+
+bool EdgeDirectory::valid_url(std::string_view u) {
   if (u.size() > kMaxUrl) return false;
   if (u.rfind("http://", 0) != 0 && u.rfind("https://", 0) != 0) return false;
   const std::size_t host = u.find("://") + 3;
   if (host >= u.size()) return false;
   return std::all_of(u.begin(), u.end(), [](char c) { return c > 0x20 && c < 0x7f && c != '"' && c != '\\'; });
 }
-}  // namespace
 
-std::string EdgeDirectory::announcement(std::string_view url, std::size_t viewers) {
-  return nlohmann::json{{"url", url}, {"viewers", viewers}}.dump();
+std::string EdgeDirectory::announcement(std::string_view url, std::size_t viewers, bool leaving) {
+  nlohmann::json j{{"url", url}, {"viewers", viewers}};
+  if (leaving) j["leaving"] = true;
+  return j.dump();
 }
 
 bool EdgeDirectory::heard(std::span<const std::byte> message, Clock::time_point now) {
@@ -27,7 +30,7 @@ bool EdgeDirectory::heard(std::span<const std::byte> message, Clock::time_point 
   const nlohmann::json j = message.size() <= 1024 ? nlohmann::json::parse(text, nullptr, false) : nlohmann::json();
   const bool ok = j.is_object() && j.contains("url") && j["url"].is_string() && j.contains("viewers") &&
                   j["viewers"].is_number() && j["viewers"].get<double>() >= 0 && j["viewers"].get<double>() <= kMaxViewers &&
-                  plausible_url(j["url"].get<std::string>());
+                  valid_url(j["url"].get<std::string>());
   std::lock_guard lock(mutex_);
   if (!ok) {
     ++malformed_;
@@ -35,6 +38,10 @@ bool EdgeDirectory::heard(std::span<const std::byte> message, Clock::time_point 
   }
   forget_expired(now);
   const std::string url = j["url"].get<std::string>();
+  if (j.contains("leaving") && j["leaving"].is_boolean() && j["leaving"].get<bool>()) {
+    edges_.erase(url);
+    return true;
+  }
   const auto it = edges_.find(url);
   if (it == edges_.end() && edges_.size() >= kMaxEdges) {
     ++malformed_;  // full of live edges: a newcomer waits until one expires

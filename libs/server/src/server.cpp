@@ -92,7 +92,7 @@ struct Server::Impl {
   std::map<std::string, SessionPtr> sessions;
   std::atomic<std::size_t> session_count{1};
   bool edge = false;
-  std::atomic<std::uint64_t> frames_delivered{0}, foreign_messages{0}, frames_replayed{0};
+  std::atomic<std::uint64_t> frames_delivered{0}, foreign_messages{0}, frames_replayed{0}, frames_unkept{0};
   std::atomic<bool> running{false};
   std::atomic<std::size_t> connections{0};
   std::atomic<std::uint64_t> frames_sent{0}, frames_dropped{0}, bad_requests{0}, bad_messages{0};
@@ -167,6 +167,7 @@ class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
     if (queue_.size() >= server_->options.viewer_queue_frames + replaying_) {
       queue_.pop_front();
       ++server_->frames_dropped;
+      if (replaying_ > 0) --replaying_;  // replayed frames are at the front
     }
     queue_.push_back(frame);
     if (!writing_) write_next();
@@ -186,19 +187,24 @@ class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
     writing_ = true;
     Frame f = queue_.front();
     queue_.pop_front();
+    if (replaying_ > 0) {
+      --replaying_;
+      ++server_->frames_replayed;
+    }
     ws_.async_write(asio::buffer(f->data(), f->size()), [self = shared_from_this(), f](beast::error_code ec, std::size_t) {
       self->writing_ = false;
       if (ec) return self->close();
       ++self->server_->frames_sent;
-      if (self->replaying_ > 0) --self->replaying_;
       self->write_next();
     });
   }
 
   // Queued behind the hello: the kept frames after ?since= (a viewer back from another edge
   // misses nothing), or, for a new viewer, the last join_frames, so it has two poses to draw
-  // between before the next frame is made. A stream that restarted (every kept sequence below
-  // `since`) counts as new. The queue may hold these on top of its usual bound until sent.
+  // between before the next frame is made. A stream that restarted (its newest sequence below
+  // `since`) counts as new; one that restarted and has since passed `since` is not told apart
+  // (frames carry no stream id), and the viewer gets up to recent_frames of the new stream.
+  // The queue may hold these on top of its usual bound until they are written.
   void replay() {
     const auto& recent = session_->recent;
     std::size_t first = recent.size();
@@ -209,7 +215,6 @@ class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
       first = recent.size() - std::min(recent.size(), server_->options.join_frames);
     }
     replaying_ = recent.size() - first;
-    server_->frames_replayed += replaying_;
     for (std::size_t i = first; i < recent.size(); ++i) queue_.push_back(recent[i].second);
     if (!writing_) write_next();
   }
@@ -234,7 +239,7 @@ class ViewerSession : public std::enable_shared_from_this<ViewerSession> {
   std::deque<Frame> queue_;
   std::shared_ptr<std::string> text_;
   std::optional<std::uint32_t> since_;
-  std::size_t replaying_ = 0;  // replayed frames still queued
+  std::size_t replaying_ = 0;  // replayed frames still queued (they are at the front)
   bool writing_ = false, closed_ = false;
 };
 
@@ -598,6 +603,19 @@ SessionPtr Server::Impl::session_for(std::string_view target, bool create, http:
     why = "no session '" + name + "'" + (factory || edge ? "" : " (this server has only main)");
     return nullptr;
   }
+  if (count > options.max_sessions && edge) {
+    // An edge keeps unwatched gatherings only while it has room: a viewer's comes first.
+    lock.lock();
+    for (auto it = sessions.begin(); it != sessions.end(); ++it)
+      if (it->second != main_session && it->second->viewers.empty()) {
+        sessions.erase(it);
+        break;
+      }
+    session_count = sessions.size();
+    const bool room = sessions.size() <= options.max_sessions;
+    lock.unlock();
+    if (room) return session_for(target, create, status, why);
+  }
   if (count > options.max_sessions) {
     status = http::status::service_unavailable;
     why = "too many sessions (" + std::to_string(options.max_sessions) + "); try again later";
@@ -769,6 +787,7 @@ std::string Server::Impl::status_json(const SessionState& session) const {
       {"frames_delivered", frames_delivered.load()},
       {"foreign_messages", foreign_messages.load()},
       {"frames_replayed", frames_replayed.load()},
+      {"frames_unkept", frames_unkept.load()},
       {"frames", s.frames},
       {"time_s", s.time_s},
       {"fps", options.fps},
@@ -876,7 +895,10 @@ void Server::deliver(std::string_view session, std::span<const std::byte> frame)
       } else {
         // Kept even while nobody here watches, so a viewer failing over from another edge
         // finds its recent frames; past the cap the gathering's frames are dropped.
-        if (impl->sessions.size() > impl->options.max_sessions) return;
+        if (impl->sessions.size() > impl->options.max_sessions) {
+          ++impl->frames_unkept;
+          return;
+        }
         s = std::make_shared<SessionState>();
         s->name = name;
         impl->sessions.emplace(name, s);
@@ -944,6 +966,7 @@ ServerCounters Server::counters() const {
   c.frames_delivered = impl_->frames_delivered;
   c.foreign_messages = impl_->foreign_messages;
   c.frames_replayed = impl_->frames_replayed;
+  c.frames_unkept = impl_->frames_unkept;
   c.frames_sent = impl_->frames_sent;
   c.frames_dropped = impl_->frames_dropped;
   c.bad_requests = impl_->bad_requests;

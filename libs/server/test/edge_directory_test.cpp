@@ -40,6 +40,20 @@ TEST(EdgeDirectory, ListsLiveEdgesFewestViewersFirstAndForgetsSilentOnes) {
   EXPECT_EQ(d.malformed(), 0u);
 }
 
+TEST(EdgeDirectory, ForgetsAnEdgeThatSaysItIsLeaving) {
+  EdgeDirectory d;
+  ASSERT_TRUE(d.heard(bytes(EdgeDirectory::announcement("http://a:1", 3))));
+  ASSERT_TRUE(d.heard(bytes(EdgeDirectory::announcement("http://b:1", 3))));
+  ASSERT_TRUE(d.heard(bytes(EdgeDirectory::announcement("http://a:1", 3, true))));
+  ASSERT_EQ(d.live().size(), 1u);
+  EXPECT_EQ(d.live()[0].url, "http://b:1");
+  // "leaving" of the wrong type is not a crash: the edge is simply heard.
+  EXPECT_TRUE(d.heard(bytes(R"({"url": "http://b:1", "viewers": 1, "leaving": "yes"})")));
+  EXPECT_EQ(d.live().size(), 1u);
+  EXPECT_TRUE(EdgeDirectory::valid_url("https://edge-1.example:8443"));
+  EXPECT_FALSE(EdgeDirectory::valid_url("edge-1.example:8443"));
+}
+
 TEST(EdgeDirectory, DropsAndCountsMalformedAnnouncements) {
   EdgeDirectory d;
   const std::string too_long = "http://" + std::string(300, 'a');

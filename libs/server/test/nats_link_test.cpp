@@ -249,6 +249,29 @@ TEST(EdgeServer, KeepsRecentFramesForLateJoinersAndForViewersBackFromAnotherEdge
   std::filesystem::remove_all(web);
 }
 
+TEST(EdgeServer, UnwatchedGatheringsGiveWayToAViewersSession) {
+  const auto web = std::filesystem::temp_directory_path() / "dancecraft_edge_cap_test_web";
+  std::filesystem::create_directories(web);
+  std::ofstream(web / "index.html") << "<!doctype html>";
+  ServerOptions o;
+  o.port = 0;
+  o.web_root = web;
+  o.max_sessions = 2;
+  Server edge(o);
+  edge.start();
+  for (const char* g : {"g1", "g2", "g3", "g4"}) edge.deliver(g, frame(1));
+  std::this_thread::sleep_for(100ms);
+  ServerCounters c = edge.counters();
+  EXPECT_EQ(c.sessions, 3u);  // main and two kept gatherings
+  EXPECT_EQ(c.frames_unkept, 2u);  // g3 and g4: no room
+  // A viewer of yet another gathering is served, not refused: an unwatched one makes room.
+  TestViewer viewer(edge.port(), "/ws?session=mine");
+  edge.deliver("mine", frame(2));
+  EXPECT_EQ(viewer.read(1), range(2, 2));
+  edge.stop();
+  std::filesystem::remove_all(web);
+}
+
 TEST(EdgeServer, ServesItsEdgeDirectoryToAnyOrigin) {
   const auto web = std::filesystem::temp_directory_path() / "dancecraft_edge_dir_test_web";
   std::filesystem::create_directories(web);

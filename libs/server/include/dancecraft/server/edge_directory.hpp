@@ -4,6 +4,8 @@
 // public URL and how many viewers it holds); every edge and the conductor keep what they hear
 // here, and serve it as GET /api/edges. An edge not heard from for `expiry_s` is gone.
 //
+// Anyone who may publish on the NATS server can announce an edge, and the pages that fail over
+// will go there: restrict publishing on kEdgeSubject with NATS permissions where that matters.
 // Announcements come from the network: a malformed one (not JSON, no http(s) URL, a URL over
 // 200 characters or with control characters, a negative or absurd viewer count) is dropped
 // and counted, and the directory holds at most `kMaxEdges`, so a flood of made-up edges cannot
@@ -35,8 +37,11 @@ class EdgeDirectory {
 
   explicit EdgeDirectory(double expiry_s = 3.0) : expiry_s_(expiry_s) {}
 
-  // The message an edge publishes about itself.
-  static std::string announcement(std::string_view url, std::size_t viewers);
+  // The message an edge publishes about itself; `leaving`: its last, as it shuts down, so
+  // the others forget it at once instead of after expiry_s.
+  static std::string announcement(std::string_view url, std::size_t viewers, bool leaving = false);
+  // Whether `url` is one a directory accepts: http(s), a host, printable, at most 200 bytes.
+  static bool valid_url(std::string_view url);
   // One message heard on kEdgeSubject; false (and counted) when it is malformed.
   bool heard(std::span<const std::byte> message, Clock::time_point now = Clock::now());
   // The edges heard within expiry_s, fewest viewers first (ties by URL): the order in which

@@ -53,7 +53,9 @@ struct ServerOptions {
   double session_idle_s = 60;     // a named session unused this long is closed
   unsigned analysis_threads = 2;  // workers that run the sessions' analyzers, off the frame clock
   // Every session keeps its last recent_frames (3 s at 30 fps); an edge keeps them for every
-  // gathering it hears, watched here or not, so a viewer failing over finds them.
+  // gathering it hears, watched here or not, so a viewer failing over finds them (within
+  // max_sessions: an unwatched one gives way to a viewer's new session). A viewer may ask
+  // for all of them, so keep this to seconds (serve --keep-frames allows up to 300).
   std::size_t recent_frames = 90;
   std::size_t join_frames = 2;  // kept frames a new viewer gets at once (0: it waits for the next)
   std::shared_ptr<const EdgeDirectory> edges;  // GET /api/edges; null: an empty list
@@ -76,7 +78,8 @@ struct ServerCounters {
   std::size_t viewers = 0, audio_sources = 0, connections = 0, sessions = 0;  // sessions: with main
   std::uint64_t frames_sent = 0, frames_dropped = 0, bad_requests = 0, bad_messages = 0;
   std::uint64_t frames_delivered = 0, foreign_messages = 0;  // edge: frames from deliver(), and refused ones
-  std::uint64_t frames_replayed = 0;  // kept frames sent to joining viewers (join_frames, ?since=)
+  std::uint64_t frames_replayed = 0;  // kept frames written to joining viewers (join_frames, ?since=)
+  std::uint64_t frames_unkept = 0;    // edge: frames of a gathering new to it, with no room to keep it
 };
 
 class Server {
