@@ -109,21 +109,29 @@ int main(int argc, char** argv) {
     struct Method {
       std::string name;
       std::shared_ptr<const inbetween::TransitionGenerator> g;
+      int seam_blend = 10;  // SynthOptions::seam_blend_frames
     };
     std::vector<Method> methods;
     auto net = std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights());
-    if (net->learned()) methods.push_back({"transition net", net});
-    methods.push_back({"SLERP fallback", std::make_shared<inbetween::TransitionGenerator>("/nonexistent/slerp")});
+    auto slerp = std::make_shared<inbetween::TransitionGenerator>("/nonexistent/slerp");
+    if (net->learned()) {
+      methods.push_back({"net + seam blend", net, 10});
+      methods.push_back({"net, as generated", net, 0});
+    }
+    methods.push_back({"SLERP + seam blend", slerp, 10});
+    methods.push_back({"SLERP, as generated", slerp, 0});
     const double ra = percentile(ref_accel, 0.95), rj = percentile(ref_jerk, 0.95), rs = mean_of(ref_skate);
     nlohmann::json out{{"mocap", {{"accel_p95", ra}, {"jerk_p95", rj}, {"skate_mean", rs}}}, {"methods", nlohmann::json::array()}};
     if (!json) {
-      std::printf("%-20s %8s %12s %8s %12s %8s %14s %8s\n", "", "seams", "accel p95", "ratio", "jerk p95", "ratio",
-                  "skate m/s", "ratio");
-      std::printf("%-20s %8s %12.2f %8s %12.1f %8s %14.3f %8s\n", "mocap (every frame)", "", ra, "1", rj, "1", rs, "1");
+      std::printf("%-20s %8s %12s %8s %12s %8s %14s %8s %14s %8s\n", "", "seams", "accel p95", "ratio", "jerk p95", "ratio",
+                  "skate m/s", "ratio", "in-trans accel", "ratio");
+      std::printf("%-20s %8s %12.2f %8s %12.1f %8s %14.3f %8s %14.2f %8s\n", "mocap (every frame)", "", ra, "1", rj, "1", rs,
+                  "1", ra, "1");
     }
     for (const Method& m : methods) {
       synth::SynthOptions o;
       o.seed = 11;
+      o.seam_blend_frames = m.seam_blend;
       synth::Synthesizer s(lib, segments, m.g, o);
       const int frames = static_cast<int>(minutes * 60 * 30);
       motion::Motion dance = motion::Motion::with_size(frames, J, 30.0f);
@@ -139,8 +147,12 @@ int main(int argc, char** argv) {
         synth::write_pose(s.next_frame(), dance, f);
       }
       const Curves c = curves(positions(dance), frames);
-      std::vector<double> accel, jerk, skate;
+      std::vector<double> accel, jerk, skate, inside;
       for (const synth::TransitionEvent& e : s.transitions()) {
+        // Every frame of the transition and 3 either side: a seam blend must not just move
+        // the jolt off the seam frames into its ease.
+        for (std::int64_t f = e.frame - 3; f < e.frame + inbetween::TransitionGenerator::kGap + 3; ++f)
+          if (f >= 1 && static_cast<std::size_t>(f) + 1 < c.accel.size()) inside.push_back(c.accel[static_cast<std::size_t>(f)]);
         for (std::int64_t seam : {e.frame, e.frame + inbetween::TransitionGenerator::kGap}) {
           const auto f = static_cast<std::size_t>(seam);
           if (f < 3 || f + 2 >= c.accel.size()) continue;
@@ -150,11 +162,13 @@ int main(int argc, char** argv) {
         }
       }
       const double a = percentile(accel, 0.95), j = percentile(jerk, 0.95), k = mean_of(skate);
+      const double in = percentile(inside, 0.95);
       out["methods"].push_back({{"method", m.name}, {"seams", accel.size()}, {"accel_p95", a}, {"accel_ratio", a / ra},
-                                {"jerk_p95", j}, {"jerk_ratio", j / rj}, {"skate_mean", k}, {"skate_ratio", k / rs}});
+                                {"jerk_p95", j}, {"jerk_ratio", j / rj}, {"skate_mean", k}, {"skate_ratio", k / rs},
+                                {"transition_accel_p95", in}, {"transition_accel_ratio", in / ra}});
       if (!json)
-        std::printf("%-20s %8zu %12.2f %8.2f %12.1f %8.2f %14.3f %8.2f\n", m.name.c_str(), accel.size(), a, a / ra, j,
-                    j / rj, k, k / rs);
+        std::printf("%-20s %8zu %12.2f %8.2f %12.1f %8.2f %14.3f %8.2f %14.2f %8.2f\n", m.name.c_str(), accel.size(), a,
+                    a / ra, j, j / rj, k, k / rs, in, in / ra);
     }
     if (json) std::cout << out.dump(2) << "\n";
   } catch (const Error& e) {

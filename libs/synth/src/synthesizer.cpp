@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "dancecraft/core/error.hpp"
+#include "dancecraft/inbetween/seam_blend.hpp"
 #include "dancecraft/inbetween/window.hpp"
 
 namespace dancecraft::synth {
@@ -258,8 +259,10 @@ void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_
   position_ = keep_position, segment_seconds_ = keep_seconds;
   auto generator = transitions_;
   plan->frames = std::async(std::launch::async,
-                            [generator, p = to_motion(past), t = to_motion(target)] {
-                              return generator->generate(p, t);
+                            [generator, p = to_motion(past), t = to_motion(target), k = options_.seam_blend_frames] {
+                              motion::Motion gap = generator->generate(p, t);
+                              if (k > 0) inbetween::blend_seams(p, gap, t, {.frames = k});
+                              return gap;
                             });
   planned_ = std::move(plan);
 }

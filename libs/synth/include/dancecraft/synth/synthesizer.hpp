@@ -61,6 +61,9 @@ struct SynthOptions {
   bool beat_sync = true;
   // Stream time of output frame 0 (descriptor times are stream times; offline this is 0).
   double stream_offset_s = 0;
+  // Each transition's seams are blended over this many frames (inbetween/seam_blend.hpp), so
+  // it leaves the past and joins the target at their velocity; 0: as generated.
+  int seam_blend_frames = 10;
   // Breathing and weight shift added to idle (radians of chest/hips sway at ~0.25 Hz).
   float idle_breath = 0.02f;
   // Routines: one plays on by its own clock this long after the song is lost (a noisy
