@@ -110,16 +110,18 @@ int main(int argc, char** argv) {
       std::string name;
       std::shared_ptr<const inbetween::TransitionGenerator> g;
       int seam_blend = 10;  // SynthOptions::seam_blend_frames
+      bool feet = true;     // SynthOptions::plant_feet
     };
     std::vector<Method> methods;
     auto net = std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights());
     auto slerp = std::make_shared<inbetween::TransitionGenerator>("/nonexistent/slerp");
     if (net->learned()) {
-      methods.push_back({"net + seam blend", net, 10});
-      methods.push_back({"net, as generated", net, 0});
+      methods.push_back({"net + blend + feet", net, 10, true});
+      methods.push_back({"net + seam blend", net, 10, false});
+      methods.push_back({"net, as generated", net, 0, false});
     }
-    methods.push_back({"SLERP + seam blend", slerp, 10});
-    methods.push_back({"SLERP, as generated", slerp, 0});
+    methods.push_back({"SLERP + blend + feet", slerp, 10, true});
+    methods.push_back({"SLERP, as generated", slerp, 0, false});
     const double ra = percentile(ref_accel, 0.95), rj = percentile(ref_jerk, 0.95), rs = mean_of(ref_skate);
     nlohmann::json out{{"mocap", {{"accel_p95", ra}, {"jerk_p95", rj}, {"skate_mean", rs}}}, {"methods", nlohmann::json::array()}};
     if (!json) {
@@ -132,6 +134,7 @@ int main(int argc, char** argv) {
       synth::SynthOptions o;
       o.seed = 11;
       o.seam_blend_frames = m.seam_blend;
+      o.plant_feet = m.feet;
       synth::Synthesizer s(lib, segments, m.g, o);
       const int frames = static_cast<int>(minutes * 60 * 30);
       motion::Motion dance = motion::Motion::with_size(frames, J, 30.0f);

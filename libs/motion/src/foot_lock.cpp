@@ -86,7 +86,7 @@ void lock_feet(const Skeleton& sk, Motion& m, const FootContacts& c, const FootL
   const auto free_pos = joint_positions(sk, m);  // before any change
   auto at = [&](int f, int j) { return free_pos[static_cast<std::size_t>(f) * kJointCount + j]; };
   // Per foot and frame: where the toes should be, and how strongly (0 free .. 1 locked).
-  struct Goal { Vec3 toes; float weight = 0; };
+  using Goal = FootGoal;
   std::vector<Goal> goals[2] = {std::vector<Goal>(static_cast<std::size_t>(n)), std::vector<Goal>(static_cast<std::size_t>(n))};
   for (int side = 0; side < 2; ++side) {
     const auto& con = side == 0 ? c.left : c.right;
@@ -109,10 +109,19 @@ void lock_feet(const Skeleton& sk, Motion& m, const FootContacts& c, const FootL
       f = e;
     }
   }
+  pin_feet(sk, m, goals[0], goals[1]);
+}
+
+void pin_feet(const Skeleton& sk, Motion& m, std::span<const FootGoal> left, std::span<const FootGoal> right) {
+  if (m.num_joints != kJointCount) fail("foot pin", "motion is not on the canonical skeleton");
+  const int n = m.num_frames;
+  if (left.size() != static_cast<std::size_t>(n) || right.size() != left.size())
+    fail("foot pin", "one goal per frame and foot expected");
+  const std::span<const FootGoal> goals[2] = {left, right};
   std::vector<Transform> world(kJointCount);
   for (int f = 0; f < n; ++f) {
     for (int side = 0; side < 2; ++side) {
-      const Goal& g = goals[side][static_cast<std::size_t>(f)];
+      const FootGoal& g = goals[side][static_cast<std::size_t>(f)];
       if (g.weight <= 0) continue;
       forward_kinematics(sk, m, f, world);
       const int upper = side == 0 ? kLeftUpperLeg : kRightUpperLeg;

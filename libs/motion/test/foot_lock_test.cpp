@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "dancecraft/core/error.hpp"
 #include "dancecraft/motion/canonical.hpp"
 #include "dancecraft/motion/forward_kinematics.hpp"
 #include "dancecraft/motion/retarget.hpp"
@@ -47,6 +48,25 @@ TEST(FootLock, LeavesSwingingFeetAlone) {
   lock_feet(skeleton(), m, none);
   for (std::size_t i = 0; i < m.rotations.size(); ++i)
     EXPECT_EQ(m.rotations[i].coeffs(), original.rotations[i].coeffs());
+}
+
+// Goals where the feet already are change nothing, even on a twisted leg: the knee keeps its
+// hinge axis.
+TEST(FootLock, PinsWhereTheFeetAlreadyAreChangeNothing) {
+  Motion m = gliding_clip();
+  for (int f = 0; f < 31; ++f)  // a twisted thigh
+    m.rotation(f, kLeftUpperLeg) = (m.rotation(f, kLeftUpperLeg) * Quat(Eigen::AngleAxisf(0.5f, Vec3::UnitY()))).normalized();
+  const Motion original = m;
+  const auto p = joint_positions(skeleton(), m);
+  std::vector<FootGoal> left(31), right(31);
+  for (int f = 0; f < 31; ++f) {
+    left[f] = {p[f * kJointCount + kLeftToes], 1.0f};
+    right[f] = {p[f * kJointCount + kRightToes], 1.0f};
+  }
+  pin_feet(skeleton(), m, left, right);
+  for (std::size_t i = 0; i < m.rotations.size(); ++i)
+    EXPECT_LT(m.rotations[i].angularDistance(original.rotations[i]), 1e-3f) << i;
+  EXPECT_THROW(pin_feet(skeleton(), m, std::span(left).first(30), right), Error);
 }
 
 TEST(FootLock, DetectsContactsFromLowSlowFeet) {

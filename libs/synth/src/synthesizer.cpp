@@ -7,6 +7,7 @@
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/inbetween/seam_blend.hpp"
 #include "dancecraft/inbetween/window.hpp"
+#include "dancecraft/synth/transition_feet.hpp"
 
 namespace dancecraft::synth {
 
@@ -259,8 +260,12 @@ void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_
   position_ = keep_position, segment_seconds_ = keep_seconds;
   auto generator = transitions_;
   plan->frames = std::async(std::launch::async,
-                            [generator, p = to_motion(past), t = to_motion(target), k = options_.seam_blend_frames] {
+                            [generator, p = to_motion(past), t = to_motion(target), k = options_.seam_blend_frames,
+                             feet = options_.plant_feet] {
                               motion::Motion gap = generator->generate(p, t);
+                              // Feet first: the blend then smooths what pinning changed at
+                              // the seams (the other order: seams 1.19x, skating 4.3x).
+                              if (feet) plant_transition_feet(p, gap, t);
                               if (k > 0) inbetween::blend_seams(p, gap, t, {.frames = k});
                               return gap;
                             });

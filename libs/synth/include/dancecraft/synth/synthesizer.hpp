@@ -64,6 +64,8 @@ struct SynthOptions {
   // Each transition's seams are blended over this many frames (inbetween/seam_blend.hpp), so
   // it leaves the past and joins the target at their velocity; 0: as generated.
   int seam_blend_frames = 10;
+  // Feet on the floor during a transition stay planted (transition_feet.hpp).
+  bool plant_feet = true;
   // Breathing and weight shift added to idle (radians of chest/hips sway at ~0.25 Hz).
   float idle_breath = 0.02f;
   // Routines: one plays on by its own clock this long after the song is lost (a noisy
