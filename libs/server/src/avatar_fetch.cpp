@@ -13,6 +13,7 @@
 #include <mutex>
 
 #include "dancecraft/core/error.hpp"
+#include "dancecraft/motion/gltf.hpp"
 
 namespace dancecraft::server {
 
@@ -118,6 +119,16 @@ bool is_forbidden_address(std::string_view text) {
   return false;
 }
 
+void check_avatar(std::string_view b, std::string_view source) {
+  check_glb(b, source);
+  motion::GltfImportOptions o;
+  o.load_animations = false;  // a rig is all the server needs to know it can dance
+  const motion::GltfRig rig = motion::parse_glb(std::as_bytes(std::span(b.data(), b.size())), source, o);
+  if (rig.humanoid.empty() && rig.skeleton.size() < kMinAvatarJoints)
+    fail(source, "no character rig to dance: " + std::to_string(rig.skeleton.size()) + " joints (at least " +
+                     std::to_string(kMinAvatarJoints) + ", or a VRM humanoid)");
+}
+
 void check_glb(std::string_view b, std::string_view source) {
   if (b.size() < 20 || b.substr(0, 4) != "glTF") fail(source, "not a glTF binary (GLB/VRM): no 'glTF' magic");
   std::uint32_t version, length;
@@ -158,7 +169,7 @@ std::string fetch_avatar(const std::string& url, const FetchPolicy& policy) {
   if (t.too_large || rc == CURLE_FILESIZE_EXCEEDED)
     fail(shown, "larger than the " + std::to_string(policy.max_bytes >> 20) + " MiB an avatar may be");
   if (rc != CURLE_OK) fail(shown, std::string(error[0] ? error : curl_easy_strerror(rc)));
-  check_glb(t.body, shown);
+  check_avatar(t.body, shown);
   return std::move(t.body);
 }
 

@@ -456,6 +456,36 @@ TEST(AvatarFetch, RefusesWhatIsNotAnHttpGlbFromAPublicAddress) {
   EXPECT_NE(testing_err([&] { check_glb(truncated, "cut.glb"); }).find("cut.glb"), std::string::npos);
 }
 
+// A GLB of one JSON chunk (no binary chunk), padded as the spec asks.
+std::string glb_of(std::string json) {
+  while (json.size() % 4) json += ' ';
+  const auto u32 = [](std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+  return "glTF" + u32(2) + u32(static_cast<std::uint32_t>(12 + 8 + json.size())) + u32(static_cast<std::uint32_t>(json.size())) +
+         "JSON" + json;
+}
+
+// The whole file is imported, not only its header: a consistent header around a broken or
+// rigless glTF is refused, naming the source; every avatar in the data passes.
+TEST(AvatarFetch, ChecksTheWholeGlbAndThatItHasARig) {
+  const std::string rigless = glb_of(R"({"asset":{"version":"2.0"},"nodes":[{"name":"box"}],"scenes":[{"nodes":[0]}],"scene":0})");
+  EXPECT_NO_THROW(check_glb(rigless, "box.glb"));  // the header alone is fine
+  const std::string e1 = testing_err([&] { check_avatar(rigless, "box.glb"); });
+  EXPECT_NE(e1.find("box.glb"), std::string::npos) << e1;
+  EXPECT_NE(e1.find("rig"), std::string::npos) << e1;
+  const std::string broken = glb_of(R"({"asset":{"version":"2.0"},"nodes":[{"children":[7]}],"skins":[{"joints":[0,9]}]})");
+  const std::string e2 = testing_err([&] { check_avatar(broken, "broken.glb"); });
+  EXPECT_NE(e2.find("broken.glb"), std::string::npos) << e2;
+  const std::string junk = glb_of("{not json at all");
+  EXPECT_NE(testing_err([&] { check_avatar(junk, "junk.glb"); }).find("junk.glb"), std::string::npos);
+  for (const auto& f : std::filesystem::directory_iterator(dancecraft::core::default_data_dir() / "avatars")) {
+    const std::string ext = f.path().extension().string();
+    if (ext != ".glb" && ext != ".vrm") continue;
+    std::ifstream in(f.path(), std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NO_THROW(check_avatar(bytes, f.path().filename().string())) << f.path();
+  }
+}
+
 // A one-shot HTTP server on 127.0.0.1 that answers one request with a redirect to `to`.
 struct Redirector {
   asio::io_context ioc;

@@ -3,7 +3,7 @@
 // address actually connected to, for the first request and for every redirect, must not be
 // loopback, private, link-local (cloud metadata at 169.254.169.254 included), CGNAT, multicast
 // or reserved unless the allow-list names it; bounded in size and time; and the body must be
-// a glTF 2.0 binary (GLB or VRM) whose header is consistent. Every refusal is an Error that
+// a glTF 2.0 binary (GLB or VRM) that imports, with a rig to dance (check_avatar). Every refusal is an Error that
 // names the URL and the reason.
 #include <cstddef>
 #include <string>
@@ -34,5 +34,11 @@ std::string fetch_avatar(const std::string& url, const FetchPolicy& policy = {})
 // Checks a GLB header (magic "glTF", version 2, declared length = size); throws Error naming
 // `source` otherwise.
 void check_glb(std::string_view bytes, std::string_view source);
+// check_glb, then the whole file through the importer (tinygltf: JSON, buffers, accessors,
+// skins and nodes consistent), and a rig to dance: a skin of at least kMinAvatarJoints joints
+// or a VRM humanoid. Meshes and images are not decoded (the browser does that). Throws Error
+// naming `source` and what is wrong.
+inline constexpr int kMinAvatarJoints = 15;
+void check_avatar(std::string_view bytes, std::string_view source);
 
 }  // namespace dancecraft::server
