@@ -62,12 +62,22 @@ const [glbDownload] = await Promise.all([page.waitForEvent('download'), page.cli
 const glb = readFileSync(await glbDownload.path());
 const glbReport = checkGlb(glb);
 if (glbReport.error) h.fail(`GLB export: ${glbReport.error}`);
+// ... and loaded back through three.js' GLTFLoader, its clip played on its own skeleton.
+const reloaded = await page.evaluate(async (b64) => {
+  const bin = atob(b64);
+  const bytes = new Uint8Array(bin.length);
+  for (let i = 0; i < bin.length; ++i) bytes[i] = bin.charCodeAt(i);
+  return window.dancecraft.reloadExport(bytes);
+}, glb.toString('base64'));
+if (!(reloaded.skinned >= 1 && reloaded.tracks >= 10 && reloaded.duration >= 2 && reloaded.moved > 0.05))
+  h.fail(`the exported GLB does not load back as a dance: ${JSON.stringify(reloaded)}`);
 await page.waitForTimeout(500);
 await page.screenshot({ path: screenshot });
 const colours = await Harness.colours(page);
 if (colours < 20) h.fail(`the screenshot looks blank (${colours} colours)`);
 console.log(`kiosk: ok — avatar ${avatar}, dancing, body motion ${moved.toFixed(3)} rad/s per bone, export ${framesLine[1]} frames, GLB ${glbReport.channels} channels x ${glbReport.keys} keys ` +
-            `(${(glbReport.bytes / 1024).toFixed(0)} KiB), ${colours} colours, ` +
+            `(${(glbReport.bytes / 1024).toFixed(0)} KiB; loaded back: ${reloaded.tracks} tracks, ${reloaded.duration.toFixed(1)} s, ` +
+            `bones turn up to ${reloaded.moved.toFixed(2)} rad), ${colours} colours, ` +
             `${h.errors.length} page errors -> ${screenshot}`);
 if (h.errors.length) console.log(h.errors.join('\n'));
 h.close();

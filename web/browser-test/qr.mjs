@@ -52,6 +52,9 @@ const t0 = Date.now();
 await page.waitForFunction((u) => document.body.dataset.avatar === u, byCamera, { timeout: 30_000 })
   .catch(async () => h.fail(`the camera's QR code did not switch the avatar (message: ${await page.textContent('#message')})`));
 const cameraDelay = (Date.now() - t0) / 1000;
+// The avatar list follows the choice.
+const listed = () => page.evaluate(() => new URL(document.getElementById('avatar-list').value, location.href).href);
+if ((await listed()) !== byCamera) h.fail(`the avatar list shows ${await listed()}, not the scanned ${byCamera}`);
 await page.waitForFunction(() => window.dancecraft.avatar && window.dancecraft.received > 0, null, { timeout: 30_000 });
 await page.waitForTimeout(500);
 await page.screenshot({ path: screenshot });
@@ -63,6 +66,7 @@ await page.keyboard.type(byScanner, { delay: 5 });
 await page.keyboard.press('Enter');
 await page.waitForFunction((u) => document.body.dataset.avatar === u, byScanner, { timeout: 30_000 })
   .catch(async () => h.fail(`the scanner's code did not switch the avatar (message: ${await page.textContent('#message')})`));
+if ((await listed()) !== byScanner) h.fail(`the avatar list shows ${await listed()}, not the scanned ${byScanner}`);
 // Junk from the scanner: a message naming it; the avatar stays.
 await page.keyboard.type('WIFI:S:guest;T:WPA;P:letmein;;', { delay: 5 });
 await page.keyboard.press('Enter');

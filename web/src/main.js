@@ -8,6 +8,7 @@ import { avatarUrlFromCode, CameraScanner, listenForScanner } from './qr-input.j
 import { DanceRecorder } from './dance-recorder.js';
 import { StallIdle } from './stall-idle.js';
 import { EdgeList, socketBase } from './edge-list.js';
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 
 const $ = (id) => document.getElementById(id);
 const wsBase = socketBase(location.origin);
@@ -70,9 +71,26 @@ async function useAvatar(url, name) {
     frame();
     message(a.rig.missing?.length ? `${name}: no bones for ${a.rig.missing.join(', ')}` : '');
     document.body.dataset.avatar = name;
+    showChoice(url, name);
   } catch (e) {
     message(e.message);
   }
+}
+
+// The avatar list shows the avatar on screen, however it was chosen: one of the server's, or
+// an entry of its own for one from a URL, a QR code or a dropped file (chosen again from there).
+function showChoice(url, name) {
+  const select = $('avatar-list');
+  const same = (v) => { try { return new URL(v, location.href).href === new URL(url, location.href).href; } catch { return false; } };
+  let option = [...select.options].find((o) => same(o.value));
+  if (!option) {
+    option = [...select.options].find((o) => o.dataset.yours) ?? new Option();
+    option.dataset.yours = '1';
+    option.value = url;
+    option.text = `${name.split('/').pop()} (yours)`;
+    if (!option.parentNode) select.append(option);
+  }
+  select.value = option.value;
 }
 
 // --- avatars: the server's list, a URL, or a dropped file ---
@@ -237,7 +255,29 @@ renderer.setAnimationLoop(() => {
 });
 
 // For the browser tests and the curious: what the page is doing.
-window.dancecraft = { frames, session, recorder, stall, edges, link, get received() { return received; }, get avatar() { return avatar?.name; },
+// The exported GLB loaded back as another viewer's three.js would: its clip played on its own
+// skeleton, and how far that moves the bones (largest quaternion change from its start).
+async function reloadExport(bytes) {
+  const gltf = await new GLTFLoader().parseAsync(bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength), '');
+  const clip = gltf.animations[0];
+  const bones = [];
+  let skinned = 0;
+  gltf.scene.traverse((o) => { if (o.isBone) bones.push(o); if (o.isSkinnedMesh) ++skinned; });
+  if (!clip) return { tracks: 0, skinned, bones: bones.length };
+  const mixer = new THREE.AnimationMixer(gltf.scene);
+  mixer.clipAction(clip).play();
+  const pose = () => bones.map((b) => b.quaternion.clone());
+  mixer.setTime(0);
+  const start = pose();
+  let moved = 0;
+  for (let k = 1; k <= 8; ++k) {
+    mixer.setTime((clip.duration * k) / 8);
+    pose().forEach((q, i) => { moved = Math.max(moved, q.angleTo(start[i])); });
+  }
+  return { tracks: clip.tracks.length, duration: clip.duration, skinned, bones: bones.length, moved };
+}
+
+window.dancecraft = { frames, session, recorder, stall, edges, link, reloadExport, get received() { return received; }, get avatar() { return avatar?.name; },
   bone: (name) => { let found = null; avatar?.object.traverse((o) => { if (o.name === name) found = o; }); return found?.quaternion.toArray(); } };
 
 frame();
