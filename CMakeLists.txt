@@ -80,6 +80,14 @@ if(DANCECRAFT_TESTS AND NODE_EXECUTABLE)
                      --library ${CMAKE_BINARY_DIR}/web-test-library.dclib
              WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
     set_tests_properties(web.qr PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
+    # Body shape: arms kept out of the torso on three avatars and a wider variant of each.
+    add_test(NAME web.body
+             COMMAND ${NODE_EXECUTABLE} bench/body-shape.mjs $<TARGET_FILE:dancecraft>
+                     ${DANCECRAFT_DEFAULT_DATA}/audio-examples/latin_tango_macleod_tango_de_manzana_first120s.ogg
+                     --library ${CMAKE_BINARY_DIR}/web-test-library.dclib
+                     --only godette.vrm,rpm-brunette-tpose.glb,m2m-quaternius-female.glb --widen 1,1.3 --check
+             WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
+    set_tests_properties(web.body PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
     # A gathering over NATS (issue 8): nats-server on loopback, one conductor, three edges and
     # 300 viewers spread over them; every viewer must get every frame, in order. Then the faults:
     # late joiners start within a frame interval, an edge killed under 100 viewers costs them

@@ -15,9 +15,10 @@ export class Harness {
   }
   close() { this.server?.kill('SIGTERM'); this.browser?.close().catch(() => {}); }
 
-  // Starts `binary serve --port 0 ...args` and resolves with the port it printed.
-  async serve(binary, args) {
-    this.server = spawn(binary, ['serve', '--port', '0', '--seconds', '170', ...args], { stdio: ['ignore', 'inherit', 'pipe'] });
+  // Starts `binary serve --port 0 ...args` (for `seconds` at most) and resolves with the port
+  // it printed.
+  async serve(binary, args, seconds = 170) {
+    this.server = spawn(binary, ['serve', '--port', '0', '--seconds', String(seconds), ...args], { stdio: ['ignore', 'inherit', 'pipe'] });
     return new Promise((ok) => {
       let text = '';
       this.server.stderr.on('data', (d) => {

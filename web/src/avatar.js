@@ -4,6 +4,7 @@ import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
 import { VRMLoaderPlugin, VRMUtils } from '@pixiv/three-vrm';
 import { VrmRig, GltfRig } from './retarget.js';
+import { measureBody, BodyCollider } from './body-shape.js';
 
 const loader = new GLTFLoader();
 loader.setMeshoptDecoder(MeshoptDecoder); // VALID avatars need EXT_meshopt_compression
@@ -22,8 +23,16 @@ export async function loadAvatar(url, name = url) {
     VRMUtils.removeUnnecessaryVertices?.(gltf.scene);
     VRMUtils.rotateVRM0(vrm); // VRM 0.x faces -Z: turn it to face +Z like the canonical dancer
     vrm.scene.traverse((o) => { o.frustumCulled = false; });
-    return { object: vrm.scene, rig: new VrmRig(vrm), name };
+    return withBody({ object: vrm.scene, rig: new VrmRig(vrm), name });
   }
   gltf.scene.traverse((o) => { o.frustumCulled = false; });
-  return { object: gltf.scene, rig: new GltfRig(gltf.scene, name), name };
+  return withBody({ object: gltf.scene, rig: new GltfRig(gltf.scene, name), name });
+}
+
+// The avatar's body measured at rest (before any pose), and the collider that keeps its arms
+// out of it; none when the mesh has no skinned torso to measure.
+function withBody(a) {
+  const shape = measureBody(a.object, (n) => a.rig.rawNode(n));
+  a.body = shape ? new BodyCollider(a.object, (n) => a.rig.node(n), shape) : null;
+  return a;
 }

@@ -34,6 +34,7 @@ export class DanceRecorder {
     const pos = roots.map(() => new Float32Array(3 * n));
     this.frames.forEach((f, i) => {
       avatar.rig.apply(f);
+      avatar.body?.apply(); // arms kept out of the body, as the page shows them
       avatar.rig.update(0); // VRM: normalized bones onto the raw ones that skin the mesh
       list.forEach((b, k) => b.quaternion.toArray(rot[k], 4 * i));
       roots.forEach((b, k) => b.position.toArray(pos[k], 3 * i));

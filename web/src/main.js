@@ -232,6 +232,9 @@ $('music-file').onchange = async (e) => {
   try { await audioLink.element(player); await player.play(); } catch (err) { message(`music: ${err.message}`); }
 };
 
+// ?body=off shows the dance without the body-shape correction (for comparison).
+const bodyShapeOn = new URLSearchParams(location.search).get('body') !== 'off';
+
 // --- the render loop: display rate, poses interpolated between server frames ---
 const clock = new THREE.Clock();
 let shown = null;
@@ -242,6 +245,7 @@ renderer.setAnimationLoop(() => {
   const pose = streamed ? stall.apply(streamed, lastArrival, now) : null;
   if (pose && avatar) {
     avatar.rig.apply(pose);
+    if (bodyShapeOn) avatar.body?.apply(); // arms out of the body (body-shape.js)
     if (hello?.face) avatar.rig.face(pose.face, hello.face);
     if (stall.stalled) {
       document.body.dataset.activity = 'idle';
@@ -277,7 +281,27 @@ async function reloadExport(bytes) {
   return { tracks: clip.tracks.length, duration: clip.duration, skinned, bones: bones.length, moved };
 }
 
-window.dancecraft = { frames, session, recorder, stall, edges, link, reloadExport, get received() { return received; }, get avatar() { return avatar?.name; },
+// The body-shape figures (web/bench/body-shape.mjs): recorded frames (the last 300, or the
+// caller's) through this avatar's rig and collider, once per torso width: depths before and
+// after the correction, and the time per frame of the rig and the collider together.
+function measureBodyShape(widths, list = recorder.frames.slice(-300)) {
+  const body = avatar?.body;
+  if (!body) return null;
+  const keep = body.widen;
+  const runs = widths.map((widen) => {
+    body.widen = widen;
+    body.resetStats();
+    const t0 = performance.now();
+    for (const f of list) { avatar.rig.apply(f); body.apply(); }
+    return { widen, ms_per_frame: (performance.now() - t0) / Math.max(1, list.length), ...body.stats };
+  });
+  body.widen = keep;
+  body.resetStats();
+  return { shape: body.shape, frames: list.length, runs };
+}
+
+window.dancecraft = { frames, session, recorder, stall, edges, link, reloadExport, measureBodyShape, get received() { return received; }, get avatar() { return avatar?.name; },
+  get body() { return avatar?.body ?? null; },
   bone: (name) => { let found = null; avatar?.object.traverse((o) => { if (o.name === name) found = o; }); return found?.quaternion.toArray(); } };
 
 frame();

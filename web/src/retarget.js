@@ -55,6 +55,9 @@ export class VrmRig {
   }
   update(dt) { this.vrm.update(dt); }
   hipsWorld() { return this.vrm.humanoid.getRawBoneNode('hips')?.getWorldPosition(new Vector3()); }
+  // The node apply() poses for a canonical joint, and the bone that skins the mesh for it.
+  node(name) { return this.vrm.humanoid.getNormalizedBoneNode(name) ?? null; }
+  rawNode(name) { return this.vrm.humanoid.getRawBoneNode(name) ?? null; }
 }
 
 export class GltfRig {
@@ -66,6 +69,7 @@ export class GltfRig {
     const { map, missing } = guessHumanoid(bones.map((b) => b.name), source);
     this.missing = missing;
     this.joint = new Map(); // bone -> canonical joint index
+    this.byName = new Map(); // canonical joint name -> bone
     const world = (o) => o.getWorldQuaternion(new Quaternion());
     const pos = (o) => o.getWorldPosition(new Vector3());
     this.entries = [];
@@ -81,6 +85,7 @@ export class GltfRig {
       }
       if (name === 'hips') align = this.hipsAlign(map, byName, pos) ?? align;
       this.joint.set(bone, j);
+      this.byName.set(name, bone);
       this.entries.push({ bone, j, target: align.multiply(rest) });
     }
     // Top-down order: a parent's new world rotation is known before its children's.
@@ -161,4 +166,6 @@ export class GltfRig {
   }
   update() {}
   hipsWorld() { return this.hips.getWorldPosition(new Vector3()); }
+  node(name) { return this.byName.get(name) ?? null; }
+  rawNode(name) { return this.byName.get(name) ?? null; }
 }

@@ -1,0 +1,75 @@
+// Body shape, measured in the browser: how deep each avatar's arms go into its own torso while
+// it dances (mean over frames and the deepest, in cm), before and after the correction of
+// web/src/body-shape.js, on the same frames. The page records 10 s of a dance to a looped
+// song; then every avatar of the server's list replays those same frames through its rig and
+// collider, at its measured torso and at wider variants (the torso widened: a heavier body on
+// the same skeleton). Table, or --json; --check (the ctest web.body) fails unless the
+// correction takes out most of the depth wherever arms went in.
+// Usage: node bench/body-shape.mjs DANCECRAFT_BINARY SONG [--library FILE] [--frames 300]
+//        [--widen 1,1.3,1.6] [--avatars N | --only NAME,NAME] [--check] [--json]
+import { Harness } from '../browser-test/harness.mjs';
+
+const args = process.argv.slice(2);
+const [binary, song] = args;
+const opt = (name, dflt) => { const i = args.indexOf(`--${name}`); return i >= 0 ? args[i + 1] : dflt; };
+if (!binary || !song) {
+  console.error('usage: body-shape.mjs DANCECRAFT_BINARY SONG [--library FILE] [--frames 300] [--widen 1,1.3,1.6] [--avatars N] [--check] [--json]');
+  process.exit(2);
+}
+const count = Number(opt('frames', 300));
+const widths = opt('widen', '1,1.3,1.6').split(',').map(Number);
+const limit = Number(opt('avatars', 1000));
+const only = opt('only', '').split(',').filter(Boolean);
+const json = args.includes('--json'), check = args.includes('--check');
+const library = opt('library', null);
+
+const h = new Harness('body-shape');
+setTimeout(() => h.fail('timed out'), 600_000).unref();
+const port = await h.serve(binary, ['--audio', song, ...(library ? ['--library', library] : [])], 600);
+const page = await h.page(port);
+await page.waitForFunction(() => document.body.dataset.activity === 'dance', null, { timeout: 40_000 })
+  .catch(() => h.fail('the dancer never danced'));
+await page.waitForFunction((n) => window.dancecraft.recorder.frames.length >= n, count, { timeout: 60_000 })
+  .catch(() => h.fail(`fewer than ${count} frames recorded`));
+const avatars = (await page.evaluate(() => fetch('/api/avatars').then((r) => r.json())))
+  .filter((a) => !only.length || only.includes(a.name)).slice(0, limit);
+// The same frames for every avatar.
+await page.evaluate((n) => { window.benchFrames = window.dancecraft.recorder.frames.slice(-n); }, count);
+const rows = [];
+for (const a of avatars) {
+  await page.selectOption('#avatar-list', a.url);
+  const loaded = await page.waitForFunction((n) => document.body.dataset.avatar === n, a.name, { timeout: 60_000 })
+    .then(() => true, () => false);
+  if (!loaded) { rows.push({ avatar: a.name, error: (await page.textContent('#message')).slice(0, 100) }); continue; }
+  const m = await page.evaluate((w) => window.dancecraft.measureBodyShape(w, window.benchFrames), widths);
+  if (!m) { rows.push({ avatar: a.name, error: 'no skinned torso to measure' }); continue; }
+  for (const s of m.runs) {
+    rows.push({ avatar: a.name, widen: s.widen, frames: s.frames, inside: s.corrected, ms_per_frame: s.ms_per_frame,
+      half_width_cm: 100 * m.shape.halfWidth * s.widen, half_depth_cm: 100 * m.shape.halfDepth * s.widen,
+      mean_before_cm: (100 * s.before) / Math.max(1, s.frames), mean_after_cm: (100 * s.after) / Math.max(1, s.frames),
+      max_before_cm: 100 * s.maxBefore, max_after_cm: 100 * s.maxAfter });
+  }
+}
+h.close();
+if (json) console.log(JSON.stringify(rows, null, 2));
+else {
+  const f = (x, d = 2) => x.toFixed(d).padStart(8);
+  console.log(`${'avatar'.padEnd(34)} widen frames inside  torso w/d cm   mean cm before / after   max cm before / after   ms/frame`);
+  for (const r of rows) {
+    if (r.error) { console.log(`${r.avatar.padEnd(34)} ${r.error}`); continue; }
+    console.log(`${r.avatar.padEnd(34)} ${r.widen.toFixed(1).padStart(5)} ${String(r.frames).padStart(6)} ${String(r.inside).padStart(6)} ` +
+      `${f(r.half_width_cm, 1)} /${r.half_depth_cm.toFixed(1).padStart(5)} ${f(r.mean_before_cm)} / ${f(r.mean_after_cm)}    ${f(r.max_before_cm)} / ${f(r.max_after_cm)}  ${f(r.ms_per_frame, 3)}`);
+  }
+}
+if (check) {
+  const measured = rows.filter((r) => !r.error);
+  const bad = measured.filter((r) => r.frames < count || r.mean_after_cm > 0.15 * r.mean_before_cm + 0.01 || r.max_after_cm > 2.0);
+  const touched = measured.filter((r) => r.inside > 0);
+  if (measured.length < 3 || bad.length || !touched.length) {
+    console.error(`body-shape: FAIL — ${measured.length} measured, ${touched.length} with arms inside, bad: ${JSON.stringify(bad)}`);
+    process.exit(1);
+  }
+  console.error(`body-shape: ok — ${measured.length} avatar runs of ${count} frames, arms inside the body in ${touched.length}; ` +
+    `after the correction the deepest is ${Math.max(...measured.map((r) => r.max_after_cm)).toFixed(2)} cm`);
+}
+process.exit(0);
