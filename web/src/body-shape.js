@@ -37,8 +37,9 @@ export function torsoFrame(hips, neck, leftSide, rightSide, out = {}) {
 // How deep point p lies inside the torso (an elliptic cylinder about the frame's axis, half
 // width w along left and half depth d along forward, each widened by `radius`, spanning the
 // axis from base to neck), and the direction that leads out. Depth 0 outside.
+const radial = new Vector3();
 export function torsoDepth(p, frame, w, d, radius, push = new Vector3()) {
-  const r = new Vector3().subVectors(p, frame.base);
+  const r = radial.subVectors(p, frame.base);
   const a = r.dot(frame.axis);
   if (a < 0 || a > frame.length) return { depth: 0, push };
   r.addScaledVector(frame.axis, -a);
@@ -123,32 +124,44 @@ export class BodyCollider {
     this.n = Object.fromEntries([...TORSO_JOINTS, 'neck', 'leftUpperLeg', 'rightUpperLeg', ...ARM_CHAINS.flat()].map((k) => [k, node(k)]));
     this.frame = {};
     this.stats = { frames: 0, before: 0, after: 0, maxBefore: 0, maxAfter: 0, corrected: 0 };
+    // Scratch values, reused every frame (nothing is allocated per frame here).
     this.tmp = { p: new Vector3(), s: new Vector3(), e: new Vector3(), h: new Vector3(), push: new Vector3(),
-      q: new Quaternion(), w: new Quaternion(), pw: new Quaternion(), u: new Vector3(), t: new Vector3() };
+      q: new Quaternion(), w: new Quaternion(), pw: new Quaternion(), u: new Vector3(), t: new Vector3(),
+      hips: new Vector3(), neck: new Vector3(), l: new Vector3(), r: new Vector3() };
+    this.best = { depth: 0, side: 0, point: new Vector3(), push: new Vector3() };
   }
 
-  // The deepest point of either arm inside the torso: { depth, side, point, push }.
+  // Tests points a..b at `fractions` for arm `side`, keeping the deepest in this.best.
+  test(side, a, b, fractions, radius, w, d) {
+    const t = this.tmp;
+    for (const f of fractions) {
+      t.p.lerpVectors(a, b, f);
+      const { depth } = torsoDepth(t.p, this.frame, w, d, radius, t.push);
+      if (depth > this.best.depth) {
+        this.best.depth = depth;
+        this.best.side = side;
+        this.best.point.copy(t.p);
+        this.best.push.copy(t.push);
+      }
+    }
+  }
+
+  // The deepest point of either arm inside the torso: { depth, side, point, push } (reused).
   deepest() {
     const n = this.n, t = this.tmp;
-    const pos = (k, out) => n[k].getWorldPosition(out);
-    torsoFrame(pos('hips', new Vector3()), pos('neck', new Vector3()), pos('leftUpperLeg', new Vector3()),
-      pos('rightUpperLeg', new Vector3()), this.frame);
+    torsoFrame(n.hips.getWorldPosition(t.hips), n.neck.getWorldPosition(t.neck), n.leftUpperLeg.getWorldPosition(t.l),
+      n.rightUpperLeg.getWorldPosition(t.r), this.frame);
     const w = this.shape.halfWidth * this.widen, d = this.shape.halfDepth * this.widen;
-    let best = { depth: 0 };
+    this.best.depth = 0;
     ARM_CHAINS.forEach(([u, l, h], side) => {
       if (!n[u] || !n[l] || !n[h]) return;
-      pos(u, t.s); pos(l, t.e); pos(h, t.h);
-      const test = (a, b, fractions, radius) => {
-        for (const f of fractions) {
-          const p = new Vector3().lerpVectors(a, b, f);
-          const r = torsoDepth(p, this.frame, w, d, radius, new Vector3());
-          if (r.depth > best.depth) best = { depth: r.depth, side, point: p, push: r.push };
-        }
-      };
-      test(t.s, t.e, UPPER_SAMPLES, this.shape.radius[u] ?? 0);
-      test(t.e, t.h, LOWER_SAMPLES, this.shape.radius[l] ?? 0);
+      n[u].getWorldPosition(t.s);
+      n[l].getWorldPosition(t.e);
+      n[h].getWorldPosition(t.h);
+      this.test(side, t.s, t.e, UPPER_SAMPLES, this.shape.radius[u] ?? 0, w, d);
+      this.test(side, t.e, t.h, LOWER_SAMPLES, this.shape.radius[l] ?? 0, w, d);
     });
-    return best;
+    return this.best;
   }
 
   // Turns an arm about its shoulder so that `point` moves `depth` along `push`.

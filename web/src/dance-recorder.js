@@ -11,6 +11,7 @@ export class DanceRecorder {
   constructor(maxFrames = 18000) {
     this.maxFrames = maxFrames; // 10 min at 30 fps
     this.frames = [];
+    this.bodyShape = true; // the export keeps arms out of the body (body-shape.js), as the page does
   }
 
   // A parsed pose frame (pose-frame.js); copies what the rig needs.
@@ -34,7 +35,7 @@ export class DanceRecorder {
     const pos = roots.map(() => new Float32Array(3 * n));
     this.frames.forEach((f, i) => {
       avatar.rig.apply(f);
-      avatar.body?.apply(); // arms kept out of the body, as the page shows them
+      if (this.bodyShape) avatar.body?.apply(); // arms kept out of the body, as the page shows them
       avatar.rig.update(0); // VRM: normalized bones onto the raw ones that skin the mesh
       list.forEach((b, k) => b.quaternion.toArray(rot[k], 4 * i));
       roots.forEach((b, k) => b.position.toArray(pos[k], 3 * i));

@@ -39,6 +39,10 @@ scene.add(floor);
 
 let avatar = null;
 const recorder = new DanceRecorder();
+// ?body=off shows the dance without the body-shape correction (for comparison); the GLB
+// export follows the page.
+const bodyShapeOn = new URLSearchParams(location.search).get('body') !== 'off';
+recorder.bodyShape = bodyShapeOn;
 let height = 1.7;
 const target = new THREE.Vector3(0, 0, 0); // where the camera looks: follows the dancer, smoothed
 function frame() {
@@ -232,9 +236,6 @@ $('music-file').onchange = async (e) => {
   try { await audioLink.element(player); await player.play(); } catch (err) { message(`music: ${err.message}`); }
 };
 
-// ?body=off shows the dance without the body-shape correction (for comparison).
-const bodyShapeOn = new URLSearchParams(location.search).get('body') !== 'off';
-
 // --- the render loop: display rate, poses interpolated between server frames ---
 const clock = new THREE.Clock();
 let shown = null;
@@ -288,16 +289,20 @@ function measureBodyShape(widths, list = recorder.frames.slice(-300)) {
   const body = avatar?.body;
   if (!body) return null;
   const keep = body.widen;
-  const runs = widths.map((widen) => {
-    body.widen = widen;
+  try {
+    const runs = widths.map((widen) => {
+      body.widen = widen;
+      body.resetStats();
+      const t0 = performance.now();
+      for (const f of list) { avatar.rig.apply(f); body.apply(); }
+      return { widen, ms_per_frame: (performance.now() - t0) / Math.max(1, list.length), ...body.stats };
+    });
+    return { shape: body.shape, frames: list.length, runs };
+  } finally {
+    // The page's own width again; the next frame drawn poses the avatar afresh.
+    body.widen = keep;
     body.resetStats();
-    const t0 = performance.now();
-    for (const f of list) { avatar.rig.apply(f); body.apply(); }
-    return { widen, ms_per_frame: (performance.now() - t0) / Math.max(1, list.length), ...body.stats };
-  });
-  body.widen = keep;
-  body.resetStats();
-  return { shape: body.shape, frames: list.length, runs };
+  }
 }
 
 window.dancecraft = { frames, session, recorder, stall, edges, link, reloadExport, measureBodyShape, get received() { return received; }, get avatar() { return avatar?.name; },

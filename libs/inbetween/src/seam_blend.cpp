@@ -37,19 +37,24 @@ void blend_seams(const motion::Motion& past, motion::Motion& gap, const motion::
   if (past.num_frames < 2 || target.num_frames < 2 || n < 4 || past.num_joints != joints ||
       target.num_joints != joints || gap.root_translation.size() != static_cast<std::size_t>(n))
     fail("seam blend", "needs 2+ past and target frames, 4+ gap frames, and the same joints");
-  const int k = std::clamp(options.frames, 1, n / 2);
+  // One frame would put the whole offset on the seam frame alone: a jolt of its own.
+  const int k = std::clamp(options.frames, 2, n / 2);
+  // (The discrete slope at the seam is about 0.8 v: a curve made to hit x + v exactly at the
+  // second frame bulges, and measured worse, bench_seams jerk 1.27x against 0.83x.)
   const int a = past.num_frames - 2, b = past.num_frames - 1, last = n - 1;
   for (int j = 0; j < joints; ++j) {
     // Start: the past's velocity continued one frame, against the gap's first frame.
     const Quat vp = (past.rotation(b, j) * past.rotation(a, j).inverse()).normalized();
     const Quat g0 = gap.rotation(0, j), g1 = gap.rotation(1, j);
+    // The slope in offset space: the offset frame 1 would need to continue the past two
+    // frames on, less frame 0's (right for rotations about any axes, not just one).
     const Vec3 x0 = log_map(vp * past.rotation(b, j) * g0.inverse());
-    const Vec3 v0 = log_map(vp) - log_map(g1 * g0.inverse());
+    const Vec3 v0 = log_map(vp * vp * past.rotation(b, j) * g1.inverse()) - x0;
     // End: the target's velocity run backwards one frame, against the gap's last frame.
     const Quat vt = (target.rotation(1, j) * target.rotation(0, j).inverse()).normalized();
     const Quat ge = gap.rotation(last, j), gp = gap.rotation(last - 1, j);
     const Vec3 xe = log_map(vt.inverse() * target.rotation(0, j) * ge.inverse());
-    const Vec3 ve = log_map(vt) - log_map(ge * gp.inverse());
+    const Vec3 ve = xe - log_map(vt.inverse() * vt.inverse() * target.rotation(0, j) * gp.inverse());
     for (int i = 0; i < n; ++i) {
       Vec3 offset = Vec3::Zero();
       if (i < k) offset += h00(static_cast<float>(i) / k) * x0 + h10(static_cast<float>(i) / k) * k * v0;

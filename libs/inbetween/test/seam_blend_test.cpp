@@ -75,6 +75,32 @@ TEST(SeamBlend, AGapThatAlreadyFitsIsLeftAsItIs) {
   }
 }
 
+// Rotations about changing axes (a joint that turns and tilts at once): the seams still
+// continue the motion on either side.
+TEST(SeamBlend, ContinuesMotionAboutChangingAxes) {
+  const auto wobble = [](int frames, float start, float speed) {
+    motion::Motion m = motion::Motion::with_size(frames, 1, 30.0f);
+    for (int f = 0; f < frames; ++f) {
+      const float t = start + speed * static_cast<float>(f);
+      m.rotation(f, 0) = (Quat(Eigen::AngleAxisf(t, Vec3::UnitY())) * Quat(Eigen::AngleAxisf(0.7f * t, Vec3::UnitX())) *
+                          Quat(Eigen::AngleAxisf(0.3f, Vec3::UnitZ()))).normalized();
+      m.root_translation[static_cast<std::size_t>(f)] = Vec3::Zero();
+    }
+    return m;
+  };
+  const motion::Motion past = wobble(10, 0.0f, 0.06f), target = wobble(10, 2.5f, -0.05f);
+  motion::Motion gap = wobble(30, 1.2f, 0.0f);  // held: jolts at both seams
+  const motion::Motion raw = gap;
+  blend_seams(past, gap, target);
+  const Quat a = past.rotation(8, 0), b = past.rotation(9, 0);
+  EXPECT_LT(kink(a, b, gap.rotation(0, 0)), 1e-3f);  // frame 0 continues the past exactly
+  EXPECT_LT(kink(gap.rotation(29, 0), target.rotation(0, 0), target.rotation(1, 0)), 1e-3f);
+  // One frame further in, the kink is a small part of the raw gap's.
+  EXPECT_LT(kink(b, gap.rotation(0, 0), gap.rotation(1, 0)), 0.1f * kink(b, raw.rotation(0, 0), raw.rotation(1, 0)));
+  EXPECT_LT(kink(gap.rotation(28, 0), gap.rotation(29, 0), target.rotation(0, 0)),
+            0.1f * kink(raw.rotation(28, 0), raw.rotation(29, 0), target.rotation(0, 0)));
+}
+
 TEST(SeamBlend, RefusesMismatchedSizes) {
   const motion::Motion past = turning(1, 0, 0, Vec3::Zero(), Vec3::Zero());
   const motion::Motion target = turning(10, 0, 0, Vec3::Zero(), Vec3::Zero());

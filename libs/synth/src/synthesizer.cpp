@@ -100,7 +100,6 @@ void Synthesizer::cancel_planned() {
   // would block here until then).
   abandoned_.push_back(std::move(planned_->frames));
   planned_.reset();
-  std::erase_if(abandoned_, [](const auto& f) { return f.wait_for(std::chrono::seconds(0)) == std::future_status::ready; });
 }
 
 int Synthesizer::pick(const analysis::Descriptor& d) {
@@ -368,7 +367,13 @@ void Synthesizer::update(const analysis::Descriptor& d) {
   music_ = d;
   face_.update(d, activity_ != Activity::kIdle);
   heard_music_ = d.type != analysis::MusicType::kNone;
-  if (gap_.empty() && plan_contradicts_music()) cancel_planned();
+  // At most one dropped worker still computing: music that flickers on and off cannot pile
+  // them up; past that the planned transition is kept and answered when it ends. Offline the
+  // dropped one is waited for, so whether a plan is dropped never depends on thread timing.
+  if (options_.wait_for_worker)
+    for (auto& f : abandoned_) f.wait();
+  std::erase_if(abandoned_, [](const auto& f) { return f.wait_for(std::chrono::seconds(0)) == std::future_status::ready; });
+  if (gap_.empty() && abandoned_.empty() && plan_contradicts_music()) cancel_planned();
   if (planned_ || !gap_.empty()) return;  // one transition at a time
   if (update_routine()) return;
   if (activity_ == Activity::kIdle && heard_music_) {

@@ -1,6 +1,7 @@
 #include "dancecraft/synth/transition_feet.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "dancecraft/core/error.hpp"
@@ -37,7 +38,9 @@ void plant_transition_feet(const motion::Motion& past, motion::Motion& gap, cons
   const std::vector<Vec3> pb = motion::joint_positions(sk, before), pa = motion::joint_positions(sk, after);
   const std::vector<Vec3> pg = motion::joint_positions(sk, gap);
   const auto at = [](const std::vector<Vec3>& p, int f, int j) { return p[static_cast<std::size_t>(f) * J + j]; };
-  // The floor: the lowest toe around the gap (the frames on either side are captured dance).
+  // The floor: the lowest toe in the two frames either side of the gap. (The lowest over all
+  // 130 frames around it was tried: far fewer feet counted as down, and skating near seams
+  // rose from 6.1x to 15.4x the mocap's. A jump into a jump can put this floor in the air.)
   float floor = 1e9f;
   for (int toes : {canon::kLeftToes, canon::kRightToes})
     for (int f = 0; f < 2; ++f) floor = std::min({floor, at(pb, f, toes).y(), at(pa, f, toes).y()});

@@ -15,7 +15,7 @@
 namespace dancecraft::inbetween {
 
 struct SeamBlendOptions {
-  int frames = 10;  // over how many frames each seam's correction fades (at most half the gap)
+  int frames = 10;  // over how many frames each seam's correction fades (2 to half the gap)
 };
 
 // `past` and `target`: at least 2 frames each, with the gap's joints; `gap` is corrected in
