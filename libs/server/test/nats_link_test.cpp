@@ -69,6 +69,22 @@ std::array<std::byte, kPoseFrameBytes> frame(std::uint32_t sequence) {
   return b;
 }
 
+// A web root holding an index page, for an edge under test, removed with it.
+struct WebRoot {
+  std::filesystem::path path;
+  explicit WebRoot(const std::string& name) : path(std::filesystem::temp_directory_path() / name) {
+    std::filesystem::create_directories(path);
+    std::ofstream(path / "index.html") << "<!doctype html>";
+  }
+  ~WebRoot() { std::filesystem::remove_all(path); }
+  ServerOptions edge_options() const {
+    ServerOptions o;
+    o.port = 0;
+    o.web_root = path;
+    return o;
+  }
+};
+
 TEST(NatsLink, SubjectsNameOneSessionEach) {
   EXPECT_EQ(gathering_subject("party-1"), "dancecraft.gathering.party-1.frames");
   EXPECT_EQ(session_of_subject(gathering_subject("party-1")), "party-1");
@@ -134,12 +150,8 @@ TEST(NatsLink, RoundTripSurvivesTheNatsServerDyingAndComingBack) {
 }
 
 TEST(EdgeServer, PassesGoodFramesToItsViewersInOrderAndDropsTheRest) {
-  const auto web = std::filesystem::temp_directory_path() / "dancecraft_edge_test_web";
-  std::filesystem::create_directories(web);
-  std::ofstream(web / "index.html") << "<!doctype html>";
-  ServerOptions o;
-  o.port = 0;
-  o.web_root = web;
+  const WebRoot web("dancecraft_edge_test_web");
+  ServerOptions o = web.edge_options();
   Server edge(o);
   edge.start();
   asio::io_context ioc;
@@ -178,7 +190,6 @@ TEST(EdgeServer, PassesGoodFramesToItsViewersInOrderAndDropsTheRest) {
   EXPECT_EQ(c.frames_delivered, 11u);
   ws.close(websocket::close_code::normal);
   edge.stop();
-  std::filesystem::remove_all(web);
 }
 
 // A viewer's socket on `port`, its hello read.
@@ -212,12 +223,8 @@ std::vector<std::uint32_t> range(std::uint32_t from, std::uint32_t to) {  // [fr
 }
 
 TEST(EdgeServer, KeepsRecentFramesForLateJoinersAndForViewersBackFromAnotherEdge) {
-  const auto web = std::filesystem::temp_directory_path() / "dancecraft_edge_recent_test_web";
-  std::filesystem::create_directories(web);
-  std::ofstream(web / "index.html") << "<!doctype html>";
-  ServerOptions o;
-  o.port = 0;
-  o.web_root = web;
+  const WebRoot web("dancecraft_edge_recent_test_web");
+  ServerOptions o = web.edge_options();
   o.recent_frames = 90;
   o.join_frames = 2;
   Server edge(o);
@@ -246,16 +253,11 @@ TEST(EdgeServer, KeepsRecentFramesForLateJoinersAndForViewersBackFromAnotherEdge
   EXPECT_EQ(back.read(1), range(100, 100));
   EXPECT_EQ(edge.counters().frames_replayed, 2u + 49u + 90u + 2u + 0u + 2u);
   edge.stop();
-  std::filesystem::remove_all(web);
 }
 
 TEST(EdgeServer, UnwatchedGatheringsGiveWayToAViewersSession) {
-  const auto web = std::filesystem::temp_directory_path() / "dancecraft_edge_cap_test_web";
-  std::filesystem::create_directories(web);
-  std::ofstream(web / "index.html") << "<!doctype html>";
-  ServerOptions o;
-  o.port = 0;
-  o.web_root = web;
+  const WebRoot web("dancecraft_edge_cap_test_web");
+  ServerOptions o = web.edge_options();
   o.max_sessions = 2;
   Server edge(o);
   edge.start();
@@ -269,19 +271,14 @@ TEST(EdgeServer, UnwatchedGatheringsGiveWayToAViewersSession) {
   edge.deliver("mine", frame(2));
   EXPECT_EQ(viewer.read(1), range(2, 2));
   edge.stop();
-  std::filesystem::remove_all(web);
 }
 
 TEST(EdgeServer, ServesItsEdgeDirectoryToAnyOrigin) {
-  const auto web = std::filesystem::temp_directory_path() / "dancecraft_edge_dir_test_web";
-  std::filesystem::create_directories(web);
-  std::ofstream(web / "index.html") << "<!doctype html>";
+  const WebRoot web("dancecraft_edge_dir_test_web");
   auto directory = std::make_shared<EdgeDirectory>();
   const std::string a = EdgeDirectory::announcement("http://127.0.0.1:9001", 4);
   directory->heard(std::as_bytes(std::span(a.data(), a.size())));
-  ServerOptions o;
-  o.port = 0;
-  o.web_root = web;
+  ServerOptions o = web.edge_options();
   o.edges = directory;
   Server edge(o);
   edge.start();
@@ -298,7 +295,6 @@ TEST(EdgeServer, ServesItsEdgeDirectoryToAnyOrigin) {
   EXPECT_EQ(res[beast::http::field::access_control_allow_origin], "*");
   EXPECT_NE(res.body().find("\"url\":\"http://127.0.0.1:9001\""), std::string::npos) << res.body();
   edge.stop();
-  std::filesystem::remove_all(web);
 }
 
 }  // namespace
