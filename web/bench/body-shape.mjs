@@ -6,7 +6,9 @@
 // the same skeleton). Table, or --json; --check (the ctest web.body) fails unless the
 // correction takes out most of the depth wherever arms went in.
 // Usage: node bench/body-shape.mjs DANCECRAFT_BINARY SONG [--library FILE] [--frames 300]
-//        [--widen 1,1.3,1.6] [--avatars N | --only NAME,NAME] [--check] [--json]
+//        [--widen 1,1.3,1.6] [--avatars N | --only NAME,NAME] [--pictures DIR] [--check] [--json]
+// --pictures: DIR/body-before.png and body-after.png, godette.vrm (or --picture-avatar NAME) at
+// its own size on the frame where its arms went deepest, without and with the correction.
 import { Harness } from '../browser-test/harness.mjs';
 
 const args = process.argv.slice(2);
@@ -22,6 +24,7 @@ const limit = Number(opt('avatars', 1000));
 const only = opt('only', '').split(',').filter(Boolean);
 const json = args.includes('--json'), check = args.includes('--check');
 const library = opt('library', null);
+const pictures = opt('pictures', null), pictureAvatar = opt('picture-avatar', 'godette.vrm');
 
 const h = new Harness('body-shape');
 setTimeout(() => h.fail('timed out'), 600_000).unref();
@@ -43,6 +46,15 @@ for (const a of avatars) {
   if (!loaded) { rows.push({ avatar: a.name, error: (await page.textContent('#message')).slice(0, 100) }); continue; }
   const m = await page.evaluate((w) => window.dancecraft.measureBodyShape(w, window.benchFrames), widths);
   if (!m) { rows.push({ avatar: a.name, error: 'no skinned torso to measure' }); continue; }
+  if (pictures && a.name === pictureAvatar) {
+    const worst = m.runs[0].worst_frame;
+    for (const [body, file] of [[false, 'body-before.png'], [true, 'body-after.png']]) {
+      await page.evaluate(([i, b]) => window.dancecraft.hold(window.benchFrames[i], b), [worst, body]);
+      await page.waitForTimeout(1500);
+      await page.screenshot({ path: `${pictures}/${file}` });
+    }
+    await page.evaluate(() => window.dancecraft.hold(null));
+  }
   for (const s of m.runs) {
     rows.push({ avatar: a.name, widen: s.widen, frames: s.frames, inside: s.corrected, ms_per_frame: s.ms_per_frame,
       half_width_cm: 100 * m.shape.halfWidth * s.widen, half_depth_cm: 100 * m.shape.halfDepth * s.widen,

@@ -236,6 +236,10 @@ $('music-file').onchange = async (e) => {
   try { await audioLink.element(player); await player.play(); } catch (err) { message(`music: ${err.message}`); }
 };
 
+// One recorded frame held on screen, with or without the body-shape correction, instead of
+// the stream (the body-shape benchmark's before/after pictures); null: the stream.
+let held = null;
+
 // --- the render loop: display rate, poses interpolated between server frames ---
 const clock = new THREE.Clock();
 let shown = null;
@@ -243,11 +247,11 @@ renderer.setAnimationLoop(() => {
   const dt = clock.getDelta();
   const now = performance.now() / 1000;
   const streamed = frames.sample(now);
-  const pose = streamed ? stall.apply(streamed, lastArrival, now) : null;
+  const pose = held ? held.frame : streamed ? stall.apply(streamed, lastArrival, now) : null;
   if (pose && avatar) {
     avatar.rig.apply(pose);
-    if (bodyShapeOn) avatar.body?.apply(); // arms out of the body (body-shape.js)
-    if (hello?.face) avatar.rig.face(pose.face, hello.face);
+    if (held ? held.body : bodyShapeOn) avatar.body?.apply(); // arms out of the body (body-shape.js)
+    if (hello?.face && pose.face) avatar.rig.face(pose.face, hello.face); // a held recorded frame has none
     if (stall.stalled) {
       document.body.dataset.activity = 'idle';
       $('hud-activity').textContent = 'waiting for the dancer';
@@ -294,8 +298,13 @@ function measureBodyShape(widths, list = recorder.frames.slice(-300)) {
       body.widen = widen;
       body.resetStats();
       const t0 = performance.now();
-      for (const f of list) { avatar.rig.apply(f); body.apply(); }
-      return { widen, ms_per_frame: (performance.now() - t0) / Math.max(1, list.length), ...body.stats };
+        let worst = -1, deepest = -1;
+      list.forEach((f, i) => {
+        avatar.rig.apply(f);
+        body.apply();
+        if (body.stats.maxBefore > deepest) { deepest = body.stats.maxBefore; worst = i; }
+      });
+      return { widen, ms_per_frame: (performance.now() - t0) / Math.max(1, list.length), worst_frame: worst, ...body.stats };
     });
     return { shape: body.shape, frames: list.length, runs };
   } finally {
@@ -305,7 +314,8 @@ function measureBodyShape(widths, list = recorder.frames.slice(-300)) {
   }
 }
 
-window.dancecraft = { frames, session, recorder, stall, edges, link, reloadExport, measureBodyShape, get received() { return received; }, get avatar() { return avatar?.name; },
+window.dancecraft = { frames, session, recorder, stall, edges, link, reloadExport, measureBodyShape,
+  hold: (frame, body = true) => { held = frame ? { frame, body } : null; }, get received() { return received; }, get avatar() { return avatar?.name; },
   get body() { return avatar?.body ?? null; },
   bone: (name) => { let found = null; avatar?.object.traverse((o) => { if (o.name === name) found = o; }); return found?.quaternion.toArray(); } };
 
