@@ -72,7 +72,8 @@ std::array<std::byte, kPoseFrameBytes> frame(std::uint32_t sequence) {
 // A web root holding an index page, for an edge under test, removed with it.
 struct WebRoot {
   std::filesystem::path path;
-  explicit WebRoot(const std::string& name) : path(std::filesystem::temp_directory_path() / name) {
+  explicit WebRoot(const std::string& name)
+      : path(std::filesystem::temp_directory_path() / (name + "_" + std::to_string(getpid()))) {
     std::filesystem::create_directories(path);
     std::ofstream(path / "index.html") << "<!doctype html>";
   }

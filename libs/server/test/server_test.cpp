@@ -3,6 +3,7 @@
 #include "dancecraft/server/server.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <utility>  // before Boost 1.74's asio (it uses std::exchange unincluded)
 
@@ -45,7 +46,9 @@ struct World {
       std::make_shared<inbetween::TransitionGenerator>("/nonexistent/weights.safetensors");
   std::shared_ptr<const analysis::AnalyzerModels> models =
       analysis::load_analyzer_models(core::resolve_models_dir(std::nullopt));
-  fs::path web = fs::temp_directory_path() / "dancecraft_server_test_web";
+  // One folder per process: ctest runs these tests in parallel, and a World that ends removes
+  // its folder (a shared one vanished under another test: a 404 for "/").
+  fs::path web = fs::temp_directory_path() / ("dancecraft_server_test_web_" + std::to_string(getpid()));
   std::unique_ptr<Stage> stage;
   std::unique_ptr<Server> server;
 
