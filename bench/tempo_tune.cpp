@@ -3,6 +3,9 @@
 //   bench_tempo_tune [--split train|heldout] [--corpus DIR] [--models DIR] [--cache DIR]
 //                    [--set name=v1,v2,...]... [--verbose] [--items]
 //
+// Besides ACC1/ACC2 each configuration prints its reaction to the corpus' sudden tempo steps
+// and how often its change detector fires on items of one tempo (--verbose: each step's trace).
+//
 // Decodes each tempo-labelled music/mix item of the split once, resamples it to 22 050 Hz, runs
 // BeatNet model 1 over it and caches the (beat, downbeat) activations under build/cache/tempo_tune
 // (one file per item). Each configuration (the cartesian product of the --set values over the
@@ -305,6 +308,64 @@ bool in_fold(const analysis::CorpusItem& m, int k, int n) {
   return static_cast<int>(h % static_cast<std::uint32_t>(n)) == k;
 }
 
+// Reaction to sudden tempo steps (consecutive tempo-map entries more than 8 % apart): seconds
+// from the step until the estimate is within 8 % of the new tempo (or its x2, x1/2) for three
+// hops in a row, counted at the first of them; a step never followed counts the time to the next
+// step or the end. Also the tracker's detected changes per minute on items without a step.
+struct Reaction {
+  std::vector<double> delays;
+  long missed = 0;
+  double steady_minutes = 0;
+  std::size_t steady_changes = 0;
+};
+
+void add_reactions(const Item& it, const Config& cfg, Reaction& out, bool trace) {
+  const auto& map = it.meta.tempo_map;
+  std::vector<std::pair<double, double>> steps;  // (time, new bpm)
+  for (std::size_t i = 1; i < map.size(); ++i)
+    if (std::abs(map[i].second / map[i - 1].second - 1.0) > 0.08) steps.push_back(map[i]);
+  TempoTracker tr(cfg.tracker);
+  std::vector<std::pair<double, float>> est;
+  feed_hops(it, tr, [&](int, double t) { est.push_back({t, tr.update(t).bpm}); });
+  if (steps.empty()) {
+    if (map.size() == 1) {
+      out.steady_minutes += it.meta.duration_s / 60.0;
+      out.steady_changes += tr.changes();
+    }
+    return;
+  }
+  const auto near = [](double e, double truth) {
+    for (double f : {1.0, 2.0, 0.5})
+      if (e > 0 && std::abs(e - truth * f) <= 0.08 * truth * f) return true;
+    return false;
+  };
+  for (std::size_t s = 0; s < steps.size(); ++s) {
+    const double t0 = steps[s].first;
+    const double t1 = s + 1 < steps.size() ? steps[s + 1].first : est.back().first;
+    int run = 0;
+    double found = -1;
+    for (const auto& [t, bpm] : est) {
+      if (t < t0 || t >= t1) continue;
+      run = near(bpm, steps[s].second) ? run + 1 : 0;
+      if (run == 3) {
+        found = t - 2 * kHop - t0;
+        break;
+      }
+    }
+    if (found < 0) {
+      ++out.missed;
+      found = t1 - t0;
+    }
+    out.delays.push_back(found);
+    if (trace) {  // the estimates from 1 s before the step to 6 s after it
+      std::fprintf(stderr, "%s step at %.1f to %.1f: %.2f s |", it.meta.id.c_str(), t0, steps[s].second, found);
+      for (const auto& [t, bpm] : est)
+        if (t >= t0 - 1 && t < t0 + 6) std::fprintf(stderr, " %.0f", bpm);
+      std::fprintf(stderr, "\n");
+    }
+  }
+}
+
 // Where the windows that miss ACC1 went: the ratio estimate / truth, by the nearest simple
 // ratio (within 4 %), so a tuning run shows which metrical error dominates.
 void print_errors(const std::vector<Item>& items, const std::vector<Score>& per, const Config& cfg) {
@@ -372,6 +433,9 @@ bool set_option(Config& c, const std::string& name, double v) {
       {"hint_weight", [&](double x) { o.hint_weight = static_cast<float>(x); }},
       {"hint_sigma_bins", [&](double x) { o.hint_sigma_bins = static_cast<float>(x); }},
       {"hint_octave_weight", [&](double x) { o.hint_octave_weight = static_cast<float>(x); }},
+      {"change_window_s", [&](double x) { o.change_window_s = x; }},
+      {"change_threshold", [&](double x) { o.change_threshold = static_cast<float>(x); }},
+      {"change_hops", [&](double x) { o.change_hops = static_cast<int>(x); }},
       {"hint_dbn", [&](double x) { c.hint.dbn = static_cast<int>(x); }},
       {"hint_median", [&](double x) { c.hint.median = static_cast<int>(x); }},
       {"hint_agree", [&](double x) { c.hint.agree = static_cast<int>(x); }},
@@ -621,6 +685,21 @@ int main(int argc, char** argv) try {
     std::printf("ACC1 %5.1f  ACC2 %5.1f  (%ld windows)  %s\n", tot.n ? 100.0 * tot.a1 / tot.n : 0.0,
                 tot.n ? 100.0 * tot.a2 / tot.n : 0.0, tot.n, labels[c].c_str());
     if (errors_out) print_errors(items, per, configs[c]);
+    {
+      Reaction r;
+      for (const auto& it : items) add_reactions(it, configs[c], r, verbose);
+      if (!r.delays.empty()) {
+        std::vector<double> d = r.delays;
+        std::sort(d.begin(), d.end());
+        double mean = 0;
+        for (double x : d) mean += x / static_cast<double>(d.size());
+        std::printf("  tempo steps %zu: reaction median %.2f s  mean %.2f s  max %.2f s  (%ld never followed)\n",
+                    d.size(), d[d.size() / 2], mean, d.back(), r.missed);
+      }
+      std::printf("  changes detected on items of one tempo: %.2f per minute (%.1f min)\n",
+                  r.steady_minutes > 0 ? static_cast<double>(r.steady_changes) / r.steady_minutes : 0.0,
+                  r.steady_minutes);
+    }
     if (items_out || verbose)
       for (std::size_t i = 0; i < items.size(); ++i) {
         if (per[i].n == 0) continue;

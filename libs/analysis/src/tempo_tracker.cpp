@@ -33,9 +33,13 @@ TempoTracker::TempoTracker(TempoTrackerOptions options) : options_(options) {
   predicted_.assign(n, 0.f);
   likelihood_.assign(n, 0.f);
   score_.assign(n, 0.f);
+  short_score_.assign(n, 0.f);
   best_phase_.assign(n, 0);
   const auto window_frames = static_cast<std::size_t>(std::lround(options_.window_s * options_.fps));
   history_.assign(window_frames, 0.f);
+  change_frames_ = std::clamp<std::size_t>(
+      static_cast<std::size_t>(std::lround(options_.change_window_s * options_.fps)),
+      static_cast<std::size_t>(options_.fps), window_frames);
   window_.assign(window_frames, 0.f);
   dilated_.assign(window_frames, 0.f);
   const auto bar_frames = std::max<std::size_t>(
@@ -57,6 +61,7 @@ TempoTracker::TempoTracker(TempoTrackerOptions options) : options_(options) {
 void TempoTracker::reset() {
   std::fill(posterior_.begin(), posterior_.end(), 0.f);
   have_posterior_ = false;
+  unsupported_hops_ = 0;
 }
 
 namespace {
@@ -82,7 +87,7 @@ void TempoTracker::push(std::span<const float> beat, std::span<const float> down
   }
 }
 
-void TempoTracker::score_window(std::span<const float> w) {
+void TempoTracker::score_window(std::span<const float> w, std::vector<float>& score, std::vector<int>* phase) {
   const std::size_t n = w.size();
   // A beat may fall a frame off the grid of a fractional period: dilate by one frame.
   for (std::size_t t = 0; t < n; ++t) {
@@ -110,9 +115,28 @@ void TempoTracker::score_window(std::span<const float> w) {
         best_f = f;
       }
     }
-    score_[b] = options_.comb_exponent == 2.f ? best * best : std::pow(best, options_.comb_exponent);
-    best_phase_[b] = best_f;
+    score[b] = options_.comb_exponent == 2.f ? best * best : std::pow(best, options_.comb_exponent);
+    if (phase) (*phase)[b] = best_f;
   }
+}
+
+bool TempoTracker::tempo_unsupported(std::span<const float> w) {
+  score_window(w.last(change_frames_), short_score_, nullptr);
+  const float best = *std::max_element(short_score_.begin(), short_score_.end());
+  if (!(best > 0)) return false;
+  // The tracked tempo, or its double or half: an octave the short window prefers is the usual
+  // ambiguity of a few beats, not a change. Two bins either side absorb the short window's
+  // coarser resolution.
+  const auto nb = static_cast<long>(bpm_.size());
+  const auto octave = std::lround(options_.bins_per_octave);
+  float family = 0;
+  for (const long centre : {static_cast<long>(map_bin_), static_cast<long>(map_bin_) + octave,
+                            static_cast<long>(map_bin_) - octave})
+    for (long d = -2; d <= 2; ++d)
+      if (centre + d >= 0 && centre + d < nb)
+        family = std::max(family, short_score_[static_cast<std::size_t>(centre + d)]);
+  unsupported_hops_ = family < options_.change_threshold * best ? unsupported_hops_ + 1 : 0;
+  return unsupported_hops_ >= options_.change_hops;
 }
 
 float TempoTracker::grid_mean(std::span<const float> w, float q) const {
@@ -176,7 +200,7 @@ bool TempoTracker::score_bars(std::size_t have) {
 
 // The combined activation of the last bar_window_s, dilated by a frame like the comb's.
 void TempoTracker::fill_long_window() {
-  const std::size_t ln = std::min(total_frames_, long_history_.size());
+  const std::size_t ln = std::min(total_frames_ - history_start_, long_history_.size());
   const std::size_t lw = long_history_.size();
   for (std::size_t i = 0; i < ln; ++i) {
     const std::size_t age = ln - i;
@@ -230,10 +254,10 @@ void TempoTracker::compute_features(float best, bool have_bars) {
 TempoEstimate TempoTracker::update(double now_s) {
   TempoEstimate est;
   const std::size_t wn = history_.size();
-  const std::size_t have = std::min(total_frames_, wn);
+  std::size_t have = std::min(total_frames_ - history_start_, wn);
   if (have < static_cast<std::size_t>(options_.fps)) return est;  // under 1 s of activation
   // Unroll the ring into window_ (oldest first); the window may be short at the start.
-  const std::span<float> w(window_.data(), have);
+  std::span<float> w(window_.data(), have);
   for (std::size_t i = 0; i < have; ++i) w[i] = history_[(total_frames_ - have + i) % wn];
   // Beats present: judged on the newest 3 s whatever the comb's history, so a longer window
   // does not delay the silence reset.
@@ -245,11 +269,20 @@ TempoEstimate TempoTracker::update(double now_s) {
     if (now_s - last_beat_seen_s_ > options_.reset_after_s) reset();
   } else {
     last_beat_seen_s_ = now_s;
-    score_window(w);
+    if (options_.change_hops > 0 && have_posterior_ && have > change_frames_ && tempo_unsupported(w)) {
+      // The tempo changed: forget what came before the short window, and the filter's belief.
+      history_start_ = total_frames_ - change_frames_;
+      w = w.last(change_frames_);
+      have = change_frames_;
+      reset();
+      ++changes_;
+      est.changed = true;
+    }
+    score_window(w, score_, &best_phase_);
     const float best = *std::max_element(score_.begin(), score_.end());
     const bool penalties = options_.triplet_penalty > 0 || options_.double_penalty > 0 || options_.triple_penalty > 0;
     const bool want_features = options_.learned || options_.keep_features;
-    const bool bars = (options_.bar_weight > 0 || want_features) && score_bars(total_frames_);
+    const bool bars = (options_.bar_weight > 0 || want_features) && score_bars(total_frames_ - history_start_);
     if (penalties || want_features) fill_long_window();
     if (want_features) compute_features(best, bars);
     if (options_.learned) {
@@ -327,6 +360,7 @@ TempoEstimate TempoTracker::update(double now_s) {
   std::size_t map = 0;
   for (std::size_t b = 1; b < bpm_.size(); ++b)
     if (posterior_[b] > posterior_[map]) map = b;
+  map_bin_ = map;
   // Parabolic refinement between neighbouring bins, in log tempo.
   float offset = 0;
   if (map > 0 && map + 1 < bpm_.size()) {

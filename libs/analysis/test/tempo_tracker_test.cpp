@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <random>
 #include <vector>
 
@@ -94,6 +95,48 @@ TEST(TempoTracker, FollowsATempoChangeWithinAFewHops) {
   ASSERT_GE(first_ok, 0);
   EXPECT_LE((first_ok - 33) * 0.3, 3.3) << "reacted after " << (first_ok - 33) * 0.3 << " s";
   EXPECT_TRUE(within(est.back().bpm, 130));
+}
+
+// Seconds from `from_hop` to the first hop within 4 % of bpm; -1 if none.
+double seconds_to(const std::vector<TempoEstimate>& est, std::size_t from_hop, double bpm) {
+  for (std::size_t h = from_hop; h < est.size(); ++h)
+    if (within(est[h].bpm, bpm)) return static_cast<double>(h - from_hop) * 0.3;
+  return -1;
+}
+
+TEST(TempoTracker, ChangeDetectionFollowsASongSwitchFasterThanTheFilterAlone) {
+  // 184 -> 120 BPM, the cut that took the analyzer 4.9 s in bench_reaction.
+  const auto act = render({{12, {184, 0, 0.03, 0.3}}, {12, {120, 0, 0.03, 0.3}}}, 50, 5);
+  const TempoTrackerOptions with;  // detection is on by default
+  TempoTrackerOptions without = with;
+  without.change_hops = 0;
+  TempoTracker a(with), b(without);
+  const auto fast = track(act, a), slow = track(act, b);
+  // Hop 39 ends at 12.0 s, the first with new beats is hop 40.
+  ASSERT_TRUE(within(fast[39].bpm, 184));
+  std::cout << "184 -> 120 BPM followed after " << seconds_to(fast, 40, 120) << " s (without detection "
+            << seconds_to(slow, 40, 120) << " s)\n";
+  const double t_fast = seconds_to(fast, 40, 120), t_slow = seconds_to(slow, 40, 120);
+  ASSERT_GE(t_fast, 0);
+  EXPECT_LE(t_fast, 3.0) << "without detection: " << t_slow << " s";
+  if (t_slow >= 0) {
+    EXPECT_LT(t_fast, t_slow - 0.5);
+  }
+  EXPECT_EQ(a.changes(), 1u);
+  EXPECT_TRUE(within(fast.back().bpm, 120));
+}
+
+TEST(TempoTracker, ChangeDetectionIgnoresOctaveAmbiguityAndNoise) {
+  // Strong off-beats come and go (the pulse looks like 200 then 100), and jittered noisy beats:
+  // neither is a change of tempo.
+  const TempoTrackerOptions o;
+  TempoTracker octave(o);
+  track(render({{8, {100, 0.2}}, {6, {100, 0.9}}, {8, {100, 0.2}}}, 50, 2), octave);
+  EXPECT_EQ(octave.changes(), 0u);
+  TempoTracker noisy(o);
+  const auto est = track(render({{30, {120, 0.25, 0.15, 0.7}}}, 50, 11), noisy);
+  EXPECT_EQ(noisy.changes(), 0u);
+  EXPECT_TRUE(within(est.back().bpm, 120));
 }
 
 TEST(TempoTracker, DoesNotFlickerOnNoisyBeats) {

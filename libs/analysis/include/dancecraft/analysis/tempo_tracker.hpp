@@ -28,6 +28,7 @@ struct TempoEstimate {
   double next_beat_s = -1;
   float beat_phase = 0;   // 0..1 at the update time
   float raw_bpm = 0;      // this window's best comb score alone, without the filter
+  bool changed = false;   // this hop detected a change of tempo and restarted the filter
 };
 
 // Fills next_beat_s (the first beat after now_s on the grid of last_beat_s and bpm) and
@@ -72,6 +73,16 @@ struct TempoTrackerOptions {
   // A learned per-bin likelihood (tempo_likelihood.hpp) in place of the hand-set combination
   // of comb, bar support, subdivision penalties and prior above; null = the hand-set one.
   std::shared_ptr<const TempoLikelihoodModel> learned;
+  // Change detection. The 5 s comb and 6 s bar window remember the previous tempo for seconds
+  // after a song switch or a tempo step, and the filter's inertia adds to that. So each hop
+  // also scores the newest change_window_s alone: when the tracked tempo (or its x2, x1/2)
+  // scores below change_threshold of that short window's best for change_hops hops in a row,
+  // the tempo changed: history older than the short window is dropped and the filter restarts
+  // from the new window's likelihood. change_hops = 0 turns it off. Chosen on the training
+  // split with bench_tempo_tune (docs/analysis.md); the short window is also what is kept.
+  double change_window_s = 3.0;
+  float change_threshold = 0.45f;
+  int change_hops = 2;
   // Keep each update's per-bin feature matrix (features()) even without a learned model:
   // the trainer reads it.
   bool keep_features = false;
@@ -113,12 +124,17 @@ class TempoTracker {
   std::span<const float> observation() const { return likelihood_; }
   std::span<const float> posterior() const { return posterior_; }
   std::size_t frames() const { return total_frames_; }
+  // Changes detected since construction (see change_hops).
+  std::size_t changes() const { return changes_; }
   // bins() x kTempoFeatures, row-major, from the last update() that saw beats (learned or
   // keep_features only; empty otherwise).
   std::span<const float> features() const { return features_; }
 
  private:
-  void score_window(std::span<const float> window);
+  // Comb scores of `window` into score (and, when given, the best phase of each bin).
+  void score_window(std::span<const float> window, std::vector<float>& score, std::vector<int>* phase);
+  // True when the newest change_window_s no longer support the filter's tempo (see options).
+  bool tempo_unsupported(std::span<const float> window);
   bool score_bars(std::size_t have);  // fills bar_support_; false without downbeats
   float grid_mean(std::span<const float> w, float period) const;
   void fill_long_window();
@@ -129,7 +145,7 @@ class TempoTracker {
   std::vector<float> period_;     // frames per beat of each bin
   std::vector<float> prior_;      // log-normal tempo preference
   std::vector<float> kernel_;     // drift kernel
-  std::vector<float> posterior_, predicted_, likelihood_, score_;
+  std::vector<float> posterior_, predicted_, likelihood_, score_, short_score_;
   std::vector<int> best_phase_;
   std::vector<float> count_norm_;  // n^(-(a-1)/a) by grid-point count
   std::vector<float> history_;    // ring of the last window's activation
@@ -140,6 +156,11 @@ class TempoTracker {
   std::size_t long_frames_ = 0;  // valid frames in long_window_
   std::size_t total_frames_ = 0;
   double last_beat_seen_s_ = -1e9;
+  std::size_t history_start_ = 0;  // frames before this one belong to the tempo before a change
+  std::size_t change_frames_ = 0;  // change_window_s in frames
+  int unsupported_hops_ = 0;
+  std::size_t changes_ = 0;
+  std::size_t map_bin_ = 0;        // the filter's tempo bin at the last update
   bool have_posterior_ = false;
   float hint_bpm_ = 0;
 };
