@@ -76,6 +76,12 @@ struct HintConfig {
 struct Config {
   TempoTrackerOptions tracker;
   HintConfig hint;
+  // Song cuts and boundaries (TempoTracker::mark_boundary): the analyzer marks a cut this
+  // long after it happens (its novelty needs the new sound in two YAMNet patches), placing it
+  // at the start of the newest patch; 0 = no boundaries. false_boundary_every_s > 0 also marks
+  // one every that many seconds on every item, to measure what false alarms cost.
+  double boundary_delay_s = 1.0;
+  double false_boundary_every_s = 0;
 };
 
 // Frames the streaming front end has emitted once `samples` samples at 22 050 Hz have arrived.
@@ -242,6 +248,8 @@ Score eval_item(const Item& it, const Config& cfg, std::vector<std::pair<double,
         if (ok) tr.hint(med);
       }
     }
+    if (cfg.false_boundary_every_s > 0 && k % std::max(1L, std::lround(cfg.false_boundary_every_s / kHop)) == 0)
+      tr.mark_boundary(t - 0.975);
     const auto est = tr.update(t);
     if (auto truth = analysis::tempo_over(it.meta, t, kWin)) {
       ++sc.n;
@@ -366,6 +374,59 @@ void add_reactions(const Item& it, const Config& cfg, Reaction& out, bool trace)
   }
 }
 
+// A song cut: the first 20 s of `a`, then 20 s of `b` from its 5 s on (activations joined; the
+// LSTM state is not carried over, a small difference from a real cut). Returns the seconds from
+// the cut until the estimate is within 8 % of b's tempo (x1, x2, x1/2) for three hops in a row,
+// or the 20 s if never.
+double cut_reaction(const Item& a, const Item& b, const Config& cfg) {
+  constexpr double kFps = analysis::BeatNetFeatures::kFps;
+  Item cut;
+  cut.meta = a.meta;
+  const auto na = static_cast<std::size_t>(20 * kFps), b0 = static_cast<std::size_t>(5 * kFps);
+  cut.beat.assign(a.beat.begin(), a.beat.begin() + static_cast<long>(na));
+  cut.downbeat.assign(a.downbeat.begin(), a.downbeat.begin() + static_cast<long>(na));
+  cut.beat.insert(cut.beat.end(), b.beat.begin() + static_cast<long>(b0), b.beat.begin() + static_cast<long>(b0 + na));
+  cut.downbeat.insert(cut.downbeat.end(), b.downbeat.begin() + static_cast<long>(b0),
+                      b.downbeat.begin() + static_cast<long>(b0 + na));
+  cut.samples22 = static_cast<std::size_t>(40.0 * analysis::BeatNetFeatures::kSampleRate);
+  const double truth = b.meta.tempo_map.front().second;
+  TempoTracker tr(cfg.tracker);
+  int run = 0;
+  double found = -1;
+  bool marked = false;
+  feed_hops(cut, tr, [&](int, double t) {
+    if (cfg.boundary_delay_s > 0 && !marked && t >= 20.0 + cfg.boundary_delay_s) {
+      tr.mark_boundary(t - 0.975);
+      marked = true;
+    }
+    const float e = tr.update(t).bpm;
+    if (t <= 20.0 || found >= 0) return;
+    bool ok = false;
+    for (double f : {1.0, 2.0, 0.5}) ok = ok || (e > 0 && std::abs(e - truth * f) <= 0.08 * truth * f);
+    run = ok ? run + 1 : 0;
+    if (run == 3) found = t - 2 * kHop - 20.0;
+  });
+  return found >= 0 ? found : 20.0;
+}
+
+// Pairs of one-tempo items at least 30 s long whose tempi differ (not within 8 % at x1, x2, x1/2).
+std::vector<std::pair<const Item*, const Item*>> cut_pairs(const std::vector<Item>& items) {
+  std::vector<const Item*> ok;
+  for (const auto& it : items)
+    if (it.meta.tempo_map.size() == 1 && it.beat.size() >= static_cast<std::size_t>(30 * analysis::BeatNetFeatures::kFps))
+      ok.push_back(&it);
+  std::vector<std::pair<const Item*, const Item*>> pairs;
+  for (std::size_t i = 0; i + 1 < ok.size(); ++i) {
+    const Item* a = ok[i];
+    const Item* b = ok[(i * 7 + 3) % ok.size()];
+    const double r = b->meta.tempo_map.front().second / a->meta.tempo_map.front().second;
+    bool related = false;
+    for (double f : {1.0, 2.0, 0.5}) related = related || std::abs(r / f - 1.0) <= 0.08;
+    if (!related && a != b) pairs.push_back({a, b});
+  }
+  return pairs;
+}
+
 // Where the windows that miss ACC1 went: the ratio estimate / truth, by the nearest simple
 // ratio (within 4 %), so a tuning run shows which metrical error dominates.
 void print_errors(const std::vector<Item>& items, const std::vector<Score>& per, const Config& cfg) {
@@ -435,7 +496,10 @@ bool set_option(Config& c, const std::string& name, double v) {
       {"hint_octave_weight", [&](double x) { o.hint_octave_weight = static_cast<float>(x); }},
       {"change_window_s", [&](double x) { o.change_window_s = x; }},
       {"change_threshold", [&](double x) { o.change_threshold = static_cast<float>(x); }},
+      {"boundary_min_s", [&](double x) { o.boundary_min_s = x; }},
       {"change_hops", [&](double x) { o.change_hops = static_cast<int>(x); }},
+      {"boundary_delay_s", [&](double x) { c.boundary_delay_s = x; }},
+      {"false_boundary_every_s", [&](double x) { c.false_boundary_every_s = x; }},
       {"hint_dbn", [&](double x) { c.hint.dbn = static_cast<int>(x); }},
       {"hint_median", [&](double x) { c.hint.median = static_cast<int>(x); }},
       {"hint_agree", [&](double x) { c.hint.agree = static_cast<int>(x); }},
@@ -695,6 +759,25 @@ int main(int argc, char** argv) try {
         for (double x : d) mean += x / static_cast<double>(d.size());
         std::printf("  tempo steps %zu: reaction median %.2f s  mean %.2f s  max %.2f s  (%ld never followed)\n",
                     d.size(), d[d.size() / 2], mean, d.back(), r.missed);
+      }
+      const auto pairs = cut_pairs(items);
+      if (!pairs.empty()) {
+        std::vector<double> d(pairs.size());
+        std::vector<std::thread> th;
+        for (unsigned w = 0; w < 2; ++w)
+          th.emplace_back([&, w] {
+            for (std::size_t i = w; i < pairs.size(); i += 2) d[i] = cut_reaction(*pairs[i].first, *pairs[i].second, configs[c]);
+          });
+        for (auto& t : th) t.join();
+        std::sort(d.begin(), d.end());
+        double mean = 0;
+        long never = 0;
+        for (double x : d) {
+          mean += x / static_cast<double>(d.size());
+          never += x >= 20.0;
+        }
+        std::printf("  song cuts %zu: reaction median %.2f s  mean %.2f s  p90 %.2f s  (%ld never followed)\n", d.size(),
+                    d[d.size() / 2], mean, d[d.size() * 9 / 10], never);
       }
       std::printf("  changes detected on items of one tempo: %.2f per minute (%.1f min)\n",
                   r.steady_minutes > 0 ? static_cast<double>(r.steady_changes) / r.steady_minutes : 0.0,

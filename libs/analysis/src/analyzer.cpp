@@ -87,6 +87,11 @@ constexpr float kFastAlpha = 0.6f;
 // A hop quieter than this (mean square, dBFS of a sine) is silence at once, without waiting
 // for the 3 s loudness window to empty.
 constexpr float kSilentHopDb = -60.f;
+// Novelty rising through this marks a boundary for the tempo tracker (a song cut, say). Within
+// songs it also rises at section changes; the tracker only acts on a boundary whose beats no
+// longer fit its tempo, and a false one every 3 s costs 0.4 points of ACC1 (bench_tempo_tune
+// --set false_boundary_every_s=3), so the threshold is set low. Cuts read 0.5-0.6.
+constexpr float kNoveltyBoundary = 0.35f;
 
 }  // namespace
 
@@ -117,6 +122,11 @@ struct Analyzer::State {
   std::vector<float> embedding_mean;
   std::vector<float> previous_embedding;
   bool have_scores = false;
+  // The embeddings of the last kNoveltyRing patches (a ring by hop), for Descriptor::novelty.
+  static constexpr std::size_t kNoveltyRing = 14;
+  std::array<std::vector<float>, kNoveltyRing> past_embeddings;
+  std::size_t yamnet_runs = 0;
+  float novelty = -1;
 
   // BeatNet, streaming, then the tempo tracker over its beat activation.
   BeatNetFeatures features;
@@ -150,6 +160,7 @@ struct Analyzer::State {
         energy(r, kWindowSeconds), to16(r, YamnetFrontend::kSampleRate), to22(r, BeatNetFeatures::kSampleRate),
         ring16(YamnetFrontend::kPatchSamples, 0.f), patch_wave(YamnetFrontend::kPatchSamples, 0.f),
         embedding_mean(YamnetOutput::kEmbedding, 0.f), previous_embedding(YamnetOutput::kEmbedding, 0.f) {
+    for (auto& e : past_embeddings) e.assign(YamnetOutput::kEmbedding, 0.f);
     act_ring.assign(2 * 150, 0.f);
     act_window.reserve(2 * 150);
     chunk.reserve(hop_samples);
@@ -223,6 +234,24 @@ struct Analyzer::State {
       fast_scores[c] += kFastAlpha * (yout.scores[c] - fast_scores[c]);
       slow_scores[c] += kSlowAlpha * (yout.scores[c] - slow_scores[c]);
     }
+    // Novelty: the mean embedding of the newest two patches (1.275 s) against the mean of the
+    // patches that ended before those began (hops 5 to 14 back, about 3 s).
+    std::copy(yout.embedding.begin(), yout.embedding.end(), past_embeddings[yamnet_runs % kNoveltyRing].begin());
+    ++yamnet_runs;
+    if (yamnet_runs >= kNoveltyRing) {
+      double dot = 0, a = 0, b = 0;
+      const std::vector<float>& e0 = past_embeddings[(yamnet_runs - 1) % kNoveltyRing];
+      const std::vector<float>& e1 = past_embeddings[(yamnet_runs - 2) % kNoveltyRing];
+      for (std::size_t i = 0; i < e0.size(); ++i) {
+        float ref = 0;
+        for (std::size_t k = 5; k <= kNoveltyRing; ++k) ref += past_embeddings[(yamnet_runs - k) % kNoveltyRing][i];
+        const float now = e0[i] + e1[i];
+        dot += static_cast<double>(now) * ref;
+        a += static_cast<double>(now) * now;
+        b += static_cast<double>(ref) * ref;
+      }
+      novelty = a > 0 && b > 0 ? static_cast<float>(1.0 - dot / std::sqrt(a * b)) : 0.f;
+    }
     // The head sees the mean of the last two patches (1.3 s of audio).
     for (std::size_t i = 0; i < embedding_mean.size(); ++i) {
       embedding_mean[i] = 0.5f * (yout.embedding[i] + previous_embedding[i]);
@@ -281,7 +310,13 @@ struct Analyzer::State {
     for (std::size_t i = 0; i < window_hops; ++i) beat_strength += hop_peaks[i];
     beat_strength /= static_cast<float>(window_hops);
 
-    if (options.run_yamnet && models->yamnet) run_yamnet();
+    if (options.run_yamnet && models->yamnet) {
+      const float before = novelty;
+      run_yamnet();
+      // The newest patch began 0.975 s ago and is wholly new: the boundary is placed there.
+      if (novelty >= kNoveltyBoundary && before < kNoveltyBoundary && before >= 0)
+        tempo.mark_boundary(d.time_s - static_cast<double>(YamnetFrontend::kPatchSamples) / YamnetFrontend::kSampleRate);
+    }
 
     // The tempo-octave corrector (tempo_octave.hpp) on the comb tracker's tempo: the tracker
     // keeps its own estimate; the Descriptor reports T * m and the beat grid follows it.
@@ -342,6 +377,7 @@ struct Analyzer::State {
     d.reason = m.reason;
     d.type_probability = m.probability;
     if (d.type == MusicType::kNone) d.tempo_confidence *= d.type_probability[1] + d.type_probability[2];
+    d.novelty = novelty;
     if (have_scores) {
       d.music_score = fast_scores[kYamnetMusic];
       d.speech_score = fast_scores[kYamnetSpeech];

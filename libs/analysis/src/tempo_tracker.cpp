@@ -120,10 +120,10 @@ void TempoTracker::score_window(std::span<const float> w, std::vector<float>& sc
   }
 }
 
-bool TempoTracker::tempo_unsupported(std::span<const float> w) {
-  score_window(w.last(change_frames_), short_score_, nullptr);
+bool TempoTracker::family_fits(std::span<const float> w) {
+  score_window(w, short_score_, nullptr);
   const float best = *std::max_element(short_score_.begin(), short_score_.end());
-  if (!(best > 0)) return false;
+  if (!(best > 0)) return true;
   // The tracked tempo, or its double or half: an octave the short window prefers is the usual
   // ambiguity of a few beats, not a change. Two bins either side absorb the short window's
   // coarser resolution.
@@ -135,9 +135,15 @@ bool TempoTracker::tempo_unsupported(std::span<const float> w) {
     for (long d = -2; d <= 2; ++d)
       if (centre + d >= 0 && centre + d < nb)
         family = std::max(family, short_score_[static_cast<std::size_t>(centre + d)]);
-  unsupported_hops_ = family < options_.change_threshold * best ? unsupported_hops_ + 1 : 0;
+  return family >= options_.change_threshold * best;
+}
+
+bool TempoTracker::tempo_unsupported(std::span<const float> w) {
+  unsupported_hops_ = family_fits(w.last(change_frames_)) ? 0 : unsupported_hops_ + 1;
   return unsupported_hops_ >= options_.change_hops;
 }
+
+void TempoTracker::mark_boundary(double t_s) { boundary_frame_ = std::max(0L, std::lround(t_s * options_.fps)); }
 
 float TempoTracker::grid_mean(std::span<const float> w, float q) const {
   const std::size_t n = w.size();
@@ -269,11 +275,24 @@ TempoEstimate TempoTracker::update(double now_s) {
     if (now_s - last_beat_seen_s_ > options_.reset_after_s) reset();
   } else {
     last_beat_seen_s_ = now_s;
-    if (options_.change_hops > 0 && have_posterior_ && have > change_frames_ && tempo_unsupported(w)) {
-      // The tempo changed: forget what came before the short window, and the filter's belief.
-      history_start_ = total_frames_ - change_frames_;
-      w = w.last(change_frames_);
-      have = change_frames_;
+    // A boundary from outside: once enough frames follow it, test them alone.
+    std::size_t keep = 0;
+    if (boundary_frame_ >= 0) {
+      const long since = static_cast<long>(total_frames_) - boundary_frame_;
+      if (since > static_cast<long>(change_frames_) || since > static_cast<long>(have)) {
+        boundary_frame_ = -1;
+      } else if (have_posterior_ && static_cast<double>(since) >= options_.boundary_min_s * options_.fps) {
+        if (!family_fits(w.last(static_cast<std::size_t>(since)))) keep = static_cast<std::size_t>(since);
+        boundary_frame_ = -1;
+      }
+    }
+    if (keep == 0 && options_.change_hops > 0 && have_posterior_ && have > change_frames_ && tempo_unsupported(w))
+      keep = change_frames_;
+    if (keep > 0) {
+      // The tempo changed: forget what came before, and the filter's belief.
+      history_start_ = total_frames_ - keep;
+      w = w.last(keep);
+      have = keep;
       reset();
       ++changes_;
       est.changed = true;

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <iostream>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -115,6 +117,35 @@ TEST(Analyzer, ReportsMusicStartAndStopQuickly) {
   ASSERT_GE(stop, 0);
   EXPECT_LE(stop - 21.0, 1.0);
   EXPECT_EQ(hops.back().reason, NoneReason::kSilence);
+}
+
+TEST(Analyzer, NoveltyRisesAtASongCutAndTheTempoFollowsTheNewSong) {
+  // 12 s of a 127 BPM tango cut into 12 s of a 184 BPM electronic track (from 10 s and 20 s).
+  const auto tango = kData / "audio-examples" / "latin_tango_macleod_tango_de_manzana_first120s.ogg";
+  const auto circles = kData / "audio-examples" / "electronic_nekodex_circles.ogg";
+  NEED_MODELS_AND(tango);
+  NEED_MODELS_AND(circles);
+  const Mono a = load(tango, 30), b = load(circles, 40);
+  ASSERT_EQ(a.rate, b.rate);
+  const auto r = static_cast<std::size_t>(a.rate);
+  ASSERT_GE(b.samples.size(), 32 * r);
+  std::vector<float> x(a.samples.begin() + 10 * r, a.samples.begin() + 22 * r);
+  x.insert(x.end(), b.samples.begin() + 20 * r, b.samples.begin() + 32 * r);
+  const auto hops = run(x, a.rate, 1024);
+  float before = 0, at_cut = 0;
+  double followed = -1;
+  for (const auto& d : hops) {
+    if (d.time_s > 6 && d.time_s < 11.5) before = std::max(before, d.novelty);
+    if (d.time_s > 12 && d.time_s < 14) at_cut = std::max(at_cut, d.novelty);
+    // 184 BPM or its half, as ACC2 would count it.
+    const bool near = std::abs(d.tempo_bpm / 184.0 - 1) <= 0.04 || std::abs(d.tempo_bpm / 92.0 - 1) <= 0.04;
+    if (followed < 0 && d.time_s > 12 && near) followed = d.time_s - 12;
+  }
+  EXPECT_GT(at_cut, 0.35f) << "the cut is a boundary";
+  EXPECT_GT(at_cut, before + 0.1f) << "the cut stands out from the tango itself";
+  ASSERT_GE(followed, 0) << "never read the new 184 BPM";
+  EXPECT_LE(followed, 6.0);
+  std::cout << "novelty before the cut " << before << ", at it " << at_cut << "; 184 BPM after " << followed << " s\n";
 }
 
 TEST(Analyzer, AnyInputRateAndBlockSizeGivesTheSameAnswer) {

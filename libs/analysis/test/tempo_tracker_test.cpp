@@ -126,6 +126,35 @@ TEST(TempoTracker, ChangeDetectionFollowsASongSwitchFasterThanTheFilterAlone) {
   EXPECT_TRUE(within(fast.back().bpm, 120));
 }
 
+TEST(TempoTracker, AMarkedBoundaryIsTakenOnceItsBeatsDisagree) {
+  const auto act = render({{12, {184, 0, 0.03, 0.3}}, {12, {120, 0, 0.03, 0.3}}}, 50, 5);
+  TempoTracker marked, unmarked;
+  std::vector<TempoEstimate> a, b;
+  for (std::size_t i = 0, h = 0; i + 15 <= act.size(); i += 15, ++h) {
+    const std::span<const float> part = std::span<const float>(act).subspan(i, 15);
+    const double now = static_cast<double>(i + 15) / 50.0;
+    marked.push(part);
+    unmarked.push(part);
+    if (h == 43) marked.mark_boundary(12.0);  // heard 1.2 s after the cut, as the analyzer would
+    a.push_back(marked.update(now));
+    b.push_back(unmarked.update(now));
+  }
+  const double with = seconds_to(a, 40, 120), without = seconds_to(b, 40, 120);
+  std::cout << "184 -> 120 BPM with a boundary: " << with << " s, without: " << without << " s\n";
+  ASSERT_GE(with, 0);
+  EXPECT_LE(with, 1.8);
+  EXPECT_LT(with, without - 0.5);
+  // A boundary where nothing changed is ignored.
+  TempoTracker steady;
+  const auto same = render({{20, {120, 0.2, 0.03, 0.3}}}, 50, 9);
+  for (std::size_t i = 0, h = 0; i + 15 <= same.size(); i += 15, ++h) {
+    steady.push(std::span<const float>(same).subspan(i, 15));
+    if (h % 10 == 9) steady.mark_boundary(static_cast<double>(i) / 50.0 - 0.5);
+    steady.update(static_cast<double>(i + 15) / 50.0);
+  }
+  EXPECT_EQ(steady.changes(), 0u);
+}
+
 TEST(TempoTracker, ChangeDetectionIgnoresOctaveAmbiguityAndNoise) {
   // Strong off-beats come and go (the pulse looks like 200 then 100), and jittered noisy beats:
   // neither is a change of tempo.

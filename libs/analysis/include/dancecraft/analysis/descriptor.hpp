@@ -54,6 +54,11 @@ struct Descriptor {
   std::array<float, kGenreNames.size()> genre{};
   std::array<float, kMoodNames.size()> mood{};
 
+  // How far the sound has moved: the cosine distance (0..2) between YAMNet's embedding of the
+  // newest 0.975 s patch and of the patch 1.2 s before it (no overlap). A song cut reads
+  // high; -1 until there are two such patches.
+  float novelty = -1;
+
   // Health of the input over the hop: samples replaced because they were NaN/inf, and the
   // fraction of samples at or beyond full scale.
   std::uint32_t bad_samples = 0;

@@ -83,6 +83,11 @@ struct TempoTrackerOptions {
   double change_window_s = 3.0;
   float change_threshold = 0.45f;
   int change_hops = 2;
+  // A boundary from outside (mark_boundary(): the sound changed there, e.g. a song cut heard
+  // in the YAMNet embedding) is tested once boundary_min_s of beats have come after it: if the
+  // tracked tempo family scores below change_threshold of the best on those frames alone, the
+  // change is taken at the boundary at once. Untested after change_window_s.
+  double boundary_min_s = 1.5;
   // Keep each update's per-bin feature matrix (features()) even without a learned model:
   // the trainer reads it.
   bool keep_features = false;
@@ -118,6 +123,8 @@ class TempoTracker {
   // An outside estimate of the tempo for the next update() only (see hint_weight); bpm <= 0
   // or a zero weight: none.
   void hint(float bpm) { hint_bpm_ = bpm; }
+  // The sound changed at stream time t_s (see boundary_min_s); replaces a pending boundary.
+  void mark_boundary(double t_s);
 
   std::size_t bins() const { return bpm_.size(); }
   float bin_bpm(std::size_t i) const { return bpm_[i]; }
@@ -135,6 +142,8 @@ class TempoTracker {
   void score_window(std::span<const float> window, std::vector<float>& score, std::vector<int>* phase);
   // True when the newest change_window_s no longer support the filter's tempo (see options).
   bool tempo_unsupported(std::span<const float> window);
+  // The family test alone on `window` (short_score_ is overwritten).
+  bool family_fits(std::span<const float> window);
   bool score_bars(std::size_t have);  // fills bar_support_; false without downbeats
   float grid_mean(std::span<const float> w, float period) const;
   void fill_long_window();
@@ -160,6 +169,7 @@ class TempoTracker {
   std::size_t change_frames_ = 0;  // change_window_s in frames
   int unsupported_hops_ = 0;
   std::size_t changes_ = 0;
+  long boundary_frame_ = -1;       // a pending mark_boundary(), or -1
   std::size_t map_bin_ = 0;        // the filter's tempo bin at the last update
   bool have_posterior_ = false;
   float hint_bpm_ = 0;
