@@ -143,7 +143,12 @@ bool TempoTracker::tempo_unsupported(std::span<const float> w) {
   return unsupported_hops_ >= options_.change_hops;
 }
 
-void TempoTracker::mark_boundary(double t_s) { boundary_frame_ = std::max(0L, std::lround(t_s * options_.fps)); }
+void TempoTracker::mark_boundary(double t_s) {
+  // Only a time within the frames pushed so far means anything; NaN or a far future is ignored.
+  const double frame = t_s * options_.fps;
+  if (!(frame >= 0 && frame <= static_cast<double>(total_frames_))) return;
+  boundary_frame_ = std::lround(frame);
+}
 
 float TempoTracker::grid_mean(std::span<const float> w, float q) const {
   const std::size_t n = w.size();

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <iostream>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -152,6 +153,10 @@ TEST(TempoTracker, AMarkedBoundaryIsTakenOnceItsBeatsDisagree) {
     if (h % 10 == 9) steady.mark_boundary(static_cast<double>(i) / 50.0 - 0.5);
     steady.update(static_cast<double>(i + 15) / 50.0);
   }
+  EXPECT_EQ(steady.changes(), 0u);
+  // Times outside the stream are ignored, not undefined behaviour.
+  for (double t : {std::nan(""), -5.0, 1e300, std::numeric_limits<double>::infinity()}) steady.mark_boundary(t);
+  EXPECT_TRUE(within(steady.update(20.1).bpm, 120));
   EXPECT_EQ(steady.changes(), 0u);
 }
 
