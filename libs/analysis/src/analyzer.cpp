@@ -90,7 +90,8 @@ constexpr float kSilentHopDb = -60.f;
 // Novelty rising through this marks a boundary for the tempo tracker (a song cut, say). Within
 // songs it also rises at section changes; the tracker only acts on a boundary whose beats no
 // longer fit its tempo, and a false one every 3 s costs 0.4 points of ACC1 (bench_tempo_tune
-// --set false_boundary_every_s=3), so the threshold is set low. Cuts read 0.5-0.6.
+// --set false_boundary_every_s=3), so the threshold is set low. Cuts read 0.5-0.8, sections
+// inside a song up to about 0.5.
 constexpr float kNoveltyBoundary = 0.35f;
 
 }  // namespace
@@ -123,7 +124,7 @@ struct Analyzer::State {
   std::vector<float> previous_embedding;
   bool have_scores = false;
   // The embeddings of the last kNoveltyRing patches (a ring by hop), for Descriptor::novelty.
-  static constexpr std::size_t kNoveltyRing = 14;
+  static constexpr std::size_t kNoveltyRing = 15;
   std::array<std::vector<float>, kNoveltyRing> past_embeddings;
   std::size_t yamnet_runs = 0;
   float novelty = -1;
@@ -234,8 +235,8 @@ struct Analyzer::State {
       fast_scores[c] += kFastAlpha * (yout.scores[c] - fast_scores[c]);
       slow_scores[c] += kSlowAlpha * (yout.scores[c] - slow_scores[c]);
     }
-    // Novelty: the mean embedding of the newest two patches (1.275 s) against the mean of the
-    // patches that ended before those began (hops 5 to 14 back, about 3 s).
+    // Novelty: the mean embedding of the newest two patches (the last 1.275 s) against the mean
+    // of ten patches that ended before those began (6 to 15 hops back: 4.5 s to 1.5 s ago).
     std::copy(yout.embedding.begin(), yout.embedding.end(), past_embeddings[yamnet_runs % kNoveltyRing].begin());
     ++yamnet_runs;
     if (yamnet_runs >= kNoveltyRing) {
@@ -244,7 +245,7 @@ struct Analyzer::State {
       const std::vector<float>& e1 = past_embeddings[(yamnet_runs - 2) % kNoveltyRing];
       for (std::size_t i = 0; i < e0.size(); ++i) {
         float ref = 0;
-        for (std::size_t k = 5; k <= kNoveltyRing; ++k) ref += past_embeddings[(yamnet_runs - k) % kNoveltyRing][i];
+        for (std::size_t k = 6; k <= kNoveltyRing; ++k) ref += past_embeddings[(yamnet_runs - k) % kNoveltyRing][i];
         const float now = e0[i] + e1[i];
         dot += static_cast<double>(now) * ref;
         a += static_cast<double>(now) * now;

@@ -37,9 +37,12 @@ TempoTracker::TempoTracker(TempoTrackerOptions options) : options_(options) {
   best_phase_.assign(n, 0);
   const auto window_frames = static_cast<std::size_t>(std::lround(options_.window_s * options_.fps));
   history_.assign(window_frames, 0.f);
+  // A short window holds at least the slowest tempo's period and two frames.
+  min_test_frames_ = static_cast<std::size_t>(std::ceil(60.0 * options_.fps / options_.min_bpm)) + 2;
+  const std::size_t shortest = std::max(min_test_frames_, static_cast<std::size_t>(options_.fps));
   change_frames_ = std::clamp<std::size_t>(
-      static_cast<std::size_t>(std::lround(options_.change_window_s * options_.fps)),
-      static_cast<std::size_t>(options_.fps), window_frames);
+      static_cast<std::size_t>(std::lround(std::max(0.0, options_.change_window_s) * options_.fps)), shortest,
+      std::max(window_frames, shortest));
   window_.assign(window_frames, 0.f);
   dilated_.assign(window_frames, 0.f);
   const auto bar_frames = std::max<std::size_t>(
@@ -98,7 +101,9 @@ void TempoTracker::score_window(std::span<const float> w, std::vector<float>& sc
   }
   for (std::size_t b = 0; b < bpm_.size(); ++b) {
     const float p = period_[b];
-    const int phases = std::max(1, static_cast<int>(std::ceil(p)));
+    // No more phases than frames: a window shorter than a period must not start its grid walk
+    // before frame 0.
+    const int phases = std::min(std::max(1, static_cast<int>(std::ceil(p))), static_cast<int>(n));
     float best = 0;
     int best_f = 0;
     for (int f = 0; f < phases; ++f) {
@@ -176,7 +181,7 @@ bool TempoTracker::score_bars(std::size_t have) {
     const std::size_t age = n - i;  // 1 = newest
     float m = down_history_[(total_frames_ - age) % wn];
     if (age > 1) m = std::max(m, down_history_[(total_frames_ - age + 1) % wn]);
-    if (age < std::min(total_frames_, wn)) m = std::max(m, down_history_[(total_frames_ - age - 1) % wn]);
+    if (age < n) m = std::max(m, down_history_[(total_frames_ - age - 1) % wn]);
     down_window_[i] = m;
     peak = std::max(peak, m);
   }
@@ -217,7 +222,7 @@ void TempoTracker::fill_long_window() {
     const std::size_t age = ln - i;
     float m = long_history_[(total_frames_ - age) % lw];
     if (age > 1) m = std::max(m, long_history_[(total_frames_ - age + 1) % lw]);
-    if (age < std::min(total_frames_, lw)) m = std::max(m, long_history_[(total_frames_ - age - 1) % lw]);
+    if (age < ln) m = std::max(m, long_history_[(total_frames_ - age - 1) % lw]);
     long_window_[i] = m;
   }
   long_frames_ = ln;
@@ -277,6 +282,7 @@ TempoEstimate TempoTracker::update(double now_s) {
   const double newest_frame_s = static_cast<double>(total_frames_ - 1) / options_.fps;
 
   if (peak < options_.min_activation) {
+    unsupported_hops_ = 0;  // "in a row" means hops with beats, one after the other
     if (now_s - last_beat_seen_s_ > options_.reset_after_s) reset();
   } else {
     last_beat_seen_s_ = now_s;
@@ -286,13 +292,17 @@ TempoEstimate TempoTracker::update(double now_s) {
       const long since = static_cast<long>(total_frames_) - boundary_frame_;
       if (since > static_cast<long>(change_frames_) || since > static_cast<long>(have)) {
         boundary_frame_ = -1;
-      } else if (have_posterior_ && static_cast<double>(since) >= options_.boundary_min_s * options_.fps) {
+      } else if (have_posterior_ && static_cast<double>(since) >= options_.boundary_min_s * options_.fps &&
+                 static_cast<std::size_t>(since) >= min_test_frames_) {
         if (!family_fits(w.last(static_cast<std::size_t>(since)))) keep = static_cast<std::size_t>(since);
         boundary_frame_ = -1;
       }
     }
-    if (keep == 0 && options_.change_hops > 0 && have_posterior_ && have > change_frames_ && tempo_unsupported(w))
-      keep = change_frames_;
+    if (keep == 0 && options_.change_hops > 0 && have_posterior_ && have > change_frames_) {
+      if (tempo_unsupported(w)) keep = change_frames_;
+    } else {
+      unsupported_hops_ = 0;
+    }
     if (keep > 0) {
       // The tempo changed: forget what came before, and the filter's belief.
       history_start_ = total_frames_ - keep;

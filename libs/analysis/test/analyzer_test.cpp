@@ -134,12 +134,15 @@ TEST(Analyzer, NoveltyRisesAtASongCutAndTheTempoFollowsTheNewSong) {
   const auto hops = run(x, a.rate, 1024);
   float before = 0, at_cut = 0;
   double followed = -1;
+  int run = 0;
   for (const auto& d : hops) {
     if (d.time_s > 6 && d.time_s < 11.5) before = std::max(before, d.novelty);
     if (d.time_s > 12 && d.time_s < 14) at_cut = std::max(at_cut, d.novelty);
     // 184 BPM or its half, as ACC2 would count it.
     const bool near = std::abs(d.tempo_bpm / 184.0 - 1) <= 0.04 || std::abs(d.tempo_bpm / 92.0 - 1) <= 0.04;
-    if (followed < 0 && d.time_s > 12 && near) followed = d.time_s - 12;
+    // Three hops in a row, the first of them counted, as bench_tempo_tune counts a reaction.
+    run = near && d.time_s > 12 ? run + 1 : 0;
+    if (followed < 0 && run == 3) followed = d.time_s - 0.6 - 12;
   }
   EXPECT_GT(at_cut, 0.35f) << "the cut is a boundary";
   EXPECT_GT(at_cut, before + 0.1f) << "the cut stands out from the tango itself";

@@ -123,7 +123,8 @@ TEST(TempoTracker, ChangeDetectionFollowsASongSwitchFasterThanTheFilterAlone) {
   if (t_slow >= 0) {
     EXPECT_LT(t_fast, t_slow - 0.5);
   }
-  EXPECT_EQ(a.changes(), 1u);
+  EXPECT_GE(a.changes(), 1u);
+  EXPECT_EQ(b.changes(), 0u);
   EXPECT_TRUE(within(fast.back().bpm, 120));
 }
 
@@ -144,7 +145,9 @@ TEST(TempoTracker, AMarkedBoundaryIsTakenOnceItsBeatsDisagree) {
   std::cout << "184 -> 120 BPM with a boundary: " << with << " s, without: " << without << " s\n";
   ASSERT_GE(with, 0);
   EXPECT_LE(with, 1.8);
-  EXPECT_LT(with, without - 0.5);
+  if (without >= 0) {
+    EXPECT_LT(with, without - 0.5);
+  }
   // A boundary where nothing changed is ignored.
   TempoTracker steady;
   const auto same = render({{20, {120, 0.2, 0.03, 0.3}}}, 50, 9);

@@ -54,9 +54,10 @@ struct Descriptor {
   std::array<float, kGenreNames.size()> genre{};
   std::array<float, kMoodNames.size()> mood{};
 
-  // How far the sound has moved: the cosine distance (0..2) between YAMNet's embedding of the
-  // newest 0.975 s patch and of the patch 1.2 s before it (no overlap). A song cut reads
-  // high; -1 until there are two such patches.
+  // How far the sound has moved: the cosine distance (0..2) between the mean YAMNet embedding
+  // of the newest two patches (the last 1.275 s) and the mean of the ten patches that ended
+  // before those began (4.5 s to 1.5 s ago). A song cut reads 0.5-0.8, a section change inside
+  // a song up to about 0.5; -1 for the first 15 hops (4.5 s) and without YAMNet; 0 for silence.
   float novelty = -1;
 
   // Health of the input over the hop: samples replaced because they were NaN/inf, and the

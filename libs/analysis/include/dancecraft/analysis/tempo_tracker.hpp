@@ -167,6 +167,7 @@ class TempoTracker {
   double last_beat_seen_s_ = -1e9;
   std::size_t history_start_ = 0;  // frames before this one belong to the tempo before a change
   std::size_t change_frames_ = 0;  // change_window_s in frames
+  std::size_t min_test_frames_ = 0;  // the shortest window a change test reads
   int unsupported_hops_ = 0;
   std::size_t changes_ = 0;
   long boundary_frame_ = -1;       // a pending mark_boundary(), or -1
