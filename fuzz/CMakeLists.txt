@@ -18,7 +18,7 @@ set(_fuzz_sanitize -fsanitize=${DANCECRAFT_FUZZ_SANITIZERS}
 # The libraries are defined in other folders; they get coverage (fuzzer-no-link) and
 # sanitizers here, so the fuzz build needs no changes anywhere else. The link options are
 # INTERFACE so everything else in this tree that links them (the CLI tool) still links.
-set(DANCECRAFT_FUZZ_LIBRARIES dancecraft_core dancecraft_motion dancecraft_audio)
+set(DANCECRAFT_FUZZ_LIBRARIES dancecraft_core dancecraft_motion dancecraft_audio dancecraft_analysis)
 foreach(lib IN LISTS DANCECRAFT_FUZZ_LIBRARIES)
   target_compile_options(${lib} PRIVATE ${_fuzz_sanitize} -fsanitize=fuzzer-no-link)
   target_link_options(${lib} INTERFACE -fsanitize=${DANCECRAFT_FUZZ_SANITIZERS})
@@ -39,6 +39,7 @@ dancecraft_fuzzer(gltf_fuzz SOURCE gltf_fuzz.cpp DEPS dancecraft::motion)
 dancecraft_fuzzer(library_fuzz SOURCE library_fuzz.cpp DEPS dancecraft::motion ZLIB::ZLIB)
 dancecraft_fuzzer(audio_decode_fuzz SOURCE audio_decode_fuzz.cpp DEPS dancecraft::audio)
 dancecraft_fuzzer(safetensors_fuzz SOURCE safetensors_fuzz.cpp DEPS dancecraft::core)
+dancecraft_fuzzer(model_files_fuzz SOURCE model_files_fuzz.cpp DEPS dancecraft::analysis)
 # The server's input parsers, compiled in directly so the fuzz build need not link libtorch.
 dancecraft_fuzzer(server_input_fuzz SOURCE server_input_fuzz.cpp DEPS dancecraft::core)
 target_sources(server_input_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/libs/server/src/pose_frame.cpp

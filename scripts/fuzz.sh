@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (clang, ASan + UBSan) into build-fuzz/ and runs one.
-# Usage: scripts/fuzz.sh [bvh|gltf|library|audio_decode|safetensors|server_input] [seconds=60] [extra libFuzzer args...]
+# Usage: scripts/fuzz.sh [bvh|gltf|library|audio_decode|safetensors|model_files|server_input] [seconds=60] [extra libFuzzer args...]
 # (a first argument that is a number is the seconds, for the BVH fuzzer).
 # New inputs go to build-fuzz/corpus/<target>; committed seeds (fuzz/corpus/<target>) and, for
 # glTF, the shared avatars are only read. Crashes are written to build-fuzz/crashes/.

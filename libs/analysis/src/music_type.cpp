@@ -71,8 +71,11 @@ MusicTypeHead load_music_type_head(const std::filesystem::path& file) {
   const auto n = static_cast<std::size_t>(kHeadFeatures);
   if (h.mean.size() != n || h.inv_std.size() != n || h.weight.size() != 3 * n)
     fail(file.string(), "music-type head sizes do not match " + std::to_string(kHeadFeatures) + " features");
-  for (float v : h.weight)
-    if (!std::isfinite(v)) fail(file.string(), "music-type head has non-finite weights");
+  for (const auto* values : {&h.mean, &h.inv_std, &h.weight})
+    for (float v : *values)
+      if (!std::isfinite(v)) fail(file.string(), "music-type head has non-finite values");
+  for (float v : h.bias)
+    if (!std::isfinite(v)) fail(file.string(), "music-type head has non-finite values");
   return h;
 }
 

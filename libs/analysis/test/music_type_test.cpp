@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <random>
 #include <unistd.h>
 
@@ -105,6 +107,29 @@ TEST(MusicType, TrainedHeadLearnsSeparableClassesAndRoundTrips) {
     FAIL() << "accepted a bad head";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos);
+  }
+  // A number beyond float's range reads as inf: a head whose normalisation overflows would
+  // answer NaN for every hop, so it is refused like non-finite weights.
+  {
+    MusicTypeHead huge = back;
+    save_music_type_head(huge, dir / "huge.json");
+    std::string text;
+    {
+      std::ifstream in(dir / "huge.json");
+      text.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    const auto at = text.find("\"inv_std\":[");
+    ASSERT_NE(at, std::string::npos);
+    text.insert(at + 11, "1e39,");
+    const auto comma = text.find(',', at + 16);  // drop the old first value: sizes still match
+    text.erase(at + 16, comma - (at + 16) + 1);
+    std::ofstream(dir / "huge.json", std::ios::trunc) << text;
+    try {
+      load_music_type_head(dir / "huge.json");
+      FAIL() << "accepted an overflowing head";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("non-finite"), std::string::npos) << e.what();
+    }
   }
   std::filesystem::remove_all(dir);
 }
