@@ -55,6 +55,27 @@ bool acc2(double est, double truth) {
     if (acc1(est, truth * f)) return true;
   return false;
 }
+// Within 8 % of the truth, or of its double or half: the test for "has followed a change".
+bool near_octave(double est, double truth) {
+  for (double f : {1.0, 2.0, 0.5})
+    if (est > 0 && std::abs(est - truth * f) <= 0.08 * truth * f) return true;
+  return false;
+}
+
+// Seconds from t0 until the estimates (hop time, bpm) are near_octave(truth) for three hops in
+// a row, counted at the first of them; -1 if that does not happen before t1.
+double followed_after(const std::vector<std::pair<double, float>>& est, double t0, double t1, double truth) {
+  int run = 0;
+  for (const auto& [t, bpm] : est) {
+    if (t < t0 || t >= t1) continue;
+    run = near_octave(bpm, truth) ? run + 1 : 0;
+    if (run == 3) return t - 2 * kHop - t0;
+  }
+  return -1;
+}
+
+// The seconds the YAMNet patch spans: the analyzer places a boundary at its start.
+constexpr double kPatchSeconds = 0.975;
 
 struct Item {
   analysis::CorpusItem meta;
@@ -249,7 +270,7 @@ Score eval_item(const Item& it, const Config& cfg, std::vector<std::pair<double,
       }
     }
     if (cfg.false_boundary_every_s > 0 && k % std::max(1L, std::lround(cfg.false_boundary_every_s / kHop)) == 0)
-      tr.mark_boundary(t - 0.975);
+      tr.mark_boundary(t - kPatchSeconds);
     const auto est = tr.update(t);
     if (auto truth = analysis::tempo_over(it.meta, t, kWin)) {
       ++sc.n;
@@ -342,24 +363,10 @@ void add_reactions(const Item& it, const Config& cfg, Reaction& out, bool trace)
     }
     return;
   }
-  const auto near = [](double e, double truth) {
-    for (double f : {1.0, 2.0, 0.5})
-      if (e > 0 && std::abs(e - truth * f) <= 0.08 * truth * f) return true;
-    return false;
-  };
   for (std::size_t s = 0; s < steps.size(); ++s) {
     const double t0 = steps[s].first;
     const double t1 = s + 1 < steps.size() ? steps[s + 1].first : est.back().first;
-    int run = 0;
-    double found = -1;
-    for (const auto& [t, bpm] : est) {
-      if (t < t0 || t >= t1) continue;
-      run = near(bpm, steps[s].second) ? run + 1 : 0;
-      if (run == 3) {
-        found = t - 2 * kHop - t0;
-        break;
-      }
-    }
+    double found = followed_after(est, t0, t1, steps[s].second);
     if (found < 0) {
       ++out.missed;
       found = t1 - t0;
@@ -391,21 +398,17 @@ double cut_reaction(const Item& a, const Item& b, const Config& cfg) {
   cut.samples22 = static_cast<std::size_t>(40.0 * analysis::BeatNetFeatures::kSampleRate);
   const double truth = b.meta.tempo_map.front().second;
   TempoTracker tr(cfg.tracker);
-  int run = 0;
-  double found = -1;
+  std::vector<std::pair<double, float>> est;
   bool marked = false;
   feed_hops(cut, tr, [&](int, double t) {
     if (cfg.boundary_delay_s > 0 && !marked && t >= 20.0 + cfg.boundary_delay_s) {
-      tr.mark_boundary(t - 0.975);
+      tr.mark_boundary(t - kPatchSeconds);
       marked = true;
     }
-    const float e = tr.update(t).bpm;
-    if (t <= 20.0 || found >= 0) return;
-    bool ok = false;
-    for (double f : {1.0, 2.0, 0.5}) ok = ok || (e > 0 && std::abs(e - truth * f) <= 0.08 * truth * f);
-    run = ok ? run + 1 : 0;
-    if (run == 3) found = t - 2 * kHop - 20.0;
+    est.push_back({t, tr.update(t).bpm});
   });
+  // Hops fall at k * 0.3 s, none at the cut itself.
+  const double found = followed_after(est, 20.0, 1e9, truth);
   return found >= 0 ? found : 20.0;
 }
 
@@ -419,10 +422,8 @@ std::vector<std::pair<const Item*, const Item*>> cut_pairs(const std::vector<Ite
   for (std::size_t i = 0; i + 1 < ok.size(); ++i) {
     const Item* a = ok[i];
     const Item* b = ok[(i * 7 + 3) % ok.size()];
-    const double r = b->meta.tempo_map.front().second / a->meta.tempo_map.front().second;
-    bool related = false;
-    for (double f : {1.0, 2.0, 0.5}) related = related || std::abs(r / f - 1.0) <= 0.08;
-    if (!related && a != b) pairs.push_back({a, b});
+    if (a != b && !near_octave(b->meta.tempo_map.front().second, a->meta.tempo_map.front().second))
+      pairs.push_back({a, b});
   }
   return pairs;
 }

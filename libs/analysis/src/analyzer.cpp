@@ -121,9 +121,9 @@ struct Analyzer::State {
   YamnetOutput yout;
   std::array<float, 521> fast_scores{}, slow_scores{};
   std::vector<float> embedding_mean;
-  std::vector<float> previous_embedding;
   bool have_scores = false;
-  // The embeddings of the last kNoveltyRing patches (a ring by hop), for Descriptor::novelty.
+  // The embeddings of the last kNoveltyRing patches (a ring by hop): the head's mean of the
+  // newest two, and Descriptor::novelty.
   static constexpr std::size_t kNoveltyRing = 15;
   std::array<std::vector<float>, kNoveltyRing> past_embeddings;
   std::size_t yamnet_runs = 0;
@@ -160,7 +160,7 @@ struct Analyzer::State {
         hop_samples(static_cast<std::size_t>(std::lround(r * kHopSeconds))),
         energy(r, kWindowSeconds), to16(r, YamnetFrontend::kSampleRate), to22(r, BeatNetFeatures::kSampleRate),
         ring16(YamnetFrontend::kPatchSamples, 0.f), patch_wave(YamnetFrontend::kPatchSamples, 0.f),
-        embedding_mean(YamnetOutput::kEmbedding, 0.f), previous_embedding(YamnetOutput::kEmbedding, 0.f) {
+        embedding_mean(YamnetOutput::kEmbedding, 0.f) {
     for (auto& e : past_embeddings) e.assign(YamnetOutput::kEmbedding, 0.f);
     act_ring.assign(2 * 150, 0.f);
     act_window.reserve(2 * 150);
@@ -228,35 +228,31 @@ struct Analyzer::State {
     if (!have_scores) {
       fast_scores = yout.scores;
       slow_scores = yout.scores;
-      std::copy(yout.embedding.begin(), yout.embedding.end(), previous_embedding.begin());
       have_scores = true;
     }
     for (std::size_t c = 0; c < fast_scores.size(); ++c) {
       fast_scores[c] += kFastAlpha * (yout.scores[c] - fast_scores[c]);
       slow_scores[c] += kSlowAlpha * (yout.scores[c] - slow_scores[c]);
     }
-    // Novelty: the mean embedding of the newest two patches (the last 1.275 s) against the mean
-    // of ten patches that ended before those began (6 to 15 hops back: 4.5 s to 1.5 s ago).
     std::copy(yout.embedding.begin(), yout.embedding.end(), past_embeddings[yamnet_runs % kNoveltyRing].begin());
     ++yamnet_runs;
+    // The head sees the mean of the newest two patches (1.3 s of audio; the first one twice).
+    const std::vector<float>& e0 = past_embeddings[(yamnet_runs - 1) % kNoveltyRing];
+    const std::vector<float>& e1 = past_embeddings[(yamnet_runs - (yamnet_runs >= 2 ? 2 : 1)) % kNoveltyRing];
+    for (std::size_t i = 0; i < embedding_mean.size(); ++i) embedding_mean[i] = 0.5f * (e0[i] + e1[i]);
+    // Novelty: that mean against the mean of ten patches that ended before those two began
+    // (6 to 15 hops back: 4.5 s to 1.5 s ago).
     if (yamnet_runs >= kNoveltyRing) {
       double dot = 0, a = 0, b = 0;
-      const std::vector<float>& e0 = past_embeddings[(yamnet_runs - 1) % kNoveltyRing];
-      const std::vector<float>& e1 = past_embeddings[(yamnet_runs - 2) % kNoveltyRing];
-      for (std::size_t i = 0; i < e0.size(); ++i) {
+      for (std::size_t i = 0; i < embedding_mean.size(); ++i) {
         float ref = 0;
         for (std::size_t k = 6; k <= kNoveltyRing; ++k) ref += past_embeddings[(yamnet_runs - k) % kNoveltyRing][i];
-        const float now = e0[i] + e1[i];
+        const float now = embedding_mean[i];
         dot += static_cast<double>(now) * ref;
         a += static_cast<double>(now) * now;
         b += static_cast<double>(ref) * ref;
       }
       novelty = a > 0 && b > 0 ? static_cast<float>(1.0 - dot / std::sqrt(a * b)) : 0.f;
-    }
-    // The head sees the mean of the last two patches (1.3 s of audio).
-    for (std::size_t i = 0; i < embedding_mean.size(); ++i) {
-      embedding_mean[i] = 0.5f * (yout.embedding[i] + previous_embedding[i]);
-      previous_embedding[i] = yout.embedding[i];
     }
   }
 

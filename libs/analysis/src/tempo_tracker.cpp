@@ -310,7 +310,6 @@ TempoEstimate TempoTracker::update(double now_s) {
       have = keep;
       reset();
       ++changes_;
-      est.changed = true;
     }
     score_window(w, score_, &best_phase_);
     const float best = *std::max_element(score_.begin(), score_.end());

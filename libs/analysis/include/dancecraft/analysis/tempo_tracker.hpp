@@ -28,7 +28,6 @@ struct TempoEstimate {
   double next_beat_s = -1;
   float beat_phase = 0;   // 0..1 at the update time
   float raw_bpm = 0;      // this window's best comb score alone, without the filter
-  bool changed = false;   // this hop detected a change of tempo and restarted the filter
 };
 
 // Fills next_beat_s (the first beat after now_s on the grid of last_beat_s and bpm) and
