@@ -3,7 +3,8 @@
 // captured dance. Per frame f: the mean over joints of the acceleration |p[f+1] - 2p[f] + p[f-1]|
 // (a jump in velocity) and of the jerk (a jump in acceleration); a seam's value is the largest
 // over the two frames that touch it. Foot skating: mean horizontal speed of a foot that is
-// within 3 cm of its lowest height, in the 15 frames either side of a seam, against the mocap.
+// within 3 cm of the floor (the lowest toe within 1 s), in the 15 frames either side of a
+// seam and over the transition's own frames, against the mocap.
 // Usage: bench_seams [--library build/library.dclib] [--minutes M] [--json]
 #include <algorithm>
 #include <cmath>
@@ -25,6 +26,7 @@ namespace canon = motion::canonical;
 namespace {
 
 constexpr int J = canon::kJointCount;
+constexpr int kFloorHalf = 30;  // frames either side of a frame that give its floor
 
 struct Curves {
   std::vector<double> accel, jerk, skate;  // per frame (skate: NaN where no foot is planted)
@@ -44,12 +46,19 @@ Curves curves(const std::vector<Vec3>& p, int frames) {
     c.accel[static_cast<std::size_t>(f)] = a / J * fps * fps;
   }
   for (int f = 2; f + 1 < frames; ++f) c.jerk[static_cast<std::size_t>(f)] = std::abs(c.accel[static_cast<std::size_t>(f)] - c.accel[static_cast<std::size_t>(f - 1)]) * fps;
-  // Foot contact: the toe within 3 cm of the lowest toe height over the clip.
+  // Foot contact: the toe within 3 cm of the floor, where the floor is the lowest toe (either
+  // foot) within 1 s of the frame. One floor for a whole clip or a whole dance was used
+  // before: toe joints sit 1-7 cm above the sole depending on the source, so a single low
+  // frame anywhere (a DWM dip 5 cm below its floor) decided which contacts a 10-minute dance
+  // had, and the figure moved by 2x between a 3- and a 10-minute run.
+  std::vector<float> floor(static_cast<std::size_t>(frames), 1e9f);
+  for (int f = 0; f < frames; ++f)
+    for (int g = std::max(0, f - kFloorHalf); g < std::min(frames, f + kFloorHalf + 1); ++g)
+      floor[static_cast<std::size_t>(f)] =
+          std::min({floor[static_cast<std::size_t>(f)], at(g, canon::kLeftToes).y(), at(g, canon::kRightToes).y()});
   for (int toe : {canon::kLeftToes, canon::kRightToes}) {
-    float floor = 1e9f;
-    for (int f = 0; f < frames; ++f) floor = std::min(floor, at(f, toe).y());
     for (int f = 1; f < frames; ++f) {
-      if (at(f, toe).y() > floor + 0.03f) continue;
+      if (at(f, toe).y() > floor[static_cast<std::size_t>(f)] + 0.03f) continue;
       Vec3 d = at(f, toe) - at(f - 1, toe);
       d.y() = 0;
       const double v = d.norm() * fps;
@@ -125,10 +134,10 @@ int main(int argc, char** argv) {
     const double ra = percentile(ref_accel, 0.95), rj = percentile(ref_jerk, 0.95), rs = mean_of(ref_skate);
     nlohmann::json out{{"mocap", {{"accel_p95", ra}, {"jerk_p95", rj}, {"skate_mean", rs}}}, {"methods", nlohmann::json::array()}};
     if (!json) {
-      std::printf("%-20s %8s %12s %8s %12s %8s %14s %8s %14s %8s\n", "", "seams", "accel p95", "ratio", "jerk p95", "ratio",
-                  "skate m/s", "ratio", "in-trans accel", "ratio");
-      std::printf("%-20s %8s %12.2f %8s %12.1f %8s %14.3f %8s %14.2f %8s\n", "mocap (every frame)", "", ra, "1", rj, "1", rs,
-                  "1", ra, "1");
+      std::printf("%-20s %6s %10s %6s %9s %6s %10s %6s %10s %6s %14s %6s %13s\n", "", "seams", "accel p95", "ratio", "jerk p95",
+                  "ratio", "skate m/s", "ratio", "gap skate", "ratio", "in-trans accel", "ratio", "segment skate");
+      std::printf("%-20s %6s %10.2f %6s %9.1f %6s %10.3f %6s %10.3f %6s %14.2f %6s %13.3f\n", "mocap (every frame)", "", ra, "1",
+                  rj, "1", rs, "1", rs, "1", ra, "1", rs);
     }
     for (const Method& m : methods) {
       synth::SynthOptions o;
@@ -150,12 +159,14 @@ int main(int argc, char** argv) {
         synth::write_pose(s.next_frame(), dance, f);
       }
       const Curves c = curves(positions(dance), frames);
-      std::vector<double> accel, jerk, skate, inside;
+      std::vector<double> accel, jerk, skate, inside, gap_skate;
       for (const synth::TransitionEvent& e : s.transitions()) {
         // Every frame of the transition and 3 either side: a seam blend must not just move
         // the jolt off the seam frames into its ease.
         for (std::int64_t f = e.frame - 3; f < e.frame + inbetween::TransitionGenerator::kGap + 3; ++f)
           if (f >= 1 && static_cast<std::size_t>(f) + 1 < c.accel.size()) inside.push_back(c.accel[static_cast<std::size_t>(f)]);
+        for (std::int64_t f = e.frame; f < e.frame + inbetween::TransitionGenerator::kGap; ++f)
+          if (f >= 1 && static_cast<std::size_t>(f) < c.skate.size()) gap_skate.push_back(c.skate[static_cast<std::size_t>(f)]);
         for (std::int64_t seam : {e.frame, e.frame + inbetween::TransitionGenerator::kGap}) {
           const auto f = static_cast<std::size_t>(seam);
           if (f < 3 || f + 2 >= c.accel.size()) continue;
@@ -165,13 +176,23 @@ int main(int argc, char** argv) {
         }
       }
       const double a = percentile(accel, 0.95), j = percentile(jerk, 0.95), k = mean_of(skate);
-      const double in = percentile(inside, 0.95);
+      // The same dance's own segment frames, 15 or more from any transition: the skating of
+      // the captured material this run happened to play, a reference with its mix of sources.
+      std::vector<char> near(c.skate.size(), 0);
+      for (const synth::TransitionEvent& e : s.transitions())
+        for (std::int64_t f = e.frame - 15; f < e.frame + inbetween::TransitionGenerator::kGap + 15; ++f)
+          if (f >= 0 && static_cast<std::size_t>(f) < near.size()) near[static_cast<std::size_t>(f)] = 1;
+      std::vector<double> away;
+      for (std::size_t f = 0; f < c.skate.size(); ++f)
+        if (!near[f]) away.push_back(c.skate[f]);
+      const double in = percentile(inside, 0.95), gk = mean_of(gap_skate), ak = mean_of(away);
       out["methods"].push_back({{"method", m.name}, {"seams", accel.size()}, {"accel_p95", a}, {"accel_ratio", a / ra},
                                 {"jerk_p95", j}, {"jerk_ratio", j / rj}, {"skate_mean", k}, {"skate_ratio", k / rs},
-                                {"transition_accel_p95", in}, {"transition_accel_ratio", in / ra}});
+                                {"transition_accel_p95", in}, {"transition_accel_ratio", in / ra},
+                                {"gap_skate_mean", gk}, {"gap_skate_ratio", gk / rs}, {"segment_skate_mean", ak}});
       if (!json)
-        std::printf("%-20s %8zu %12.2f %8.2f %12.1f %8.2f %14.3f %8.2f %14.2f %8.2f\n", m.name.c_str(), accel.size(), a,
-                    a / ra, j, j / rj, k, k / rs, in, in / ra);
+        std::printf("%-20s %6zu %10.2f %6.2f %9.1f %6.2f %10.3f %6.2f %10.3f %6.2f %14.2f %6.2f %13.3f\n", m.name.c_str(),
+                    accel.size(), a, a / ra, j, j / rj, k, k / rs, gk, gk / rs, in, in / ra, ak);
     }
     if (json) std::cout << out.dump(2) << "\n";
   } catch (const Error& e) {
