@@ -8,6 +8,7 @@
 // detection delays (items with a music onset/offset inside them), and cost per hop.
 //
 //   bench_musictype [--corpus DIR] [--split heldout|train|all] [--json] [--models DIR] [--head FILE]
+//                   [--only hybrid|head|rule|beats]
 #include <algorithm>
 #include <array>
 #include <cstdio>
@@ -45,6 +46,7 @@ struct Method {
   std::vector<double> start_delay, stop_delay, cost_us;
   long missed_starts = 0, missed_stops = 0;
   std::map<std::string, std::array<long, 2>> by_kind;  // kind -> (ok, total) per hop
+  std::map<std::string, std::array<long, 2>> by_item;  // item id -> (ok, total) per hop
 };
 
 double percentile(std::vector<double> v, double p) {
@@ -73,6 +75,9 @@ void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<flo
       auto& k = m.by_kind[item.kind];
       k[0] += t == pred;
       ++k[1];
+      auto& i = m.by_item[item.id];
+      i[0] += t == pred;
+      ++i[1];
       // Clip votes only where the clip's own label holds (inside its music, or all of a
       // no-music clip).
       if (*truth == item.type || !item.is_music) ++votes[pred];
@@ -103,6 +108,7 @@ int main(int argc, char** argv) {
     std::string corpus = "build/cache/audio-corpus", split = "heldout", head;
     std::optional<std::string> models;
     bool json_out = false;
+    std::string only;  // one method, by the first word of its name
     for (int i = 1; i < argc; ++i) {
       const std::string a = argv[i];
       auto val = [&]() -> std::string {
@@ -114,8 +120,10 @@ int main(int argc, char** argv) {
       else if (a == "--json") json_out = true;
       else if (a == "--models") models = val();
       else if (a == "--head") head = val();
+      else if (a == "--only") only = val();
       else {
-        std::cerr << "usage: bench_musictype [--corpus DIR] [--split heldout|train|all] [--json] [--models DIR] [--head FILE]\n";
+        std::cerr << "usage: bench_musictype [--corpus DIR] [--split heldout|train|all] [--json] [--models DIR] [--head FILE]"
+                     " [--only hybrid|head|rule|beats]\n";
         return 2;
       }
     }
@@ -134,6 +142,10 @@ int main(int argc, char** argv) {
     methods.emplace_back("head (paper's)", with_head, options(analysis::MusicTypeMethod::kHead, true));
     methods.emplace_back("rule (YAMNet + tempo)", with_head, options(analysis::MusicTypeMethod::kRule, true));
     methods.emplace_back("beats only (no YAMNet)", with_head, options(analysis::MusicTypeMethod::kRule, false));
+    if (!only.empty()) {
+      std::erase_if(methods, [&](const Method& m) { return m.name.rfind(only + " ", 0) != 0; });
+      if (methods.empty()) throw Error("--only " + only + ": no such method (hybrid, head, rule, beats)");
+    }
 
     std::size_t n = 0, total = 0;
     for (const auto& it : items) total += split == "all" || it.split == split;
@@ -180,6 +192,7 @@ int main(int argc, char** argv) {
                            {"max", percentile(m.stop_delay, 1.0)}, {"n", m.stop_delay.size()}, {"missed", m.missed_stops}};
       r["cost_us_per_hop"] = {{"p50", percentile(m.cost_us, 0.5)}, {"p95", percentile(m.cost_us, 0.95)}};
       for (const auto& [k, v] : m.by_kind) r["hop_accuracy_by_kind"][k] = v[1] ? 100.0 * v[0] / v[1] : 0;
+      for (const auto& [k, v] : m.by_item) r["hops_by_item"][k] = {v[0], v[1]};  // (right, scored)
       j["methods"][m.name] = r;
     }
     for (auto& m : methods) {

@@ -87,6 +87,12 @@ constexpr float kFastAlpha = 0.6f;
 // A hop quieter than this (mean square, dBFS of a sine) is silence at once, without waiting
 // for the 3 s loudness window to empty.
 constexpr float kSilentHopDb = -60.f;
+// Silent hops in a row that end a piece: the tracker then drops the beats it holds (its comb
+// looks back 5 s, longer than a pause between tracks). One hop is not enough: MIDI renders
+// fall to digital silence for a hop in a rest, and a slow blues restarted there read twice
+// its tempo for 4 s (bench_musictype, held out: 85.53 % per hop on one hop, 85.76 % on two,
+// the same on three, 85.82 % never restarting).
+constexpr int kRestartSilentHops = 2;
 // Novelty rising through this marks a boundary for the tempo tracker (a song cut, say). Within
 // songs it also rises at section changes; the tracker only acts on a boundary whose beats no
 // longer fit its tempo, and a false one every 3 s costs 0.4 points of ACC1 (bench_tempo_tune
@@ -147,6 +153,7 @@ struct Analyzer::State {
   std::vector<double> dbn_scratch;
   std::array<float, 5> dbn_tempi{};
   std::size_t dbn_count = 0;
+  int silent_hops = 0;  // in a row
 
   double cpu_since_hop = 0;
   std::vector<float> last_features;
@@ -295,9 +302,12 @@ struct Analyzer::State {
     TempoEstimate t = tempo.update(d.time_s);
     if (options.tempo_method == TempoMethod::kDbnWindow) t = dbn_tempo(d.time_s);
     // BeatNet finds faint "beats" in room tone; silence has no tempo, and the next song must
-    // not inherit the last one's.
+    // not inherit the last one's: a silent hop forgets the filter's belief, and a pause of
+    // kRestartSilentHops also the beats in the comb's window.
+    silent_hops = hop_db < kSilentHopDb ? silent_hops + 1 : 0;
+    if (silent_hops >= kRestartSilentHops) tempo.restart();
+    else if (silent_hops > 0) tempo.reset();
     if (hop_db < kSilentHopDb) {
-      tempo.reset();
       dbn_count = 0;
       dbn_tempi = {};
       t = TempoEstimate{};

@@ -67,6 +67,12 @@ void TempoTracker::reset() {
   unsupported_hops_ = 0;
 }
 
+void TempoTracker::restart() {
+  reset();
+  history_start_ = total_frames_;
+  boundary_frame_ = -1;
+}
+
 namespace {
 float clean(float a) { return std::isfinite(a) ? std::clamp(a, 0.f, 1.f) : 0.f; }
 }  // namespace
@@ -283,7 +289,7 @@ TempoEstimate TempoTracker::update(double now_s) {
 
   if (peak < options_.min_activation) {
     unsupported_hops_ = 0;  // "in a row" means hops with beats, one after the other
-    if (now_s - last_beat_seen_s_ > options_.reset_after_s) reset();
+    if (now_s - last_beat_seen_s_ > options_.reset_after_s) restart();
   } else {
     last_beat_seen_s_ = now_s;
     // A boundary from outside: once enough frames follow it, test them alone.

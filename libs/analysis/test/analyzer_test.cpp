@@ -151,6 +151,34 @@ TEST(Analyzer, NoveltyRisesAtASongCutAndTheTempoFollowsTheNewSong) {
   std::cout << "novelty before the cut " << before << ", at it " << at_cut << "; 184 BPM after " << followed << " s\n";
 }
 
+TEST(Analyzer, ASongAfterAShortPauseDoesNotInheritTheLastOnesBeats) {
+  // 12 s of the 127 BPM tango, 2 s of digital silence (a player between tracks), then the
+  // 184 BPM track. The comb looks back 5 s: the silence must clear it, not only the filter.
+  const auto tango = kData / "audio-examples" / "latin_tango_macleod_tango_de_manzana_first120s.ogg";
+  const auto circles = kData / "audio-examples" / "electronic_nekodex_circles.ogg";
+  NEED_MODELS_AND(tango);
+  NEED_MODELS_AND(circles);
+  const Mono a = load(tango, 30), b = load(circles, 40);
+  ASSERT_EQ(a.rate, b.rate);
+  const auto r = static_cast<std::size_t>(a.rate);
+  ASSERT_GE(b.samples.size(), 32 * r);
+  std::vector<float> x(a.samples.begin() + 10 * r, a.samples.begin() + 22 * r);
+  x.resize(x.size() + 2 * r, 0.f);
+  x.insert(x.end(), b.samples.begin() + 20 * r, b.samples.begin() + 32 * r);
+  const auto hops = run(x, a.rate, 1024);
+  int tango_after = 0, tempo_hops = 0;
+  for (const auto& d : hops) {
+    if (d.time_s > 12.5 && d.time_s < 13.9) {
+      EXPECT_EQ(d.tempo_bpm, 0.f) << "silence at " << d.time_s << " s";
+    }
+    if (d.time_s < 14 || d.time_s > 19 || d.tempo_bpm <= 0) continue;
+    ++tempo_hops;
+    for (double k : {0.5, 1.0, 2.0}) tango_after += std::abs(d.tempo_bpm / (127.0 * k) - 1) <= 0.04;
+  }
+  EXPECT_GT(tempo_hops, 8);
+  EXPECT_EQ(tango_after, 0) << "hops of the new song read at the tango's tempo";
+}
+
 TEST(Analyzer, AnyInputRateAndBlockSizeGivesTheSameAnswer) {
   const auto file = kData / "audio-examples" / "latin_samba_brid_M4-01-SA.flac";  // 80 BPM
   NEED_MODELS_AND(file);

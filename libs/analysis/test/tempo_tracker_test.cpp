@@ -213,5 +213,30 @@ TEST(TempoTracker, SilenceGivesNoTempoAndForgetsTheOldOne) {
   EXPECT_EQ(track(nan, t3).back().bpm, 0.f);
 }
 
+TEST(TempoTracker, RestartKeepsTheLastPiecesBeatsOutOfTheNextOnesTempo) {
+  // The analyzer restarts the tracker on silent hops. A pause shorter than the 5 s comb
+  // window used to leave the first song's beats in it; reset() alone still does.
+  const auto first = render({{8, {184, 0, 0.03, 0.3}}}, 50, 5);
+  const auto second = render({{2.4, {120, 0, 0.03, 0.3}}}, 50, 6);
+  TempoTracker restarted, reset_only;
+  track(first, restarted);
+  track(first, reset_only);
+  restarted.restart();
+  reset_only.reset();
+  const auto a = track(second, restarted), b = track(second, reset_only);
+  // Under 1 s of the new piece gives no tempo at all, not the old one.
+  EXPECT_EQ(a[1].bpm, 0.f);
+  EXPECT_GT(b[1].bpm, 0.f);
+  EXPECT_TRUE(within(a.back().bpm, 120) || within(a.back().bpm, 60) || within(a.back().bpm, 240)) << a.back().bpm;
+  EXPECT_FALSE(within(b.back().bpm, 120)) << "the comb did not hold the old beats: the test shows nothing";
+  // A boundary marked before the restart is dropped with the rest.
+  TempoTracker marked;
+  track(first, marked);
+  marked.mark_boundary(7.5);
+  marked.restart();
+  track(second, marked);
+  EXPECT_EQ(marked.changes(), 0u);
+}
+
 }  // namespace
 }  // namespace dancecraft::analysis

@@ -118,7 +118,12 @@ class TempoTracker {
   // Runs the hop's observation and filter step over the last window_s seconds. `now_s` is
   // the stream time of the hop (used for the beat phase and the prediction).
   TempoEstimate update(double now_s);
+  // Forgets the filter's belief; the activation heard stays in the comb's window.
   void reset();
+  // Forgets the belief and every frame pushed so far, and any pending boundary: the next
+  // frames start a new piece (after silence; a pause shorter than window_s would otherwise
+  // let the last song's beats into the next one's tempo).
+  void restart();
   // An outside estimate of the tempo for the next update() only (see hint_weight); bpm <= 0
   // or a zero weight: none.
   void hint(float bpm) { hint_bpm_ = bpm; }
