@@ -112,7 +112,23 @@ int main(int argc, char** argv) {
     const auto transitions =
         std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights());
     nlohmann::json per_song = nlohmann::json::array();
-    Row with{"ours, beat sync on"}, without{"ours, beat sync off"};
+    // Beat sync as shipped, its first version (segments entered with their first frame on a
+    // beat, half the phase error out by the next kinematic beat, no cap), and off. Steadiness: the mean change of the rate from one hop to the next
+    // while one segment plays, and the share of dancing frames at a rate limit (±15 %).
+    struct Variant {
+      std::string name;
+      bool sync;
+      float horizon, cap;
+      bool align;
+      double bas = 0, rate_step = 0, at_limit = 0;
+      int items = 0;
+    };
+    const synth::SynthOptions shipped;
+    std::vector<Variant> variants{
+        {"ours, beat sync on", true, shipped.phase_horizon_s, shipped.max_phase_correction, shipped.align_entry},
+        {"ours, beat sync, first version", true, 0.0f, 1.0f, false},
+        {"ours, first version's lock, entry aligned", true, 0.0f, 1.0f, true},
+        {"ours, beat sync off", false, 0.0f, 1.0f, false}};
     for (const Charted& song : charted_songs(data / "audio-examples/tempo.csv")) {
       const audio::AudioBuffer buffer = audio::decode_file(data / "audio-examples" / song.file);
       const std::vector<analysis::Descriptor> hops =
@@ -123,29 +139,53 @@ int main(int argc, char** argv) {
       const double period = 60.0 / song.bpm;
       for (double t = song.first_beat; t < buffer.duration_s(); t += period)
         if (t >= 2.0) grid.push_back(t);
-      for (int sync = 1; sync >= 0; --sync) {
-        double sum = 0;
+      for (Variant& v : variants) {
+        double sum = 0, step_sum = 0, limit_sum = 0;
         for (int seed = 1; seed <= seeds; ++seed) {
           synth::SynthOptions o;
           o.seed = static_cast<std::uint64_t>(seed);
-          o.beat_sync = sync != 0;
+          o.beat_sync = v.sync;
+          o.phase_horizon_s = v.horizon;
+          o.max_phase_correction = v.cap;
+          o.align_entry = v.align;
           synth::Synthesizer dancer(library, segments, transitions, o);
-          const motion::Motion m = synth::dance_offline(dancer, hops, frames);
+          std::vector<float> rate;
+          std::vector<int> segment;
+          std::vector<char> dancing;
+          const motion::Motion m = synth::dance_offline(dancer, hops, frames, [&](int) {
+            rate.push_back(dancer.rate());
+            segment.push_back(dancer.current_segment());
+            dancing.push_back(dancer.activity() == synth::Activity::kDance);
+          });
           sum += synth::beat_align_score(grid, motion_beat_times(m, 0.0));
+          double steps = 0, limits = 0;
+          int n_steps = 0, n_dance = 0;
+          for (std::size_t f = 9; f < rate.size(); f += 9)  // one hop apart
+            if (dancing[f] && dancing[f - 9] && segment[f] == segment[f - 9])
+              steps += std::abs(rate[f] - rate[f - 9]), ++n_steps;
+          for (std::size_t f = 0; f < rate.size(); ++f)
+            if (dancing[f]) ++n_dance, limits += std::abs(rate[f] - 1.0f) >= 0.149f;
+          step_sum += n_steps ? steps / n_steps : 0;
+          limit_sum += n_dance ? limits / n_dance : 0;
         }
-        Row& r = sync ? with : without;
-        r.bas += sum / seeds;
-        r.items += 1;
-        per_song.push_back({{"song", song.file}, {"bpm", song.bpm}, {"beat_sync", sync != 0}, {"bas", sum / seeds}});
+        v.bas += sum / seeds;
+        v.rate_step += step_sum / seeds;
+        v.at_limit += limit_sum / seeds;
+        v.items += 1;
+        per_song.push_back({{"song", song.file}, {"bpm", song.bpm}, {"variant", v.name}, {"bas", sum / seeds},
+                            {"rate_step", step_sum / seeds}, {"at_rate_limit", limit_sum / seeds}});
       }
     }
-    for (Row* r : {&with, &without}) {
-      if (r->items > 0) r->bas /= r->items;
-      rows.push_back(*r);
+    nlohmann::json steadiness = nlohmann::json::array();
+    for (Variant& v : variants) {
+      if (v.items > 0) v.bas /= v.items, v.rate_step /= v.items, v.at_limit /= v.items;
+      rows.push_back({v.name, v.items, v.bas, -1});
+      steadiness.push_back({{"what", v.name}, {"rate_step_per_hop", v.rate_step}, {"at_rate_limit", v.at_limit}});
     }
 
     if (json) {
       nlohmann::json out{{"rows", nlohmann::json::array()}, {"real", per_real}, {"songs", per_song},
+                         {"rate_steadiness", steadiness},
                          {"transition_network", transitions->learned() ? "learned" : "slerp-fallback"}};
       for (const Row& r : rows)
         out["rows"].push_back({{"what", r.what}, {"items", r.items}, {"bas", r.bas}, {"half_beat_off", r.chance}});
@@ -155,9 +195,13 @@ int main(int argc, char** argv) {
       for (const Row& r : rows)
         std::printf("%-46s %6d %8.3f %14s\n", r.what.c_str(), r.items, r.bas,
                     r.chance >= 0 ? std::to_string(r.chance).substr(0, 5).c_str() : "");
+      std::printf("\n%-46s %14s %14s\n", "rate steadiness", "step per hop", "at a limit");
+      for (const Variant& v : variants)
+        std::printf("%-46s %14.3f %13.1f%%\n", v.name.c_str(), v.rate_step, 100 * v.at_limit);
       for (const auto& s : per_song)
-        std::printf("  %-44s %6.1f BPM  sync %-3s  BAS %.3f\n", s["song"].get<std::string>().c_str(),
-                    s["bpm"].get<double>(), s["beat_sync"].get<bool>() ? "on" : "off", s["bas"].get<double>());
+        std::printf("  %-44s %6.1f BPM  %-32s BAS %.3f  step %.3f  at limit %4.1f%%\n", s["song"].get<std::string>().c_str(),
+                    s["bpm"].get<double>(), s["variant"].get<std::string>().c_str(), s["bas"].get<double>(),
+                    s["rate_step"].get<double>(), 100 * s["at_rate_limit"].get<double>());
     }
   } catch (const Error& e) {
     std::cerr << "bench_beat_align: " << e.what() << "\n";

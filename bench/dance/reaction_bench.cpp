@@ -6,6 +6,8 @@
 //  - Tempo change: 20 s of one charted song cut straight into 20 s of another of a different
 //    tempo. Delays to the analyzer's tempo reaching the new one (within 8 %, at x1, x2 or x1/2)
 //    and to the dancer's first transition after the cut.
+//  - Pause: the same pairs with 1-3 s of silence between them; delay to the analyzer reading
+//    the second song's tempo, and its ACC1 over that song's first 10 s, against a fresh start.
 //  - Diversity: two seeds on the same song; mean distance between their root-relative joint
 //    positions frame by frame, next to the same seed twice (0: deterministic) and, as a scale,
 //    the distance between one dance and itself 4 s later.
@@ -185,6 +187,46 @@ int main(int argc, char** argv) {
       if (!json) std::printf("%-44s %12s %12.2f %12.2f\n", name.c_str(), bpm, heard, jumped);
     }
     out["tempo_change"] = changes;
+    // --- a pause between two songs ---
+    // The same pairs with a short silence between them, as a player leaves between tracks:
+    // how long until the analyzer reads the second song's tempo (three hops in a row), and
+    // its ACC1 over the second song's first 10 s, against the same song after 26 s of silence
+    // and no first song (a fresh start). The comb looks back 5 s, so a pause shorter than that must not let
+    // the first song's beats into the second's tempo.
+    nlohmann::json pauses = nlohmann::json::array();
+    if (!json) std::printf("%-44s %12s %12s %12s\n", "pause between songs", "pause s", "tempo after", "ACC1 10 s");
+    for (std::size_t i = 0; i < songs.size(); ++i) {
+      const bench::Charted& a = songs[i];
+      const bench::Charted& b = songs[(i + 2) % songs.size()];
+      if (near_tempo(a.bpm, b.bpm)) continue;
+      const std::vector<float> first = excerpt(data / "audio-examples" / a.file, 20, 20);
+      const std::vector<float> second = excerpt(data / "audio-examples" / b.file, 20, 20);
+      for (double pause : {1.0, 2.0, 3.0, 6.0}) {
+        std::vector<float> audio = first;
+        if (pause >= 6.0) audio.assign(static_cast<std::size_t>(20 * kRate), 0.0f);  // fresh: no first song
+        audio.resize(audio.size() + static_cast<std::size_t>(pause * kRate), 0.0f);
+        const double start = static_cast<double>(audio.size()) / kRate;
+        audio.insert(audio.end(), second.begin(), second.end());
+        const std::vector<analysis::Descriptor> hops = analysis::analyze_samples(audio, kRate, w.models);
+        double followed = -1;
+        int run = 0, hits = 0, scored = 0;
+        for (const auto& d : hops) {
+          if (d.time_s < start) continue;
+          run = d.tempo_bpm > 0 && near_tempo(d.tempo_bpm, b.bpm) ? run + 1 : 0;
+          if (followed < 0 && run == 3) followed = d.time_s - 0.6 - start;
+          if (d.time_s < start + 10) {
+            ++scored;
+            hits += d.tempo_bpm > 0 && std::abs(d.tempo_bpm - b.bpm) <= 0.04 * b.bpm;
+          }
+        }
+        const double acc1 = scored > 0 ? 100.0 * hits / scored : 0;
+        const std::string name = (pause >= 6.0 ? std::string("(fresh)") : a.file.substr(0, 20)) + " -> " + b.file.substr(0, 20);
+        pauses.push_back({{"from", pause >= 6.0 ? "" : a.file}, {"to", b.file}, {"pause_s", pause}, {"tempo_after_s", followed},
+                          {"acc1_first_10s", acc1}});
+        if (!json) std::printf("%-44s %12.1f %12.2f %12.1f\n", name.c_str(), pause, followed, acc1);
+      }
+    }
+    out["pause"] = pauses;
     // --- diversity ---
     nlohmann::json diversity = nlohmann::json::array();
     if (!json)

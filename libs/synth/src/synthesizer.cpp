@@ -153,24 +153,30 @@ void Synthesizer::start_segment(int segment, const Pose& from, bool align) {
   offset_.y() = 0;
 }
 
-void Synthesizer::choose_rate() {
-  rate_ = 1.0f;
-  if (segment_ < 0 || activity_ != Activity::kDance || music_.tempo_bpm <= 0) return;
-  const Segment& s = segment_at(segment_);
-  if (s.pulse_bpm <= 0) return;
+float Synthesizer::tempo_rate(const Segment& s) const {
+  if (s.idle || s.pulse_bpm <= 0 || music_.tempo_bpm <= 0) return 1.0f;
   float base = 1.0f, best_err = 1e9f;
   for (float k : LookupOptions{}.pulse_ratios) {
     const float r = music_.tempo_bpm / (s.pulse_bpm * k);
     const float err = std::abs(std::log(r));
     if (err < best_err) best_err = err, base = r;
   }
+  return std::clamp(base, 1.0f - options_.max_rate_change, 1.0f + options_.max_rate_change);
+}
+
+void Synthesizer::choose_rate() {
+  rate_ = 1.0f;
+  if (segment_ < 0 || activity_ != Activity::kDance || music_.tempo_bpm <= 0) return;
+  const Segment& s = segment_at(segment_);
+  if (s.pulse_bpm <= 0) return;
   const float lo = 1.0f - options_.max_rate_change, hi = 1.0f + options_.max_rate_change;
-  base = std::clamp(base, lo, hi);
+  const float base = tempo_rate(s);
   rate_ = base;
   if (!options_.beat_sync || music_.next_beat_s < 0) return;
   // Phase: the next kinematic beat of the segment should land on a music beat. Time to it at
   // the base rate, against the time to the next music beat, modulo the beat period; half the
-  // error is taken out over the coming interval (a phase-locked loop, re-aimed every hop).
+  // error is taken out over the next phase_horizon_s (or until that beat, if later), within
+  // max_phase_correction of the base rate: a phase-locked loop, re-aimed every hop.
   const double now = frame_ / 30.0 + options_.stream_offset_s;
   const double period = 60.0 / music_.tempo_bpm;
   double to_music = music_.next_beat_s - now;
@@ -182,8 +188,11 @@ void Synthesizer::choose_rate() {
   double error = std::fmod(to_kin - to_music, period);
   if (error > period / 2) error -= period;
   if (error < -period / 2) error += period;
-  const double target = std::max(0.05, to_kin - 0.5 * error);
-  rate_ = std::clamp(static_cast<float>(base * to_kin / target), lo, hi);
+  const double horizon = std::max(to_kin, static_cast<double>(options_.phase_horizon_s));
+  const double target = std::max(0.05, horizon - 0.5 * error);
+  const float c = options_.max_phase_correction;
+  const float steer = std::clamp(static_cast<float>(horizon / target), 1.0f - c, 1.0f + c);
+  rate_ = std::clamp(base * steer, lo, hi);
 }
 
 void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_lead) {
@@ -193,10 +202,14 @@ void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_
   const bool reaction = reason == "music started" || reason == "silence";
   if (exact_lead < 0 && !reaction && options_.beat_sync && music_.tempo_bpm > 0 && music_.next_beat_s >= 0 &&
       music_.type != analysis::MusicType::kNone) {
-    // Land the gap's end (the new segment's first frame) on a music beat: wait up to one beat
-    // more than the worker needs.
+    // Land the new segment's first kinematic beat on a music beat (its first frame, if it has
+    // none): wait up to one beat more than the worker needs. The phase lock then has only
+    // drift to take out, not a whole entry's misalignment.
     const double period = 60.0 / music_.tempo_bpm;
-    const double end = (frame_ + lead + kGap) / 30.0 + options_.stream_offset_s;
+    const Segment& next = segment_at(to_segment);
+    const double first_beat_s =
+        options_.align_entry && !next.beats.empty() ? next.beats.front() / (30.0 * tempo_rate(next)) : 0.0;
+    const double end = (frame_ + lead + kGap) / 30.0 + options_.stream_offset_s + first_beat_s;
     double wait = std::fmod(music_.next_beat_s - end, period);
     if (wait < 0) wait += period;
     // ... but never past the end of the clip the current segment is cut from.

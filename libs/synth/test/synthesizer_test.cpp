@@ -238,19 +238,30 @@ TEST(Synthesizer, ASeedRepeatsARunAndAnotherSeedDiffers) {
 }
 
 // BAS of the dance to a 120 BPM grid whose beats fall at 0.23 + k / 2 s, with and without sync.
-double grid_bas(bool sync) {
+struct GridRun {
+  double bas = 0;
+  double rate_step = 0;  // mean |rate change| from one hop to the next within one segment
+};
+
+// 100 hops of a 120 BPM grid with its beats at 0.23 + k/2 s, danced with `o`.
+GridRun grid_run(SynthOptions o) {
   World w;
-  SynthOptions o;
-  o.beat_sync = sync;
   Synthesizer s(w.lib, w.segments, w.slerp, o);
   const double first = 0.23, period = 0.5;
   std::vector<Pose> poses;
+  double steps = 0;
+  int n = 0, last_segment = -1;
+  float last_rate = 0;
   for (int hop = 0; hop < 100; ++hop) {
     analysis::Descriptor d = music(120);
     d.time_s = (hop + 1) * 0.3;
     d.next_beat_s = first + period * std::ceil((d.time_s - first) / period);
     s.update(d);
     for (int f = 0; f < 9; ++f) poses.push_back(s.next_frame());
+    const bool dancing = s.activity() == Activity::kDance;
+    if (dancing && s.current_segment() == last_segment) steps += std::abs(s.rate() - last_rate), ++n;
+    last_segment = dancing ? s.current_segment() : -1;
+    last_rate = s.rate();
   }
   const motion::Motion m = to_motion(poses);
   // Score the last 20 s (after the first transition has settled).
@@ -259,15 +270,36 @@ double grid_bas(bool sync) {
     if (t > 10) music_beats.push_back(t);
   for (int b : kinematic_beats(m))
     if (b / 30.0 > 9.5) motion_beats.push_back(b / 30.0);
-  return beat_align_score(music_beats, motion_beats);
+  return {beat_align_score(music_beats, motion_beats), n > 0 ? steps / n : 0};
+}
+
+double grid_bas(bool sync) {
+  SynthOptions o;
+  o.beat_sync = sync;
+  return grid_run(o).bas;
 }
 
 TEST(Synthesizer, BeatSyncPutsKinematicBeatsOnTheMusicsBeats) {
   const double with = grid_bas(true), without = grid_bas(false);
-  // Measured 0.58 against 0.16: transitions (a second each, every few bars) are not steered,
-  // so a perfect 1 is out of reach here.
-  EXPECT_GT(with, 0.5) << "without sync: " << without;
-  EXPECT_GT(with, without + 0.3);
+  // Measured 0.85 against 0.07 (0.66 before segments were entered with their first kinematic
+  // beat on a music beat). Transitions (a second each, every few bars) are not steered.
+  EXPECT_GT(with, 0.7) << "without sync: " << without;
+  EXPECT_GT(with, without + 0.5);
+}
+
+TEST(Synthesizer, BeatSyncKeepsTheRateSteady) {
+  // The first phase lock took half the error out by the next kinematic beat, uncapped, and
+  // entered segments with their first frame on a beat: its rate swung between the limits.
+  SynthOptions first;
+  first.phase_horizon_s = 0;
+  first.max_phase_correction = 1;
+  first.align_entry = false;
+  const GridRun now = grid_run({}), before = grid_run(first);
+  std::cout << "rate step per hop: " << now.rate_step << " (first version " << before.rate_step << "); BAS "
+            << now.bas << " (" << before.bas << ")\n";
+  EXPECT_LT(now.rate_step, 0.02);
+  EXPECT_LT(now.rate_step, 0.5 * before.rate_step);
+  EXPECT_GT(now.bas, before.bas);
 }
 
 // Routines: a world whose song is at `song_at(t)` seconds at stream time t, with a routine

@@ -59,6 +59,15 @@ struct SynthOptions {
   // Beat sync: steer the rate so kinematic beats land on the music's beats, and start each
   // transition so that it ends on a beat. Needs the descriptors' next_beat_s.
   bool beat_sync = true;
+  // The phase lock takes half the phase error out over at least this many seconds (or until
+  // the next kinematic beat, if later), and moves the rate at most this far from the tempo's
+  // rate. Taking it out by the next kinematic beat alone (0 and 1: the first version) swung
+  // the rate between its limits from one hop to the next whenever that beat was near.
+  float phase_horizon_s = 1.0f;
+  float max_phase_correction = 0.05f;
+  // A transition waits so that the new segment's first kinematic beat, not only its first
+  // frame, lands on a music beat.
+  bool align_entry = true;
   // Stream time of output frame 0 (descriptor times are stream times; offline this is 0).
   double stream_offset_s = 0;
   // Each transition's seams are blended over this many frames (inbetween/seam_blend.hpp), so
@@ -130,6 +139,8 @@ class Synthesizer {
   bool plan_contradicts_music() const;
   void cancel_planned();
   void choose_rate();
+  // The rate that puts segment s's pulse on the music's tempo (at its best ratio, clamped).
+  float tempo_rate(const Segment& s) const;
   Pose advance_segment();
   void add_idle_layer(Pose& p) const;
   // Segment i, where i == routine_index() is the routine's clip from its entry frame on.
