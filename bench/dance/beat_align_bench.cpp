@@ -164,7 +164,7 @@ int main(int argc, char** argv) {
             if (dancing[f] && dancing[f - 9] && segment[f] == segment[f - 9])
               steps += std::abs(rate[f] - rate[f - 9]), ++n_steps;
           for (std::size_t f = 0; f < rate.size(); ++f)
-            if (dancing[f]) ++n_dance, limits += std::abs(rate[f] - 1.0f) >= 0.149f;
+            if (dancing[f]) ++n_dance, limits += std::abs(rate[f] - 1.0f) >= shipped.max_rate_change - 1e-3f;
           step_sum += n_steps ? steps / n_steps : 0;
           limit_sum += n_dance ? limits / n_dance : 0;
         }

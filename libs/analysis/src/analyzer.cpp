@@ -305,8 +305,12 @@ struct Analyzer::State {
     // not inherit the last one's: a silent hop forgets the filter's belief, and a pause of
     // kRestartSilentHops also the beats in the comb's window.
     silent_hops = hop_db < kSilentHopDb ? silent_hops + 1 : 0;
-    if (silent_hops >= kRestartSilentHops) tempo.restart();
-    else if (silent_hops > 0) tempo.reset();
+    if (silent_hops >= kRestartSilentHops) {
+      tempo.restart();
+      act_frames = 0;  // the paper's DBN window (--tempo dbn) starts afresh too
+    } else if (silent_hops > 0) {
+      tempo.reset();
+    }
     if (hop_db < kSilentHopDb) {
       dbn_count = 0;
       dbn_tempi = {};

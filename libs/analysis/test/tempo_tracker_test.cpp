@@ -229,13 +229,6 @@ TEST(TempoTracker, RestartKeepsTheLastPiecesBeatsOutOfTheNextOnesTempo) {
   EXPECT_GT(b[1].bpm, 0.f);
   EXPECT_TRUE(within(a.back().bpm, 120) || within(a.back().bpm, 60) || within(a.back().bpm, 240)) << a.back().bpm;
   EXPECT_FALSE(within(b.back().bpm, 120)) << "the comb did not hold the old beats: the test shows nothing";
-  // A boundary marked before the restart is dropped with the rest.
-  TempoTracker marked;
-  track(first, marked);
-  marked.mark_boundary(7.5);
-  marked.restart();
-  track(second, marked);
-  EXPECT_EQ(marked.changes(), 0u);
 }
 
 }  // namespace

@@ -61,6 +61,9 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
       face_(FaceOptions{.seed = options.seed ^ 0x9e3779b97f4a7c15ull}) {
   if (segments.empty()) fail("synthesizer", "the library has no segments to dance");
   if (!transitions_) fail("synthesizer", "no transition generator");
+  const auto bad = [](float x) { return !std::isfinite(x) || x < 0; };
+  if (bad(options_.max_rate_change) || bad(options_.max_phase_correction) || bad(options_.phase_horizon_s))
+    fail("synthesizer", "max_rate_change, max_phase_correction and phase_horizon_s must be finite and >= 0");
   for (const Segment& s : segments)
     if (s.clip < 0 || static_cast<std::size_t>(s.clip) >= library.clips.size() ||
         library.clips[static_cast<std::size_t>(s.clip)].motion.num_joints != kJoints)
@@ -253,7 +256,10 @@ void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_
   const float keep_rate = rate_;
   start_segment(to_segment, past.back(), true);
   activity_ = segment_at(to_segment).idle ? Activity::kIdle : Activity::kDance;
+  // The phase is aimed from the new segment's first frame, after the gap, not from now.
+  frame_ = now + lead + kGap;
   choose_rate();
+  frame_ = now;
   plan->yaw = yaw_;
   plan->anchor = anchor_;
   plan->offset = offset_;

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/synth/beat_align.hpp"
 #include "dancecraft/synth/kinematic_beats.hpp"
@@ -285,6 +287,17 @@ TEST(Synthesizer, BeatSyncPutsKinematicBeatsOnTheMusicsBeats) {
   // beat on a music beat). Transitions (a second each, every few bars) are not steered.
   EXPECT_GT(with, 0.7) << "without sync: " << without;
   EXPECT_GT(with, without + 0.5);
+}
+
+TEST(Synthesizer, RefusesRateLimitsThatCannotBeMet) {
+  World w;
+  for (float bad : {-0.1f, std::nanf(""), std::numeric_limits<float>::infinity()}) {
+    SynthOptions a, b, c;
+    a.max_phase_correction = bad;
+    b.max_rate_change = bad;
+    c.phase_horizon_s = bad;
+    for (const SynthOptions& o : {a, b, c}) EXPECT_THROW(Synthesizer(w.lib, w.segments, w.slerp, o), Error);
+  }
 }
 
 TEST(Synthesizer, BeatSyncKeepsTheRateSteady) {
