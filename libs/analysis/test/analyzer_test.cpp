@@ -119,19 +119,28 @@ TEST(Analyzer, ReportsMusicStartAndStopQuickly) {
   EXPECT_EQ(hops.back().reason, NoneReason::kSilence);
 }
 
-TEST(Analyzer, NoveltyRisesAtASongCutAndTheTempoFollowsTheNewSong) {
-  // 12 s of a 127 BPM tango cut into 12 s of a 184 BPM electronic track (from 10 s and 20 s).
-  const auto tango = kData / "audio-examples" / "latin_tango_macleod_tango_de_manzana_first120s.ogg";
-  const auto circles = kData / "audio-examples" / "electronic_nekodex_circles.ogg";
-  NEED_MODELS_AND(tango);
-  NEED_MODELS_AND(circles);
-  const Mono a = load(tango, 30), b = load(circles, 40);
-  ASSERT_EQ(a.rate, b.rate);
+const std::filesystem::path kTango = kData / "audio-examples" / "latin_tango_macleod_tango_de_manzana_first120s.ogg";
+const std::filesystem::path kCircles = kData / "audio-examples" / "electronic_nekodex_circles.ogg";
+
+// 12 s of the 127 BPM tango (from its 10 s), `pause_s` of digital silence, then 12 s of the
+// 184 BPM circles (from its 20 s), analysed in blocks of 1024; empty if the two files differ
+// in rate or are too short.
+std::vector<Descriptor> tango_then_circles(double pause_s) {
+  const Mono a = load(kTango, 30), b = load(kCircles, 40);
   const auto r = static_cast<std::size_t>(a.rate);
-  ASSERT_GE(b.samples.size(), 32 * r);
+  if (a.rate != b.rate || a.samples.size() < 22 * r || b.samples.size() < 32 * r) return {};
   std::vector<float> x(a.samples.begin() + 10 * r, a.samples.begin() + 22 * r);
+  x.resize(x.size() + static_cast<std::size_t>(pause_s * a.rate), 0.f);
   x.insert(x.end(), b.samples.begin() + 20 * r, b.samples.begin() + 32 * r);
-  const auto hops = run(x, a.rate, 1024);
+  return run(x, a.rate, 1024);
+}
+
+TEST(Analyzer, NoveltyRisesAtASongCutAndTheTempoFollowsTheNewSong) {
+  // The tango cut straight into circles.
+  NEED_MODELS_AND(kTango);
+  NEED_MODELS_AND(kCircles);
+  const auto hops = tango_then_circles(0);
+  ASSERT_FALSE(hops.empty());
   float before = 0, at_cut = 0;
   double followed = -1;
   int run = 0;
@@ -154,18 +163,10 @@ TEST(Analyzer, NoveltyRisesAtASongCutAndTheTempoFollowsTheNewSong) {
 TEST(Analyzer, ASongAfterAShortPauseDoesNotInheritTheLastOnesBeats) {
   // 12 s of the 127 BPM tango, 2 s of digital silence (a player between tracks), then the
   // 184 BPM track. The comb looks back 5 s: the silence must clear it, not only the filter.
-  const auto tango = kData / "audio-examples" / "latin_tango_macleod_tango_de_manzana_first120s.ogg";
-  const auto circles = kData / "audio-examples" / "electronic_nekodex_circles.ogg";
-  NEED_MODELS_AND(tango);
-  NEED_MODELS_AND(circles);
-  const Mono a = load(tango, 30), b = load(circles, 40);
-  ASSERT_EQ(a.rate, b.rate);
-  const auto r = static_cast<std::size_t>(a.rate);
-  ASSERT_GE(b.samples.size(), 32 * r);
-  std::vector<float> x(a.samples.begin() + 10 * r, a.samples.begin() + 22 * r);
-  x.resize(x.size() + 2 * r, 0.f);
-  x.insert(x.end(), b.samples.begin() + 20 * r, b.samples.begin() + 32 * r);
-  const auto hops = run(x, a.rate, 1024);
+  NEED_MODELS_AND(kTango);
+  NEED_MODELS_AND(kCircles);
+  const auto hops = tango_then_circles(2);
+  ASSERT_FALSE(hops.empty());
   int tango_after = 0, tempo_hops = 0;
   for (const auto& d : hops) {
     if (d.time_s > 12.5 && d.time_s < 13.9) {
