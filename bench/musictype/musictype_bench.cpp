@@ -8,7 +8,7 @@
 // detection delays (items with a music onset/offset inside them), and cost per hop.
 //
 //   bench_musictype [--corpus DIR] [--split heldout|train|all] [--json] [--models DIR] [--head FILE]
-//                   [--only hybrid|head|rule|beats]
+//                   [--only hybrid|hybrid-raw|head|rule|beats]
 #include <algorithm>
 #include <array>
 #include <cstdio>
@@ -123,7 +123,7 @@ int main(int argc, char** argv) {
       else if (a == "--only") only = val();
       else {
         std::cerr << "usage: bench_musictype [--corpus DIR] [--split heldout|train|all] [--json] [--models DIR] [--head FILE]"
-                     " [--only hybrid|head|rule|beats]\n";
+                     " [--only hybrid|hybrid-raw|head|rule|beats]\n";
         return 2;
       }
     }
@@ -139,12 +139,18 @@ int main(int argc, char** argv) {
       return o;
     };
     methods.emplace_back("hybrid (ours)", with_head, options(analysis::MusicTypeMethod::kHybrid, true));
+    {
+      // The same without the tempo-octave corrector's say in slow/fast (before 2026-12-18).
+      analysis::AnalyzerOptions o = options(analysis::MusicTypeMethod::kHybrid, true);
+      o.pace_from_octave = false;
+      methods.emplace_back("hybrid-raw (no octave)", with_head, o);
+    }
     methods.emplace_back("head (paper's)", with_head, options(analysis::MusicTypeMethod::kHead, true));
     methods.emplace_back("rule (YAMNet + tempo)", with_head, options(analysis::MusicTypeMethod::kRule, true));
     methods.emplace_back("beats only (no YAMNet)", with_head, options(analysis::MusicTypeMethod::kRule, false));
     if (!only.empty()) {
       std::erase_if(methods, [&](const Method& m) { return m.name.rfind(only + " ", 0) != 0; });
-      if (methods.empty()) throw Error("--only " + only + ": no such method (hybrid, head, rule, beats)");
+      if (methods.empty()) throw Error("--only " + only + ": no such method (hybrid, hybrid-raw, head, rule, beats)");
     }
 
     std::size_t n = 0, total = 0;

@@ -333,6 +333,7 @@ struct Analyzer::State {
     // keeps its own estimate; the Descriptor reports T * m and the beat grid follows it.
     raw_bpm = t.bpm;
     const float tracker_bpm = t.bpm;
+    float pace_bpm = t.bpm;  // slow/fast is read from this
     if (options.tempo_method == TempoMethod::kComb) {
       TempoOctaveInput oi;
       oi.bpm = t.bpm;
@@ -343,10 +344,12 @@ struct Analyzer::State {
       analysis::tempo_octave_features(tempo, oi, octave_features);
       if (t.bpm <= 0) {
         octave_smoother.reset();
-      } else if (options.tempo_octave && models->octave) {
+      } else if ((options.tempo_octave || (options.pace_from_octave && have_scores)) && models->octave) {
+        // (The corrector was trained with the YAMNet embedding; without it, pace stays raw.)
         models->octave->model.predict(octave_features, octave_p);
         const float mult = octave_smoother.update(octave_p, models->octave->smoothing);
-        if (mult != 1.f) {
+        pace_bpm = t.bpm * mult;
+        if (options.tempo_octave && mult != 1.f) {
           t.bpm *= mult;
           predict_next_beat(t, d.time_s);
         }
@@ -361,6 +364,7 @@ struct Analyzer::State {
     MusicTypeInput in;
     in.embedding = embedding_mean;
     in.tempo_bpm = tracker_bpm;  // the head was trained on the tracker's tempo
+    in.pace_bpm = pace_bpm;
     in.tempo_confidence = t.confidence;
     in.energy = d.energy;
     in.loudness_lufs = d.loudness_lufs;

@@ -113,7 +113,7 @@ MusicTypeDecision decide_music_type(const std::array<float, 521>& s, const Music
     d.reason = NoneReason::kSilence;
     return d;
   }
-  const float p_fast = rule_fast_probability(input.tempo_bpm);
+  const float p_fast = rule_fast_probability(input.pace_bpm > 0 ? input.pace_bpm : input.tempo_bpm);
   if (head != nullptr && method != MusicTypeMethod::kRule) {
     std::array<float, kHeadFeatures> f;
     head_features(input, f);

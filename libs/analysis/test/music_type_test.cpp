@@ -61,6 +61,13 @@ TEST(MusicType, HybridTakesPresenceFromTheHeadAndPaceFromTheTempo) {
   EXPECT_NEAR(hybrid.probability[1] + hybrid.probability[2], 0.9, 1e-5);
   // The rule ignores the head: YAMNet hears no music here.
   EXPECT_EQ(decide_music_type(s, input_with(emb, 140), &head, MusicTypeMethod::kRule).type, MusicType::kNone);
+  // The pace comes from pace_bpm when it is set (the octave-corrected tempo): a tracker at
+  // 80 BPM that the corrector doubles is fast, and the head's own tempo feature is untouched.
+  MusicTypeInput doubled = input_with(emb, 80);
+  EXPECT_EQ(decide_music_type(s, doubled, &head, MusicTypeMethod::kHybrid).type, MusicType::kSlow);
+  doubled.pace_bpm = 160;
+  EXPECT_EQ(decide_music_type(s, doubled, &head, MusicTypeMethod::kHybrid).type, MusicType::kFast);
+  EXPECT_EQ(decide_music_type(s, doubled, &head, MusicTypeMethod::kHead).type, MusicType::kSlow);
 }
 
 TEST(MusicType, TrainedHeadLearnsSeparableClassesAndRoundTrips) {

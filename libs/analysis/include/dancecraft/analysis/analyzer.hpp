@@ -43,6 +43,10 @@ struct AnalyzerOptions {
   bool run_yamnet = true;  // off: music type from energy and beat strength alone (tests, fuzzing)
   // Apply the tempo-octave corrector (models/tempo_octave.json) to the comb tracker's tempo.
   bool tempo_octave = false;
+  // Read slow/fast (the hybrid's and the rule's pace) from the corrected tempo even when the
+  // reported tempo is not corrected: it gets the octave right more often per track, which is
+  // what the 100 BPM split needs, while per window its tempo is worse (docs/analysis.md).
+  bool pace_from_octave = true;
 };
 
 class Analyzer {

@@ -36,6 +36,9 @@ struct MusicTypeInput {
   float beat_strength = 0;  // mean peak BeatNet activation over the window
   float music_score = 0;    // smoothed YAMNet "Music"
   float speech_score = 0;   // smoothed YAMNet "Speech"
+  // The tempo slow/fast is read from by the hybrid and the rule (<= 0: tempo_bpm): the
+  // reported tempo, after the octave corrector when it runs.
+  float pace_bpm = 0;
 };
 
 // After the embedding: log2(tempo / 100), tempo confidence, energy, loudness / 70, beat
