@@ -8,6 +8,7 @@ import { avatarUrlFromCode, CameraScanner, listenForScanner } from './qr-input.j
 import { DanceRecorder } from './dance-recorder.js';
 import { StallIdle } from './stall-idle.js';
 import { EdgeList, socketBase } from './edge-list.js';
+import { dancerLine } from './hud-text.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 
 const $ = (id) => document.getElementById(id);
@@ -203,7 +204,7 @@ function hud(f) {
 setInterval(async () => {
   try {
     const s = await (await fetch(`${edges.current}/api/status${sessionQuery}`)).json();
-    $('hud-clip').textContent = s.clip ? `${s.style} · ${s.clip}` : s.activity;
+    $('hud-clip').textContent = dancerLine(s);
   } catch { /* the server may be restarting */ }
 }, 1000);
 
