@@ -3,8 +3,8 @@
 // captured dance. Per frame f: the mean over joints of the acceleration |p[f+1] - 2p[f] + p[f-1]|
 // (a jump in velocity) and of the jerk (a jump in acceleration); a seam's value is the largest
 // over the two frames that touch it. Foot skating: mean horizontal speed of a foot that is
-// within 3 cm of the floor (the lowest toe within 1 s), in the 15 frames either side of a
-// seam and over the transition's own frames, against the mocap.
+// within 3 cm of the floor (the lowest toe within 1 s, not reaching across a seam), in the
+// 15 frames either side of a seam and over the transition's own frames, against the mocap.
 // Usage: bench_seams [--library build/library.dclib] [--minutes M] [--json]
 #include <algorithm>
 #include <cmath>
@@ -33,7 +33,10 @@ struct Curves {
 };
 
 // Per-frame statistics of a motion given as world joint positions (frames x J), 30 fps.
-Curves curves(const std::vector<Vec3>& p, int frames) {
+// `seams`: sorted frames where a new piece of motion starts (a transition's first frame, the
+// segment after it); the floor window does not reach across them, so a source whose toes sit
+// higher than its neighbour's still has contacts next to a seam.
+Curves curves(const std::vector<Vec3>& p, int frames, const std::vector<int>& seams = {}) {
   Curves c;
   c.accel.assign(static_cast<std::size_t>(frames), 0.0);
   c.jerk.assign(static_cast<std::size_t>(frames), 0.0);
@@ -52,10 +55,15 @@ Curves curves(const std::vector<Vec3>& p, int frames) {
   // frame anywhere (a DWM dip 5 cm below its floor) decided which contacts a 10-minute dance
   // had, and the figure moved by 2x between a 3- and a 10-minute run.
   std::vector<float> floor(static_cast<std::size_t>(frames), 1e9f);
-  for (int f = 0; f < frames; ++f)
-    for (int g = std::max(0, f - kFloorHalf); g < std::min(frames, f + kFloorHalf + 1); ++g)
+  for (int f = 0; f < frames; ++f) {
+    const auto next = std::upper_bound(seams.begin(), seams.end(), f);
+    const int piece_begin = next == seams.begin() ? 0 : *(next - 1);
+    const int piece_end = next == seams.end() ? frames : *next;
+    const int lo = std::max({0, f - kFloorHalf, piece_begin}), hi = std::min({frames, f + kFloorHalf + 1, piece_end});
+    for (int g = lo; g < hi; ++g)
       floor[static_cast<std::size_t>(f)] =
           std::min({floor[static_cast<std::size_t>(f)], at(g, canon::kLeftToes).y(), at(g, canon::kRightToes).y()});
+  }
   for (int toe : {canon::kLeftToes, canon::kRightToes}) {
     for (int f = 1; f < frames; ++f) {
       if (at(f, toe).y() > floor[static_cast<std::size_t>(f)] + 0.03f) continue;
@@ -158,7 +166,12 @@ int main(int argc, char** argv) {
         }
         synth::write_pose(s.next_frame(), dance, f);
       }
-      const Curves c = curves(positions(dance), frames);
+      std::vector<int> seams;
+      for (const synth::TransitionEvent& e : s.transitions())
+        for (std::int64_t f : {e.frame, e.frame + inbetween::TransitionGenerator::kGap})
+          if (f > 0 && f < frames) seams.push_back(static_cast<int>(f));
+      std::sort(seams.begin(), seams.end());
+      const Curves c = curves(positions(dance), frames, seams);
       std::vector<double> accel, jerk, skate, inside, gap_skate;
       for (const synth::TransitionEvent& e : s.transitions()) {
         // Every frame of the transition and 3 either side: a seam blend must not just move
