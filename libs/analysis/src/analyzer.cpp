@@ -308,6 +308,10 @@ struct Analyzer::State {
     if (silent_hops >= kRestartSilentHops) {
       tempo.restart();
       act_frames = 0;  // the paper's DBN window (--tempo dbn) starts afresh too
+      // BeatNet's LSTM too, as at the start of a stream: after a 1 s pause its state still
+      // held the last song, and circles after welcome to osu read 14.7 % ACC1 over its
+      // first 10 s against 76.5 % with the reset (bench_reaction, "pause between songs").
+      lstm.reset();
     } else if (silent_hops > 0) {
       tempo.reset();
     }

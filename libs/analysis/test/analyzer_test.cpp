@@ -180,6 +180,30 @@ TEST(Analyzer, ASongAfterAShortPauseDoesNotInheritTheLastOnesBeats) {
   EXPECT_EQ(tango_after, 0) << "hops of the new song read at the tango's tempo";
 }
 
+TEST(Analyzer, AOneSecondPauseStartsBeatNetAfresh) {
+  // Welcome to osu (120 BPM), 1 s of silence, then circles (184 BPM): with BeatNet's state
+  // carried over the pause, circles read 184 in 15 % of its first 10 s (bench_reaction).
+  const auto welcome = kData / "audio-examples" / "electronic_nekodex_welcome_to_osu.ogg";
+  NEED_MODELS_AND(welcome);
+  NEED_MODELS_AND(kCircles);
+  const Mono a = load(welcome, 40), b = load(kCircles, 40);
+  const auto r = static_cast<std::size_t>(a.rate);
+  ASSERT_EQ(a.rate, b.rate);
+  ASSERT_GE(a.samples.size(), 40 * r);
+  ASSERT_GE(b.samples.size(), 40 * r);
+  std::vector<float> x(a.samples.begin() + 20 * r, a.samples.begin() + 40 * r);
+  x.resize(x.size() + r, 0.f);
+  x.insert(x.end(), b.samples.begin() + 20 * r, b.samples.begin() + 40 * r);
+  int hits = 0, scored = 0;
+  for (const auto& d : run(x, a.rate, 1024)) {
+    if (d.time_s < 21 || d.time_s >= 31) continue;
+    ++scored;
+    hits += std::abs(d.tempo_bpm / 184.0 - 1) <= 0.04;
+  }
+  ASSERT_GT(scored, 30);
+  EXPECT_GT(hits, scored / 2) << hits << " of " << scored << " hops at 184 BPM";
+}
+
 TEST(Analyzer, AnyInputRateAndBlockSizeGivesTheSameAnswer) {
   const auto file = kData / "audio-examples" / "latin_samba_brid_M4-01-SA.flac";  // 80 BPM
   NEED_MODELS_AND(file);
