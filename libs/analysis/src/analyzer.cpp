@@ -305,17 +305,17 @@ struct Analyzer::State {
     // not inherit the last one's: a silent hop forgets the filter's belief, and a pause of
     // kRestartSilentHops also the beats in the comb's window.
     silent_hops = hop_db < kSilentHopDb ? silent_hops + 1 : 0;
-    if (silent_hops >= kRestartSilentHops) {
-      tempo.restart();
-      act_frames = 0;  // the paper's DBN window (--tempo dbn) starts afresh too
-      // BeatNet's LSTM too, as at the start of a stream: after a 1 s pause its state still
-      // held the last song, and circles after welcome to osu read 14.7 % ACC1 over its
-      // first 10 s against 76.5 % with the reset (bench_reaction, "pause between songs").
-      lstm.reset();
-    } else if (silent_hops > 0) {
-      tempo.reset();
-    }
-    if (hop_db < kSilentHopDb) {
+    if (silent_hops > 0) {
+      if (silent_hops >= kRestartSilentHops) {
+        tempo.restart();
+        act_frames = 0;  // the paper's DBN window (--tempo dbn) starts afresh too
+        // BeatNet's LSTM too, as at the start of a stream: after a 1 s pause its state still
+        // held the last song, and circles after welcome to osu read 14.7 % ACC1 over its
+        // first 10 s against 76.5 % with the reset (bench_reaction, "pause between songs").
+        lstm.reset();
+      } else {
+        tempo.reset();
+      }
       dbn_count = 0;
       dbn_tempi = {};
       t = TempoEstimate{};

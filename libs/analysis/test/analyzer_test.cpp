@@ -122,18 +122,24 @@ TEST(Analyzer, ReportsMusicStartAndStopQuickly) {
 const std::filesystem::path kTango = kData / "audio-examples" / "latin_tango_macleod_tango_de_manzana_first120s.ogg";
 const std::filesystem::path kCircles = kData / "audio-examples" / "electronic_nekodex_circles.ogg";
 
-// 12 s of the 127 BPM tango (from its 10 s), `pause_s` of digital silence, then 12 s of the
-// 184 BPM circles (from its 20 s), analysed in blocks of 1024; empty if the two files differ
-// in rate or are too short.
-std::vector<Descriptor> tango_then_circles(double pause_s) {
-  const Mono a = load(kTango, 30), b = load(kCircles, 40);
-  const auto r = static_cast<std::size_t>(a.rate);
-  if (a.rate != b.rate || a.samples.size() < 22 * r || b.samples.size() < 32 * r) return {};
-  std::vector<float> x(a.samples.begin() + 10 * r, a.samples.begin() + 22 * r);
+// `first` from `first_from_s` for `seconds`, `pause_s` of digital silence, then `second` from
+// `second_from_s` for `seconds`, analysed in blocks of 1024; empty if the two files differ in
+// rate or are too short.
+std::vector<Descriptor> joined(const std::filesystem::path& first, double first_from_s, double pause_s,
+                               const std::filesystem::path& second, double second_from_s, double seconds) {
+  const Mono a = load(first, first_from_s + seconds), b = load(second, second_from_s + seconds);
+  const auto at = [&](const Mono& m, double t) { return m.samples.begin() + static_cast<std::ptrdiff_t>(t * m.rate); };
+  if (a.rate != b.rate || a.samples.size() < static_cast<std::size_t>((first_from_s + seconds) * a.rate) ||
+      b.samples.size() < static_cast<std::size_t>((second_from_s + seconds) * b.rate))
+    return {};
+  std::vector<float> x(at(a, first_from_s), at(a, first_from_s + seconds));
   x.resize(x.size() + static_cast<std::size_t>(pause_s * a.rate), 0.f);
-  x.insert(x.end(), b.samples.begin() + 20 * r, b.samples.begin() + 32 * r);
+  x.insert(x.end(), at(b, second_from_s), at(b, second_from_s + seconds));
   return run(x, a.rate, 1024);
 }
+
+// 12 s of the 127 BPM tango (from its 10 s), `pause_s` of silence, 12 s of the 184 BPM circles.
+std::vector<Descriptor> tango_then_circles(double pause_s) { return joined(kTango, 10, pause_s, kCircles, 20, 12); }
 
 TEST(Analyzer, NoveltyRisesAtASongCutAndTheTempoFollowsTheNewSong) {
   // The tango cut straight into circles.
@@ -186,16 +192,10 @@ TEST(Analyzer, AOneSecondPauseStartsBeatNetAfresh) {
   const auto welcome = kData / "audio-examples" / "electronic_nekodex_welcome_to_osu.ogg";
   NEED_MODELS_AND(welcome);
   NEED_MODELS_AND(kCircles);
-  const Mono a = load(welcome, 40), b = load(kCircles, 40);
-  const auto r = static_cast<std::size_t>(a.rate);
-  ASSERT_EQ(a.rate, b.rate);
-  ASSERT_GE(a.samples.size(), 40 * r);
-  ASSERT_GE(b.samples.size(), 40 * r);
-  std::vector<float> x(a.samples.begin() + 20 * r, a.samples.begin() + 40 * r);
-  x.resize(x.size() + r, 0.f);
-  x.insert(x.end(), b.samples.begin() + 20 * r, b.samples.begin() + 40 * r);
+  const auto hops = joined(welcome, 20, 1, kCircles, 20, 20);
+  ASSERT_FALSE(hops.empty());
   int hits = 0, scored = 0;
-  for (const auto& d : run(x, a.rate, 1024)) {
+  for (const auto& d : hops) {
     if (d.time_s < 21 || d.time_s >= 31) continue;
     ++scored;
     hits += std::abs(d.tempo_bpm / 184.0 - 1) <= 0.04;
