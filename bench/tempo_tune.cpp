@@ -3,6 +3,8 @@
 //   bench_tempo_tune [--split train|heldout] [--corpus DIR] [--models DIR] [--cache DIR]
 //                    [--set name=v1,v2,...]... [--verbose] [--items]
 //
+// The default configuration is the analyzer's: BeatNet's beat activation plus the kick and bass
+// onsets (bass_onsets.hpp; --set kick_weight=0 --set bass_weight=0 for BeatNet alone).
 // Besides ACC1/ACC2 each configuration prints its reaction to the corpus' sudden tempo steps
 // and how often its change detector fires on items of one tempo (--verbose: each step's trace).
 //
@@ -28,6 +30,7 @@
 #include <thread>
 #include <vector>
 
+#include "dancecraft/analysis/bass_onsets.hpp"
 #include "dancecraft/analysis/beatnet.hpp"
 #include "dancecraft/analysis/corpus.hpp"
 #include "dancecraft/analysis/tempo_likelihood.hpp"
@@ -81,6 +84,8 @@ struct Item {
   analysis::CorpusItem meta;
   std::vector<float> beat, downbeat;  // 50 fps
   std::size_t samples22 = 0;
+  // Per frame, the kick and bass flux (analysis::low_band_flux) for the bass onsets.
+  std::vector<float> bands;
   // Per hop k = 1, 2, ...: the DBN window tempo of the last 150 fed frames (as the analyzer's
   // dbn_tempo() reads it) and its inner beat count; [0] bar decoder, [1] beat-only decoder.
   std::vector<float> dbn_bpm[2];
@@ -94,8 +99,12 @@ struct HintConfig {
   int min_beats = 2;  // a window tempo counts only with at least this many inner beats
   int agree = 0;      // 1: hint only when every counted tempo of the last hops is within 4 % of the median
 };
+constexpr std::size_t kBandGroups = 2;
 struct Config {
   TempoTrackerOptions tracker;
+  // Kick and bass onsets added to the beat activation, as the analyzer does (its default).
+  analysis::BassOnsetOptions bass;
+  bool has_bands() const { return bass.enabled(); }
   HintConfig hint;
   // Song cuts and boundaries (TempoTracker::mark_boundary): the analyzer marks a cut this
   // long after it happens (its novelty needs the new sound in two YAMNet patches), placing it
@@ -158,6 +167,51 @@ void compute(Item& it, const analysis::BeatNetModel& net) {
     it.downbeat[i] = sm[3 * i + 1];
   }
   it.samples22 = x.size();
+}
+
+void compute_bands(Item& it) {
+  const auto buf = audio::decode_file(it.meta.path);
+  const auto mono = audio::to_mono(buf);
+  const std::vector<float> x = audio::resample(mono, buf.sample_rate, analysis::BeatNetFeatures::kSampleRate);
+  analysis::BeatNetFeatures feat;
+  std::vector<float> f;
+  feat.compute(x, f);
+  constexpr std::size_t kF = analysis::BeatNetFeatures::kFeatures;
+  const std::size_t n = f.size() / kF;
+  it.bands.assign(n * kBandGroups, 0.f);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto fl = analysis::low_band_flux(std::span<const float>(f).subspan(i * kF, kF));
+    std::copy(fl.begin(), fl.end(), it.bands.begin() + static_cast<std::ptrdiff_t>(i * kBandGroups));
+  }
+}
+
+bool load_bands(const fs::path& f, Item& it) {
+  std::ifstream in(f, std::ios::binary);
+  if (!in) return false;
+  std::uint64_t n = 0;
+  in.read(reinterpret_cast<char*>(&n), sizeof n);
+  if (!in || n > 100000000) return false;
+  it.bands.resize(n);
+  in.read(reinterpret_cast<char*>(it.bands.data()), static_cast<std::streamsize>(n * sizeof(float)));
+  return static_cast<bool>(in);
+}
+
+void save_bands(const fs::path& f, const Item& it) {
+  std::ofstream out(f, std::ios::binary);
+  const std::uint64_t n = it.bands.size();
+  out.write(reinterpret_cast<const char*>(&n), sizeof n);
+  out.write(reinterpret_cast<const char*>(it.bands.data()), static_cast<std::streamsize>(n * sizeof(float)));
+}
+
+// The item's beat activation as the analyzer hands it to the tracker: with cfg's kick and
+// bass onsets added (BassOnsets, the analyzer's code).
+Item with_bands(const Item& it, const Config& cfg) {
+  Item out = it;
+  const std::size_t n = std::min(it.beat.size(), it.bands.size() / kBandGroups);
+  analysis::BassOnsets bo(cfg.bass);
+  for (std::size_t i = 0; i < n; ++i)
+    out.beat[i] = bo.boost({it.bands[i * kBandGroups], it.bands[i * kBandGroups + 1]}, it.beat[i]);
+  return out;
 }
 
 constexpr std::size_t kDbnFrames = 150;
@@ -505,6 +559,10 @@ bool set_option(Config& c, const std::string& name, double v) {
       {"hint_median", [&](double x) { c.hint.median = static_cast<int>(x); }},
       {"hint_agree", [&](double x) { c.hint.agree = static_cast<int>(x); }},
       {"hint_min_beats", [&](double x) { c.hint.min_beats = static_cast<int>(x); }},
+      {"kick_weight", [&](double x) { c.bass.kick_weight = static_cast<float>(x); }},
+      {"bass_weight", [&](double x) { c.bass.bass_weight = static_cast<float>(x); }},
+      {"bass_decay_s", [&](double x) { c.bass.decay_s = x; }},
+      {"bass_gate", [&](double x) { c.bass.gate = static_cast<float>(x); }},
   };
   auto f = setters.find(name);
   if (f == setters.end()) return false;
@@ -583,7 +641,7 @@ int main(int argc, char** argv) try {
   std::vector<Item> items;
   for (auto& m : analysis::load_corpus(corpus / "manifest.json")) {
     if (m.split != split || (m.kind != "music" && m.kind != "mix") || m.tempo_map.empty()) continue;
-    items.push_back({m, {}, {}, 0, {}, {}});
+    items.push_back({m, {}, {}, 0, {}, {}, {}});
   }
   fs::create_directories(cache);
   {
@@ -601,6 +659,27 @@ int main(int argc, char** argv) try {
             Item& it = items[todo[j]];
             compute(it, *net);
             save_cache(cache_file(cache, it.meta.id), it);
+          }
+        });
+      for (auto& t : th) t.join();
+    }
+    std::vector<std::size_t> band_todo;
+    for (std::size_t i = 0; i < items.size(); ++i) {
+      fs::path f = cache_file(cache, items[i].meta.id);
+      f.replace_extension(".low");
+      if (!load_bands(f, items[i])) band_todo.push_back(i);
+    }
+    if (!band_todo.empty()) {
+      std::cerr << "computing band flux of " << band_todo.size() << " items\n";
+      std::vector<std::thread> th;
+      for (unsigned w = 0; w < 2; ++w)
+        th.emplace_back([&, w] {
+          for (std::size_t j = w; j < band_todo.size(); j += 2) {
+            Item& it = items[band_todo[j]];
+            compute_bands(it);
+            fs::path f = cache_file(cache, it.meta.id);
+            f.replace_extension(".low");
+            save_bands(f, it);
           }
         });
       for (auto& t : th) t.join();
@@ -686,6 +765,7 @@ int main(int argc, char** argv) try {
     const auto score = [&](const analysis::TempoLikelihoodModel& mm) {
       Config c;
       c.tracker.learned = std::make_shared<analysis::TempoLikelihoodModel>(mm);
+      c.bass = {0.f, 0.f};  // the search predates the bass onsets and scores BeatNet alone
       std::vector<Score> per;
       const Score tot = score_items(fit_items, c, per);
       return tot.n ? 50.0 * static_cast<double>(tot.a1 + tot.a2) / static_cast<double>(tot.n) : 0.0;
@@ -742,17 +822,22 @@ int main(int argc, char** argv) try {
     labels = std::move(nl);
   }
   std::printf("%zu items (%s), %zu configs\n", items.size(), split.c_str(), configs.size());
-  std::vector<const Item*> all_items;
-  for (const auto& it : items) all_items.push_back(&it);
+  const std::vector<Item> plain_items = std::move(items);
   for (std::size_t c = 0; c < configs.size(); ++c) {
+    std::vector<Item> modded;
+    if (configs[c].has_bands())
+      for (const auto& it : plain_items) modded.push_back(with_bands(it, configs[c]));
+    const std::vector<Item>& its = configs[c].has_bands() ? modded : plain_items;
+    std::vector<const Item*> all_items;
+    for (const auto& it : its) all_items.push_back(&it);
     std::vector<Score> per;
     const Score tot = score_items(all_items, configs[c], per);
     std::printf("ACC1 %5.1f  ACC2 %5.1f  (%ld windows)  %s\n", tot.n ? 100.0 * tot.a1 / tot.n : 0.0,
                 tot.n ? 100.0 * tot.a2 / tot.n : 0.0, tot.n, labels[c].c_str());
-    if (errors_out) print_errors(items, per, configs[c]);
+    if (errors_out) print_errors(its, per, configs[c]);
     {
       Reaction r;
-      for (const auto& it : items) add_reactions(it, configs[c], r, verbose);
+      for (const auto& it : its) add_reactions(it, configs[c], r, verbose);
       if (!r.delays.empty()) {
         std::vector<double> d = r.delays;
         std::sort(d.begin(), d.end());
@@ -761,7 +846,7 @@ int main(int argc, char** argv) try {
         std::printf("  tempo steps %zu: reaction median %.2f s  mean %.2f s  max %.2f s  (%ld never followed)\n",
                     d.size(), d[d.size() / 2], mean, d.back(), r.missed);
       }
-      const auto pairs = cut_pairs(items);
+      const auto pairs = cut_pairs(its);
       if (!pairs.empty()) {
         std::vector<double> d(pairs.size());
         std::vector<std::thread> th;
@@ -785,15 +870,15 @@ int main(int argc, char** argv) try {
                   r.steady_minutes);
     }
     if (items_out || verbose)
-      for (std::size_t i = 0; i < items.size(); ++i) {
+      for (std::size_t i = 0; i < its.size(); ++i) {
         if (per[i].n == 0) continue;
         if (!verbose && per[i].a1 == per[i].n) continue;
         std::vector<std::pair<double, double>> log;
-        eval_item(items[i], configs[c], &log);
+        eval_item(its[i], configs[c], &log);
         std::vector<double> est;
         for (auto& [e, t] : log) est.push_back(e);
         std::nth_element(est.begin(), est.begin() + static_cast<long>(est.size() / 2), est.end());
-        std::printf("  %-28s truth %6.1f  median %6.1f  ACC1 %5.1f  ACC2 %5.1f\n", items[i].meta.id.c_str(),
+        std::printf("  %-28s truth %6.1f  median %6.1f  ACC1 %5.1f  ACC2 %5.1f\n", its[i].meta.id.c_str(),
                     log.front().second, est[est.size() / 2], 100.0 * per[i].a1 / per[i].n, 100.0 * per[i].a2 / per[i].n);
       }
     std::fflush(stdout);

@@ -369,7 +369,7 @@ struct Options {
   bool json_out = false;
   long limit = -1;
   bool ours = true;
-  std::vector<std::string> peers = {"aubio", "qm", "vamp-fixedtempo", "bpm-tools", "soundstretch", "essentia"};
+  std::vector<std::string> peers = {"aubio", "qm", "vamp-fixedtempo", "bpm-tools", "soundstretch", "essentia", "ours-beatnet"};
   int cli_stride = 5;       // process peers: every 5th hop (1.5 s)
   int essentia_stride = 20;  // essentia.js: every 20th hop (6 s); RhythmExtractor2013 costs ~0.5 s per window
   int jobs = 2;
@@ -442,9 +442,14 @@ struct Bench {
     const bool single = t.tempo_map.size() == 1;
 
 #ifndef DANCECRAFT_BENCH_NO_OURS
-    if (opt.ours) {
+    // "ours", and with --peers ours-beatnet also the same analyzer on BeatNet's activation
+    // alone (no kick and bass onsets, bass_onsets.hpp), to show what those add.
+    for (const char* name : {"ours", "ours-beatnet"}) {
+      const bool plain = std::string(name) == "ours-beatnet";
+      if (!opt.ours || (plain && !has(opt.peers, "ours-beatnet"))) continue;
       dancecraft::analysis::AnalyzerOptions aopt;
       if (opt.tempo_octave) aopt.tempo_octave = *opt.tempo_octave;
+      if (plain) aopt.bass_onsets.kick_weight = aopt.bass_onsets.bass_weight = 0.f;
       auto ds = dancecraft::analysis::analyze_file(t.path, models, aopt);
       std::vector<double> hop_tempi;
       for (auto& [k, truth] : wins) {
@@ -452,13 +457,13 @@ struct Bench {
         const dancecraft::analysis::Descriptor* best = nullptr;
         for (auto& d : ds)
           if (std::abs(d.time_s - te) < 0.151 && (!best || std::abs(d.time_s - te) < std::abs(best->time_s - te))) best = &d;
-        l.win["ours"].push_back({best ? best->tempo_bpm : 0.0, truth});
+        l.win[name].push_back({best ? best->tempo_bpm : 0.0, truth});
       }
       for (auto& d : ds) {
-        l.cost["ours"].push_back(d.cost_us);
+        l.cost[name].push_back(d.cost_us);
         if (d.time_s >= t.onset + kWin - 1e-6 && d.time_s <= t.offset + 1e-6 && d.tempo_bpm > 0) hop_tempi.push_back(d.tempo_bpm);
       }
-      l.track_est["ours"] = median(hop_tempi);
+      l.track_est[name] = median(hop_tempi);
     }
 #endif
     VampTempo vamp;
@@ -556,7 +561,7 @@ struct Bench {
 
 void usage() {
   std::cerr << "usage: bench_tempo [--corpus DIR] [--split heldout|train|all] [--json] [--limit N] [--no-ours]\n"
-               "                   [--peers aubio,qm,vamp-fixedtempo,bpm-tools,soundstretch,essentia|none]\n"
+               "                   [--peers aubio,qm,vamp-fixedtempo,bpm-tools,soundstretch,essentia,ours-beatnet|none]\n"
                "                   [--cli-stride N] [--essentia-stride N] [--jobs N] [--models DIR]\n"
                "                   [--tempo-octave | --no-tempo-octave]  (the tempo-octave corrector on/off)\n";
 }
@@ -611,6 +616,7 @@ int main(int argc, char** argv) {
       b.models = dancecraft::analysis::load_analyzer_models(dancecraft::core::resolve_models_dir(o.models));
 #endif
       b.add_method("ours", false, 1);
+      if (has(o.peers, "ours-beatnet")) b.add_method("ours-beatnet", false, 1);
     }
     if (has(o.peers, "aubio")) b.add_method("aubio", false, 1);
     if (has(o.peers, "qm")) b.add_method("qm", false, 1);

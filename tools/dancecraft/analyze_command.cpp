@@ -64,6 +64,9 @@ void add_analyze_command(CLI::App& app) {
   cmd->add_option("--head", head, "Music-type head JSON (default: models/music_type_head.json in the repository)");
   cmd->add_option("--beatnet", opt.beatnet_model, "BeatNet model 1, 2 or 3")->check(CLI::Range(1, 3));
   cmd->add_flag("--tempo-octave,!--no-tempo-octave", opt.tempo_octave, "Apply the tempo-octave corrector (models/tempo_octave.json; off by default)");
+  static bool no_bass_onsets = false;
+  cmd->add_flag("--no-bass-onsets", no_bass_onsets,
+                "Comb BeatNet's beat activation alone, without the kick and bass onsets (for comparison)");
   static const std::map<std::string, analysis::TempoMethod> methods{{"comb", analysis::TempoMethod::kComb},
                                                                    {"dbn", analysis::TempoMethod::kDbnWindow}};
   cmd->add_option("--tempo", opt.tempo_method, "Tempo method: comb (ours, default) or dbn (the paper's)")
@@ -76,6 +79,7 @@ void add_analyze_command(CLI::App& app) {
       ->transform(CLI::CheckedTransformer(types, CLI::ignore_case));
   cmd->callback([] {
     if (json && csv) fail("analyze", "choose one of --json and --csv");
+    if (no_bass_onsets) opt.bass_onsets.kick_weight = opt.bass_onsets.bass_weight = 0.f;
     const auto m = analysis::load_analyzer_models(core::resolve_models_dir(models), head);
     const audio::AudioBuffer buffer = audio::decode_file(file);
     const std::vector<float> mono = audio::to_mono(buffer);

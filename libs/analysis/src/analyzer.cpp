@@ -13,6 +13,7 @@
 #include "dancecraft/analysis/energy.hpp"
 #include "dancecraft/analysis/music_type.hpp"
 #include "dancecraft/analysis/tempo_octave.hpp"
+#include "dancecraft/analysis/bass_onsets.hpp"
 #include "dancecraft/analysis/tempo_tracker.hpp"
 #include "dancecraft/analysis/yamnet.hpp"
 #include "dancecraft/audio/decode.hpp"
@@ -143,6 +144,7 @@ struct Analyzer::State {
   std::vector<float> activation;      // beat + downbeat, per frame
   std::vector<float> act_beat, act_down;
   TempoTracker tempo;
+  BassOnsets bass;  // kick and bass onsets added to the beat activation the tracker combs
   std::array<float, 10> hop_peaks{};  // per-hop activation peaks over the last 3 s
 
   // The paper's method: the last 3 s of (beat, downbeat) activations for the DBN.
@@ -167,7 +169,7 @@ struct Analyzer::State {
         hop_samples(static_cast<std::size_t>(std::lround(r * kHopSeconds))),
         energy(r, kWindowSeconds), to16(r, YamnetFrontend::kSampleRate), to22(r, BeatNetFeatures::kSampleRate),
         ring16(YamnetFrontend::kPatchSamples, 0.f), patch_wave(YamnetFrontend::kPatchSamples, 0.f),
-        embedding_mean(YamnetOutput::kEmbedding, 0.f) {
+        embedding_mean(YamnetOutput::kEmbedding, 0.f), bass(o.bass_onsets) {
     for (auto& e : past_embeddings) e.assign(YamnetOutput::kEmbedding, 0.f);
     act_ring.assign(2 * 150, 0.f);
     act_window.reserve(2 * 150);
@@ -208,7 +210,9 @@ struct Analyzer::State {
                                                             BeatNetModel::kInput),
                lstm, bout);
       activation.push_back(bout.softmax[0] + bout.softmax[1]);
-      act_beat.push_back(bout.softmax[0]);
+      const std::span<const float> frame(frames.data() + f * BeatNetFeatures::kFeatures, BeatNetFeatures::kFeatures);
+      act_beat.push_back(bass.options().enabled() ? bass.boost(low_band_flux(frame), bout.softmax[0])
+                                                  : bout.softmax[0]);
       act_down.push_back(bout.softmax[1]);
       const std::size_t slot = act_frames++ % 150;
       act_ring[2 * slot] = bout.softmax[0];
@@ -313,6 +317,7 @@ struct Analyzer::State {
         // held the last song, and circles after welcome to osu read 14.7 % ACC1 over its
         // first 10 s against 76.5 % with the reset (bench_reaction, "pause between songs").
         lstm.reset();
+        bass.reset();
       } else {
         tempo.reset();
       }

@@ -38,8 +38,9 @@ Mono load(const std::filesystem::path& p, double max_s = 1e9) {
   return m;
 }
 
-std::vector<Descriptor> run(const std::vector<float>& x, double rate, std::size_t block) {
-  Analyzer a(models(), rate);
+std::vector<Descriptor> run(const std::vector<float>& x, double rate, std::size_t block,
+                            const AnalyzerOptions& options = {}) {
+  Analyzer a(models(), rate, options);
   std::vector<Descriptor> out;
   for (std::size_t i = 0; i < x.size(); i += block)
     a.push(std::span<const float>(x).subspan(i, std::min(block, x.size() - i)), out);
@@ -202,6 +203,31 @@ TEST(Analyzer, AOneSecondPauseStartsBeatNetAfresh) {
   }
   ASSERT_GT(scored, 30);
   EXPECT_GT(hits, scored / 2) << hits << " of " << scored << " hops at 184 BPM";
+}
+
+TEST(Analyzer, KickAndBassOnsetsSettleTheTempoOctave) {
+  // Circles (184 BPM): BeatNet's beat activation alone reads half of it for much of the
+  // song; with the kick and bass onsets added (bass_onsets.hpp) the comb reads 184 more often.
+  NEED_MODELS_AND(kCircles);
+  const Mono m = load(kCircles, 60);
+  AnalyzerOptions beatnet_only;
+  beatnet_only.bass_onsets.kick_weight = beatnet_only.bass_onsets.bass_weight = 0;
+  const auto share = [&](const std::vector<Descriptor>& hops, double bpm) {
+    int hits = 0, n = 0;
+    for (const auto& d : hops) {
+      if (d.time_s < 3) continue;
+      ++n;
+      hits += std::abs(d.tempo_bpm / bpm - 1) <= 0.04;
+    }
+    return n ? static_cast<double>(hits) / n : 0.0;
+  };
+  const auto with = run(m.samples, m.rate, 1024), without = run(m.samples, m.rate, 1024, beatnet_only);
+  const double acc1_with = share(with, 184), acc1_without = share(without, 184);
+  const double half_with = share(with, 92), half_without = share(without, 92);
+  std::cout << "circles, first 60 s: at 184 BPM " << acc1_with << " with the onsets, " << acc1_without
+            << " without; at 92 " << half_with << " / " << half_without << "\n";
+  EXPECT_GT(acc1_with, acc1_without + 0.1);
+  EXPECT_LT(half_with, half_without);
 }
 
 TEST(Analyzer, AnyInputRateAndBlockSizeGivesTheSameAnswer) {

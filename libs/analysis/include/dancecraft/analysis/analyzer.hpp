@@ -7,6 +7,7 @@
 #include <span>
 #include <vector>
 
+#include "dancecraft/analysis/bass_onsets.hpp"
 #include "dancecraft/analysis/descriptor.hpp"
 #include "dancecraft/analysis/music_type.hpp"
 
@@ -47,6 +48,9 @@ struct AnalyzerOptions {
   // reported tempo is not corrected: it gets the octave right more often per track, which is
   // what the 100 BPM split needs, while per window its tempo is worse (docs/analysis.md).
   bool pace_from_octave = true;
+  // Kick and bass onsets added to BeatNet's beat activation before the comb tracker
+  // (bass_onsets.hpp); zero weights: BeatNet alone. The DBN method always reads BeatNet alone.
+  BassOnsetOptions bass_onsets;
 };
 
 class Analyzer {
