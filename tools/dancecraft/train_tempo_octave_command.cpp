@@ -230,7 +230,8 @@ void add_train_tempo_octave_command(CLI::App& app) {
     c.trained_on = "dancecraft train-tempo-octave on " + std::to_string(items.size()) + " training music items (" +
                    std::to_string(rows) + " labelled hops, stride " + std::to_string(stride) +
                    ") of the corpus made by scripts/make_audio_corpus.sh; " + std::to_string(topt.iterations) +
-                   " iterations, l2 " + std::to_string(topt.l2);
+                   " iterations, l2 " + std::to_string(topt.l2) +
+                   (use_embedding ? "" : "; the YAMNet embedding not used (its weights are 0)");
     analysis::save_tempo_octave(c, out);
     std::printf("wrote %s\n", out.c_str());
   });
