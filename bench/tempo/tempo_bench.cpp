@@ -185,6 +185,37 @@ double aubio_track(const float* x, std::size_t n) {
   return bpm;
 }
 
+// aubio as a live beat tracker: one aubio_tempo over the whole signal, hop by hop; at each
+// time in `at_s` (ascending) the next beat it would predict (its last beat advanced by its
+// period past that time), or NaN before it has a beat.
+std::vector<double> aubio_next_beats(const float* x, std::size_t n, const std::vector<double>& at_s) {
+  const uint_t hop = 512, win = 1024;
+  aubio_tempo_t* o = new_aubio_tempo("default", win, hop, static_cast<uint_t>(kRate));
+  fvec_t* in = new_fvec(hop);
+  fvec_t* out = new_fvec(2);
+  std::vector<double> next;
+  std::size_t i = 0;
+  double last = -1;
+  for (double t : at_s) {
+    for (; i + hop <= n && static_cast<double>(i + hop) / kRate <= t + 1e-9; i += hop) {
+      std::copy(x + i, x + i + hop, in->data);
+      aubio_tempo_do(o, in, out);
+      if (out->data[0] != 0) last = aubio_tempo_get_last_s(o);
+    }
+    const double bpm = aubio_tempo_get_bpm(o);
+    if (last < 0 || !(bpm > 0)) {
+      next.push_back(std::nan(""));
+      continue;
+    }
+    const double period = 60.0 / bpm;
+    next.push_back(last + period * std::max(1.0, std::ceil((t - last) / period)));
+  }
+  del_fvec(in);
+  del_fvec(out);
+  del_aubio_tempo(o);
+  return next;
+}
+
 // QM-DSP as in the QM Vamp bar-beat tracker: complex-domain DF (step 512, frame 1024 at
 // 44.1 kHz), the first 2 DF values dropped, TempoTrackV2 beat period and beats, tempo =
 // 60 / median inter-beat interval. TempoTrackV2 needs at least a 512-value DF (6 s): a 3 s
@@ -361,7 +392,15 @@ struct MethodResult {
   double cost_sum = 0;
   long cost_n = 0;
   long no_estimate = 0;
+  // The analyzer's predicted next beat (ours only) on mma grooves of one tempo, whose beats are
+  // the MIDI grid from the music's onset: hops scored, hits within kBeatTol of a beat, hits
+  // on the off-beat (half a period away), and the signed errors of the hits.
+  long beat_n = 0, beat_hit = 0, beat_off = 0;
+  std::vector<double> beat_err;
 };
+
+// The usual beat-tracking tolerance (MIREX F-measure window).
+constexpr double kBeatTol = 0.07;
 
 struct Options {
   fs::path corpus;
@@ -403,6 +442,7 @@ struct Bench {
     std::map<std::string, std::vector<std::pair<double, double>>> win;  // method -> (est, truth)
     std::map<std::string, std::vector<double>> cost;
     std::map<std::string, double> track_est;
+    std::map<std::string, std::vector<double>> next_beat_err;  // method -> signed error per scored hop (nan: none)
   };
 
   void merge(const Track& t, const Local& l) {
@@ -422,6 +462,20 @@ struct Bench {
     }
     if (single)
       for (auto& [m, est] : l.track_est) res[m].track.add(est, t.tempo_map.front().second);
+    for (auto& [m, v] : l.next_beat_err) {
+      auto& r = res[m];
+      const double period = 60.0 / t.tempo_map.front().second;
+      for (double e : v) {
+        ++r.beat_n;
+        if (std::isnan(e)) continue;
+        if (std::abs(e) <= kBeatTol) {
+          ++r.beat_hit;
+          r.beat_err.push_back(e);
+        } else if (std::abs(std::abs(e) - period / 2) <= kBeatTol) {
+          ++r.beat_off;
+        }
+      }
+    }
   }
 
   void run_track(const Track& t, const fs::path& tmp) {
@@ -464,6 +518,20 @@ struct Bench {
         if (d.time_s >= t.onset + kWin - 1e-6 && d.time_s <= t.offset + 1e-6 && d.tempo_bpm > 0) hop_tempi.push_back(d.tempo_bpm);
       }
       l.track_est[name] = median(hop_tempi);
+      // Beats: mma grooves of one tempo start on a beat at their onset.
+      if (t.group == "mma" && single) {
+        const double period = 60.0 / t.tempo_map.front().second;
+        auto& errs = l.next_beat_err[name];
+        for (auto& d : ds) {
+          if (d.time_s < t.onset + kWin - 1e-6 || d.time_s > t.offset - period) continue;
+          if (d.next_beat_s < 0) {
+            errs.push_back(std::nan(""));
+            continue;
+          }
+          const double k = std::round((d.next_beat_s - t.onset) / period);
+          errs.push_back(d.next_beat_s - (t.onset + k * period));
+        }
+      }
     }
 #endif
     VampTempo vamp;
@@ -484,6 +552,22 @@ struct Bench {
       if (single) l.track_est[name] = whole(x.data() + seg0, seg1 - seg0);
     };
     inproc("aubio", aubio_window, aubio_track);
+    // aubio's beats, as a live tracker (the tempo rows above restart it on every window).
+    if (has(opt.peers, "aubio") && t.group == "mma" && single) {
+      const double period = 60.0 / t.tempo_map.front().second;
+      std::vector<double> at;
+      for (int k = 1; k * kHop <= dur + 1e-9; ++k)
+        if (k * kHop >= t.onset + kWin - 1e-6 && k * kHop <= t.offset - period) at.push_back(k * kHop);
+      auto& errs = l.next_beat_err["aubio"];
+      for (double nb : aubio_next_beats(x.data(), x.size(), at)) {
+        if (std::isnan(nb)) {
+          errs.push_back(nb);
+          continue;
+        }
+        const double k = std::round((nb - t.onset) / period);
+        errs.push_back(nb - (t.onset + k * period));
+      }
+    }
     inproc("qm", qm_tempo, qm_tempo);
     if (vamp.plugin) {
       auto f = [&](const float* p, std::size_t n) { return vamp.run(p, n); };
@@ -684,6 +768,11 @@ int main(int argc, char** argv) {
         auto& r = b.res[n];
         json m = {{"name", n}, {"process", r.process}, {"window_stride", r.stride}, {"window", r.win.to_json()},
                   {"track", r.track.to_json()}, {"no_estimate_windows", r.no_estimate}};
+        if (r.beat_n > 0) {
+          std::vector<double> e = r.beat_err;
+          m["next_beat"] = {{"hops", r.beat_n}, {"on_beat", static_cast<double>(r.beat_hit) / r.beat_n},
+                            {"off_beat", static_cast<double>(r.beat_off) / r.beat_n}, {"median_error_s", median(e)}};
+        }
         const double c = r.cost_n ? r.cost_sum / r.cost_n : 0.0;
         if (r.process && n.rfind("essentia", 0) != 0) m["wall_ms_per_window"] = c;
         else m["cpu_us_per_hop"] = c;
@@ -729,6 +818,17 @@ int main(int argc, char** argv) {
           std::fprintf(tout, " %20s", cell);
         }
         std::fprintf(tout, "\n");
+      }
+      std::fprintf(tout, "\npredicted next beat on mma grooves of one tempo (hops after 3 s; within %.0f ms of a beat)\n",
+                   kBeatTol * 1000);
+      std::fprintf(tout, "%-20s %7s %7s %9s %12s %12s\n", "method", "hops", "on beat", "off-beat", "median err", "median |err|");
+      for (auto& n : b.names) {
+        auto& r = b.res[n];
+        if (r.beat_n == 0) continue;
+        std::vector<double> e = r.beat_err, a;
+        for (double x : e) a.push_back(std::abs(x));
+        std::fprintf(tout, "%-20s %7ld %6.1f%% %8.1f%% %9.1f ms %9.1f ms\n", n.c_str(), r.beat_n,
+                     100.0 * r.beat_hit / r.beat_n, 100.0 * r.beat_off / r.beat_n, 1000 * median(e), 1000 * median(a));
       }
       std::fprintf(tout, "\nper track: ours = median of its hop tempos after the first 3 s; peers run once on the whole music\n"
                   "(tempo-change items excluded). Wall time %.0f s.\n", wall);
