@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -185,12 +186,20 @@ void compute_bands(Item& it) {
   }
 }
 
+// The flux cache starts with the band ranges it was summed over, so a change of
+// analysis::kKickBands or kBassBands recomputes it instead of reusing stale sums.
+std::array<std::int32_t, 4> band_key() {
+  return {analysis::kKickBands[0], analysis::kKickBands[1], analysis::kBassBands[0], analysis::kBassBands[1]};
+}
+
 bool load_bands(const fs::path& f, Item& it) {
   std::ifstream in(f, std::ios::binary);
   if (!in) return false;
+  std::array<std::int32_t, 4> key{};
+  in.read(reinterpret_cast<char*>(key.data()), sizeof key);
   std::uint64_t n = 0;
   in.read(reinterpret_cast<char*>(&n), sizeof n);
-  if (!in || n > 100000000) return false;
+  if (!in || key != band_key() || n != it.beat.size() * kBandGroups) return false;
   it.bands.resize(n);
   in.read(reinterpret_cast<char*>(it.bands.data()), static_cast<std::streamsize>(n * sizeof(float)));
   return static_cast<bool>(in);
@@ -198,6 +207,8 @@ bool load_bands(const fs::path& f, Item& it) {
 
 void save_bands(const fs::path& f, const Item& it) {
   std::ofstream out(f, std::ios::binary);
+  const auto key = band_key();
+  out.write(reinterpret_cast<const char*>(key.data()), sizeof key);
   const std::uint64_t n = it.bands.size();
   out.write(reinterpret_cast<const char*>(&n), sizeof n);
   out.write(reinterpret_cast<const char*>(it.bands.data()), static_cast<std::streamsize>(n * sizeof(float)));
@@ -450,6 +461,20 @@ double cut_reaction(const Item& a, const Item& b, const Config& cfg) {
   cut.downbeat.insert(cut.downbeat.end(), b.downbeat.begin() + static_cast<long>(b0),
                       b.downbeat.begin() + static_cast<long>(b0 + na));
   cut.samples22 = static_cast<std::size_t>(40.0 * analysis::BeatNetFeatures::kSampleRate);
+  // The flux too, and the onsets run over the joined stream, so the first song's peaks and
+  // gate reach into the second as they do in the analyzer.
+  if (cfg.has_bands()) {
+    const auto flux = [](const Item& it, std::size_t from, std::size_t n) {
+      std::vector<float> f(n * kBandGroups, 0.f);
+      for (std::size_t i = 0; i < n * kBandGroups && (from * kBandGroups + i) < it.bands.size(); ++i)
+        f[i] = it.bands[from * kBandGroups + i];
+      return f;
+    };
+    cut.bands = flux(a, 0, na);
+    const auto fb = flux(b, b0, na);
+    cut.bands.insert(cut.bands.end(), fb.begin(), fb.end());
+    cut = with_bands(cut, cfg);
+  }
   const double truth = b.meta.tempo_map.front().second;
   TempoTracker tr(cfg.tracker);
   std::vector<std::pair<double, float>> est;
@@ -846,7 +871,8 @@ int main(int argc, char** argv) try {
         std::printf("  tempo steps %zu: reaction median %.2f s  mean %.2f s  max %.2f s  (%ld never followed)\n",
                     d.size(), d[d.size() / 2], mean, d.back(), r.missed);
       }
-      const auto pairs = cut_pairs(its);
+      // Raw activations: cut_reaction adds the onsets over the joined stream.
+      const auto pairs = cut_pairs(plain_items);
       if (!pairs.empty()) {
         std::vector<double> d(pairs.size());
         std::vector<std::thread> th;

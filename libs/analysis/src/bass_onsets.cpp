@@ -10,10 +10,6 @@
 namespace dancecraft::analysis {
 namespace {
 
-// Band ranges in BeatNet's 136 log bands. Below about 530 Hz each band is one FFT bin of
-// 22050 / 1411 = 15.6 Hz, starting at 31 Hz: bands 0-5 span 31-109 Hz, 6-15 span 125-265 Hz.
-constexpr int kKickBands[2] = {0, 6};
-constexpr int kBassBands[2] = {6, 16};
 // A peak this small is no signal (digital silence after the log compression).
 constexpr float kMinPeak = 1e-3f;
 
@@ -35,9 +31,13 @@ std::array<float, 2> low_band_flux(std::span<const float> frame) {
 }
 
 BassOnsets::BassOnsets(BassOnsetOptions options) : options_(options) {
-  if (!(options_.decay_s > 0) || !(options_.fps > 0) || !std::isfinite(options_.kick_weight) ||
-      !std::isfinite(options_.bass_weight) || !std::isfinite(options_.gate))
-    fail("BassOnsets", "decay_s and fps must be positive and the weights finite");
+  const auto non_negative = [](float v) { return std::isfinite(v) && v >= 0.f; };
+  const auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
+  if (!non_negative(options_.kick_weight) || !non_negative(options_.bass_weight) ||
+      !non_negative(options_.gate) || !positive(options_.decay_s) || !positive(options_.fps))
+    fail("BassOnsets",
+         "kick_weight, bass_weight and gate must be finite and >= 0, decay_s and fps finite and > "
+         "0");
   decay_ = static_cast<float>(std::exp(-1.0 / (options_.decay_s * options_.fps)));
 }
 

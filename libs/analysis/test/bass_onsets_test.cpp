@@ -15,11 +15,25 @@ namespace {
 
 constexpr std::size_t kBands = BeatNetFeatures::kBands;
 
+TEST(BassOnsets, TheBandsSpanTheKickAndTheBassLine) {
+  // Band b of BeatNet's filterbank peaks at its unique bin b + 1 (madmom's triangles give the
+  // first and last bins weight 0), at 22050 / 1410 Hz per bin.
+  const auto bins = BeatNetFeatures::filterbank_bins();
+  const auto centre_hz = [&](int band) {
+    return bins[static_cast<std::size_t>(band) + 1] * 22050.0 / 1410.0;
+  };
+  EXPECT_NEAR(centre_hz(kKickBands[0]), 46.9, 0.1);
+  EXPECT_NEAR(centre_hz(kKickBands[1] - 1), 125.1, 0.1);
+  EXPECT_NEAR(centre_hz(kBassBands[0]), 140.7, 0.1);
+  EXPECT_NEAR(centre_hz(kBassBands[1] - 1), 281.5, 0.1);
+  EXPECT_EQ(kKickBands[1], kBassBands[0]) << "the two ranges meet";
+}
+
 TEST(BassOnsets, SumsTheKickAndBassBandsOfTheFlux) {
   std::vector<float> frame(BeatNetFeatures::kFeatures,
                            100.f);  // log bands and the rest of the flux
-  for (std::size_t b = 0; b < 6; ++b) frame[kBands + b] = 1.f;   // 31-109 Hz
-  for (std::size_t b = 6; b < 16; ++b) frame[kBands + b] = 2.f;  // 125-265 Hz
+  for (std::size_t b = 0; b < 6; ++b) frame[kBands + b] = 1.f;   // kick, 47-125 Hz
+  for (std::size_t b = 6; b < 16; ++b) frame[kBands + b] = 2.f;  // bass, 141-281 Hz
   frame[kBands + 3] = std::numeric_limits<float>::quiet_NaN();   // counts as 0
   const auto f = low_band_flux(frame);
   EXPECT_FLOAT_EQ(f[0], 5.f);
@@ -55,6 +69,9 @@ TEST(BassOnsets, ThePeakFadesSoOnlyTheLastSecondsSetTheScale) {
   const float quiet = 10.f / std::exp(1.f);
   EXPECT_NEAR(b.boost({quiet, 0.f}, 0.f), 0.3f, 0.01f);
   EXPECT_THROW(BassOnsets({0.3f, 0.3f, 0.0}), Error);
+  EXPECT_THROW(BassOnsets({-0.3f, 0.3f, 3.0}), Error);
+  EXPECT_THROW(BassOnsets({0.3f, 0.3f, std::numeric_limits<double>::infinity()}), Error);
+  EXPECT_THROW(BassOnsets({0.3f, 0.3f, 3.0, 50.0, -1.f}), Error);
 }
 
 // Reads the tempo of `beat` (50 frames/s) after 30 s, with the kick onsets added or not.
