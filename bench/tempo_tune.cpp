@@ -688,48 +688,32 @@ int main(int argc, char** argv) try {
         });
       for (auto& t : th) t.join();
     }
-    std::vector<std::size_t> band_todo;
-    for (std::size_t i = 0; i < items.size(); ++i) {
-      fs::path f = cache_file(cache, items[i].meta.id);
-      f.replace_extension(".low");
-      if (!load_bands(f, items[i])) band_todo.push_back(i);
-    }
-    if (!band_todo.empty()) {
-      std::cerr << "computing band flux of " << band_todo.size() << " items\n";
+    // The per-item caches derived from the activations: load each, compute (two threads)
+    // and save what is missing.
+    const auto fill = [&](const char* ext, const char* what, auto load, auto make, auto save) {
+      const auto file = [&](const Item& it) {
+        fs::path f = cache_file(cache, it.meta.id);
+        f.replace_extension(ext);
+        return f;
+      };
+      std::vector<std::size_t> missing;
+      for (std::size_t i = 0; i < items.size(); ++i)
+        if (!load(file(items[i]), items[i])) missing.push_back(i);
+      if (missing.empty()) return;
+      std::cerr << what << " of " << missing.size() << " items\n";
       std::vector<std::thread> th;
       for (unsigned w = 0; w < 2; ++w)
         th.emplace_back([&, w] {
-          for (std::size_t j = w; j < band_todo.size(); j += 2) {
-            Item& it = items[band_todo[j]];
-            compute_bands(it);
-            fs::path f = cache_file(cache, it.meta.id);
-            f.replace_extension(".low");
-            save_bands(f, it);
+          for (std::size_t j = w; j < missing.size(); j += 2) {
+            Item& it = items[missing[j]];
+            make(it);
+            save(file(it), it);
           }
         });
       for (auto& t : th) t.join();
-    }
-    std::vector<std::size_t> dbn_todo;
-    for (std::size_t i = 0; i < items.size(); ++i) {
-      fs::path f = cache_file(cache, items[i].meta.id);
-      f.replace_extension(".dbn");
-      if (!load_dbn(f, items[i])) dbn_todo.push_back(i);
-    }
-    if (!dbn_todo.empty()) {
-      std::cerr << "decoding DBN windows of " << dbn_todo.size() << " items\n";
-      std::vector<std::thread> th;
-      for (unsigned w = 0; w < 2; ++w)
-        th.emplace_back([&, w] {
-          for (std::size_t j = w; j < dbn_todo.size(); j += 2) {
-            Item& it = items[dbn_todo[j]];
-            compute_dbn(it);
-            fs::path f = cache_file(cache, it.meta.id);
-            f.replace_extension(".dbn");
-            save_dbn(f, it);
-          }
-        });
-      for (auto& t : th) t.join();
-    }
+    };
+    fill(".low", "computing band flux", load_bands, compute_bands, save_bands);
+    fill(".dbn", "decoding DBN windows", load_dbn, compute_dbn, save_dbn);
   }
 
   std::shared_ptr<const analysis::TempoLikelihoodModel> learned;
