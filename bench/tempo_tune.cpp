@@ -27,6 +27,7 @@
 #include <iostream>
 #include <map>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -609,6 +610,7 @@ int main(int argc, char** argv) try {
   float learning_rate = 0.05f;
   int search_rounds = 0;
   std::vector<double> stretches = {1.0};
+  std::vector<int> beatnet_models = {1, 2, 3};  // the analyzer's default (beatnet_ensemble)
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto val = [&]() -> std::string {
@@ -624,7 +626,16 @@ int main(int argc, char** argv) try {
     else if (a == "--errors") errors_out = true;
     else if (a == "--model") model_file = val();
     else if (a == "--train-likelihood") train_out = val();
-    else if (a == "--every") every = std::max(1, std::stoi(val()));
+    else if (a == "--beatnet-models") {
+      beatnet_models.clear();
+      std::stringstream ss(val());
+      for (std::string m; std::getline(ss, m, ',');) {
+        const int k = std::stoi(m);
+        if (k < 1 || k > 3) throw Error("--beatnet-models: 1, 2 or 3");
+        beatnet_models.push_back(k);
+      }
+      if (beatnet_models.empty()) throw Error("--beatnet-models: at least one");
+    } else if (a == "--every") every = std::max(1, std::stoi(val()));
     else if (a == "--iterations") iterations = std::stoi(val());
     else if (a == "--lr") learning_rate = std::stof(val());
     else if (a == "--search") search_rounds = std::stoi(val());
@@ -670,23 +681,52 @@ int main(int argc, char** argv) try {
   }
   fs::create_directories(cache);
   {
-    std::optional<analysis::BeatNetModel> net;
-    std::vector<std::size_t> todo;
-    for (std::size_t i = 0; i < items.size(); ++i)
-      if (!load_cache(cache_file(cache, items[i].meta.id), items[i])) todo.push_back(i);
-    if (!todo.empty()) {
-      net.emplace(analysis::BeatNetModel::file_in(core::resolve_models_dir(models), 1));
-      std::cerr << "computing activations of " << todo.size() << " items\n";
-      std::vector<std::thread> th;
-      for (unsigned w = 0; w < 2; ++w)
-        th.emplace_back([&, w] {
-          for (std::size_t j = w; j < todo.size(); j += 2) {
-            Item& it = items[todo[j]];
-            compute(it, *net);
-            save_cache(cache_file(cache, it.meta.id), it);
+    // BeatNet's activations, one cache file per model; with --beatnet-models 1,2,3 the models'
+    // beat and downbeat probabilities are averaged (an ensemble, as madmom's beat processors).
+    std::vector<Item> sum;
+    for (std::size_t mi = 0; mi < beatnet_models.size(); ++mi) {
+      const int model = beatnet_models[mi];
+      const auto act_file = [&](const Item& it) {
+        fs::path f = cache_file(cache, it.meta.id);
+        if (model != 1) f.replace_extension(".act" + std::to_string(model));
+        return f;
+      };
+      std::optional<analysis::BeatNetModel> net;
+      std::vector<std::size_t> todo;
+      for (std::size_t i = 0; i < items.size(); ++i)
+        if (!load_cache(act_file(items[i]), items[i])) todo.push_back(i);
+      if (!todo.empty()) {
+        net.emplace(analysis::BeatNetModel::file_in(core::resolve_models_dir(models), model));
+        std::cerr << "computing BeatNet model " << model << " activations of " << todo.size() << " items\n";
+        std::vector<std::thread> th;
+        for (unsigned w = 0; w < 2; ++w)
+          th.emplace_back([&, w] {
+            for (std::size_t j = w; j < todo.size(); j += 2) {
+              Item& it = items[todo[j]];
+              compute(it, *net);
+              save_cache(act_file(it), it);
+            }
+          });
+        for (auto& t : th) t.join();
+      }
+      if (beatnet_models.size() == 1) break;
+      if (mi == 0) sum = items;
+      else
+        for (std::size_t i = 0; i < items.size(); ++i) {
+          if (items[i].beat.size() != sum[i].beat.size()) throw Error(items[i].meta.id + ": models' frame counts differ");
+          for (std::size_t k = 0; k < items[i].beat.size(); ++k) {
+            sum[i].beat[k] += items[i].beat[k];
+            sum[i].downbeat[k] += items[i].downbeat[k];
           }
-        });
-      for (auto& t : th) t.join();
+        }
+    }
+    if (beatnet_models.size() > 1) {
+      const auto inv = 1.f / static_cast<float>(beatnet_models.size());
+      for (auto& it : sum) {
+        for (float& v : it.beat) v *= inv;
+        for (float& v : it.downbeat) v *= inv;
+      }
+      items = std::move(sum);
     }
     // The per-item caches derived from the activations: load each, compute (two threads)
     // and save what is missing.

@@ -408,7 +408,7 @@ struct Options {
   bool json_out = false;
   long limit = -1;
   bool ours = true;
-  std::vector<std::string> peers = {"aubio", "qm", "vamp-fixedtempo", "bpm-tools", "soundstretch", "essentia", "ours-beatnet"};
+  std::vector<std::string> peers = {"aubio", "qm", "vamp-fixedtempo", "bpm-tools", "soundstretch", "essentia", "ours-1model", "ours-beatnet"};
   int cli_stride = 5;       // process peers: every 5th hop (1.5 s)
   int essentia_stride = 20;  // essentia.js: every 20th hop (6 s); RhythmExtractor2013 costs ~0.5 s per window
   int jobs = 2;
@@ -496,14 +496,16 @@ struct Bench {
     const bool single = t.tempo_map.size() == 1;
 
 #ifndef DANCECRAFT_BENCH_NO_OURS
-    // "ours", and with --peers ours-beatnet also the same analyzer on BeatNet's activation
-    // alone (no kick and bass onsets, bass_onsets.hpp), to show what those add.
-    for (const char* name : {"ours", "ours-beatnet"}) {
-      const bool plain = std::string(name) == "ours-beatnet";
-      if (!opt.ours || (plain && !has(opt.peers, "ours-beatnet"))) continue;
+    // "ours", and as peers the same analyzer on BeatNet model 1 alone with the kick and bass
+    // onsets (ours-1model) and without them (ours-beatnet, the default before 2026-12-18
+    // evening), to show what the ensemble and the onsets add.
+    for (const char* name : {"ours", "ours-1model", "ours-beatnet"}) {
+      const std::string n = name;
+      if (!opt.ours || (n != "ours" && !has(opt.peers, n))) continue;
       dancecraft::analysis::AnalyzerOptions aopt;
       if (opt.tempo_octave) aopt.tempo_octave = *opt.tempo_octave;
-      if (plain) aopt.bass_onsets.kick_weight = aopt.bass_onsets.bass_weight = 0.f;
+      if (n != "ours") aopt.beatnet_ensemble = false;
+      if (n == "ours-beatnet") aopt.bass_onsets.kick_weight = aopt.bass_onsets.bass_weight = 0.f;
       auto ds = dancecraft::analysis::analyze_file(t.path, models, aopt);
       std::vector<double> hop_tempi;
       for (auto& [k, truth] : wins) {
@@ -645,7 +647,7 @@ struct Bench {
 
 void usage() {
   std::cerr << "usage: bench_tempo [--corpus DIR] [--split heldout|train|all] [--json] [--limit N] [--no-ours]\n"
-               "                   [--peers aubio,qm,vamp-fixedtempo,bpm-tools,soundstretch,essentia,ours-beatnet|none]\n"
+               "                   [--peers aubio,qm,vamp-fixedtempo,bpm-tools,soundstretch,essentia,ours-1model,ours-beatnet|none]\n"
                "                   [--cli-stride N] [--essentia-stride N] [--jobs N] [--models DIR]\n"
                "                   [--tempo-octave | --no-tempo-octave]  (the tempo-octave corrector on/off)\n";
 }
@@ -700,6 +702,7 @@ int main(int argc, char** argv) {
       b.models = dancecraft::analysis::load_analyzer_models(dancecraft::core::resolve_models_dir(o.models));
 #endif
       b.add_method("ours", false, 1);
+      if (has(o.peers, "ours-1model")) b.add_method("ours-1model", false, 1);
       if (has(o.peers, "ours-beatnet")) b.add_method("ours-beatnet", false, 1);
     }
     if (has(o.peers, "aubio")) b.add_method("aubio", false, 1);

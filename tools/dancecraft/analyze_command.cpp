@@ -62,7 +62,10 @@ void add_analyze_command(CLI::App& app) {
   cmd->add_option("--plot", plot, "Write a PNG of the timeline");
   cmd->add_option("--models", models, "Pretrained weights folder (default: ../shared/models or $DANCECRAFT_MODELS)");
   cmd->add_option("--head", head, "Music-type head JSON (default: models/music_type_head.json in the repository)");
-  cmd->add_option("--beatnet", opt.beatnet_model, "BeatNet model 1, 2 or 3")->check(CLI::Range(1, 3));
+  cmd->add_option("--beatnet", opt.beatnet_model, "BeatNet model 1, 2 or 3 (beat strength, DBN; and the tempo with --no-ensemble)")
+      ->check(CLI::Range(1, 3));
+  cmd->add_flag("--ensemble,!--no-ensemble", opt.beatnet_ensemble,
+                "Track the tempo on the mean of BeatNet's three models (default) or on --beatnet alone");
   cmd->add_flag("--tempo-octave,!--no-tempo-octave", opt.tempo_octave, "Apply the tempo-octave corrector (models/tempo_octave.json; off by default)");
   static bool no_bass_onsets = false;
   cmd->add_flag("--no-bass-onsets", no_bass_onsets,

@@ -138,7 +138,7 @@ struct Analyzer::State {
 
   // BeatNet, streaming, then the tempo tracker over its beat activation.
   BeatNetFeatures features;
-  BeatNetState lstm;
+  std::array<BeatNetState, 3> lstm;  // one per BeatNet model
   BeatNetOutput bout;
   std::vector<float> frames;
   std::vector<float> activation;      // beat + downbeat, per frame
@@ -204,19 +204,31 @@ struct Analyzer::State {
     act_beat.clear();
     act_down.clear();
     const std::size_t n = frames.size() / BeatNetFeatures::kFeatures;
-    const BeatNetModel& net = *models->beatnet[static_cast<std::size_t>(std::clamp(options.beatnet_model, 1, 3) - 1)];
+    const auto primary = static_cast<std::size_t>(std::clamp(options.beatnet_model, 1, 3) - 1);
     for (std::size_t f = 0; f < n; ++f) {
-      net.step(std::span<const float, BeatNetModel::kInput>(frames.data() + f * BeatNetFeatures::kFeatures,
-                                                            BeatNetModel::kInput),
-               lstm, bout);
-      activation.push_back(bout.softmax[0] + bout.softmax[1]);
-      const std::span<const float> frame(frames.data() + f * BeatNetFeatures::kFeatures, BeatNetFeatures::kFeatures);
-      act_beat.push_back(bass.options().enabled() ? bass.boost(low_band_flux(frame), bout.softmax[0])
-                                                  : bout.softmax[0]);
-      act_down.push_back(bout.softmax[1]);
+      const std::span<const float, BeatNetModel::kInput> in(frames.data() + f * BeatNetFeatures::kFeatures,
+                                                            BeatNetModel::kInput);
+      models->beatnet[primary]->step(in, lstm[primary], bout);
+      const float beat = bout.softmax[0], down = bout.softmax[1];
+      activation.push_back(beat + down);
       const std::size_t slot = act_frames++ % 150;
-      act_ring[2 * slot] = bout.softmax[0];
-      act_ring[2 * slot + 1] = bout.softmax[1];
+      act_ring[2 * slot] = beat;
+      act_ring[2 * slot + 1] = down;
+      // The tracker's input: the ensemble's mean, plus the kick and bass onsets.
+      float mean_beat = beat, mean_down = down;
+      if (options.beatnet_ensemble) {
+        for (std::size_t k = 0; k < lstm.size(); ++k) {
+          if (k == primary) continue;
+          models->beatnet[k]->step(in, lstm[k], bout);
+          mean_beat += bout.softmax[0];
+          mean_down += bout.softmax[1];
+        }
+        mean_beat /= static_cast<float>(lstm.size());
+        mean_down /= static_cast<float>(lstm.size());
+      }
+      const std::span<const float> frame(frames.data() + f * BeatNetFeatures::kFeatures, BeatNetFeatures::kFeatures);
+      act_beat.push_back(bass.options().enabled() ? bass.boost(low_band_flux(frame), mean_beat) : mean_beat);
+      act_down.push_back(mean_down);
     }
     if (!activation.empty()) {
       float& peak = hop_peaks[hops % hop_peaks.size()];
@@ -316,7 +328,7 @@ struct Analyzer::State {
         // BeatNet's LSTM too, as at the start of a stream: after a 1 s pause its state still
         // held the last song, and circles after welcome to osu read 14.7 % ACC1 over its
         // first 10 s against 76.5 % with the reset (bench_reaction, "pause between songs").
-        lstm.reset();
+        for (auto& l : lstm) l.reset();
         bass.reset();
       } else {
         tempo.reset();

@@ -230,6 +230,30 @@ TEST(Analyzer, KickAndBassOnsetsSettleTheTempoOctave) {
   EXPECT_LT(half_with, half_without);
 }
 
+TEST(Analyzer, TheBeatNetEnsembleFollowsASyncopatedTrack) {
+  // The comeback (116 BPM) is syncopated: BeatNet model 1 alone reads it off its beat for much
+  // of it; the mean of the three models (AnalyzerOptions::beatnet_ensemble) holds 116.
+  const auto file = kData / "audio-examples" / "electronic_godot_the_comeback.ogg";
+  NEED_MODELS_AND(file);
+  const Mono m = load(file, 60);
+  AnalyzerOptions one_model;
+  one_model.beatnet_ensemble = false;
+  const auto on_tempo = [](const std::vector<Descriptor>& hops) {
+    int hits = 0, n = 0;
+    for (const auto& d : hops) {
+      if (d.time_s < 3) continue;
+      ++n;
+      hits += std::abs(d.tempo_bpm / 116.0 - 1) <= 0.04;
+    }
+    return n ? static_cast<double>(hits) / n : 0.0;
+  };
+  const double ensemble = on_tempo(run(m.samples, m.rate, 1024)), single = on_tempo(run(m.samples, m.rate, 1024, one_model));
+  std::cout << "the comeback, first 60 s, at 116 BPM: " << ensemble << " with the ensemble, " << single
+            << " with model 1 alone\n";
+  EXPECT_GT(ensemble, single + 0.15);
+  EXPECT_GT(ensemble, 0.6);
+}
+
 TEST(Analyzer, AnyInputRateAndBlockSizeGivesTheSameAnswer) {
   const auto file = kData / "audio-examples" / "latin_samba_brid_M4-01-SA.flac";  // 80 BPM
   NEED_MODELS_AND(file);

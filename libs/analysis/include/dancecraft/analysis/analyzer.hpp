@@ -41,6 +41,11 @@ struct AnalyzerOptions {
   // kHybrid needs the trained head (models/music_type_head.json); without it the rule decides.
   MusicTypeMethod music_type_method = MusicTypeMethod::kHybrid;
   int beatnet_model = 1;  // 1, 2 or 3 (see shared/models/beatnet/SOURCE.md)
+  // The comb tracker reads the mean beat and downbeat probabilities of all three BeatNet
+  // models (each with its own LSTM state; trained with GTZAN, Ballroom and the Rock corpus
+  // left out), as madmom's beat processors average their ensembles. Off: beatnet_model alone.
+  // Beat strength, the music-type inputs and the DBN method read beatnet_model alone either way.
+  bool beatnet_ensemble = true;
   bool run_yamnet = true;  // off: music type from energy and beat strength alone (tests, fuzzing)
   // Apply the tempo-octave corrector (models/tempo_octave.json) to the comb tracker's tempo.
   bool tempo_octave = false;
