@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
 #include <mutex>
@@ -215,14 +216,21 @@ void add_train_tempo_octave_command(CLI::App& app) {
           std::fill_n(h.features.begin() + static_cast<std::ptrdiff_t>(i * kF + analysis::kOctaveExtraFeatures),
                       kF - analysis::kOctaveExtraFeatures, 0.f);
     std::vector<std::size_t> fit_part, check_part, every;
+    // The check part is a quarter of the style families (FNV-1a of the family), so a style's
+    // other tempo never sits in the fit: the embedding could otherwise recognise the style.
+    const auto family_hash = [](const analysis::CorpusItem& it) {
+      std::uint32_t h = 2166136261u;
+      for (char c : (it.family.empty() ? it.id : it.family)) h = (h ^ static_cast<unsigned char>(c)) * 16777619u;
+      return h;
+    };
     for (std::size_t k = 0; k < items.size(); ++k) {
-      (k % 4 == 0 ? check_part : fit_part).push_back(k);
+      (family_hash(train[k]) % 4 == 0 ? check_part : fit_part).push_back(k);
       every.push_back(k);
     }
     std::size_t rows = 0;
     auto c = fit(items, fit_part, stride, topt, &rows);
     c.smoothing = smoothing;
-    print("train items held out of the fit (every 4th)", evaluate(items, check_part, c));
+    print("train families held out of the fit (a quarter)", evaluate(items, check_part, c));
     c = fit(items, every, stride, topt, &rows);
     c.smoothing = smoothing;
     const Score s = evaluate(items, every, c);
