@@ -1,16 +1,17 @@
 // bench_tempo_tune: tunes TempoTracker options on cached BeatNet activations of the audio corpus.
 //
 //   bench_tempo_tune [--split train|heldout] [--corpus DIR] [--models DIR] [--cache DIR]
-//                    [--set name=v1,v2,...]... [--verbose] [--items]
+//                    [--set name=v1,v2,...]... [--verbose] [--items] [--beatnet-models 1,2,3]
 //
-// The default configuration is the analyzer's: BeatNet's beat activation plus the kick and bass
+// The default configuration is the analyzer's: BeatNet's mean beat activation plus the kick and bass
 // onsets (bass_onsets.hpp; --set kick_weight=0 --set bass_weight=0 for BeatNet alone).
 // Besides ACC1/ACC2 each configuration prints its reaction to the corpus' sudden tempo steps
 // and how often its change detector fires on items of one tempo (--verbose: each step's trace).
 //
 // Decodes each tempo-labelled music/mix item of the split once, resamples it to 22 050 Hz, runs
-// BeatNet model 1 over it and caches the (beat, downbeat) activations under build/cache/tempo_tune
-// (one file per item). Each configuration (the cartesian product of the --set values over the
+// the BeatNet models of --beatnet-models (default 1,2,3, the analyzer's ensemble) over it and
+// caches each model's (beat, downbeat) activations under build/cache/tempo_tune (one file per
+// item and model); the tracker reads their mean. Each configuration (the cartesian product of the --set values over the
 // default TempoTrackerOptions) is then scored as bench_tempo scores the analyzer: the tracker is fed
 // the frames the streaming front end has emitted by each 0.3 s hop, and its estimate at hop time
 // t = k * 0.3 s is compared with tempo_over(item, t, 3). ACC1: within 4 %; ACC2: also at x2, x1/2,
@@ -681,53 +682,6 @@ int main(int argc, char** argv) try {
   }
   fs::create_directories(cache);
   {
-    // BeatNet's activations, one cache file per model; with --beatnet-models 1,2,3 the models'
-    // beat and downbeat probabilities are averaged (an ensemble, as madmom's beat processors).
-    std::vector<Item> sum;
-    for (std::size_t mi = 0; mi < beatnet_models.size(); ++mi) {
-      const int model = beatnet_models[mi];
-      const auto act_file = [&](const Item& it) {
-        fs::path f = cache_file(cache, it.meta.id);
-        if (model != 1) f.replace_extension(".act" + std::to_string(model));
-        return f;
-      };
-      std::optional<analysis::BeatNetModel> net;
-      std::vector<std::size_t> todo;
-      for (std::size_t i = 0; i < items.size(); ++i)
-        if (!load_cache(act_file(items[i]), items[i])) todo.push_back(i);
-      if (!todo.empty()) {
-        net.emplace(analysis::BeatNetModel::file_in(core::resolve_models_dir(models), model));
-        std::cerr << "computing BeatNet model " << model << " activations of " << todo.size() << " items\n";
-        std::vector<std::thread> th;
-        for (unsigned w = 0; w < 2; ++w)
-          th.emplace_back([&, w] {
-            for (std::size_t j = w; j < todo.size(); j += 2) {
-              Item& it = items[todo[j]];
-              compute(it, *net);
-              save_cache(act_file(it), it);
-            }
-          });
-        for (auto& t : th) t.join();
-      }
-      if (beatnet_models.size() == 1) break;
-      if (mi == 0) sum = items;
-      else
-        for (std::size_t i = 0; i < items.size(); ++i) {
-          if (items[i].beat.size() != sum[i].beat.size()) throw Error(items[i].meta.id + ": models' frame counts differ");
-          for (std::size_t k = 0; k < items[i].beat.size(); ++k) {
-            sum[i].beat[k] += items[i].beat[k];
-            sum[i].downbeat[k] += items[i].downbeat[k];
-          }
-        }
-    }
-    if (beatnet_models.size() > 1) {
-      const auto inv = 1.f / static_cast<float>(beatnet_models.size());
-      for (auto& it : sum) {
-        for (float& v : it.beat) v *= inv;
-        for (float& v : it.downbeat) v *= inv;
-      }
-      items = std::move(sum);
-    }
     // The per-item caches derived from the activations: load each, compute (two threads)
     // and save what is missing.
     const auto fill = [&](const char* ext, const char* what, auto load, auto make, auto save) {
@@ -752,8 +706,60 @@ int main(int argc, char** argv) try {
         });
       for (auto& t : th) t.join();
     };
+    // BeatNet's activations, one cache file per model; with --beatnet-models 1,2,3 the models'
+    // beat and downbeat probabilities are averaged (an ensemble, as madmom's beat processors).
+    // The DBN windows (the hint experiments) are decoded from the first listed model alone, as
+    // the analyzer's DBN reads model 1, and cached under that model's number.
+    std::vector<Item> sum;
+    for (std::size_t mi = 0; mi < beatnet_models.size(); ++mi) {
+      const int model = beatnet_models[mi];
+      const auto act_file = [&](const Item& it) {
+        fs::path f = cache_file(cache, it.meta.id);
+        if (model != 1) f.replace_extension(".act" + std::to_string(model));
+        return f;
+      };
+      std::optional<analysis::BeatNetModel> net;
+      std::vector<std::size_t> todo;
+      for (std::size_t i = 0; i < items.size(); ++i)
+        if (!load_cache(act_file(items[i]), items[i]) || (mi > 0 && items[i].beat.size() != sum[i].beat.size()))
+          todo.push_back(i);
+      if (!todo.empty()) {
+        net.emplace(analysis::BeatNetModel::file_in(core::resolve_models_dir(models), model));
+        std::cerr << "computing BeatNet model " << model << " activations of " << todo.size() << " items\n";
+        std::vector<std::thread> th;
+        for (unsigned w = 0; w < 2; ++w)
+          th.emplace_back([&, w] {
+            for (std::size_t j = w; j < todo.size(); j += 2) {
+              Item& it = items[todo[j]];
+              compute(it, *net);
+              save_cache(act_file(it), it);
+            }
+          });
+        for (auto& t : th) t.join();
+      }
+      if (mi == 0)
+        fill(model == 1 ? ".dbn" : (".dbn" + std::to_string(model)).c_str(), "decoding DBN windows", load_dbn,
+             compute_dbn, save_dbn);
+      if (beatnet_models.size() == 1) break;
+      if (mi == 0) sum = items;
+      else
+        for (std::size_t i = 0; i < items.size(); ++i) {
+          if (items[i].beat.size() != sum[i].beat.size()) throw Error(items[i].meta.id + ": models' frame counts differ");
+          for (std::size_t k = 0; k < items[i].beat.size(); ++k) {
+            sum[i].beat[k] += items[i].beat[k];
+            sum[i].downbeat[k] += items[i].downbeat[k];
+          }
+        }
+    }
+    if (beatnet_models.size() > 1) {
+      const auto inv = 1.f / static_cast<float>(beatnet_models.size());
+      for (auto& it : sum) {
+        for (float& v : it.beat) v *= inv;
+        for (float& v : it.downbeat) v *= inv;
+      }
+      items = std::move(sum);
+    }
     fill(".low", "computing band flux", load_bands, compute_bands, save_bands);
-    fill(".dbn", "decoding DBN windows", load_dbn, compute_dbn, save_dbn);
   }
 
   std::shared_ptr<const analysis::TempoLikelihoodModel> learned;

@@ -124,8 +124,23 @@ void print(const char* what, const Score& s) {
               pc(s.raw2), pc(s.cor1), pc(s.cor2));
 }
 
+// What the gathered hops depend on besides the corpus: the analyzer's tempo front end. A cache
+// made with other settings is not reused.
+std::string cache_key() {
+  const analysis::AnalyzerOptions o;
+  char key[160];
+  std::snprintf(key, sizeof key, "tempo-octave hops v2: features %d, ensemble %d, model %d, kick %.3f, bass %.3f",
+                analysis::kOctaveFeatures, o.beatnet_ensemble ? 1 : 0, o.beatnet_model, o.bass_onsets.kick_weight,
+                o.bass_onsets.bass_weight);
+  return key;
+}
+
 void save_cache(const std::vector<ItemHops>& items, const std::string& file) {
   std::ofstream o(file, std::ios::binary);
+  const std::string key = cache_key();
+  const std::uint64_t key_size = key.size();
+  o.write(reinterpret_cast<const char*>(&key_size), sizeof key_size);
+  o.write(key.data(), static_cast<std::streamsize>(key.size()));
   const auto put = [&](const auto& v) {
     const std::uint64_t n = v.size();
     o.write(reinterpret_cast<const char*>(&n), sizeof n);
@@ -143,6 +158,13 @@ void save_cache(const std::vector<ItemHops>& items, const std::string& file) {
 std::optional<std::vector<ItemHops>> load_cache(const std::string& file, std::size_t expect) {
   std::ifstream in(file, std::ios::binary);
   if (!in) return std::nullopt;
+  std::uint64_t key_size = 0;
+  in.read(reinterpret_cast<char*>(&key_size), sizeof key_size);
+  const std::string want = cache_key();
+  if (!in || key_size != want.size()) return std::nullopt;
+  std::string key(key_size, '\0');
+  in.read(key.data(), static_cast<std::streamsize>(key_size));
+  if (!in || key != want) return std::nullopt;
   const auto get = [&](std::vector<float>& v) {
     std::uint64_t n = 0;
     in.read(reinterpret_cast<char*>(&n), sizeof n);

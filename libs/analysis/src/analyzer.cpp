@@ -216,7 +216,7 @@ struct Analyzer::State {
       act_ring[2 * slot + 1] = down;
       // The tracker's input: the ensemble's mean, plus the kick and bass onsets.
       float mean_beat = beat, mean_down = down;
-      if (options.beatnet_ensemble) {
+      if (options.beatnet_ensemble && options.tempo_method == TempoMethod::kComb) {  // the DBN reads model 1
         for (std::size_t k = 0; k < lstm.size(); ++k) {
           if (k == primary) continue;
           models->beatnet[k]->step(in, lstm[k], bout);

@@ -44,7 +44,9 @@ struct AnalyzerOptions {
   // The comb tracker reads the mean beat and downbeat probabilities of all three BeatNet
   // models (each with its own LSTM state; trained with GTZAN, Ballroom and the Rock corpus
   // left out), as madmom's beat processors average their ensembles. Off: beatnet_model alone.
-  // Beat strength, the music-type inputs and the DBN method read beatnet_model alone either way.
+  // Beat strength (a music-type input) and the DBN method (which then skips the other two)
+  // read beatnet_model alone either way; the tempo and confidence the music type reads come
+  // from this tracker.
   bool beatnet_ensemble = true;
   bool run_yamnet = true;  // off: music type from energy and beat strength alone (tests, fuzzing)
   // Apply the tempo-octave corrector (models/tempo_octave.json) to the comb tracker's tempo.
