@@ -226,8 +226,7 @@ struct Analyzer::State {
         mean_beat /= static_cast<float>(lstm.size());
         mean_down /= static_cast<float>(lstm.size());
       }
-      const std::span<const float> frame(frames.data() + f * BeatNetFeatures::kFeatures, BeatNetFeatures::kFeatures);
-      act_beat.push_back(bass.options().enabled() ? bass.boost(low_band_flux(frame), mean_beat) : mean_beat);
+      act_beat.push_back(bass.options().enabled() ? bass.boost(low_band_flux(in), mean_beat) : mean_beat);
       act_down.push_back(mean_down);
     }
     if (!activation.empty()) {
