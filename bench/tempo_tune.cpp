@@ -399,9 +399,7 @@ void collect_features(const Item& it, const TempoTrackerOptions& base, int every
 // Items of fold k of n by family (so a style's two tempi stay together): FNV-1a of the family.
 bool in_fold(const analysis::CorpusItem& m, int k, int n) {
   if (n <= 1) return true;
-  std::uint32_t h = 2166136261u;
-  for (char c : (m.family.empty() ? m.id : m.family)) h = (h ^ static_cast<unsigned char>(c)) * 16777619u;
-  return static_cast<int>(h % static_cast<std::uint32_t>(n)) == k;
+  return static_cast<int>(analysis::family_hash(m) % static_cast<std::uint32_t>(n)) == k;
 }
 
 // Reaction to sudden tempo steps (consecutive tempo-map entries more than 8 % apart): seconds

@@ -402,6 +402,14 @@ struct MethodResult {
 // The usual beat-tracking tolerance (MIREX F-measure window).
 constexpr double kBeatTol = 0.07;
 
+// A predicted next beat against a one-tempo groove's beat grid from its onset: the signed
+// distance to the nearest grid beat, NaN when there is no prediction (next_s < 0 or NaN).
+double grid_error(const Track& t, double next_s) {
+  if (!(next_s >= 0)) return std::nan("");
+  const double period = 60.0 / t.tempo_map.front().second;
+  return next_s - (t.onset + std::round((next_s - t.onset) / period) * period);
+}
+
 struct Options {
   fs::path corpus;
   std::string split = "heldout";
@@ -524,15 +532,9 @@ struct Bench {
       if (t.group == "mma" && single) {
         const double period = 60.0 / t.tempo_map.front().second;
         auto& errs = l.next_beat_err[name];
-        for (auto& d : ds) {
-          if (d.time_s < t.onset + kWin - 1e-6 || d.time_s > t.offset - period) continue;
-          if (d.next_beat_s < 0) {
-            errs.push_back(std::nan(""));
-            continue;
-          }
-          const double k = std::round((d.next_beat_s - t.onset) / period);
-          errs.push_back(d.next_beat_s - (t.onset + k * period));
-        }
+        for (auto& d : ds)
+          if (d.time_s >= t.onset + kWin - 1e-6 && d.time_s <= t.offset - period)
+            errs.push_back(grid_error(t, d.next_beat_s));
       }
     }
 #endif
@@ -561,14 +563,7 @@ struct Bench {
       for (int k = 1; k * kHop <= dur + 1e-9; ++k)
         if (k * kHop >= t.onset + kWin - 1e-6 && k * kHop <= t.offset - period) at.push_back(k * kHop);
       auto& errs = l.next_beat_err["aubio"];
-      for (double nb : aubio_next_beats(x.data(), x.size(), at)) {
-        if (std::isnan(nb)) {
-          errs.push_back(nb);
-          continue;
-        }
-        const double k = std::round((nb - t.onset) / period);
-        errs.push_back(nb - (t.onset + k * period));
-      }
+      for (double nb : aubio_next_beats(x.data(), x.size(), at)) errs.push_back(grid_error(t, nb));
     }
     inproc("qm", qm_tempo, qm_tempo);
     if (vamp.plugin) {

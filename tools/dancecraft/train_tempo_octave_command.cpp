@@ -238,15 +238,10 @@ void add_train_tempo_octave_command(CLI::App& app) {
           std::fill_n(h.features.begin() + static_cast<std::ptrdiff_t>(i * kF + analysis::kOctaveExtraFeatures),
                       kF - analysis::kOctaveExtraFeatures, 0.f);
     std::vector<std::size_t> fit_part, check_part, every;
-    // The check part is a quarter of the style families (FNV-1a of the family), so a style's
-    // other tempo never sits in the fit: the embedding could otherwise recognise the style.
-    const auto family_hash = [](const analysis::CorpusItem& it) {
-      std::uint32_t h = 2166136261u;
-      for (char c : (it.family.empty() ? it.id : it.family)) h = (h ^ static_cast<unsigned char>(c)) * 16777619u;
-      return h;
-    };
+    // The check part is a quarter of the style families, so a style's other tempo never sits
+    // in the fit: the embedding could otherwise recognise the style.
     for (std::size_t k = 0; k < items.size(); ++k) {
-      (family_hash(train[k]) % 4 == 0 ? check_part : fit_part).push_back(k);
+      (analysis::family_hash(train[k]) % 4 == 0 ? check_part : fit_part).push_back(k);
       every.push_back(k);
     }
     std::size_t rows = 0;

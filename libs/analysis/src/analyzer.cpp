@@ -365,7 +365,8 @@ struct Analyzer::State {
       if (t.bpm <= 0) {
         octave_smoother.reset();
       } else if ((options.tempo_octave || (options.pace_from_octave && have_scores)) && models->octave) {
-        // (The corrector was trained with the YAMNet embedding; without it, pace stays raw.)
+        // Pace from the corrector only while YAMNet runs, as bench_musictype measured it (the
+        // shipped corrector no longer reads the embedding, but was chosen in that setting).
         models->octave->model.predict(octave_features, octave_p);
         const float mult = octave_smoother.update(octave_p, models->octave->smoothing);
         pace_bpm = t.bpm * mult;

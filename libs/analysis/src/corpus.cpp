@@ -77,4 +77,10 @@ std::optional<double> tempo_over(const CorpusItem& item, double t, double window
   return bpm;
 }
 
+std::uint32_t family_hash(const CorpusItem& item) {
+  std::uint32_t h = 2166136261u;
+  for (char c : (item.family.empty() ? item.id : item.family)) h = (h ^ static_cast<unsigned char>(c)) * 16777619u;
+  return h;
+}
+
 }  // namespace dancecraft::analysis

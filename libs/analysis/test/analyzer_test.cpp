@@ -47,6 +47,17 @@ std::vector<Descriptor> run(const std::vector<float>& x, double rate, std::size_
   return out;
 }
 
+// The share of hops after the first 3 s whose tempo is within 4 % of `bpm`.
+double share_at(const std::vector<Descriptor>& hops, double bpm) {
+  int hits = 0, n = 0;
+  for (const auto& d : hops) {
+    if (d.time_s < 3) continue;
+    ++n;
+    hits += std::abs(d.tempo_bpm / bpm - 1) <= 0.04;
+  }
+  return n ? static_cast<double>(hits) / n : 0.0;
+}
+
 #define NEED_MODELS_AND(file)                                                  \
   if (!models() || !std::filesystem::exists(file)) {                           \
     GTEST_SKIP() << "shared models or " << (file) << " not available";         \
@@ -212,18 +223,9 @@ TEST(Analyzer, KickAndBassOnsetsSettleTheTempoOctave) {
   const Mono m = load(kCircles, 60);
   AnalyzerOptions beatnet_only;
   beatnet_only.bass_onsets.kick_weight = beatnet_only.bass_onsets.bass_weight = 0;
-  const auto share = [&](const std::vector<Descriptor>& hops, double bpm) {
-    int hits = 0, n = 0;
-    for (const auto& d : hops) {
-      if (d.time_s < 3) continue;
-      ++n;
-      hits += std::abs(d.tempo_bpm / bpm - 1) <= 0.04;
-    }
-    return n ? static_cast<double>(hits) / n : 0.0;
-  };
   const auto with = run(m.samples, m.rate, 1024), without = run(m.samples, m.rate, 1024, beatnet_only);
-  const double acc1_with = share(with, 184), acc1_without = share(without, 184);
-  const double half_with = share(with, 92), half_without = share(without, 92);
+  const double acc1_with = share_at(with, 184), acc1_without = share_at(without, 184);
+  const double half_with = share_at(with, 92), half_without = share_at(without, 92);
   std::cout << "circles, first 60 s: at 184 BPM " << acc1_with << " with the onsets, " << acc1_without
             << " without; at 92 " << half_with << " / " << half_without << "\n";
   EXPECT_GT(acc1_with, acc1_without + 0.1);
@@ -238,16 +240,8 @@ TEST(Analyzer, TheBeatNetEnsembleFollowsASyncopatedTrack) {
   const Mono m = load(file, 60);
   AnalyzerOptions one_model;
   one_model.beatnet_ensemble = false;
-  const auto on_tempo = [](const std::vector<Descriptor>& hops) {
-    int hits = 0, n = 0;
-    for (const auto& d : hops) {
-      if (d.time_s < 3) continue;
-      ++n;
-      hits += std::abs(d.tempo_bpm / 116.0 - 1) <= 0.04;
-    }
-    return n ? static_cast<double>(hits) / n : 0.0;
-  };
-  const double ensemble = on_tempo(run(m.samples, m.rate, 1024)), single = on_tempo(run(m.samples, m.rate, 1024, one_model));
+  const double ensemble = share_at(run(m.samples, m.rate, 1024), 116);
+  const double single = share_at(run(m.samples, m.rate, 1024, one_model), 116);
   std::cout << "the comeback, first 60 s, at 116 BPM: " << ensemble << " with the ensemble, " << single
             << " with model 1 alone\n";
   EXPECT_GT(ensemble, single + 0.15);

@@ -49,6 +49,20 @@ TEST(Corpus, ReadsItemsAndLabelsTimes) {
   EXPECT_EQ(tempo_over(items[1], 5, 3), std::nullopt);
 }
 
+TEST(Corpus, FamilyHashIsFnv1aOfTheFamilyOrTheId) {
+  CorpusItem a, b, c;
+  a.id = "mma/waltz_95";
+  a.family = "a";
+  b.id = "mma/waltz_110";
+  b.family = "a";
+  c.id = "a";  // no family: the id is hashed
+  EXPECT_EQ(family_hash(a), 0xe40c292cu);  // the published FNV-1a 32 value of "a"
+  EXPECT_EQ(family_hash(b), family_hash(a)) << "a style's tempi stay together";
+  EXPECT_EQ(family_hash(c), family_hash(a));
+  b.family = "b";
+  EXPECT_NE(family_hash(b), family_hash(a));
+}
+
 TEST(Corpus, MalformedManifestNamesItself) {
   const auto p = write_manifest("bad.json", R"({"items":[{"kind":"music"}]})");
   try {

@@ -3,6 +3,7 @@
 // a manifest.json naming each item's file, kind, split, music type, tempo map and the times
 // music starts and stops. Read by the music-type trainer and by bench/tempo and
 // bench/musictype, so all of them agree on labels and on which part is held out.
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -37,5 +38,10 @@ std::optional<bool> music_at(const CorpusItem& item, double t, double margin_s);
 // The tempo over the window [t - window_s, t]: the tempo map's value if it holds one tempo
 // for the whole window inside the music, else empty (windows across a change are not scored).
 std::optional<double> tempo_over(const CorpusItem& item, double t, double window_s);
+
+// FNV-1a (32 bit) of the item's style family, or of its id when it has none. The tuning tools
+// split the training items with it (bench_tempo_tune --fold, train-tempo-octave's check part),
+// so a style's two tempi always fall on the same side.
+std::uint32_t family_hash(const CorpusItem& item);
 
 }  // namespace dancecraft::analysis
