@@ -313,7 +313,12 @@ void feed_hops(const Item& it, TempoTracker& tr, F&& on_hop) {
 }
 
 // Per-window estimates of one item under one configuration.
-Score eval_item(const Item& it, const Config& cfg, std::vector<std::pair<double, double>>* log) {
+// One scored window: its end time, the estimate and the truth.
+struct LogRow {
+  double t, est, truth;
+};
+
+Score eval_item(const Item& it, const Config& cfg, std::vector<LogRow>* log) {
   TempoTracker tr(cfg.tracker);
   const HintConfig& hc = cfg.hint;
   std::vector<float> recent(static_cast<std::size_t>(std::max(1, hc.median)), 0.f), sorted;
@@ -343,7 +348,7 @@ Score eval_item(const Item& it, const Config& cfg, std::vector<std::pair<double,
       ++sc.n;
       sc.a1 += acc1(est.bpm, *truth);
       sc.a2 += acc2(est.bpm, *truth);
-      if (log) log->push_back({est.bpm, *truth});
+      if (log) log->push_back({t, est.bpm, *truth});
     }
   });
   return sc;
@@ -509,17 +514,25 @@ std::vector<std::pair<const Item*, const Item*>> cut_pairs(const std::vector<Ite
 
 // Where the windows that miss ACC1 went: the ratio estimate / truth, by the nearest simple
 // ratio (within 4 %), so a tuning run shows which metrical error dominates.
-void print_errors(const std::vector<Item>& items, const std::vector<Score>& per, const Config& cfg) {
+void print_errors(const std::vector<Item>& items, const Config& cfg) {
   const std::pair<const char*, double> ratios[] = {{"x2", 2.0},     {"x1/2", 0.5}, {"x3/2", 1.5}, {"x2/3", 2.0 / 3},
                                                    {"x3", 3.0},     {"x1/3", 1.0 / 3}, {"x4/3", 4.0 / 3},
                                                    {"x3/4", 0.75},  {"x4", 4.0},   {"x1/4", 0.25}};
   std::map<std::string, long> count;
   long wrong = 0;
+  // ACC2 misses by seconds since the item's first scored window, to tell a slow first lock
+  // from a wrong steady reading.
+  constexpr double kEdges[] = {3.0, 6.0, 10.0};
+  long windows[4] = {}, misses2[4] = {};
   for (std::size_t i = 0; i < items.size(); ++i) {
-    if (per[i].n == per[i].a1) continue;
-    std::vector<std::pair<double, double>> log;
+    std::vector<LogRow> log;
     eval_item(items[i], cfg, &log);
-    for (auto& [e, t] : log) {
+    const double first = log.empty() ? 0.0 : log.front().t;
+    for (const auto& [when, e, t] : log) {
+      int b = 0;
+      while (b < 3 && when - first >= kEdges[b]) ++b;
+      ++windows[b];
+      misses2[b] += !acc2(e, t);
       if (acc1(e, t)) continue;
       ++wrong;
       std::string name = e <= 0 ? "none" : "other";
@@ -530,6 +543,11 @@ void print_errors(const std::vector<Item>& items, const std::vector<Score>& per,
   }
   std::printf("  ACC1 misses: %ld\n", wrong);
   for (auto& [n, k] : count) std::printf("    %-6s %6ld  %5.1f %%\n", n.c_str(), k, 100.0 * k / std::max(1L, wrong));
+  const char* names[] = {"0-3 s", "3-6 s", "6-10 s", ">=10 s"};
+  std::printf("  ACC2 misses by time since the first scored window:\n");
+  for (int b = 0; b < 4; ++b)
+    std::printf("    %-7s windows %6ld  ACC2 misses %5ld (%5.1f %% of them)\n", names[b], windows[b], misses2[b],
+                100.0 * static_cast<double>(misses2[b]) / static_cast<double>(std::max(1L, windows[b])));
 }
 
 // Every item under one configuration, on two threads: per-item scores in `per`, the total
@@ -887,7 +905,7 @@ int main(int argc, char** argv) try {
     const Score tot = score_items(all_items, configs[c], per);
     std::printf("ACC1 %5.1f  ACC2 %5.1f  (%ld windows)  %s\n", tot.n ? 100.0 * tot.a1 / tot.n : 0.0,
                 tot.n ? 100.0 * tot.a2 / tot.n : 0.0, tot.n, labels[c].c_str());
-    if (errors_out) print_errors(its, per, configs[c]);
+    if (errors_out) print_errors(its, configs[c]);
     {
       Reaction r;
       for (const auto& it : its) add_reactions(it, configs[c], r, verbose);
@@ -927,13 +945,13 @@ int main(int argc, char** argv) try {
       for (std::size_t i = 0; i < its.size(); ++i) {
         if (per[i].n == 0) continue;
         if (!verbose && per[i].a1 == per[i].n) continue;
-        std::vector<std::pair<double, double>> log;
+        std::vector<LogRow> log;
         eval_item(its[i], configs[c], &log);
         std::vector<double> est;
-        for (auto& [e, t] : log) est.push_back(e);
+        for (const auto& row : log) est.push_back(row.est);
         std::nth_element(est.begin(), est.begin() + static_cast<long>(est.size() / 2), est.end());
         std::printf("  %-28s truth %6.1f  median %6.1f  ACC1 %5.1f  ACC2 %5.1f\n", its[i].meta.id.c_str(),
-                    log.front().second, est[est.size() / 2], 100.0 * per[i].a1 / per[i].n, 100.0 * per[i].a2 / per[i].n);
+                    log.front().truth, est[est.size() / 2], 100.0 * per[i].a1 / per[i].n, 100.0 * per[i].a2 / per[i].n);
       }
     std::fflush(stdout);
   }

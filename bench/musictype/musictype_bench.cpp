@@ -47,6 +47,7 @@ struct Method {
   long missed_starts = 0, missed_stops = 0;
   std::map<std::string, std::array<long, 2>> by_kind;  // kind -> (ok, total) per hop
   std::map<std::string, std::array<long, 2>> by_item;  // item id -> (ok, total) per hop
+  std::vector<std::string> wrong_clips;  // one line per clip whose vote missed (--misses)
 };
 
 double percentile(std::vector<double> v, double p) {
@@ -94,6 +95,13 @@ void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<flo
       ++m.clips;
       const auto best = static_cast<std::size_t>(std::max_element(votes.begin(), votes.end()) - votes.begin());
       m.clips_ok += best == static_cast<std::size_t>(item.type);
+      if (best != static_cast<std::size_t>(item.type)) {
+        char line[256];
+        std::snprintf(line, sizeof line, "%-44s %-8s truth %s  votes none/slow/fast %ld/%ld/%ld  tempo %.0f",
+                      item.id.substr(0, 44).c_str(), item.kind.c_str(), std::string(to_string(item.type)).c_str(),
+                      votes[0], votes[1], votes[2], item.tempo_map.empty() ? 0.0 : item.tempo_map.front().second);
+        m.wrong_clips.push_back(line);
+      }
     }
   }
   if (item.is_music && item.onset_s > 0.5) started >= 0 ? m.start_delay.push_back(started - item.onset_s) : void(++m.missed_starts);
@@ -107,7 +115,7 @@ int main(int argc, char** argv) {
   try {
     std::string corpus = "build/cache/audio-corpus", split = "heldout", head;
     std::optional<std::string> models;
-    bool json_out = false;
+    bool json_out = false, misses = false;
     std::string only;  // one method, by the first word of its name
     for (int i = 1; i < argc; ++i) {
       const std::string a = argv[i];
@@ -121,9 +129,10 @@ int main(int argc, char** argv) {
       else if (a == "--models") models = val();
       else if (a == "--head") head = val();
       else if (a == "--only") only = val();
+      else if (a == "--misses") misses = true;
       else {
         std::cerr << "usage: bench_musictype [--corpus DIR] [--split heldout|train|all] [--json] [--models DIR] [--head FILE]"
-                     " [--only hybrid|hybrid-raw|head|rule|beats]\n";
+                     " [--only hybrid|hybrid-raw|head|rule|beats] [--misses]\n";
         return 2;
       }
     }
@@ -211,6 +220,8 @@ int main(int argc, char** argv) {
       for (const auto& [k, v] : m.by_kind) std::printf("  %s %.1f%%", k.c_str(), v[1] ? 100.0 * v[0] / v[1] : 0);
       std::printf("   starts %zu (missed %ld), stops %zu (missed %ld)\n", m.start_delay.size(), m.missed_starts,
                   m.stop_delay.size(), m.missed_stops);
+      if (misses)
+        for (const auto& line : m.wrong_clips) std::printf("  wrong clip: %s\n", line.c_str());
     }
     if (json_out) std::cout << j.dump(1) << "\n";
   } catch (const std::exception& e) {

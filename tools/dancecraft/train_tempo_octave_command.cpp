@@ -68,6 +68,12 @@ bool near2(double bpm, double truth) {
 
 struct Score {
   std::size_t n = 0, raw1 = 0, raw2 = 0, cor1 = 0, cor2 = 0;
+  // The corrector's 3:2 classes alone applied (its octave choices ignored), as the reported
+  // tempo could take them without the octave flips' per-window cost.
+  std::size_t tri1 = 0, tri2 = 0;
+  // Slow (< 100 BPM) or fast, per hop and by each item's majority, from the tracker's tempo
+  // and from the corrected one (the music type's pace).
+  std::size_t raw_pace = 0, cor_pace = 0, items = 0, raw_items = 0, cor_items = 0;
 };
 
 // Replays the items through the corrector with the analyzer's smoothing.
@@ -78,13 +84,16 @@ Score evaluate(const std::vector<ItemHops>& items, const std::vector<std::size_t
   for (std::size_t k : which) {
     const ItemHops& h = items[k];
     analysis::TempoOctaveSmoother sm;
+    long raw_votes = 0, cor_votes = 0, votes = 0;  // right minus wrong pace
     for (std::size_t i = 0; i < h.bpm.size(); ++i) {
-      float bpm = h.bpm[i];
+      float bpm = h.bpm[i], tri = h.bpm[i];
       if (bpm <= 0) {
         sm.reset();
       } else {
         c.model.predict(std::span<const float>(h.features).subspan(i * kF, kF), p);
-        bpm *= sm.update(p, c.smoothing);
+        const float m = sm.update(p, c.smoothing);
+        bpm *= m;
+        if (m == 1.5f || m == 2.f / 3) tri *= m;
       }
       if (h.truth[i] <= 0) continue;
       ++s.n;
@@ -92,6 +101,20 @@ Score evaluate(const std::vector<ItemHops>& items, const std::vector<std::size_t
       s.raw2 += near2(h.bpm[i], h.truth[i]);
       s.cor1 += near(bpm, h.truth[i]);
       s.cor2 += near2(bpm, h.truth[i]);
+      s.tri1 += near(tri, h.truth[i]);
+      s.tri2 += near2(tri, h.truth[i]);
+      const bool fast = h.truth[i] >= 100;
+      const bool raw_ok = h.bpm[i] > 0 && (h.bpm[i] >= 100) == fast, cor_ok = bpm > 0 && (bpm >= 100) == fast;
+      s.raw_pace += raw_ok;
+      s.cor_pace += cor_ok;
+      raw_votes += raw_ok ? 1 : -1;
+      cor_votes += cor_ok ? 1 : -1;
+      ++votes;
+    }
+    if (votes > 0) {
+      ++s.items;
+      s.raw_items += raw_votes > 0;
+      s.cor_items += cor_votes > 0;
     }
   }
   return s;
@@ -120,8 +143,11 @@ analysis::TempoOctaveCorrector fit(const std::vector<ItemHops>& items, const std
 
 void print(const char* what, const Score& s) {
   const auto pc = [&](std::size_t v) { return 100.0 * static_cast<double>(v) / static_cast<double>(std::max<std::size_t>(1, s.n)); };
-  std::printf("%s: %zu hops; tracker ACC1 %.1f ACC2 %.1f; corrected ACC1 %.1f ACC2 %.1f\n", what, s.n, pc(s.raw1),
-              pc(s.raw2), pc(s.cor1), pc(s.cor2));
+  std::printf("%s: %zu hops; tracker ACC1 %.1f ACC2 %.1f; corrected ACC1 %.1f ACC2 %.1f; 3:2 only ACC1 %.1f ACC2 %.1f\n",
+              what, s.n, pc(s.raw1), pc(s.raw2), pc(s.cor1), pc(s.cor2), pc(s.tri1), pc(s.tri2));
+  std::printf("  pace (slow < 100 BPM) per hop: tracker %.1f %%, corrected %.1f %%; by item majority (%zu): tracker %zu, "
+              "corrected %zu\n",
+              pc(s.raw_pace), pc(s.cor_pace), s.items, s.raw_items, s.cor_items);
 }
 
 // What the gathered hops depend on besides the corpus: the analyzer's tempo front end. A cache
@@ -248,6 +274,22 @@ void add_train_tempo_octave_command(CLI::App& app) {
     auto c = fit(items, fit_part, stride, topt, &rows);
     c.smoothing = smoothing;
     print("train families held out of the fit (a quarter)", evaluate(items, check_part, c));
+    // All four quarters in turn, each scored by a fit on the other three: every training
+    // item is scored once by a corrector that never saw its family.
+    Score cv;
+    for (std::uint32_t q = 0; q < 4; ++q) {
+      std::vector<std::size_t> in, out_part;
+      for (std::size_t k = 0; k < items.size(); ++k) (analysis::family_hash(train[k]) % 4 == q ? out_part : in).push_back(k);
+      auto cq = fit(items, in, stride, topt, nullptr);
+      cq.smoothing = smoothing;
+      const Score sq = evaluate(items, out_part, cq);
+      for (auto [a, b] : {std::pair{&cv.n, sq.n}, {&cv.raw1, sq.raw1}, {&cv.raw2, sq.raw2}, {&cv.cor1, sq.cor1},
+                          {&cv.cor2, sq.cor2}, {&cv.tri1, sq.tri1}, {&cv.tri2, sq.tri2}, {&cv.raw_pace, sq.raw_pace},
+                          {&cv.cor_pace, sq.cor_pace}, {&cv.items, sq.items}, {&cv.raw_items, sq.raw_items},
+                          {&cv.cor_items, sq.cor_items}})
+        *a += b;
+    }
+    print("every train item, by a fit without its quarter of the families (4 folds)", cv);
     c = fit(items, every, stride, topt, &rows);
     c.smoothing = smoothing;
     const Score s = evaluate(items, every, c);
