@@ -73,3 +73,10 @@ dancecraft_warnings(bench_reaction)
 add_executable(bench_routines dance/routines_bench.cpp)
 target_link_libraries(bench_routines PRIVATE dancecraft::analysis dancecraft::audio nlohmann_json::nlohmann_json)
 dancecraft_warnings(bench_routines)
+
+# Song cuts: how soon the analyzer's change scores notice one song cut into another, and how
+# often they rise inside one song (corpus pairs and the shared charted songs).
+add_executable(bench_song_cut song_cut_bench.cpp)
+target_link_libraries(bench_song_cut PRIVATE dancecraft::analysis dancecraft::audio nlohmann_json::nlohmann_json)
+target_include_directories(bench_song_cut PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+dancecraft_warnings(bench_song_cut)

@@ -100,6 +100,14 @@ constexpr int kRestartSilentHops = 2;
 // --set false_boundary_every_s=3), so the threshold is set low. Cuts read 0.5-0.8, sections
 // inside a song up to about 0.5.
 constexpr float kNoveltyBoundary = 0.35f;
+// Descriptor::cut: the song-cut score rising through this (bench_song_cut, training split: 78 %
+// of corpus cuts within 1 s, median 0.7 s, 4.7 rises a minute inside songs; the novelty
+// boundary above gives 56 % within 1 s at 3.4 a minute), and not again within the refractory.
+constexpr float kCutThreshold = 1.0f;
+constexpr double kCutRefractory_s = 1.0;
+// A log-mel frame whose mean over the bands is below this is near digital silence (the floor
+// is ln(0.001) = -6.9).
+constexpr float kCutSilentLogMel = -6.5f;
 
 }  // namespace
 
@@ -135,6 +143,12 @@ struct Analyzer::State {
   std::array<std::vector<float>, kNoveltyRing> past_embeddings;
   std::size_t yamnet_runs = 0;
   float novelty = -1;
+  // The song-cut score (Descriptor::cut_score): the mean log-mel of the newest 0.3 s of each
+  // hop's patch, in the same ring as the embeddings, and the last hop a cut was reported.
+  std::array<std::array<float, YamnetFrontend::kBands>, kNoveltyRing> past_mel{};
+  float cut_score = -1, previous_cut_score = -1;
+  double last_cut_s = -1e9;
+  bool newest_has_silence = false;  // a near-silent frame in the newest 0.3 s: a stop, not a cut
 
   // BeatNet, streaming, then the tempo tracker over its beat activation.
   BeatNetFeatures features;
@@ -276,6 +290,58 @@ struct Analyzer::State {
       }
       novelty = a > 0 && b > 0 ? static_cast<float>(1.0 - dot / std::sqrt(a * b)) : 0.f;
     }
+    cut_score = song_cut_score();
+  }
+
+  // How sharply the sound changed in the last second, from two views that fail in different
+  // places: (a) the cosine distance between the newest patch's embedding alone (0.975 s) and
+  // the mean of the ten patches that ended 1.2-3.9 s ago, and (b) the mean over mel bands of
+  // |newest 0.6 s - the 3 s before it| / (that 3 s's spread + 0.5), on the newest 0.3 s of each
+  // hop's log-mel. The older novelty waits for two wholly new patches (about 1 s after a cut);
+  // this reads the first 0.4-0.7 s. Each is divided by the value where it alone would report
+  // (0.35, 0.8) and the two averaged, so one view on its own rarely reaches 1. Chosen on the
+  // corpus' training split with bench_song_cut (docs/analysis.md). -1 until 14 patches exist.
+  float song_cut_score() {
+    auto& slot = past_mel[(yamnet_runs - 1) % kNoveltyRing];
+    slot.fill(0.f);
+    const std::size_t frames_in_patch = mel.size() / YamnetFrontend::kBands;
+    const std::size_t from = frames_in_patch >= 30 ? frames_in_patch - 30 : 0;
+    newest_has_silence = false;
+    for (std::size_t f = from; f < frames_in_patch; ++f) {
+      float level = 0;
+      for (std::size_t b = 0; b < slot.size(); ++b) {
+        slot[b] += mel[f * YamnetFrontend::kBands + b];
+        level += mel[f * YamnetFrontend::kBands + b];
+      }
+      newest_has_silence |= level / static_cast<float>(slot.size()) < kCutSilentLogMel;
+    }
+    for (float& v : slot) v /= static_cast<float>(std::max<std::size_t>(1, frames_in_patch - from));
+    if (yamnet_runs < 14) return -1.f;
+    const std::vector<float>& now = past_embeddings[(yamnet_runs - 1) % kNoveltyRing];
+    double dot = 0, a = 0, b = 0;
+    for (std::size_t i = 0; i < now.size(); ++i) {
+      float ref = 0;
+      for (std::size_t k = 5; k <= 14; ++k) ref += past_embeddings[(yamnet_runs - k) % kNoveltyRing][i];
+      dot += static_cast<double>(now[i]) * ref;
+      a += static_cast<double>(now[i]) * now[i];
+      b += static_cast<double>(ref) * ref;
+    }
+    const double embedding_distance = a > 0 && b > 0 ? 1.0 - dot / std::sqrt(a * b) : 0.0;
+    double z = 0;
+    for (std::size_t band = 0; band < YamnetFrontend::kBands; ++band) {
+      const double newest =
+          0.5 * (past_mel[(yamnet_runs - 1) % kNoveltyRing][band] + past_mel[(yamnet_runs - 2) % kNoveltyRing][band]);
+      double m = 0, q = 0;
+      for (std::size_t k = 4; k <= 13; ++k) {
+        const double v = past_mel[(yamnet_runs - k) % kNoveltyRing][band];
+        m += v;
+        q += v * v;
+      }
+      m /= 10;
+      z += std::abs(newest - m) / (std::sqrt(std::max(0.0, q / 10 - m * m)) + 0.5);
+    }
+    const double mel_distance = z / YamnetFrontend::kBands;
+    return static_cast<float>(0.5 * (embedding_distance / 0.35 + mel_distance / 0.8));
   }
 
   TempoEstimate dbn_tempo(double now_s) {
@@ -414,6 +480,16 @@ struct Analyzer::State {
     d.type_probability = m.probability;
     if (d.type == MusicType::kNone) d.tempo_confidence *= d.type_probability[1] + d.type_probability[2];
     d.novelty = novelty;
+    d.cut_score = cut_score;
+    // A cut when the score rises through 1 while music plays and the newest 0.3 s has no
+    // silence in it (music stopping is the music type's to report, and a jump there would hold
+    // up the dancer's way to idle), at most once a second.
+    if (cut_score >= kCutThreshold && previous_cut_score < kCutThreshold && previous_cut_score >= 0 &&
+        d.type != MusicType::kNone && !newest_has_silence && d.time_s - last_cut_s >= kCutRefractory_s) {
+      d.cut = true;
+      last_cut_s = d.time_s;
+    }
+    previous_cut_score = cut_score;
     if (have_scores) {
       d.music_score = fast_scores[kYamnetMusic];
       d.speech_score = fast_scores[kYamnetSpeech];

@@ -178,6 +178,33 @@ TEST(Analyzer, NoveltyRisesAtASongCutAndTheTempoFollowsTheNewSong) {
   std::cout << "novelty before the cut " << before << ", at it " << at_cut << "; 184 BPM after " << followed << " s\n";
 }
 
+TEST(Analyzer, ReportsASongCutWithinASecond) {
+  NEED_MODELS_AND(kTango);
+  NEED_MODELS_AND(kCircles);
+  const auto hops = tango_then_circles(0);
+  ASSERT_FALSE(hops.empty());
+  double first_cut = -1;
+  int cuts_before = 0;
+  float score_before = 0;
+  for (const auto& d : hops) {
+    if (d.time_s < 11.5) {
+      cuts_before += d.cut;
+      score_before = std::max(score_before, d.cut_score);
+    }
+    if (first_cut < 0 && d.cut && d.time_s >= 12) first_cut = d.time_s - 12;
+  }
+  // The tango's timbre changes sharply once in this excerpt, 5.4 s in (its 15.4 s; score
+  // 1.43, loudness unchanged): the score reads changes inside a song too, by design.
+  EXPECT_LE(cuts_before, 1) << "highest score in the tango " << score_before;
+  ASSERT_GE(first_cut, 0) << "the cut into circles was not reported";
+  EXPECT_LE(first_cut, 1.0);
+  // Reported once: the refractory keeps the score's next hops above 1 from reporting again.
+  int cuts_after = 0;
+  for (const auto& d : hops) cuts_after += d.cut && d.time_s >= 12 && d.time_s < 15;
+  EXPECT_EQ(cuts_after, 1);
+  std::cout << "cut reported " << first_cut << " s after it; highest score in the tango " << score_before << "\n";
+}
+
 TEST(Analyzer, ASongAfterAShortPauseDoesNotInheritTheLastOnesBeats) {
   // 12 s of the 127 BPM tango, 2 s of digital silence (a player between tracks), then the
   // 184 BPM track. The comb looks back 5 s: the silence must clear it, not only the filter.

@@ -1,0 +1,264 @@
+// bench_song_cut [--corpus DIR] [--split train|heldout] [--json]
+//
+// How soon the analyzer notices that one song was cut into another, and how often it cries
+// "cut" inside one song. Pairs of the corpus' music items (the first 20 s of one, then 15 s of
+// another from its 5 s on) and every pair of the shared charted songs (20 s each, from their
+// 20 s mark) are analysed as one stream; each item alone gives the false alarms. For each
+// change score of the Descriptor and each threshold: the share of cuts detected within 1 s
+// and 2 s (the first hop at or after the cut where the score rises through the threshold), the
+// median delay, and the rises per minute inside single items (after the first 6 s, where the
+// scores have their history).
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "dance/charted_songs.hpp"
+#include "dancecraft/analysis/analyzer.hpp"
+#include "dancecraft/analysis/corpus.hpp"
+#include "dancecraft/audio/decode.hpp"
+#include "dancecraft/core/data_path.hpp"
+#include "dancecraft/core/error.hpp"
+
+namespace fs = std::filesystem;
+using namespace dancecraft;
+
+namespace {
+
+constexpr int kScores = 2;
+const char* const kScoreNames[kScores] = {"novelty (2 patches vs 10)",
+                                          "cut score (analyzer's cut)"};
+
+float score_of(const analysis::Descriptor& d, int k) { return k == 0 ? d.novelty : d.cut_score; }
+
+struct Run {
+  std::vector<double> t;
+  std::vector<std::array<float, kScores>> s;
+  double cut = -1;              // stream time of the cut; -1 for a single item
+  std::vector<double> flagged;  // hops with Descriptor::cut set
+};
+
+Run analyze(const std::vector<float>& mono, double rate,
+            const std::shared_ptr<const analysis::AnalyzerModels>& m, double cut) {
+  Run r;
+  r.cut = cut;
+  for (const auto& d : analysis::analyze_samples(mono, rate, m)) {
+    r.t.push_back(d.time_s);
+    std::array<float, kScores> v{};
+    for (int k = 0; k < kScores; ++k) v[static_cast<std::size_t>(k)] = score_of(d, k);
+    r.s.push_back(v);
+    if (d.cut) r.flagged.push_back(d.time_s);
+  }
+  return r;
+}
+
+// The first rise through `th` at or after `from` (a hop at or above it after one below), or -1.
+double first_rise(const Run& r, int k, float th, double from, double until) {
+  for (std::size_t i = 1; i < r.t.size(); ++i) {
+    if (r.t[i] < from || r.t[i] > until) continue;
+    const float a = r.s[i - 1][static_cast<std::size_t>(k)],
+                b = r.s[i][static_cast<std::size_t>(k)];
+    if (a >= 0 && a < th && b >= th) return r.t[i];
+  }
+  return -1;
+}
+
+std::vector<float> slice(const std::vector<float>& v, double rate, double from_s, double len_s) {
+  const auto a = std::min(v.size(), static_cast<std::size_t>(from_s * rate));
+  const auto b = std::min(v.size(), a + static_cast<std::size_t>(len_s * rate));
+  return {v.begin() + static_cast<long>(a), v.begin() + static_cast<long>(b)};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) try {
+  std::string corpus = "build/cache/audio-corpus", split = "train";
+  bool json_out = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--corpus" && i + 1 < argc)
+      corpus = argv[++i];
+    else if (a == "--split" && i + 1 < argc)
+      split = argv[++i];
+    else if (a == "--json")
+      json_out = true;
+    else {
+      std::cerr << "usage: bench_song_cut [--corpus DIR] [--split train|heldout] [--json]\n";
+      return 2;
+    }
+  }
+  const auto models = analysis::load_analyzer_models(core::resolve_models_dir(std::nullopt));
+  struct Clip {
+    std::string id;
+    std::vector<float> mono;
+    double rate;
+  };
+  std::vector<Clip> clips;
+  for (const auto& it : analysis::load_corpus(fs::path(corpus) / "manifest.json")) {
+    if (it.split != split || it.kind != "music" || it.duration_s < 25) continue;
+    const audio::AudioBuffer b = audio::decode_file(it.path);
+    clips.push_back({it.id, audio::to_mono(b), static_cast<double>(b.sample_rate)});
+  }
+  if (clips.size() < 2) fail("bench_song_cut", "fewer than two music items of 25 s in " + corpus);
+  // The tasks: every item alone, then each item cut into another (a fixed stride through the
+  // list, so style families mix), then the shared charted songs cut into each other.
+  struct Task {
+    std::vector<float> mono;
+    double rate, cut;
+    std::string name;
+  };
+  std::vector<Task> tasks;
+  for (const auto& c : clips) tasks.push_back({c.mono, c.rate, -1, c.id});
+  for (std::size_t i = 0; i < clips.size(); ++i) {
+    const Clip& a = clips[i];
+    const Clip& b = clips[(i * 7 + 3) % clips.size()];
+    if (&a == &b || a.rate != b.rate) continue;
+    std::vector<float> m = slice(a.mono, a.rate, 0, 20);
+    const double cut = static_cast<double>(m.size()) / a.rate;
+    const auto second = slice(b.mono, b.rate, 5, 15);
+    m.insert(m.end(), second.begin(), second.end());
+    tasks.push_back({std::move(m), a.rate, cut, a.id + " -> " + b.id});
+  }
+  const fs::path data = core::resolve_data_dir(std::nullopt);
+  std::vector<bench::Charted> songs;
+  for (const bench::Charted& s : bench::charted_songs(data / "audio-examples/tempo.csv"))
+    if (s.duration >= 45) songs.push_back(s);
+  constexpr double kRate = 44100;
+  std::vector<std::vector<float>> song_audio;
+  for (const auto& s : songs) {
+    const audio::AudioBuffer b = audio::decode_file(data / "audio-examples" / s.file);
+    if (b.sample_rate != kRate) fail(s.file, "expected 44.1 kHz");
+    song_audio.push_back(slice(audio::to_mono(b), kRate, 20, 20));
+  }
+  const std::size_t corpus_tasks = tasks.size();
+  for (std::size_t i = 0; i < songs.size(); ++i)
+    for (std::size_t j = 0; j < songs.size(); ++j) {
+      if (i == j) continue;
+      std::vector<float> m = song_audio[i];
+      const double cut = static_cast<double>(m.size()) / kRate;
+      m.insert(m.end(), song_audio[j].begin(), song_audio[j].end());
+      tasks.push_back({std::move(m), kRate, cut, songs[i].file + " -> " + songs[j].file});
+    }
+
+  std::vector<Run> runs(tasks.size());
+  std::atomic<std::size_t> next{0}, done{0};
+  std::mutex io;
+  std::vector<std::thread> pool;
+  for (int w = 0; w < 2; ++w)
+    pool.emplace_back([&] {
+      for (std::size_t k; (k = next++) < tasks.size();) {
+        runs[k] = analyze(tasks[k].mono, tasks[k].rate, models, tasks[k].cut);
+        const std::lock_guard<std::mutex> lock(io);
+        std::fprintf(stderr, "\r[%zu/%zu]", ++done, tasks.size());
+      }
+    });
+  for (auto& th : pool) th.join();
+  std::fprintf(stderr, "\n");
+
+  nlohmann::json out = nlohmann::json::array();
+  std::printf(
+      "song cuts on the %s split: %zu items alone, %zu corpus cuts, %zu charted-song cuts\n\n",
+      split.c_str(), clips.size(), corpus_tasks - clips.size(), tasks.size() - corpus_tasks);
+  std::printf("%-36s %6s | %9s %9s %9s | %9s %9s | %10s\n", "score", "thresh", "corpus<1s",
+              "corpus<2s", "median", "songs<1s", "songs<2s", "false/min");
+  // The novelty's 0.35 is the tempo tracker's boundary; the cut score's 1.0 is Descriptor::cut.
+  const std::vector<std::vector<float>> thresholds = {{0.25f, 0.3f, 0.35f, 0.4f, 0.45f},
+                                                      {0.8f, 0.9f, 1.0f, 1.1f, 1.2f, 1.4f}};
+  for (int k = 0; k < kScores; ++k)
+    for (float th : thresholds[static_cast<std::size_t>(k)]) {
+      long false_rises = 0;
+      double minutes = 0;
+      std::vector<double> delays;
+      int c1 = 0, c2 = 0, cn = 0, s1 = 0, s2 = 0, sn = 0;
+      for (std::size_t r = 0; r < runs.size(); ++r) {
+        const Run& run = runs[r];
+        if (run.cut < 0) {
+          double last =
+              -1e9;  // rises within 3 s of the last one counted are one (the dancer's view)
+          for (std::size_t i = 1; i < run.t.size(); ++i) {
+            if (run.t[i] < 6) continue;
+            const float a = run.s[i - 1][static_cast<std::size_t>(k)],
+                        b = run.s[i][static_cast<std::size_t>(k)];
+            if (a >= 0 && a < th && b >= th && run.t[i] - last >= 3.0) {
+              ++false_rises;
+              last = run.t[i];
+            }
+          }
+          if (!run.t.empty()) minutes += std::max(0.0, run.t.back() - 6) / 60;
+          continue;
+        }
+        const double at = first_rise(run, k, th, run.cut, run.cut + 3);
+        const double d = at < 0 ? 99 : at - run.cut;
+        if (r < corpus_tasks) {
+          ++cn;
+          c1 += d <= 1.0;
+          c2 += d <= 2.0;
+          delays.push_back(d);
+        } else {
+          ++sn;
+          s1 += d <= 1.0;
+          s2 += d <= 2.0;
+        }
+      }
+      std::sort(delays.begin(), delays.end());
+      const double median = delays.empty() ? -1 : delays[delays.size() / 2];
+      const auto pc = [](int a, int n) { return n > 0 ? 100.0 * a / n : 0.0; };
+      const double fpm = minutes > 0 ? static_cast<double>(false_rises) / minutes : 0;
+      std::printf("%-36s %6.2f | %8.1f%% %8.1f%% %8.2fs | %8.1f%% %8.1f%% | %10.2f\n",
+                  kScoreNames[k], th, pc(c1, cn), pc(c2, cn), median, pc(s1, sn), pc(s2, sn), fpm);
+      out.push_back({{"score", kScoreNames[k]},
+                     {"threshold", th},
+                     {"corpus_within_1s", pc(c1, cn)},
+                     {"corpus_within_2s", pc(c2, cn)},
+                     {"corpus_median_s", median},
+                     {"songs_within_1s", pc(s1, sn)},
+                     {"songs_within_2s", pc(s2, sn)},
+                     {"false_per_minute", fpm}});
+    }
+  {
+    // Descriptor::cut itself: the 1.0 rise, only while music plays, at most once in 3 s.
+    long flagged = 0;
+    double minutes = 0;
+    std::vector<double> delays;
+    int c1 = 0, cn = 0, s1 = 0, sn = 0;
+    for (std::size_t r = 0; r < runs.size(); ++r) {
+      const Run& run = runs[r];
+      if (run.cut < 0) {
+        for (double t : run.flagged) flagged += t >= 6;
+        if (!run.t.empty()) minutes += std::max(0.0, run.t.back() - 6) / 60;
+        continue;
+      }
+      double d = 99;
+      for (double t : run.flagged)
+        if (t >= run.cut && t <= run.cut + 3) {
+          d = t - run.cut;
+          break;
+        }
+      (r < corpus_tasks ? cn : sn) += 1;
+      (r < corpus_tasks ? c1 : s1) += d <= 1.0;
+      if (r < corpus_tasks) delays.push_back(d);
+    }
+    std::sort(delays.begin(), delays.end());
+    const double median = delays.empty() ? -1 : delays[delays.size() / 2];
+    const double fpm = minutes > 0 ? static_cast<double>(flagged) / minutes : 0;
+    std::printf("%-36s %6s | %8.1f%% %9s %8.2fs | %8.1f%% %9s | %10.2f\n", "Descriptor::cut", "",
+                cn ? 100.0 * c1 / cn : 0.0, "", median, sn ? 100.0 * s1 / sn : 0.0, "", fpm);
+    out.push_back({{"score", "Descriptor::cut"},
+                   {"corpus_within_1s", cn ? 100.0 * c1 / cn : 0.0},
+                   {"corpus_median_s", median},
+                   {"songs_within_1s", sn ? 100.0 * s1 / sn : 0.0},
+                   {"false_per_minute", fpm}});
+  }
+  if (json_out) std::cout << out.dump(1) << "\n";
+  return 0;
+} catch (const std::exception& e) {
+  std::cerr << "bench_song_cut: " << e.what() << "\n";
+  return 1;
+}
