@@ -4,8 +4,10 @@
 //    start to the analyzer's first music hop and to the dancer leaving idle; from its end to
 //    the analyzer's first "none" hop and to the dancer's "silence" transition.
 //  - Tempo change: 20 s of one charted song cut straight into 20 s of another of a different
-//    tempo. Delays to the analyzer's tempo reaching the new one (within 8 %, at x1, x2 or x1/2)
-//    and to the dancer's first transition after the cut.
+//    tempo. Delays to the analyzer's tempo reaching the new one (within 8 %, at x1, x2 or x1/2),
+//    to its Descriptor::cut, to the dancer's first transition for the change ("cut" or
+//    "tempo"), to its first transition of any reason, and to its first "tempo" transition
+//    with the reaction to cuts off (as before it existed).
 //  - Pause: the same pairs with 1-3 s of silence between them; delay to the analyzer reading
 //    the second song's tempo, and its ACC1 over that song's first 10 s, against a fresh start.
 //  - Diversity: two seeds on the same song; mean distance between their root-relative joint
@@ -60,11 +62,12 @@ struct World {
   std::shared_ptr<const inbetween::TransitionGenerator> transitions;
   std::shared_ptr<const analysis::AnalyzerModels> models;
 
-  Run dance(const std::vector<float>& audio, std::uint64_t seed) const {
+  Run dance(const std::vector<float>& audio, std::uint64_t seed, bool react_to_cuts = true) const {
     Run r;
     r.hops = analysis::analyze_samples(audio, kRate, models);
     synth::SynthOptions o;
     o.seed = seed;
+    o.react_to_cuts = react_to_cuts;
     synth::Synthesizer dancer(library, segments, transitions, o);
     const int frames = static_cast<int>(static_cast<double>(audio.size()) / kRate * 30.0);
     r.dance = synth::dance_offline(dancer, r.hops, frames);
@@ -162,7 +165,9 @@ int main(int argc, char** argv) {
     out["start_stop"] = starts;
     // --- tempo changes ---
     nlohmann::json changes = nlohmann::json::array();
-    if (!json) std::printf("%-44s %12s %12s %12s\n", "tempo change (delays in s)", "BPM", "heard", "jumped");
+    if (!json)
+      std::printf("%-44s %12s %12s %12s %12s %12s %12s\n", "tempo change (delays in s)", "BPM", "heard", "cut heard",
+                  "reacted", "any jump", "no cut rule");
     for (std::size_t i = 0; i < songs.size(); ++i) {
       const bench::Charted& a = songs[i];
       const bench::Charted& b = songs[(i + 2) % songs.size()];
@@ -172,19 +177,34 @@ int main(int argc, char** argv) {
       const std::vector<float> second = excerpt(data / "audio-examples" / b.file, 20, 20);
       audio.insert(audio.end(), second.begin(), second.end());
       const Run r = w.dance(audio, 1);
-      double heard = -1, jumped = -1;
-      for (const auto& d : r.hops)
+      // The same without the dancer's reaction to cuts (before 2026-12-22), side by side.
+      double reacted_without = -1;
+      for (const auto& e : w.dance(audio, 1, false).events) {
+        const double t = static_cast<double>(e.frame) / 30.0;
+        if (reacted_without < 0 && t >= cut && e.reason == "tempo") reacted_without = t - cut;
+      }
+      // heard: the analyzer's tempo reaches the new song's; cut heard: its Descriptor::cut;
+      // reacted: the dancer's first jump for the change itself ("cut" or "tempo"); any jump:
+      // its first jump of any reason (a random one may come first).
+      double heard = -1, cut_heard = -1, jumped = -1, reacted = -1;
+      for (const auto& d : r.hops) {
         if (heard < 0 && d.time_s >= cut && d.tempo_bpm > 0 && near_tempo(d.tempo_bpm, b.bpm)) heard = d.time_s - cut;
+        if (cut_heard < 0 && d.time_s >= cut && d.cut) cut_heard = d.time_s - cut;
+      }
       for (const auto& e : r.events) {
         const double t = static_cast<double>(e.frame) / 30.0;
         if (jumped < 0 && t >= cut) jumped = t - cut;
+        if (reacted < 0 && t >= cut && (e.reason == "cut" || e.reason == "tempo")) reacted = t - cut;
       }
       const std::string name = a.file.substr(0, 20) + " -> " + b.file.substr(0, 20);
       char bpm[32];
       std::snprintf(bpm, sizeof bpm, "%.0f->%.0f", a.bpm, b.bpm);
       changes.push_back({{"from", a.file}, {"to", b.file}, {"from_bpm", a.bpm}, {"to_bpm", b.bpm},
-                         {"heard_s", heard}, {"jumped_s", jumped}});
-      if (!json) std::printf("%-44s %12s %12.2f %12.2f\n", name.c_str(), bpm, heard, jumped);
+                         {"heard_s", heard}, {"cut_heard_s", cut_heard}, {"reacted_s", reacted}, {"jumped_s", jumped},
+                         {"reacted_without_cuts_s", reacted_without}});
+      if (!json)
+        std::printf("%-44s %12s %12.2f %12.2f %12.2f %12.2f %12.2f\n", name.c_str(), bpm, heard, cut_heard, reacted,
+                    jumped, reacted_without);
     }
     out["tempo_change"] = changes;
     // --- a pause between two songs ---

@@ -48,20 +48,33 @@ export class Harness {
 
   // How much the body moves: the mean, over the main limb and spine bones the avatar has, of
   // the rotation path length per second (quaternion distance summed over 100 ms steps).
-  static async motion(page, ms = 2000) {
+  // `only`: count only the 100 ms steps that begin and end with the page showing that
+  // activity (e.g. 'idle': the idle material itself, not a transition between two idles).
+  // `trim`: drop that many of the largest steps first. Live, a seam between a transition and
+  // a segment can show as one step of 2-5 rad/s per bone (seen with headless Chromium on two
+  // loaded cores); a few such steps would outweigh seconds of idle.
+  static async motion(page, ms = 2000, only = null, trim = 0) {
     const bones = ['upperarm_l', 'upperarm_r', 'lowerarm_l', 'lowerarm_r', 'thigh_l', 'thigh_r', 'calf_l', 'calf_r',
       'spine_01', 'spine_02', 'neck_01', 'head'];
-    const take = () => page.evaluate((names) => names.map((n) => window.dancecraft.bone(n)), bones);
+    const take = () => page.evaluate((names) => ({ bones: names.map((n) => window.dancecraft.bone(n)),
+      activity: document.body.dataset.activity }), bones);
     let prev = await take();
-    const path = bones.map(() => 0);
+    const steps = [];  // per counted step: mean over the present bones of the angle moved
     for (let t = 0; t < ms; t += 100) {
       await page.waitForTimeout(100);
       const now = await take();
-      now.forEach((q, i) => { if (q && prev[i]) path[i] += Math.hypot(...q.map((x, k) => x - prev[i][k])); });
+      if (!only || (now.activity === only && prev.activity === only)) {
+        let sum = 0, n = 0;
+        now.bones.forEach((q, i) => {
+          if (q && prev.bones[i]) { sum += Math.hypot(...q.map((x, k) => x - prev.bones[i][k])); ++n; }
+        });
+        steps.push(n > 0 ? sum / n : 0);
+      }
       prev = now;
     }
-    const present = path.filter((_, i) => prev[i]);
-    return present.reduce((a, b) => a + b, 0) / Math.max(1, present.length) / (ms / 1000);
+    steps.sort((a, b) => a - b);
+    const kept = steps.slice(0, Math.max(0, steps.length - trim));
+    return kept.reduce((a, b) => a + b, 0) / (Math.max(1, kept.length) * 0.1);
   }
 
   // Distinct colours in a downscaled copy of the canvas: a blank or black frame has few.

@@ -17,7 +17,7 @@ const port = await h.serve(binary, ['--audio', 'browser', ...rest]);
 const page = await h.page(port, ['--use-fake-ui-for-media-stream', '--use-fake-device-for-media-stream',
   `--use-file-for-fake-audio-capture=${wav}%noloop`], '?session=kiosk-1');
 if ((await page.evaluate(() => window.dancecraft.session)) !== 'kiosk-1') h.fail('the page did not take ?session=');
-const idleBefore = await Harness.motion(page);
+const idleBefore = await Harness.motion(page, 3000, 'idle', 3);
 await page.click('#mic');
 const t0 = Date.now();
 await page.waitForFunction(() => document.body.dataset.activity === 'dance', null, { timeout: 30_000 })
@@ -34,11 +34,16 @@ await page.waitForFunction(() => document.body.dataset.activity === 'idle', null
   .catch(() => h.fail('did not go back to idle in the silence'));
 const stopAt = (Date.now() - t0) / 1000;
 await page.waitForTimeout(1500);
-const settled = await Harness.motion(page);
+// Both idle readings over idle frames only, without their three largest steps: a short idle
+// segment may end here, the transition to the next idle can move as much as dancing, and a
+// live seam can show as one large step (Harness.motion). Idle material itself varies (up to
+// about 0.2 rad/s per bone after this song, depending on which idle segment the seed's picks
+// reach), hence the factor below.
+const settled = await Harness.motion(page, 3000, 'idle', 3);
 if (!(dancing > 0.1)) h.fail(`the body hardly moved while dancing (${dancing})`);
 // Settled: back to the motion of idle material (which breathes and shifts its weight), not
 // necessarily below the dance, whose slow passages can be calmer than an idle's weight shift.
-if (!(settled <= Math.max(2 * idleBefore, dancing / 2)))
+if (!(settled <= Math.max(2.5 * idleBefore, dancing / 2)))
   h.fail(`the body did not settle in silence (${settled} vs ${idleBefore} idle before, ${dancing} dancing)`);
 console.log(`microphone: ok — own session kiosk-1 (main untouched), danced ${startDelay.toFixed(1)} s after listening began, idle again at ${stopAt.toFixed(1)} s; ` +
             `body motion (rad/s per bone) idle ${idleBefore.toFixed(3)}, dancing ${dancing.toFixed(3)}, settled ${settled.toFixed(3)}; ` +

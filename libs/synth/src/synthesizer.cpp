@@ -47,6 +47,9 @@ struct Synthesizer::Planned {
   float rate = 1.0f;
   float tempo = 0;
   std::string reason;
+  // Cuts a showing transition short: its past ends with that transition's frames up to the
+  // switch, so it can only start exactly at switch_frame.
+  bool interrupts = false;
 };
 
 Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segment>& segments,
@@ -199,10 +202,15 @@ void Synthesizer::choose_rate() {
 }
 
 void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_lead) {
-  if (to_segment < 0 || planned_ || !gap_.empty()) return;
+  // Silence may cut a showing transition short (update()); nothing else plans during one.
+  const bool interrupt = !gap_.empty();
+  if (to_segment < 0 || planned_ || (interrupt && reason != "silence")) return;
   int lead = exact_lead >= 0 ? std::clamp(exact_lead, 1, kPast) : options_.lead_frames;
-  // Reactions (music started, silence) go at once; other jumps wait for a beat to land on.
-  const bool reaction = reason == "music started" || reason == "silence";
+  if (interrupt && gap_.size() - gap_index_ <= static_cast<std::size_t>(lead)) return;  // it ends first anyway
+  cut_heard_s_ = -1;  // any jump from here on answers a cut heard before it
+  // Reactions (music started, silence, a cut) go at once; other jumps wait for a beat to land
+  // on. After a cut the beat grid is the old song's, so there is none to wait for yet.
+  const bool reaction = reason == "music started" || reason == "silence" || reason == "cut";
   if (exact_lead < 0 && !reaction && options_.beat_sync && music_.tempo_bpm > 0 && music_.next_beat_s >= 0 &&
       music_.type != analysis::MusicType::kNone) {
     // Land the new segment's first kinematic beat on a music beat (its first frame, if it has
@@ -235,6 +243,10 @@ void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_
   }
   const std::int64_t now = frame_;
   for (int i = 0; i < lead; ++i) {
+    if (interrupt) {  // the transition's own next frames, as they will show
+      past.push_back(gap_[gap_index_ + static_cast<std::size_t>(i)]);
+      continue;
+    }
     Pose p = sample(segment_, position_ + rate_ * i);
     frame_ = now + i;
     add_idle_layer(p);
@@ -248,6 +260,7 @@ void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_
   plan->switch_frame = now + lead;
   plan->reason = std::move(reason);
   plan->tempo = music_.tempo_bpm;
+  plan->interrupts = interrupt;
   const Quat keep_yaw = yaw_;
   const Vec3 keep_anchor = anchor_, keep_offset = offset_;
   const int keep_segment = segment_;
@@ -393,6 +406,12 @@ void Synthesizer::update(const analysis::Descriptor& d) {
     for (auto& f : abandoned_) f.wait();
   std::erase_if(abandoned_, [](const auto& f) { return f.wait_for(std::chrono::seconds(0)) == std::future_status::ready; });
   if (gap_.empty() && abandoned_.empty() && plan_contradicts_music()) cancel_planned();
+  if (d.cut) cut_heard_s_ = d.time_s;
+  // Silence while a transition into a dance shows: leave it for idle now rather than dance
+  // its last second first (a jump that began just before the music stopped).
+  if (!planned_ && !gap_.empty() && !heard_music_ && segment_ != routine_index() && !segment_at(segment_).idle &&
+      gap_.size() - gap_index_ > static_cast<std::size_t>(options_.lead_frames))
+    plan_transition(pick(d), "silence");
   if (planned_ || !gap_.empty()) return;  // one transition at a time
   if (update_routine()) return;
   if (activity_ == Activity::kIdle && heard_music_) {
@@ -404,7 +423,14 @@ void Synthesizer::update(const analysis::Descriptor& d) {
     const bool tempo_moved = d.tempo_bpm > 0 && segment_tempo_ > 0 &&
                              std::abs(d.tempo_bpm - segment_tempo_) > options_.tempo_change * segment_tempo_;
     std::uniform_real_distribution<float> coin(0.0f, 1.0f);
-    if (tempo_moved && !lookup_.tempo_fits((*segments_)[static_cast<std::size_t>(segment_)], d.tempo_bpm)) {
+    // A cut heard while a transition showed, or early in a segment, is answered when it can
+    // be, within kCutPatience_s.
+    if (cut_heard_s_ >= 0 && d.time_s - cut_heard_s_ > kCutPatience_s) cut_heard_s_ = -1;
+    if (cut_heard_s_ >= 0 && options_.react_to_cuts && segment_seconds_ >= options_.min_cut_segment_s) {
+      // The music changed (a song cut, or a section inside one): move on at once. The target
+      // is picked for the tempo heard so far; a "tempo" jump follows if the new song's differs.
+      plan_transition(pick(d), "cut");
+    } else if (tempo_moved && !lookup_.tempo_fits((*segments_)[static_cast<std::size_t>(segment_)], d.tempo_bpm)) {
       plan_transition(pick(d), "tempo");
     } else if (bars >= options_.min_bars && !(*segments_)[static_cast<std::size_t>(segment_)].plays_to_end &&
                coin(rng_) < options_.jump_probability) {
@@ -449,7 +475,15 @@ void Synthesizer::mark_shown(int clip, int frame) {
 
 Pose Synthesizer::next_frame() {
   Pose out;
-  if (!gap_.empty()) {
+  bool switch_due = planned_ && frame_ >= planned_->switch_frame &&
+                    (options_.wait_for_worker ||
+                     planned_->frames.wait_for(std::chrono::seconds(0)) == std::future_status::ready);
+  if (planned_ && planned_->interrupts && !switch_due && frame_ >= planned_->switch_frame) {
+    // Live, its worker late: starting it later would jump back to the frame it was planned
+    // from. The showing transition plays out instead, and its end answers the silence.
+    cancel_planned();
+  }
+  if (!gap_.empty() && !switch_due) {
     shown_clip_ = shown_frame_ = -1;
     out = gap_[gap_index_++];
     if (gap_index_ == gap_.size()) {
@@ -460,10 +494,10 @@ Pose Synthesizer::next_frame() {
       // next hop.
       gap_ended_ = true;
     }
-  } else if (planned_ && frame_ >= planned_->switch_frame &&
-             (options_.wait_for_worker ||
-              planned_->frames.wait_for(std::chrono::seconds(0)) == std::future_status::ready)) {
+  } else if (switch_due) {
+    // (A transition cut short by silence ends here; the new one starts from where it was.)
     const motion::Motion m = planned_->frames.get();
+    gap_index_ = 0;
     gap_.resize(static_cast<std::size_t>(m.num_frames));
     for (int f = 0; f < m.num_frames; ++f) {
       std::copy(m.frame(f).begin(), m.frame(f).end(), gap_[static_cast<std::size_t>(f)].rotations.begin());

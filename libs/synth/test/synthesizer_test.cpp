@@ -104,23 +104,34 @@ TEST(Synthesizer, DancesWithinAHopOfMusicAndReturnsToIdleInSilence) {
   EXPECT_TRUE(saw_silence);
 }
 
-// Silence that arrives while a transition plays is answered as soon as it ends, without
-// waiting for the next hop; reactions do not wait for a beat.
-TEST(Synthesizer, SilenceDuringATransitionIsAnsweredWhenItEnds) {
+// Silence that arrives while a transition into a dance shows cuts it short: the way to idle
+// starts at the lead, from the frames the transition was about to show. Reactions do not wait
+// for a beat.
+TEST(Synthesizer, SilenceDuringATransitionLeavesItForIdleAtOnce) {
   World w;
   Synthesizer s(w.lib, w.segments, w.slerp);
   run(s, analysis::Descriptor{}, 1.5);
   analysis::Descriptor d = music(120);
   d.next_beat_s = s.frames_out() / 30.0 + 0.45;  // a beat grid that a jump would wait for
   s.update(d);
-  while (s.activity() != Activity::kTransition) (void)s.next_frame();
+  std::vector<Pose> shown;
+  while (s.activity() != Activity::kTransition) shown.push_back(s.next_frame());
   EXPECT_LE(s.transitions().back().frame, 1 + 3 + 45);  // lead 3 frames, not a beat's wait
-  s.update(analysis::Descriptor{});  // silence, mid-transition: ignored for now
-  while (s.activity() == Activity::kTransition) (void)s.next_frame();
-  const std::size_t before = s.transitions().size();
-  for (int f = 0; f < 5; ++f) (void)s.next_frame();  // no update() in between
-  ASSERT_EQ(s.transitions().size(), before + 1);
-  EXPECT_EQ(s.transitions().back().reason, "silence");
+  for (int f = 0; f < 5; ++f) shown.push_back(s.next_frame());  // 6 frames into the transition
+  const std::int64_t quiet_at = s.frames_out();
+  s.update(analysis::Descriptor{});
+  ASSERT_TRUE(s.transition_planned());
+  for (int f = 0; f < 4; ++f) shown.push_back(s.next_frame());  // the lead, then its first frame
+  ASSERT_EQ(s.transitions().back().reason, "silence");
+  EXPECT_EQ(s.transitions().back().frame, quiet_at + 3);
+  // The seam is continuous: the first frame of the new transition is near the last shown.
+  const Pose& a = shown[shown.size() - 2];
+  const Pose& b = shown.back();
+  EXPECT_LT((a.root - b.root).norm(), 0.05f);
+  for (std::size_t j = 0; j < a.rotations.size(); ++j)
+    EXPECT_LT(a.rotations[j].angularDistance(b.rotations[j]), 0.2f) << "joint " << j;
+  for (int f = 0; f < 60; ++f) (void)s.next_frame();
+  EXPECT_EQ(s.activity(), Activity::kIdle);
 }
 
 // Silence that arrives while a jump is planned but not yet showing (waiting for its beat)
@@ -155,6 +166,54 @@ TEST(Synthesizer, SilenceCancelsAPlannedJumpThatIsNotShowingYet) {
   for (int f = 0; f < 60; ++f) (void)s.next_frame();
   EXPECT_EQ(s.activity(), Activity::kIdle);
   EXPECT_EQ(s.transitions().size(), before + 1);  // the dropped jump never shows
+}
+
+// The analyzer's cut (the music changed sharply) is a reaction: the dancer moves on at its
+// lead, not at the next beat of the old song's grid, once its segment has shown a second.
+TEST(Synthesizer, ACutInTheMusicJumpsAtOnce) {
+  World w;
+  SynthOptions o;
+  o.jump_probability = 0.0f;  // no random jumps: any jump here is the cut's
+  Synthesizer s(w.lib, w.segments, w.slerp, o);
+  run(s, analysis::Descriptor{}, 1.5);
+  run(s, music(120), 3.0);
+  ASSERT_EQ(s.activity(), Activity::kDance);
+  const std::size_t before = s.transitions().size();
+  analysis::Descriptor d = music(120);
+  d.next_beat_s = (s.frames_out() + 3 + 30) / 30.0 + 0.45;  // a beat a jump would wait for
+  d.cut = true;
+  const std::int64_t cut_at = s.frames_out();
+  s.update(d);
+  for (int f = 0; f < 9; ++f) (void)s.next_frame();
+  ASSERT_EQ(s.transitions().size(), before + 1);
+  EXPECT_EQ(s.transitions().back().reason, "cut");
+  EXPECT_EQ(s.transitions().back().frame, cut_at + 3);  // the lead alone
+  // Right after that jump a second cut waits until the new segment has shown 1 s, then is
+  // answered (within 2 s of it); with react_to_cuts off none is.
+  while (s.activity() == Activity::kTransition) (void)s.next_frame();
+  const std::int64_t second_at = s.frames_out();
+  d.time_s = static_cast<double>(second_at) / 30.0;
+  s.update(d);
+  for (int f = 0; f < 9; ++f) (void)s.next_frame();
+  EXPECT_EQ(s.transitions().size(), before + 1);
+  analysis::Descriptor later = music(120);
+  for (int hop = 0; hop < 4 && s.transitions().size() == before + 1; ++hop) {
+    later.time_s = static_cast<double>(s.frames_out()) / 30.0;
+    s.update(later);
+    for (int f = 0; f < 9; ++f) (void)s.next_frame();
+  }
+  ASSERT_EQ(s.transitions().size(), before + 2);
+  EXPECT_EQ(s.transitions().back().reason, "cut");
+  EXPECT_GE(s.transitions().back().frame, second_at + 30);
+  EXPECT_LE(s.transitions().back().frame, second_at + 60);
+  d.time_s = 0;
+  o.react_to_cuts = false;
+  Synthesizer off(w.lib, w.segments, w.slerp, o);
+  run(off, analysis::Descriptor{}, 1.5);
+  run(off, music(120), 3.0);
+  const std::size_t off_before = off.transitions().size();
+  run(off, d, 0.6);
+  EXPECT_EQ(off.transitions().size(), off_before);
 }
 
 TEST(Synthesizer, NeverJumpsBetweenFrames) {

@@ -47,6 +47,11 @@ struct SynthOptions {
   float jump_probability = 0.15f;
   // A tempo change by more than this fraction jumps to a segment that fits the new tempo.
   float tempo_change = 0.08f;
+  // The analyzer's Descriptor::cut (the music changed sharply: a song cut, or a new section)
+  // jumps at once, without waiting for a beat, once the playing segment has shown this long.
+  // A false cut costs one extra jump, and random jumps come every few seconds anyway.
+  bool react_to_cuts = true;
+  float min_cut_segment_s = 1.0f;
   // Frames between deciding a transition and its first frame: the worker's head start. One
   // transition takes 3 ms (bench_transition_cost), so 100 ms is ample; a late worker delays
   // the switch (live), never the frame clock.
@@ -89,7 +94,7 @@ struct TransitionEvent {
   std::int64_t frame = 0;  // output frame of the transition's first frame
   int from_segment = -1;
   int to_segment = -1;
-  // "music started", "silence", "tempo", "random", "segment end"; "routine:NAME" into a
+  // "music started", "silence", "cut", "tempo", "random", "segment end"; "routine:NAME" into a
   // routine (to_segment is then segments.size()), "routine end" or "routine lost" out of it.
   std::string reason;
   bool learned = false;    // through the network (else its SLERP fallback)
@@ -162,6 +167,8 @@ class Synthesizer {
   analysis::Descriptor music_;   // the latest descriptor
   bool heard_music_ = false;
   float segment_tempo_ = 0;      // the music tempo the playing segment was chosen for
+  double cut_heard_s_ = -1;      // stream time of a Descriptor::cut not yet answered, or -1
+  static constexpr double kCutPatience_s = 2.0;
 
   Activity activity_ = Activity::kIdle;
   int segment_ = -1;
