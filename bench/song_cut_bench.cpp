@@ -223,7 +223,8 @@ int main(int argc, char** argv) try {
                      {"false_per_minute", fpm}});
     }
   {
-    // Descriptor::cut itself: the 1.0 rise, only while music plays, at most once in 3 s.
+    // Descriptor::cut itself: the 1.0 rise, only while music plays, without silence in the
+    // newest 0.3 s, at most once a second. Every flag inside an item counts (no 3 s merge).
     long flagged = 0;
     double minutes = 0;
     std::vector<double> delays;

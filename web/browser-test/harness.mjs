@@ -74,6 +74,7 @@ export class Harness {
     }
     steps.sort((a, b) => a - b);
     const kept = steps.slice(0, Math.max(0, steps.length - trim));
+    if (kept.length < 5) return NaN;  // too few steps showed `only`: nothing was measured, and NaN fails every check
     return kept.reduce((a, b) => a + b, 0) / (Math.max(1, kept.length) * 0.1);
   }
 

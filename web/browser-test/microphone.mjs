@@ -36,14 +36,14 @@ const stopAt = (Date.now() - t0) / 1000;
 await page.waitForTimeout(1500);
 // Both idle readings over idle frames only, without their three largest steps: a short idle
 // segment may end here, the transition to the next idle can move as much as dancing, and a
-// live seam can show as one large step (Harness.motion). Idle material itself varies (up to
-// about 0.2 rad/s per bone after this song, depending on which idle segment the seed's picks
-// reach), hence the factor below.
+// live seam can show as one large step (Harness.motion). Idle material itself still varies
+// (0.06-0.11 rad/s per bone read this way after this song, depending on which idle segment
+// the seed's picks reach).
 const settled = await Harness.motion(page, 3000, 'idle', 3);
 if (!(dancing > 0.1)) h.fail(`the body hardly moved while dancing (${dancing})`);
 // Settled: back to the motion of idle material (which breathes and shifts its weight), not
 // necessarily below the dance, whose slow passages can be calmer than an idle's weight shift.
-if (!(settled <= Math.max(2.5 * idleBefore, dancing / 2)))
+if (!(settled <= Math.max(2 * idleBefore, dancing / 2)))
   h.fail(`the body did not settle in silence (${settled} vs ${idleBefore} idle before, ${dancing} dancing)`);
 console.log(`microphone: ok — own session kiosk-1 (main untouched), danced ${startDelay.toFixed(1)} s after listening began, idle again at ${stopAt.toFixed(1)} s; ` +
             `body motion (rad/s per bone) idle ${idleBefore.toFixed(3)}, dancing ${dancing.toFixed(3)}, settled ${settled.toFixed(3)}; ` +

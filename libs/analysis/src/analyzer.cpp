@@ -296,11 +296,12 @@ struct Analyzer::State {
   // How sharply the sound changed in the last second, from two views that fail in different
   // places: (a) the cosine distance between the newest patch's embedding alone (0.975 s) and
   // the mean of the ten patches that ended 1.2-3.9 s ago, and (b) the mean over mel bands of
-  // |newest 0.6 s - the 3 s before it| / (that 3 s's spread + 0.5), on the newest 0.3 s of each
-  // hop's log-mel. The older novelty waits for two wholly new patches (about 1 s after a cut);
-  // this reads the first 0.4-0.7 s. Each is divided by the value where it alone would report
-  // (0.35, 0.8) and the two averaged, so one view on its own rarely reaches 1. Chosen on the
-  // corpus' training split with bench_song_cut (docs/analysis.md). -1 until 14 patches exist.
+  // |newest 0.6 s - the 3 s that ended 0.3 s before it| / (that 3 s's spread + 0.5), on the
+  // newest 0.3 s of each hop's log-mel (the gap keeps a half-new slice out of the reference).
+  // The older novelty waits for two wholly new patches (about 1 s after a cut); this reads the
+  // first 0.4-0.7 s. Each is divided by the value where it alone would report (0.35, 0.8) and
+  // the two averaged, so one view on its own rarely reaches 1. Chosen on the corpus' training
+  // split with bench_song_cut (docs/analysis.md). -1 until 14 patches exist.
   float song_cut_score() {
     auto& slot = past_mel[(yamnet_runs - 1) % kNoveltyRing];
     slot.fill(0.f);

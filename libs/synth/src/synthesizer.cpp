@@ -407,10 +407,11 @@ void Synthesizer::update(const analysis::Descriptor& d) {
   std::erase_if(abandoned_, [](const auto& f) { return f.wait_for(std::chrono::seconds(0)) == std::future_status::ready; });
   if (gap_.empty() && abandoned_.empty() && plan_contradicts_music()) cancel_planned();
   if (d.cut) cut_heard_s_ = d.time_s;
+  if (d.time_s < cut_heard_s_) cut_heard_s_ = -1;  // a new analyzer (input rate changed) restarted time
   // Silence while a transition into a dance shows: leave it for idle now rather than dance
   // its last second first (a jump that began just before the music stopped).
-  if (!planned_ && !gap_.empty() && !heard_music_ && segment_ != routine_index() && !segment_at(segment_).idle &&
-      gap_.size() - gap_index_ > static_cast<std::size_t>(options_.lead_frames))
+  if (!planned_ && !gap_.empty() && abandoned_.empty() && !heard_music_ && segment_ != routine_index() &&
+      !segment_at(segment_).idle && gap_.size() - gap_index_ > static_cast<std::size_t>(options_.lead_frames))
     plan_transition(pick(d), "silence");
   if (planned_ || !gap_.empty()) return;  // one transition at a time
   if (update_routine()) return;
@@ -495,7 +496,10 @@ Pose Synthesizer::next_frame() {
       gap_ended_ = true;
     }
   } else if (switch_due) {
-    // (A transition cut short by silence ends here; the new one starts from where it was.)
+    // A transition cut short by silence ends here; the new one starts from where it was. The
+    // segment it was heading for showed nothing, so it gives its play count back.
+    if (planned_->interrupts && segment_ != routine_index() && play_counts_[static_cast<std::size_t>(segment_)] > 0)
+      --play_counts_[static_cast<std::size_t>(segment_)];
     const motion::Motion m = planned_->frames.get();
     gap_index_ = 0;
     gap_.resize(static_cast<std::size_t>(m.num_frames));

@@ -216,6 +216,31 @@ TEST(Synthesizer, ACutInTheMusicJumpsAtOnce) {
   EXPECT_EQ(off.transitions().size(), off_before);
 }
 
+// A cut held while a transition shows is forgotten when the stream's time starts over (the
+// server makes a new analyzer when the input rate changes), not answered later out of turn.
+TEST(Synthesizer, AHeldCutIsForgottenWhenTheStreamTimeStartsOver) {
+  World w;
+  SynthOptions o;
+  o.jump_probability = 0.0f;
+  Synthesizer s(w.lib, w.segments, w.slerp, o);
+  run(s, analysis::Descriptor{}, 1.5);
+  analysis::Descriptor d = music(120);
+  d.time_s = 20;
+  s.update(d);  // music started: a transition
+  while (s.activity() != Activity::kTransition) (void)s.next_frame();
+  d.cut = true;
+  d.time_s = 20.3;
+  s.update(d);  // heard mid-transition: held
+  const std::size_t before = s.transitions().size();
+  analysis::Descriptor fresh = music(120);
+  for (int hop = 0; hop < 12; ++hop) {
+    fresh.time_s = 0.3 * (hop + 1);  // a new analyzer's clock
+    s.update(fresh);
+    for (int f = 0; f < 9; ++f) (void)s.next_frame();
+  }
+  EXPECT_EQ(s.transitions().size(), before);
+}
+
 TEST(Synthesizer, NeverJumpsBetweenFrames) {
   World w;
   Synthesizer s(w.lib, w.segments, w.slerp);

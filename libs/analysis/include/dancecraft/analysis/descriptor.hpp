@@ -59,14 +59,14 @@ struct Descriptor {
   // before those began (4.5 s to 1.5 s ago). A song cut reads 0.5-0.8, a section change inside
   // a song up to about 0.5; -1 for the first 15 hops (4.5 s) and without YAMNet; 0 for silence.
   float novelty = -1;
-  // A song cut, read sooner than the novelty can (Analyzer::song_cut_score in analyzer.cpp):
+  // A song cut, read sooner than the novelty can (song_cut_score() in analyzer.cpp):
   // the newest patch's embedding and the newest 0.6 s of log-mel against the seconds before,
   // each over the value where it alone would report, averaged; about 1 marks a cut. `cut` is
   // true on the hop the score rises through 1 while music plays, without silence in the newest
   // 0.3 s (a stop is not a cut), at most once a second. Also
   // true at section changes inside songs (about 5 a minute on the corpus' grooves), so a
-  // consumer should treat it as "the music changed", not as a new song. -1 / false without
-  // YAMNet and for the first 14 hops.
+  // consumer should treat it as "the music changed", not as a new song. Without YAMNet: -1 and
+  // false; otherwise -1 for the first 13 hops.
   float cut_score = -1;
   bool cut = false;
 
