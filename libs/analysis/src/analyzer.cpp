@@ -278,19 +278,22 @@ struct Analyzer::State {
     for (std::size_t i = 0; i < embedding_mean.size(); ++i) embedding_mean[i] = 0.5f * (e0[i] + e1[i]);
     // Novelty: that mean against the mean of ten patches that ended before those two began
     // (6 to 15 hops back: 4.5 s to 1.5 s ago).
-    if (yamnet_runs >= kNoveltyRing) {
-      double dot = 0, a = 0, b = 0;
-      for (std::size_t i = 0; i < embedding_mean.size(); ++i) {
-        float ref = 0;
-        for (std::size_t k = 6; k <= kNoveltyRing; ++k) ref += past_embeddings[(yamnet_runs - k) % kNoveltyRing][i];
-        const float now = embedding_mean[i];
-        dot += static_cast<double>(now) * ref;
-        a += static_cast<double>(now) * now;
-        b += static_cast<double>(ref) * ref;
-      }
-      novelty = a > 0 && b > 0 ? static_cast<float>(1.0 - dot / std::sqrt(a * b)) : 0.f;
-    }
+    if (yamnet_runs >= kNoveltyRing) novelty = static_cast<float>(distance_to_past(embedding_mean, 6, kNoveltyRing));
     cut_score = song_cut_score();
+  }
+
+  // The cosine distance (0..2) between `now` and the sum of the embeddings `first` to `last`
+  // patches back (1 = the newest); 0 when either is all zeros.
+  double distance_to_past(std::span<const float> now, std::size_t first, std::size_t last) const {
+    double dot = 0, a = 0, b = 0;
+    for (std::size_t i = 0; i < now.size(); ++i) {
+      float ref = 0;
+      for (std::size_t k = first; k <= last; ++k) ref += past_embeddings[(yamnet_runs - k) % kNoveltyRing][i];
+      dot += static_cast<double>(now[i]) * ref;
+      a += static_cast<double>(now[i]) * now[i];
+      b += static_cast<double>(ref) * ref;
+    }
+    return a > 0 && b > 0 ? 1.0 - dot / std::sqrt(a * b) : 0.0;
   }
 
   // How sharply the sound changed in the last second, from two views that fail in different
@@ -318,16 +321,7 @@ struct Analyzer::State {
     }
     for (float& v : slot) v /= static_cast<float>(std::max<std::size_t>(1, frames_in_patch - from));
     if (yamnet_runs < 14) return -1.f;
-    const std::vector<float>& now = past_embeddings[(yamnet_runs - 1) % kNoveltyRing];
-    double dot = 0, a = 0, b = 0;
-    for (std::size_t i = 0; i < now.size(); ++i) {
-      float ref = 0;
-      for (std::size_t k = 5; k <= 14; ++k) ref += past_embeddings[(yamnet_runs - k) % kNoveltyRing][i];
-      dot += static_cast<double>(now[i]) * ref;
-      a += static_cast<double>(now[i]) * now[i];
-      b += static_cast<double>(ref) * ref;
-    }
-    const double embedding_distance = a > 0 && b > 0 ? 1.0 - dot / std::sqrt(a * b) : 0.0;
+    const double embedding_distance = distance_to_past(past_embeddings[(yamnet_runs - 1) % kNoveltyRing], 5, 14);
     double z = 0;
     for (std::size_t band = 0; band < YamnetFrontend::kBands; ++band) {
       const double newest =
