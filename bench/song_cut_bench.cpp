@@ -96,7 +96,6 @@ int main(int argc, char** argv) try {
   }
   const auto models = analysis::load_analyzer_models(core::resolve_models_dir(std::nullopt));
   struct Clip {
-    std::string id;
     std::vector<float> mono;
     double rate;
   };
@@ -104,18 +103,20 @@ int main(int argc, char** argv) try {
   for (const auto& it : analysis::load_corpus(fs::path(corpus) / "manifest.json")) {
     if (it.split != split || it.kind != "music" || it.duration_s < 25) continue;
     const audio::AudioBuffer b = audio::decode_file(it.path);
-    clips.push_back({it.id, audio::to_mono(b), static_cast<double>(b.sample_rate)});
+    clips.push_back({audio::to_mono(b), static_cast<double>(b.sample_rate)});
   }
   if (clips.size() < 2) fail("bench_song_cut", "fewer than two music items of 25 s in " + corpus);
   // The tasks: every item alone, then each item cut into another (a fixed stride through the
   // list, so style families mix), then the shared charted songs cut into each other.
+  // An item alone reads its clip's audio in place; a cut owns its joined copy.
   struct Task {
-    std::vector<float> mono;
+    std::vector<float> joined;
+    const Clip* alone;
     double rate, cut;
-    std::string name;
+    const std::vector<float>& mono() const { return alone ? alone->mono : joined; }
   };
   std::vector<Task> tasks;
-  for (const auto& c : clips) tasks.push_back({c.mono, c.rate, -1, c.id});
+  for (const auto& c : clips) tasks.push_back({{}, &c, c.rate, -1});
   for (std::size_t i = 0; i < clips.size(); ++i) {
     const Clip& a = clips[i];
     const Clip& b = clips[(i * 7 + 3) % clips.size()];
@@ -124,7 +125,7 @@ int main(int argc, char** argv) try {
     const double cut = static_cast<double>(m.size()) / a.rate;
     const auto second = slice(b.mono, b.rate, 5, 15);
     m.insert(m.end(), second.begin(), second.end());
-    tasks.push_back({std::move(m), a.rate, cut, a.id + " -> " + b.id});
+    tasks.push_back({std::move(m), nullptr, a.rate, cut});
   }
   const fs::path data = core::resolve_data_dir(std::nullopt);
   std::vector<bench::Charted> songs;
@@ -144,7 +145,7 @@ int main(int argc, char** argv) try {
       std::vector<float> m = song_audio[i];
       const double cut = static_cast<double>(m.size()) / kRate;
       m.insert(m.end(), song_audio[j].begin(), song_audio[j].end());
-      tasks.push_back({std::move(m), kRate, cut, songs[i].file + " -> " + songs[j].file});
+      tasks.push_back({std::move(m), nullptr, kRate, cut});
     }
 
   std::vector<Run> runs(tasks.size());
@@ -154,7 +155,7 @@ int main(int argc, char** argv) try {
   for (int w = 0; w < 2; ++w)
     pool.emplace_back([&] {
       for (std::size_t k; (k = next++) < tasks.size();) {
-        runs[k] = analyze(tasks[k].mono, tasks[k].rate, models, tasks[k].cut);
+        runs[k] = analyze(tasks[k].mono(), tasks[k].rate, models, tasks[k].cut);
         const std::lock_guard<std::mutex> lock(io);
         std::fprintf(stderr, "\r[%zu/%zu]", ++done, tasks.size());
       }

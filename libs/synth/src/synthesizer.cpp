@@ -476,9 +476,9 @@ void Synthesizer::mark_shown(int clip, int frame) {
 
 Pose Synthesizer::next_frame() {
   Pose out;
-  bool switch_due = planned_ && frame_ >= planned_->switch_frame &&
-                    (options_.wait_for_worker ||
-                     planned_->frames.wait_for(std::chrono::seconds(0)) == std::future_status::ready);
+  const bool switch_due = planned_ && frame_ >= planned_->switch_frame &&
+                          (options_.wait_for_worker ||
+                           planned_->frames.wait_for(std::chrono::seconds(0)) == std::future_status::ready);
   if (planned_ && planned_->interrupts && !switch_due && frame_ >= planned_->switch_frame) {
     // Live, its worker late: starting it later would jump back to the frame it was planned
     // from. The showing transition plays out instead, and its end answers the silence.
