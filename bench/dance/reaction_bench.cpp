@@ -10,6 +10,9 @@
 //    with the reaction to cuts off (as before it existed).
 //  - Pause: the same pairs with 1-3 s of silence between them; delay to the analyzer reading
 //    the second song's tempo, and its ACC1 over that song's first 10 s, against a fresh start.
+//  - Cuts in songs: the first 60 s of every song; the share of the analyzer's cut flags the
+//    dancer answers within 0.2 s and 1 s, its jumps a minute, and the jumps that come less
+//    than 1 s after the previous transition ended; shipped options next to variants.
 //  - Diversity: two seeds on the same song; mean distance between their root-relative joint
 //    positions frame by frame, next to the same seed twice (0: deterministic) and, as a scale,
 //    the distance between one dance and itself 4 s later.
@@ -18,6 +21,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -63,13 +67,16 @@ struct World {
   std::shared_ptr<const analysis::AnalyzerModels> models;
 
   Run dance(const std::vector<float>& audio, std::uint64_t seed, bool react_to_cuts = true) const {
-    Run r;
-    r.hops = analysis::analyze_samples(audio, kRate, models);
     synth::SynthOptions o;
     o.seed = seed;
     o.react_to_cuts = react_to_cuts;
-    synth::Synthesizer dancer(library, segments, transitions, o);
     const int frames = static_cast<int>(static_cast<double>(audio.size()) / kRate * 30.0);
+    return dance(analysis::analyze_samples(audio, kRate, models), frames, o);
+  }
+  Run dance(std::vector<analysis::Descriptor> hops, int frames, const synth::SynthOptions& o) const {
+    Run r;
+    r.hops = std::move(hops);
+    synth::Synthesizer dancer(library, segments, transitions, o);
     r.dance = synth::dance_offline(dancer, r.hops, frames);
     r.events = dancer.transitions();
     return r;
@@ -247,6 +254,69 @@ int main(int argc, char** argv) {
       }
     }
     out["pause"] = pauses;
+    // --- cuts inside whole songs ---
+    // Every song of audio-examples, its first 60 s: how many of the analyzer's cut flags the
+    // dancer answers with a jump within 0.2 s (at the lead) and within 1 s, how often it jumps,
+    // and how many jumps come less than 1 s after the previous transition ended (a segment
+    // barely seen). The shipped options, side by side with a wait after a jump
+    // (min_cut_segment_s), with no interrupt of a jump picked for the old music, and with
+    // cuts ignored.
+    struct Variant {
+      const char* name;
+      bool react;
+      float min_segment_s;
+      bool interrupt;
+    };
+    const synth::SynthOptions shipped;
+    const Variant variants[] = {{"shipped", shipped.react_to_cuts, shipped.min_cut_segment_s, shipped.cut_interrupts_jumps},
+                                {"wait 0.5 s after a jump", true, 0.5f, true},
+                                {"wait 1 s after a jump", true, 1.0f, true},
+                                {"no interrupt", true, 0.0f, false},
+                                {"wait 1 s, no interrupt", true, 1.0f, false},
+                                {"cuts ignored", false, 0.0f, false}};
+    std::vector<std::pair<std::vector<analysis::Descriptor>, int>> whole;
+    for (const auto& entry : fs::directory_iterator(data / "audio-examples")) {
+      const std::string ext = entry.path().extension().string();
+      if (ext != ".ogg" && ext != ".mp3" && ext != ".flac" && ext != ".wav") continue;
+      const std::vector<float> audio = excerpt(entry.path(), 0, 60);
+      whole.emplace_back(analysis::analyze_samples(audio, kRate, w.models),
+                         static_cast<int>(static_cast<double>(audio.size()) / kRate * 30.0));
+    }
+    nlohmann::json answers = nlohmann::json::array();
+    if (!json)
+      std::printf("%-28s %8s %10s %10s %10s %12s\n", "cuts in songs (first 60 s)", "flags", "<=0.2 s %", "<=1 s %",
+                  "jumps/min", "<1 s apart %");
+    for (const Variant& v : variants) {
+      int flags = 0, fast = 0, within = 0, jumps = 0, close = 0;
+      double minutes = 0;
+      for (const auto& [hops, frames] : whole) {
+        synth::SynthOptions o;
+        o.react_to_cuts = v.react;
+        o.min_cut_segment_s = v.min_segment_s;
+        o.cut_interrupts_jumps = v.interrupt;
+        const Run r = w.dance(hops, frames, o);
+        minutes += frames / 1800.0;
+        jumps += static_cast<int>(r.events.size());
+        for (std::size_t i = 1; i < r.events.size(); ++i) close += r.events[i].frame - r.events[i - 1].frame < 30 + 30;
+        for (const auto& d : r.hops) {
+          if (!d.cut) continue;
+          ++flags;
+          for (const auto& e : r.events) {
+            const double delay = static_cast<double>(e.frame) / 30.0 - d.time_s;
+            if (delay < 0) continue;
+            fast += delay <= 0.2 + 1e-6;
+            within += delay <= 1.0 + 1e-6;
+            break;
+          }
+        }
+      }
+      const double pf = flags ? 100.0 * fast / flags : 0, pw = flags ? 100.0 * within / flags : 0;
+      const double rate = minutes > 0 ? jumps / minutes : 0, pc = jumps ? 100.0 * close / jumps : 0;
+      answers.push_back({{"variant", v.name}, {"flags", flags}, {"answered_0_2s_pct", pf}, {"answered_1s_pct", pw},
+                         {"jumps_per_min", rate}, {"jumps_under_1s_apart_pct", pc}});
+      if (!json) std::printf("%-28s %8d %10.1f %10.1f %10.2f %12.1f\n", v.name, flags, pf, pw, rate, pc);
+    }
+    out["cuts_in_songs"] = answers;
     // --- diversity ---
     nlohmann::json diversity = nlohmann::json::array();
     if (!json)

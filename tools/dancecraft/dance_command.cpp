@@ -181,7 +181,7 @@ void run(const DanceOptions& o) {
   for (std::size_t i = 0; i < hops.size(); ++i) {
     const analysis::Descriptor& d = hops[i];
     nlohmann::json h = {{"time_s", d.time_s}, {"type", analysis::to_string(d.type)},
-                        {"tempo_bpm", d.tempo_bpm}, {"energy", d.energy}};
+                        {"tempo_bpm", d.tempo_bpm}, {"energy", d.energy}, {"cut", d.cut}};
     if (i < located.songs.size() && located.songs[i]) {
       const analysis::SongMatch& m = *located.songs[i];
       h["song"] = {{"track", routines.tracks[static_cast<std::size_t>(m.track)].name},

@@ -18,6 +18,15 @@ constexpr int kPast = inbetween::TransitionGenerator::kPast;
 constexpr int kGap = inbetween::TransitionGenerator::kGap;
 constexpr int kFuture = inbetween::TransitionGenerator::kFuture;
 
+// Reactions (music started, silence, a cut) are planned at once, without waiting for a beat.
+bool is_reaction(std::string_view reason) { return reason == "music started" || reason == "silence" || reason == "cut"; }
+
+// Jumps picked for the music as it was, which a cut in the music makes stale: the random
+// ones, a segment's end, a tempo change.
+bool picked_for_old_music(std::string_view reason) {
+  return reason == "random" || reason == "segment end" || reason == "tempo";
+}
+
 // The rotation about +Y that turns floor direction `from` onto `to`.
 Quat yaw_between(const Vec3& from, const Vec3& to) {
   const float a = std::atan2(from.x(), from.z());
@@ -202,16 +211,16 @@ void Synthesizer::choose_rate() {
 }
 
 void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_lead) {
-  // Silence may cut a showing transition short (update()); nothing else plans during one.
+  // Silence or a cut may cut a showing transition short (update()); nothing else plans
+  // during one.
   const bool interrupt = !gap_.empty();
-  if (to_segment < 0 || planned_ || (interrupt && reason != "silence")) return;
+  if (to_segment < 0 || planned_ || (interrupt && reason != "silence" && reason != "cut")) return;
   int lead = exact_lead >= 0 ? std::clamp(exact_lead, 1, kPast) : options_.lead_frames;
   if (interrupt && gap_.size() - gap_index_ <= static_cast<std::size_t>(lead)) return;  // it ends first anyway
   cut_heard_s_ = -1;  // any jump from here on answers a cut heard before it
   // Reactions (music started, silence, a cut) go at once; other jumps wait for a beat to land
   // on. After a cut the beat grid is the old song's, so there is none to wait for yet.
-  const bool reaction = reason == "music started" || reason == "silence" || reason == "cut";
-  if (exact_lead < 0 && !reaction && options_.beat_sync && music_.tempo_bpm > 0 && music_.next_beat_s >= 0 &&
+  if (exact_lead < 0 && !is_reaction(reason) && options_.beat_sync && music_.tempo_bpm > 0 && music_.next_beat_s >= 0 &&
       music_.type != analysis::MusicType::kNone) {
     // Land the new segment's first kinematic beat on a music beat (its first frame, if it has
     // none): wait up to one beat more than the worker needs. The phase lock then has only
@@ -413,6 +422,15 @@ void Synthesizer::update(const analysis::Descriptor& d) {
   if (!planned_ && !gap_.empty() && abandoned_.empty() && !heard_music_ && segment_ != routine_index() &&
       !segment_at(segment_).idle && gap_.size() - gap_index_ > static_cast<std::size_t>(options_.lead_frames))
     plan_transition(pick(d), "silence");
+  // A cut while a jump picked for the old music waits for its beat, or shows: that jump is
+  // left and the cut answered at the lead. Waiting for its end and then for the new segment's
+  // min_cut_segment_s took up to 2.3 s (bench_reaction).
+  if (d.cut && options_.react_to_cuts && options_.cut_interrupts_jumps && heard_music_ && abandoned_.empty()) {
+    if (planned_ && gap_.empty() && picked_for_old_music(planned_->reason)) cancel_planned();
+    if (!planned_ && !gap_.empty() && !events_.empty() && picked_for_old_music(events_.back().reason) &&
+        gap_.size() - gap_index_ > static_cast<std::size_t>(options_.lead_frames))
+      plan_transition(pick(d), "cut");
+  }
   if (planned_ || !gap_.empty()) return;  // one transition at a time
   if (update_routine()) return;
   if (activity_ == Activity::kIdle && heard_music_) {
@@ -481,7 +499,9 @@ Pose Synthesizer::next_frame() {
                            planned_->frames.wait_for(std::chrono::seconds(0)) == std::future_status::ready);
   if (planned_ && planned_->interrupts && !switch_due && frame_ >= planned_->switch_frame) {
     // Live, its worker late: starting it later would jump back to the frame it was planned
-    // from. The showing transition plays out instead, and its end answers the silence.
+    // from. The showing transition plays out instead, and its end answers the silence; a cut
+    // is held again, to be answered once the segment has shown min_cut_segment_s.
+    if (planned_->reason == "cut") cut_heard_s_ = music_.time_s;
     cancel_planned();
   }
   if (!gap_.empty() && !switch_due) {
@@ -496,7 +516,7 @@ Pose Synthesizer::next_frame() {
       gap_ended_ = true;
     }
   } else if (switch_due) {
-    // A transition cut short by silence ends here; the new one starts from where it was. The
+    // A transition cut short by silence or a cut ends here; the new one starts from where it was. The
     // segment it was heading for showed nothing, so it gives its play count back.
     if (planned_->interrupts && segment_ != routine_index() && play_counts_[static_cast<std::size_t>(segment_)] > 0)
       --play_counts_[static_cast<std::size_t>(segment_)];

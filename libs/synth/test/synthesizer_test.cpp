@@ -169,11 +169,13 @@ TEST(Synthesizer, SilenceCancelsAPlannedJumpThatIsNotShowingYet) {
 }
 
 // The analyzer's cut (the music changed sharply) is a reaction: the dancer moves on at its
-// lead, not at the next beat of the old song's grid, once its segment has shown a second.
+// lead, not at the next beat of the old song's grid, once its segment has shown
+// min_cut_segment_s (here 1 s; by default 0, checked in ACutLeavesAJumpPickedForTheOldMusic).
 TEST(Synthesizer, ACutInTheMusicJumpsAtOnce) {
   World w;
   SynthOptions o;
   o.jump_probability = 0.0f;  // no random jumps: any jump here is the cut's
+  o.min_cut_segment_s = 1.0f;
   Synthesizer s(w.lib, w.segments, w.slerp, o);
   run(s, analysis::Descriptor{}, 1.5);
   run(s, music(120), 3.0);
@@ -214,6 +216,94 @@ TEST(Synthesizer, ACutInTheMusicJumpsAtOnce) {
   const std::size_t off_before = off.transitions().size();
   run(off, d, 0.6);
   EXPECT_EQ(off.transitions().size(), off_before);
+}
+
+// A cut while a jump picked for the old music shows, or waits for its beat, leaves that jump:
+// the cut is answered at the lead from the frames the dancer was about to show. A transition
+// out of idle ("music started") is not cut short: the analyzer's cut often comes with the
+// music's start.
+TEST(Synthesizer, ACutLeavesAJumpPickedForTheOldMusic) {
+  World w;
+  SynthOptions o;
+  o.jump_probability = 1.0f;  // a random jump at every hop once min_bars have played
+  Synthesizer s(w.lib, w.segments, w.slerp, o);
+  run(s, analysis::Descriptor{}, 1.5);
+  run(s, music(120), 3.0);
+  // A random jump waits for a beat 0.45 s past the earliest it could end.
+  bool waiting = false;
+  for (int hop = 0; hop < 40 && !waiting; ++hop) {
+    analysis::Descriptor d = music(120);
+    d.next_beat_s = (s.frames_out() + 3 + 30) / 30.0 + 0.45;
+    d.time_s = s.frames_out() / 30.0;
+    s.update(d);
+    waiting = s.transition_planned() && s.activity() == Activity::kDance;
+    if (!waiting)
+      for (int f = 0; f < 9; ++f) (void)s.next_frame();
+  }
+  ASSERT_TRUE(waiting);
+  std::size_t before = s.transitions().size();
+  (void)s.next_frame();
+  analysis::Descriptor cut = music(120);
+  cut.cut = true;
+  cut.time_s = s.frames_out() / 30.0;
+  std::int64_t cut_at = s.frames_out();
+  s.update(cut);
+  while (s.transitions().size() == before) (void)s.next_frame();
+  EXPECT_EQ(s.transitions().back().reason, "cut");
+  EXPECT_EQ(s.transitions().back().frame, cut_at + 3);  // not the waiting jump's beat
+  // Next, a random jump that shows: 6 frames into it, a cut cuts it short at the lead.
+  while (s.activity() == Activity::kTransition) (void)s.next_frame();
+  std::vector<Pose> shown;
+  bool showing = false;
+  for (int hop = 0; hop < 40 && !showing; ++hop) {
+    analysis::Descriptor d = music(120);
+    d.time_s = s.frames_out() / 30.0;
+    s.update(d);
+    for (int f = 0; f < 9 && !showing; ++f) {
+      shown.push_back(s.next_frame());
+      showing = s.activity() == Activity::kTransition && s.transitions().back().reason == "random";
+    }
+  }
+  ASSERT_TRUE(showing);
+  for (int f = 0; f < 5; ++f) shown.push_back(s.next_frame());
+  before = s.transitions().size();
+  cut.time_s = s.frames_out() / 30.0;
+  cut_at = s.frames_out();
+  s.update(cut);
+  ASSERT_TRUE(s.transition_planned());
+  for (int f = 0; f < 4; ++f) shown.push_back(s.next_frame());
+  ASSERT_EQ(s.transitions().size(), before + 1);
+  EXPECT_EQ(s.transitions().back().reason, "cut");
+  EXPECT_EQ(s.transitions().back().frame, cut_at + 3);
+  const Pose& a = shown[shown.size() - 2];
+  const Pose& b = shown.back();
+  EXPECT_LT((a.root - b.root).norm(), 0.05f);
+  for (std::size_t j = 0; j < a.rotations.size(); ++j)
+    EXPECT_LT(a.rotations[j].angularDistance(b.rotations[j]), 0.2f) << "joint " << j;
+  // A cut heard right after that jump ends (by default there is no wait) is answered at the
+  // lead too, though the new segment has barely shown.
+  while (s.activity() == Activity::kTransition) (void)s.next_frame();
+  before = s.transitions().size();
+  cut.time_s = s.frames_out() / 30.0;
+  cut_at = s.frames_out();
+  s.update(cut);
+  for (int f = 0; f < 4; ++f) (void)s.next_frame();
+  ASSERT_EQ(s.transitions().size(), before + 1);
+  EXPECT_EQ(s.transitions().back().reason, "cut");
+  EXPECT_EQ(s.transitions().back().frame, cut_at + 3);
+  // A transition out of idle plays out; the cut heard during it is held.
+  Synthesizer fresh(w.lib, w.segments, w.slerp, o);
+  run(fresh, analysis::Descriptor{}, 1.5);
+  analysis::Descriptor start = music(120);
+  start.time_s = 1.5;
+  fresh.update(start);
+  while (fresh.activity() != Activity::kTransition) (void)fresh.next_frame();
+  before = fresh.transitions().size();
+  cut.time_s = 1.8;
+  fresh.update(cut);
+  EXPECT_FALSE(fresh.transition_planned());
+  while (fresh.activity() == Activity::kTransition) (void)fresh.next_frame();
+  EXPECT_EQ(fresh.transitions().size(), before);
 }
 
 // A cut held while a transition shows is forgotten when the stream's time starts over (the

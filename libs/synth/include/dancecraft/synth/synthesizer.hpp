@@ -48,10 +48,17 @@ struct SynthOptions {
   // A tempo change by more than this fraction jumps to a segment that fits the new tempo.
   float tempo_change = 0.08f;
   // The analyzer's Descriptor::cut (the music changed sharply: a song cut, or a new section)
-  // jumps at once, without waiting for a beat, once the playing segment has shown this long.
-  // A false cut costs one extra jump, and random jumps come every few seconds anyway.
+  // jumps at once, without waiting for a beat, once the playing segment has shown
+  // min_cut_segment_s. A false cut costs one extra jump, and random jumps come every few
+  // seconds anyway. 0: even right after a jump (a section change just before a song cut then
+  // does not hold up the answer to the cut; bench_reaction, "cuts in songs": 95 % of the
+  // flags answered at the lead against 66 % with 1 s, and 24 % of jumps within 1 s of the
+  // previous one against 12 %).
   bool react_to_cuts = true;
-  float min_cut_segment_s = 1.0f;
+  float min_cut_segment_s = 0.0f;
+  // A cut also leaves a jump picked for the old music (random, segment end, tempo) that is
+  // planned or already showing, and answers at the lead from where that jump was.
+  bool cut_interrupts_jumps = true;
   // Frames between deciding a transition and its first frame: the worker's head start. One
   // transition takes 3 ms (bench_transition_cost), so 100 ms is ample; a late worker delays
   // the switch (live), never the frame clock.
