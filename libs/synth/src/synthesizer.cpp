@@ -356,7 +356,9 @@ bool Synthesizer::update_routine() {
     const double error = (r.clip_start_s + at - r.start_s - clip_s) * 30.0;  // frames behind
     // A jump (the song was sought) or a song lost for long: leave, and enter again if the
     // range still plays.
-    if (now - song_seen_s_ > options_.routine_grace_s || std::abs(error) > 30.0) {
+    const bool after_cut = last_cut_s_ >= 0 && music_.time_s - last_cut_s_ <= options_.routine_cut_window_s;
+    const double grace = after_cut ? 0.0 : options_.routine_grace_s;
+    if (now - song_seen_s_ > grace || std::abs(error) > 30.0) {
       plan_transition(pick(music_), "routine lost");
       return true;
     }
@@ -415,8 +417,10 @@ void Synthesizer::update(const analysis::Descriptor& d) {
     for (auto& f : abandoned_) f.wait();
   std::erase_if(abandoned_, [](const auto& f) { return f.wait_for(std::chrono::seconds(0)) == std::future_status::ready; });
   if (gap_.empty() && abandoned_.empty() && plan_contradicts_music()) cancel_planned();
-  if (d.cut) cut_heard_s_ = d.time_s;
-  if (d.time_s < cut_heard_s_) cut_heard_s_ = -1;  // a new analyzer (input rate changed) restarted time
+  if (d.cut) cut_heard_s_ = last_cut_s_ = d.time_s;
+  // A new analyzer (the input rate changed) restarted time.
+  if (d.time_s < cut_heard_s_) cut_heard_s_ = -1;
+  if (d.time_s < last_cut_s_) last_cut_s_ = -1;
   // Silence while a transition into a dance shows: leave it for idle now rather than dance
   // its last second first (a jump that began just before the music stopped).
   if (!planned_ && !gap_.empty() && abandoned_.empty() && !heard_music_ && segment_ != routine_index() &&

@@ -618,6 +618,42 @@ TEST(Synthesizer, SilenceLeavesARoutineAtOnce) {
   }
 }
 
+// A song lost soon after the analyzer heard a cut has most likely changed: the routine is left
+// at once, not after the grace. A cut while the song is still placed (a new section) changes
+// nothing.
+TEST(Synthesizer, ARoutineWhoseSongIsLostAfterACutIsLeftAtOnce) {
+  RoutineWorld w;
+  Synthesizer s(w.lib, w.segments, w.slerp);
+  s.set_routines({w.routine});
+  (void)run_song(s, 14.0, [](double now) { return now + 30.0; });
+  ASSERT_EQ(s.routine(), 0);
+  const auto hop = [&s](bool cut, bool located) {
+    const double now = s.frames_out() / 30.0;
+    if (located)
+      s.set_song_position(analysis::SongMatch{.track = 0, .position_s = now + 30.0, .time_s = now});
+    else
+      s.set_song_position(std::nullopt);
+    analysis::Descriptor d = music(120);
+    d.time_s = now;
+    d.cut = cut;
+    s.update(d);
+    for (int f = 0; f < 9; ++f) (void)s.next_frame();
+  };
+  hop(true, true);  // a new section: the song is still placed
+  for (int i = 0; i < 6; ++i) hop(false, true);
+  ASSERT_EQ(s.routine(), 0);
+  hop(true, true);  // a switch: heard at once, the old song still placed for a while
+  hop(false, true);
+  hop(false, true);
+  const std::int64_t lost = s.frames_out();
+  hop(false, false);
+  hop(false, false);
+  const TransitionEvent* left = find_event(s, "routine lost");
+  ASSERT_NE(left, nullptr);
+  EXPECT_LE(left->frame - lost, 9 + 3 + 1);  // the second hop without it, not 1.5 s later
+  EXPECT_EQ(s.routine(), -1);
+}
+
 TEST(Synthesizer, NoRoutineWithoutTheSongOrOnAnotherTrack) {
   RoutineWorld w;
   Synthesizer s(w.lib, w.segments, w.slerp);

@@ -92,6 +92,11 @@ struct SynthOptions {
   // Routines: one plays on by its own clock this long after the song is lost (a noisy
   // stretch the locator cannot place), then the dancer leaves it.
   double routine_grace_s = 1.5;
+  // ... except within this long after a Descriptor::cut: then the song most likely changed,
+  // and a routine whose song is lost is left at once. (The locator's 8 s window goes on
+  // placing the old song for about 2.5 s after a switch; a cut inside the song, such as a new
+  // section, does not lose it.)
+  double routine_cut_window_s = 4.0;
   // The routine's rate follows the song position within this (drift and locator jitter).
   float routine_max_rate_change = 0.15f;
 };
@@ -174,6 +179,7 @@ class Synthesizer {
   analysis::Descriptor music_;   // the latest descriptor
   bool heard_music_ = false;
   float segment_tempo_ = 0;      // the music tempo the playing segment was chosen for
+  double last_cut_s_ = -1;       // stream time of the latest Descriptor::cut, or -1
   double cut_heard_s_ = -1;      // stream time of a Descriptor::cut not yet answered, or -1
   static constexpr double kCutPatience_s = 2.0;
 
