@@ -1,6 +1,7 @@
 // Cost of the synthesizer on one core: next_frame() per 30 fps frame and update() per 0.3 s
 // hop, over a minute of music with tempo changes, silence and restarts, with the transition
-// network (when its weights are there) and with the SLERP fallback, side by side.
+// network (when its weights are there) and with the SLERP fallback, side by side. "plan" is
+// the calls of either kind that planned a transition (sampled its frames, queued the job).
 // Usage: bench_synth_cost [--library build/library.dclib] [--seconds S] [--json]
 #include <algorithm>
 #include <chrono>
@@ -22,7 +23,9 @@ namespace {
 
 struct Result {
   std::string method;
-  double frame_median_us = 0, frame_p99_us = 0, frame_max_us = 0, update_median_us = 0;
+  double frame_median_us = 0, frame_p99_us = 0, frame_max_us = 0, update_median_us = 0, update_max_us = 0;
+  // The calls (update() or next_frame()) that planned a transition: the costly ones.
+  double plan_median_us = 0, plan_max_us = 0;
   std::size_t transitions = 0;
 };
 
@@ -36,7 +39,7 @@ Result run(const motion::Library& lib, const std::vector<synth::Segment>& segmen
   synth::SynthOptions o;
   o.wait_for_worker = false;  // live mode: the frame clock never waits
   synth::Synthesizer s(lib, segments, g, o);
-  std::vector<double> frame_us, update_us;
+  std::vector<double> frame_us, update_us, plan_us;
   const int hops = static_cast<int>(seconds / 0.3);
   for (int h = 0; h < hops; ++h) {
     analysis::Descriptor d;
@@ -46,13 +49,17 @@ Result run(const motion::Library& lib, const std::vector<synth::Segment>& segmen
     d.type = music ? analysis::MusicType::kFast : analysis::MusicType::kNone;
     d.tempo_bpm = music ? static_cast<float>(90 + 15 * (static_cast<int>(t / 15) % 4)) : 0;
     d.energy = music ? 0.6f : 0;
+    bool was_planned = s.transition_planned();
     auto t0 = Clock::now();
     s.update(d);
     update_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+    if (!was_planned && s.transition_planned()) plan_us.push_back(update_us.back());
     for (int f = 0; f < 9; ++f) {
+      was_planned = s.transition_planned();
       t0 = Clock::now();
       (void)s.next_frame();
       frame_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+      if (!was_planned && s.transition_planned()) plan_us.push_back(frame_us.back());
       // Live pacing is 33 ms a frame; a short sleep lets the worker run as it would live.
       std::this_thread::sleep_for(std::chrono::microseconds(500));
     }
@@ -62,6 +69,9 @@ Result run(const motion::Library& lib, const std::vector<synth::Segment>& segmen
   r.frame_p99_us = pct(frame_us, 0.99);
   r.frame_max_us = frame_us.empty() ? 0 : frame_us.back();
   r.update_median_us = pct(update_us, 0.5);
+  r.update_max_us = update_us.empty() ? 0 : update_us.back();
+  r.plan_median_us = pct(plan_us, 0.5);
+  r.plan_max_us = plan_us.empty() ? 0 : plan_us.back();
   r.transitions = s.transitions().size();
   return r;
 }
@@ -91,15 +101,19 @@ int main(int argc, char** argv) {
                           seconds, "synthesizer + SLERP fallback"));
     nlohmann::json out = nlohmann::json::array();
     if (!json)
-      std::printf("%-32s %12s %12s %12s %12s %6s\n", "method (1 core, live mode)", "frame med us",
-                  "frame p99 us", "frame max us", "update med us", "jumps");
+      std::printf("%-32s %12s %12s %12s %13s %13s %12s %12s %6s\n", "method (1 core, live mode)", "frame med us",
+                  "frame p99 us", "frame max us", "update med us", "update max us", "plan med us", "plan max us",
+                  "jumps");
     for (const Result& r : results) {
       out.push_back({{"method", r.method}, {"frame_median_us", r.frame_median_us},
                      {"frame_p99_us", r.frame_p99_us}, {"frame_max_us", r.frame_max_us},
-                     {"update_median_us", r.update_median_us}, {"transitions", r.transitions}});
+                     {"update_median_us", r.update_median_us}, {"update_max_us", r.update_max_us},
+                     {"plan_median_us", r.plan_median_us}, {"plan_max_us", r.plan_max_us},
+                     {"transitions", r.transitions}});
       if (!json)
-        std::printf("%-32s %12.2f %12.2f %12.2f %12.2f %6zu\n", r.method.c_str(), r.frame_median_us,
-                    r.frame_p99_us, r.frame_max_us, r.update_median_us, r.transitions);
+        std::printf("%-32s %12.2f %12.2f %12.2f %13.2f %13.2f %12.2f %12.2f %6zu\n", r.method.c_str(),
+                    r.frame_median_us, r.frame_p99_us, r.frame_max_us, r.update_median_us, r.update_max_us,
+                    r.plan_median_us, r.plan_max_us, r.transitions);
     }
     if (json) std::cout << out.dump(2) << "\n";
   } catch (const Error& e) {

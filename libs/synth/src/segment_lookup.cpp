@@ -52,6 +52,17 @@ SegmentLookup::SegmentLookup(const std::vector<Segment>& segments, LookupOptions
   for (const Segment& s : segments)
     if (s.dance) dance_energies_.push_back(s.energy);
   std::sort(dance_energies_.begin(), dance_energies_.end());
+  rank_.reserve(segments.size());
+  style_of_.reserve(segments.size());
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    const Segment& s = segments[i];
+    if (s.idle) idle_.push_back(static_cast<int>(i));
+    if (s.dance && !s.idle) dance_.push_back(static_cast<int>(i));
+    rank_.push_back(energy_rank(s.energy));
+    const auto known = std::find(styles_.begin(), styles_.end(), std::string_view(s.style));
+    style_of_.push_back(static_cast<std::uint16_t>(known - styles_.begin()));
+    if (known == styles_.end()) styles_.emplace_back(s.style);
+  }
 }
 
 float SegmentLookup::energy_rank(float e) const {
@@ -83,28 +94,41 @@ float SegmentLookup::style_weight(const Segment& s, const analysis::Descriptor& 
   return heard > 0 ? weight + heard : 1.0f;
 }
 
+std::vector<float> SegmentLookup::style_weights(const analysis::Descriptor& d) const {
+  // The same sums, in the same order, as style_weight(), so a pick is the same either way.
+  std::vector<float> weight(styles_.size(), 0.0f);
+  float heard = 0;
+  for (std::size_t g = 0; g < analysis::kGenreNames.size(); ++g) {
+    const float score = d.genre[g];
+    if (score < options_.genre_threshold) continue;
+    heard += score;
+    for (const StyleWeight& w : styles_for_genre(analysis::kGenreNames[g])) {
+      const auto at = std::find(styles_.begin(), styles_.end(), w.style);
+      if (at != styles_.end()) weight[static_cast<std::size_t>(at - styles_.begin())] += score * w.weight;
+    }
+  }
+  for (float& w : weight) w = heard > 0 ? w + heard : 1.0f;
+  return weight;
+}
+
 std::vector<int> SegmentLookup::candidates(const analysis::Descriptor& d) const {
   const std::vector<Segment>& all = *segments_;
-  std::vector<int> out;
-  if (d.type == analysis::MusicType::kNone) {
-    for (std::size_t i = 0; i < all.size(); ++i)
-      if (all[i].idle) out.push_back(static_cast<int>(i));
-    return out;
-  }
+  if (d.type == analysis::MusicType::kNone) return idle_;
   // Dance, not its standing-still stretches (those are idle material).
-  for (std::size_t i = 0; i < all.size(); ++i)
-    if (all[i].dance && !all[i].idle) out.push_back(static_cast<int>(i));
+  std::vector<int> out = dance_;
+  std::vector<int> kept;
+  kept.reserve(out.size());
   const auto narrow = [&](auto keep) {
-    std::vector<int> kept;
+    kept.clear();
     for (int i : out)
-      if (keep(all[static_cast<std::size_t>(i)])) kept.push_back(i);
+      if (keep(i)) kept.push_back(i);
     if (!kept.empty()) out.swap(kept);
   };
-  if (d.tempo_bpm > 0) narrow([&](const Segment& s) { return tempo_fits(s, d.tempo_bpm); });
+  if (d.tempo_bpm > 0) narrow([&](int i) { return tempo_fits(all[static_cast<std::size_t>(i)], d.tempo_bpm); });
   // Music energy is about 0..1 (Stevens); its place in that range picks the segments at the
   // same place among the library's dance energies.
   const float target = std::clamp(d.energy, 0.0f, 1.0f);
-  narrow([&](const Segment& s) { return std::abs(energy_rank(s.energy) - target) <= options_.energy_window; });
+  narrow([&](int i) { return std::abs(rank_[static_cast<std::size_t>(i)] - target) <= options_.energy_window; });
   return out;
 }
 
@@ -112,11 +136,13 @@ int SegmentLookup::pick(const analysis::Descriptor& d, std::mt19937_64& rng,
                         std::span<const int> play_counts, std::span<const float> unseen) const {
   const std::vector<int> c = candidates(d);
   if (c.empty()) return -1;
+  const std::vector<float> by_style = d.type == analysis::MusicType::kNone ? std::vector<float>{} : style_weights(d);
   std::vector<double> weights;
   weights.reserve(c.size());
   for (int i : c) {
-    double w = d.type == analysis::MusicType::kNone ? 1.0 : style_weight((*segments_)[static_cast<std::size_t>(i)], d);
-    if (static_cast<std::size_t>(i) < play_counts.size())
+    double w = by_style.empty() ? 1.0 : by_style[style_of_[static_cast<std::size_t>(i)]];
+    // (1 + 0)^p is 1: most segments have not played, and pow costs.
+    if (static_cast<std::size_t>(i) < play_counts.size() && play_counts[static_cast<std::size_t>(i)] != 0)
       w /= std::pow(1.0 + play_counts[static_cast<std::size_t>(i)], static_cast<double>(options_.repeat_penalty));
     if (static_cast<std::size_t>(i) < unseen.size())
       w *= options_.novelty_floor + std::clamp(unseen[static_cast<std::size_t>(i)], 0.0f, 1.0f);

@@ -8,6 +8,7 @@
 #include "dancecraft/inbetween/seam_blend.hpp"
 #include "dancecraft/inbetween/window.hpp"
 #include "dancecraft/synth/transition_feet.hpp"
+#include "dancecraft/synth/transition_worker.hpp"
 
 namespace dancecraft::synth {
 
@@ -33,6 +34,60 @@ Quat yaw_between(const Vec3& from, const Vec3& to) {
   const float b = std::atan2(to.x(), to.z());
   return Quat(Eigen::AngleAxisf(b - a, Vec3::UnitY()));
 }
+
+// Where a segment plays in the world: world = yaw * (clip - anchor) + offset.
+struct Placement {
+  Quat yaw = Quat::Identity();
+  Vec3 anchor = Vec3::Zero();
+  Vec3 offset = Vec3::Zero();
+};
+
+// Frame `begin + position` of clip m, placed. Past the clip's end its last frame holds.
+Pose sample_clip(const motion::Motion& m, int begin, double position, const Placement& at) {
+  const double f = std::clamp(begin + position, 0.0, static_cast<double>(m.num_frames - 1));
+  const int a = static_cast<int>(std::floor(f));
+  const int b = std::min(a + 1, m.num_frames - 1);
+  const float t = static_cast<float>(f - a);
+  Pose p;
+  for (int j = 0; j < kJoints; ++j) p.rotations[static_cast<std::size_t>(j)] = m.rotation(a, j).slerp(t, m.rotation(b, j));
+  const Vec3 root = m.root_translation[static_cast<std::size_t>(a)] * (1 - t) + m.root_translation[static_cast<std::size_t>(b)] * t;
+  p.rotations[0] = (at.yaw * p.rotations[0]).normalized();
+  p.root = at.yaw * (root - at.anchor) + at.offset;
+  return p;
+}
+
+// Breathing (chest pitch, 0.27 Hz) and a slow weight shift (hips roll, 0.11 Hz), never in
+// step, so a held idle pose still lives. A function of the output frame alone.
+void add_breath(Pose& p, std::int64_t frame, float breath) {
+  if (breath <= 0) return;
+  const double t = static_cast<double>(frame) / 30.0;
+  const float chest_pitch = breath * static_cast<float>(std::sin(2 * kPi * 0.27 * t));
+  const float hips_roll = 0.7f * breath * static_cast<float>(std::sin(2 * kPi * 0.11 * t));
+  auto& chest = p.rotations[motion::canonical::kChest];
+  chest = (chest * Quat(Eigen::AngleAxisf(chest_pitch, Vec3::UnitX()))).normalized();
+  auto& hips = p.rotations[motion::canonical::kHips];
+  hips = (hips * Quat(Eigen::AngleAxisf(hips_roll, Vec3::UnitZ()))).normalized();
+}
+
+// Frames of a playing segment, from output frame `frame0` on: what the worker samples.
+struct Stretch {
+  const motion::Motion* clip = nullptr;
+  int begin = 0;
+  double position = 0;  // of the first frame
+  float rate = 1.0f;
+  Placement at;
+  std::int64_t frame0 = 0;
+  float breath = 0;  // the idle layer's amplitude, 0 when not idle
+  int frames = 0;
+
+  void append_to(std::vector<Pose>& out) const {
+    for (int i = 0; i < frames; ++i) {
+      Pose p = sample_clip(*clip, begin, position + rate * static_cast<float>(i), at);
+      add_breath(p, frame0 + i, breath);
+      out.push_back(p);
+    }
+  }
+};
 
 }  // namespace
 
@@ -70,7 +125,8 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
       transitions_(std::move(transitions)),
       options_(options),
       rng_(options.seed),
-      face_(FaceOptions{.seed = options.seed ^ 0x9e3779b97f4a7c15ull}) {
+      face_(FaceOptions{.seed = options.seed ^ 0x9e3779b97f4a7c15ull}),
+      worker_(std::make_unique<TransitionWorker>()) {
   if (segments.empty()) fail("synthesizer", "the library has no segments to dance");
   if (!transitions_) fail("synthesizer", "no transition generator");
   const auto bad = [](float x) { return !std::isfinite(x) || x < 0; };
@@ -98,10 +154,8 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
   activity_ = (*segments_)[static_cast<std::size_t>(first)].idle ? Activity::kIdle : Activity::kDance;
 }
 
-Synthesizer::~Synthesizer() {
-  if (planned_ && planned_->frames.valid()) planned_->frames.wait();
-  for (auto& f : abandoned_) f.wait();
-}
+// The worker finishes what it was given before it joins; its jobs hold their own copies.
+Synthesizer::~Synthesizer() = default;
 
 bool Synthesizer::plan_contradicts_music() const {
   if (!planned_) return false;
@@ -111,8 +165,8 @@ bool Synthesizer::plan_contradicts_music() const {
 
 void Synthesizer::cancel_planned() {
   if (planned_->to_segment != routine_index()) --play_counts_[static_cast<std::size_t>(planned_->to_segment)];
-  // The worker cannot be stopped; its answer is dropped when it comes (std::async's future
-  // would block here until then).
+  // The worker cannot be stopped; its answer is dropped when it comes. It is kept to count
+  // the dropped jobs still computing (update() allows one).
   abandoned_.push_back(std::move(planned_->frames));
   planned_.reset();
 }
@@ -125,32 +179,13 @@ int Synthesizer::pick(const analysis::Descriptor& d) {
 
 Pose Synthesizer::sample(int segment, double position) const {
   const Segment& s = segment_at(segment);
-  const motion::Motion& m = library_->clips[static_cast<std::size_t>(s.clip)].motion;
-  // Past the segment's end the clip goes on (a transition may still be computing); past the
-  // clip's end its last frame holds.
-  const double f = std::clamp(s.begin + position, 0.0, static_cast<double>(m.num_frames - 1));
-  const int a = static_cast<int>(std::floor(f));
-  const int b = std::min(a + 1, m.num_frames - 1);
-  const float t = static_cast<float>(f - a);
-  Pose p;
-  for (int j = 0; j < kJoints; ++j) p.rotations[static_cast<std::size_t>(j)] = m.rotation(a, j).slerp(t, m.rotation(b, j));
-  const Vec3 root = m.root_translation[static_cast<std::size_t>(a)] * (1 - t) + m.root_translation[static_cast<std::size_t>(b)] * t;
-  p.rotations[0] = (yaw_ * p.rotations[0]).normalized();
-  p.root = yaw_ * (root - anchor_) + offset_;
-  return p;
+  // Past the segment's end the clip goes on (a transition may still be computing).
+  return sample_clip(library_->clips[static_cast<std::size_t>(s.clip)].motion, s.begin, position,
+                     {yaw_, anchor_, offset_});
 }
 
 void Synthesizer::add_idle_layer(Pose& p) const {
-  if (activity_ != Activity::kIdle || options_.idle_breath <= 0) return;
-  // Breathing (chest pitch, 0.27 Hz) and a slow weight shift (hips roll, 0.11 Hz), never in
-  // step, so a held idle pose still lives.
-  const double t = static_cast<double>(frame_) / 30.0;
-  const float breath = options_.idle_breath * static_cast<float>(std::sin(2 * kPi * 0.27 * t));
-  const float shift = 0.7f * options_.idle_breath * static_cast<float>(std::sin(2 * kPi * 0.11 * t));
-  auto& chest = p.rotations[motion::canonical::kChest];
-  chest = (chest * Quat(Eigen::AngleAxisf(breath, Vec3::UnitX()))).normalized();
-  auto& hips = p.rotations[motion::canonical::kHips];
-  hips = (hips * Quat(Eigen::AngleAxisf(shift, Vec3::UnitZ()))).normalized();
+  if (activity_ == Activity::kIdle) add_breath(p, frame_, options_.idle_breath);
 }
 
 void Synthesizer::start_segment(int segment, const Pose& from, bool align) {
@@ -240,7 +275,10 @@ void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_
     lead = std::min(kPast, lead + extra);
   }
   // Past: what has been shown, then the `lead` frames the current segment will still show
-  // while the worker computes (the rate is frozen until the switch, so they are exact).
+  // while the worker computes (the rate is frozen until the switch, so they are exact). Only
+  // what is cheap is done here, on the frame clock's thread: the shown frames are copied, and
+  // one pose (the last of the lead, where the target is placed) is sampled. The worker samples
+  // the other lead frames and the target's (TransitionWorker's first comment).
   std::vector<Pose> past;
   past.reserve(kPast);
   const int from_history = kPast - lead;
@@ -251,17 +289,27 @@ void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_
                           : (have > 0 ? history_.front() : sample(segment_, position_)));
   }
   const std::int64_t now = frame_;
-  for (int i = 0; i < lead; ++i) {
-    if (interrupt) {  // the transition's own next frames, as they will show
-      past.push_back(gap_[gap_index_ + static_cast<std::size_t>(i)]);
-      continue;
-    }
-    Pose p = sample(segment_, position_ + rate_ * i);
-    frame_ = now + i;
-    add_idle_layer(p);
-    past.push_back(p);
+  Stretch lead_frames;
+  Pose last_lead;
+  if (interrupt) {  // the transition's own next frames, as they will show
+    past.insert(past.end(), gap_.begin() + static_cast<std::ptrdiff_t>(gap_index_),
+                gap_.begin() + static_cast<std::ptrdiff_t>(gap_index_) + lead);
+    last_lead = past.back();
+  } else {
+    const Segment& from = segment_at(segment_);
+    lead_frames = {.clip = &library_->clips[static_cast<std::size_t>(from.clip)].motion,
+                   .begin = from.begin,
+                   .position = position_,
+                   .rate = rate_,
+                   .at = {yaw_, anchor_, offset_},
+                   .frame0 = now,
+                   .breath = activity_ == Activity::kIdle ? options_.idle_breath : 0.0f,
+                   .frames = lead};
+    last_lead = sample(segment_, position_ + rate_ * static_cast<float>(lead - 1));
+    frame_ = now + lead - 1;
+    add_idle_layer(last_lead);
+    frame_ = now;
   }
-  frame_ = now;
   // Target: the new segment's first frames, placed where and as the dancer faces at the end
   // of the past, at the rate it will play.
   auto plan = std::make_unique<Planned>();
@@ -276,7 +324,7 @@ void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_
   const double keep_position = position_, keep_seconds = segment_seconds_;
   const Activity keep_activity = activity_;
   const float keep_rate = rate_;
-  start_segment(to_segment, past.back(), true);
+  start_segment(to_segment, last_lead, true);
   activity_ = segment_at(to_segment).idle ? Activity::kIdle : Activity::kDance;
   // The phase is aimed from the new segment's first frame, after the gap, not from now.
   frame_ = now + lead + kGap;
@@ -286,29 +334,32 @@ void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_
   plan->anchor = anchor_;
   plan->offset = offset_;
   plan->rate = rate_;
-  std::vector<Pose> target;
-  target.reserve(kFuture);
-  for (int i = 0; i < kFuture; ++i) {
-    Pose p = sample(to_segment, rate_ * i);
-    frame_ = now + lead + kGap + i;
-    add_idle_layer(p);
-    target.push_back(p);
-  }
-  frame_ = now;
+  const Segment& to = segment_at(to_segment);
+  const Stretch target = {.clip = &library_->clips[static_cast<std::size_t>(to.clip)].motion,
+                          .begin = to.begin,
+                          .position = 0,
+                          .rate = rate_,
+                          .at = {yaw_, anchor_, offset_},
+                          .frame0 = now + lead + kGap,
+                          .breath = to.idle ? options_.idle_breath : 0.0f,
+                          .frames = kFuture};
   yaw_ = keep_yaw, anchor_ = keep_anchor, offset_ = keep_offset;
   segment_ = keep_segment, activity_ = keep_activity, rate_ = keep_rate;
   position_ = keep_position, segment_seconds_ = keep_seconds;
-  auto generator = transitions_;
-  plan->frames = std::async(std::launch::async,
-                            [generator, p = to_motion(past), t = to_motion(target), k = options_.seam_blend_frames,
-                             feet = options_.plant_feet] {
-                              motion::Motion gap = generator->generate(p, t);
-                              // Feet first: the blend then smooths what pinning changed at
-                              // the seams (the other order: seams 1.19x, skating 4.3x).
-                              if (feet) plant_transition_feet(p, gap, t);
-                              if (k > 0) inbetween::blend_seams(p, gap, t, {.frames = k});
-                              return gap;
-                            });
+  plan->frames = worker_->submit([generator = transitions_, past = std::move(past), lead_frames, target,
+                                  k = options_.seam_blend_frames, feet = options_.plant_feet]() mutable {
+    lead_frames.append_to(past);
+    std::vector<Pose> future;
+    future.reserve(kFuture);
+    target.append_to(future);
+    const motion::Motion p = to_motion(past), t = to_motion(future);
+    motion::Motion gap = generator->generate(p, t);
+    // Feet first: the blend then smooths what pinning changed at the seams (the other
+    // order: seams 1.19x, skating 4.3x).
+    if (feet) plant_transition_feet(p, gap, t);
+    if (k > 0) inbetween::blend_seams(p, gap, t, {.frames = k});
+    return gap;
+  });
   planned_ = std::move(plan);
 }
 

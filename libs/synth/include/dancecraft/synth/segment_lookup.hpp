@@ -63,9 +63,18 @@ class SegmentLookup {
   float style_weight(const Segment& s, const analysis::Descriptor& d) const;
 
  private:
+  // style_weight() for each of styles_, for one descriptor.
+  std::vector<float> style_weights(const analysis::Descriptor& d) const;
+
   const std::vector<Segment>* segments_;
   LookupOptions options_;
   std::vector<float> dance_energies_;  // sorted
+  // Fixed per segment, worked out once: a pick runs on the frame clock's thread, where the
+  // binary search per segment and the style comparisons cost it 0.15 ms (bench_synth_cost).
+  std::vector<int> idle_, dance_;             // idle segments; dance segments that are not idle
+  std::vector<float> rank_;                   // energy_rank() of each segment
+  std::vector<std::string_view> styles_;      // the distinct styles
+  std::vector<std::uint16_t> style_of_;       // each segment's index in styles_
 };
 
 }  // namespace dancecraft::synth

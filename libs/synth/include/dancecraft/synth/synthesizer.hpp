@@ -112,9 +112,12 @@ struct TransitionEvent {
   bool learned = false;    // through the network (else its SLERP fallback)
 };
 
+class TransitionWorker;
+
 class Synthesizer {
  public:
-  // `library` and `segments` must outlive the synthesizer.
+  // `library` and `segments` must outlive the synthesizer, and not change while it lives (the
+  // worker reads the library's clips).
   Synthesizer(const motion::Library& library, const std::vector<Segment>& segments,
               std::shared_ptr<const inbetween::TransitionGenerator> transitions,
               SynthOptions options = {});
@@ -196,6 +199,7 @@ class Synthesizer {
   std::deque<Pose> history_;     // the last frames output, newest at the back
   std::unique_ptr<Planned> planned_;  // a transition being computed
   std::vector<std::future<motion::Motion>> abandoned_;  // cancelled ones, still computing
+  std::unique_ptr<TransitionWorker> worker_;  // computes them (transition_worker.hpp)
   std::vector<Pose> gap_;        // transition frames being played
   std::size_t gap_index_ = 0;
   int gap_target_ = -1;
