@@ -27,6 +27,7 @@ struct Result {
   // The calls (update() or next_frame()) that planned a transition: the costly ones.
   double plan_median_us = 0, plan_max_us = 0;
   std::size_t transitions = 0;
+  int late = 0;  // switches whose worker was late (the bench's clock runs 66x fast)
 };
 
 double pct(std::vector<double>& v, double p) {
@@ -49,17 +50,17 @@ Result run(const motion::Library& lib, const std::vector<synth::Segment>& segmen
     d.type = music ? analysis::MusicType::kFast : analysis::MusicType::kNone;
     d.tempo_bpm = music ? static_cast<float>(90 + 15 * (static_cast<int>(t / 15) % 4)) : 0;
     d.energy = music ? 0.6f : 0;
-    bool was_planned = s.transition_planned();
+    int plans = s.plans_made();
     auto t0 = Clock::now();
     s.update(d);
     update_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
-    if (!was_planned && s.transition_planned()) plan_us.push_back(update_us.back());
+    if (s.plans_made() != plans) plan_us.push_back(update_us.back());
     for (int f = 0; f < 9; ++f) {
-      was_planned = s.transition_planned();
+      plans = s.plans_made();
       t0 = Clock::now();
       (void)s.next_frame();
       frame_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
-      if (!was_planned && s.transition_planned()) plan_us.push_back(frame_us.back());
+      if (s.plans_made() != plans) plan_us.push_back(frame_us.back());
       // Live pacing is 33 ms a frame; a short sleep lets the worker run as it would live.
       std::this_thread::sleep_for(std::chrono::microseconds(500));
     }
@@ -73,6 +74,7 @@ Result run(const motion::Library& lib, const std::vector<synth::Segment>& segmen
   r.plan_median_us = pct(plan_us, 0.5);
   r.plan_max_us = plan_us.empty() ? 0 : plan_us.back();
   r.transitions = s.transitions().size();
+  r.late = s.late_switches();
   return r;
 }
 
@@ -101,19 +103,19 @@ int main(int argc, char** argv) {
                           seconds, "synthesizer + SLERP fallback"));
     nlohmann::json out = nlohmann::json::array();
     if (!json)
-      std::printf("%-32s %12s %12s %12s %13s %13s %12s %12s %6s\n", "method (1 core, live mode)", "frame med us",
+      std::printf("%-32s %12s %12s %12s %13s %13s %12s %12s %6s %5s\n", "method (1 core, live mode)", "frame med us",
                   "frame p99 us", "frame max us", "update med us", "update max us", "plan med us", "plan max us",
-                  "jumps");
+                  "jumps", "late");
     for (const Result& r : results) {
       out.push_back({{"method", r.method}, {"frame_median_us", r.frame_median_us},
                      {"frame_p99_us", r.frame_p99_us}, {"frame_max_us", r.frame_max_us},
                      {"update_median_us", r.update_median_us}, {"update_max_us", r.update_max_us},
                      {"plan_median_us", r.plan_median_us}, {"plan_max_us", r.plan_max_us},
-                     {"transitions", r.transitions}});
+                     {"transitions", r.transitions}, {"late_switches", r.late}});
       if (!json)
-        std::printf("%-32s %12.2f %12.2f %12.2f %13.2f %13.2f %12.2f %12.2f %6zu\n", r.method.c_str(),
+        std::printf("%-32s %12.2f %12.2f %12.2f %13.2f %13.2f %12.2f %12.2f %6zu %5d\n", r.method.c_str(),
                     r.frame_median_us, r.frame_p99_us, r.frame_max_us, r.update_median_us, r.update_max_us,
-                    r.plan_median_us, r.plan_max_us, r.transitions);
+                    r.plan_median_us, r.plan_max_us, r.transitions, r.late);
     }
     if (json) std::cout << out.dump(2) << "\n";
   } catch (const Error& e) {

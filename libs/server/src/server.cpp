@@ -796,6 +796,7 @@ std::string Server::Impl::status_json(const SessionState& session) const {
       {"style", s.style},
       {"routine", s.routine},
       {"transitions", s.transitions},
+      {"late_switches", s.late_switches},
       {"music",
        {{"time_s", m.time_s},
         {"type", analysis::to_string(m.type)},

@@ -137,6 +137,7 @@ PoseFrame Stage::next_frame() {
     status_.samples_in = in;
     status_.samples_dropped = dropped;
     status_.transitions = dancer_.transitions().size();
+    status_.late_switches = dancer_.late_switches();
     const int r = dancer_.routine();
     status_.routine = r >= 0 ? options_.routines.routines[static_cast<std::size_t>(r)].name : "";
     recorded_.push_back(f.pose);

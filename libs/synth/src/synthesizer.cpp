@@ -114,6 +114,7 @@ struct Synthesizer::Planned {
   // Cuts a showing transition short: its past ends with that transition's frames up to the
   // switch, so it can only start exactly at switch_frame.
   bool interrupts = false;
+  int late_frames = 0;  // live: frames the segment played on past switch_frame, waiting
 };
 
 Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segment>& segments,
@@ -126,7 +127,7 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
       options_(options),
       rng_(options.seed),
       face_(FaceOptions{.seed = options.seed ^ 0x9e3779b97f4a7c15ull}),
-      worker_(std::make_unique<TransitionWorker>()) {
+      worker_(options.worker ? options.worker : std::make_shared<TransitionWorker>()) {
   if (segments.empty()) fail("synthesizer", "the library has no segments to dance");
   if (!transitions_) fail("synthesizer", "no transition generator");
   const auto bad = [](float x) { return !std::isfinite(x) || x < 0; };
@@ -361,6 +362,7 @@ void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_
     return gap;
   });
   planned_ = std::move(plan);
+  ++plans_made_;
 }
 
 void Synthesizer::set_routines(std::vector<BoundRoutine> routines) {
@@ -408,7 +410,7 @@ bool Synthesizer::update_routine() {
     // A jump (the song was sought) or a song lost for long: leave, and enter again if the
     // range still plays.
     const bool after_cut = last_cut_s_ >= 0 && music_.time_s - last_cut_s_ <= options_.routine_cut_window_s;
-    const double grace = after_cut ? 0.0 : options_.routine_grace_s;
+    const double grace = after_cut ? options_.routine_cut_grace_s : options_.routine_grace_s;
     if (now - song_seen_s_ > grace || std::abs(error) > 30.0) {
       plan_transition(pick(music_), "routine lost");
       return true;
@@ -482,7 +484,9 @@ void Synthesizer::update(const analysis::Descriptor& d) {
   // min_cut_segment_s took up to 2.3 s (bench_reaction).
   if (d.cut && options_.react_to_cuts && options_.cut_interrupts_jumps && heard_music_ && abandoned_.empty()) {
     if (planned_ && gap_.empty() && picked_for_old_music(planned_->reason)) cancel_planned();
+    // (segment_seconds_ is 0 while a transition shows: a wait after a jump rules this out.)
     if (!planned_ && !gap_.empty() && !events_.empty() && picked_for_old_music(events_.back().reason) &&
+        segment_seconds_ >= options_.min_cut_segment_s &&
         gap_.size() - gap_index_ > static_cast<std::size_t>(options_.lead_frames))
       plan_transition(pick(d), "cut");
   }
@@ -535,6 +539,31 @@ Pose Synthesizer::advance_segment() {
   return p;
 }
 
+void Synthesizer::rejoin_late(motion::Motion& gap) {
+  // The gap was made to follow the frame before switch_frame, but the segment played on for
+  // late_frames more: started as it is, it would jump back that far (a step of 2-5 rad/s per
+  // bone in a 100 ms frame, seen live). Its start is blended onto the frames shown instead,
+  // as the seams are. Its end is blended again onto the target's first frames, as the worker
+  // made them, so it still joins the target.
+  ++late_switches_;
+  late_frames_ += planned_->late_frames;
+  if (history_.size() < 2) return;
+  std::vector<Pose> shown(history_.end() - 2, history_.end());
+  const Segment& to = segment_at(planned_->to_segment);
+  const Stretch head = {.clip = &library_->clips[static_cast<std::size_t>(to.clip)].motion,
+                        .begin = to.begin,
+                        .position = 0,
+                        .rate = planned_->rate,
+                        .at = {planned_->yaw, planned_->anchor, planned_->offset},
+                        .frame0 = planned_->switch_frame + kGap,
+                        .breath = to.idle ? options_.idle_breath : 0.0f,
+                        .frames = 2};
+  std::vector<Pose> target;
+  head.append_to(target);
+  inbetween::blend_seams(to_motion(shown), gap, to_motion(target),
+                         {.frames = std::clamp(options_.seam_blend_frames, 2, kGap / 2)});
+}
+
 void Synthesizer::mark_shown(int clip, int frame) {
   if (shown_[static_cast<std::size_t>(clip)].empty()) return;  // a routine's own clip: no segments
   char& seen = shown_[static_cast<std::size_t>(clip)][static_cast<std::size_t>(frame)];
@@ -559,6 +588,7 @@ Pose Synthesizer::next_frame() {
     if (planned_->reason == "cut") cut_heard_s_ = music_.time_s;
     cancel_planned();
   }
+  if (planned_ && !planned_->interrupts && !switch_due && frame_ >= planned_->switch_frame) ++planned_->late_frames;
   if (!gap_.empty() && !switch_due) {
     shown_clip_ = shown_frame_ = -1;
     out = gap_[gap_index_++];
@@ -575,7 +605,8 @@ Pose Synthesizer::next_frame() {
     // segment it was heading for showed nothing, so it gives its play count back.
     if (planned_->interrupts && segment_ != routine_index() && play_counts_[static_cast<std::size_t>(segment_)] > 0)
       --play_counts_[static_cast<std::size_t>(segment_)];
-    const motion::Motion m = planned_->frames.get();
+    motion::Motion m = planned_->frames.get();
+    if (planned_->late_frames > 0) rejoin_late(m);
     gap_index_ = 0;
     gap_.resize(static_cast<std::size_t>(m.num_frames));
     for (int f = 0; f < m.num_frames; ++f) {

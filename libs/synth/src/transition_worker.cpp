@@ -2,6 +2,11 @@
 
 #include <utility>
 
+#ifdef __linux__
+#include <pthread.h>
+#include <sched.h>
+#endif
+
 namespace dancecraft::synth {
 
 TransitionWorker::TransitionWorker() : thread_([this] { loop(); }) {}
@@ -27,6 +32,13 @@ std::future<motion::Motion> TransitionWorker::submit(std::function<motion::Motio
 }
 
 void TransitionWorker::loop() {
+#ifdef __linux__
+  // A batch thread does not preempt the thread that woke it: the frame clock's thread, which
+  // hands a job over and has the rest of its frame to finish (bench_synth_cost: without this,
+  // planning frames of up to 0.5 ms, the worker's job running inside them).
+  const sched_param batch{.sched_priority = 0};
+  pthread_setschedparam(pthread_self(), SCHED_BATCH, &batch);
+#endif
   for (;;) {
     std::packaged_task<motion::Motion()> task;
     {

@@ -2,11 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
 #include <limits>
+#include <thread>
 
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/synth/beat_align.hpp"
 #include "dancecraft/synth/kinematic_beats.hpp"
+#include "dancecraft/synth/transition_worker.hpp"
 #include "synth_test_clips.hpp"
 
 namespace dancecraft::synth {
@@ -291,7 +295,7 @@ TEST(Synthesizer, ACutLeavesAJumpPickedForTheOldMusic) {
   ASSERT_EQ(s.transitions().size(), before + 1);
   EXPECT_EQ(s.transitions().back().reason, "cut");
   EXPECT_EQ(s.transitions().back().frame, cut_at + 3);
-  // A transition out of idle plays out; the cut heard during it is held.
+  // A "music started" transition out of idle plays out; the cut heard during it is held.
   Synthesizer fresh(w.lib, w.segments, w.slerp, o);
   run(fresh, analysis::Descriptor{}, 1.5);
   analysis::Descriptor start = music(120);
@@ -329,6 +333,63 @@ TEST(Synthesizer, AHeldCutIsForgottenWhenTheStreamTimeStartsOver) {
     for (int f = 0; f < 9; ++f) (void)s.next_frame();
   }
   EXPECT_EQ(s.transitions().size(), before);
+}
+
+// Live, a worker that is late lets the segment play on past the planned switch. The
+// transition, made to follow the frame before the switch, must then start from what did show,
+// not jump back by the frames it waited.
+TEST(Synthesizer, ALateWorkerIsRejoinedWhereTheDanceHasGot) {
+  World w;
+  SynthOptions o;
+  o.wait_for_worker = false;
+  o.jump_probability = 0.0f;
+  o.worker = std::make_shared<TransitionWorker>();
+  Synthesizer s(w.lib, w.segments, w.slerp, o);
+  const auto wait_for = [&s](auto done) {
+    for (int i = 0; i < 5000 && !done(); ++i) {
+      (void)s.next_frame();
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  };
+  run(s, analysis::Descriptor{}, 1.5);
+  s.update(music(120));
+  wait_for([&s] { return s.activity() == Activity::kDance; });
+  run(s, music(120), 1.5);
+  ASSERT_EQ(s.activity(), Activity::kDance);
+  const int late_before = s.late_switches();
+  // The worker is busy with another job until released.
+  std::atomic<bool> released{false};
+  auto gate = o.worker->submit([&released] {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (!released && std::chrono::steady_clock::now() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    return motion::Motion{};
+  });
+  analysis::Descriptor cut = music(120);
+  cut.cut = true;
+  s.update(cut);
+  ASSERT_TRUE(s.transition_planned());
+  std::vector<Pose> shown;
+  for (int f = 0; f < 15; ++f) shown.push_back(s.next_frame());  // 12 frames past the switch
+  EXPECT_EQ(s.activity(), Activity::kDance);
+  float segment_step = 0;
+  for (std::size_t f = 1; f < shown.size(); ++f)
+    for (std::size_t j = 0; j < shown[f].rotations.size(); ++j)
+      segment_step = std::max(segment_step, shown[f].rotations[j].angularDistance(shown[f - 1].rotations[j]));
+  ASSERT_GT(segment_step, 0.05f);  // the arms are moving
+  released = true;
+  gate.wait();
+  for (int i = 0; i < 5000 && s.activity() != Activity::kTransition; ++i) {
+    shown.push_back(s.next_frame());
+    if (s.activity() != Activity::kTransition) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ASSERT_EQ(s.activity(), Activity::kTransition);
+  EXPECT_EQ(s.late_switches(), late_before + 1);
+  EXPECT_GE(s.late_frames(), 12);
+  const Pose& a = shown[shown.size() - 2];
+  const Pose& b = shown.back();  // the transition's first frame
+  for (std::size_t j = 0; j < a.rotations.size(); ++j)
+    EXPECT_LT(a.rotations[j].angularDistance(b.rotations[j]), 1.5f * segment_step) << "joint " << j;
 }
 
 TEST(Synthesizer, NeverJumpsBetweenFrames) {
@@ -650,7 +711,7 @@ TEST(Synthesizer, ARoutineWhoseSongIsLostAfterACutIsLeftAtOnce) {
   hop(false, false);
   const TransitionEvent* left = find_event(s, "routine lost");
   ASSERT_NE(left, nullptr);
-  EXPECT_LE(left->frame - lost, 9 + 3 + 1);  // the second hop without it, not 1.5 s later
+  EXPECT_EQ(left->frame - lost, 9 + 3);  // the second hop without it and the lead, not 1.5 s later
   EXPECT_EQ(s.routine(), -1);
 }
 

@@ -52,6 +52,7 @@ struct StageStatus {
   double input_rate = 0;
   std::uint64_t samples_in = 0, samples_dropped = 0;
   std::size_t transitions = 0;
+  int late_switches = 0;  // transitions whose worker was late (synth::Synthesizer::late_switches)
   std::string routine;  // the routine playing or being entered, or ""
 };
 

@@ -39,6 +39,8 @@ struct Pose {
 enum class Activity : std::uint8_t { kIdle, kDance, kTransition };
 std::string_view to_string(Activity a);
 
+class TransitionWorker;
+
 struct SynthOptions {
   std::uint64_t seed = 1;
   // Random transitions while dancing: after at least `min_bars` bars of 4 beats in one segment,
@@ -92,13 +94,18 @@ struct SynthOptions {
   // Routines: one plays on by its own clock this long after the song is lost (a noisy
   // stretch the locator cannot place), then the dancer leaves it.
   double routine_grace_s = 1.5;
-  // ... except within this long after a Descriptor::cut: then the song most likely changed,
-  // and a routine whose song is lost is left at once. (The locator's 8 s window goes on
-  // placing the old song for about 2.5 s after a switch; a cut inside the song, such as a new
-  // section, does not lose it.)
+  // ... except within routine_cut_window_s after a Descriptor::cut: then the song most likely
+  // changed, and the grace is routine_cut_grace_s, one missed locator answer (hops come every
+  // 0.3 s), not two more. The locator's 8 s window goes on placing the old song for about
+  // 2.5 s after a switch; a cut inside the song, such as a new section, does not lose it,
+  // unless the locator also misses it twice running.
   double routine_cut_window_s = 4.0;
+  double routine_cut_grace_s = 0.5;
   // The routine's rate follows the song position within this (drift and locator jitter).
   float routine_max_rate_change = 0.15f;
+  // The thread that computes transitions; null: the synthesizer starts its own. Several
+  // synthesizers may share one (their jobs then queue behind each other).
+  std::shared_ptr<TransitionWorker> worker;
 };
 
 // A record of one switch, for the report and the benchmarks.
@@ -111,8 +118,6 @@ struct TransitionEvent {
   std::string reason;
   bool learned = false;    // through the network (else its SLERP fallback)
 };
-
-class TransitionWorker;
 
 class Synthesizer {
  public:
@@ -146,6 +151,12 @@ class Synthesizer {
   bool transition_planned() const { return planned_ != nullptr; }
   float rate() const { return rate_; }
   const std::vector<TransitionEvent>& transitions() const { return events_; }
+  // Live (wait_for_worker false): switches whose worker was late, so that the segment played
+  // on past the planned switch, and the frames they waited in all.
+  int late_switches() const { return late_switches_; }
+  // Transitions planned so far, the dropped ones included (a bench counts the calls that plan).
+  int plans_made() const { return plans_made_; }
+  std::int64_t late_frames() const { return late_frames_; }
 
  private:
   struct Planned;
@@ -199,7 +210,10 @@ class Synthesizer {
   std::deque<Pose> history_;     // the last frames output, newest at the back
   std::unique_ptr<Planned> planned_;  // a transition being computed
   std::vector<std::future<motion::Motion>> abandoned_;  // cancelled ones, still computing
-  std::unique_ptr<TransitionWorker> worker_;  // computes them (transition_worker.hpp)
+  std::shared_ptr<TransitionWorker> worker_;  // computes them (transition_worker.hpp)
+  int late_switches_ = 0;
+  int plans_made_ = 0;
+  std::int64_t late_frames_ = 0;
   std::vector<Pose> gap_;        // transition frames being played
   std::size_t gap_index_ = 0;
   int gap_target_ = -1;
@@ -213,6 +227,8 @@ class Synthesizer {
   std::vector<std::vector<int>> clip_segments_;  // segment indices of each clip
   std::vector<float> unseen_;
   void mark_shown(int clip, int frame);
+  // Live: a switch that came late_frames after it was planned; the gap is fitted to what showed.
+  void rejoin_late(motion::Motion& gap);
   int shown_clip_ = -1, shown_frame_ = -1;
   std::vector<TransitionEvent> events_;
 
