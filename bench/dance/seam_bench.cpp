@@ -5,6 +5,9 @@
 // over the two frames that touch it. Foot skating: mean horizontal speed of a foot that is
 // within 3 cm of the floor (the lowest toe within 1 s, not reaching across a seam), in the
 // 15 frames either side of a seam and over the transition's own frames, against the mocap.
+// Idle: the same number of minutes of silence, and how much the body moves (mean joint speed,
+// with and without the hips' travel) in idle-to-idle transitions against the idle segments:
+// a transition between two standing poses should not look like dancing.
 // Usage: bench_seams [--library build/library.dclib] [--minutes M] [--json]
 #include <algorithm>
 #include <cmath>
@@ -18,6 +21,7 @@
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/motion/canonical.hpp"
 #include "dancecraft/motion/forward_kinematics.hpp"
+#include "dancecraft/synth/kinematic_beats.hpp"
 #include "dancecraft/synth/synthesizer.hpp"
 
 using namespace dancecraft;
@@ -206,6 +210,69 @@ int main(int argc, char** argv) {
       if (!json)
         std::printf("%-20s %6zu %10.2f %6.2f %9.1f %6.2f %10.3f %6.2f %10.3f %6.2f %14.2f %6.2f %13.3f\n", m.name.c_str(),
                     accel.size(), a, a / ra, j, j / rj, k, k / rs, gk, gk / rs, in, in / ra, ak);
+    }
+    // --- idle ---
+    out["idle"] = nlohmann::json::array();
+    if (!json)
+      std::printf("\n%-30s %6s %16s %16s %6s %16s %16s %6s %9s %6s\n", "idle (silence)", "trans", "segment m/s",
+                  "transition m/s", "ratio", "segment body", "transition body", "ratio", "segments", "clips");
+    // The shipped settings for the network and SLERP, each also with idle segments picked
+    // without regard to the pose (idle_pose_sigma 0, as before 2026-12-22).
+    struct IdleRun {
+      const Method* method;
+      bool pose_match;
+    };
+    std::vector<IdleRun> idle_runs;
+    for (const Method& m : methods)
+      if (m.feet)
+        for (bool match : {true, false}) idle_runs.push_back({&m, match});
+    for (const auto& [method, pose_match] : idle_runs) {
+      const Method& m = *method;
+      const std::string name = m.name + (pose_match ? "" : ", any pose");
+      synth::SynthOptions o;
+      o.seed = 11;
+      if (!pose_match) o.idle_pose_sigma = 0;
+      synth::Synthesizer s(lib, segments, m.g, o);
+      const int frames = static_cast<int>(minutes * 60 * 30);
+      motion::Motion dance = motion::Motion::with_size(frames, J, 30.0f);
+      for (int f = 0; f < frames; ++f) {
+        if (f % 9 == 0) s.update(analysis::Descriptor{});
+        synth::write_pose(s.next_frame(), dance, f);
+      }
+      const std::vector<float> world = synth::kinetic_speed(dance, synth::SpeedFrame::kWorld);
+      const std::vector<float> body = synth::kinetic_speed(dance, synth::SpeedFrame::kBody);
+      std::vector<char> in_transition(static_cast<std::size_t>(frames), 0), near(static_cast<std::size_t>(frames), 0);
+      for (const synth::TransitionEvent& e : s.transitions()) {
+        for (std::int64_t f = e.frame; f < e.frame + inbetween::TransitionGenerator::kGap && f < frames; ++f)
+          in_transition[static_cast<std::size_t>(f)] = 1;
+        for (std::int64_t f = std::max<std::int64_t>(0, e.frame - 15);
+             f < std::min<std::int64_t>(frames, e.frame + inbetween::TransitionGenerator::kGap + 15); ++f)
+          near[static_cast<std::size_t>(f)] = 1;
+      }
+      double seg_w = 0, seg_b = 0, tr_w = 0, tr_b = 0;
+      int seg_n = 0, tr_n = 0;
+      for (std::size_t f = 1; f < world.size(); ++f) {
+        if (in_transition[f]) tr_w += world[f], tr_b += body[f], ++tr_n;
+        else if (!near[f]) seg_w += world[f], seg_b += body[f], ++seg_n;
+      }
+      seg_w /= std::max(1, seg_n), seg_b /= std::max(1, seg_n), tr_w /= std::max(1, tr_n), tr_b /= std::max(1, tr_n);
+      // Variety: the distinct idle segments and clips the run played.
+      std::vector<int> played, clips;
+      for (const synth::TransitionEvent& e : s.transitions()) {
+        played.push_back(e.to_segment);
+        clips.push_back(segments[static_cast<std::size_t>(e.to_segment)].clip);
+      }
+      for (auto* v : {&played, &clips}) {
+        std::sort(v->begin(), v->end());
+        v->erase(std::unique(v->begin(), v->end()), v->end());
+      }
+      out["idle"].push_back({{"method", name}, {"transitions", s.transitions().size()}, {"segment_speed", seg_w},
+                             {"transition_speed", tr_w}, {"segment_body_speed", seg_b}, {"transition_body_speed", tr_b},
+                             {"distinct_segments", played.size()}, {"distinct_clips", clips.size()}});
+      if (!json)
+        std::printf("%-30s %6zu %16.3f %16.3f %6.2f %16.3f %16.3f %6.2f %9zu %6zu\n", name.c_str(), s.transitions().size(),
+                    seg_w, tr_w, tr_w / std::max(seg_w, 1e-9), seg_b, tr_b, tr_b / std::max(seg_b, 1e-9), played.size(),
+                    clips.size());
     }
     if (json) std::cout << out.dump(2) << "\n";
   } catch (const Error& e) {

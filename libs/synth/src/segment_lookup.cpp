@@ -132,8 +132,8 @@ std::vector<int> SegmentLookup::candidates(const analysis::Descriptor& d) const 
   return out;
 }
 
-int SegmentLookup::pick(const analysis::Descriptor& d, std::mt19937_64& rng,
-                        std::span<const int> play_counts, std::span<const float> unseen) const {
+int SegmentLookup::pick(const analysis::Descriptor& d, std::mt19937_64& rng, std::span<const int> play_counts,
+                        std::span<const float> unseen, std::span<const float> affinity) const {
   const std::vector<int> c = candidates(d);
   if (c.empty()) return -1;
   const std::vector<float> by_style = d.type == analysis::MusicType::kNone ? std::vector<float>{} : style_weights(d);
@@ -146,6 +146,7 @@ int SegmentLookup::pick(const analysis::Descriptor& d, std::mt19937_64& rng,
       w /= std::pow(1.0 + play_counts[static_cast<std::size_t>(i)], static_cast<double>(options_.repeat_penalty));
     if (static_cast<std::size_t>(i) < unseen.size())
       w *= options_.novelty_floor + std::clamp(unseen[static_cast<std::size_t>(i)], 0.0f, 1.0f);
+    if (static_cast<std::size_t>(i) < affinity.size()) w *= affinity[static_cast<std::size_t>(i)];
     weights.push_back(w);
   }
   std::discrete_distribution<std::size_t> choose(weights.begin(), weights.end());

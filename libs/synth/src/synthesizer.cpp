@@ -139,6 +139,21 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
       fail("synthesizer", "a segment does not name a canonical clip of the library");
   options_.lead_frames = std::clamp(options_.lead_frames, 1, kPast);
   play_counts_.assign(segments.size(), 0);
+  // The first frame of every idle segment, for idle_pose_sigma: joint-major, then w/x/y/z,
+  // then segment.
+  for (std::size_t i = 0; i < segments.size(); ++i)
+    if (segments[i].idle) idle_ids_.push_back(static_cast<int>(i));
+  const std::size_t idle_count = idle_ids_.size();
+  idle_first_.resize(static_cast<std::size_t>(kJoints - 1) * 4 * idle_count);
+  for (std::size_t k = 0; k < idle_count; ++k) {
+    const Segment& s = segments[static_cast<std::size_t>(idle_ids_[k])];
+    const motion::Motion& m = library.clips[static_cast<std::size_t>(s.clip)].motion;
+    for (int j = 1; j < kJoints; ++j) {
+      const Quat q = m.rotation(s.begin, j);
+      float* at = idle_first_.data() + static_cast<std::size_t>(j - 1) * 4 * idle_count;
+      at[k] = q.w(), at[idle_count + k] = q.x(), at[2 * idle_count + k] = q.y(), at[3 * idle_count + k] = q.z();
+    }
+  }
   unseen_.assign(segments.size(), 1.0f);
   shown_.resize(library.clips.size());
   clip_segments_.resize(library.clips.size());
@@ -173,7 +188,34 @@ void Synthesizer::cancel_planned() {
 }
 
 int Synthesizer::pick(const analysis::Descriptor& d) {
-  const int i = lookup_.pick(d, rng_, play_counts_, unseen_);
+  std::span<const float> affinity;
+  if (d.type == analysis::MusicType::kNone && options_.idle_pose_sigma > 0 && !history_.empty() &&
+      !idle_ids_.empty()) {
+    // Local rotations below the hips (the hips' yaw and place are aligned at the switch), one
+    // joint at a time over all idle segments, so the loop runs over contiguous floats.
+    const Pose& now = history_.back();
+    const std::size_t n = idle_ids_.size();
+    idle_distance_.assign(n, 0.0f);
+    for (int j = 1; j < kJoints; ++j) {
+      const Quat& c = now.rotations[static_cast<std::size_t>(j)];
+      const float* q = idle_first_.data() + static_cast<std::size_t>(j - 1) * 4 * n;
+      for (std::size_t k = 0; k < n; ++k) {
+        const float dot = std::abs(q[k] * c.w() + q[n + k] * c.x() + q[2 * n + k] * c.y() + q[3 * n + k] * c.z());
+        // 2 sqrt(2 (1 - |dot|)): the angle between the two rotations for small angles (within
+        // 2 % up to 0.7 rad), without an acos per joint.
+        idle_distance_[k] += 2.0f * std::sqrt(std::max(0.0f, 2.0f * (1.0f - dot)));
+      }
+    }
+    affinity_.assign(segments_->size(), 1.0f);
+    const float scale = 1.0f / (static_cast<float>(kJoints - 1) * options_.idle_pose_sigma);
+    for (std::size_t k = 0; k < n; ++k) {
+      const float x = idle_distance_[k] * scale;
+      // Never 0: some segment must stay pickable.
+      affinity_[static_cast<std::size_t>(idle_ids_[k])] = std::max(1e-6f, std::exp(-x * x));
+    }
+    affinity = affinity_;
+  }
+  const int i = lookup_.pick(d, rng_, play_counts_, unseen_, affinity);
   if (i >= 0) ++play_counts_[static_cast<std::size_t>(i)];
   return i;
 }
@@ -247,10 +289,10 @@ void Synthesizer::choose_rate() {
 }
 
 void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_lead) {
-  // Silence or a cut may cut a showing transition short (update()); nothing else plans
-  // during one.
+  // Silence, music or a cut may cut a showing transition short (update()); nothing else
+  // plans during one.
   const bool interrupt = !gap_.empty();
-  if (to_segment < 0 || planned_ || (interrupt && reason != "silence" && reason != "cut")) return;
+  if (to_segment < 0 || planned_ || (interrupt && !is_reaction(reason))) return;
   int lead = exact_lead >= 0 ? std::clamp(exact_lead, 1, kPast) : options_.lead_frames;
   if (interrupt && gap_.size() - gap_index_ <= static_cast<std::size_t>(lead)) return;  // it ends first anyway
   cut_heard_s_ = -1;  // any jump from here on answers a cut heard before it
@@ -474,11 +516,14 @@ void Synthesizer::update(const analysis::Descriptor& d) {
   // A new analyzer (the input rate changed) restarted time.
   if (d.time_s < cut_heard_s_) cut_heard_s_ = -1;
   if (d.time_s < last_cut_s_) last_cut_s_ = -1;
-  // Silence while a transition into a dance shows: leave it for idle now rather than dance
-  // its last second first (a jump that began just before the music stopped).
-  if (!planned_ && !gap_.empty() && abandoned_.empty() && !heard_music_ && segment_ != routine_index() &&
-      !segment_at(segment_).idle && gap_.size() - gap_index_ > static_cast<std::size_t>(options_.lead_frames))
-    plan_transition(pick(d), "silence");
+  // Silence while a transition into a dance shows: leave it for idle now rather than dance its
+  // last second first (a jump that began just before the music stopped). Music while a
+  // transition into idle shows (idle to idle, or a dance's way to idle): leave it for a dance
+  // now, rather than wait up to a second for its end.
+  if (!planned_ && !gap_.empty() && abandoned_.empty() && segment_ != routine_index() &&
+      segment_at(segment_).idle == heard_music_ &&
+      gap_.size() - gap_index_ > static_cast<std::size_t>(options_.lead_frames))
+    plan_transition(pick(d), heard_music_ ? "music started" : "silence");
   // A cut while a jump picked for the old music waits for its beat, or shows: that jump is
   // left and the cut answered at the lead. Waiting for its end and then for the new segment's
   // min_cut_segment_s took up to 2.3 s (bench_reaction).

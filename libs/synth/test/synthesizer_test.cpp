@@ -80,6 +80,36 @@ TEST(Synthesizer, IdlesWithoutMusicAndTheIdleBreathes) {
   EXPECT_GT(blink, 0.9f);
 }
 
+// Idle segments that start in the pose the dancer is in are preferred (idle_pose_sigma), so
+// idling does not turn into gestures between two unlike standing poses; without it the dancer
+// swaps between them.
+TEST(Synthesizer, IdlePrefersSegmentsThatStartInThePoseItIsIn) {
+  World w;
+  motion::Motion raised = test::flapping(0.0f, 10.0f);
+  for (int f = 0; f < raised.num_frames; ++f)
+    for (int j = 1; j < raised.num_joints; ++j) raised.rotation(f, j) = Quat(Eigen::AngleAxisf(0.5f, Vec3::UnitX()));
+  w.lib.clips.push_back(test::clip("i/raised", ClipKind::kIdle, "idle", raised));
+  w.segments = cut_segments(w.lib);
+  int idle_segments[2] = {0, 0};
+  for (const Segment& seg : w.segments)
+    if (seg.idle && seg.clip >= 2) ++idle_segments[seg.clip - 2];
+  ASSERT_GT(idle_segments[0], 0);
+  ASSERT_GT(idle_segments[1], 0);
+  const auto swaps = [&w](float sigma) {
+    SynthOptions o;
+    o.idle_pose_sigma = sigma;
+    Synthesizer s(w.lib, w.segments, w.slerp, o);
+    run(s, analysis::Descriptor{}, 90.0);
+    int n = 0;
+    for (const TransitionEvent& e : s.transitions())
+      n += w.segments[static_cast<std::size_t>(e.from_segment)].clip != w.segments[static_cast<std::size_t>(e.to_segment)].clip;
+    EXPECT_GE(s.transitions().size(), 10u);
+    return n;
+  };
+  EXPECT_EQ(swaps(SynthOptions{}.idle_pose_sigma), 0);
+  EXPECT_GE(swaps(0.0f), 3);
+}
+
 TEST(Synthesizer, DancesWithinAHopOfMusicAndReturnsToIdleInSilence) {
   World w;
   SynthOptions o;
@@ -136,6 +166,34 @@ TEST(Synthesizer, SilenceDuringATransitionLeavesItForIdleAtOnce) {
     EXPECT_LT(a.rotations[j].angularDistance(b.rotations[j]), 0.2f) << "joint " << j;
   for (int f = 0; f < 60; ++f) (void)s.next_frame();
   EXPECT_EQ(s.activity(), Activity::kIdle);
+}
+
+// Music that starts while an idle-to-idle transition shows cuts it short too: the dance
+// starts at the lead, not after the idle transition's second.
+TEST(Synthesizer, MusicDuringAnIdleTransitionLeavesItForADanceAtOnce) {
+  World w;
+  Synthesizer s(w.lib, w.segments, w.slerp);
+  std::vector<Pose> shown;
+  for (int hop = 0; hop < 200 && s.activity() != Activity::kTransition; ++hop) {
+    s.update(analysis::Descriptor{});
+    for (int f = 0; f < 9 && s.activity() != Activity::kTransition; ++f) shown.push_back(s.next_frame());
+  }
+  ASSERT_EQ(s.activity(), Activity::kTransition);
+  ASSERT_EQ(s.transitions().back().reason, "segment end");  // idle to idle
+  for (int f = 0; f < 5; ++f) shown.push_back(s.next_frame());
+  const std::int64_t music_at = s.frames_out();
+  s.update(music(120));
+  ASSERT_TRUE(s.transition_planned());
+  for (int f = 0; f < 4; ++f) shown.push_back(s.next_frame());
+  ASSERT_EQ(s.transitions().back().reason, "music started");
+  EXPECT_EQ(s.transitions().back().frame, music_at + 3);
+  const Pose& a = shown[shown.size() - 2];
+  const Pose& b = shown.back();
+  EXPECT_LT((a.root - b.root).norm(), 0.05f);
+  for (std::size_t j = 0; j < a.rotations.size(); ++j)
+    EXPECT_LT(a.rotations[j].angularDistance(b.rotations[j]), 0.2f) << "joint " << j;
+  for (int f = 0; f < 60; ++f) (void)s.next_frame();
+  EXPECT_EQ(s.activity(), Activity::kDance);
 }
 
 // Silence that arrives while a jump is planned but not yet showing (waiting for its beat)

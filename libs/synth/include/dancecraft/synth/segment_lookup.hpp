@@ -53,8 +53,10 @@ class SegmentLookup {
   // When `unseen` (one per segment: the fraction of its frames not shown yet) is given, the
   // weight is also multiplied by novelty_floor + unseen, so a segment holding frames nothing
   // else shows (a clip's first and last seconds) wins over ones whose frames all played.
+  // When `affinity` (one per segment) is given, the weight is also multiplied by it (the
+  // synthesizer's preference for idle segments that start in the pose it is in).
   int pick(const analysis::Descriptor& d, std::mt19937_64& rng, std::span<const int> play_counts = {},
-           std::span<const float> unseen = {}) const;
+           std::span<const float> unseen = {}, std::span<const float> affinity = {}) const;
 
   // The fraction of dance segments with energy below e (the music's energy is compared with
   // this rank, so loud music picks the library's most energetic dance whatever the units).

@@ -91,6 +91,14 @@ struct SynthOptions {
   bool plant_feet = true;
   // Breathing and weight shift added to idle (radians of chest/hips sway at ~0.25 Hz).
   float idle_breath = 0.02f;
+  // An idle segment is picked with weight exp(-(d / idle_pose_sigma)^2) more, d being the mean
+  // angle (radians, the small-angle chord measure) between the joints below the hips of the
+  // pose shown and of the segment's first frame: a
+  // transition between two standing poses that differ much is a gesture, not idling.
+  // 0: any idle segment alike. bench_seams (idle): with 0.1, idle-to-idle transitions move
+  // 0.91x as fast as the idle segments, against 2.45x with 0; 107 distinct segments in 107
+  // transitions either way.
+  float idle_pose_sigma = 0.1f;
   // Routines: one plays on by its own clock this long after the song is lost (a noisy
   // stretch the locator cannot place), then the dancer leaves it.
   double routine_grace_s = 1.5;
@@ -226,6 +234,10 @@ class Synthesizer {
   std::vector<std::vector<char>> shown_;
   std::vector<std::vector<int>> clip_segments_;  // segment indices of each clip
   std::vector<float> unseen_;
+  std::vector<float> affinity_;  // pick(): idle_pose_sigma's weight per segment (1: not idle)
+  std::vector<int> idle_ids_;    // the idle segments
+  std::vector<float> idle_first_;     // their first frames' local rotations (constructor)
+  std::vector<float> idle_distance_;  // pick(): summed angle to each, per idle segment
   void mark_shown(int clip, int frame);
   // Live: a switch that came late_frames after it was planned; the gap is fitted to what showed.
   void rejoin_late(motion::Motion& gap);
