@@ -170,8 +170,13 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
   activity_ = (*segments_)[static_cast<std::size_t>(first)].idle ? Activity::kIdle : Activity::kDance;
 }
 
-// The worker finishes what it was given before it joins; its jobs hold their own copies.
-Synthesizer::~Synthesizer() = default;
+// Jobs hold pointers into the library, and a shared worker (SynthOptions::worker) may outlive
+// this synthesizer, and so the library: wait for this one's jobs.
+Synthesizer::~Synthesizer() {
+  if (planned_ && planned_->frames.valid()) planned_->frames.wait();
+  for (auto& f : abandoned_)
+    if (f.valid()) f.wait();
+}
 
 bool Synthesizer::plan_contradicts_music() const {
   if (!planned_) return false;
@@ -520,7 +525,9 @@ void Synthesizer::update(const analysis::Descriptor& d) {
   // last second first (a jump that began just before the music stopped). Music while a
   // transition into idle shows (idle to idle, or a dance's way to idle): leave it for a dance
   // now, rather than wait up to a second for its end.
-  if (!planned_ && !gap_.empty() && abandoned_.empty() && segment_ != routine_index() &&
+  // Not a transition that was itself such an interrupt: music that flickers every hop would
+  // then keep the dancer in transitions without end.
+  if (!planned_ && !gap_.empty() && !gap_interrupted_ && abandoned_.empty() && segment_ != routine_index() &&
       segment_at(segment_).idle == heard_music_ &&
       gap_.size() - gap_index_ > static_cast<std::size_t>(options_.lead_frames))
     plan_transition(pick(d), heard_music_ ? "music started" : "silence");
@@ -587,12 +594,16 @@ Pose Synthesizer::advance_segment() {
 void Synthesizer::rejoin_late(motion::Motion& gap) {
   // The gap was made to follow the frame before switch_frame, but the segment played on for
   // late_frames more: started as it is, it would jump back that far (a step of 2-5 rad/s per
-  // bone in a 100 ms frame, seen live). Its start is blended onto the frames shown instead,
-  // as the seams are. Its end is blended again onto the target's first frames, as the worker
-  // made them, so it still joins the target.
+  // bone in a 100 ms frame, seen live). So the gap's first late_frames are dropped (as many
+  // as leave 20), and the target still shows at its planned frame, on its beat. The rest is
+  // blended onto the frames shown, over 10 frames whatever seam_blend_frames says, and its
+  // end again onto the target's first frames, as the worker made them, so it still joins the
+  // target.
   ++late_switches_;
   late_frames_ += planned_->late_frames;
   if (history_.size() < 2) return;
+  const int skip = std::clamp(planned_->late_frames, 0, gap.num_frames - 20);
+  if (skip > 0) gap = gap.slice(skip, gap.num_frames);
   std::vector<Pose> shown(history_.end() - 2, history_.end());
   const Segment& to = segment_at(planned_->to_segment);
   const Stretch head = {.clip = &library_->clips[static_cast<std::size_t>(to.clip)].motion,
@@ -605,8 +616,7 @@ void Synthesizer::rejoin_late(motion::Motion& gap) {
                         .frames = 2};
   std::vector<Pose> target;
   head.append_to(target);
-  inbetween::blend_seams(to_motion(shown), gap, to_motion(target),
-                         {.frames = std::clamp(options_.seam_blend_frames, 2, kGap / 2)});
+  inbetween::blend_seams(to_motion(shown), gap, to_motion(target), {.frames = 10});
 }
 
 void Synthesizer::mark_shown(int clip, int frame) {
@@ -659,6 +669,7 @@ Pose Synthesizer::next_frame() {
       gap_[static_cast<std::size_t>(f)].root = m.root_translation[static_cast<std::size_t>(f)];
     }
     events_.push_back({frame_, segment_, planned_->to_segment, planned_->reason, transitions_->learned()});
+    gap_interrupted_ = planned_->interrupts;
     // The new segment starts right after the gap, placed as planned.
     segment_ = planned_->to_segment;
     position_ = 0;

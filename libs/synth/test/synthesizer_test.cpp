@@ -54,6 +54,13 @@ std::vector<Activity> run(Synthesizer& s, const analysis::Descriptor& d, double 
   return out;
 }
 
+// A seam shows no jump: root within 5 cm and every joint within 0.2 rad of the frame before.
+void expect_continuous(const Pose& a, const Pose& b) {
+  EXPECT_LT((a.root - b.root).norm(), 0.05f);
+  for (std::size_t j = 0; j < a.rotations.size(); ++j)
+    EXPECT_LT(a.rotations[j].angularDistance(b.rotations[j]), 0.2f) << "joint " << j;
+}
+
 TEST(Synthesizer, IdlesWithoutMusicAndTheIdleBreathes) {
   World w;
   Synthesizer s(w.lib, w.segments, w.slerp);
@@ -159,11 +166,7 @@ TEST(Synthesizer, SilenceDuringATransitionLeavesItForIdleAtOnce) {
   ASSERT_EQ(s.transitions().back().reason, "silence");
   EXPECT_EQ(s.transitions().back().frame, quiet_at + 3);
   // The seam is continuous: the first frame of the new transition is near the last shown.
-  const Pose& a = shown[shown.size() - 2];
-  const Pose& b = shown.back();
-  EXPECT_LT((a.root - b.root).norm(), 0.05f);
-  for (std::size_t j = 0; j < a.rotations.size(); ++j)
-    EXPECT_LT(a.rotations[j].angularDistance(b.rotations[j]), 0.2f) << "joint " << j;
+  expect_continuous(shown[shown.size() - 2], shown.back());
   for (int f = 0; f < 60; ++f) (void)s.next_frame();
   EXPECT_EQ(s.activity(), Activity::kIdle);
 }
@@ -187,13 +190,32 @@ TEST(Synthesizer, MusicDuringAnIdleTransitionLeavesItForADanceAtOnce) {
   for (int f = 0; f < 4; ++f) shown.push_back(s.next_frame());
   ASSERT_EQ(s.transitions().back().reason, "music started");
   EXPECT_EQ(s.transitions().back().frame, music_at + 3);
-  const Pose& a = shown[shown.size() - 2];
-  const Pose& b = shown.back();
-  EXPECT_LT((a.root - b.root).norm(), 0.05f);
-  for (std::size_t j = 0; j < a.rotations.size(); ++j)
-    EXPECT_LT(a.rotations[j].angularDistance(b.rotations[j]), 0.2f) << "joint " << j;
+  expect_continuous(shown[shown.size() - 2], shown.back());
   for (int f = 0; f < 60; ++f) (void)s.next_frame();
   EXPECT_EQ(s.activity(), Activity::kDance);
+}
+
+// Music that flickers on and off every hop: a transition that cut another one short is never
+// cut short itself, so the dancer is not kept in transitions that each last a few frames.
+TEST(Synthesizer, FlickeringMusicNeverCutsShortTwoTransitionsInARow) {
+  World w;
+  Synthesizer s(w.lib, w.segments, w.slerp);
+  run(s, analysis::Descriptor{}, 1.5);
+  for (int hop = 0; hop < 40; ++hop) {
+    s.update(hop % 2 ? analysis::Descriptor{} : music(120));
+    for (int f = 0; f < 9; ++f) (void)s.next_frame();
+  }
+  const std::vector<TransitionEvent>& e = s.transitions();
+  ASSERT_GE(e.size(), 4u);
+  int short_ones = 0;
+  for (std::size_t i = 2; i < e.size(); ++i) {
+    const bool cut_short = e[i - 1].frame - e[i - 2].frame < 30;  // the one before was cut short
+    short_ones += cut_short;
+    if (cut_short) {
+      EXPECT_GE(e[i].frame - e[i - 1].frame, 30) << "transition " << i;
+    }
+  }
+  EXPECT_GT(short_ones, 0);  // the flicker did cut some short
 }
 
 // Silence that arrives while a jump is planned but not yet showing (waiting for its beat)
@@ -337,11 +359,7 @@ TEST(Synthesizer, ACutLeavesAJumpPickedForTheOldMusic) {
   ASSERT_EQ(s.transitions().size(), before + 1);
   EXPECT_EQ(s.transitions().back().reason, "cut");
   EXPECT_EQ(s.transitions().back().frame, cut_at + 3);
-  const Pose& a = shown[shown.size() - 2];
-  const Pose& b = shown.back();
-  EXPECT_LT((a.root - b.root).norm(), 0.05f);
-  for (std::size_t j = 0; j < a.rotations.size(); ++j)
-    EXPECT_LT(a.rotations[j].angularDistance(b.rotations[j]), 0.2f) << "joint " << j;
+  expect_continuous(shown[shown.size() - 2], shown.back());
   // A cut heard right after that jump ends (by default there is no wait) is answered at the
   // lead too, though the new segment has barely shown.
   while (s.activity() == Activity::kTransition) (void)s.next_frame();
@@ -444,10 +462,14 @@ TEST(Synthesizer, ALateWorkerIsRejoinedWhereTheDanceHasGot) {
   ASSERT_EQ(s.activity(), Activity::kTransition);
   EXPECT_EQ(s.late_switches(), late_before + 1);
   EXPECT_GE(s.late_frames(), 12);
-  const Pose& a = shown[shown.size() - 2];
-  const Pose& b = shown.back();  // the transition's first frame
-  for (std::size_t j = 0; j < a.rotations.size(); ++j)
-    EXPECT_LT(a.rotations[j].angularDistance(b.rotations[j]), 1.5f * segment_step) << "joint " << j;
+  // Into the transition and through its first 12 frames, where a blend would undo what the
+  // dance did while it waited, no step is larger than the dance's own (half as much again).
+  const std::size_t into = shown.size() - 1;  // the transition's first frame
+  for (int f = 0; f < 12; ++f) shown.push_back(s.next_frame());
+  for (std::size_t f = into; f < shown.size(); ++f)
+    for (std::size_t j = 0; j < shown[f].rotations.size(); ++j)
+      EXPECT_LT(shown[f - 1].rotations[j].angularDistance(shown[f].rotations[j]), 1.5f * segment_step)
+          << "frame " << f - into << " joint " << j;
 }
 
 TEST(Synthesizer, NeverJumpsBetweenFrames) {

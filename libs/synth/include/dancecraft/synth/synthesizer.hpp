@@ -95,9 +95,9 @@ struct SynthOptions {
   // angle (radians, the small-angle chord measure) between the joints below the hips of the
   // pose shown and of the segment's first frame: a
   // transition between two standing poses that differ much is a gesture, not idling.
-  // 0: any idle segment alike. bench_seams (idle): with 0.1, idle-to-idle transitions move
-  // 0.91x as fast as the idle segments, against 2.45x with 0; 107 distinct segments in 107
-  // transitions either way.
+  // 0: any idle segment alike. bench_seams (idle, 10 min): with 0.1, idle-to-idle transitions
+  // move 0.98x as fast as the idle segments, against 2.45x with 0; 109 distinct segments in
+  // 110 transitions (116 in 116 with 0).
   float idle_pose_sigma = 0.1f;
   // Routines: one plays on by its own clock this long after the song is lost (a noisy
   // stretch the locator cannot place), then the dancer leaves it.
@@ -224,6 +224,7 @@ class Synthesizer {
   std::int64_t late_frames_ = 0;
   std::vector<Pose> gap_;        // transition frames being played
   std::size_t gap_index_ = 0;
+  bool gap_interrupted_ = false;  // the transition showing cut another one short
   int gap_target_ = -1;
   std::int64_t frame_ = 0;
   bool segment_ending_ = false;
