@@ -61,6 +61,20 @@ void expect_continuous(const Pose& a, const Pose& b) {
     EXPECT_LT(a.rotations[j].angularDistance(b.rotations[j]), 0.2f) << "joint " << j;
 }
 
+// Cuts the showing transition short: 5 more frames of it, then descriptor d; the new
+// transition (of `reason`) must start at the lead, 3 frames on, continuing what showed.
+void expect_cut_short(Synthesizer& s, const analysis::Descriptor& d, const std::string& reason,
+                      std::vector<Pose>& shown) {
+  for (int f = 0; f < 5; ++f) shown.push_back(s.next_frame());
+  const std::int64_t at = s.frames_out();
+  s.update(d);
+  ASSERT_TRUE(s.transition_planned());
+  for (int f = 0; f < 4; ++f) shown.push_back(s.next_frame());  // the lead, then its first frame
+  ASSERT_EQ(s.transitions().back().reason, reason);
+  EXPECT_EQ(s.transitions().back().frame, at + 3);
+  expect_continuous(shown[shown.size() - 2], shown.back());
+}
+
 TEST(Synthesizer, IdlesWithoutMusicAndTheIdleBreathes) {
   World w;
   Synthesizer s(w.lib, w.segments, w.slerp);
@@ -158,15 +172,7 @@ TEST(Synthesizer, SilenceDuringATransitionLeavesItForIdleAtOnce) {
   std::vector<Pose> shown;
   while (s.activity() != Activity::kTransition) shown.push_back(s.next_frame());
   EXPECT_LE(s.transitions().back().frame, 1 + 3 + 45);  // lead 3 frames, not a beat's wait
-  for (int f = 0; f < 5; ++f) shown.push_back(s.next_frame());  // 6 frames into the transition
-  const std::int64_t quiet_at = s.frames_out();
-  s.update(analysis::Descriptor{});
-  ASSERT_TRUE(s.transition_planned());
-  for (int f = 0; f < 4; ++f) shown.push_back(s.next_frame());  // the lead, then its first frame
-  ASSERT_EQ(s.transitions().back().reason, "silence");
-  EXPECT_EQ(s.transitions().back().frame, quiet_at + 3);
-  // The seam is continuous: the first frame of the new transition is near the last shown.
-  expect_continuous(shown[shown.size() - 2], shown.back());
+  expect_cut_short(s, analysis::Descriptor{}, "silence", shown);  // 6 frames into the transition
   for (int f = 0; f < 60; ++f) (void)s.next_frame();
   EXPECT_EQ(s.activity(), Activity::kIdle);
 }
@@ -183,14 +189,7 @@ TEST(Synthesizer, MusicDuringAnIdleTransitionLeavesItForADanceAtOnce) {
   }
   ASSERT_EQ(s.activity(), Activity::kTransition);
   ASSERT_EQ(s.transitions().back().reason, "segment end");  // idle to idle
-  for (int f = 0; f < 5; ++f) shown.push_back(s.next_frame());
-  const std::int64_t music_at = s.frames_out();
-  s.update(music(120));
-  ASSERT_TRUE(s.transition_planned());
-  for (int f = 0; f < 4; ++f) shown.push_back(s.next_frame());
-  ASSERT_EQ(s.transitions().back().reason, "music started");
-  EXPECT_EQ(s.transitions().back().frame, music_at + 3);
-  expect_continuous(shown[shown.size() - 2], shown.back());
+  expect_cut_short(s, music(120), "music started", shown);
   for (int f = 0; f < 60; ++f) (void)s.next_frame();
   EXPECT_EQ(s.activity(), Activity::kDance);
 }
@@ -349,17 +348,10 @@ TEST(Synthesizer, ACutLeavesAJumpPickedForTheOldMusic) {
     }
   }
   ASSERT_TRUE(showing);
-  for (int f = 0; f < 5; ++f) shown.push_back(s.next_frame());
   before = s.transitions().size();
-  cut.time_s = s.frames_out() / 30.0;
-  cut_at = s.frames_out();
-  s.update(cut);
-  ASSERT_TRUE(s.transition_planned());
-  for (int f = 0; f < 4; ++f) shown.push_back(s.next_frame());
+  cut.time_s = (s.frames_out() + 5) / 30.0;  // the hop expect_cut_short hears it on
+  expect_cut_short(s, cut, "cut", shown);
   ASSERT_EQ(s.transitions().size(), before + 1);
-  EXPECT_EQ(s.transitions().back().reason, "cut");
-  EXPECT_EQ(s.transitions().back().frame, cut_at + 3);
-  expect_continuous(shown[shown.size() - 2], shown.back());
   // A cut heard right after that jump ends (by default there is no wait) is answered at the
   // lead too, though the new segment has barely shown.
   while (s.activity() == Activity::kTransition) (void)s.next_frame();
