@@ -192,34 +192,36 @@ void Synthesizer::cancel_planned() {
   planned_.reset();
 }
 
-int Synthesizer::pick(const analysis::Descriptor& d) {
-  std::span<const float> affinity;
-  if (d.type == analysis::MusicType::kNone && options_.idle_pose_sigma > 0 && !history_.empty() &&
-      !idle_ids_.empty()) {
-    // Local rotations below the hips (the hips' yaw and place are aligned at the switch), one
-    // joint at a time over all idle segments, so the loop runs over contiguous floats.
-    const Pose& now = history_.back();
-    const std::size_t n = idle_ids_.size();
-    idle_distance_.assign(n, 0.0f);
-    for (int j = 1; j < kJoints; ++j) {
-      const Quat& c = now.rotations[static_cast<std::size_t>(j)];
-      const float* q = idle_first_.data() + static_cast<std::size_t>(j - 1) * 4 * n;
-      for (std::size_t k = 0; k < n; ++k) {
-        const float dot = std::abs(q[k] * c.w() + q[n + k] * c.x() + q[2 * n + k] * c.y() + q[3 * n + k] * c.z());
-        // 2 sqrt(2 (1 - |dot|)): the angle between the two rotations for small angles (within
-        // 2 % up to 0.7 rad), without an acos per joint.
-        idle_distance_[k] += 2.0f * std::sqrt(std::max(0.0f, 2.0f * (1.0f - dot)));
-      }
-    }
-    affinity_.assign(segments_->size(), 1.0f);
-    const float scale = 1.0f / (static_cast<float>(kJoints - 1) * options_.idle_pose_sigma);
+std::span<const float> Synthesizer::idle_pose_affinity() {
+  // Local rotations below the hips (the hips' yaw and place are aligned at the switch), one
+  // joint at a time over all idle segments, so the loop runs over contiguous floats.
+  const Pose& now = history_.back();
+  const std::size_t n = idle_ids_.size();
+  idle_distance_.assign(n, 0.0f);
+  for (int j = 1; j < kJoints; ++j) {
+    const Quat& c = now.rotations[static_cast<std::size_t>(j)];
+    const float* q = idle_first_.data() + static_cast<std::size_t>(j - 1) * 4 * n;
     for (std::size_t k = 0; k < n; ++k) {
-      const float x = idle_distance_[k] * scale;
-      // Never 0: some segment must stay pickable.
-      affinity_[static_cast<std::size_t>(idle_ids_[k])] = std::max(1e-6f, std::exp(-x * x));
+      const float dot = std::abs(q[k] * c.w() + q[n + k] * c.x() + q[2 * n + k] * c.y() + q[3 * n + k] * c.z());
+      // 2 sqrt(2 (1 - |dot|)): the angle between the two rotations for small angles (within
+      // 2 % up to 0.7 rad), without an acos per joint.
+      idle_distance_[k] += 2.0f * std::sqrt(std::max(0.0f, 2.0f * (1.0f - dot)));
     }
-    affinity = affinity_;
   }
+  affinity_.assign(segments_->size(), 1.0f);
+  const float scale = 1.0f / (static_cast<float>(kJoints - 1) * options_.idle_pose_sigma);
+  for (std::size_t k = 0; k < n; ++k) {
+    const float x = idle_distance_[k] * scale;
+    // Never 0: some segment must stay pickable.
+    affinity_[static_cast<std::size_t>(idle_ids_[k])] = std::max(1e-6f, std::exp(-x * x));
+  }
+  return affinity_;
+}
+
+int Synthesizer::pick(const analysis::Descriptor& d) {
+  const bool match_pose = d.type == analysis::MusicType::kNone && options_.idle_pose_sigma > 0 &&
+                          !history_.empty() && !idle_ids_.empty();
+  const std::span<const float> affinity = match_pose ? idle_pose_affinity() : std::span<const float>{};
   const int i = lookup_.pick(d, rng_, play_counts_, unseen_, affinity);
   if (i >= 0) ++play_counts_[static_cast<std::size_t>(i)];
   return i;

@@ -169,6 +169,8 @@ class Synthesizer {
  private:
   struct Planned;
   int pick(const analysis::Descriptor& d);
+  // idle_pose_sigma's weight for every segment (1 for those not idle), from the pose shown last.
+  std::span<const float> idle_pose_affinity();
   Pose sample(int segment, double position) const;
   void start_segment(int segment, const Pose& from, bool align);
   // lead >= 0: switch after exactly that many frames (routines), not on a beat.
