@@ -1,21 +1,39 @@
-// libFuzzer target for the GLB parser: bad input may only throw dancecraft::Error, and what
-// it accepts must pass the skeleton's and the clips' own checks.
+// libFuzzer target for the GLB parser and the GLB exporter that reads an avatar: bad input may
+// only throw dancecraft::Error, what the parser accepts must pass the skeleton's and the
+// clips' own checks, and a dance the exporter writes onto an input must parse back with it.
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <optional>
 #include <span>
 
 #include "dancecraft/core/error.hpp"
+#include "dancecraft/motion/canonical.hpp"
 #include "dancecraft/motion/gltf.hpp"
+#include "dancecraft/motion/gltf_export.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  std::optional<dancecraft::motion::GltfRig> rig;
+  namespace motion = dancecraft::motion;
+  const auto bytes = std::as_bytes(std::span(data, size));
+  std::optional<motion::GltfRig> rig;
   try {
-    rig = dancecraft::motion::parse_glb(std::as_bytes(std::span(data, size)), "fuzz.glb");
+    rig = motion::parse_glb(bytes, "fuzz.glb");
   } catch (const dancecraft::Error&) {
     return 0;
   }
   rig->skeleton.validate("fuzz.glb");
   for (const auto& a : rig->animations) a.motion.validate("fuzz.glb");
+
+  motion::Motion dance = motion::Motion::with_size(2, motion::canonical::kJointCount, 30.0f);
+  dance.rotation(1, motion::canonical::kLeftUpperArm) = dancecraft::Quat(0.8f, 0.0f, 0.6f, 0.0f);
+  dance.root_translation[1] = dancecraft::Vec3(0.1f, 0.9f, 0.0f);
+  std::optional<motion::GlbExport> out;
+  try {
+    out = motion::export_glb(dance, bytes, "fuzz.glb");
+  } catch (const dancecraft::Error&) {
+    return 0;
+  }
+  const motion::GltfRig back = motion::parse_glb(out->bytes, "exported fuzz.glb");
+  if (back.animations.empty() || back.animations[0].name != "dancecraft") std::abort();
   return 0;
 }

@@ -1,5 +1,6 @@
-// dancecraft dance SONG -o out.bvh: a whole song danced offline, as the live system would
-// dance it (the analyzer's hops drive the synthesizer), exported as BVH with a JSON report.
+// dancecraft dance SONG -o out.bvh|out.glb [--avatar FILE]: a whole song danced offline, as the
+// live system would dance it (the analyzer's hops drive the synthesizer), exported as BVH on
+// the canonical skeleton and/or as GLB on the user's avatar (or a mannequin), with a report.
 // With --routines DIR the song locator listens as well, hop by hop, and the authored routines
 // bound to the song play when their range does.
 #include <chrono>
@@ -19,6 +20,7 @@
 #include "dancecraft/inbetween/transition_net.hpp"
 #include "dancecraft/motion/bvh.hpp"
 #include "dancecraft/motion/canonical.hpp"
+#include "dancecraft/motion/gltf_export.hpp"
 #include "dancecraft/motion/library.hpp"
 #include "dancecraft/synth/routine.hpp"
 #include "dancecraft/synth/synthesizer.hpp"
@@ -29,7 +31,8 @@ namespace {
 
 struct DanceOptions {
   std::string song;
-  std::string out;
+  std::vector<std::string> out;  // .bvh or .glb, by extension
+  std::string avatar;            // "" = the mannequin
   std::string report;
   std::string library = "build/library.dclib";
   std::string weights;  // "" = the repository's
@@ -63,7 +66,31 @@ Located locate_hops(const std::vector<analysis::ReferenceTrack>& tracks, std::sp
   return out;
 }
 
+bool is_glb(const std::string& path) {
+  const std::string ext = core::logical_extension(path);
+  return ext == ".glb" || ext == ".vrm";
+}
+
+// Refuses an output it cannot write, and an avatar it cannot dance on, before the song is
+// analysed and danced, so a long song's work is not lost at the end.
+void check_outputs(const DanceOptions& o) {
+  bool glb = false;
+  for (const std::string& out : o.out) {
+    const std::string ext = core::logical_extension(out);
+    if (ext != ".bvh" && !is_glb(out)) fail(out, "an output must end in .bvh or .glb");
+    glb = glb || is_glb(out);
+  }
+  if (o.avatar.empty()) return;
+  if (!glb) fail(o.avatar, "--avatar needs a .glb output (-o dance.glb)");
+  const motion::Motion still = motion::Motion::with_size(1, motion::canonical::kJointCount, 30.0f);
+  motion::Motion rest = still;
+  rest.root_translation[0] = motion::canonical::skeleton().offsets[0];
+  const std::string bytes = core::read_file(o.avatar, std::size_t{256} << 20);
+  motion::export_glb(rest, std::as_bytes(std::span(bytes.data(), bytes.size())), o.avatar);
+}
+
 void run(const DanceOptions& o) {
+  check_outputs(o);
   motion::Library library = motion::load_library(o.library);
   // Segments first: a routine's own motion file is appended to the library below and plays
   // only as that routine, never as improvisation material.
@@ -135,10 +162,20 @@ void run(const DanceOptions& o) {
       p.error_sum += err, p.error_max = std::max(p.error_max, err), ++p.frames;
     }
   }, located.songs);
-  motion::export_bvh(o.out, motion::canonical::skeleton(), out);
+  std::string written;
+  for (const std::string& path : o.out) {
+    if (is_glb(path)) {
+      const motion::GlbExport e = motion::write_dance_glb(path, out, o.avatar);
+      written += " " + path + " (" + (o.avatar.empty() ? std::string("mannequin") : o.avatar) + ", " +
+                 std::to_string(e.animated_bones) + " bones)";
+    } else {
+      motion::export_bvh(path, motion::canonical::skeleton(), out);
+      written += " " + path;
+    }
+  }
   std::cerr << "dance: " << frames << " frames (" << buffer.duration_s() << " s), "
             << dancer.transitions().size() << " transitions"
-            << (transitions->learned() ? "" : " (SLERP fallback)") << " -> " << o.out << "\n";
+            << (transitions->learned() ? "" : " (SLERP fallback)") << " ->" << written << "\n";
   nlohmann::json routine_report = nlohmann::json::array();
   for (std::size_t i = 0; i < played.size(); ++i) {
     const synth::BoundRoutine& b = routines.routines[i];
@@ -202,9 +239,12 @@ void run(const DanceOptions& o) {
 
 void add_dance_command(CLI::App& app) {
   auto o = std::make_shared<DanceOptions>();
-  auto* cmd = app.add_subcommand("dance", "Dance a whole audio file offline and export it as BVH");
+  auto* cmd = app.add_subcommand("dance", "Dance a whole audio file offline and export it as BVH or GLB");
   cmd->add_option("song", o->song, "Audio file (WAV, FLAC, OGG, MP3)")->required();
-  cmd->add_option("-o,--out", o->out, "BVH file to write")->required();
+  cmd->add_option("-o,--out", o->out,
+                  "File to write: .bvh (canonical skeleton) or .glb (the --avatar, or a mannequin); may repeat")
+      ->required();
+  cmd->add_option("--avatar", o->avatar, "GLB or VRM avatar the .glb output dances on (default: a mannequin)");
   cmd->add_option("--report", o->report, "JSON timeline of segments, transitions and music");
   cmd->add_option("--seed", o->seed, "Random seed: the same seed dances the same dance");
   cmd->add_option("--library", o->library, "Library file (dancecraft library build)");

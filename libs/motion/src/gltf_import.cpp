@@ -17,6 +17,7 @@
 #include "dancecraft/core/file_io.hpp"
 #include "dancecraft/motion/forward_kinematics.hpp"
 #include "dancecraft/motion/gltf.hpp"
+#include "glb_container.hpp"
 
 // The tinygltf implementation lives in this file only. Pixels are never needed, so stb_image
 // is not compiled in: images get a no-op loader and untrusted image bytes are never decoded.
@@ -47,7 +48,7 @@ namespace {
 static_assert(std::endian::native == std::endian::little,
               "GLB headers and accessor bytes are read in place as little-endian");
 
-using Bytes = std::span<const unsigned char>;
+using Bytes = glb::Bytes;
 
 // Limits that keep a hostile file from exhausting memory; real rigs are far below them.
 constexpr std::size_t kMaxViewBytes = std::size_t{512} << 20;     // one decoded bufferView
@@ -63,83 +64,6 @@ constexpr float kMovedOffset = 1e-4f;
 
 constexpr const char* kMeshopt = "EXT_meshopt_compression";
 constexpr const char* kStubUri = "data:application/octet-stream;base64,AAAA";
-
-// ---------------------------------------------------------------------------------------
-// GLB container
-
-constexpr std::uint32_t kGlbMagic = 0x46546C67u;   // "glTF"
-constexpr std::uint32_t kJsonChunk = 0x4E4F534Au;  // "JSON"
-constexpr std::size_t kHeaders = 20;               // file header + first chunk header
-
-std::uint32_t u32_at(Bytes b, std::size_t at) {
-  std::uint32_t v = 0;
-  std::memcpy(&v, b.data() + at, 4);
-  return v;
-}
-
-bool has_glb_magic(Bytes b) { return b.size() >= 4 && u32_at(b, 0) == kGlbMagic; }
-
-struct GlbLayout {
-  std::size_t length = 0;  // bytes the header claims (the rest of the input is ignored)
-  std::string_view json;
-  std::size_t after_json = 0;  // offset of the chunk after the JSON chunk
-};
-
-// Checks every length in the container before tinygltf sees it: tinygltf 2.7 lets a BIN chunk
-// claim 8 bytes more than the file holds (it forgets the chunk header when it compares), and
-// reports most damage only as "Invalid glTF binary.".
-GlbLayout check_glb(Bytes b, std::string_view source) {
-  if (b.size() < kHeaders)
-    fail(source,
-         "truncated GLB: " + std::to_string(b.size()) + " bytes, its headers alone need 20");
-  if (u32_at(b, 0) != kGlbMagic) fail(source, "not a GLB file (it does not start with 'glTF')");
-  if (const auto version = u32_at(b, 4); version != 2)
-    fail(source, "GLB version " + std::to_string(version) + ", only version 2 is supported");
-  GlbLayout g;
-  g.length = u32_at(b, 8);
-  if (g.length > b.size())
-    fail(source, "truncated GLB: its header says " + std::to_string(g.length) +
-                     " bytes, the input has " + std::to_string(b.size()));
-  if (g.length < kHeaders)
-    fail(source, "GLB length " + std::to_string(g.length) + " is shorter than its headers");
-  if (u32_at(b, 16) != kJsonChunk) fail(source, "the first GLB chunk is not JSON");
-  const std::size_t json_length = u32_at(b, 12);
-  if (json_length == 0 || json_length > g.length - kHeaders)
-    fail(source, "JSON chunk length " + std::to_string(json_length) +
-                     " does not fit in the GLB's " + std::to_string(g.length) + " bytes");
-  g.json = {reinterpret_cast<const char*>(b.data() + kHeaders), json_length};
-  g.after_json = kHeaders + json_length;
-  const std::size_t rest = g.length - g.after_json;
-  if (rest > 0 && rest < 8)
-    fail(source, std::to_string(rest) + " stray bytes after the JSON chunk");
-  if (rest >= 8 && u32_at(b, g.after_json) > rest - 8)
-    fail(source, "chunk length " + std::to_string(u32_at(b, g.after_json)) +
-                     " after the JSON chunk runs past the end of the GLB (" +
-                     std::to_string(rest - 8) + " bytes left)");
-  return g;
-}
-
-// A new GLB with `json` as its JSON chunk and the original chunks after it.
-std::vector<unsigned char> with_json_chunk(Bytes b, const GlbLayout& g, std::string json,
-                                           std::string_view source) {
-  json.resize((json.size() + 3) / 4 * 4, ' ');  // chunks end on 4-byte boundaries
-  const Bytes tail = b.subspan(g.after_json, g.length - g.after_json);
-  const std::size_t total = kHeaders + json.size() + tail.size();
-  if (total > std::numeric_limits<std::uint32_t>::max()) fail(source, "GLB larger than 4 GiB");
-  std::vector<unsigned char> out(total);
-  const auto put = [&](std::size_t at, std::size_t v) {
-    const auto u = static_cast<std::uint32_t>(v);
-    std::memcpy(out.data() + at, &u, 4);
-  };
-  put(0, kGlbMagic);
-  put(4, 2);
-  put(8, total);
-  put(12, json.size());
-  put(16, kJsonChunk);
-  std::memcpy(out.data() + kHeaders, json.data(), json.size());
-  if (!tail.empty()) std::memcpy(out.data() + kHeaders + json.size(), tail.data(), tail.size());
-  return out;
-}
 
 // ---------------------------------------------------------------------------------------
 // Loading with tinygltf
@@ -221,10 +145,10 @@ tinygltf::Model load_model(Bytes bytes, Container kind, std::string_view source,
   std::string text;
   Bytes input = bytes;
   if (kind == Container::kGlb) {
-    const GlbLayout g = check_glb(bytes, source);
+    const glb::Layout g = glb::check(bytes, source);
     input = bytes.first(g.length);
     if (auto json = stub_meshopt_fallbacks(g.json)) {
-      patched = with_json_chunk(bytes, g, std::move(*json), source);
+      patched = glb::with_json_chunk(bytes, g, std::move(*json), source);
       input = patched;
     }
   } else {
@@ -1228,7 +1152,7 @@ GltfRig import_gltf(const std::filesystem::path& path, const GltfImportOptions& 
   const std::string data = core::read_file(path);
   const Bytes bytes(reinterpret_cast<const unsigned char*>(data.data()), data.size());
   const Container kind =
-      !has_glb_magic(bytes) && looks_like_json(bytes) ? Container::kJson : Container::kGlb;
+      !glb::has_magic(bytes) && looks_like_json(bytes) ? Container::kJson : Container::kGlb;
   return build_rig(load_model(bytes, kind, source, path.parent_path()), source, options);
 }
 

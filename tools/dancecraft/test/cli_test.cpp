@@ -2,7 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -192,6 +194,58 @@ TEST_F(Cli, DanceWritesABvhThatReimportsAndAReportOfItsTimeline) {
   const std::string sa((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
   const std::string sb((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
   EXPECT_TRUE(sa == sb) << "two runs with --seed 3 differ";
+}
+
+// The GLB of the first 4 bytes-length-prefixed JSON chunk.
+nlohmann::json glb_json(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  const std::string s((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (s.size() < 20 || s.compare(0, 4, "glTF") != 0) return {};
+  std::uint32_t length = 0;
+  std::memcpy(&length, s.data() + 12, 4);
+  return nlohmann::json::parse(s.substr(20, length));
+}
+
+// The same dance as BVH and as GLB on a VRM avatar and on the mannequin, in one run each.
+TEST_F(Cli, DanceWritesAGlbOnTheAvatarOrAMannequin) {
+  ASSERT_EQ(build_.code, 0);
+  const std::string song = (kData / "audio-examples/latin_samba_brid_M4-01-SA.flac").string();
+  const fs::path avatar = kData / "avatars/godette.vrm";
+  const fs::path glb = kTmp / "godette_dance.glb", bvh = kTmp / "godette_dance.bvh";
+  RunResult r = run("dance " + song + " -o " + bvh.string() + " -o " + glb.string() + " --avatar " +
+                    avatar.string() + " --seed 3 --library " + (kTmp / "lib.dclib").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(fs::exists(bvh));
+  const nlohmann::json j = glb_json(glb);
+  ASSERT_TRUE(j.is_object()) << "not a GLB";
+  EXPECT_TRUE(j["extensions"].contains("VRM")) << "the avatar's VRM data is kept";
+  ASSERT_GE(j["animations"].size(), 1u);
+  EXPECT_EQ(j["animations"][0]["name"], "dancecraft");
+  const int input = j["animations"][0]["samplers"][0]["input"].get<int>();
+  EXPECT_EQ(j["accessors"][input]["count"].get<int>(), 171);  // every frame of the 5.7 s song
+  EXPECT_NEAR(j["accessors"][input]["max"][0].get<double>(), 170 / 30.0, 1e-4);
+  EXPECT_GE(j["animations"][0]["channels"].size(), 20u);
+  // No avatar: the mannequin.
+  const fs::path plain = kTmp / "mannequin_dance.glb";
+  r = run("dance " + song + " -o " + plain.string() + " --seed 3 --library " + (kTmp / "lib.dclib").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(glb_json(plain)["asset"]["generator"], "dancecraft mannequin");
+  // An avatar it cannot use, or an output it cannot write, stops before the song is danced.
+  r = run("dance " + song + " -o " + (kTmp / "x.glb").string() + " --avatar /nonexistent/me.vrm --library " +
+          (kTmp / "lib.dclib").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("/nonexistent/me.vrm"), std::string::npos) << r.out;
+  r = run("dance " + song + " -o " + (kTmp / "x.bvh").string() + " --avatar " + avatar.string() +
+          " --library " + (kTmp / "lib.dclib").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("needs a .glb output"), std::string::npos) << r.out;
+  r = run("dance " + song + " -o " + (kTmp / "x.fbx").string() + " --library " + (kTmp / "lib.dclib").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("x.fbx: an output must end in .bvh or .glb"), std::string::npos) << r.out;
+  r = run("dance " + song + " -o " + (kTmp / "y.glb").string() + " --avatar " +
+          (kData / "avatars/khronos-cesiumman.glb").string() + " --library " + (kTmp / "lib.dclib").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("khronos-cesiumman.glb: not a humanoid rig"), std::string::npos) << r.out;
 }
 
 // The committed routine on its song: entered at its range's start, left at its end.

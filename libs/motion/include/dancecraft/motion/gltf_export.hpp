@@ -1,0 +1,51 @@
+#pragma once
+// A dance on the canonical skeleton written as a GLB: onto an avatar the user brings (GLB or
+// VRM, its meshes, skins, materials and extensions kept byte for byte, the dance added as its
+// first animation), or onto a built-in mannequin (boxes skinned to the canonical joints) when
+// there is none. Blender, three.js and glTF viewers play it as is.
+//
+// Each mapped bone's world rotation becomes G * A * R, as the web client's GltfRig does
+// (web/src/retarget.js): G the canonical joint's world rotation, R the bone's rest world
+// rotation, A the rotation that turns the bone's rest direction (towards its next mapped
+// joint down the chain) onto the canonical one; for the hips A matches the whole frame (up
+// the spine, left across the thighs), so avatars modelled in an A-pose, arms down or facing
+// +X dance like T-posed ones facing +Z. The hips move with the canonical root, scaled by the
+// avatar's hip height above its ankles.
+#include <cstddef>
+#include <filesystem>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "dancecraft/motion/motion.hpp"
+
+namespace dancecraft::motion {
+
+struct GlbExportOptions {
+  std::string animation_name = "dancecraft";
+};
+
+struct GlbExport {
+  std::vector<std::byte> bytes;  // the GLB file
+  int animated_bones = 0;        // bones that got a rotation channel
+  std::vector<int> missing;      // canonical joints the avatar has no bone for
+  float scale = 1.0f;            // avatar units per canonical metre
+  bool vrm_humanoid = false;     // bones from the file's VRM humanoid map, not from names
+};
+
+// `motion` is on motion::canonical::skeleton(); `avatar` a GLB or VRM file's bytes, named
+// `source` in errors (not a GLB, damaged, not a humanoid rig, non-finite motion).
+GlbExport export_glb(const Motion& motion, std::span<const std::byte> avatar,
+                     std::string_view source, const GlbExportOptions& = {});
+// The same on the built-in mannequin.
+GlbExport export_glb(const Motion& motion, const GlbExportOptions& = {});
+// The mannequin itself, at rest: a skinned GLB of the canonical skeleton, 1.75 m tall.
+std::vector<std::byte> mannequin_glb();
+
+// Writes `motion` to `out` (atomically) on the avatar file, or on the mannequin when
+// `avatar` is empty.
+GlbExport write_dance_glb(const std::filesystem::path& out, const Motion& motion,
+                          const std::filesystem::path& avatar, const GlbExportOptions& = {});
+
+}  // namespace dancecraft::motion

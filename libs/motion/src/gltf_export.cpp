@@ -1,0 +1,692 @@
+#include "dancecraft/motion/gltf_export.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include "dancecraft/core/error.hpp"
+#include "dancecraft/core/file_io.hpp"
+#include "dancecraft/motion/canonical.hpp"
+#include "dancecraft/motion/forward_kinematics.hpp"
+#include "dancecraft/motion/gltf.hpp"
+#include "dancecraft/motion/humanoid_names.hpp"
+#include "glb_container.hpp"
+
+// The avatar's JSON is edited as JSON (nlohmann) and its BIN chunk is copied, rather than
+// round-tripping the file through tinygltf's writer: that writer would re-encode images,
+// drop the byte length of EXT_meshopt_compression fallback buffers and rewrite extensions it
+// does not model, so a VRM or a compressed avatar would not come back as it went in.
+
+namespace dancecraft::motion {
+namespace {
+
+using nlohmann::json;
+using namespace canonical;
+using Affine = Eigen::Affine3f;
+
+constexpr int kFloat = 5126;
+constexpr int kUnsignedShort = 5123;
+constexpr int kArrayBuffer = 34962;
+constexpr int kElementArrayBuffer = 34963;
+constexpr std::size_t kMaxNodes = 100'000;
+
+// The new bytes of a file: appended to the BIN chunk, each piece on a 4-byte boundary.
+class BinWriter {
+ public:
+  explicit BinWriter(std::vector<unsigned char> bin) : bin_(std::move(bin)) { pad(); }
+  // A bufferView of `bytes` (and its index in `views`).
+  int view(std::span<const unsigned char> bytes, json& views, int target = 0) {
+    json v = {{"buffer", 0}, {"byteOffset", bin_.size()}, {"byteLength", bytes.size()}};
+    if (target != 0) v["target"] = target;
+    bin_.insert(bin_.end(), bytes.begin(), bytes.end());
+    pad();
+    views.push_back(std::move(v));
+    return static_cast<int>(views.size()) - 1;
+  }
+  template <class T>
+  int accessor(std::span<const T> values, int component, int count, std::string_view type,
+               json& doc, int target = 0) {
+    const auto* p = reinterpret_cast<const unsigned char*>(values.data());
+    const int v = view({p, values.size_bytes()}, doc["bufferViews"], target);
+    doc["accessors"].push_back(
+        {{"bufferView", v}, {"componentType", component}, {"count", count}, {"type", type}});
+    return static_cast<int>(doc["accessors"].size()) - 1;
+  }
+  const std::vector<unsigned char>& bytes() const { return bin_; }
+
+ private:
+  void pad() { bin_.resize((bin_.size() + 3) / 4 * 4, 0); }
+  std::vector<unsigned char> bin_;
+};
+
+json& array_at(json& doc, const char* key) {
+  if (!doc.contains(key)) doc[key] = json::array();
+  if (!doc[key].is_array())
+    throw std::runtime_error(std::string("\"") + key + "\" is not an array");
+  return doc[key];
+}
+
+float number(const json& v, float fallback) { return v.is_number() ? v.get<float>() : fallback; }
+
+// A node's rest transform in its parent.
+struct NodeRest {
+  Quat rotation = Quat::Identity();
+  Vec3 translation = Vec3::Zero();
+  Vec3 scale = Vec3::Ones();
+  Affine local = Affine::Identity();
+  int parent = -1;
+  int depth = 0;
+  bool has_matrix = false;
+};
+
+std::vector<NodeRest> read_nodes(const json& nodes, std::string_view source) {
+  if (nodes.size() > kMaxNodes) fail(source, "more than 100000 nodes");
+  std::vector<NodeRest> out(nodes.size());
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    const json& n = nodes[i];
+    NodeRest& r = out[i];
+    if (const auto m = n.find("matrix"); m != n.end() && m->is_array() && m->size() == 16) {
+      Eigen::Matrix4f mat;
+      for (int k = 0; k < 16; ++k) mat(k % 4, k / 4) = number((*m)[static_cast<std::size_t>(k)], 0);
+      r.local.matrix() = mat;
+      r.has_matrix = true;
+      Mat3 rot, scale;
+      r.local.computeRotationScaling(&rot, &scale);
+      r.rotation = Quat(rot).normalized();
+      r.translation = r.local.translation();
+      r.scale = scale.diagonal();
+    } else {
+      if (const auto t = n.find("translation"); t != n.end() && t->is_array() && t->size() == 3)
+        r.translation = Vec3(number((*t)[0], 0), number((*t)[1], 0), number((*t)[2], 0));
+      if (const auto q = n.find("rotation"); q != n.end() && q->is_array() && q->size() == 4)
+        r.rotation =
+            Quat(number((*q)[3], 1), number((*q)[0], 0), number((*q)[1], 0), number((*q)[2], 0));
+      if (const auto s = n.find("scale"); s != n.end() && s->is_array() && s->size() == 3)
+        r.scale = Vec3(number((*s)[0], 1), number((*s)[1], 1), number((*s)[2], 1));
+      if (r.rotation.norm() < 1e-6f) r.rotation = Quat::Identity();
+      r.rotation.normalize();
+      r.local = Affine::Identity();
+      r.local.translate(r.translation).rotate(r.rotation).scale(r.scale);
+    }
+    if (!r.local.matrix().allFinite())
+      fail(source, "node " + std::to_string(i) + " has a non-finite transform");
+  }
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    const auto c = nodes[i].find("children");
+    if (c == nodes[i].end() || !c->is_array()) continue;
+    for (const json& child : *c) {
+      if (!child.is_number_integer())
+        fail(source, "node " + std::to_string(i) + " has a child that is not an index");
+      const auto k = child.get<long long>();
+      if (k < 0 || static_cast<std::size_t>(k) >= out.size() ||
+          out[static_cast<std::size_t>(k)].parent >= 0 || static_cast<std::size_t>(k) == i)
+        fail(source, "node " + std::to_string(i) + " has a bad child " + std::to_string(k));
+      out[static_cast<std::size_t>(k)].parent = static_cast<int>(i);
+    }
+  }
+  // Depths, refusing cycles (a node that is its own ancestor).
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    int d = 0;
+    for (int p = out[i].parent; p >= 0; p = out[static_cast<std::size_t>(p)].parent)
+      if (++d > static_cast<int>(out.size())) fail(source, "the node hierarchy has a cycle");
+    out[i].depth = d;
+  }
+  return out;
+}
+
+// World rest matrices, parents first.
+std::vector<Affine> world_rest(const std::vector<NodeRest>& nodes, std::span<const int> order) {
+  std::vector<Affine> world(nodes.size(), Affine::Identity());
+  for (const int n : order) {
+    const NodeRest& r = nodes[static_cast<std::size_t>(n)];
+    world[static_cast<std::size_t>(n)] =
+        r.parent < 0 ? r.local : world[static_cast<std::size_t>(r.parent)] * r.local;
+  }
+  return world;
+}
+
+Quat rotation_of(const Affine& m) {
+  Mat3 rot, scale;
+  m.computeRotationScaling(&rot, &scale);
+  return Quat(rot).normalized();
+}
+
+// Canonical rest world positions of the joints.
+std::array<Vec3, kJointCount> canonical_rest() {
+  std::vector<Transform> w(kJointCount);
+  rest_pose(skeleton(), w);
+  std::array<Vec3, kJointCount> out;
+  for (int j = 0; j < kJointCount; ++j)
+    out[static_cast<std::size_t>(j)] = w[static_cast<std::size_t>(j)].translation;
+  return out;
+}
+
+// Below this distance (glTF units) two joints are one point: Godette's spine sits on its hips.
+constexpr float kSamePoint = 1e-4f;
+
+// The first mapped joint down j's primary chain (its main child, that one's, ...) that is
+// not at j's own place, or -1.
+int next_mapped(int j, const std::array<int, kJointCount>& node_of,
+                const std::vector<Affine>& world) {
+  const auto at = [&](int t) {
+    return Vec3(
+        world[static_cast<std::size_t>(node_of[static_cast<std::size_t>(t)])].translation());
+  };
+  for (int t = primary_child_target(j); t < kJointCount; t = primary_child_target(t))
+    if (node_of[static_cast<std::size_t>(t)] >= 0 && (at(t) - at(j)).norm() > kSamePoint) return t;
+  return -1;
+}
+
+int nearest_mapped_ancestor(int j, const std::array<int, kJointCount>& node_of) {
+  for (int p = skeleton().parents[static_cast<std::size_t>(j)]; p >= 0;
+       p = skeleton().parents[static_cast<std::size_t>(p)])
+    if (node_of[static_cast<std::size_t>(p)] >= 0) return p;
+  return -1;
+}
+
+// Avatar frame -> canonical axes from the hips, thighs and spine, or nullopt when degenerate.
+std::optional<Quat> hips_align(const std::array<int, kJointCount>& node_of,
+                               const std::vector<Affine>& world) {
+  const auto pos = [&](int j) {
+    return Vec3(
+        world[static_cast<std::size_t>(node_of[static_cast<std::size_t>(j)])].translation());
+  };
+  for (const int j : {kHips, kLeftUpperLeg, kRightUpperLeg})
+    if (node_of[static_cast<std::size_t>(j)] < 0) return std::nullopt;
+  const Vec3 across = pos(kLeftUpperLeg) - pos(kRightUpperLeg);
+  if (across.norm() < 1e-6f) return std::nullopt;
+  const Vec3 left = across.normalized();
+  const int above = next_mapped(kHips, node_of, world);
+  if (above < 0) return std::nullopt;
+  Vec3 up = pos(above) - pos(kHips);
+  up -= up.dot(left) * left;
+  if (up.norm() < kSamePoint) return std::nullopt;
+  up.normalize();
+  Mat3 basis;
+  basis.col(0) = left;
+  basis.col(1) = up;
+  basis.col(2) = left.cross(up);
+  return Quat(basis).conjugate();
+}
+
+struct Mapping {
+  std::array<int, kJointCount> node_of{};
+  std::vector<int> missing;
+  bool vrm = false;
+};
+
+Mapping map_bones(const GltfRig& rig, const json& nodes, std::string_view source) {
+  Mapping m;
+  m.node_of.fill(-1);
+  const auto node_of_joint = [&](int joint) {
+    return joint >= 0 && static_cast<std::size_t>(joint) < rig.node_of_joint.size()
+               ? rig.node_of_joint[static_cast<std::size_t>(joint)]
+               : -1;
+  };
+  if (!rig.humanoid.empty()) {
+    m.vrm = true;
+    for (int j = 0; j < kJointCount; ++j)
+      m.node_of[static_cast<std::size_t>(j)] = node_of_joint(rig.humanoid_joint(joint_name(j)));
+    std::string lacking;
+    for (const int j : required_humanoid_joints())
+      if (m.node_of[static_cast<std::size_t>(j)] < 0)
+        lacking += (lacking.empty() ? "" : ", ") + std::string(joint_name(j));
+    if (!lacking.empty()) fail(source, "its VRM humanoid has no bone for " + lacking);
+  } else {
+    // The skin joints by their own node names (the importer's names are made unique).
+    std::vector<std::string> names;
+    std::vector<int> node_index;
+    for (const int n : rig.node_of_joint) {
+      if (n < 0) continue;
+      const json& node = nodes[static_cast<std::size_t>(n)];
+      const auto name = node.find("name");
+      names.push_back(name != node.end() && name->is_string() ? name->get<std::string>() : "");
+      node_index.push_back(n);
+    }
+    const HumanoidGuess g = require_humanoid(names, source);
+    for (int j = 0; j < kJointCount; ++j) {
+      const int b = g.bone[static_cast<std::size_t>(j)];
+      m.node_of[static_cast<std::size_t>(j)] = b < 0 ? -1 : node_index[static_cast<std::size_t>(b)];
+    }
+  }
+  for (int j = 0; j < kJointCount; ++j)
+    if (m.node_of[static_cast<std::size_t>(j)] < 0) m.missing.push_back(j);
+  return m;
+}
+
+Quat same_hemisphere(const Quat& q, const Quat& previous) {
+  return q.dot(previous) < 0 ? Quat(-q.w(), -q.x(), -q.y(), -q.z()) : q;
+}
+
+GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
+               const GlbExportOptions& options) {
+  if (motion.num_joints != kJointCount)
+    fail(source, "the dance has " + std::to_string(motion.num_joints) +
+                     " joints, the canonical skeleton " +
+                     std::to_string(static_cast<int>(kJointCount)));
+  if (motion.num_frames < 1) fail(source, "the dance has no frames");
+  if (!(motion.fps > 0.0f) || !std::isfinite(motion.fps))
+    fail(source, "the dance has no frame rate");
+  motion.validate("dance for " + std::string(source));
+
+  const glb::Layout layout = glb::check(avatar, source);
+  const GltfRig rig =
+      parse_glb(std::as_bytes(avatar), source, {.fps = std::nullopt, .load_animations = false});
+  json doc = json::parse(layout.json.begin(), layout.json.end(), nullptr, false);
+  if (doc.is_discarded() || !doc.is_object()) fail(source, "its JSON chunk does not parse");
+
+  GlbExport out;
+  try {
+    json& nodes_json = array_at(doc, "nodes");
+    const std::vector<NodeRest> nodes = read_nodes(nodes_json, source);
+    std::vector<int> order(nodes.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+      return nodes[static_cast<std::size_t>(a)].depth < nodes[static_cast<std::size_t>(b)].depth;
+    });
+    const std::vector<Affine> world = world_rest(nodes, order);
+
+    const Mapping map = map_bones(rig, nodes_json, source);
+    out.missing = map.missing;
+    out.vrm_humanoid = map.vrm;
+    const auto node = [&](int j) { return map.node_of[static_cast<std::size_t>(j)]; };
+    const auto pos = [&](int j) {
+      return Vec3(world[static_cast<std::size_t>(node(j))].translation());
+    };
+    const std::array<Vec3, kJointCount> canon = canonical_rest();
+
+    // A per mapped joint, then the bone's target world rotation at rest, A * R.
+    std::array<std::optional<Quat>, kJointCount> align{};
+    for (int j = 0; j < kJointCount; ++j) {
+      if (node(j) < 0) continue;
+      if (j == kHips) {
+        align[kHips] = hips_align(map.node_of, world);
+        if (align[kHips]) continue;
+      }
+      const int c = next_mapped(j, map.node_of, world);
+      if (c < 0) continue;
+      const Vec3 have = pos(c) - pos(j);
+      const Vec3 want = canon[static_cast<std::size_t>(c)] - canon[static_cast<std::size_t>(j)];
+      if (have.norm() > 1e-7f && want.norm() > 1e-7f)
+        align[static_cast<std::size_t>(j)] =
+            Quat::FromTwoVectors(have.normalized(), want.normalized());
+    }
+    // A bone with nothing mapped below it (hands, head, toes) keeps its rest relation to the
+    // bone above it.
+    for (int j = 0; j < kJointCount; ++j) {
+      if (node(j) < 0 || align[static_cast<std::size_t>(j)]) continue;
+      const int a = nearest_mapped_ancestor(j, map.node_of);
+      align[static_cast<std::size_t>(j)] = a >= 0 && align[static_cast<std::size_t>(a)]
+                                               ? *align[static_cast<std::size_t>(a)]
+                                               : Quat::Identity();
+    }
+    std::vector<int> joint_of_node(nodes.size(), -1);
+    std::array<Quat, kJointCount> target{};
+    for (int j = 0; j < kJointCount; ++j) {
+      if (node(j) < 0) continue;
+      joint_of_node[static_cast<std::size_t>(node(j))] = j;
+      target[static_cast<std::size_t>(j)] = (*align[static_cast<std::size_t>(j)] *
+                                             rotation_of(world[static_cast<std::size_t>(node(j))]))
+                                                .normalized();
+    }
+
+    // Scale and ground from the hips' height above the ankles (the knees when the rig has no
+    // feet), so the mesh is never decoded and hair or props do not count.
+    const float hips_y = pos(kHips).y();
+    const bool feet = node(kLeftFoot) >= 0 && node(kRightFoot) >= 0;
+    const int low_l = feet ? kLeftFoot : kLeftLowerLeg, low_r = feet ? kRightFoot : kRightLowerLeg;
+    const float avatar_drop = hips_y - 0.5f * (pos(low_l).y() + pos(low_r).y());
+    const float canon_drop = canon[kHips].y() - 0.5f * (canon[static_cast<std::size_t>(low_l)].y() +
+                                                        canon[static_cast<std::size_t>(low_r)].y());
+    out.scale = avatar_drop > 1e-6f ? avatar_drop / canon_drop : 1.0f;
+    const float ground = hips_y - canon[kHips].y() * out.scale;
+
+    // A mapped bone that does not hang below the bone of its canonical parent (IK-style feet
+    // under the rig's root, thighs beside the hips) is carried by that bone as it was at rest:
+    // its rest position in that bone's rest frame, a translation channel of its own.
+    const auto is_ancestor = [&](int a, int n) {
+      for (int p = nodes[static_cast<std::size_t>(n)].parent; p >= 0;
+           p = nodes[static_cast<std::size_t>(p)].parent)
+        if (p == a) return true;
+      return false;
+    };
+    std::vector<int> carrier(nodes.size(), -1);  // node whose motion carries a detached bone
+    std::vector<Vec3> carried_offset(nodes.size(), Vec3::Zero());
+    for (int j = 0; j < kJointCount; ++j) {
+      if (node(j) < 0 || j == kHips) continue;
+      const int a = nearest_mapped_ancestor(j, map.node_of);
+      if (a < 0 || is_ancestor(node(a), node(j))) continue;
+      carrier[static_cast<std::size_t>(node(j))] = node(a);
+      carried_offset[static_cast<std::size_t>(node(j))] =
+          world[static_cast<std::size_t>(node(a))].inverse() * pos(j);
+    }
+    // Parents first, and a carried bone after its carrier.
+    std::vector<int> level(nodes.size(), 0);
+    for (int pass = 0;; ++pass) {
+      bool changed = false;
+      for (std::size_t n = 0; n < nodes.size(); ++n) {
+        int l = nodes[n].parent < 0 ? 0 : level[static_cast<std::size_t>(nodes[n].parent)] + 1;
+        if (carrier[n] >= 0) l = std::max(l, level[static_cast<std::size_t>(carrier[n])] + 1);
+        if (l != level[n]) level[n] = l, changed = true;
+      }
+      if (!changed) break;
+      if (pass > 64) fail(source, "its bones and its humanoid map loop into each other");
+    }
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+      return level[static_cast<std::size_t>(a)] < level[static_cast<std::size_t>(b)];
+    });
+    // Each node's world scale (and shear) at rest, which a new rotation keeps.
+    std::vector<Mat3> stretch(nodes.size());
+    for (std::size_t n = 0; n < nodes.size(); ++n)
+      stretch[n] = rotation_of(world[n]).toRotationMatrix().transpose() * world[n].linear();
+
+    // Per frame: canonical world rotations, then every node's new world transform parents
+    // first, the mapped ones' local rotations (and translations) read off against their parents.
+    const int frames = motion.num_frames;
+    struct Channel {
+      int node;
+      bool moves;  // the hips and carried bones
+      std::vector<float> rotation, translation;
+      Quat previous = Quat::Identity();
+    };
+    std::vector<Channel> channels_out;
+    std::vector<int> channel_of(nodes.size(), -1);
+    for (const int n : order) {
+      if (joint_of_node[static_cast<std::size_t>(n)] < 0) continue;
+      channel_of[static_cast<std::size_t>(n)] = static_cast<int>(channels_out.size());
+      const bool moves = joint_of_node[static_cast<std::size_t>(n)] == kHips ||
+                         carrier[static_cast<std::size_t>(n)] >= 0;
+      channels_out.push_back(
+          {n, moves, std::vector<float>(static_cast<std::size_t>(frames) * 4),
+           std::vector<float>(moves ? static_cast<std::size_t>(frames) * 3 : 0)});
+    }
+    std::vector<Affine> world_now(nodes.size(), Affine::Identity());
+    std::array<Quat, kJointCount> g{};
+    const std::vector<int>& parents = skeleton().parents;
+    for (int f = 0; f < frames; ++f) {
+      const std::span<const Quat> local = motion.frame(f);
+      for (int j = 0; j < kJointCount; ++j) {
+        const int p = parents[static_cast<std::size_t>(j)];
+        g[static_cast<std::size_t>(j)] =
+            p < 0 ? local[0] : g[static_cast<std::size_t>(p)] * local[static_cast<std::size_t>(j)];
+      }
+      const Vec3& root = motion.root_translation[static_cast<std::size_t>(f)];
+      const Vec3 hips_at(root.x() * out.scale, ground + root.y() * out.scale, root.z() * out.scale);
+      for (const int n : order) {
+        const NodeRest& r = nodes[static_cast<std::size_t>(n)];
+        const Affine parent_now =
+            r.parent < 0 ? Affine::Identity() : world_now[static_cast<std::size_t>(r.parent)];
+        const int j = joint_of_node[static_cast<std::size_t>(n)];
+        if (j < 0) {
+          world_now[static_cast<std::size_t>(n)] = parent_now * r.local;
+          continue;
+        }
+        Channel& c =
+            channels_out[static_cast<std::size_t>(channel_of[static_cast<std::size_t>(n)])];
+        const Quat w = g[static_cast<std::size_t>(j)] * target[static_cast<std::size_t>(j)];
+        const Vec3 at =
+            j == kHips ? hips_at
+            : c.moves
+                ? Vec3(world_now[static_cast<std::size_t>(carrier[static_cast<std::size_t>(n)])] *
+                       carried_offset[static_cast<std::size_t>(n)])
+                : Vec3(parent_now * r.translation);
+        Affine now = Affine::Identity();
+        now.linear() = w.toRotationMatrix() * stretch[static_cast<std::size_t>(n)];
+        now.translation() = at;
+        world_now[static_cast<std::size_t>(n)] = now;
+        const Quat l =
+            same_hemisphere((rotation_of(parent_now).conjugate() * w).normalized(), c.previous);
+        c.previous = l;
+        float* q = c.rotation.data() + static_cast<std::size_t>(f) * 4;
+        q[0] = l.x(), q[1] = l.y(), q[2] = l.z(), q[3] = l.w();
+        if (c.moves) {
+          const Vec3 t = parent_now.inverse() * at;
+          std::copy(t.data(), t.data() + 3, c.translation.data() + static_cast<std::size_t>(f) * 3);
+        }
+      }
+    }
+
+    // The BIN chunk: the avatar's buffer 0, then the animation.
+    json& buffers = array_at(doc, "buffers");
+    if (buffers.empty() || buffers[0].contains("uri"))
+      fail(source, "its first buffer is not the GLB's BIN chunk, so the dance has nowhere to go");
+    const std::size_t declared = buffers[0].value("byteLength", std::size_t{0});
+    if (declared > layout.bin.size()) fail(source, "its first buffer is longer than its BIN chunk");
+    BinWriter bin(std::vector<unsigned char>(
+        layout.bin.begin(), layout.bin.begin() + static_cast<std::ptrdiff_t>(declared)));
+    array_at(doc, "bufferViews");
+    array_at(doc, "accessors");
+
+    std::vector<float> times(static_cast<std::size_t>(frames));
+    for (int f = 0; f < frames; ++f)
+      times[static_cast<std::size_t>(f)] = static_cast<float>(f) / motion.fps;
+    const int input = bin.accessor<float>(times, kFloat, frames, "SCALAR", doc);
+    doc["accessors"][static_cast<std::size_t>(input)]["min"] = json::array({times.front()});
+    doc["accessors"][static_cast<std::size_t>(input)]["max"] = json::array({times.back()});
+
+    json samplers = json::array(), channels = json::array();
+    const auto add = [&](int node_index, const char* path, int output) {
+      samplers.push_back({{"input", input}, {"output", output}, {"interpolation", "LINEAR"}});
+      channels.push_back(
+          {{"sampler", samplers.size() - 1}, {"target", {{"node", node_index}, {"path", path}}}});
+    };
+    for (const Channel& c : channels_out) {
+      add(c.node, "rotation", bin.accessor<float>(c.rotation, kFloat, frames, "VEC4", doc));
+      if (c.moves)
+        add(c.node, "translation", bin.accessor<float>(c.translation, kFloat, frames, "VEC3", doc));
+      json& n = nodes_json[static_cast<std::size_t>(c.node)];
+      // An animated node may not carry a matrix (glTF 2.0, 5.25): write its rest as TRS.
+      if (n.contains("matrix")) {
+        const NodeRest& r = nodes[static_cast<std::size_t>(c.node)];
+        n.erase("matrix");
+        n["translation"] = json::array({r.translation.x(), r.translation.y(), r.translation.z()});
+        n["rotation"] =
+            json::array({r.rotation.x(), r.rotation.y(), r.rotation.z(), r.rotation.w()});
+        n["scale"] = json::array({r.scale.x(), r.scale.y(), r.scale.z()});
+      }
+    }
+    out.animated_bones = static_cast<int>(channels_out.size());
+
+    json& animations = array_at(doc, "animations");
+    animations.insert(animations.begin(), json{{"name", options.animation_name},
+                                               {"samplers", std::move(samplers)},
+                                               {"channels", std::move(channels)}});
+    buffers[0]["byteLength"] = bin.bytes().size();
+    const std::vector<unsigned char> file = glb::write(doc.dump(), bin.bytes(), source);
+    out.bytes.resize(file.size());
+    std::memcpy(out.bytes.data(), file.data(), file.size());
+  } catch (const json::exception& e) {
+    fail(source, std::string("its glTF JSON is not as expected: ") + e.what());
+  } catch (const std::runtime_error& e) {
+    if (dynamic_cast<const Error*>(&e)) throw;
+    fail(source, std::string("its glTF JSON is not as expected: ") + e.what());
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------
+// The mannequin: one box per bone, each skinned wholly to its joint.
+
+struct BoxSpec {
+  int joint;
+  float width, depth;  // across the bone: left-right (or front-back for arms), front-back
+};
+constexpr BoxSpec kBoxes[] = {
+    {kHips, 0.26f, 0.16f},
+    {kSpine, 0.24f, 0.15f},
+    {kChest, 0.28f, 0.17f},
+    {kUpperChest, 0.30f, 0.17f},
+    {kNeck, 0.08f, 0.08f},
+    {kHead, 0.16f, 0.19f},
+    {kLeftShoulder, 0.07f, 0.07f},
+    {kLeftUpperArm, 0.08f, 0.08f},
+    {kLeftLowerArm, 0.065f, 0.065f},
+    {kLeftHand, 0.08f, 0.03f},
+    {kRightShoulder, 0.07f, 0.07f},
+    {kRightUpperArm, 0.08f, 0.08f},
+    {kRightLowerArm, 0.065f, 0.065f},
+    {kRightHand, 0.08f, 0.03f},
+    {kLeftUpperLeg, 0.13f, 0.13f},
+    {kLeftLowerLeg, 0.095f, 0.095f},
+    {kLeftFoot, 0.09f, 0.07f},
+    {kLeftToes, 0.09f, 0.04f},
+    {kRightUpperLeg, 0.13f, 0.13f},
+    {kRightLowerLeg, 0.095f, 0.095f},
+    {kRightFoot, 0.09f, 0.07f},
+    {kRightToes, 0.09f, 0.04f},
+};
+
+}  // namespace
+
+std::vector<std::byte> mannequin_glb() {
+  const Skeleton& sk = skeleton();
+  std::vector<Transform> rest(kJointCount);
+  rest_pose(sk, rest);
+  std::vector<Vec3> sites(sk.sites.size());
+  site_positions(sk, rest, sites);
+  const auto target_pos = [&](int t) {
+    return t < kJointCount ? rest[static_cast<std::size_t>(t)].translation
+                           : sites[static_cast<std::size_t>(t - kSiteBase)];
+  };
+
+  std::vector<float> positions, normals, weights;
+  std::vector<std::uint16_t> joints, indices;
+  for (const BoxSpec& b : kBoxes) {
+    Vec3 from = rest[static_cast<std::size_t>(b.joint)].translation;
+    Vec3 to = target_pos(primary_child_target(b.joint));
+    if (b.joint == kHips) from.y() -= 0.10f;              // down to the hip joints
+    if (b.joint == kLeftFoot || b.joint == kRightFoot) {  // heel to ball, sole on the floor
+      from = Vec3(from.x(), 0.035f, from.z() - 0.05f);
+      to.y() = 0.035f;
+    }
+    if (b.joint == kLeftToes || b.joint == kRightToes)
+      from.y() = to.y() = 0.02f;  // flat on the floor
+    const Vec3 along = (to - from).normalized();
+    const Vec3 side =
+        std::abs(along.z()) > 0.9f ? Vec3::UnitX() : along.cross(Vec3::UnitZ()).normalized();
+    const Vec3 front = along.cross(side).normalized();
+    const Vec3 u = side * (b.width / 2), v = front * (b.depth / 2);
+    // Six faces, four corners each, so every face has its own flat normal.
+    const Vec3 corner[8] = {from - u - v, from + u - v, from + u + v, from - u + v,
+                            to - u - v,   to + u - v,   to + u + v,   to - u + v};
+    constexpr int kFaces[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4},
+                                  {2, 3, 7, 6}, {1, 2, 6, 5}, {3, 0, 4, 7}};
+    for (const auto& face : kFaces) {
+      const Vec3 n =
+          (corner[face[1]] - corner[face[0]]).cross(corner[face[2]] - corner[face[0]]).normalized();
+      const auto base = static_cast<std::uint16_t>(positions.size() / 3);
+      for (const int c : face) {
+        positions.insert(positions.end(), {corner[c].x(), corner[c].y(), corner[c].z()});
+        normals.insert(normals.end(), {n.x(), n.y(), n.z()});
+        joints.insert(joints.end(), {static_cast<std::uint16_t>(b.joint), 0, 0, 0});
+        weights.insert(weights.end(), {1.0f, 0.0f, 0.0f, 0.0f});
+      }
+      indices.insert(
+          indices.end(),
+          {base, static_cast<std::uint16_t>(base + 1), static_cast<std::uint16_t>(base + 2), base,
+           static_cast<std::uint16_t>(base + 2), static_cast<std::uint16_t>(base + 3)});
+    }
+  }
+  const int vertices = static_cast<int>(positions.size() / 3);
+
+  json doc = {{"asset", {{"version", "2.0"}, {"generator", "dancecraft mannequin"}}},
+              {"scene", 0},
+              {"buffers", json::array({json::object()})},
+              {"bufferViews", json::array()},
+              {"accessors", json::array()}};
+  json nodes = json::array();
+  for (int j = 0; j < kJointCount; ++j) {
+    const Vec3& o = sk.offsets[static_cast<std::size_t>(j)];
+    json n = {{"name", sk.names[static_cast<std::size_t>(j)]},
+              {"translation", {o.x(), o.y(), o.z()}}};
+    json children = json::array();
+    for (int c = 0; c < kJointCount; ++c)
+      if (sk.parents[static_cast<std::size_t>(c)] == j) children.push_back(c);
+    if (!children.empty()) n["children"] = children;
+    nodes.push_back(std::move(n));
+  }
+  nodes.push_back({{"name", "mannequin"}, {"mesh", 0}, {"skin", 0}});
+  doc["nodes"] = std::move(nodes);
+  doc["scenes"] = json::array({{{"name", "dancecraft"}, {"nodes", {0, kJointCount}}}});
+
+  BinWriter bin({});
+  std::vector<float> inverse_bind;
+  for (int j = 0; j < kJointCount; ++j) {
+    Eigen::Matrix4f m = Eigen::Matrix4f::Identity();
+    m.block<3, 1>(0, 3) = -rest[static_cast<std::size_t>(j)].translation;
+    inverse_bind.insert(inverse_bind.end(), m.data(), m.data() + 16);
+  }
+  const int ibm = bin.accessor<float>(inverse_bind, kFloat, kJointCount, "MAT4", doc);
+  const int pos = bin.accessor<float>(positions, kFloat, vertices, "VEC3", doc, kArrayBuffer);
+  Vec3 lo = Vec3::Constant(1e9f), hi = Vec3::Constant(-1e9f);
+  for (int i = 0; i < vertices; ++i) {
+    const Vec3 p(positions[static_cast<std::size_t>(3 * i)],
+                 positions[static_cast<std::size_t>(3 * i + 1)],
+                 positions[static_cast<std::size_t>(3 * i + 2)]);
+    lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  }
+  doc["accessors"][static_cast<std::size_t>(pos)]["min"] = json::array({lo.x(), lo.y(), lo.z()});
+  doc["accessors"][static_cast<std::size_t>(pos)]["max"] = json::array({hi.x(), hi.y(), hi.z()});
+  const int nrm = bin.accessor<float>(normals, kFloat, vertices, "VEC3", doc, kArrayBuffer);
+  const int jnt =
+      bin.accessor<std::uint16_t>(joints, kUnsignedShort, vertices, "VEC4", doc, kArrayBuffer);
+  const int wgt = bin.accessor<float>(weights, kFloat, vertices, "VEC4", doc, kArrayBuffer);
+  const int idx =
+      bin.accessor<std::uint16_t>(indices, kUnsignedShort, static_cast<int>(indices.size()),
+                                  "SCALAR", doc, kElementArrayBuffer);
+  json skin_joints = json::array();
+  for (int j = 0; j < kJointCount; ++j) skin_joints.push_back(j);
+  doc["skins"] = json::array({{{"name", "canonical"},
+                               {"joints", skin_joints},
+                               {"inverseBindMatrices", ibm},
+                               {"skeleton", 0}}});
+  doc["materials"] = json::array({{{"name", "mannequin"},
+                                   {"pbrMetallicRoughness",
+                                    {{"baseColorFactor", {0.55, 0.62, 0.75, 1.0}},
+                                     {"metallicFactor", 0.0},
+                                     {"roughnessFactor", 0.6}}}}});
+  doc["meshes"] = json::array(
+      {{{"name", "mannequin"},
+        {"primitives",
+         json::array(
+             {{{"attributes",
+                {{"POSITION", pos}, {"NORMAL", nrm}, {"JOINTS_0", jnt}, {"WEIGHTS_0", wgt}}},
+               {"indices", idx},
+               {"material", 0}}})}}});
+  doc["buffers"][0]["byteLength"] = bin.bytes().size();
+  const std::vector<unsigned char> file = glb::write(doc.dump(), bin.bytes(), "mannequin");
+  std::vector<std::byte> out(file.size());
+  std::memcpy(out.data(), file.data(), file.size());
+  return out;
+}
+
+GlbExport export_glb(const Motion& motion, std::span<const std::byte> avatar,
+                     std::string_view source, const GlbExportOptions& options) {
+  return bake(motion, {reinterpret_cast<const unsigned char*>(avatar.data()), avatar.size()},
+              source, options);
+}
+
+GlbExport export_glb(const Motion& motion, const GlbExportOptions& options) {
+  const std::vector<std::byte> mannequin = mannequin_glb();
+  return export_glb(motion, mannequin, "mannequin", options);
+}
+
+GlbExport write_dance_glb(const std::filesystem::path& out, const Motion& motion,
+                          const std::filesystem::path& avatar, const GlbExportOptions& options) {
+  GlbExport e;
+  if (avatar.empty()) {
+    e = export_glb(motion, options);
+  } else {
+    const std::string bytes = core::read_file(avatar, std::size_t{256} << 20);
+    e = export_glb(motion, std::as_bytes(std::span(bytes.data(), bytes.size())), avatar.string(),
+                   options);
+  }
+  core::write_file_atomic(out, e.bytes);
+  return e;
+}
+
+}  // namespace dancecraft::motion

@@ -1,0 +1,286 @@
+#include "dancecraft/motion/gltf_export.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "dancecraft/core/error.hpp"
+#include "dancecraft/core/file_io.hpp"
+#include "dancecraft/motion/canonical.hpp"
+#include "dancecraft/motion/forward_kinematics.hpp"
+#include "dancecraft/motion/gltf.hpp"
+#include "dancecraft/motion/humanoid_names.hpp"
+
+namespace dancecraft::motion {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace canonical;
+using nlohmann::json;
+const fs::path kAvatars = fs::path(DANCECRAFT_TEST_DATA) / "avatars";
+
+// A dance with every joint turning a long way about its own axis, and the root travelling.
+Motion swinging_dance(int frames = 24) {
+  Motion m = Motion::with_size(frames, kJointCount, 30.0f);
+  for (int f = 0; f < frames; ++f) {
+    for (int j = 0; j < kJointCount; ++j) {
+      const Vec3 axis =
+          Vec3(std::sin(1.3f * j), std::cos(0.7f * j), std::sin(0.4f * j + 1)).normalized();
+      const float angle = (j == kHips ? 0.5f : 0.9f) * std::sin(0.25f * f + 0.5f * j);
+      m.rotation(f, j) = Quat(Eigen::AngleAxisf(angle, axis));
+    }
+    m.root_translation[static_cast<std::size_t>(f)] =
+        Vec3(0.02f * f, 0.95f - 0.004f * f, -0.01f * f);
+  }
+  return m;
+}
+
+std::vector<Vec3> positions(const Skeleton& s, const Motion& m, int f) {
+  std::vector<Transform> w(static_cast<std::size_t>(s.size()));
+  forward_kinematics(s, m, f, w);
+  std::vector<Vec3> out;
+  for (const Transform& t : w) out.push_back(t.translation);
+  return out;
+}
+
+std::string read(const fs::path& p) { return core::read_file(p, std::size_t{64} << 20); }
+std::span<const std::byte> bytes_of(const std::string& s) {
+  return std::as_bytes(std::span(s.data(), s.size()));
+}
+
+json glb_json(std::span<const std::byte> glb) {
+  std::uint32_t length = 0;
+  std::memcpy(&length, glb.data() + 12, 4);
+  const char* p = reinterpret_cast<const char*>(glb.data() + 20);
+  return json::parse(p, p + length);
+}
+
+float angle_deg(const Vec3& a, const Vec3& b) {
+  return rad_to_deg(std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0f, 1.0f)));
+}
+
+TEST(GltfExport, TheMannequinDancesExactlyTheCanonicalPoses) {
+  const Motion dance = swinging_dance();
+  const GlbExport e = export_glb(dance);
+  EXPECT_EQ(e.animated_bones, kJointCount);
+  EXPECT_TRUE(e.missing.empty());
+  EXPECT_NEAR(e.scale, 1.0f, 1e-5f);
+  const GltfRig back = parse_glb(e.bytes, "mannequin dance");
+  ASSERT_FALSE(back.animations.empty());
+  EXPECT_EQ(back.animations[0].name, "dancecraft");
+  const Motion& m = back.animations[0].motion;
+  ASSERT_EQ(m.num_frames, dance.num_frames);
+  EXPECT_FLOAT_EQ(m.fps, 30.0f);
+  for (int f = 0; f < dance.num_frames; ++f) {
+    const std::vector<Vec3> want = positions(skeleton(), dance, f),
+                            got = positions(back.skeleton, m, f);
+    for (int j = 0; j < kJointCount; ++j) {
+      const int k = back.skeleton.find(std::string(joint_name(j)));
+      ASSERT_GE(k, 0) << joint_name(j);
+      EXPECT_LT((got[static_cast<std::size_t>(k)] - want[static_cast<std::size_t>(j)]).norm(),
+                1e-4f)
+          << "frame " << f << " " << joint_name(j);
+    }
+  }
+}
+
+TEST(GltfExport, TheMannequinAtRestIsASkinnedFigure) {
+  const std::vector<std::byte> glb = mannequin_glb();
+  const json doc = glb_json(glb);
+  ASSERT_EQ(doc["meshes"].size(), 1u);
+  ASSERT_EQ(doc["skins"][0]["joints"].size(), static_cast<std::size_t>(kJointCount));
+  const json& pos =
+      doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"].get<int>()];
+  EXPECT_NEAR(pos["min"][1].get<float>(), 0.0f, 0.03f);   // soles on the floor
+  EXPECT_NEAR(pos["max"][1].get<float>(), 1.72f, 0.03f);  // top of the head
+  const GltfRig rig = parse_glb(glb, "mannequin");
+  // The inverse bind matrices bind the skin at rest: joint world * inverse bind = identity.
+  std::vector<Transform> rest(static_cast<std::size_t>(rig.skeleton.size()));
+  rest_pose(rig.skeleton, rest);
+  for (int j = 0; j < rig.skeleton.size(); ++j) {
+    Eigen::Matrix4f w = Eigen::Matrix4f::Identity();
+    w.block<3, 3>(0, 0) = rest[static_cast<std::size_t>(j)].rotation.toRotationMatrix();
+    w.block<3, 1>(0, 3) = rest[static_cast<std::size_t>(j)].translation;
+    EXPECT_TRUE((w * rig.inverse_bind[static_cast<std::size_t>(j)]).isIdentity(1e-5f))
+        << rig.skeleton.names[static_cast<std::size_t>(j)];
+  }
+}
+
+struct AvatarCase {
+  const char* file;
+  bool vrm;
+};
+
+// Every avatar the exporter takes: bones turned so that each limb points where the canonical
+// limb points, the figure facing where the dancer faces, the hips at the scaled height, and
+// the avatar's own data kept byte for byte.
+TEST(GltfExport, AvatarsDanceTheCanonicalPoses) {
+  const AvatarCase cases[] = {{"m2m-quaternius-male.glb", false},
+                              {"rpm-brunette-tpose.glb", false},
+                              {"orangejuice-male-base.glb", false},
+                              {"quaternius-rpg-monk.glb", false},
+                              {"valid-black-m1-casual.glb", false},
+                              {"quaternius-orc.glb", false},
+                              {"godette.vrm", true},
+                              {"cryptovoxels.vrm", true},
+                              {"vrm1-debug-robot.vrm", true}};
+  const Motion dance = swinging_dance();
+  int tested = 0;
+  for (const AvatarCase& c : cases) {
+    const fs::path path = kAvatars / c.file;
+    if (!fs::exists(path)) continue;
+    SCOPED_TRACE(c.file);
+    const std::string in = read(path);
+    const GlbExport e = export_glb(dance, bytes_of(in), c.file);
+    EXPECT_EQ(e.vrm_humanoid, c.vrm);
+    ++tested;
+
+    // The avatar's own data is all there: its JSON apart from what a dance adds, and its BIN
+    // bytes as the first part of the new BIN chunk.
+    const json a = glb_json(bytes_of(in)), b = glb_json(e.bytes);
+    for (const char* key : {"meshes", "skins", "materials", "textures", "images", "extensions",
+                            "extensionsUsed", "extensionsRequired", "scenes"})
+      EXPECT_EQ(a.value(key, json()), b.value(key, json())) << key;
+    ASSERT_GE(b["accessors"].size(), a["accessors"].size());
+    for (std::size_t i = 0; i < a["accessors"].size(); ++i)
+      EXPECT_EQ(a["accessors"][i], b["accessors"][i]);
+    EXPECT_EQ(b["animations"].size(), a.value("animations", json::array()).size() + 1);
+    std::uint32_t json_a = 0, json_b = 0;
+    std::memcpy(&json_a, in.data() + 12, 4);
+    std::memcpy(&json_b, e.bytes.data() + 12, 4);
+    const std::size_t bin_a = a["buffers"][0]["byteLength"].get<std::size_t>();
+    EXPECT_EQ(std::memcmp(in.data() + 28 + json_a, e.bytes.data() + 28 + json_b, bin_a), 0)
+        << "BIN changed";
+
+    // Played back through the importer, on the avatar's own skeleton.
+    const GltfRig back = parse_glb(e.bytes, c.file);
+    ASSERT_FALSE(back.animations.empty());
+    ASSERT_EQ(back.animations[0].name, "dancecraft");
+    const Motion& m = back.animations[0].motion;
+    ASSERT_EQ(m.num_frames, dance.num_frames);
+    // The avatar's bone of each canonical joint.
+    std::array<int, kJointCount> joint{};
+    if (c.vrm) {
+      for (int j = 0; j < kJointCount; ++j)
+        joint[static_cast<std::size_t>(j)] = back.humanoid_joint(joint_name(j));
+    } else {
+      std::vector<std::string> names;
+      for (const int n : back.node_of_joint)
+        names.push_back(n < 0 ? "" : b["nodes"][static_cast<std::size_t>(n)].value("name", ""));
+      const HumanoidGuess g = guess_humanoid(names);
+      for (int j = 0; j < kJointCount; ++j)
+        joint[static_cast<std::size_t>(j)] = g.bone[static_cast<std::size_t>(j)];
+    }
+    const auto has = [&](int j) { return joint[static_cast<std::size_t>(j)] >= 0; };
+    std::vector<Transform> rest(static_cast<std::size_t>(back.skeleton.size()));
+    rest_pose(back.skeleton, rest);
+    const float rest_hips_y = rest[static_cast<std::size_t>(joint[kHips])].translation.y();
+    float worst = 0;
+    for (int f = 0; f < dance.num_frames; f += 3) {
+      const std::vector<Vec3> want = positions(skeleton(), dance, f),
+                              got = positions(back.skeleton, m, f);
+      const auto at = [&](int j) {
+        return got[static_cast<std::size_t>(joint[static_cast<std::size_t>(j)])];
+      };
+      const auto canon = [&](int j) { return want[static_cast<std::size_t>(j)]; };
+      // Limbs: a bone and the next one down (both mapped) point the canonical way.
+      for (const auto& [from, to] : {std::pair{kLeftUpperArm, kLeftLowerArm},
+                                     {kLeftLowerArm, kLeftHand},
+                                     {kRightUpperArm, kRightLowerArm},
+                                     {kRightLowerArm, kRightHand},
+                                     {kLeftUpperLeg, kLeftLowerLeg},
+                                     {kRightUpperLeg, kRightLowerLeg},
+                                     {kLeftLowerLeg, kLeftFoot},
+                                     {kRightLowerLeg, kRightFoot}}) {
+        if (!has(from) || !has(to)) continue;
+        // (a foot the rig hangs elsewhere, IK-style, is carried by the leg all the same)
+        const float err = angle_deg(at(to) - at(from), canon(to) - canon(from));
+        worst = std::max(worst, err);
+        EXPECT_LT(err, 1.0f) << "frame " << f << " " << joint_name(from);
+      }
+      // Facing: the line across the thighs.
+      EXPECT_LT(angle_deg(at(kLeftUpperLeg) - at(kRightUpperLeg),
+                          canon(kLeftUpperLeg) - canon(kRightUpperLeg)),
+                12.0f)
+          << "frame " << f;
+      // The hips where the canonical root puts them, scaled to the avatar.
+      const Vec3& root = dance.root_translation[static_cast<std::size_t>(f)];
+      const Vec3 hips = at(kHips);
+      EXPECT_NEAR(hips.x(), root.x() * e.scale, 1e-3f * e.scale);
+      EXPECT_NEAR(hips.z(), root.z() * e.scale, 1e-3f * e.scale);
+      EXPECT_NEAR(hips.y() - rest_hips_y, (root.y() - 0.95f) * e.scale, 1e-3f * e.scale);
+    }
+    std::cout << "[ export   ] " << c.file << ": " << e.animated_bones << " bones, scale "
+              << e.scale << ", worst limb direction " << worst << " deg, " << e.bytes.size()
+              << " bytes\n";
+  }
+  EXPECT_GE(tested, 7);
+}
+
+TEST(GltfExport, BadInputIsAnErrorNamingIt) {
+  const Motion dance = swinging_dance(4);
+  const auto message = [](auto&& f) {
+    try {
+      f();
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  const std::string junk = "this is not a glb at all, not even close";
+  EXPECT_NE(message([&] { export_glb(dance, bytes_of(junk), "junk.glb"); }).find("junk.glb"),
+            std::string::npos);
+  // A figure whose bones have names no rule knows.
+  std::vector<std::byte> m = mannequin_glb();
+  json doc = glb_json(m);
+  for (auto& n : doc["nodes"]) n["name"] = "bone";
+  std::string text = doc.dump();
+  text.resize((text.size() + 3) / 4 * 4, ' ');
+  std::uint32_t old_length = 0;
+  std::memcpy(&old_length, m.data() + 12, 4);
+  std::vector<std::byte> renamed(20 + text.size());
+  std::memcpy(renamed.data(), m.data(), 20);
+  std::memcpy(renamed.data() + 20, text.data(), text.size());
+  renamed.insert(renamed.end(), m.begin() + 20 + old_length, m.end());
+  const auto total = static_cast<std::uint32_t>(renamed.size()),
+             json_len = static_cast<std::uint32_t>(text.size());
+  std::memcpy(renamed.data() + 8, &total, 4);
+  std::memcpy(renamed.data() + 12, &json_len, 4);
+  const std::string anon = message([&] { export_glb(dance, renamed, "anonymous.glb"); });
+  EXPECT_NE(anon.find("anonymous.glb: not a humanoid rig"), std::string::npos) << anon;
+  // A dance with a NaN, or on another skeleton.
+  Motion bad = dance;
+  bad.rotation(2, kLeftHand).x() = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_NE(message([&] { export_glb(bad); }).find("dance"), std::string::npos);
+  const Motion small = Motion::with_size(3, 5, 30.0f);
+  EXPECT_NE(message([&] { export_glb(small); }).find("joints"), std::string::npos);
+  EXPECT_NE(
+      message([&] { export_glb(Motion::with_size(0, kJointCount, 30.0f)); }).find("no frames"),
+      std::string::npos);
+  // Truncated avatar.
+  const std::vector<std::byte> cut(m.begin(),
+                                   m.begin() + static_cast<std::ptrdiff_t>(m.size() / 2));
+  EXPECT_NE(message([&] { export_glb(dance, cut, "cut.glb"); }).find("cut.glb: truncated GLB"),
+            std::string::npos);
+}
+
+TEST(GltfExport, WritesTheFileAtomically) {
+  const fs::path dir = fs::temp_directory_path() / "dancecraft_glb_export_test";
+  fs::create_directories(dir);
+  const fs::path out = dir / "dance.glb";
+  const GlbExport e = write_dance_glb(out, swinging_dance(6), {});
+  EXPECT_EQ(fs::file_size(out), e.bytes.size());
+  const GltfRig back = import_gltf(out);
+  EXPECT_EQ(back.animations.at(0).motion.num_frames, 6);
+  EXPECT_THROW(write_dance_glb(dir / "x.glb", swinging_dance(2), dir / "missing.vrm"), Error);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace dancecraft::motion
