@@ -88,6 +88,17 @@ if(DANCECRAFT_TESTS AND NODE_EXECUTABLE)
                      --only godette.vrm,rpm-brunette-tpose.glb,m2m-quaternius-female.glb --widen 1,1.3 --check
              WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
     set_tests_properties(web.body PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
+    # `dancecraft dance -o x.glb` on the mannequin and three avatars (Mixamo-named, VRM 0.x
+    # facing -Z, meshopt-compressed), played by three.js' own loader: a sheet of poses.
+    add_test(NAME web.glb_export
+             COMMAND ${NODE_EXECUTABLE} browser-test/glb-sheet.mjs $<TARGET_FILE:dancecraft>
+                     ${DANCECRAFT_DEFAULT_DATA}/audio-examples/latin_samba_brid_M4-01-SA.flac
+                     ${CMAKE_BINARY_DIR}/glb-sheet.png --library ${CMAKE_BINARY_DIR}/web-test-library.dclib
+                     ${DANCECRAFT_DEFAULT_DATA}/avatars/rpm-brunette-tpose.glb
+                     ${DANCECRAFT_DEFAULT_DATA}/avatars/godette.vrm
+                     ${DANCECRAFT_DEFAULT_DATA}/avatars/valid-asian-f1-casual.glb
+             WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
+    set_tests_properties(web.glb_export PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
     # A gathering over NATS (issue 8): nats-server on loopback, one conductor, three edges and
     # 300 viewers spread over them; every viewer must get every frame, in order. Then the faults:
     # late joiners start within a frame interval, an edge killed under 100 viewers costs them

@@ -299,30 +299,47 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
     };
     const std::array<Vec3, kJointCount> canon = canonical_rest();
 
-    // A per mapped joint, then the bone's target world rotation at rest, A * R.
+    // A per mapped joint, then the bone's target world rotation at rest, A * R. The hips'
+    // frame comes first and every other bone's A starts from it: a bone's swing onto the
+    // canonical direction alone would leave its twist about that direction as modelled, so
+    // on an avatar modelled facing -Z (VRM 0.x) or +X the legs would turn to face +Z and the
+    // chest would not.
     std::array<std::optional<Quat>, kJointCount> align{};
+    const std::optional<Quat> facing = hips_align(map.node_of, world);
+    const Quat body = facing.value_or(Quat::Identity());
     for (int j = 0; j < kJointCount; ++j) {
       if (node(j) < 0) continue;
-      if (j == kHips) {
-        align[kHips] = hips_align(map.node_of, world);
-        if (align[kHips]) continue;
+      if (j == kHips && facing) {
+        align[kHips] = facing;
+        continue;
       }
       const int c = next_mapped(j, map.node_of, world);
       if (c < 0) continue;
-      const Vec3 have = pos(c) - pos(j);
+      const Vec3 have = body * (pos(c) - pos(j));
       const Vec3 want = canon[static_cast<std::size_t>(c)] - canon[static_cast<std::size_t>(j)];
       if (have.norm() > 1e-7f && want.norm() > 1e-7f)
         align[static_cast<std::size_t>(j)] =
-            Quat::FromTwoVectors(have.normalized(), want.normalized());
+            Quat::FromTwoVectors(have.normalized(), want.normalized()) * body;
     }
     // A bone with nothing mapped below it (hands, head, toes) keeps its rest relation to the
     // bone above it.
     for (int j = 0; j < kJointCount; ++j) {
       if (node(j) < 0 || align[static_cast<std::size_t>(j)]) continue;
       const int a = nearest_mapped_ancestor(j, map.node_of);
-      align[static_cast<std::size_t>(j)] = a >= 0 && align[static_cast<std::size_t>(a)]
-                                               ? *align[static_cast<std::size_t>(a)]
-                                               : Quat::Identity();
+      align[static_cast<std::size_t>(j)] =
+          a >= 0 && align[static_cast<std::size_t>(a)] ? *align[static_cast<std::size_t>(a)] : body;
+    }
+    // A bone that stands for canonical joints the rig lacks below it (a torso for chest and
+    // upper chest) turns as the last of them, so what hangs from it (the shoulders, the neck)
+    // turns as it does on the canonical skeleton.
+    std::array<int, kJointCount> turns_as{};
+    for (int j = 0; j < kJointCount; ++j) {
+      turns_as[static_cast<std::size_t>(j)] = j;
+      const int c = next_mapped(j, map.node_of, world);
+      if (node(j) < 0 || c < 0) continue;
+      for (int t = primary_child_target(j); t < kJointCount && t != c && node(t) < 0;
+           t = primary_child_target(t))
+        turns_as[static_cast<std::size_t>(j)] = t;
     }
     std::vector<int> joint_of_node(nodes.size(), -1);
     std::array<Quat, kJointCount> target{};
@@ -427,7 +444,8 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
         }
         Channel& c =
             channels_out[static_cast<std::size_t>(channel_of[static_cast<std::size_t>(n)])];
-        const Quat w = g[static_cast<std::size_t>(j)] * target[static_cast<std::size_t>(j)];
+        const Quat w = g[static_cast<std::size_t>(turns_as[static_cast<std::size_t>(j)])] *
+                       target[static_cast<std::size_t>(j)];
         const Vec3 at =
             j == kHips ? hips_at
             : c.moves

@@ -209,6 +209,15 @@ TEST(GltfExport, AvatarsDanceTheCanonicalPoses) {
                           canon(kLeftUpperLeg) - canon(kRightUpperLeg)),
                 12.0f)
           << "frame " << f;
+      // The chest turned with the body: the line across the shoulders (a chest modelled facing
+      // another way than the hips would show here, turned by its rest twist).
+      // (the shoulder joints, which hang from the chest alone, so long clavicles do not count).
+      if (has(kLeftShoulder) && has(kRightShoulder)) {
+        EXPECT_LT(angle_deg(at(kLeftShoulder) - at(kRightShoulder),
+                            canon(kLeftShoulder) - canon(kRightShoulder)),
+                  12.0f)
+            << "frame " << f;
+      }
       // The hips where the canonical root puts them, scaled to the avatar.
       const Vec3& root = dance.root_translation[static_cast<std::size_t>(f)];
       const Vec3 hips = at(kHips);

@@ -6,11 +6,12 @@
 //
 // Each mapped bone's world rotation becomes G * A * R, as the web client's GltfRig does
 // (web/src/retarget.js): G the canonical joint's world rotation, R the bone's rest world
-// rotation, A the rotation that turns the bone's rest direction (towards its next mapped
-// joint down the chain) onto the canonical one; for the hips A matches the whole frame (up
-// the spine, left across the thighs), so avatars modelled in an A-pose, arms down or facing
-// +X dance like T-posed ones facing +Z. The hips move with the canonical root, scaled by the
-// avatar's hip height above its ankles.
+// rotation. For the hips A matches the whole frame (up the spine, left across the thighs);
+// for every other bone A is that same turn of the body followed by the swing that brings the
+// bone's rest direction (towards its next mapped joint down the chain) onto the canonical
+// one. So avatars modelled in an A-pose, arms down, facing -Z (VRM 0.x) or +X dance like
+// T-posed ones facing +Z. The hips move with the canonical root, scaled by the avatar's hip
+// height above its ankles.
 #include <cstddef>
 #include <filesystem>
 #include <span>
