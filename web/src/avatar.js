@@ -26,7 +26,19 @@ export async function loadAvatar(url, name = url) {
     return withBody({ object: vrm.scene, rig: new VrmRig(vrm), name });
   }
   gltf.scene.traverse((o) => { o.frustumCulled = false; });
-  return withBody({ object: gltf.scene, rig: new GltfRig(gltf.scene, name), name });
+  return withBody({ object: gltf.scene, rig: new GltfRig(gltf.scene, name, fileNames(gltf)), name });
+}
+
+// Each node's name as the file spells it. GLTFLoader strips '.', ':', '/' and brackets from
+// object names (three.js' PropertyBinding rules), so "UpperArm.L" would reach the bone-name
+// rules as "UpperArmL" and lose its side.
+function fileNames(gltf) {
+  const nodes = gltf.parser?.json?.nodes ?? [];
+  return (o) => {
+    const i = gltf.parser?.associations?.get(o)?.nodes;
+    const n = i === undefined ? undefined : nodes[i]?.name;
+    return typeof n === 'string' ? n : o.name;
+  };
 }
 
 // The avatar's body measured at rest (before any pose), and the collider that keeps its arms

@@ -3,9 +3,10 @@
 //  - VRM: its normalized humanoid bones share that convention, so a local rotation is set as
 //    is (mirrored about the vertical for VRM 0.x, which faces -Z and is turned by rotateVRM0).
 //  - Other GLB rigs: each mapped bone's world rotation becomes G * A * R, with G the canonical
-//    joint's world rotation, R the bone's rest world rotation and A the rotation that turns
-//    the bone's rest direction onto the canonical rest direction (so A-pose and arms-down rigs
-//    dance like T-posed ones); the local rotation follows from the parent's new world rotation.
+//    joint's world rotation, R the bone's rest world rotation and A the turn of the whole body
+//    (the hips' frame) followed by the swing of the bone's rest direction onto the canonical
+//    one (so A-pose, arms-down and +X-facing rigs dance like T-posed ones facing +Z); the
+//    local rotation follows from the parent's new world rotation.
 import { Quaternion, Vector3, Matrix4, Box3 } from 'three';
 import { CANONICAL_JOINTS, CANONICAL_PARENTS, guessHumanoid } from './bone-map.js';
 
@@ -61,29 +62,35 @@ export class VrmRig {
 }
 
 export class GltfRig {
-  constructor(root, source) {
+  // `fileName(bone)`: the bone's name as the file spells it (three.js strips '.' and ':' from
+  // object names); the object's own name by default.
+  constructor(root, source, fileName = (o) => o.name) {
     root.updateMatrixWorld(true);
     const bones = [];
     root.traverse((o) => { if (o.isBone || o.type === 'Bone') bones.push(o); });
-    const byName = new Map(bones.map((b) => [b.name, b]));
-    const { map, missing } = guessHumanoid(bones.map((b) => b.name), source);
+    const byName = new Map(bones.map((b) => [fileName(b), b]));
+    const { map, missing } = guessHumanoid([...byName.keys()], source);
     this.missing = missing;
     this.joint = new Map(); // bone -> canonical joint index
     this.byName = new Map(); // canonical joint name -> bone
     const world = (o) => o.getWorldQuaternion(new Quaternion());
     const pos = (o) => o.getWorldPosition(new Vector3());
     this.entries = [];
+    // The body's turn first (the hips' frame), then each bone's swing onto its canonical
+    // direction: a swing alone would leave a chest modelled facing -Z or +X facing that way
+    // while the legs turned to +Z. (libs/motion/src/gltf_export.cpp does the same.)
+    const body = this.hipsAlign(map, byName, pos) ?? new Quaternion();
     for (const [name, boneName] of Object.entries(map)) {
       const bone = byName.get(boneName);
       const j = CANONICAL_JOINTS.indexOf(name);
       const rest = world(bone);
-      let align = new Quaternion();
+      let align = body.clone();
       const child = CHILD[name] && map[CHILD[name]] && byName.get(map[CHILD[name]]);
-      if (child) {
-        const dir = pos(child).sub(pos(bone));
-        if (dir.lengthSq() > 1e-10) align.setFromUnitVectors(dir.normalize(), new Vector3(...REST_DIR[name]).normalize());
+      if (child && name !== 'hips') {
+        const dir = pos(child).sub(pos(bone)).applyQuaternion(body);
+        if (dir.lengthSq() > 1e-10)
+          align = new Quaternion().setFromUnitVectors(dir.normalize(), new Vector3(...REST_DIR[name]).normalize()).multiply(body);
       }
-      if (name === 'hips') align = this.hipsAlign(map, byName, pos) ?? align;
       this.joint.set(bone, j);
       this.byName.set(name, bone);
       this.entries.push({ bone, j, target: align.multiply(rest) });

@@ -1,0 +1,60 @@
+// GltfRig (src/retarget.js) on a small rig built here, modelled facing +X with Blender-style
+// dotted names, as three.js' GLTFLoader hands it over: names stripped of their dots.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { Bone, Group, PropertyBinding, Vector3 } from 'three';
+import { GltfRig } from '../src/retarget.js';
+import { CANONICAL_JOINTS } from '../src/bone-map.js';
+
+// name, parent, world position at rest (facing +X: the figure's left is -Z).
+const RIG = [
+  ['Hips', null, [0, 1.0, 0]], ['Spine', 'Hips', [0, 1.15, 0]], ['Chest', 'Spine', [0, 1.35, 0]],
+  ['Neck', 'Chest', [0, 1.55, 0]], ['Head', 'Neck', [0, 1.65, 0]],
+  ['UpperArm.L', 'Chest', [0, 1.5, -0.2]], ['LowerArm.L', 'UpperArm.L', [0, 1.5, -0.45]], ['Hand.L', 'LowerArm.L', [0, 1.5, -0.7]],
+  ['UpperArm.R', 'Chest', [0, 1.5, 0.2]], ['LowerArm.R', 'UpperArm.R', [0, 1.5, 0.45]], ['Hand.R', 'LowerArm.R', [0, 1.5, 0.7]],
+  ['UpperLeg.L', 'Hips', [0, 0.95, -0.1]], ['LowerLeg.L', 'UpperLeg.L', [0, 0.5, -0.1]], ['Foot.L', 'LowerLeg.L', [0, 0.07, -0.1]],
+  ['UpperLeg.R', 'Hips', [0, 0.95, 0.1]], ['LowerLeg.R', 'UpperLeg.R', [0, 0.5, 0.1]], ['Foot.R', 'LowerLeg.R', [0, 0.07, 0.1]],
+];
+
+function build() {
+  const root = new Group();
+  const bones = new Map(), file = new Map();
+  for (const [name, parent, at] of RIG) {
+    const b = new Bone();
+    b.name = PropertyBinding.sanitizeNodeName(name); // "UpperArm.L" -> "UpperArmL", as GLTFLoader does
+    file.set(b, name);
+    const p = parent ? bones.get(parent) : root;
+    const pw = parent ? RIG.find((r) => r[0] === parent)[2] : [0, 0, 0];
+    b.position.set(at[0] - pw[0], at[1] - pw[1], at[2] - pw[2]);
+    p.add(b);
+    bones.set(name, b);
+  }
+  root.updateMatrixWorld(true);
+  return { root, bones, fileName: (o) => file.get(o) ?? o.name };
+}
+
+const rest = { rotations: new Float32Array(CANONICAL_JOINTS.length * 4).map((_, i) => (i % 4 === 3 ? 1 : 0)), root: [0, 0.95, 0] };
+
+test('three.js names lose their dots: the rig is read by the names the file gave', () => {
+  const { root } = build();
+  assert.throws(() => new GltfRig(root, 'dotted.glb'), /dotted\.glb: not a humanoid rig/);
+  const { root: again, fileName } = build();
+  const rig = new GltfRig(again, 'dotted.glb', fileName);
+  assert.equal(rig.node('leftUpperArm').name, 'UpperArmL');
+});
+
+test('a figure modelled facing +X dances facing +Z, chest and all', () => {
+  const { root, bones, fileName } = build();
+  const rig = new GltfRig(root, 'dotted.glb', fileName);
+  rig.apply(rest);
+  root.updateMatrixWorld(true);
+  const at = (n) => bones.get(n).getWorldPosition(new Vector3());
+  // The canonical rest pose faces +Z with its left on +X: the left hand and thigh go there.
+  assert.ok(at('Hand.L').x > at('Hips').x + 0.3, `left hand at ${at('Hand.L').toArray()}`);
+  assert.ok(at('UpperLeg.L').x > at('UpperLeg.R').x, 'left thigh on +X');
+  // The chest turned with the hips: its modelled forward (+X) now points along +Z.
+  for (const n of ['Hips', 'Chest', 'Head']) {
+    const forward = new Vector3(1, 0, 0).applyQuaternion(bones.get(n).getWorldQuaternion(new Bone().quaternion));
+    assert.ok(forward.z > 0.99, `${n} faces ${forward.toArray().map((v) => v.toFixed(2))}`);
+  }
+});
