@@ -83,30 +83,29 @@ SplitName split_bone_name(std::string_view raw) {
     return name.size() > word.size() && iends_with(name, word) &&
            is_separator(name[name.size() - word.size() - 1]);
   };
-  if (prefix_lower("left")) {
-    out.side = Side::kLeft;
-    name.remove_prefix(4);
-  } else if (prefix_lower("right")) {
-    out.side = Side::kRight;
-    name.remove_prefix(5);
-  } else if (name.starts_with("Left")) {
-    out.side = Side::kLeft;
-    name.remove_prefix(4);
-  } else if (name.starts_with("Right")) {
-    out.side = Side::kRight;
-    name.remove_prefix(5);
-  } else if (suffix("l")) {
-    out.side = Side::kLeft;
-    name.remove_suffix(2);
-  } else if (suffix("r")) {
-    out.side = Side::kRight;
-    name.remove_suffix(2);
-  } else if (suffix("left")) {
-    out.side = Side::kLeft;
-    name.remove_suffix(5);
-  } else if (suffix("right")) {
-    out.side = Side::kRight;
-    name.remove_suffix(6);
+  enum class Kind { kLowerPrefix, kPrefix, kSuffix };
+  struct Rule {
+    Kind kind;
+    std::string_view word;
+    Side side;
+  };
+  static constexpr Rule kRules[] = {
+      {Kind::kLowerPrefix, "left", Side::kLeft}, {Kind::kLowerPrefix, "right", Side::kRight},
+      {Kind::kPrefix, "Left", Side::kLeft},      {Kind::kPrefix, "Right", Side::kRight},
+      {Kind::kSuffix, "l", Side::kLeft},         {Kind::kSuffix, "r", Side::kRight},
+      {Kind::kSuffix, "left", Side::kLeft},      {Kind::kSuffix, "right", Side::kRight},
+  };
+  for (const Rule& r : kRules) {
+    const bool hit = r.kind == Kind::kLowerPrefix ? prefix_lower(r.word)
+                     : r.kind == Kind::kPrefix    ? name.starts_with(r.word)
+                                                  : suffix(r.word);
+    if (!hit) continue;
+    out.side = r.side;
+    if (r.kind == Kind::kSuffix)
+      name.remove_suffix(r.word.size() + 1);  // and its separator
+    else
+      name.remove_prefix(r.word.size());
+    break;
   }
   out.base = squash(name);
   return out;
