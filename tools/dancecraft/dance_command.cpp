@@ -77,7 +77,9 @@ void check_outputs(const DanceOptions& o) {
   bool glb = false;
   for (const std::string& out : o.out) {
     const std::string ext = core::logical_extension(out);
-    if (ext != ".bvh" && !is_glb(out)) fail(out, "an output must end in .bvh or .glb");
+    if (ext != ".bvh" && !is_glb(out)) fail(out, "an output must end in .bvh, .glb or .vrm");
+    if (is_glb(out) && std::filesystem::path(out).extension() == ".gz")
+      fail(out, "a GLB output is not compressed: leave out the .gz");
     glb = glb || is_glb(out);
   }
   if (o.avatar.empty()) return;
@@ -87,6 +89,21 @@ void check_outputs(const DanceOptions& o) {
   rest.root_translation[0] = motion::canonical::skeleton().offsets[0];
   const std::string bytes = core::read_file(o.avatar, std::size_t{256} << 20);
   motion::export_glb(rest, std::as_bytes(std::span(bytes.data(), bytes.size())), o.avatar);
+}
+
+// The face channel for the GLB: the VRM presets (for VRM expressions) and their ARKit blend
+// shapes (for avatars with those morph targets), frame by frame.
+motion::FaceTrack face_track(const std::vector<synth::FaceWeights>& faces) {
+  motion::FaceTrack t;
+  for (const std::string_view n : synth::kExpressionNames) t.names.emplace_back(n);
+  for (const std::string_view n : synth::kArkitNames) t.names.emplace_back(n);
+  t.weights.reserve(faces.size() * t.names.size());
+  for (const synth::FaceWeights& w : faces) {
+    t.weights.insert(t.weights.end(), w.begin(), w.end());
+    const auto arkit = synth::to_arkit(w);
+    t.weights.insert(t.weights.end(), arkit.begin(), arkit.end());
+  }
+  return t;
 }
 
 void run(const DanceOptions& o) {
@@ -127,6 +144,7 @@ void run(const DanceOptions& o) {
   std::vector<Played> played(routines.routines.size());
   std::size_t next_hop = 0;
   std::optional<analysis::SongMatch> song;
+  std::vector<synth::FaceWeights> faces;
   const motion::Motion out = synth::dance_offline(dancer, hops, frames, [&](int f) {
     // The routine from its entry transition's first frame on (routine() is >= 0 from the
     // planning, while the old segment still plays its lead frames).
@@ -161,13 +179,14 @@ void run(const DanceOptions& o) {
       const double err = std::abs(dancer.shown_frame() - want) / fps;
       p.error_sum += err, p.error_max = std::max(p.error_max, err), ++p.frames;
     }
-  }, located.songs);
+  }, located.songs, &faces);
   std::string written;
+  const motion::GlbExportOptions glb_options = {.face = face_track(faces)};
   for (const std::string& path : o.out) {
     if (is_glb(path)) {
-      const motion::GlbExport e = motion::write_dance_glb(path, out, o.avatar);
+      const motion::GlbExport e = motion::write_dance_glb(path, out, o.avatar, glb_options);
       written += " " + path + " (" + (o.avatar.empty() ? std::string("mannequin") : o.avatar) + ", " +
-                 std::to_string(e.animated_bones) + " bones)";
+                 std::to_string(e.animated_bones) + " bones, " + std::to_string(e.face_targets) + " face morphs)";
     } else {
       motion::export_bvh(path, motion::canonical::skeleton(), out);
       written += " " + path;
@@ -243,7 +262,8 @@ void add_dance_command(CLI::App& app) {
   cmd->add_option("song", o->song, "Audio file (WAV, FLAC, OGG, MP3)")->required();
   cmd->add_option("-o,--out", o->out,
                   "File to write: .bvh (canonical skeleton) or .glb (the --avatar, or a mannequin); may repeat")
-      ->required();
+      ->required()
+      ->allow_extra_args(false);  // one file per -o, so the song may follow it
   cmd->add_option("--avatar", o->avatar, "GLB or VRM avatar the .glb output dances on (default: a mannequin)");
   cmd->add_option("--report", o->report, "JSON timeline of segments, transitions and music");
   cmd->add_option("--seed", o->seed, "Random seed: the same seed dances the same dance");

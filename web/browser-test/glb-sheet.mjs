@@ -59,6 +59,7 @@ for (const [row, url] of files.entries()) {
   const sun = new THREE.DirectionalLight(0xffffff, 1.6); sun.position.set(1, 2, 3); scene.add(sun);
   scene.add(gltf.scene);
   const clip = gltf.animations[0];
+  if (!clip) { report.push({ url, name: null, tracks: 0, duration: 0, restHeight: 1, restMinY: 0, samples: [] }); continue; }
   // Six moments from the dance's first second on (the music starts it from idle).
   const times = Array.from({ length: columns }, (_, k) => 0.8 + (k * Math.max(0, clip.duration - 1.2)) / (columns - 1));
   const mixer = new THREE.AnimationMixer(gltf.scene);
@@ -130,6 +131,7 @@ let failed = false;
 for (const [i, r] of report.entries()) {
   const who = avatars[i] ?? 'mannequin';
   const s = r.samples;
+  if (s.length === 0) { console.log(`glb-sheet: ${who}: no animation`); failed = true; continue; }
   const hipsPath = s.slice(1).reduce((sum, x, k) => sum + dist3(x.hips, s[k].hips), 0) / r.restHeight;
   // How much the pose changes from one sampled moment to the next: every bone's place
   // relative to the hips, averaged over the bones, in avatar heights.

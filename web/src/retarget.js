@@ -68,7 +68,8 @@ export class GltfRig {
     root.updateMatrixWorld(true);
     const bones = [];
     root.traverse((o) => { if (o.isBone || o.type === 'Bone') bones.push(o); });
-    const byName = new Map(bones.map((b) => [fileName(b), b]));
+    const byName = new Map();
+    for (const b of bones) if (!byName.has(fileName(b))) byName.set(fileName(b), b); // first of a repeated name, as the exporter does
     const { map, missing } = guessHumanoid([...byName.keys()], source);
     this.missing = missing;
     this.joint = new Map(); // bone -> canonical joint index
@@ -79,18 +80,30 @@ export class GltfRig {
     // The body's turn first (the hips' frame), then each bone's swing onto its canonical
     // direction: a swing alone would leave a chest modelled facing -Z or +X facing that way
     // while the legs turned to +Z. (libs/motion/src/gltf_export.cpp does the same.)
+    // A bone with no mapped child (hands, head, toes) keeps its rest relation to the bone
+    // above it: its parent joint's A (canonical order is parents first).
     const body = this.hipsAlign(map, byName, pos) ?? new Quaternion();
-    for (const [name, boneName] of Object.entries(map)) {
-      const bone = byName.get(boneName);
-      const j = CANONICAL_JOINTS.indexOf(name);
-      const rest = world(bone);
-      let align = body.clone();
+    const aligns = new Map();
+    for (const name of CANONICAL_JOINTS) {
+      if (!map[name]) continue;
+      const bone = byName.get(map[name]);
+      let align = null;
       const child = CHILD[name] && map[CHILD[name]] && byName.get(map[CHILD[name]]);
-      if (child && name !== 'hips') {
+      if (name === 'hips') align = body.clone();
+      else if (child) {
         const dir = pos(child).sub(pos(bone)).applyQuaternion(body);
         if (dir.lengthSq() > 1e-10)
           align = new Quaternion().setFromUnitVectors(dir.normalize(), new Vector3(...REST_DIR[name]).normalize()).multiply(body);
       }
+      for (let p = CANONICAL_PARENTS[CANONICAL_JOINTS.indexOf(name)]; !align && p >= 0; p = CANONICAL_PARENTS[p])
+        if (aligns.has(CANONICAL_JOINTS[p])) align = aligns.get(CANONICAL_JOINTS[p]).clone();
+      aligns.set(name, align ?? body.clone());
+    }
+    for (const [name, boneName] of Object.entries(map)) {
+      const bone = byName.get(boneName);
+      const j = CANONICAL_JOINTS.indexOf(name);
+      const rest = world(bone);
+      const align = aligns.get(name).clone();
       this.joint.set(bone, j);
       this.byName.set(name, bone);
       this.entries.push({ bone, j, target: align.multiply(rest) });

@@ -16,15 +16,28 @@ const RIG = [
   ['UpperLeg.R', 'Hips', [0, 0.95, 0.1]], ['LowerLeg.R', 'UpperLeg.R', [0, 0.5, 0.1]], ['Foot.R', 'LowerLeg.R', [0, 0.07, 0.1]],
 ];
 
-function build() {
+// The same figure in an A-pose: the arms hang 45 degrees, each hand with a tip bone along it.
+function aPose() {
+  const rig = RIG.map(([n, p, at]) => [n, p, [...at]]);
+  for (const side of [-1, 1]) {
+    const s = side < 0 ? 'L' : 'R';
+    const arm = (d) => [0, 1.5 - d * Math.SQRT1_2, side * (0.2 + d * Math.SQRT1_2)];
+    rig.find((r) => r[0] === `LowerArm.${s}`)[2] = arm(0.25);
+    rig.find((r) => r[0] === `Hand.${s}`)[2] = arm(0.5);
+    rig.push([`HandTip.${s}`, `Hand.${s}`, arm(0.6)]);
+  }
+  return rig;
+}
+
+function build(rig = RIG) {
   const root = new Group();
   const bones = new Map(), file = new Map();
-  for (const [name, parent, at] of RIG) {
+  for (const [name, parent, at] of rig) {
     const b = new Bone();
     b.name = PropertyBinding.sanitizeNodeName(name); // "UpperArm.L" -> "UpperArmL", as GLTFLoader does
     file.set(b, name);
     const p = parent ? bones.get(parent) : root;
-    const pw = parent ? RIG.find((r) => r[0] === parent)[2] : [0, 0, 0];
+    const pw = parent ? rig.find((r) => r[0] === parent)[2] : [0, 0, 0];
     b.position.set(at[0] - pw[0], at[1] - pw[1], at[2] - pw[2]);
     p.add(b);
     bones.set(name, b);
@@ -56,5 +69,18 @@ test('a figure modelled facing +X dances facing +Z, chest and all', () => {
   for (const n of ['Hips', 'Chest', 'Head']) {
     const forward = new Vector3(1, 0, 0).applyQuaternion(bones.get(n).getWorldQuaternion(new Bone().quaternion));
     assert.ok(forward.z > 0.99, `${n} faces ${forward.toArray().map((v) => v.toFixed(2))}`);
+  }
+});
+
+test('an A-posed hand keeps its line with the forearm in the T-pose', () => {
+  const { root, bones, fileName } = build(aPose());
+  new GltfRig(root, 'apose.glb', fileName).apply(rest);
+  root.updateMatrixWorld(true);
+  const at = (n) => bones.get(n).getWorldPosition(new Vector3());
+  for (const s of ['L', 'R']) {
+    const forearm = at(`Hand.${s}`).sub(at(`LowerArm.${s}`)).normalize();
+    const hand = at(`HandTip.${s}`).sub(at(`Hand.${s}`)).normalize();
+    assert.ok(Math.abs(forearm.y) < 0.01, `forearm ${s} is level in the T-pose: ${forearm.toArray()}`);
+    assert.ok(hand.dot(forearm) > 0.999, `hand ${s} bends off the forearm: ${hand.toArray()}`);
   }
 });

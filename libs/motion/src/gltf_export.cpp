@@ -128,12 +128,23 @@ std::vector<NodeRest> read_nodes(const json& nodes, std::string_view source) {
       out[static_cast<std::size_t>(k)].parent = static_cast<int>(i);
     }
   }
-  // Depths, refusing cycles (a node that is its own ancestor).
+  // Depths, refusing cycles (a node that is its own ancestor): each node's path up to the
+  // first node whose depth is known, then back down it, so a deep chain costs O(nodes).
+  std::vector<char> known(out.size(), 0);
+  std::vector<int> path;
   for (std::size_t i = 0; i < out.size(); ++i) {
-    int d = 0;
-    for (int p = out[i].parent; p >= 0; p = out[static_cast<std::size_t>(p)].parent)
-      if (++d > static_cast<int>(out.size())) fail(source, "the node hierarchy has a cycle");
-    out[i].depth = d;
+    path.clear();
+    int n = static_cast<int>(i);
+    while (n >= 0 && !known[static_cast<std::size_t>(n)]) {
+      path.push_back(n);
+      if (path.size() > out.size()) fail(source, "the node hierarchy has a cycle");
+      n = out[static_cast<std::size_t>(n)].parent;
+    }
+    int d = n < 0 ? -1 : out[static_cast<std::size_t>(n)].depth;
+    for (auto it = path.rbegin(); it != path.rend(); ++it) {
+      out[static_cast<std::size_t>(*it)].depth = ++d;
+      known[static_cast<std::size_t>(*it)] = 1;
+    }
   }
   return out;
 }
@@ -253,13 +264,127 @@ Mapping map_bones(const GltfRig& rig, const json& nodes, std::string_view source
       m.node_of[static_cast<std::size_t>(j)] = b < 0 ? -1 : node_index[static_cast<std::size_t>(b)];
     }
   }
-  for (int j = 0; j < kJointCount; ++j)
-    if (m.node_of[static_cast<std::size_t>(j)] < 0) m.missing.push_back(j);
+  for (int j = 0; j < kJointCount; ++j) {
+    if (m.node_of[static_cast<std::size_t>(j)] < 0) {
+      m.missing.push_back(j);
+      continue;
+    }
+    for (int k = 0; k < j; ++k)
+      if (m.node_of[static_cast<std::size_t>(k)] == m.node_of[static_cast<std::size_t>(j)])
+        fail(source, "one node is both its " + std::string(joint_name(k)) + " and its " +
+                         std::string(joint_name(j)));
+  }
   return m;
 }
 
 Quat same_hemisphere(const Quat& q, const Quat& previous) {
   return q.dot(previous) < 0 ? Quat(-q.w(), -q.x(), -q.y(), -q.z()) : q;
+}
+
+// One morph target a face channel drives: target `index` of mesh `mesh`, at `scale` of the
+// channel's weight.
+struct MorphBind {
+  int mesh, index, channel;
+  float scale;
+};
+
+int morph_count(const json& meshes, int mesh) {
+  if (mesh < 0 || static_cast<std::size_t>(mesh) >= meshes.size()) return 0;
+  const json& m = meshes[static_cast<std::size_t>(mesh)];
+  const auto p = m.find("primitives");
+  if (p == m.end() || !p->is_array() || p->empty() || !(*p)[0].is_object()) return 0;
+  const auto t = (*p)[0].find("targets");
+  return t != (*p)[0].end() && t->is_array() ? static_cast<int>(t->size()) : 0;
+}
+
+int int_or(const json& j, const char* key, int fallback) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_number_integer() && it->get<long long>() >= 0 &&
+                 it->get<long long>() < (1LL << 30)
+             ? static_cast<int>(it->get<long long>())
+             : fallback;
+}
+
+// The face channels' binds in this file: morph targets by name, then VRM expressions. Binds
+// that point outside the file are left out.
+std::vector<MorphBind> face_binds(const json& doc, const FaceTrack& face) {
+  std::vector<MorphBind> binds;
+  const json empty = json::array();
+  const json& meshes = doc.contains("meshes") && doc["meshes"].is_array() ? doc["meshes"] : empty;
+  const json& nodes = doc.contains("nodes") && doc["nodes"].is_array() ? doc["nodes"] : empty;
+  const auto add = [&](int mesh, int index, int channel, float scale) {
+    if (index >= 0 && index < morph_count(meshes, mesh) && std::isfinite(scale))
+      binds.push_back({mesh, index, channel, scale});
+  };
+  const auto channel_of = [&](std::string_view name) {
+    for (std::size_t i = 0; i < face.names.size(); ++i)
+      if (face.names[i] == name) return static_cast<int>(i);
+    return -1;
+  };
+  for (std::size_t m = 0; m < meshes.size(); ++m) {
+    const json* names = nullptr;
+    if (meshes[m].is_object() && meshes[m].contains("extras") && meshes[m]["extras"].is_object() &&
+        meshes[m]["extras"].contains("targetNames"))
+      names = &meshes[m]["extras"]["targetNames"];
+    if (!names || !names->is_array()) continue;
+    for (std::size_t t = 0; t < names->size(); ++t)
+      if ((*names)[t].is_string())
+        if (const int c = channel_of((*names)[t].get<std::string>()); c >= 0)
+          add(static_cast<int>(m), static_cast<int>(t), c, 1.0f);
+  }
+  const json* ext =
+      doc.contains("extensions") && doc["extensions"].is_object() ? &doc["extensions"] : nullptr;
+  // VRM 1.0: expressions.preset.<name>.morphTargetBinds [{node, index, weight 0..1}].
+  if (ext && ext->contains("VRMC_vrm") && (*ext)["VRMC_vrm"].is_object()) {
+    const json& vrm = (*ext)["VRMC_vrm"];
+    if (vrm.contains("expressions") && vrm["expressions"].is_object())
+      for (const char* group : {"preset", "custom"}) {
+        const auto g = vrm["expressions"].find(group);
+        if (g == vrm["expressions"].end() || !g->is_object()) continue;
+        for (const auto& [name, expression] : g->items()) {
+          const int c = channel_of(name);
+          if (c < 0 || !expression.is_object() || !expression.contains("morphTargetBinds") ||
+              !expression["morphTargetBinds"].is_array())
+            continue;
+          for (const json& b : expression["morphTargetBinds"]) {
+            if (!b.is_object()) continue;
+            const int node = int_or(b, "node", -1);
+            if (node < 0 || static_cast<std::size_t>(node) >= nodes.size() ||
+                !nodes[static_cast<std::size_t>(node)].is_object())
+              continue;
+            add(int_or(nodes[static_cast<std::size_t>(node)], "mesh", -1), int_or(b, "index", -1),
+                c,
+                b.contains("weight") && b["weight"].is_number() ? b["weight"].get<float>() : 1.0f);
+          }
+        }
+      }
+  }
+  // VRM 0.x: blendShapeMaster.blendShapeGroups [{presetName, binds [{mesh, index, weight
+  // 0..100}]}].
+  if (ext && ext->contains("VRM") && (*ext)["VRM"].is_object()) {
+    const json& vrm = (*ext)["VRM"];
+    static constexpr std::pair<std::string_view, std::string_view> kVrm0[] = {
+        {"happy", "joy"},   {"sad", "sorrow"},          {"relaxed", "fun"},
+        {"angry", "angry"}, {"surprised", "surprised"}, {"blink", "blink"}};
+    if (vrm.contains("blendShapeMaster") && vrm["blendShapeMaster"].is_object() &&
+        vrm["blendShapeMaster"].contains("blendShapeGroups") &&
+        vrm["blendShapeMaster"]["blendShapeGroups"].is_array())
+      for (const json& g : vrm["blendShapeMaster"]["blendShapeGroups"]) {
+        if (!g.is_object() || !g.contains("presetName") || !g["presetName"].is_string()) continue;
+        const std::string preset = g["presetName"].get<std::string>();
+        int c = -1;
+        for (const auto& [ours, theirs] : kVrm0)
+          if (preset == theirs) c = channel_of(ours);
+        if (c < 0 || !g.contains("binds") || !g["binds"].is_array()) continue;
+        for (const json& b : g["binds"])
+          if (b.is_object())
+            add(int_or(b, "mesh", -1), int_or(b, "index", -1), c,
+                (b.contains("weight") && b["weight"].is_number() ? b["weight"].get<float>()
+                                                                 : 100.0f) /
+                    100.0f);
+      }
+  }
+  return binds;
 }
 
 GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
@@ -272,6 +397,13 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
   if (!(motion.fps > 0.0f) || !std::isfinite(motion.fps))
     fail(source, "the dance has no frame rate");
   motion.validate("dance for " + std::string(source));
+  const FaceTrack& face = options.face;
+  if (face.weights.size() != face.names.size() * static_cast<std::size_t>(motion.num_frames))
+    fail(source, "the face track has " + std::to_string(face.weights.size()) + " weights for " +
+                     std::to_string(face.names.size()) + " names and " +
+                     std::to_string(motion.num_frames) + " frames");
+  for (const float w : face.weights)
+    if (!std::isfinite(w)) fail(source, "the face track has a weight that is not finite");
 
   const glb::Layout layout = glb::check(avatar, source);
   const GltfRig rig =
@@ -335,8 +467,9 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
     std::array<int, kJointCount> turns_as{};
     for (int j = 0; j < kJointCount; ++j) {
       turns_as[static_cast<std::size_t>(j)] = j;
+      if (node(j) < 0) continue;
       const int c = next_mapped(j, map.node_of, world);
-      if (node(j) < 0 || c < 0) continue;
+      if (c < 0) continue;
       for (int t = primary_child_target(j); t < kJointCount && t != c && node(t) < 0;
            t = primary_child_target(t))
         turns_as[static_cast<std::size_t>(j)] = t;
@@ -382,10 +515,14 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
           world[static_cast<std::size_t>(node(a))].inverse() * pos(j);
     }
     // Parents first, and a carried bone after its carrier.
-    std::vector<int> level(nodes.size(), 0);
+    // (Levels start at the depths and are swept parents first, so each pass settles one
+    // carried bone under another; rigs have a few.)
+    std::vector<int> level(nodes.size());
+    for (std::size_t n = 0; n < nodes.size(); ++n) level[n] = nodes[n].depth;
     for (int pass = 0;; ++pass) {
       bool changed = false;
-      for (std::size_t n = 0; n < nodes.size(); ++n) {
+      for (const int i : order) {
+        const auto n = static_cast<std::size_t>(i);
         int l = nodes[n].parent < 0 ? 0 : level[static_cast<std::size_t>(nodes[n].parent)] + 1;
         if (carrier[n] >= 0) l = std::max(l, level[static_cast<std::size_t>(carrier[n])] + 1);
         if (l != level[n]) level[n] = l, changed = true;
@@ -468,6 +605,19 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
       }
     }
 
+    // A zero scale above a bone (its parent's matrix cannot be inverted) shows up here.
+    for (const Channel& c : channels_out) {
+      const auto finite = [](const std::vector<float>& v) {
+        return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
+      };
+      if (!finite(c.rotation) || !finite(c.translation)) {
+        const json& n = nodes_json[static_cast<std::size_t>(c.node)];
+        fail(source, "the dance on node " + std::to_string(c.node) + " (" +
+                         n.value("name", std::string()) +
+                         ") is not finite: a zero scale above it?");
+      }
+    }
+
     // The BIN chunk: the avatar's buffer 0, then the animation.
     json& buffers = array_at(doc, "buffers");
     if (buffers.empty() || buffers[0].contains("uri"))
@@ -500,6 +650,12 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
       // An animated node may not carry a matrix (glTF 2.0, 5.25): write its rest as TRS.
       if (n.contains("matrix")) {
         const NodeRest& r = nodes[static_cast<std::size_t>(c.node)];
+        const Mat3 stretch_of = r.rotation.toRotationMatrix().transpose() * r.local.linear();
+        const Mat3 off = stretch_of - Mat3(stretch_of.diagonal().asDiagonal());
+        if (r.local.linear().determinant() <= 0 ||
+            off.cwiseAbs().maxCoeff() > 1e-4f * stretch_of.diagonal().cwiseAbs().maxCoeff())
+          fail(source, "node " + std::to_string(c.node) +
+                           " has a mirrored or sheared matrix, which an animated node cannot keep");
         n.erase("matrix");
         n["translation"] = json::array({r.translation.x(), r.translation.y(), r.translation.z()});
         n["rotation"] =
@@ -508,6 +664,45 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
       }
     }
     out.animated_bones = static_cast<int>(channels_out.size());
+
+    // The face: each mesh with driven morph targets gets a weights channel on every node
+    // that shows it; undriven targets keep the mesh's own default weight.
+    if (!face.names.empty()) {
+      const std::vector<MorphBind> binds = face_binds(doc, face);
+      out.face_targets = static_cast<int>(binds.size());
+      std::vector<int> meshes;
+      for (const MorphBind& b : binds)
+        if (std::find(meshes.begin(), meshes.end(), b.mesh) == meshes.end())
+          meshes.push_back(b.mesh);
+      const std::size_t names = face.names.size();
+      for (const int mesh : meshes) {
+        const json& m = doc["meshes"][static_cast<std::size_t>(mesh)];
+        const int targets = morph_count(doc["meshes"], mesh);
+        std::vector<float> defaults(static_cast<std::size_t>(targets), 0.0f);
+        if (m.contains("weights") && m["weights"].is_array())
+          for (std::size_t t = 0; t < defaults.size() && t < m["weights"].size(); ++t)
+            defaults[t] = number(m["weights"][t], 0.0f);
+        std::vector<float> w(static_cast<std::size_t>(frames) * defaults.size());
+        std::vector<char> driven(defaults.size(), 0);
+        for (const MorphBind& b : binds)
+          if (b.mesh == mesh) driven[static_cast<std::size_t>(b.index)] = 1;
+        for (int f = 0; f < frames; ++f) {
+          float* row = w.data() + static_cast<std::size_t>(f) * defaults.size();
+          for (std::size_t t = 0; t < defaults.size(); ++t) row[t] = driven[t] ? 0.0f : defaults[t];
+          for (const MorphBind& b : binds)
+            if (b.mesh == mesh)
+              row[b.index] += b.scale * face.weights[static_cast<std::size_t>(f) * names +
+                                                     static_cast<std::size_t>(b.channel)];
+          for (std::size_t t = 0; t < defaults.size(); ++t)
+            if (driven[t]) row[t] = std::clamp(row[t], 0.0f, 1.0f);
+        }
+        const int output =
+            bin.accessor<float>(w, kFloat, static_cast<int>(w.size()), "SCALAR", doc);
+        for (std::size_t n = 0; n < nodes_json.size(); ++n)
+          if (nodes_json[n].is_object() && int_or(nodes_json[n], "mesh", -1) == mesh)
+            add(static_cast<int>(n), "weights", output);
+      }
+    }
 
     json& animations = array_at(doc, "animations");
     animations.insert(animations.begin(), json{{"name", options.animation_name},
@@ -531,7 +726,9 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
 
 struct BoxSpec {
   int joint;
-  float width, depth;  // across the bone: left-right (or front-back for arms), front-back
+  // Across the bone: `width` along bone x Z (left-right for the spine and legs, up-down for
+  // the arms), `depth` along bone x width (front-back, or up-down for the feet and toes).
+  float width, depth;
 };
 constexpr BoxSpec kBoxes[] = {
     {kHips, 0.26f, 0.16f},
@@ -543,11 +740,11 @@ constexpr BoxSpec kBoxes[] = {
     {kLeftShoulder, 0.07f, 0.07f},
     {kLeftUpperArm, 0.08f, 0.08f},
     {kLeftLowerArm, 0.065f, 0.065f},
-    {kLeftHand, 0.08f, 0.03f},
+    {kLeftHand, 0.03f, 0.08f},
     {kRightShoulder, 0.07f, 0.07f},
     {kRightUpperArm, 0.08f, 0.08f},
     {kRightLowerArm, 0.065f, 0.065f},
-    {kRightHand, 0.08f, 0.03f},
+    {kRightHand, 0.03f, 0.08f},
     {kLeftUpperLeg, 0.13f, 0.13f},
     {kLeftLowerLeg, 0.095f, 0.095f},
     {kLeftFoot, 0.09f, 0.07f},

@@ -48,17 +48,17 @@ constexpr Centre kCentre[] = {
 // Sided joints: left joint, right joint, base names.
 struct Sided {
   int left, right;
-  std::array<std::string_view, 4> bases;
+  std::array<std::string_view, 5> bases;
 };
 constexpr Sided kSided[] = {
-    {kLeftShoulder, kRightShoulder, {"shoulder", "clavicle", "", ""}},
-    {kLeftUpperArm, kRightUpperArm, {"arm", "upperarm", "", ""}},
-    {kLeftLowerArm, kRightLowerArm, {"forearm", "lowerarm", "", ""}},
-    {kLeftHand, kRightHand, {"hand", "fist", "wrist", ""}},
-    {kLeftUpperLeg, kRightUpperLeg, {"upleg", "thigh", "upperleg", ""}},
-    {kLeftLowerLeg, kRightLowerLeg, {"leg", "calf", "shin", "lowerleg"}},
-    {kLeftFoot, kRightFoot, {"foot", "ankle", "", ""}},
-    {kLeftToes, kRightToes, {"toebase", "ball", "toe", "toes"}},
+    {kLeftShoulder, kRightShoulder, {"shoulder", "clavicle", "", "", ""}},
+    {kLeftUpperArm, kRightUpperArm, {"arm", "upperarm", "", "", ""}},
+    {kLeftLowerArm, kRightLowerArm, {"forearm", "lowerarm", "", "", ""}},
+    {kLeftHand, kRightHand, {"hand", "fist", "wrist", "", ""}},
+    {kLeftUpperLeg, kRightUpperLeg, {"upleg", "thigh", "upperleg", "", ""}},
+    {kLeftLowerLeg, kRightLowerLeg, {"leg", "calf", "shin", "lowerleg", "knee"}},
+    {kLeftFoot, kRightFoot, {"foot", "ankle", "", "", ""}},
+    {kLeftToes, kRightToes, {"toebase", "ball", "toe", "toes", ""}},
 };
 constexpr int kRequired[] = {kHips,         kSpine,         kHead,          kLeftUpperArm,
                              kLeftLowerArm, kRightUpperArm, kRightLowerArm, kLeftUpperLeg,

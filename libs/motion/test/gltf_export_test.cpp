@@ -61,6 +61,23 @@ json glb_json(std::span<const std::byte> glb) {
   return json::parse(p, p + length);
 }
 
+// `glb` with its JSON chunk replaced by `doc` (the BIN chunk kept).
+std::vector<std::byte> with_json(std::span<const std::byte> glb, const json& doc) {
+  std::string text = doc.dump();
+  text.resize((text.size() + 3) / 4 * 4, ' ');
+  std::uint32_t old_length = 0;
+  std::memcpy(&old_length, glb.data() + 12, 4);
+  std::vector<std::byte> out(20 + text.size());
+  std::memcpy(out.data(), glb.data(), 20);
+  std::memcpy(out.data() + 20, text.data(), text.size());
+  out.insert(out.end(), glb.begin() + 20 + old_length, glb.end());
+  const auto total = static_cast<std::uint32_t>(out.size()),
+             json_length = static_cast<std::uint32_t>(text.size());
+  std::memcpy(out.data() + 8, &total, 4);
+  std::memcpy(out.data() + 12, &json_length, 4);
+  return out;
+}
+
 float angle_deg(const Vec3& a, const Vec3& b) {
   return rad_to_deg(std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0f, 1.0f)));
 }
@@ -232,6 +249,114 @@ TEST(GltfExport, AvatarsDanceTheCanonicalPoses) {
   EXPECT_GE(tested, 7);
 }
 
+// The weights of a "weights" channel's output accessor: frames x targets floats.
+std::vector<float> channel_floats(std::span<const std::byte> glb, const json& doc, int accessor) {
+  std::uint32_t json_length = 0;
+  std::memcpy(&json_length, glb.data() + 12, 4);
+  const json& a = doc["accessors"][static_cast<std::size_t>(accessor)];
+  const json& v = doc["bufferViews"][a["bufferView"].get<std::size_t>()];
+  const std::size_t at = 20 + json_length + 8 + v.value("byteOffset", std::size_t{0}) +
+                         a.value("byteOffset", std::size_t{0});
+  std::vector<float> out(a["count"].get<std::size_t>());
+  std::memcpy(out.data(), glb.data() + at, out.size() * 4);
+  return out;
+}
+
+struct WeightsChannel {
+  int node = -1, mesh = -1;
+  std::vector<float> values;
+};
+std::vector<WeightsChannel> weights_channels(std::span<const std::byte> glb) {
+  const json doc = glb_json(glb);
+  const json& anim = doc["animations"][0];
+  std::vector<WeightsChannel> out;
+  for (const json& c : anim["channels"]) {
+    if (c["target"]["path"] != "weights") continue;
+    const int node = c["target"]["node"].get<int>();
+    const int sampler = c["sampler"].get<int>();
+    out.push_back(
+        {node, doc["nodes"][static_cast<std::size_t>(node)]["mesh"].get<int>(),
+         channel_floats(glb, doc,
+                        anim["samplers"][static_cast<std::size_t>(sampler)]["output"].get<int>())});
+  }
+  return out;
+}
+
+// ARKit blend shapes by their morph target names, VRM 0.x expressions through their binds.
+TEST(GltfExport, TheFaceDrivesMorphTargetsByNameAndVrmExpressions) {
+  const int frames = 6;
+  const Motion dance = swinging_dance(frames);
+  GlbExportOptions o;
+  o.face.names = {"eyeBlinkLeft", "mouthSmileLeft", "blink"};
+  for (int f = 0; f < frames; ++f)
+    o.face.weights.insert(o.face.weights.end(), {f == 2 ? 1.0f : 0.0f, 0.5f, f == 4 ? 1.0f : 0.0f});
+
+  const fs::path rpm = kAvatars / "rpm-brunette-tpose.glb";
+  if (fs::exists(rpm)) {
+    const std::string in = read(rpm);
+    const GlbExport e = export_glb(dance, bytes_of(in), "rpm", o);
+    EXPECT_GE(e.face_targets, 2);
+    const json doc = glb_json(e.bytes);
+    int checked = 0;
+    for (const WeightsChannel& c : weights_channels(e.bytes)) {
+      const json& names = doc["meshes"][static_cast<std::size_t>(c.mesh)]["extras"]["targetNames"];
+      const std::size_t targets = names.size();
+      ASSERT_EQ(c.values.size(), targets * frames);
+      for (std::size_t t = 0; t < targets; ++t) {
+        const std::string n = names[t];
+        for (int f = 0; f < frames; ++f) {
+          const float want = n == "eyeBlinkLeft"     ? (f == 2 ? 1.0f : 0.0f)
+                             : n == "mouthSmileLeft" ? 0.5f
+                                                     : 0.0f;
+          EXPECT_FLOAT_EQ(c.values[static_cast<std::size_t>(f) * targets + t], want)
+              << n << " frame " << f;
+        }
+        checked += n == "eyeBlinkLeft";
+      }
+    }
+    EXPECT_GE(checked, 1) << "no mesh with eyeBlinkLeft was animated";
+    EXPECT_EQ(parse_glb(e.bytes, "rpm face").animations.at(0).name, "dancecraft");
+  }
+
+  const fs::path godette = kAvatars / "godette.vrm";
+  if (fs::exists(godette)) {
+    const std::string in = read(godette);
+    const GlbExport e = export_glb(dance, bytes_of(in), "godette", o);
+    const json doc = glb_json(e.bytes);
+    // The blink group's binds: weight / 100 on their morph targets while "blink" is 1.
+    json blink;
+    for (const json& g : doc["extensions"]["VRM"]["blendShapeMaster"]["blendShapeGroups"])
+      if (g.value("presetName", "") == "blink") blink = g;
+    ASSERT_FALSE(blink.is_null());
+    ASSERT_FALSE(blink["binds"].empty());
+    EXPECT_EQ(e.face_targets, static_cast<int>(blink["binds"].size()));
+    const std::vector<WeightsChannel> channels = weights_channels(e.bytes);
+    for (const json& b : blink["binds"]) {
+      const int mesh = b["mesh"].get<int>(), index = b["index"].get<int>();
+      bool found = false;
+      for (const WeightsChannel& c : channels) {
+        if (c.mesh != mesh) continue;
+        found = true;
+        const std::size_t targets = c.values.size() / frames;
+        EXPECT_NEAR(c.values[4 * targets + static_cast<std::size_t>(index)],
+                    std::min(1.0f, b["weight"].get<float>() / 100), 1e-6f);
+        EXPECT_NEAR(c.values[3 * targets + static_cast<std::size_t>(index)], 0.0f, 1e-6f);
+      }
+      EXPECT_TRUE(found) << "mesh " << mesh;
+    }
+  }
+
+  // A face track that does not fit the dance, or holds a NaN, is refused.
+  GlbExportOptions bad = o;
+  bad.face.weights.pop_back();
+  EXPECT_THROW(export_glb(dance, bad), Error);
+  bad = o;
+  bad.face.weights[3] = std::numeric_limits<float>::infinity();
+  EXPECT_THROW(export_glb(dance, bad), Error);
+  // The mannequin has no morph targets: nothing is driven, nothing breaks.
+  EXPECT_EQ(export_glb(dance, o).face_targets, 0);
+}
+
 TEST(GltfExport, BadInputIsAnErrorNamingIt) {
   const Motion dance = swinging_dance(4);
   const auto message = [](auto&& f) {
@@ -246,23 +371,17 @@ TEST(GltfExport, BadInputIsAnErrorNamingIt) {
   EXPECT_NE(message([&] { export_glb(dance, bytes_of(junk), "junk.glb"); }).find("junk.glb"),
             std::string::npos);
   // A figure whose bones have names no rule knows.
-  std::vector<std::byte> m = mannequin_glb();
+  const std::vector<std::byte> m = mannequin_glb();
   json doc = glb_json(m);
   for (auto& n : doc["nodes"]) n["name"] = "bone";
-  std::string text = doc.dump();
-  text.resize((text.size() + 3) / 4 * 4, ' ');
-  std::uint32_t old_length = 0;
-  std::memcpy(&old_length, m.data() + 12, 4);
-  std::vector<std::byte> renamed(20 + text.size());
-  std::memcpy(renamed.data(), m.data(), 20);
-  std::memcpy(renamed.data() + 20, text.data(), text.size());
-  renamed.insert(renamed.end(), m.begin() + 20 + old_length, m.end());
-  const auto total = static_cast<std::uint32_t>(renamed.size()),
-             json_len = static_cast<std::uint32_t>(text.size());
-  std::memcpy(renamed.data() + 8, &total, 4);
-  std::memcpy(renamed.data() + 12, &json_len, 4);
-  const std::string anon = message([&] { export_glb(dance, renamed, "anonymous.glb"); });
+  const std::string anon = message([&] { export_glb(dance, with_json(m, doc), "anonymous.glb"); });
   EXPECT_NE(anon.find("anonymous.glb: not a humanoid rig"), std::string::npos) << anon;
+  // Hips under a node scaled to nothing: the way into its frame cannot be inverted.
+  doc = glb_json(m);
+  doc["nodes"].push_back({{"name", "armature"}, {"scale", {0.0, 0.0, 0.0}}, {"children", {0}}});
+  doc["scenes"][0]["nodes"] = {static_cast<int>(doc["nodes"].size()) - 1, kJointCount};
+  const std::string flat = message([&] { export_glb(dance, with_json(m, doc), "flat.glb"); });
+  EXPECT_NE(flat.find("flat.glb"), std::string::npos) << flat;
   // A dance with a NaN, or on another skeleton.
   Motion bad = dance;
   bad.rotation(2, kLeftHand).x() = std::numeric_limits<float>::quiet_NaN();

@@ -76,7 +76,7 @@ TEST(HumanoidNames, SharedAvatarsMapToTheRightBones) {
   };
   for (const auto& [avatar, bones] : expected) {
     const fs::path file = kAvatars / (avatar + ".bones.txt");
-    if (!fs::exists(file)) GTEST_SKIP() << file << " is not there";
+    if (!fs::exists(file)) continue;
     const std::vector<std::string> names = bone_list(file);
     const HumanoidGuess g = require_humanoid(names, avatar);
     for (const auto& [joint, bone] : bones)

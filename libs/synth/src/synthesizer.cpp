@@ -723,16 +723,20 @@ motion::Motion to_motion(std::span<const Pose> poses) {
 
 motion::Motion dance_offline(Synthesizer& dancer, std::span<const analysis::Descriptor> hops, int frames,
                              const std::function<void(int)>& after_frame,
-                             std::span<const std::optional<analysis::SongMatch>> songs) {
+                             std::span<const std::optional<analysis::SongMatch>> songs,
+                             std::vector<FaceWeights>* faces) {
   if (!songs.empty() && songs.size() != hops.size()) fail("dance", "one song position per hop expected");
   motion::Motion m = motion::Motion::with_size(std::max(0, frames), kJoints, 30.0f);
+  if (faces) faces->assign(static_cast<std::size_t>(std::max(0, frames)), FaceWeights{});
   std::size_t next = 0;
   for (int f = 0; f < frames; ++f) {
     while (next < hops.size() && hops[next].time_s <= f / 30.0) {
       if (!songs.empty()) dancer.set_song_position(songs[next]);
       dancer.update(hops[next++]);
     }
-    write_pose(dancer.next_frame(), m, f);
+    const Pose pose = dancer.next_frame();
+    write_pose(pose, m, f);
+    if (faces) (*faces)[static_cast<std::size_t>(f)] = pose.face;
     if (after_frame) after_frame(f);
   }
   return m;

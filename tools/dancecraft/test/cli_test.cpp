@@ -241,7 +241,10 @@ TEST_F(Cli, DanceWritesAGlbOnTheAvatarOrAMannequin) {
   EXPECT_NE(r.out.find("needs a .glb output"), std::string::npos) << r.out;
   r = run("dance " + song + " -o " + (kTmp / "x.fbx").string() + " --library " + (kTmp / "lib.dclib").string());
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.out.find("x.fbx: an output must end in .bvh or .glb"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("x.fbx: an output must end in .bvh, .glb or .vrm"), std::string::npos) << r.out;
+  // -o takes one file each time, so the song may come after it.
+  r = run("dance -o " + (kTmp / "after.bvh").string() + " " + song + " --library " + (kTmp / "lib.dclib").string());
+  EXPECT_EQ(r.code, 0) << r.out;
   r = run("dance " + song + " -o " + (kTmp / "y.glb").string() + " --avatar " +
           (kData / "avatars/khronos-cesiumman.glb").string() + " --library " + (kTmp / "lib.dclib").string());
   EXPECT_EQ(r.code, 1);

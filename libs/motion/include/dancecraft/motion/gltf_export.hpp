@@ -23,8 +23,19 @@
 
 namespace dancecraft::motion {
 
+// Expression weights over the dance, as named channels (0..1). A name drives the avatar's
+// morph targets of that name (a mesh's extras.targetNames: ARKit's "eyeBlinkLeft" ...) and its
+// VRM expression of that name: VRM 1.0 presets ("happy", "blink" ...) through their morph
+// target binds, VRM 0.x blend shape groups by preset, with "happy" read as "joy", "sad" as
+// "sorrow" and "relaxed" as "fun".
+struct FaceTrack {
+  std::vector<std::string> names;
+  std::vector<float> weights;  // frame-major: weights[f * names.size() + i], one row per frame
+};
+
 struct GlbExportOptions {
   std::string animation_name = "dancecraft";
+  FaceTrack face;  // empty: no morph-target animation
 };
 
 struct GlbExport {
@@ -33,6 +44,7 @@ struct GlbExport {
   std::vector<int> missing;      // canonical joints the avatar has no bone for
   float scale = 1.0f;            // avatar units per canonical metre
   bool vrm_humanoid = false;     // bones from the file's VRM humanoid map, not from names
+  int face_targets = 0;          // morph targets the face channel drives
 };
 
 // `motion` is on motion::canonical::skeleton(); `avatar` a GLB or VRM file's bytes, named

@@ -263,9 +263,11 @@ motion::Motion to_motion(std::span<const Pose> poses);
 // update() once the frame clock reaches its time_s, as the live analyzer would deliver it.
 // `after_frame(f)` runs after frame f is written, for callers that log the dancer's state.
 // `songs` (empty, or one per hop): the song locator's answer at each hop, handed to
-// set_song_position() before that hop's update().
+// set_song_position() before that hop's update(). `faces`, when given, gets each frame's
+// expression weights (the face channel), one per frame.
 motion::Motion dance_offline(Synthesizer& dancer, std::span<const analysis::Descriptor> hops, int frames,
                              const std::function<void(int)>& after_frame = {},
-                             std::span<const std::optional<analysis::SongMatch>> songs = {});
+                             std::span<const std::optional<analysis::SongMatch>> songs = {},
+                             std::vector<FaceWeights>* faces = nullptr);
 
 }  // namespace dancecraft::synth
