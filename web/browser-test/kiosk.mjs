@@ -33,7 +33,11 @@ function checkGlb(buf) {
       for (let k = 0; k < 4; ++k) spread = Math.max(spread, Math.abs(buf.readFloatLE(base + 16 * i + 4 * k) - first[k]));
   }
   if (!(spread > 0.05)) return { error: `the animation does not move (largest key change ${spread})` };
-  return { channels: anim.channels.length, keys, spread, bytes: buf.length };
+  // The face: weights channels on the meshes with morph targets the rig drives.
+  const faceChannels = anim.channels.filter((c) => c.target.path === 'weights').length;
+  const morphs = gltf.meshes.some((m) => m.primitives.some((p) => p.targets?.length));
+  if (morphs && faceChannels === 0) return { error: 'the avatar has morph targets but the export moves none (no face)' };
+  return { channels: anim.channels.length, keys, spread, bytes: buf.length, faceChannels };
 }
 
 const h = new Harness('kiosk');
@@ -71,13 +75,29 @@ const reloaded = await page.evaluate(async (b64) => {
 }, glb.toString('base64'));
 if (!(reloaded.skinned >= 1 && reloaded.tracks >= 10 && reloaded.duration >= 2 && reloaded.moved > 0.05))
   h.fail(`the exported GLB does not load back as a dance: ${JSON.stringify(reloaded)}`);
+// The face goes into the export too: a VRM with expressions (godette) gets weights channels.
+let faceLine = '';
+const vrm = await page.evaluate(() => [...document.querySelectorAll('#avatar-list option')].find((o) => o.text === 'godette.vrm')?.value);
+if (vrm) {
+  const before = await page.evaluate(() => [document.querySelector('#avatar-list').value, window.dancecraft.avatar]);
+  await page.selectOption('#avatar-list', vrm);
+  await page.waitForFunction(() => window.dancecraft.avatar === 'godette.vrm', null, { timeout: 30_000 })
+    .catch(() => h.fail('godette.vrm did not load'));
+  const [vrmDownload] = await Promise.all([page.waitForEvent('download'), page.click('#export-glb')]);
+  const vrmReport = checkGlb(readFileSync(await vrmDownload.path()));
+  if (vrmReport.error) h.fail(`GLB export on godette.vrm: ${vrmReport.error}`);
+  faceLine = `, godette.vrm GLB ${vrmReport.faceChannels} face channels`;
+  await page.selectOption('#avatar-list', before[0]);
+  await page.waitForFunction((name) => window.dancecraft.avatar === name, before[1], { timeout: 30_000 })
+    .catch(() => h.fail(`${before[1]} did not load again`));
+}
 await page.waitForTimeout(500);
 await page.screenshot({ path: screenshot });
 const colours = await Harness.colours(page);
 if (colours < 20) h.fail(`the screenshot looks blank (${colours} colours)`);
-console.log(`kiosk: ok — avatar ${avatar}, dancing, body motion ${moved.toFixed(3)} rad/s per bone, export ${framesLine[1]} frames, GLB ${glbReport.channels} channels x ${glbReport.keys} keys ` +
+console.log(`kiosk: ok — avatar ${avatar}, dancing, body motion ${moved.toFixed(3)} rad/s per bone, export ${framesLine[1]} frames, GLB ${glbReport.channels} channels (${glbReport.faceChannels} of the face) x ${glbReport.keys} keys ` +
             `(${(glbReport.bytes / 1024).toFixed(0)} KiB; loaded back: ${reloaded.tracks} tracks, ${reloaded.duration.toFixed(1)} s, ` +
-            `bones turn up to ${reloaded.moved.toFixed(2)} rad), ${colours} colours, ` +
+            `bones turn up to ${reloaded.moved.toFixed(2)} rad)${faceLine}, ${colours} colours, ` +
             `${h.errors.length} page errors -> ${screenshot}`);
 if (h.errors.length) console.log(h.errors.join('\n'));
 h.close();

@@ -214,7 +214,7 @@ $('export').href = `/api/export.bvh${sessionQuery}`;
 // The dance so far on this page's avatar, as a GLB (the BVH above is the canonical skeleton's).
 $('export-glb').onclick = async () => {
   try {
-    const glb = await recorder.exportGlb(avatar);
+    const glb = await recorder.exportGlb(avatar, hello?.face ?? null);
     const a = document.createElement('a');
     a.href = URL.createObjectURL(new Blob([glb], { type: 'model/gltf-binary' }));
     a.download = 'dancecraft.glb';

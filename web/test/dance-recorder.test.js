@@ -2,7 +2,7 @@
 // through a rig onto the bones that skin the avatar.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { Bone, BufferGeometry, Group, MeshBasicMaterial, Quaternion, Skeleton, SkinnedMesh, Vector3 } from 'three';
+import { Bone, BufferGeometry, Group, Mesh, MeshBasicMaterial, Quaternion, Skeleton, SkinnedMesh, Vector3 } from 'three';
 import { DanceRecorder } from '../src/dance-recorder.js';
 
 const frame = (time, angle, x = 0) => {
@@ -48,4 +48,31 @@ test('bakes the recorded poses through the rig onto the skin bones, one key per 
   assert.ok(Math.abs(rootTrack.values[6] - 0.2) < 1e-6);
   assert.ok(Math.abs(clip.duration - 2 / 30) < 1e-5);
   assert.rejects(new DanceRecorder().exportGlb({ object, rig }), /nothing danced yet/);
+});
+
+test('bakes the face: the morph weights the rig sets for each frame, on the meshes they moved', () => {
+  const hips = new Bone(); hips.name = 'hips';
+  const mesh = new SkinnedMesh(new BufferGeometry(), new MeshBasicMaterial());
+  mesh.add(hips);
+  mesh.bind(new Skeleton([hips]));
+  const head = new Mesh(new BufferGeometry(), new MeshBasicMaterial());
+  head.morphTargetInfluences = [0, 0, 0];
+  const still = new Mesh(new BufferGeometry(), new MeshBasicMaterial());
+  still.morphTargetInfluences = [0.3]; // a corrective shape nothing drives
+  const object = new Group();
+  object.add(mesh, head, still);
+  // A rig whose face() puts "blink" on target 2 and "happy" on target 0, as the real rigs do.
+  const rig = { apply() {}, update() {}, face(w, names) { names.forEach((n, i) => { if (n === 'blink') head.morphTargetInfluences[2] = w[i]; if (n === 'happy') head.morphTargetInfluences[0] = w[i]; }); } };
+  const r = new DanceRecorder();
+  const withFace = (t, happy, blink) => ({ ...frame(t, 0), face: Float32Array.from([happy, 0, blink]) });
+  r.record(withFace(0, 0.2, 0));
+  r.record(withFace(1 / 30, 0.4, 1));
+  r.record(withFace(2 / 30, 0.6, 0));
+  const clip = r.bake({ object, rig }, 'dancecraft', ['happy', 'sad', 'blink']);
+  const track = clip.tracks.find((t) => t.name === `${head.uuid}.morphTargetInfluences`);
+  assert.ok(track, 'the head mesh has a weights track');
+  assert.deepEqual(Array.from(track.values, (v) => Math.round(v * 10) / 10), [0.2, 0, 0, 0.4, 0, 1, 0.6, 0, 0]);
+  assert.ok(!clip.tracks.some((t) => t.name.startsWith(still.uuid)), 'a mesh whose weights never move gets no track');
+  // Without the names (an old server), no face tracks.
+  assert.ok(!r.bake({ object, rig }).tracks.some((t) => t.name.endsWith('morphTargetInfluences')));
 });
