@@ -11,20 +11,28 @@ import { Quaternion, Vector3, Matrix4, Box3 } from 'three';
 import { CANONICAL_JOINTS, CANONICAL_PARENTS, guessHumanoid } from './bone-map.js';
 
 export const CANONICAL_HIPS_HEIGHT = 0.95;
-// Rest direction of each canonical joint's bone (toward its main child), from
-// libs/motion/src/canonical.cpp.
-const REST_DIR = {
-  hips: [0, 1, 0], spine: [0, 1, 0], chest: [0, 1, 0], upperChest: [0, 1, 0], neck: [0, 1, 0], head: [0, 1, 0],
-  leftShoulder: [1, 0, 0], leftUpperArm: [1, 0, 0], leftLowerArm: [1, 0, 0], leftHand: [1, 0, 0],
-  rightShoulder: [-1, 0, 0], rightUpperArm: [-1, 0, 0], rightLowerArm: [-1, 0, 0], rightHand: [-1, 0, 0],
-  leftUpperLeg: [0, -1, 0], leftLowerLeg: [0, -1, 0], leftFoot: [0, -0.359, 0.933], leftToes: [0, -0.359, 0.933],
-  rightUpperLeg: [0, -1, 0], rightLowerLeg: [0, -1, 0], rightFoot: [0, -0.359, 0.933], rightToes: [0, -0.359, 0.933],
-};
 const CHILD = { hips: 'spine', spine: 'chest', chest: 'upperChest', upperChest: 'neck', neck: 'head',
   leftShoulder: 'leftUpperArm', leftUpperArm: 'leftLowerArm', leftLowerArm: 'leftHand',
   rightShoulder: 'rightUpperArm', rightUpperArm: 'rightLowerArm', rightLowerArm: 'rightHand',
   leftUpperLeg: 'leftLowerLeg', leftLowerLeg: 'leftFoot', leftFoot: 'leftToes',
   rightUpperLeg: 'rightLowerLeg', rightLowerLeg: 'rightFoot', rightFoot: 'rightToes' };
+
+// Rest offsets of the canonical joints in their parents (libs/motion/src/canonical.cpp), for
+// the rest direction between a joint and one further down its chain.
+const OFFSET = {
+  hips: [0, 0.95, 0], spine: [0, 0.1, 0], chest: [0, 0.12, 0], upperChest: [0, 0.12, 0], neck: [0, 0.13, 0], head: [0, 0.1, 0],
+  leftShoulder: [0.03, 0.09, 0], leftUpperArm: [0.15, 0, 0], leftLowerArm: [0.28, 0, 0], leftHand: [0.25, 0, 0],
+  rightShoulder: [-0.03, 0.09, 0], rightUpperArm: [-0.15, 0, 0], rightLowerArm: [-0.28, 0, 0], rightHand: [-0.25, 0, 0],
+  leftUpperLeg: [0.09, -0.05, 0], leftLowerLeg: [0, -0.42, 0], leftFoot: [0, -0.41, 0], leftToes: [0, -0.05, 0.13],
+  rightUpperLeg: [-0.09, -0.05, 0], rightLowerLeg: [0, -0.42, 0], rightFoot: [0, -0.41, 0], rightToes: [0, -0.05, 0.13],
+};
+const canonicalAt = (name) => {
+  const v = new Vector3();
+  for (let j = CANONICAL_JOINTS.indexOf(name); j >= 0; j = CANONICAL_PARENTS[j]) v.add(new Vector3(...OFFSET[CANONICAL_JOINTS[j]]));
+  return v;
+};
+// Below this distance two joints are one point (Godette's spine sits on its hips).
+const SAME_POINT = 1e-4;
 
 const q = (r, j) => new Quaternion(r[4 * j], r[4 * j + 1], r[4 * j + 2], r[4 * j + 3]);
 
@@ -80,20 +88,28 @@ export class GltfRig {
     // The body's turn first (the hips' frame), then each bone's swing onto its canonical
     // direction: a swing alone would leave a chest modelled facing -Z or +X facing that way
     // while the legs turned to +Z. (libs/motion/src/gltf_export.cpp does the same.)
-    // A bone with no mapped child (hands, head, toes) keeps its rest relation to the bone
-    // above it: its parent joint's A (canonical order is parents first).
-    const body = this.hipsAlign(map, byName, pos) ?? new Quaternion();
-    const aligns = new Map();
+    // Each bone's direction is measured to the next mapped joint down its chain that is not at
+    // its own place; a bone with none (hands, head, toes) keeps its rest relation to the bone
+    // above it: its parent joint's A (canonical order is parents first). A bone standing for
+    // joints the rig lacks below it (a torso for chest and upper chest) turns as the last of
+    // them. The same rules as libs/motion/src/gltf_export.cpp.
+    const at = (name) => pos(byName.get(map[name]));
+    const nextMapped = (name) => {
+      for (let c = CHILD[name]; c; c = CHILD[c]) if (map[c] && at(c).distanceTo(at(name)) > SAME_POINT) return c;
+      return null;
+    };
+    const body = this.hipsAlign(map, byName, pos, nextMapped) ?? new Quaternion();
+    const aligns = new Map(), turns = new Map();
     for (const name of CANONICAL_JOINTS) {
       if (!map[name]) continue;
-      const bone = byName.get(map[name]);
       let align = null;
-      const child = CHILD[name] && map[CHILD[name]] && byName.get(map[CHILD[name]]);
+      const c = nextMapped(name);
+      turns.set(name, name);
+      if (c) for (let t = CHILD[name]; t && t !== c && !map[t]; t = CHILD[t]) turns.set(name, t);
       if (name === 'hips') align = body.clone();
-      else if (child) {
-        const dir = pos(child).sub(pos(bone)).applyQuaternion(body);
-        if (dir.lengthSq() > 1e-10)
-          align = new Quaternion().setFromUnitVectors(dir.normalize(), new Vector3(...REST_DIR[name]).normalize()).multiply(body);
+      else if (c) {
+        const dir = at(c).sub(at(name)).applyQuaternion(body);
+        align = new Quaternion().setFromUnitVectors(dir.normalize(), canonicalAt(c).sub(canonicalAt(name)).normalize()).multiply(body);
       }
       for (let p = CANONICAL_PARENTS[CANONICAL_JOINTS.indexOf(name)]; !align && p >= 0; p = CANONICAL_PARENTS[p])
         if (aligns.has(CANONICAL_JOINTS[p])) align = aligns.get(CANONICAL_JOINTS[p]).clone();
@@ -106,7 +122,7 @@ export class GltfRig {
       const align = aligns.get(name).clone();
       this.joint.set(bone, j);
       this.byName.set(name, bone);
-      this.entries.push({ bone, j, target: align.multiply(rest) });
+      this.entries.push({ bone, j, turn: CANONICAL_JOINTS.indexOf(turns.get(name)), target: align.multiply(rest) });
     }
     // Top-down order: a parent's new world rotation is known before its children's.
     const depth = (o) => { let d = 0; for (let p = o.parent; p; p = p.parent) ++d; return d; };
@@ -125,9 +141,9 @@ export class GltfRig {
 
   // The hips: match the whole frame (up along the spine, left across the thighs), not just one
   // direction, so an avatar modelled facing +X still faces where the dancer faces.
-  hipsAlign(map, byName, pos) {
-    const l = byName.get(map.leftUpperLeg), r = byName.get(map.rightUpperLeg), s = byName.get(map.spine);
-    const h = byName.get(map.hips);
+  hipsAlign(map, byName, pos, nextMapped) {
+    const l = byName.get(map.leftUpperLeg), r = byName.get(map.rightUpperLeg), h = byName.get(map.hips);
+    const above = nextMapped('hips'), s = above && byName.get(map[above]);
     if (!l || !r || !s || !h) return null;
     const left = pos(l).sub(pos(r)).normalize();
     const up = pos(s).sub(pos(h));
@@ -156,7 +172,7 @@ export class GltfRig {
       return w;
     };
     for (const e of this.entries) {
-      const w = this.global[e.j].clone().multiply(e.target);
+      const w = this.global[e.turn].clone().multiply(e.target);
       const pw = parentWorld(e.bone);
       e.bone.quaternion.copy(pw.clone().invert().multiply(w));
       this.worldNow.set(e.bone, w);

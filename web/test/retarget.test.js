@@ -2,7 +2,7 @@
 // dotted names, as three.js' GLTFLoader hands it over: names stripped of their dots.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { Bone, Group, PropertyBinding, Vector3 } from 'three';
+import { Bone, Group, PropertyBinding, Quaternion, Vector3 } from 'three';
 import { GltfRig } from '../src/retarget.js';
 import { CANONICAL_JOINTS } from '../src/bone-map.js';
 
@@ -83,4 +83,19 @@ test('an A-posed hand keeps its line with the forearm in the T-pose', () => {
     assert.ok(Math.abs(forearm.y) < 0.01, `forearm ${s} is level in the T-pose: ${forearm.toArray()}`);
     assert.ok(hand.dot(forearm) > 0.999, `hand ${s} bends off the forearm: ${hand.toArray()}`);
   }
+});
+
+test('a chest standing for the upper chest too turns as the upper chest', () => {
+  // RIG has no UpperChest: its arms hang from Chest. Turn the canonical upper chest alone.
+  const { root, bones, fileName } = build();
+  const pose = { rotations: Float32Array.from(rest.rotations), root: rest.root };
+  new Quaternion().setFromAxisAngle(new Vector3(0, 1, 0), 0.6).toArray(pose.rotations, 4 * CANONICAL_JOINTS.indexOf('upperChest'));
+  new GltfRig(root, 'dotted.glb', fileName).apply(pose);
+  root.updateMatrixWorld(true);
+  const at = (n) => bones.get(n).getWorldPosition(new Vector3());
+  const across = at('UpperArm.L').sub(at('UpperArm.R')).normalize();
+  const want = new Vector3(1, 0, 0).applyAxisAngle(new Vector3(0, 1, 0), 0.6);
+  assert.ok(across.dot(want) > 0.999, `shoulders ${across.toArray()} against ${want.toArray()}`);
+  // The hips and legs stay put.
+  assert.ok(Math.abs(at('UpperLeg.L').sub(at('UpperLeg.R')).normalize().x - 1) < 1e-6);
 });
