@@ -154,6 +154,60 @@ bool TempoTracker::tempo_unsupported(std::span<const float> w) {
   return unsupported_hops_ >= options_.change_hops;
 }
 
+std::size_t TempoTracker::drift_keep(std::span<const float> w) {
+  const auto frames = static_cast<std::size_t>(std::lround(options_.drift_window_s * options_.fps));
+  if (frames < min_test_frames_ || w.size() < frames) return 0;
+  const std::span<const float> seg = w.last(frames);
+  const float period = period_[map_bin_];
+  const float top = *std::max_element(seg.begin(), seg.end());
+  const float floor = std::max(options_.min_activation, options_.drift_peak_fraction * top);
+  // Local maxima above the floor, at least a quarter period from a higher one.
+  const auto radius = static_cast<std::ptrdiff_t>(std::max(2.f, period / 4));
+  std::vector<std::size_t> peaks;
+  const auto n = static_cast<std::ptrdiff_t>(seg.size());
+  for (std::ptrdiff_t t = 0; t < n; ++t) {
+    if (seg[static_cast<std::size_t>(t)] < floor) continue;
+    bool highest = true;
+    for (std::ptrdiff_t d = -radius; d <= radius && highest; ++d)
+      if (d != 0 && t + d >= 0 && t + d < n &&
+          (seg[static_cast<std::size_t>(t + d)] > seg[static_cast<std::size_t>(t)] ||
+           (d < 0 && seg[static_cast<std::size_t>(t + d)] == seg[static_cast<std::size_t>(t)])))
+        highest = false;
+    if (highest) peaks.push_back(static_cast<std::size_t>(t));
+  }
+  if (peaks.size() < static_cast<std::size_t>(options_.drift_min_iois) + 1) return 0;
+  // The chain: from the first peak, the strongest peak within the period's tolerance after
+  // each; it must run to the window's end. Its newest drift_min_iois intervals decide.
+  const float lo = period * (1 - options_.drift_max_ratio), hi = period * (1 + options_.drift_max_ratio);
+  std::vector<std::size_t> chain = {peaks.front()};
+  std::size_t at = 0;
+  while (true) {
+    std::size_t next = peaks.size();
+    for (std::size_t k = at + 1; k < peaks.size(); ++k) {
+      const auto gap = static_cast<float>(peaks[k] - peaks[at]);
+      if (gap > hi) break;
+      if (gap >= lo && (next == peaks.size() || seg[peaks[k]] > seg[peaks[next]])) next = k;
+    }
+    if (next == peaks.size()) break;
+    chain.push_back(peaks[next]);
+    at = next;
+  }
+  const auto m = static_cast<std::size_t>(std::max(1, options_.drift_min_iois));
+  if (chain.size() < m + 1) return 0;
+  if (static_cast<float>(seg.size() - 1 - chain.back()) > hi) return 0;  // the chain broke off early
+  int side = 0;
+  for (std::size_t k = chain.size() - m; k < chain.size(); ++k) {
+    const float r = static_cast<float>(chain[k] - chain[k - 1]) / period;
+    if (std::abs(r - 1) < options_.drift_min_ratio) return 0;
+    const int s = r < 1 ? -1 : 1;
+    if (side != 0 && s != side) return 0;
+    side = s;
+  }
+  const std::size_t keep = std::max(min_test_frames_, seg.size() - chain[chain.size() - 1 - m]);
+  if (options_.drift_confirm && family_fits(w.last(std::min(keep, w.size())))) return 0;
+  return keep;
+}
+
 void TempoTracker::mark_boundary(double t_s) {
   // Only a time within the frames pushed so far means anything; NaN or a far future is ignored.
   const double frame = t_s * options_.fps;
@@ -308,6 +362,17 @@ TempoEstimate TempoTracker::update(double now_s) {
       if (tempo_unsupported(w)) keep = change_frames_;
     } else {
       unsupported_hops_ = 0;
+    }
+    if (keep == 0 && options_.drift_window_s > 0 && have_posterior_) {
+      const std::size_t k = drift_keep(w);
+      drift_seen_ = k > 0 ? drift_seen_ + 1 : 0;
+      if (drift_seen_ >= std::max(1, options_.drift_hops)) {
+        keep = k;
+        ++drift_changes_;
+        drift_seen_ = 0;
+      }
+    } else {
+      drift_seen_ = 0;
     }
     if (keep > 0) {
       // The tempo changed: forget what came before, and the filter's belief.

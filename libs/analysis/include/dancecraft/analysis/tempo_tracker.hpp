@@ -87,6 +87,20 @@ struct TempoTrackerOptions {
   // tracked tempo family scores below change_threshold of the best on those frames alone, the
   // change is taken at the boundary at once. Untested after change_window_s.
   double boundary_min_s = 1.5;
+  // Beat drift (0 = off). A tempo step inside a song keeps the sound and most of the comb's
+  // window, but its beats start to slide off the tracked grid at once, all the same way. Over
+  // the newest drift_window_s, a chain of activation peaks one tracked period apart (each the
+  // strongest within +-drift_max_ratio of a period after the last) gives the inter-beat
+  // intervals; when at least drift_min_iois of them all lie more than drift_min_ratio off the
+  // period on the same side, the tempo changed: the filter restarts from the frames since the
+  // chain's first peak.
+  double drift_window_s = 0.0;
+  float drift_min_ratio = 0.07f;
+  float drift_max_ratio = 0.28f;
+  int drift_min_iois = 3;
+  float drift_peak_fraction = 0.3f;  // a peak is at least this share of the window's highest
+  int drift_hops = 1;                // hops in a row that must see the drift
+  bool drift_confirm = false;        // the family test must also fail on the chain's frames
   // Keep each update's per-bin feature matrix (features()) even without a learned model:
   // the trainer reads it.
   bool keep_features = false;
@@ -137,6 +151,8 @@ class TempoTracker {
   std::size_t frames() const { return total_frames_; }
   // Changes detected since construction (see change_hops).
   std::size_t changes() const { return changes_; }
+  // Of those, the ones the beat drift found (see drift_window_s).
+  std::size_t drift_changes() const { return drift_changes_; }
   // bins() x kTempoFeatures, row-major, from the last update() that saw beats (learned or
   // keep_features only; empty otherwise).
   std::span<const float> features() const { return features_; }
@@ -148,6 +164,8 @@ class TempoTracker {
   bool tempo_unsupported(std::span<const float> window);
   // The family test alone on `window` (short_score_ is overwritten).
   bool family_fits(std::span<const float> window);
+  // The frames since the first peak of a drifting beat chain in `window`, or 0 (see drift_window_s).
+  std::size_t drift_keep(std::span<const float> window);
   bool score_bars(std::size_t have);  // fills bar_support_; false without downbeats
   float grid_mean(std::span<const float> w, float period) const;
   void fill_long_window();
@@ -174,6 +192,8 @@ class TempoTracker {
   std::size_t min_test_frames_ = 0;  // the shortest window a change test reads
   int unsupported_hops_ = 0;
   std::size_t changes_ = 0;
+  std::size_t drift_changes_ = 0;
+  int drift_seen_ = 0;  // hops in a row with a drifting chain
   long boundary_frame_ = -1;       // a pending mark_boundary(), or -1
   std::size_t map_bin_ = 0;        // the filter's tempo bin at the last update
   bool have_posterior_ = false;
