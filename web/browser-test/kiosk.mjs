@@ -11,7 +11,7 @@ if (!binary || !song || !screenshot) {
   process.exit(2);
 }
 // The GLB's JSON chunk and the spread of its first rotation channel's keys.
-function checkGlb(buf) {
+function checkGlb(buf, requireFace = false) {
   if (buf.length < 20 || buf.toString('ascii', 0, 4) !== 'glTF' || buf.readUInt32LE(4) !== 2) return { error: 'not a glTF 2 binary' };
   const jsonLength = buf.readUInt32LE(12);
   const gltf = JSON.parse(buf.toString('utf8', 20, 20 + jsonLength));
@@ -33,10 +33,11 @@ function checkGlb(buf) {
       for (let k = 0; k < 4; ++k) spread = Math.max(spread, Math.abs(buf.readFloatLE(base + 16 * i + 4 * k) - first[k]));
   }
   if (!(spread > 0.05)) return { error: `the animation does not move (largest key change ${spread})` };
-  // The face: weights channels on the meshes with morph targets the rig drives.
+  // The face: weights channels on the meshes with morph targets the rig drives (required for
+// an avatar whose expressions move: a mesh whose weights never change gets no channel).
   const faceChannels = anim.channels.filter((c) => c.target.path === 'weights').length;
   const morphs = gltf.meshes.some((m) => m.primitives.some((p) => p.targets?.length));
-  if (morphs && faceChannels === 0) return { error: 'the avatar has morph targets but the export moves none (no face)' };
+  if (requireFace && morphs && faceChannels === 0) return { error: 'the avatar has morph targets but the export moves none (no face)' };
   return { channels: anim.channels.length, keys, spread, bytes: buf.length, faceChannels };
 }
 
@@ -84,7 +85,7 @@ if (vrm) {
   await page.waitForFunction(() => window.dancecraft.avatar === 'godette.vrm', null, { timeout: 30_000 })
     .catch(() => h.fail('godette.vrm did not load'));
   const [vrmDownload] = await Promise.all([page.waitForEvent('download'), page.click('#export-glb')]);
-  const vrmReport = checkGlb(readFileSync(await vrmDownload.path()));
+  const vrmReport = checkGlb(readFileSync(await vrmDownload.path()), true);
   if (vrmReport.error) h.fail(`GLB export on godette.vrm: ${vrmReport.error}`);
   faceLine = `, godette.vrm GLB ${vrmReport.faceChannels} face channels`;
   await page.selectOption('#avatar-list', before[0]);

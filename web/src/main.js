@@ -252,7 +252,7 @@ renderer.setAnimationLoop(() => {
   if (pose && avatar) {
     avatar.rig.apply(pose);
     if (held ? held.body : bodyShapeOn) avatar.body?.apply(); // arms out of the body (body-shape.js)
-    if (hello?.face && pose.face) avatar.rig.face(pose.face, hello.face); // a held recorded frame has none
+    if (hello?.face && pose.face) avatar.rig.face(pose.face, hello.face); // a frame without a face (an older recording) keeps the last
     if (stall.stalled) {
       document.body.dataset.activity = 'idle';
       $('hud-activity').textContent = 'waiting for the dancer';

@@ -175,7 +175,8 @@ std::size_t TempoTracker::drift_keep(std::span<const float> w) {
         highest = false;
     if (highest) peaks.push_back(static_cast<std::size_t>(t));
   }
-  if (peaks.size() < static_cast<std::size_t>(options_.drift_min_iois) + 1) return 0;
+  const auto m = static_cast<std::size_t>(std::max(1, options_.drift_min_iois));
+  if (peaks.size() < m + 1) return 0;
   // The chain: from the first peak, the strongest peak within the period's tolerance after
   // each; it must run to the window's end. Its newest drift_min_iois intervals decide.
   const float lo = period * (1 - options_.drift_max_ratio), hi = period * (1 + options_.drift_max_ratio);
@@ -192,7 +193,6 @@ std::size_t TempoTracker::drift_keep(std::span<const float> w) {
     chain.push_back(peaks[next]);
     at = next;
   }
-  const auto m = static_cast<std::size_t>(std::max(1, options_.drift_min_iois));
   if (chain.size() < m + 1) return 0;
   if (static_cast<float>(seg.size() - 1 - chain.back()) > hi) return 0;  // the chain broke off early
   int side = 0;

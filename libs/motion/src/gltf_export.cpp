@@ -321,7 +321,11 @@ std::vector<MorphBind> face_binds(const json& doc, const FaceTrack& face) {
       if (face.names[i] == name) return static_cast<int>(i);
     return -1;
   };
-  for (std::size_t m = 0; m < meshes.size(); ++m) {
+  // A VRM's face is its expressions, as in the browser (three-vrm): its target names are not
+  // read as well, or a target named like an expression would be driven twice.
+  const bool is_vrm = doc.contains("extensions") && doc["extensions"].is_object() &&
+                   (doc["extensions"].contains("VRM") || doc["extensions"].contains("VRMC_vrm"));
+  for (std::size_t m = 0; m < meshes.size() && !is_vrm; ++m) {
     const json* names = nullptr;
     if (meshes[m].is_object() && meshes[m].contains("extras") && meshes[m]["extras"].is_object() &&
         meshes[m]["extras"].contains("targetNames"))
@@ -677,30 +681,45 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
       const std::size_t names = face.names.size();
       for (const int mesh : meshes) {
         const json& m = doc["meshes"][static_cast<std::size_t>(mesh)];
-        const int targets = morph_count(doc["meshes"], mesh);
-        std::vector<float> defaults(static_cast<std::size_t>(targets), 0.0f);
-        if (m.contains("weights") && m["weights"].is_array())
-          for (std::size_t t = 0; t < defaults.size() && t < m["weights"].size(); ++t)
-            defaults[t] = number(m["weights"][t], 0.0f);
-        std::vector<float> w(static_cast<std::size_t>(frames) * defaults.size());
-        std::vector<char> driven(defaults.size(), 0);
+        const auto targets = static_cast<std::size_t>(morph_count(doc["meshes"], mesh));
+        std::vector<char> driven(targets, 0);
         for (const MorphBind& b : binds)
           if (b.mesh == mesh) driven[static_cast<std::size_t>(b.index)] = 1;
-        for (int f = 0; f < frames; ++f) {
-          float* row = w.data() + static_cast<std::size_t>(f) * defaults.size();
-          for (std::size_t t = 0; t < defaults.size(); ++t) row[t] = driven[t] ? 0.0f : defaults[t];
-          for (const MorphBind& b : binds)
-            if (b.mesh == mesh)
-              row[b.index] += b.scale * face.weights[static_cast<std::size_t>(f) * names +
-                                                     static_cast<std::size_t>(b.channel)];
-          for (std::size_t t = 0; t < defaults.size(); ++t)
-            if (driven[t]) row[t] = std::clamp(row[t], 0.0f, 1.0f);
+        // Targets no expression drives keep their default: the node's own weights where it
+        // has them (they override the mesh's), else the mesh's. One output per default.
+        const auto defaults_of = [&](const json& holder) {
+          std::vector<float> d(targets, 0.0f);
+          if (holder.contains("weights") && holder["weights"].is_array())
+            for (std::size_t t = 0; t < targets && t < holder["weights"].size(); ++t)
+              d[t] = number(holder["weights"][t], 0.0f);
+          return d;
+        };
+        const std::vector<float> mesh_defaults = defaults_of(m);
+        std::vector<std::pair<std::vector<float>, int>> outputs;  // defaults, accessor
+        for (std::size_t n = 0; n < nodes_json.size(); ++n) {
+          if (!nodes_json[n].is_object() || int_or(nodes_json[n], "mesh", -1) != mesh) continue;
+          const std::vector<float> defaults =
+              nodes_json[n].contains("weights") ? defaults_of(nodes_json[n]) : mesh_defaults;
+          int output = -1;
+          for (const auto& [d, a] : outputs)
+            if (d == defaults) output = a;
+          if (output < 0) {
+            std::vector<float> w(static_cast<std::size_t>(frames) * targets);
+            for (int f = 0; f < frames; ++f) {
+              float* row = w.data() + static_cast<std::size_t>(f) * targets;
+              for (std::size_t t = 0; t < targets; ++t) row[t] = driven[t] ? 0.0f : defaults[t];
+              for (const MorphBind& b : binds)
+                if (b.mesh == mesh)
+                  row[b.index] += b.scale * face.weights[static_cast<std::size_t>(f) * names +
+                                                         static_cast<std::size_t>(b.channel)];
+              for (std::size_t t = 0; t < targets; ++t)
+                if (driven[t]) row[t] = std::clamp(row[t], 0.0f, 1.0f);
+            }
+            output = bin.accessor<float>(w, kFloat, static_cast<int>(w.size()), "SCALAR", doc);
+            outputs.emplace_back(defaults, output);
+          }
+          add(static_cast<int>(n), "weights", output);
         }
-        const int output =
-            bin.accessor<float>(w, kFloat, static_cast<int>(w.size()), "SCALAR", doc);
-        for (std::size_t n = 0; n < nodes_json.size(); ++n)
-          if (nodes_json[n].is_object() && int_or(nodes_json[n], "mesh", -1) == mesh)
-            add(static_cast<int>(n), "weights", output);
       }
     }
 

@@ -316,6 +316,36 @@ TEST(GltfExport, TheFaceDrivesMorphTargetsByNameAndVrmExpressions) {
     }
     EXPECT_GE(checked, 1) << "no mesh with eyeBlinkLeft was animated";
     EXPECT_EQ(parse_glb(e.bytes, "rpm face").animations.at(0).name, "dancecraft");
+
+    // A node's own weights override its mesh's: they stay on the targets the face leaves alone.
+    json in_doc = glb_json(bytes_of(in));
+    int node_with_face = -1;
+    for (std::size_t n = 0; n < in_doc["nodes"].size() && node_with_face < 0; ++n)
+      if (in_doc["nodes"][n].contains("mesh")) {
+        const json& names = in_doc["meshes"][in_doc["nodes"][n]["mesh"].get<std::size_t>()]
+                                .value("extras", json::object())
+                                .value("targetNames", json::array());
+        for (const json& nm : names)
+          if (nm == "eyeBlinkLeft") node_with_face = static_cast<int>(n);
+      }
+    ASSERT_GE(node_with_face, 0);
+    const std::size_t mesh =
+        in_doc["nodes"][static_cast<std::size_t>(node_with_face)]["mesh"].get<std::size_t>();
+    const std::size_t targets = in_doc["meshes"][mesh]["extras"]["targetNames"].size();
+    in_doc["nodes"][static_cast<std::size_t>(node_with_face)]["weights"] =
+        std::vector<float>(targets, 0.25f);
+    const GlbExport own = export_glb(dance, with_json(bytes_of(in), in_doc), "rpm own weights", o);
+    const json own_doc = glb_json(own.bytes);
+    for (const WeightsChannel& c : weights_channels(own.bytes)) {
+      const json& names =
+          own_doc["meshes"][static_cast<std::size_t>(c.mesh)]["extras"]["targetNames"];
+      for (std::size_t t = 0; t < names.size(); ++t) {
+        const std::string n = names[t];
+        if (n == "eyeBlinkLeft" || n == "mouthSmileLeft") continue;
+        EXPECT_FLOAT_EQ(c.values[t], c.node == node_with_face ? 0.25f : 0.0f)
+            << n << " on node " << c.node;
+      }
+    }
   }
 
   const fs::path godette = kAvatars / "godette.vrm";

@@ -10,7 +10,7 @@ std::array<float, kArkitNames.size()> to_arkit(const FaceWeights& w) {
   const float frown = std::max(w[kSad], 0.5f * w[kAngry]);
   return {smile, smile, 0.6f * smile, 0.6f * smile,
           w[kAngry], w[kAngry], frown, frown,
-          std::max(w[kSad], w[kSurprised]), w[kSurprised],
+          std::max(w[kSad], w[kSurprised]), w[kSurprised], w[kSurprised],
           w[kBlink], w[kBlink]};
 }
 

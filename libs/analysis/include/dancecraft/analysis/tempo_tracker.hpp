@@ -93,7 +93,7 @@ struct TempoTrackerOptions {
   // strongest within +-drift_max_ratio of a period after the last) gives the inter-beat
   // intervals; when at least drift_min_iois of them all lie more than drift_min_ratio off the
   // period on the same side, the tempo changed: the filter restarts from the frames since the
-  // chain's first peak.
+  // first of those intervals began.
   double drift_window_s = 0.0;
   float drift_min_ratio = 0.07f;
   float drift_max_ratio = 0.28f;
