@@ -72,8 +72,9 @@ bool is_glb(const std::string& path) {
 }
 
 // Refuses an output it cannot write, and an avatar it cannot dance on, before the song is
-// analysed and danced, so a long song's work is not lost at the end.
-void check_outputs(const DanceOptions& o) {
+// analysed and danced, so a long song's work is not lost at the end. Returns the avatar's
+// bytes (read once, exported onto at the end), or "" for the mannequin.
+std::string check_outputs(const DanceOptions& o) {
   bool glb = false;
   for (const std::string& out : o.out) {
     const std::string ext = core::logical_extension(out);
@@ -82,13 +83,13 @@ void check_outputs(const DanceOptions& o) {
       fail(out, "a GLB output is not compressed: leave out the .gz");
     glb = glb || is_glb(out);
   }
-  if (o.avatar.empty()) return;
+  if (o.avatar.empty()) return {};
   if (!glb) fail(o.avatar, "--avatar needs a .glb output (-o dance.glb)");
-  const motion::Motion still = motion::Motion::with_size(1, motion::canonical::kJointCount, 30.0f);
-  motion::Motion rest = still;
+  motion::Motion rest = motion::Motion::with_size(1, motion::canonical::kJointCount, 30.0f);
   rest.root_translation[0] = motion::canonical::skeleton().offsets[0];
-  const std::string bytes = core::read_file(o.avatar, std::size_t{256} << 20);
+  std::string bytes = core::read_file(o.avatar, std::size_t{256} << 20);
   motion::export_glb(rest, std::as_bytes(std::span(bytes.data(), bytes.size())), o.avatar);
+  return bytes;
 }
 
 // The face channel for the GLB: the VRM presets (for VRM expressions) and their ARKit blend
@@ -107,7 +108,7 @@ motion::FaceTrack face_track(const std::vector<synth::FaceWeights>& faces) {
 }
 
 void run(const DanceOptions& o) {
-  check_outputs(o);
+  const std::string avatar = check_outputs(o);
   motion::Library library = motion::load_library(o.library);
   // Segments first: a routine's own motion file is appended to the library below and plays
   // only as that routine, never as improvisation material.
@@ -182,9 +183,15 @@ void run(const DanceOptions& o) {
   }, located.songs, &faces);
   std::string written;
   const motion::GlbExportOptions glb_options = {.face = face_track(faces)};
+  std::optional<motion::GlbExport> glb;  // one export for every .glb output
   for (const std::string& path : o.out) {
     if (is_glb(path)) {
-      const motion::GlbExport e = motion::write_dance_glb(path, out, o.avatar, glb_options);
+      if (!glb)
+        glb = avatar.empty() ? motion::export_glb(out, glb_options)
+                             : motion::export_glb(out, std::as_bytes(std::span(avatar.data(), avatar.size())), o.avatar,
+                                                  glb_options);
+      core::write_file_atomic(path, glb->bytes);
+      const motion::GlbExport& e = *glb;
       written += " " + path + " (" + (o.avatar.empty() ? std::string("mannequin") : o.avatar) + ", " +
                  std::to_string(e.animated_bones) + " bones, " + std::to_string(e.face_targets) + " face morphs)";
     } else {
