@@ -163,7 +163,8 @@ std::size_t TempoTracker::drift_keep(std::span<const float> w) {
   const float floor = std::max(options_.min_activation, options_.drift_peak_fraction * top);
   // Local maxima above the floor, at least a quarter period from a higher one.
   const auto radius = static_cast<std::ptrdiff_t>(std::max(2.f, period / 4));
-  std::vector<std::size_t> peaks;
+  std::vector<std::size_t>& peaks = drift_peaks_;
+  peaks.clear();
   const auto n = static_cast<std::ptrdiff_t>(seg.size());
   for (std::ptrdiff_t t = 0; t < n; ++t) {
     if (seg[static_cast<std::size_t>(t)] < floor) continue;
@@ -180,7 +181,8 @@ std::size_t TempoTracker::drift_keep(std::span<const float> w) {
   // The chain: from the first peak, the strongest peak within the period's tolerance after
   // each; it must run to the window's end. Its newest drift_min_iois intervals decide.
   const float lo = period * (1 - options_.drift_max_ratio), hi = period * (1 + options_.drift_max_ratio);
-  std::vector<std::size_t> chain = {peaks.front()};
+  std::vector<std::size_t>& chain = drift_chain_;
+  chain.assign(1, peaks.front());
   std::size_t at = 0;
   while (true) {
     std::size_t next = peaks.size();

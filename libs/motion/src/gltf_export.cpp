@@ -307,7 +307,9 @@ int int_or(const json& j, const char* key, int fallback) {
 
 // The face channels' binds in this file: morph targets by name, then VRM expressions. Binds
 // that point outside the file are left out.
-std::vector<MorphBind> face_binds(const json& doc, const FaceTrack& face) {
+// `expressions_only`: the file has a VRM humanoid (map_bones found it), so its face is its
+// expressions.
+std::vector<MorphBind> face_binds(const json& doc, const FaceTrack& face, bool expressions_only) {
   std::vector<MorphBind> binds;
   const json empty = json::array();
   const json& meshes = doc.contains("meshes") && doc["meshes"].is_array() ? doc["meshes"] : empty;
@@ -323,9 +325,7 @@ std::vector<MorphBind> face_binds(const json& doc, const FaceTrack& face) {
   };
   // A VRM's face is its expressions, as in the browser (three-vrm): its target names are not
   // read as well, or a target named like an expression would be driven twice.
-  const bool is_vrm = doc.contains("extensions") && doc["extensions"].is_object() &&
-                   (doc["extensions"].contains("VRM") || doc["extensions"].contains("VRMC_vrm"));
-  for (std::size_t m = 0; m < meshes.size() && !is_vrm; ++m) {
+  for (std::size_t m = 0; m < meshes.size() && !expressions_only; ++m) {
     const json* names = nullptr;
     if (meshes[m].is_object() && meshes[m].contains("extras") && meshes[m]["extras"].is_object() &&
         meshes[m]["extras"].contains("targetNames"))
@@ -672,7 +672,7 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
     // The face: each mesh with driven morph targets gets a weights channel on every node
     // that shows it; undriven targets keep the mesh's own default weight.
     if (!face.names.empty()) {
-      const std::vector<MorphBind> binds = face_binds(doc, face);
+      const std::vector<MorphBind> binds = face_binds(doc, face, map.vrm);
       out.face_targets = static_cast<int>(binds.size());
       std::vector<int> meshes;
       for (const MorphBind& b : binds)

@@ -194,6 +194,7 @@ class TempoTracker {
   std::size_t changes_ = 0;
   std::size_t drift_changes_ = 0;
   int drift_seen_ = 0;  // hops in a row with a drifting chain
+  std::vector<std::size_t> drift_peaks_, drift_chain_;  // drift_keep()'s scratch, kept between hops
   long boundary_frame_ = -1;       // a pending mark_boundary(), or -1
   std::size_t map_bin_ = 0;        // the filter's tempo bin at the last update
   bool have_posterior_ = false;
