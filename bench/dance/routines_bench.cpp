@@ -11,8 +11,11 @@
 //    names a song is a false positive.
 //  - Cost: microseconds per full match (one chromaprint pass over the window plus the
 //    alignment against every reference), over all matches run.
+//  - Wrong first answers: known excerpts whose first answer named the wrong song or place (a
+//    cold start on a repeated passage); the continuity rule then keeps such a lock.
 // Usage: bench_routines [--data DIR] [--seconds 12] [--snr 10] [--max-ber B] [--window S]
-// [--min-window S] [--json]
+// [--min-window S] [--first-window S] [--first-max-ber B] [--margin B] [--separation S]
+// [--keep-lock S] [--json] (LocatorOptions of the same names)
 // (--max-ber 0.5 accepts every best alignment: the error rates of right and wrong matches.)
 #include <algorithm>
 #include <chrono>
@@ -89,7 +92,7 @@ std::vector<double> offsets(double song_s, double seconds) {
 
 struct Stats {
   int excerpts = 0, located = 0, hops = 0, wrong = 0, false_positive_hops = 0,
-      false_positive_excerpts = 0;
+      false_positive_excerpts = 0, wrong_first = 0;
   std::vector<double> delays, errors, ber_true, ber_false;
   int matches = 0;
   double match_seconds = 0;
@@ -113,7 +116,7 @@ void stream(const std::vector<analysis::ReferenceTrack>& refs,
             double truth_from, Stats& st) {
   analysis::SongLocator l(refs, options);
   const auto block = static_cast<std::size_t>(kHop * kRate);
-  bool located = false, claimed = false;
+  bool located = false, claimed = false, answered = false;
   for (std::size_t i = 0; i + block <= pcm.size(); i += block) {
     l.push(std::span(pcm).subspan(i, block), kRate);
     const int before = l.matches();
@@ -131,6 +134,7 @@ void stream(const std::vector<analysis::ReferenceTrack>& refs,
     }
     const double err = std::abs(m->position_s - (truth_from + m->time_s));
     const bool right = m->track == truth_track && err <= 0.5;
+    if (!answered) st.wrong_first += !right, answered = true;
     if (!right) {
       ++st.wrong;
       st.ber_false.push_back(m->bit_error_rate);
@@ -168,9 +172,20 @@ int main(int argc, char** argv) {
       options.min_window_s = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--window") && i + 1 < argc)
       options.window_s = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--first-window") && i + 1 < argc)
+      options.first_window_s = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--first-max-ber") && i + 1 < argc)
+      options.first_max_bit_error_rate = static_cast<float>(std::atof(argv[++i]));
+    else if (!std::strcmp(argv[i], "--margin") && i + 1 < argc)
+      options.ambiguity_margin = static_cast<float>(std::atof(argv[++i]));
+    else if (!std::strcmp(argv[i], "--separation") && i + 1 < argc)
+      options.ambiguity_separation_s = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--keep-lock") && i + 1 < argc)
+      options.keep_lock_s = std::atof(argv[++i]);
     else {
       std::cerr << "usage: bench_routines [--data DIR] [--seconds 12] [--snr 10] [--max-ber B] "
-                   "[--window S] [--json]\n";
+                   "[--window S] [--min-window S] [--first-window S] [--first-max-ber B] "
+                   "[--margin B] [--separation S] [--keep-lock S] [--json]\n";
       return 2;
     }
   }
@@ -240,12 +255,15 @@ int main(int argc, char** argv) {
          {{"excerpts", known.excerpts},
           {"located", known.located},
           {"delay_mean_s", mean(known.delays)},
+          {"delay_p50_s", quantile(known.delays, 0.5)},
           {"delay_max_s", quantile(known.delays, 1.0)},
+          {"wrong_first_answers", known.wrong_first},
           {"error_mean_s", mean(known.errors)},
           {"error_p95_s", quantile(known.errors, 0.95)},
           {"error_max_s", quantile(known.errors, 1.0)},
           {"hops", known.hops},
           {"wrong_hops", known.wrong},
+          {"right_hops", known.errors.size()},
           {"ber_true",
            {{"p50", quantile(known.ber_true, 0.5)},
             {"p95", quantile(known.ber_true, 0.95)},
@@ -288,11 +306,11 @@ int main(int argc, char** argv) {
                   s["error_mean_s"].get<double>(), s["error_max_s"].get<double>(),
                   s["wrong_hops"].get<int>(), s["hops"].get<int>());
     std::printf(
-        "known:   %d/%d excerpts located, delay mean %.2f s (max %.2f), error mean %.3f s, p95 "
-        "%.3f s, "
-        "wrong hops %d/%d\n",
-        known.located, known.excerpts, mean(known.delays), quantile(known.delays, 1.0),
-        mean(known.errors), quantile(known.errors, 0.95), known.wrong, known.hops);
+        "known:   %d/%d excerpts located, delay mean %.2f s (median %.2f, max %.2f), error mean "
+        "%.3f s, p95 %.3f s, right hops %zu/%d, wrong hops %d, wrong first answers %d\n",
+        known.located, known.excerpts, mean(known.delays), quantile(known.delays, 0.5),
+        quantile(known.delays, 1.0), mean(known.errors), quantile(known.errors, 0.95),
+        known.errors.size(), known.hops, known.wrong, known.wrong_first);
     std::printf("unknown: %d/%d excerpts ever matched, %d/%d hops\n",
                 unknown.false_positive_excerpts, unknown.excerpts, unknown.false_positive_hops,
                 unknown.hops);

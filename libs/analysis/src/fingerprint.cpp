@@ -146,6 +146,19 @@ Alignment align(std::span<const std::uint32_t> query, std::span<const std::uint3
   return best;
 }
 
+float best_error_away_from(std::span<const std::uint32_t> query,
+                           std::span<const std::uint32_t> reference, int offset, int separation,
+                           int min_overlap) {
+  const int n = static_cast<int>(query.size()), l = static_cast<int>(reference.size());
+  min_overlap = std::max(1, min_overlap);
+  float best = 1;
+  for (int o = min_overlap - n; o <= l - min_overlap; ++o) {
+    if (std::abs(o - offset) <= separation) continue;
+    best = std::min(best, bit_error_rate(query, reference, o, min_overlap));
+  }
+  return best;
+}
+
 struct SongLocator::Impl {
   std::vector<ReferenceTrack> tracks;
   LocatorOptions options;
@@ -157,6 +170,7 @@ struct SongLocator::Impl {
   std::int64_t pushed_in = 0;        // input samples pushed
   std::int64_t last_match_end = -1;  // stream sample the last match ended at
   std::optional<SongMatch> last;
+  std::optional<SongMatch> lock;  // the last answer that named a song (keep_lock_s)
   Fingerprinter fingerprinter;
   std::vector<std::uint32_t> query;
   int matches = 0;
@@ -198,6 +212,7 @@ void SongLocator::push(std::span<const float> mono, double sample_rate) {
     m.pushed_in = 0;
     m.last_match_end = -1;
     m.last.reset();
+    m.lock.reset();
   }
   m.pushed_in += static_cast<std::int64_t>(mono.size());
   if (m.resampler) {
@@ -231,14 +246,29 @@ std::optional<SongMatch> SongLocator::locate() {
   }
   m.last_match_end = end;
   m.last = m.match();
+  if (m.last) m.lock = m.last;
   return m.last;
 }
 
 std::optional<SongMatch> SongLocator::Impl::match() {
   const std::size_t window = static_cast<std::size_t>(options.window_s * kFingerprintRate);
   const std::size_t have = std::min(window, recent.size());
-  if (tracks.empty() || have < static_cast<std::size_t>(options.min_window_s * kFingerprintRate))
+  const double first_s = std::min(options.first_window_s, options.min_window_s);
+  if (tracks.empty() || have < static_cast<std::size_t>(first_s * kFingerprintRate))
     return std::nullopt;
+  // A window shorter than min_window_s is matched whole, against the stricter threshold.
+  const bool short_window =
+      have < static_cast<std::size_t>(options.min_window_s * kFingerprintRate);
+  // The threshold rises linearly from first_max_bit_error_rate at first_window_s to
+  // max_bit_error_rate at min_window_s, as the best offset of unrelated audio does.
+  float max_error = options.max_bit_error_rate;
+  if (short_window) {
+    const double f = (static_cast<double>(have) / kFingerprintRate - first_s) /
+                     std::max(1e-6, options.min_window_s - first_s);
+    max_error = std::min(max_error, static_cast<float>(options.first_max_bit_error_rate +
+                                                       f * (options.max_bit_error_rate -
+                                                            options.first_max_bit_error_rate)));
+  }
   const std::span<const float> pcm(recent.data() + (recent.size() - have), have);
   double energy = 0;
   for (float x : pcm) energy += static_cast<double>(x) * x;
@@ -246,7 +276,8 @@ std::optional<SongMatch> SongLocator::Impl::match() {
   ++matches;
   fingerprinter.compute(pcm, query);
   const double item_s = Fingerprinter::item_seconds();
-  const int min_overlap = std::max(8, items_for(options.min_window_s));
+  const int min_overlap =
+      std::max(8, short_window ? static_cast<int>(query.size()) : items_for(options.min_window_s));
   if (static_cast<int>(query.size()) < min_overlap) return std::nullopt;
   const std::int64_t start = stream_end() - static_cast<std::int64_t>(have);
   const double t0 = static_cast<double>(start) / kFingerprintRate;  // stream time of item 0
@@ -261,25 +292,38 @@ std::optional<SongMatch> SongLocator::Impl::match() {
     const Alignment a = align(query, tracks[t].items, min_overlap);
     if (a.bit_error_rate < best.bit_error_rate) best = a, best_track = static_cast<int>(t);
   }
-  // Continuity: the offset the last match predicts, if it still fits about as well.
-  if (last) {
-    const std::span<const std::uint32_t> ref = tracks[static_cast<std::size_t>(last->track)].items;
-    const double predicted = (last->position_s + (t0 - last->time_s)) / item_s;
+  // Continuity: the offset the last answer predicts, if it still fits about as well.
+  const std::optional<SongMatch>& from =
+      last ? last : (lock && now - lock->time_s <= options.keep_lock_s ? lock : last);
+  if (from) {
+    const std::span<const std::uint32_t> ref = tracks[static_cast<std::size_t>(from->track)].items;
+    const double predicted = (from->position_s + (t0 - from->time_s)) / item_s;
     const int o = static_cast<int>(std::lround(predicted));
     Alignment keep;
     for (int d = -1; d <= 1; ++d) {
       const float e = bit_error_rate(query, ref, o + d, min_overlap);
       if (e < keep.bit_error_rate) keep.bit_error_rate = e, keep.offset = o + d;
     }
-    if (keep.bit_error_rate <= options.max_bit_error_rate &&
-        keep.bit_error_rate <= best.bit_error_rate + options.keep_margin &&
-        !(best_track == last->track && std::abs(best.offset - keep.offset) <= 1)) {
+    // Not asked to fit under max_error itself: a prediction that fits about as well as the
+    // best offset stands, and when both read too high (a noisy window inside a repeated
+    // passage) there is no answer rather than a jump to the other repeat.
+    if (keep.bit_error_rate <= best.bit_error_rate + options.keep_margin &&
+        !(best_track == from->track && std::abs(best.offset - keep.offset) <= 1)) {
       keep.refined = keep.offset;
       best = keep;
-      best_track = last->track;
+      best_track = from->track;
     }
   }
-  if (best_track < 0 || best.bit_error_rate > options.max_bit_error_rate) return std::nullopt;
+  if (best_track < 0 || best.bit_error_rate > max_error) return std::nullopt;
+  if (!from && options.ambiguity_margin > 0) {
+    // Cold start: a passage the song repeats is no answer yet. (Other tracks are not asked:
+    // two files of one song would then never be told apart, and either answer is right.)
+    const int separation = static_cast<int>(std::lround(options.ambiguity_separation_s / item_s));
+    const float elsewhere =
+        best_error_away_from(query, tracks[static_cast<std::size_t>(best_track)].items, best.offset,
+                             separation, min_overlap);
+    if (elsewhere < best.bit_error_rate + options.ambiguity_margin) return std::nullopt;
+  }
   SongMatch s;
   s.track = best_track;
   s.bit_error_rate = best.bit_error_rate;

@@ -158,6 +158,113 @@ TEST(Fingerprint, AnotherSongSilenceAndNoiseAreNotMatched) {
       locate(early, excerpt(song(kTango), 10.0, 3.0, 1.0f, 60.0f), song(kTango).rate).has_value());
 }
 
+// Every answer while `pcm` streams in 0.3 s blocks.
+std::vector<SongMatch> answers(SongLocator& l, std::span<const float> pcm, int rate) {
+  const auto block = static_cast<std::size_t>(0.3 * rate);
+  std::vector<SongMatch> out;
+  for (std::size_t i = 0; i + block <= pcm.size(); i += block) {
+    l.push(pcm.subspan(i, block), rate);
+    if (const std::optional<SongMatch> m = l.locate()) out.push_back(*m);
+  }
+  return out;
+}
+
+TEST(Fingerprint, AnswersFromFourSecondsOfInputAgainstAStricterThreshold) {
+  const Song& s = song(kTango);
+  const std::vector<float> q = excerpt(s, 52.0, 4.6, 0.5f, 10.0f);
+  SongLocator l({track(kWaltz), track(kTango)});
+  const std::optional<SongMatch> m = locate(l, q, s.rate);
+  ASSERT_TRUE(m.has_value());
+  EXPECT_EQ(m->track, 1);
+  EXPECT_NEAR(m->position_s - m->time_s, 52.0, 0.3);
+  // The early window is what answered: without it 4.6 s is too little.
+  LocatorOptions off;
+  off.first_window_s = off.min_window_s;
+  SongLocator late({track(kWaltz), track(kTango)}, off);
+  EXPECT_FALSE(locate(late, q, s.rate).has_value());
+  // Another song is never named on any hop, the early ones included.
+  SongLocator other({track(kTango), track(kWaltz)});
+  EXPECT_TRUE(
+      answers(other, excerpt(song(kJazz), 30.0, 10.0, 0.5f, 10.0f), song(kJazz).rate).empty());
+}
+
+// A reference that plays the same 12 s twice: A B A C, cut from the tango.
+struct Repeated {
+  std::vector<float> mono;
+  double second_a_s = 0, c_s = 0;  // where the second A and C begin
+};
+Repeated repeated_song() {
+  const Song& s = song(kTango);
+  const auto cut = [&](double from, double seconds) {
+    return std::span(s.mono).subspan(static_cast<std::size_t>(from * s.rate),
+                                     static_cast<std::size_t>(seconds * s.rate));
+  };
+  Repeated r;
+  for (const auto& [from, seconds] :
+       {std::pair{20.0, 12.0}, {40.0, 10.0}, {20.0, 12.0}, {60.0, 15.0}}) {
+    const std::span<const float> part = cut(from, seconds);
+    r.mono.insert(r.mono.end(), part.begin(), part.end());
+  }
+  r.second_a_s = 12.0 + 10.0;
+  r.c_s = r.second_a_s + 12.0;
+  return r;
+}
+
+TEST(Fingerprint, AColdStartInARepeatedPassageWaitsForAudioThatTellsTheRepeatsApart) {
+  const Repeated r = repeated_song();
+  const int rate = song(kTango).rate;
+  const ReferenceTrack ref = reference_track("repeated", r.mono, rate);
+  // Input from 2 s into the second A until 6 s into C, with noise 10 dB below.
+  const double from = r.second_a_s + 2.0;
+  Song input{r.mono, rate};
+  const std::vector<float> q = excerpt(input, from, r.c_s + 6.0 - from, 0.5f, 10.0f);
+  SongLocator l({ref});
+  const std::vector<SongMatch> got = answers(l, q, rate);
+  ASSERT_FALSE(got.empty());
+  for (const SongMatch& m : got)  // never placed in the first A
+    EXPECT_NEAR(m.position_s - m.time_s, from, 0.3) << "at " << m.time_s;
+  // It answered once the window reached C, not while it held A alone.
+  EXPECT_GT(got.front().time_s, r.c_s - from);
+  // Without the ambiguity rule the same input is answered inside A already.
+  LocatorOptions o;
+  o.ambiguity_margin = 0;
+  SongLocator eager({ref}, o);
+  const std::vector<SongMatch> early = answers(eager, q, rate);
+  ASSERT_FALSE(early.empty());
+  EXPECT_LT(early.front().time_s, r.c_s - from);
+}
+
+TEST(Fingerprint, KeepsItsLockThroughANoiseBurstInsideARepeatedPassage) {
+  const Repeated r = repeated_song();
+  const int rate = song(kTango).rate;
+  const ReferenceTrack ref = reference_track("repeated", r.mono, rate);
+  // Locked in B, then into the second A, where a loud 0.6 s burst spoils the windows
+  // that hold it; they are all inside A, which alone cannot be placed.
+  const double from = 13.0;
+  Song input{r.mono, rate};
+  std::vector<float> q = excerpt(input, from, r.c_s - 1.0 - from, 0.5f, 30.0f);
+  const auto burst = static_cast<std::size_t>((r.second_a_s + 1.0 - from) * rate);
+  std::mt19937 rng(9);
+  std::normal_distribution<float> n(0.0f, 0.5f);
+  for (std::size_t i = burst; i < burst + static_cast<std::size_t>(0.6 * rate); ++i) q[i] = n(rng);
+  const double burst_end = static_cast<double>(burst) / rate + 0.6;
+  const auto after_burst = [&](const std::vector<SongMatch>& got) {
+    int n_after = 0;
+    for (const SongMatch& m : got) {
+      EXPECT_NEAR(m.position_s - m.time_s, from, 0.3) << "at " << m.time_s;
+      n_after += m.time_s > burst_end + 8.5;  // the burst has left the window
+    }
+    return n_after;
+  };
+  SongLocator keeps({ref});
+  const int kept = after_burst(answers(keeps, q, rate));
+  EXPECT_GT(kept, 0);
+  LocatorOptions o;
+  o.keep_lock_s = 0;  // every failed window is a cold start, and A is ambiguous
+  SongLocator forgets({ref}, o);
+  EXPECT_EQ(after_burst(answers(forgets, q, rate)), 0);
+}
+
 TEST(Fingerprint, ReferenceErrorsNameTheFile) {
   EXPECT_NE(
       error_of([] { load_reference_track("/nonexistent/song.ogg"); }).find("/nonexistent/song.ogg"),

@@ -72,6 +72,12 @@ struct Alignment {
 Alignment align(std::span<const std::uint32_t> query, std::span<const std::uint32_t> reference,
                 int min_overlap);
 
+// The lowest bit error rate over the offsets more than `separation` items from `offset`
+// (1 when there are none): how well the query also fits elsewhere in the reference.
+float best_error_away_from(std::span<const std::uint32_t> query,
+                           std::span<const std::uint32_t> reference, int offset, int separation,
+                           int min_overlap);
+
 // Where the input is in a reference track: at stream time `time_s` (seconds of input pushed
 // into the locator when it was asked) the track is at `position_s`.
 struct SongMatch {
@@ -83,7 +89,15 @@ struct SongMatch {
 
 struct LocatorOptions {
   double window_s = 8.0;      // the last seconds of input matched
-  double min_window_s = 5.0;  // nothing is matched on less input, nor on less overlap
+  double min_window_s = 5.0;  // the window (and overlap) that max_bit_error_rate is for
+  // A first answer sooner: from first_window_s of input on, a window shorter than
+  // min_window_s is matched too, against a threshold that rises linearly from
+  // first_max_bit_error_rate there to max_bit_error_rate at min_window_s. Fewer items let
+  // unrelated audio read lower: in bench_routines, windows of exactly 4 s of songs and
+  // noises not among the references read 0.108 at best (0.169 at 5 s), the right song 0.043
+  // (median). first_window_s >= min_window_s turns it off.
+  double first_window_s = 4.0;
+  float first_max_bit_error_rate = 0.07f;
   // A full match at most this often; between matches locate() returns the last one.
   double match_every_s = 0.3;
   // Matches worse than this are none. bench_routines, 12 s excerpts of the 17 songs with
@@ -96,6 +110,18 @@ struct LocatorOptions {
   // Continuity: while the predicted offset (last match + elapsed time) is within this of
   // the best offset's error, the prediction stands, so a repeated chorus does not jump.
   float keep_margin = 0.05f;
+  // The prediction is made from the last answer up to this long ago, so windows that matched
+  // nothing do not turn the next match into a cold start. A burst of noise (a cough, a
+  // clap) spoils every window that holds it, so this is longer than window_s.
+  double keep_lock_s = 10.0;
+  // Cold start (no answer within keep_lock_s): the best offset must beat every other offset
+  // of its track more than ambiguity_separation_s away by this margin. A passage the song
+  // repeats reads alike at each repeat, and the window alone cannot say which one plays: no
+  // answer until the window reaches audio that tells them apart. bench_routines: at 0.05 no
+  // excerpt is placed at a wrong repeat (52 hops of the salsa at 0), at the price of 1 of 69
+  // excerpts not found within 12 s. 0 turns it off.
+  float ambiguity_margin = 0.05f;
+  double ambiguity_separation_s = 1.0;
 };
 
 // Fed live input block by block; locate() says which track plays and where. Per match it
