@@ -15,7 +15,7 @@
 //    cold start on a repeated passage); the continuity rule then keeps such a lock.
 // Usage: bench_routines [--data DIR] [--seconds 12] [--snr 10] [--max-ber B] [--window S]
 // [--min-window S] [--first-window S] [--first-max-ber B] [--margin B] [--separation S]
-// [--keep-lock S] [--json] (LocatorOptions of the same names)
+// [--phases P] [--keep-lock S] [--json] (LocatorOptions of the same names)
 // (--max-ber 0.5 accepts every best alignment: the error rates of right and wrong matches.)
 #include <algorithm>
 #include <chrono>
@@ -180,12 +180,14 @@ int main(int argc, char** argv) {
       options.ambiguity_margin = static_cast<float>(std::atof(argv[++i]));
     else if (!std::strcmp(argv[i], "--separation") && i + 1 < argc)
       options.ambiguity_separation_s = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--phases") && i + 1 < argc)
+      options.ambiguity_phases = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--keep-lock") && i + 1 < argc)
       options.keep_lock_s = std::atof(argv[++i]);
     else {
       std::cerr << "usage: bench_routines [--data DIR] [--seconds 12] [--snr 10] [--max-ber B] "
                    "[--window S] [--min-window S] [--first-window S] [--first-max-ber B] "
-                   "[--margin B] [--separation S] [--keep-lock S] [--json]\n";
+                   "[--margin B] [--separation S] [--phases P] [--keep-lock S] [--json]\n";
       return 2;
     }
   }

@@ -173,6 +173,7 @@ struct SongLocator::Impl {
   std::optional<SongMatch> lock;  // the last answer that named a song (keep_lock_s)
   Fingerprinter fingerprinter;
   std::vector<std::uint32_t> query;
+  std::vector<std::uint32_t> phase_query;  // the same window from a fraction of an item later
   int matches = 0;
 
   std::int64_t stream_end() const {
@@ -253,7 +254,7 @@ std::optional<SongMatch> SongLocator::locate() {
 std::optional<SongMatch> SongLocator::Impl::match() {
   const std::size_t window = static_cast<std::size_t>(options.window_s * kFingerprintRate);
   const std::size_t have = std::min(window, recent.size());
-  const double first_s = std::min(options.first_window_s, options.min_window_s);
+  const double first_s = std::clamp(options.first_window_s, 0.0, options.min_window_s);
   if (tracks.empty() || have < static_cast<std::size_t>(first_s * kFingerprintRate))
     return std::nullopt;
   // A window shorter than min_window_s is matched whole, against the stricter threshold.
@@ -295,6 +296,7 @@ std::optional<SongMatch> SongLocator::Impl::match() {
   // Continuity: the offset the last answer predicts, if it still fits about as well.
   const std::optional<SongMatch>& from =
       last ? last : (lock && now - lock->time_s <= options.keep_lock_s ? lock : last);
+  bool continues = false;  // the answer carries on from the last one (not a switch or seek)
   if (from) {
     const std::span<const std::uint32_t> ref = tracks[static_cast<std::size_t>(from->track)].items;
     const double predicted = (from->position_s + (t0 - from->time_s)) / item_s;
@@ -313,16 +315,31 @@ std::optional<SongMatch> SongLocator::Impl::match() {
       best = keep;
       best_track = from->track;
     }
+    continues = best_track == from->track && std::abs(best.offset - o) <= 1;
   }
   if (best_track < 0 || best.bit_error_rate > max_error) return std::nullopt;
-  if (!from && options.ambiguity_margin > 0) {
-    // Cold start: a passage the song repeats is no answer yet. (Other tracks are not asked:
-    // two files of one song would then never be told apart, and either answer is right.)
+  if (!continues && options.ambiguity_margin > 0) {
+    // A cold start, or a new place (another song, a seek): a passage the song repeats is no
+    // answer yet. (Other tracks are not asked: two files of one song would then never be
+    // told apart, and either answer is right.)
+    // The repeats of a passage sit at arbitrary fractions of an item from the query's grid,
+    // and half an item off reads about 0.05 worse than aligned. So the query is also
+    // fingerprinted from 1/P, 2/P ... of an item later, and each place reads its best phase.
+    const std::span<const std::uint32_t> ref = tracks[static_cast<std::size_t>(best_track)].items;
     const int separation = static_cast<int>(std::lround(options.ambiguity_separation_s / item_s));
-    const float elsewhere =
-        best_error_away_from(query, tracks[static_cast<std::size_t>(best_track)].items, best.offset,
-                             separation, min_overlap);
-    if (elsewhere < best.bit_error_rate + options.ambiguity_margin) return std::nullopt;
+    float here = best.bit_error_rate;
+    float elsewhere = best_error_away_from(query, ref, best.offset, separation, min_overlap);
+    const int phases = std::max(1, options.ambiguity_phases);
+    for (int k = 1; k < phases; ++k) {
+      const auto shift = static_cast<std::size_t>(kItemSamples * k / phases);
+      fingerprinter.compute(pcm.subspan(shift), phase_query);
+      const int overlap = std::min(min_overlap, static_cast<int>(phase_query.size()));
+      for (int d = 0; d <= 1; ++d)  // item i now sits k/P of an item after best.offset + i
+        here = std::min(here, bit_error_rate(phase_query, ref, best.offset + d, overlap));
+      elsewhere = std::min(
+          elsewhere, best_error_away_from(phase_query, ref, best.offset, separation, overlap));
+    }
+    if (elsewhere < here + options.ambiguity_margin) return std::nullopt;
   }
   SongMatch s;
   s.track = best_track;

@@ -188,10 +188,12 @@ TEST(Fingerprint, AnswersFromFourSecondsOfInputAgainstAStricterThreshold) {
       answers(other, excerpt(song(kJazz), 30.0, 10.0, 0.5f, 10.0f), song(kJazz).rate).empty());
 }
 
-// A reference that plays the same 12 s twice: A B A C, cut from the tango.
+// A reference that plays the same 12 s twice after an intro: I A B A C, cut from the tango.
+// (The intro keeps the first A off the reference's start, where a window that hangs over the
+// start is compared on its overlap alone.)
 struct Repeated {
   std::vector<float> mono;
-  double second_a_s = 0, c_s = 0;  // where the second A and C begin
+  double b_s = 0, second_a_s = 0, c_s = 0;  // where B, the second A and C begin
 };
 Repeated repeated_song() {
   const Song& s = song(kTango);
@@ -201,11 +203,12 @@ Repeated repeated_song() {
   };
   Repeated r;
   for (const auto& [from, seconds] :
-       {std::pair{20.0, 12.0}, {40.0, 10.0}, {20.0, 12.0}, {60.0, 15.0}}) {
+       {std::pair{80.0, 8.0}, {20.0, 12.0}, {40.0, 10.0}, {20.0, 12.0}, {60.0, 15.0}}) {
     const std::span<const float> part = cut(from, seconds);
     r.mono.insert(r.mono.end(), part.begin(), part.end());
   }
-  r.second_a_s = 12.0 + 10.0;
+  r.b_s = 8.0 + 12.0;
+  r.second_a_s = r.b_s + 10.0;
   r.c_s = r.second_a_s + 12.0;
   return r;
 }
@@ -240,7 +243,7 @@ TEST(Fingerprint, KeepsItsLockThroughANoiseBurstInsideARepeatedPassage) {
   const ReferenceTrack ref = reference_track("repeated", r.mono, rate);
   // Locked in B, then into the second A, where a loud 0.6 s burst spoils the windows
   // that hold it; they are all inside A, which alone cannot be placed.
-  const double from = 13.0;
+  const double from = r.b_s + 1.0;
   Song input{r.mono, rate};
   std::vector<float> q = excerpt(input, from, r.c_s - 1.0 - from, 0.5f, 30.0f);
   const auto burst = static_cast<std::size_t>((r.second_a_s + 1.0 - from) * rate);
@@ -263,6 +266,30 @@ TEST(Fingerprint, KeepsItsLockThroughANoiseBurstInsideARepeatedPassage) {
   o.keep_lock_s = 0;  // every failed window is a cold start, and A is ambiguous
   SongLocator forgets({ref}, o);
   EXPECT_EQ(after_burst(answers(forgets, q, rate)), 0);
+}
+
+TEST(Fingerprint, ASwitchIntoARepeatedPassageIsNotPlacedAtTheOtherRepeat) {
+  const Repeated r = repeated_song();
+  const Song& waltz = song(kWaltz);
+  const int rate = waltz.rate;
+  ASSERT_EQ(song(kTango).rate, rate);
+  // Locked on the waltz, then straight into the second A, up to just before C: a place in
+  // the repeated song that A alone cannot tell, while the waltz's answer is still fresh.
+  std::vector<float> q = excerpt(waltz, 10.0, 10.0, 0.5f, 30.0f);
+  Song input{r.mono, rate};
+  const double from = r.second_a_s + 0.5;
+  const std::vector<float> a = excerpt(input, from, r.c_s - 0.5 - from, 0.5f, 30.0f);
+  q.insert(q.end(), a.begin(), a.end());
+  SongLocator l({track(kWaltz), reference_track("repeated", r.mono, rate)});
+  int waltz_answers = 0;
+  for (const SongMatch& m : answers(l, q, rate)) {
+    if (m.track == 0) {
+      ++waltz_answers;
+      continue;
+    }
+    EXPECT_NEAR(m.position_s - (m.time_s - 10.0), from, 0.3) << "at " << m.time_s;
+  }
+  EXPECT_GT(waltz_answers, 0);
 }
 
 TEST(Fingerprint, ReferenceErrorsNameTheFile) {
