@@ -74,6 +74,19 @@ if(DANCECRAFT_TESTS AND NODE_EXECUTABLE)
                      --library ${CMAKE_BINARY_DIR}/web-test-library.dclib
              WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
     set_tests_properties(web.microphone PROPERTIES FIXTURES_REQUIRED "web_library;web_mic" TIMEOUT 200 RUN_SERIAL TRUE)
+    # An authored routine end to end: the tango from its 26 s mark, served with the repo's
+    # routines; the HUD names the routine during its range and the camera keeps the dancer in view.
+    add_test(NAME web.routine_wav
+             COMMAND dancecraft convert-audio
+                     ${DANCECRAFT_DEFAULT_DATA}/audio-examples/latin_tango_macleod_tango_de_manzana_first120s.ogg
+                     -o ${CMAKE_BINARY_DIR}/web-test-routine.wav --start 26 --seconds 30)
+    set_tests_properties(web.routine_wav PROPERTIES FIXTURES_SETUP web_routine)
+    add_test(NAME web.routine
+             COMMAND ${NODE_EXECUTABLE} browser-test/routine.mjs $<TARGET_FILE:dancecraft>
+                     ${CMAKE_BINARY_DIR}/web-test-routine.wav ${CMAKE_SOURCE_DIR}/routines ${CMAKE_BINARY_DIR}/routine.png
+                     --library ${CMAKE_BINARY_DIR}/web-test-library.dclib
+             WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
+    set_tests_properties(web.routine PROPERTIES FIXTURES_REQUIRED "web_library;web_routine" TIMEOUT 200 RUN_SERIAL TRUE)
     # A fake camera showing a QR code, a USB scanner typing, and junk codes.
     add_test(NAME web.qr
              COMMAND ${NODE_EXECUTABLE} browser-test/qr.mjs $<TARGET_FILE:dancecraft> ${CMAKE_BINARY_DIR}/qr.png

@@ -2,6 +2,7 @@
 //
 //   bench_tempo_tune [--split train|heldout] [--corpus DIR] [--models DIR] [--cache DIR]
 //                    [--set name=v1,v2,...]... [--verbose] [--items] [--beatnet-models 1,2,3]
+//                    [--only TEXT]  (items whose id holds TEXT, e.g. speech_over_music)
 //
 // The default configuration is the analyzer's: BeatNet's mean beat activation plus the kick and bass
 // onsets (bass_onsets.hpp; --set kick_weight=0 --set bass_weight=0 for BeatNet alone).
@@ -635,6 +636,7 @@ int main(int argc, char** argv) try {
   int search_rounds = 0;
   std::vector<double> stretches = {1.0};
   std::vector<int> beatnet_models = {1, 2, 3};  // the analyzer's default (beatnet_ensemble)
+  std::string only;  // --only: items whose id holds this text (a look at one kind of item)
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto val = [&]() -> std::string {
@@ -648,6 +650,7 @@ int main(int argc, char** argv) try {
     else if (a == "--verbose") verbose = true;
     else if (a == "--items") items_out = true;
     else if (a == "--errors") errors_out = true;
+    else if (a == "--only") only = val();
     else if (a == "--model") model_file = val();
     else if (a == "--train-likelihood") train_out = val();
     else if (a == "--beatnet-models") {
@@ -701,6 +704,7 @@ int main(int argc, char** argv) try {
   std::vector<Item> items;
   for (auto& m : analysis::load_corpus(corpus / "manifest.json")) {
     if (m.split != split || (m.kind != "music" && m.kind != "mix") || m.tempo_map.empty()) continue;
+    if (!only.empty() && m.id.find(only) == std::string::npos) continue;
     items.push_back({m, {}, {}, 0, {}, {}, {}});
   }
   fs::create_directories(cache);

@@ -9,6 +9,7 @@ import { DanceRecorder } from './dance-recorder.js';
 import { StallIdle } from './stall-idle.js';
 import { EdgeList, socketBase } from './edge-list.js';
 import { dancerLine } from './hud-text.js';
+import { followDancer } from './follow-camera.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 
 const $ = (id) => document.getElementById(id);
@@ -53,10 +54,9 @@ function frame() {
   camera.updateProjectionMatrix();
 }
 // The whole body with some room, life size on a portrait kiosk; the view follows the dancer's
-// travel slowly so steps across the floor stay in frame without the camera bobbing on beats.
+// travel (follow-camera.js: slowly near, catching up further off).
 function aim(dt) {
-  const hips = avatar?.rig.hipsWorld?.();
-  if (hips) target.lerp(new THREE.Vector3(hips.x, 0, hips.z), 1 - Math.exp(-dt / 1.5));
+  followDancer(target, avatar?.rig.hipsWorld?.(), dt);
   const fit = (height * 1.2) / (2 * Math.tan(THREE.MathUtils.degToRad(camera.fov / 2)));
   const dist = fit * Math.max(1, 0.5 / camera.aspect);
   camera.position.set(target.x, height * 0.5, target.z + Math.max(dist, 2.0));
@@ -318,6 +318,14 @@ function measureBodyShape(widths, list = recorder.frames.slice(-300)) {
 window.dancecraft = { frames, session, recorder, stall, edges, link, reloadExport, measureBodyShape,
   hold: (frame, body = true) => { held = frame ? { frame, body } : null; }, get received() { return received; }, get avatar() { return avatar?.name; },
   get body() { return avatar?.body ?? null; },
+  // Where the dancer is in the picture: the hips in normalised device coordinates (-1..1 is on
+  // screen) and how far they are from where the camera looks, on the floor.
+  framing: () => {
+    const hips = avatar?.rig.hipsWorld?.();
+    if (!hips) return null;
+    const p = hips.clone().project(camera);
+    return { x: p.x, y: p.y, offset: Math.hypot(hips.x - target.x, hips.z - target.z) };
+  },
   bone: (name) => { let found = null; avatar?.object.traverse((o) => { if (o.name === name) found = o; }); return found?.quaternion.toArray(); } };
 
 frame();
