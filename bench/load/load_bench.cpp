@@ -6,7 +6,8 @@
 // With --sessions N: kiosk load instead. N sessions each get a song streamed in real time
 // over their own audio socket (mono f32, 20 ms blocks) and one viewer; the table gives the
 // frame intervals, whether every session's analyzer kept up (no audio dropped, music heard,
-// dancing) and the server's CPU; side by side with 1 session.
+// dancing), the server's CPU, and how many of the dancers' transitions the worker planned too
+// late (late_switches in /api/status); side by side with 1 session.
 // Usage: bench_load [--cli build/tools/dancecraft/dancecraft] [--song FILE] [--viewers 1000]
 //                   [--sessions N] [--seconds 20] [--library build/library.dclib] [--json]
 #include <sys/resource.h>
@@ -123,6 +124,9 @@ struct Result {
   // Kiosk sessions (--sessions): how many heard music and danced, audio the server dropped
   // (an analyzer that fell behind), the server's CPU per second of wall time.
   int sessions = 0, hearing = 0, dancing = 0;
+  // Transitions the sessions' dancers made, and how many of them the transition worker
+  // planned too late for their switch frame (rejoined where the dance had got).
+  long transitions = 0, late_switches = 0;
   std::uint64_t samples_sent = 0, samples_in = 0, samples_dropped = 0;
   double server_cpu = 0;
 };
@@ -183,6 +187,8 @@ Result run(const std::string& cli, const std::string& song, const std::string& l
     r.samples_in += st.at("audio").at("samples_in").get<std::uint64_t>();
     r.samples_dropped += st.at("audio").at("samples_dropped").get<std::uint64_t>();
     r.samples_sent += senders[static_cast<std::size_t>(i)]->sent;
+    r.transitions += st.value("transitions", 0L);
+    r.late_switches += st.value("late_switches", 0L);
   }
   r.seconds = seconds;
   std::vector<double> intervals;
@@ -253,19 +259,20 @@ int main(int argc, char** argv) {
       for (int n : {1, sessions}) results.push_back(run(cli, song, library, 0, seconds, n, &mono, buf.sample_rate));
       nlohmann::json out = nlohmann::json::array();
       if (!json)
-        std::printf("%8s %8s %8s %10s %10s %10s %6s %14s %10s %14s\n", "sessions", "hearing", "dancing", "p50 ms",
-                    "p99 ms", "max ms", "gaps", "audio dropped", "server CPU", "server RSS MiB");
+        std::printf("%8s %8s %8s %10s %10s %10s %6s %14s %10s %14s %12s\n", "sessions", "hearing", "dancing", "p50 ms",
+                    "p99 ms", "max ms", "gaps", "audio dropped", "server CPU", "server RSS MiB", "late / jumps");
       for (const Result& r : results) {
         out.push_back({{"sessions", r.sessions}, {"hearing_music", r.hearing}, {"dancing", r.dancing},
                        {"p50_interval_ms", r.p50_ms}, {"p99_interval_ms", r.p99_ms}, {"max_interval_ms", r.max_ms},
                        {"sequence_gaps", r.gaps}, {"samples_sent", r.samples_sent}, {"samples_in", r.samples_in},
                        {"samples_dropped", r.samples_dropped}, {"server_cpu_cores", r.server_cpu},
-                       {"seconds", r.seconds}, {"server_rss_after_kib", r.rss_after_kib}});
+                       {"seconds", r.seconds}, {"server_rss_after_kib", r.rss_after_kib},
+                       {"transitions", r.transitions}, {"late_switches", r.late_switches}});
         if (!json)
-          std::printf("%8d %8d %8d %10.1f %10.1f %10.1f %6llu %13.2f%% %9.2f %14.0f\n", r.sessions, r.hearing, r.dancing,
-                      r.p50_ms, r.p99_ms, r.max_ms, static_cast<unsigned long long>(r.gaps),
+          std::printf("%8d %8d %8d %10.1f %10.1f %10.1f %6llu %13.2f%% %9.2f %14.0f %5ld / %-5ld\n", r.sessions, r.hearing,
+                      r.dancing, r.p50_ms, r.p99_ms, r.max_ms, static_cast<unsigned long long>(r.gaps),
                       r.samples_in ? 100.0 * static_cast<double>(r.samples_dropped) / static_cast<double>(r.samples_in) : 0.0,
-                      r.server_cpu, r.rss_after_kib / 1024.0);
+                      r.server_cpu, r.rss_after_kib / 1024.0, r.late_switches, r.transitions);
       }
       if (json) std::cout << out.dump(2) << "\n";
       return 0;
