@@ -193,7 +193,13 @@ TEST(Fingerprint, AnswersFromFourSecondsOfInputAgainstAStricterThreshold) {
 // start is compared on its overlap alone.)
 struct Repeated {
   std::vector<float> mono;
+  int rate = 0;
   double b_s = 0, second_a_s = 0, c_s = 0;  // where B, the second A and C begin
+  ReferenceTrack ref;                       // its fingerprint
+  // `seconds` of it from `from_s`, at half level with noise `snr_db` below.
+  std::vector<float> input(double from_s, double seconds, float snr_db) const {
+    return excerpt(Song{mono, rate}, from_s, seconds, 0.5f, snr_db);
+  }
 };
 Repeated repeated_song() {
   const Song& s = song(kTango);
@@ -207,22 +213,21 @@ Repeated repeated_song() {
     const std::span<const float> part = cut(from, seconds);
     r.mono.insert(r.mono.end(), part.begin(), part.end());
   }
+  r.rate = s.rate;
   r.b_s = 8.0 + 12.0;
   r.second_a_s = r.b_s + 10.0;
   r.c_s = r.second_a_s + 12.0;
+  r.ref = reference_track("repeated", r.mono, r.rate);
   return r;
 }
 
 TEST(Fingerprint, AColdStartInARepeatedPassageWaitsForAudioThatTellsTheRepeatsApart) {
   const Repeated r = repeated_song();
-  const int rate = song(kTango).rate;
-  const ReferenceTrack ref = reference_track("repeated", r.mono, rate);
   // Input from 2 s into the second A until 6 s into C, with noise 10 dB below.
   const double from = r.second_a_s + 2.0;
-  Song input{r.mono, rate};
-  const std::vector<float> q = excerpt(input, from, r.c_s + 6.0 - from, 0.5f, 10.0f);
-  SongLocator l({ref});
-  const std::vector<SongMatch> got = answers(l, q, rate);
+  const std::vector<float> q = r.input(from, r.c_s + 6.0 - from, 10.0f);
+  SongLocator l({r.ref});
+  const std::vector<SongMatch> got = answers(l, q, r.rate);
   ASSERT_FALSE(got.empty());
   for (const SongMatch& m : got)  // never placed in the first A
     EXPECT_NEAR(m.position_s - m.time_s, from, 0.3) << "at " << m.time_s;
@@ -231,21 +236,19 @@ TEST(Fingerprint, AColdStartInARepeatedPassageWaitsForAudioThatTellsTheRepeatsAp
   // Without the ambiguity rule the same input is answered inside A already.
   LocatorOptions o;
   o.ambiguity_margin = 0;
-  SongLocator eager({ref}, o);
-  const std::vector<SongMatch> early = answers(eager, q, rate);
+  SongLocator eager({r.ref}, o);
+  const std::vector<SongMatch> early = answers(eager, q, r.rate);
   ASSERT_FALSE(early.empty());
   EXPECT_LT(early.front().time_s, r.c_s - from);
 }
 
 TEST(Fingerprint, KeepsItsLockThroughANoiseBurstInsideARepeatedPassage) {
   const Repeated r = repeated_song();
-  const int rate = song(kTango).rate;
-  const ReferenceTrack ref = reference_track("repeated", r.mono, rate);
+  const int rate = r.rate;
   // Locked in B, then into the second A, where a loud 0.6 s burst spoils the windows
   // that hold it; they are all inside A, which alone cannot be placed.
   const double from = r.b_s + 1.0;
-  Song input{r.mono, rate};
-  std::vector<float> q = excerpt(input, from, r.c_s - 1.0 - from, 0.5f, 30.0f);
+  std::vector<float> q = r.input(from, r.c_s - 1.0 - from, 30.0f);
   const auto burst = static_cast<std::size_t>((r.second_a_s + 1.0 - from) * rate);
   std::mt19937 rng(9);
   std::normal_distribution<float> n(0.0f, 0.5f);
@@ -259,12 +262,12 @@ TEST(Fingerprint, KeepsItsLockThroughANoiseBurstInsideARepeatedPassage) {
     }
     return n_after;
   };
-  SongLocator keeps({ref});
+  SongLocator keeps({r.ref});
   const int kept = after_burst(answers(keeps, q, rate));
   EXPECT_GT(kept, 0);
   LocatorOptions o;
   o.keep_lock_s = 0;  // every failed window is a cold start, and A is ambiguous
-  SongLocator forgets({ref}, o);
+  SongLocator forgets({r.ref}, o);
   EXPECT_EQ(after_burst(answers(forgets, q, rate)), 0);
 }
 
@@ -276,20 +279,28 @@ TEST(Fingerprint, ASwitchIntoARepeatedPassageIsNotPlacedAtTheOtherRepeat) {
   // Locked on the waltz, then straight into the second A, up to just before C: a place in
   // the repeated song that A alone cannot tell, while the waltz's answer is still fresh.
   std::vector<float> q = excerpt(waltz, 10.0, 10.0, 0.5f, 30.0f);
-  Song input{r.mono, rate};
   const double from = r.second_a_s + 0.5;
-  const std::vector<float> a = excerpt(input, from, r.c_s - 0.5 - from, 0.5f, 30.0f);
+  const std::vector<float> a = r.input(from, r.c_s - 0.5 - from, 30.0f);
   q.insert(q.end(), a.begin(), a.end());
-  SongLocator l({track(kWaltz), reference_track("repeated", r.mono, rate)});
-  int waltz_answers = 0;
-  for (const SongMatch& m : answers(l, q, rate)) {
-    if (m.track == 0) {
-      ++waltz_answers;
-      continue;
+  // Answers that name the waltz, and those that place the repeated song wrong.
+  const auto count = [&](const LocatorOptions& o) {
+    SongLocator l({track(kWaltz), r.ref}, o);
+    std::pair<int, int> n{0, 0};
+    for (const SongMatch& m : answers(l, q, rate)) {
+      if (m.track == 0)
+        ++n.first;
+      else
+        n.second += std::abs(m.position_s - (m.time_s - 10.0) - from) > 0.3;
     }
-    EXPECT_NEAR(m.position_s - (m.time_s - 10.0), from, 0.3) << "at " << m.time_s;
-  }
+    return n;
+  };
+  const auto [waltz_answers, wrong] = count({});
   EXPECT_GT(waltz_answers, 0);
+  EXPECT_EQ(wrong, 0);
+  // The same input without the rule lands on the first A: the test can see the fault.
+  LocatorOptions off;
+  off.ambiguity_margin = 0;
+  EXPECT_GT(count(off).second, 0);
 }
 
 TEST(Fingerprint, ReferenceErrorsNameTheFile) {
