@@ -7,7 +7,8 @@
 //    tempo. Delays to the analyzer's tempo reaching the new one (within 8 %, at x1, x2 or x1/2),
 //    to its Descriptor::cut, to the dancer's first transition for the change ("cut" or
 //    "tempo"), to its first transition of any reason, and to its first "tempo" transition
-//    with the reaction to cuts off (as before it existed).
+//    with the reaction to cuts off (as before it existed). The cut falls on the analyzer's
+//    0.3 s hop grid; the dancer's reaction is also given for the cut 0.1 s and 0.2 s later.
 //  - Pause: the same pairs with 1-3 s of silence between them; delay to the analyzer reading
 //    the second song's tempo, and its ACC1 over that song's first 10 s, against a fresh start.
 //  - Cuts in songs: the first 60 s of every song; the share of the analyzer's cut flags the
@@ -173,8 +174,8 @@ int main(int argc, char** argv) {
     // --- tempo changes ---
     nlohmann::json changes = nlohmann::json::array();
     if (!json)
-      std::printf("%-44s %12s %12s %12s %12s %12s %12s\n", "tempo change (delays in s)", "BPM", "heard", "cut heard",
-                  "reacted", "any jump", "no cut rule");
+      std::printf("%-44s %12s %12s %12s %12s %12s %12s %12s %12s\n", "tempo change (delays in s)", "BPM", "heard",
+                  "cut heard", "reacted", "any jump", "no cut rule", "reacted +0.1", "reacted +0.2");
     for (std::size_t i = 0; i < songs.size(); ++i) {
       const bench::Charted& a = songs[i];
       const bench::Charted& b = songs[(i + 2) % songs.size()];
@@ -203,15 +204,34 @@ int main(int argc, char** argv) {
         if (jumped < 0 && t >= cut) jumped = t - cut;
         if (reacted < 0 && t >= cut && (e.reason == "cut" || e.reason == "tempo")) reacted = t - cut;
       }
+      // The analyzer hops every 0.3 s, and the cut above falls on a hop's grid point. Live, it
+      // falls anywhere: the same cut 0.1 s and 0.2 s later (more of the first song before it).
+      nlohmann::json by_phase = nlohmann::json::array({{{"phase_s", 0.0}, {"cut_heard_s", cut_heard}, {"reacted_s", reacted}}});
+      std::vector<double> phase_reacted = {reacted};
+      for (double phase : {0.1, 0.2}) {
+        std::vector<float> shifted = excerpt(data / "audio-examples" / a.file, 20 - phase, 20 + phase);
+        const double cut_p = static_cast<double>(shifted.size()) / kRate;
+        shifted.insert(shifted.end(), second.begin(), second.end());
+        const Run rp = w.dance(shifted, 1);
+        double heard_p = -1, reacted_p = -1;
+        for (const auto& d : rp.hops)
+          if (heard_p < 0 && d.time_s >= cut_p && d.cut) heard_p = d.time_s - cut_p;
+        for (const auto& e : rp.events) {
+          const double t = static_cast<double>(e.frame) / 30.0;
+          if (reacted_p < 0 && t >= cut_p && (e.reason == "cut" || e.reason == "tempo")) reacted_p = t - cut_p;
+        }
+        by_phase.push_back({{"phase_s", phase}, {"cut_heard_s", heard_p}, {"reacted_s", reacted_p}});
+        phase_reacted.push_back(reacted_p);
+      }
       const std::string name = a.file.substr(0, 20) + " -> " + b.file.substr(0, 20);
       char bpm[32];
       std::snprintf(bpm, sizeof bpm, "%.0f->%.0f", a.bpm, b.bpm);
       changes.push_back({{"from", a.file}, {"to", b.file}, {"from_bpm", a.bpm}, {"to_bpm", b.bpm},
                          {"heard_s", heard}, {"cut_heard_s", cut_heard}, {"reacted_s", reacted}, {"jumped_s", jumped},
-                         {"reacted_without_cuts_s", reacted_without}});
+                         {"reacted_without_cuts_s", reacted_without}, {"by_hop_phase", by_phase}});
       if (!json)
-        std::printf("%-44s %12s %12.2f %12.2f %12.2f %12.2f %12.2f\n", name.c_str(), bpm, heard, cut_heard, reacted,
-                    jumped, reacted_without);
+        std::printf("%-44s %12s %12.2f %12.2f %12.2f %12.2f %12.2f %12.2f %12.2f\n", name.c_str(), bpm, heard, cut_heard,
+                    reacted, jumped, reacted_without, phase_reacted[1], phase_reacted[2]);
     }
     out["tempo_change"] = changes;
     // --- a pause between two songs ---

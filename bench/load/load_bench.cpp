@@ -124,8 +124,9 @@ struct Result {
   // Kiosk sessions (--sessions): how many heard music and danced, audio the server dropped
   // (an analyzer that fell behind), the server's CPU per second of wall time.
   int sessions = 0, hearing = 0, dancing = 0;
-  // Transitions the sessions' dancers made, and how many of them the transition worker
-  // planned too late for their switch frame (rejoined where the dance had got).
+  // Transitions the sessions' dancers made since they started (settling included), and how
+  // many of them the transition worker planned too late for their switch frame (rejoined
+  // where the dance had got).
   long transitions = 0, late_switches = 0;
   std::uint64_t samples_sent = 0, samples_in = 0, samples_dropped = 0;
   double server_cpu = 0;
@@ -259,7 +260,7 @@ int main(int argc, char** argv) {
       for (int n : {1, sessions}) results.push_back(run(cli, song, library, 0, seconds, n, &mono, buf.sample_rate));
       nlohmann::json out = nlohmann::json::array();
       if (!json)
-        std::printf("%8s %8s %8s %10s %10s %10s %6s %14s %10s %14s %12s\n", "sessions", "hearing", "dancing", "p50 ms",
+        std::printf("%8s %8s %8s %10s %10s %10s %6s %14s %10s %14s %13s\n", "sessions", "hearing", "dancing", "p50 ms",
                     "p99 ms", "max ms", "gaps", "audio dropped", "server CPU", "server RSS MiB", "late / jumps");
       for (const Result& r : results) {
         out.push_back({{"sessions", r.sessions}, {"hearing_music", r.hearing}, {"dancing", r.dancing},

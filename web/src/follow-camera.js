@@ -13,7 +13,8 @@ export function followDancer(target, hips, dt, { tau = FOLLOW.tau, near = FOLLOW
     target.z += (hips.z - target.z) * fraction;
   };
   const distance = () => Math.hypot(hips.x - target.x, hips.z - target.z);
-  pull(1 - Math.exp(-dt / (tau / (1 + (distance() / near) ** 2))));
+  const ratio = near > 0 ? distance() / near : Infinity;  // near <= 0: no slow zone
+  pull(1 - Math.exp(-dt / (tau / (1 + ratio ** 2))));
   const lag = distance();
   if (lag > maxLag) pull(1 - maxLag / lag);
   return target;
