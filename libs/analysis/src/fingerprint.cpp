@@ -325,10 +325,21 @@ std::optional<SongMatch> SongLocator::Impl::match() {
     // The repeats of a passage sit at arbitrary fractions of an item from the query's grid,
     // and half an item off reads about 0.05 worse than aligned. So the query is also
     // fingerprinted from 1/P, 2/P ... of an item later, and each place reads its best phase.
+    // Like with like: when the best offset hangs over an end of the reference (just after a
+    // switch, the old song's part of the window may hang before the start), its error is
+    // over the items that overlap, and every other place is judged on those items alone.
     const std::span<const std::uint32_t> ref = tracks[static_cast<std::size_t>(best_track)].items;
     const int separation = static_cast<int>(std::lround(options.ambiguity_separation_s / item_s));
+    const auto elsewhere_on_overlap = [&](std::span<const std::uint32_t> q, int offset) {
+      const int n = static_cast<int>(q.size()), l = static_cast<int>(ref.size());
+      const int i0 = std::clamp(-offset, 0, n), i1 = std::clamp(l - offset, i0, n);
+      const std::span<const std::uint32_t> part =
+          q.subspan(static_cast<std::size_t>(i0), static_cast<std::size_t>(i1 - i0));
+      return best_error_away_from(part, ref, offset + i0, separation,
+                                  std::max(1, static_cast<int>(part.size())));
+    };
     float here = best.bit_error_rate;
-    float elsewhere = best_error_away_from(query, ref, best.offset, separation, min_overlap);
+    float elsewhere = elsewhere_on_overlap(query, best.offset);
     const int phases = std::max(1, options.ambiguity_phases);
     for (int k = 1; k < phases; ++k) {
       const auto shift = static_cast<std::size_t>(kItemSamples * k / phases);
@@ -336,8 +347,7 @@ std::optional<SongMatch> SongLocator::Impl::match() {
       const int overlap = std::min(min_overlap, static_cast<int>(phase_query.size()));
       for (int d = 0; d <= 1; ++d)  // item i now sits k/P of an item after best.offset + i
         here = std::min(here, bit_error_rate(phase_query, ref, best.offset + d, overlap));
-      elsewhere = std::min(
-          elsewhere, best_error_away_from(phase_query, ref, best.offset, separation, overlap));
+      elsewhere = std::min(elsewhere, elsewhere_on_overlap(phase_query, best.offset));
     }
     if (elsewhere < here + options.ambiguity_margin) return std::nullopt;
   }

@@ -201,20 +201,23 @@ struct Repeated {
     return excerpt(Song{mono, rate}, from_s, seconds, 0.5f, snr_db);
   }
 };
-Repeated repeated_song() {
+Repeated repeated_song(bool intro = true) {
   const Song& s = song(kTango);
   const auto cut = [&](double from, double seconds) {
     return std::span(s.mono).subspan(static_cast<std::size_t>(from * s.rate),
                                      static_cast<std::size_t>(seconds * s.rate));
   };
   Repeated r;
-  for (const auto& [from, seconds] :
-       {std::pair{80.0, 8.0}, {20.0, 12.0}, {40.0, 10.0}, {20.0, 12.0}, {60.0, 15.0}}) {
+  for (const auto& [from, seconds] : {std::pair{80.0, intro ? 8.0 : 0.0},
+                                      {20.0, 12.0},
+                                      {40.0, 10.0},
+                                      {20.0, 12.0},
+                                      {60.0, 15.0}}) {
     const std::span<const float> part = cut(from, seconds);
     r.mono.insert(r.mono.end(), part.begin(), part.end());
   }
   r.rate = s.rate;
-  r.b_s = 8.0 + 12.0;
+  r.b_s = (intro ? 8.0 : 0.0) + 12.0;
   r.second_a_s = r.b_s + 10.0;
   r.c_s = r.second_a_s + 12.0;
   r.ref = reference_track("repeated", r.mono, r.rate);
@@ -271,13 +274,12 @@ TEST(Fingerprint, KeepsItsLockThroughANoiseBurstInsideARepeatedPassage) {
   EXPECT_EQ(after_burst(answers(forgets, q, rate)), 0);
 }
 
-TEST(Fingerprint, ASwitchIntoARepeatedPassageIsNotPlacedAtTheOtherRepeat) {
-  const Repeated r = repeated_song();
+// Locked on the waltz, then straight into the second A of `r`, up to just before C: a place
+// in the repeated song that A alone cannot tell, while the waltz's answer is still fresh.
+void switch_into_repeat(const Repeated& r) {
   const Song& waltz = song(kWaltz);
   const int rate = waltz.rate;
   ASSERT_EQ(song(kTango).rate, rate);
-  // Locked on the waltz, then straight into the second A, up to just before C: a place in
-  // the repeated song that A alone cannot tell, while the waltz's answer is still fresh.
   std::vector<float> q = excerpt(waltz, 10.0, 10.0, 0.5f, 30.0f);
   const double from = r.second_a_s + 0.5;
   const std::vector<float> a = r.input(from, r.c_s - 0.5 - from, 30.0f);
@@ -301,6 +303,13 @@ TEST(Fingerprint, ASwitchIntoARepeatedPassageIsNotPlacedAtTheOtherRepeat) {
   LocatorOptions off;
   off.ambiguity_margin = 0;
   EXPECT_GT(count(off).second, 0);
+}
+
+TEST(Fingerprint, ASwitchIntoARepeatedPassageIsNotPlacedAtTheOtherRepeat) {
+  for (const bool intro : {true, false}) {
+    SCOPED_TRACE(intro ? "I A B A C" : "A B A C: the first A opens the song");
+    switch_into_repeat(repeated_song(intro));
+  }
 }
 
 TEST(Fingerprint, ReferenceErrorsNameTheFile) {
