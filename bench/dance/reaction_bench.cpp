@@ -194,15 +194,24 @@ int main(int argc, char** argv) {
       // heard: the analyzer's tempo reaches the new song's; cut heard: its Descriptor::cut;
       // reacted: the dancer's first jump for the change itself ("cut" or "tempo"); any jump:
       // its first jump of any reason (a random one may come first).
-      double heard = -1, cut_heard = -1, jumped = -1, reacted = -1;
-      for (const auto& d : r.hops) {
+      // The first Descriptor::cut and the first jump for the change after `at`, in a run.
+      const auto cut_reaction = [](const Run& run, double at) {
+        std::pair<double, double> found{-1, -1};  // (cut heard, reacted)
+        for (const auto& d : run.hops)
+          if (found.first < 0 && d.time_s >= at && d.cut) found.first = d.time_s - at;
+        for (const auto& e : run.events) {
+          const double t = static_cast<double>(e.frame) / 30.0;
+          if (found.second < 0 && t >= at && (e.reason == "cut" || e.reason == "tempo")) found.second = t - at;
+        }
+        return found;
+      };
+      const auto [cut_heard, reacted] = cut_reaction(r, cut);
+      double heard = -1, jumped = -1;
+      for (const auto& d : r.hops)
         if (heard < 0 && d.time_s >= cut && d.tempo_bpm > 0 && near_tempo(d.tempo_bpm, b.bpm)) heard = d.time_s - cut;
-        if (cut_heard < 0 && d.time_s >= cut && d.cut) cut_heard = d.time_s - cut;
-      }
       for (const auto& e : r.events) {
         const double t = static_cast<double>(e.frame) / 30.0;
         if (jumped < 0 && t >= cut) jumped = t - cut;
-        if (reacted < 0 && t >= cut && (e.reason == "cut" || e.reason == "tempo")) reacted = t - cut;
       }
       // The analyzer hops every 0.3 s, and the cut above falls on a hop's grid point. Live, it
       // falls anywhere: the same cut 0.1 s and 0.2 s later (more of the first song before it).
@@ -212,14 +221,7 @@ int main(int argc, char** argv) {
         std::vector<float> shifted = excerpt(data / "audio-examples" / a.file, 20 - phase, 20 + phase);
         const double cut_p = static_cast<double>(shifted.size()) / kRate;
         shifted.insert(shifted.end(), second.begin(), second.end());
-        const Run rp = w.dance(shifted, 1);
-        double heard_p = -1, reacted_p = -1;
-        for (const auto& d : rp.hops)
-          if (heard_p < 0 && d.time_s >= cut_p && d.cut) heard_p = d.time_s - cut_p;
-        for (const auto& e : rp.events) {
-          const double t = static_cast<double>(e.frame) / 30.0;
-          if (reacted_p < 0 && t >= cut_p && (e.reason == "cut" || e.reason == "tempo")) reacted_p = t - cut_p;
-        }
+        const auto [heard_p, reacted_p] = cut_reaction(w.dance(shifted, 1), cut_p);
         by_phase.push_back({{"phase_s", phase}, {"cut_heard_s", heard_p}, {"reacted_s", reacted_p}});
         phase_reacted.push_back(reacted_p);
       }
