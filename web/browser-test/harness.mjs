@@ -56,26 +56,29 @@ export class Harness {
   static async motion(page, ms = 2000, only = null, trim = 0) {
     const bones = ['upperarm_l', 'upperarm_r', 'lowerarm_l', 'lowerarm_r', 'thigh_l', 'thigh_r', 'calf_l', 'calf_r',
       'spine_01', 'spine_02', 'neck_01', 'head'];
+    // The page's own clock with each sample: under a loaded machine a 100 ms wait can take
+    // 200 ms or more, and dividing by the nominal 100 ms read such steps as twice the motion.
     const take = () => page.evaluate((names) => ({ bones: names.map((n) => window.dancecraft.bone(n)),
-      activity: document.body.dataset.activity }), bones);
+      activity: document.body.dataset.activity, t: performance.now() }), bones);
     let prev = await take();
-    const steps = [];  // per counted step: mean over the present bones of the angle moved
+    const rates = [];  // per counted step: mean over the present bones of the angle moved, per second
     for (let t = 0; t < ms; t += 100) {
       await page.waitForTimeout(100);
       const now = await take();
-      if (!only || (now.activity === only && prev.activity === only)) {
+      const dt = (now.t - prev.t) / 1000;
+      if (dt > 0 && (!only || (now.activity === only && prev.activity === only))) {
         let sum = 0, n = 0;
         now.bones.forEach((q, i) => {
           if (q && prev.bones[i]) { sum += Math.hypot(...q.map((x, k) => x - prev.bones[i][k])); ++n; }
         });
-        steps.push(n > 0 ? sum / n : 0);
+        rates.push(n > 0 ? sum / n / dt : 0);
       }
       prev = now;
     }
-    steps.sort((a, b) => a - b);
-    const kept = steps.slice(0, Math.max(0, steps.length - trim));
+    rates.sort((a, b) => a - b);
+    const kept = rates.slice(0, Math.max(0, rates.length - trim));
     if (kept.length < 5) return NaN;  // too few steps showed `only`: nothing was measured, and NaN fails every check
-    return kept.reduce((a, b) => a + b, 0) / (Math.max(1, kept.length) * 0.1);
+    return kept.reduce((a, b) => a + b, 0) / kept.length;
   }
 
   // Distinct colours in a downscaled copy of the canvas: a blank or black frame has few.
