@@ -31,7 +31,7 @@ MMA_STDLIB = "/usr/share/mma/lib/stdlib"
 OPENMSX = "/usr/share/games/openttd/baseset/openmsx"
 WESNOTH = "/usr/share/games/wesnoth/1.16/data/core/music"
 SLOW_FAST_BPM = 100.0  # music_type: "slow" below, "fast" at or above
-VERSION = 1
+VERSION = 2  # 2: felt-beat labels for FELT_BEAT_PER_QUARTER styles
 
 
 def h32(s):
@@ -81,6 +81,15 @@ TEMPO_RANGES = [
 # metronomes and the empty style.
 EXCLUDED_STYLES = {"68swing", "arpeggio68", "blues68", "metronome68", "68march", "jazz-54",
                    "metronome", "metronome3", "metronome6", "none", "march"}
+
+# Styles written in 4/4 whose felt beat is not the MIDI quarter note, kept in the corpus (their
+# items, and the mixtures built on them, stay where they are) but labelled with their felt beat:
+# MIDI tempo x factor. ballad68 is a 6/8 ballad written with 4 beats to the bar (its chords fall
+# on 1, 1.66, 2.33, 3, ...; its doc: "you'll probably need to multiply the 'real' tempo by 2"),
+# so its dotted quarter is two MIDI quarters. Labelled at the MIDI quarter until 2026-12-23, it
+# read as a 3:2 error wherever the tracker found its eighth-note pulse (1.5 quarters), which is
+# x3 of the dotted quarter.
+FELT_BEAT_PER_QUARTER = {"ballad68": 0.5}
 
 PROGRESSIONS = [
     ["C", "Am", "F", "G"], ["C", "G", "Am", "F"], ["Dm7", "G7", "Cmaj7", "Cmaj7"],
@@ -674,6 +683,16 @@ def main():
                 except Exception as e:  # keep going, report at the end
                     failed.append(futs[f]["id"])
                     print(f"FAILED {futs[f]['id']}: {e}", file=sys.stderr, flush=True)
+
+    # Felt-beat labels (FELT_BEAT_PER_QUARTER) on copies: the cached .meta.json sidecars keep the
+    # MIDI tempo map. Mixtures read their music's map from here, so they follow.
+    for it in items:
+        factor = FELT_BEAT_PER_QUARTER.get(it.get("style")) if it["render"] == "mma" else None
+        if factor and it["id"] in metas and metas[it["id"]].get("tempo_map"):
+            m = dict(metas[it["id"]])
+            m["tempo_map"] = [[t, round(b * factor, 4)] for t, b in m["tempo_map"]]
+            m["meter"] = "6/8"
+            metas[it["id"]] = m
 
     entries = []
     for it in items:
