@@ -31,7 +31,7 @@ MMA_STDLIB = "/usr/share/mma/lib/stdlib"
 OPENMSX = "/usr/share/games/openttd/baseset/openmsx"
 WESNOTH = "/usr/share/games/wesnoth/1.16/data/core/music"
 SLOW_FAST_BPM = 100.0  # music_type: "slow" below, "fast" at or above
-VERSION = 2  # 2: felt-beat labels for FELT_BEAT_PER_QUARTER styles
+VERSION = 2  # 2: felt-beat labels (FELT_BEAT_PER_QUARTER, FELT_BEAT_OPENMSX)
 
 
 def h32(s):
@@ -90,6 +90,11 @@ EXCLUDED_STYLES = {"68swing", "arpeggio68", "blues68", "metronome68", "68march",
 # read as a 3:2 error wherever the tracker found its eighth-note pulse (1.5 quarters), which is
 # x3 of the dotted quarter.
 FELT_BEAT_PER_QUARTER = {"ballad68": 0.5}
+# The same for openmsx MIDIs, by file name. These two are written in 3/4 at the labelled tempo
+# but their notes, drums above all, move in dotted eighths, four to the bar: the dotted-eighth
+# grid is covered 0.99-1.00, the quarter grid 0.66-0.68 (bench/corpus/midi_beat_check.py, which
+# flags nothing else among the 31 MIDIs and 242 mma songs but ballad68).
+FELT_BEAT_OPENMSX = {"the_fast_route": 4 / 3, "busy_schedule": 4 / 3}
 
 PROGRESSIONS = [
     ["C", "Am", "F", "G"], ["C", "G", "Am", "F"], ["Dm7", "G7", "Cmaj7", "Cmaj7"],
@@ -684,14 +689,18 @@ def main():
                     failed.append(futs[f]["id"])
                     print(f"FAILED {futs[f]['id']}: {e}", file=sys.stderr, flush=True)
 
-    # Felt-beat labels (FELT_BEAT_PER_QUARTER) on copies: the cached .meta.json sidecars keep the
+    # Felt-beat labels (FELT_BEAT_PER_QUARTER, FELT_BEAT_OPENMSX) on copies: the cached .meta.json sidecars keep the
     # MIDI tempo map. Mixtures read their music's map from here, so they follow.
     for it in items:
-        factor = FELT_BEAT_PER_QUARTER.get(it.get("style")) if it["render"] == "mma" else None
+        factor, meter = None, None
+        if it["render"] == "mma" and it.get("style") in FELT_BEAT_PER_QUARTER:
+            factor, meter = FELT_BEAT_PER_QUARTER[it["style"]], "6/8"
+        elif it["render"] == "openmsx" and it["id"].split("/")[-1] in FELT_BEAT_OPENMSX:
+            factor, meter = FELT_BEAT_OPENMSX[it["id"].split("/")[-1]], "4/4 (dotted eighths of a MIDI 3/4)"
         if factor and it["id"] in metas and metas[it["id"]].get("tempo_map"):
             m = dict(metas[it["id"]])
             m["tempo_map"] = [[t, round(b * factor, 4)] for t, b in m["tempo_map"]]
-            m["meter"] = "6/8"
+            m["meter"] = meter
             metas[it["id"]] = m
 
     entries = []

@@ -1,0 +1,147 @@
+#!/usr/bin/env python3
+"""Is the MIDI quarter note a beat of this music? A check of the corpus' tempo labels from the
+MIDI files alone (no audio, no analyzer), so it can be run on both splits.
+
+The corpus labels MIDI-sourced music with its MIDI tempo, in quarter notes per minute. That is
+only right when the quarter note is a metrical level. For each file this prints, for grids of
+several periods (in quarters), the share of grid points that carry a note onset (best phase,
+within 1/16 of a quarter), over all notes and over the drums (channel 10). A beat level is
+nearly fully covered. A label is suspect when the quarter grid is covered less than 0.8 while a
+grid not an octave away from it (0.75, 1.5, 2/3 or 4/3 quarters) is covered 0.95 or more: then
+the notes move on a pulse that the quarter note cuts across.
+
+  bench/corpus/midi_beat_check.py FILE.mid ...   (or a folder: every *.mid in it, and every
+                                                  work/*/song.mid of a corpus folder)
+
+Run on 2026-12-23 over the 31 openmsx MIDIs and the 242 rendered mma songs it flagged three:
+mma ballad68 (a 6/8 ballad written with 4 beats a bar: 2/3 and 4/3 covered 1.00, the quarter
+0.52), openmsx the_fast_route and busy_schedule (dotted eighths: 0.75 covered 0.99-1.00, the
+quarter 0.66-0.68). Their labels are in FELT_BEAT_PER_QUARTER and FELT_BEAT_OPENMSX
+(make_corpus.py, docs/audio-corpus.md).
+"""
+import bisect
+import os
+import struct
+import sys
+
+PERIODS = [1, 0.75, 1.5, 2 / 3, 4 / 3, 0.5, 2, 3]  # in quarters
+NOT_OCTAVES = (0.75, 1.5, 2 / 3, 4 / 3)
+
+
+def _varlen(data, pos):
+    value = 0
+    while True:
+        b = data[pos]
+        pos += 1
+        value = (value << 7) | (b & 0x7F)
+        if not b & 0x80:
+            return value, pos
+
+
+def note_onsets(path):
+    """(tick, channel) of every note-on, and the ticks per quarter."""
+    data = open(path, "rb").read()
+    if data[:4] != b"MThd":
+        raise ValueError(f"{path}: not a MIDI file")
+    hlen = struct.unpack(">I", data[4:8])[0]
+    _fmt, ntracks, division = struct.unpack(">HHH", data[8:14])
+    if division & 0x8000:
+        raise ValueError(f"{path}: SMPTE time division is not supported")
+    pos, out = 8 + hlen, []
+    for _ in range(ntracks):
+        if data[pos:pos + 4] != b"MTrk":
+            break
+        tlen = struct.unpack(">I", data[pos + 4:pos + 8])[0]
+        p, end, tick, status = pos + 8, pos + 8 + tlen, 0, 0
+        while p < end:
+            delta, p = _varlen(data, p)
+            tick += delta
+            b = data[p]
+            if b == 0xFF:
+                mlen, p = _varlen(data, p + 2)
+                p += mlen
+                continue
+            if b in (0xF0, 0xF7):
+                slen, p = _varlen(data, p + 1)
+                p += slen
+                continue
+            if b & 0x80:
+                status = b
+                p += 1
+            kind, ch = status & 0xF0, status & 0x0F
+            if kind in (0xC0, 0xD0):
+                p += 1
+                continue
+            velocity = data[p + 1]
+            p += 2
+            if kind == 0x90 and velocity > 0:
+                out.append((tick, ch))
+        pos = end
+    return out, division
+
+
+def coverage(ticks, division, period_q, tol_q=1 / 16):
+    """Best-phase share of the grid points (period_q quarters apart) within tol_q of an onset."""
+    if not ticks:
+        return 0.0
+    s = sorted(set(ticks))
+    per, tol = period_q * division, tol_q * division
+    best = 0.0
+    for phase in range(0, max(1, int(per)), max(1, division // 24)):
+        n = hit = 0
+        g = s[0] + phase
+        while g <= s[-1]:
+            i = bisect.bisect_left(s, g - tol)
+            n += 1
+            hit += i < len(s) and s[i] <= g + tol
+            g += per
+        if n:
+            best = max(best, hit / n)
+    return best
+
+
+def check(path):
+    onsets, division = note_onsets(path)
+    rows = {}
+    for name, ticks in (("all", [t for t, _ in onsets]), ("drums", [t for t, c in onsets if c == 9])):
+        rows[name] = {q: coverage(ticks, division, q) for q in PERIODS} if ticks else None
+    a = rows["all"] or {}
+    suspect = bool(a) and a[1] < 0.8 and any(a[q] >= 0.95 for q in NOT_OCTAVES)
+    return rows, suspect
+
+
+def files(args):
+    for a in args:
+        if os.path.isdir(a):
+            for f in sorted(os.listdir(a)):
+                if f.endswith(".mid"):
+                    yield os.path.join(a, f)
+            work = os.path.join(a, "work")
+            if os.path.isdir(work):
+                for d in sorted(os.listdir(work)):
+                    song = os.path.join(work, d, "song.mid")
+                    if os.path.exists(song):
+                        yield song
+        else:
+            yield a
+
+
+def main():
+    if len(sys.argv) < 2 or sys.argv[1] in ("-h", "--help"):
+        print(__doc__)
+        return 2
+    flagged = 0
+    for path in files(sys.argv[1:]):
+        name = path.split(os.sep)[-2] if path.endswith("song.mid") else os.path.basename(path)
+        rows, suspect = check(path)
+        flagged += suspect
+        parts = []
+        for kind, cov in rows.items():
+            parts.append(f"{kind}: " + (" ".join(f"{q:.2f}:{c:.2f}" for q, c in cov.items()) if cov else "-"))
+        print(f"{'SUSPECT ' if suspect else '        '}{name[:34]:34s} | " + " | ".join(parts))
+    print(f"{flagged} suspect", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
