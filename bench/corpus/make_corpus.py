@@ -90,8 +90,9 @@ EXCLUDED_STYLES = {"68swing", "arpeggio68", "blues68", "metronome68", "68march",
 # read as a 3:2 error wherever the tracker found its eighth-note pulse (1.5 quarters), which is
 # x3 of the dotted quarter.
 FELT_BEAT_PER_QUARTER = {"ballad68": 0.5}
-# The same for openmsx MIDIs, by file name. These two are written in 3/4 at the labelled tempo
-# but their notes, drums above all, move in dotted eighths, four to the bar: the dotted-eighth
+# The same for openmsx MIDIs, by file name. These two repeat every three MIDI quarters (the files
+# carry no time signature) but their notes, drums above all, move in dotted eighths, four to that
+# bar (a swing written in sixteenths): the dotted-eighth
 # grid is covered 0.99-1.00, the quarter grid 0.66-0.68 (bench/corpus/midi_beat_check.py, which
 # flags nothing else among the 31 MIDIs and 242 mma songs but ballad68).
 FELT_BEAT_OPENMSX = {"the_fast_route": 4 / 3, "busy_schedule": 4 / 3}
@@ -696,7 +697,7 @@ def main():
         if it["render"] == "mma" and it.get("style") in FELT_BEAT_PER_QUARTER:
             factor, meter = FELT_BEAT_PER_QUARTER[it["style"]], "6/8"
         elif it["render"] == "openmsx" and it["id"].split("/")[-1] in FELT_BEAT_OPENMSX:
-            factor, meter = FELT_BEAT_OPENMSX[it["id"].split("/")[-1]], "4/4 (dotted eighths of a MIDI 3/4)"
+            factor, meter = FELT_BEAT_OPENMSX[it["id"].split("/")[-1]], "4/4 (dotted eighths of three MIDI quarters)"
         if factor and it["id"] in metas and metas[it["id"]].get("tempo_map"):
             m = dict(metas[it["id"]])
             m["tempo_map"] = [[t, round(b * factor, 4)] for t, b in m["tempo_map"]]

@@ -8,7 +8,11 @@ several periods (in quarters), the share of grid points that carry a note onset 
 within 1/16 of a quarter), over all notes and over the drums (channel 10). A beat level is
 nearly fully covered. A label is suspect when the quarter grid is covered less than 0.8 while a
 grid not an octave away from it (0.75, 1.5, 2/3 or 4/3 quarters) is covered 0.95 or more: then
-the notes move on a pulse that the quarter note cuts across.
+the notes move on a pulse that the quarter note cuts across. The drums row is printed to look
+at, not used by the rule. A grid spanning fewer than 16 points is not scored ("-").
+
+What it cannot see: a felt beat of 1.5 quarters over eighths that fill the quarter grid (mma
+afro-cuban, a 6/8 written as 3/4, covers the quarter grid fully). "Not flagged" is not "right".
 
   bench/corpus/midi_beat_check.py FILE.mid ...   (or a folder: every *.mid in it, and every
                                                   work/*/song.mid of a corpus folder)
@@ -48,10 +52,13 @@ def note_onsets(path):
     if division & 0x8000:
         raise ValueError(f"{path}: SMPTE time division is not supported")
     pos, out = 8 + hlen, []
-    for _ in range(ntracks):
-        if data[pos:pos + 4] != b"MTrk":
-            break
+    tracks = 0
+    while tracks < ntracks and pos + 8 <= len(data):
         tlen = struct.unpack(">I", data[pos + 4:pos + 8])[0]
+        if data[pos:pos + 4] != b"MTrk":  # an unknown chunk: skip it, as the MIDI spec says
+            pos += 8 + tlen
+            continue
+        tracks += 1
         p, end, tick, status = pos + 8, pos + 8 + tlen, 0, 0
         while p < end:
             delta, p = _varlen(data, p)
@@ -80,10 +87,14 @@ def note_onsets(path):
     return out, division
 
 
+MIN_GRID_POINTS = 16  # fewer: too short to say (a single onset covers every grid)
+
+
 def coverage(ticks, division, period_q, tol_q=1 / 16):
-    """Best-phase share of the grid points (period_q quarters apart) within tol_q of an onset."""
-    if not ticks:
-        return 0.0
+    """Best-phase share of the grid points (period_q quarters apart) within tol_q of an onset,
+    or None when the onsets span fewer than MIN_GRID_POINTS of them."""
+    if not ticks or (max(ticks) - min(ticks)) / (period_q * division) + 1 < MIN_GRID_POINTS:
+        return None
     s = sorted(set(ticks))
     per, tol = period_q * division, tol_q * division
     best = 0.0
@@ -106,7 +117,8 @@ def check(path):
     for name, ticks in (("all", [t for t, _ in onsets]), ("drums", [t for t, c in onsets if c == 9])):
         rows[name] = {q: coverage(ticks, division, q) for q in PERIODS} if ticks else None
     a = rows["all"] or {}
-    suspect = bool(a) and a[1] < 0.8 and any(a[q] >= 0.95 for q in NOT_OCTAVES)
+    suspect = (a.get(1) is not None and a[1] < 0.8 and
+               any(a.get(q) is not None and a[q] >= 0.95 for q in NOT_OCTAVES))
     return rows, suspect
 
 
@@ -130,17 +142,24 @@ def main():
     if len(sys.argv) < 2 or sys.argv[1] in ("-h", "--help"):
         print(__doc__)
         return 2
-    flagged = 0
+    flagged = failed = 0
     for path in files(sys.argv[1:]):
-        name = path.split(os.sep)[-2] if path.endswith("song.mid") else os.path.basename(path)
-        rows, suspect = check(path)
+        # A rendered corpus song is work/<item>/song.mid: name it by its item.
+        name = path.split(os.sep)[-2] if os.path.basename(path) == "song.mid" else os.path.basename(path)
+        try:
+            rows, suspect = check(path)
+        except (ValueError, IndexError, struct.error, OSError) as e:
+            failed += 1
+            print(f"ERROR   {name[:34]:34s} | {e}")
+            continue
         flagged += suspect
         parts = []
         for kind, cov in rows.items():
-            parts.append(f"{kind}: " + (" ".join(f"{q:.2f}:{c:.2f}" for q, c in cov.items()) if cov else "-"))
+            cells = " ".join(f"{q:.2f}:" + ("-" if c is None else f"{c:.2f}") for q, c in cov.items()) if cov else "-"
+            parts.append(f"{kind}: {cells}")
         print(f"{'SUSPECT ' if suspect else '        '}{name[:34]:34s} | " + " | ".join(parts))
-    print(f"{flagged} suspect", file=sys.stderr)
-    return 0
+    print(f"{flagged} suspect, {failed} unreadable", file=sys.stderr)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
