@@ -17,7 +17,11 @@ def _varlen(data, pos):
             return value, pos
 
 
-def read_midi(path):
+def parse_midi(path):
+    """The raw events the corpus reads: (tick, us per quarter) tempos, (tick, num, den) time
+    signatures, (tick, channel) note-ons and note-offs, and the ticks per quarter. Chunks other
+    than MTrk are skipped, as the format asks. Raises ValueError for a file that is not MIDI or
+    uses SMPTE time."""
     data = open(path, "rb").read()
     if data[:4] != b"MThd":
         raise ValueError(f"{path}: not a MIDI file")
@@ -30,10 +34,13 @@ def read_midi(path):
     timesigs = []  # (tick, num, den)
     notes_on = []  # (tick, channel)
     notes_off = []
-    for _ in range(ntracks):
-        if data[pos:pos + 4] != b"MTrk":
-            break
+    tracks = 0
+    while tracks < ntracks and pos + 8 <= len(data):
         tlen = struct.unpack(">I", data[pos + 4:pos + 8])[0]
+        if data[pos:pos + 4] != b"MTrk":
+            pos += 8 + tlen
+            continue
+        tracks += 1
         p = pos + 8
         end = p + tlen
         tick = 0
@@ -73,6 +80,11 @@ def read_midi(path):
             elif kind == 0x80 or (kind == 0x90 and d2 == 0):
                 notes_off.append((tick, ch))
         pos = end
+    return tempos, timesigs, notes_on, notes_off, division
+
+
+def read_midi(path):
+    tempos, timesigs, notes_on, notes_off, division = parse_midi(path)
     tempos.sort()
     if not tempos or tempos[0][0] > 0:
         tempos.insert(0, (0, 500000))  # MIDI default: 120 BPM

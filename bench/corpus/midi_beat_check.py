@@ -28,63 +28,17 @@ import os
 import struct
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from midi import parse_midi  # noqa: E402
+
 PERIODS = [1, 0.75, 1.5, 2 / 3, 4 / 3, 0.5, 2, 3]  # in quarters
 NOT_OCTAVES = (0.75, 1.5, 2 / 3, 4 / 3)
 
 
-def _varlen(data, pos):
-    value = 0
-    while True:
-        b = data[pos]
-        pos += 1
-        value = (value << 7) | (b & 0x7F)
-        if not b & 0x80:
-            return value, pos
-
-
 def note_onsets(path):
     """(tick, channel) of every note-on, and the ticks per quarter."""
-    data = open(path, "rb").read()
-    if data[:4] != b"MThd":
-        raise ValueError(f"{path}: not a MIDI file")
-    hlen = struct.unpack(">I", data[4:8])[0]
-    _fmt, ntracks, division = struct.unpack(">HHH", data[8:14])
-    if division & 0x8000:
-        raise ValueError(f"{path}: SMPTE time division is not supported")
-    pos, out = 8 + hlen, []
-    tracks = 0
-    while tracks < ntracks and pos + 8 <= len(data):
-        tlen = struct.unpack(">I", data[pos + 4:pos + 8])[0]
-        if data[pos:pos + 4] != b"MTrk":  # an unknown chunk: skip it, as the MIDI spec says
-            pos += 8 + tlen
-            continue
-        tracks += 1
-        p, end, tick, status = pos + 8, pos + 8 + tlen, 0, 0
-        while p < end:
-            delta, p = _varlen(data, p)
-            tick += delta
-            b = data[p]
-            if b == 0xFF:
-                mlen, p = _varlen(data, p + 2)
-                p += mlen
-                continue
-            if b in (0xF0, 0xF7):
-                slen, p = _varlen(data, p + 1)
-                p += slen
-                continue
-            if b & 0x80:
-                status = b
-                p += 1
-            kind, ch = status & 0xF0, status & 0x0F
-            if kind in (0xC0, 0xD0):
-                p += 1
-                continue
-            velocity = data[p + 1]
-            p += 2
-            if kind == 0x90 and velocity > 0:
-                out.append((tick, ch))
-        pos = end
-    return out, division
+    _tempos, _timesigs, notes_on, _notes_off, division = parse_midi(path)
+    return notes_on, division
 
 
 MIN_GRID_POINTS = 16  # fewer: too short to say (a single onset covers every grid)
