@@ -109,6 +109,46 @@ std::optional<double> window_truth(const Track& t, double end) {
   return truth;
 }
 
+// Sudden tempo steps (consecutive tempo-map entries more than 8 % apart): (time, new bpm).
+std::vector<std::pair<double, double>> sudden_steps(const Track& t) {
+  std::vector<std::pair<double, double>> out;
+  for (std::size_t i = 1; i < t.tempo_map.size(); ++i)
+    if (std::abs(t.tempo_map[i].second / t.tempo_map[i - 1].second - 1.0) > 0.08) out.push_back(t.tempo_map[i]);
+  return out;
+}
+
+// Seconds from each sudden step until `est(hop time)` is within 8 % of the new tempo (or its x2,
+// x1/2) for three hops in a row, counted at the first of them, as bench_tempo_tune measures it;
+// a step never followed gives the time to the next step or the music's end, and a NaN beside it
+// in `never`. Every hop after the step is read, not only the scored windows (those that straddle
+// the step are skipped there).
+template <class Est>
+void step_reactions(const Track& t, Est&& est, std::vector<double>& delays, long& never) {
+  const auto steps = sudden_steps(t);
+  for (std::size_t s = 0; s < steps.size(); ++s) {
+    const double t0 = steps[s].first, bpm = steps[s].second;
+    const double t1 = s + 1 < steps.size() ? steps[s + 1].first : t.offset;
+    int run = 0;
+    double found = -1;
+    for (int k = static_cast<int>(std::ceil(t0 / kHop - 1e-9)); k * kHop < t1 - 1e-9; ++k) {
+      const double e = est(k * kHop);
+      bool hit = false;
+      for (double m : {1.0, 2.0, 0.5})
+        if (e > 0 && std::abs(e - bpm * m) <= 0.08 * bpm * m) hit = true;
+      run = hit ? run + 1 : 0;
+      if (run == 3) {
+        found = (k - 2) * kHop - t0;
+        break;
+      }
+    }
+    if (found < 0) {
+      ++never;
+      found = t1 - t0;
+    }
+    delays.push_back(found);
+  }
+}
+
 std::string group_of(const json& e) {
   const std::string src = e.value("source", "");
   if (e.value("kind", "") == "mix") return "mix/" + e.value("mix", "");
@@ -396,6 +436,8 @@ struct MethodResult {
   // the MIDI grid from the music's onset: hops scored, hits within kBeatTol of a beat, hits
   // on the off-beat (half a period away), and the signed errors of the hits.
   long beat_n = 0, beat_hit = 0, beat_off = 0;
+  std::vector<double> step_delays;  // sudden tempo steps: seconds until followed (step_reactions)
+  long steps_never = 0;
   std::vector<double> beat_err;
 };
 
@@ -451,6 +493,7 @@ struct Bench {
     std::map<std::string, std::vector<double>> cost;
     std::map<std::string, double> track_est;
     std::map<std::string, std::vector<double>> next_beat_err;  // method -> signed error per scored hop (nan: none)
+    std::map<std::string, std::pair<std::vector<double>, long>> steps;  // method -> step delays, never followed
   };
 
   void merge(const Track& t, const Local& l) {
@@ -470,6 +513,10 @@ struct Bench {
     }
     if (single)
       for (auto& [m, est] : l.track_est) res[m].track.add(est, t.tempo_map.front().second);
+    for (auto& [m, v] : l.steps) {
+      res[m].step_delays.insert(res[m].step_delays.end(), v.first.begin(), v.first.end());
+      res[m].steps_never += v.second;
+    }
     for (auto& [m, v] : l.next_beat_err) {
       auto& r = res[m];
       const double period = 60.0 / t.tempo_map.front().second;
@@ -528,6 +575,14 @@ struct Bench {
         if (d.time_s >= t.onset + kWin - 1e-6 && d.time_s <= t.offset + 1e-6 && d.tempo_bpm > 0) hop_tempi.push_back(d.tempo_bpm);
       }
       l.track_est[name] = median(hop_tempi);
+      if (!sudden_steps(t).empty()) {
+        auto& [delays, never] = l.steps[name];
+        step_reactions(t, [&](double te) {
+          for (auto& d : ds)
+            if (std::abs(d.time_s - te) < 0.151) return static_cast<double>(d.tempo_bpm);
+          return 0.0;
+        }, delays, never);
+      }
       // Beats: mma grooves of one tempo start on a beat at their onset.
       if (t.group == "mma" && single) {
         const double period = 60.0 / t.tempo_map.front().second;
@@ -554,6 +609,13 @@ struct Bench {
         l.win[name].push_back({est, truth});
       }
       if (single) l.track_est[name] = whole(x.data() + seg0, seg1 - seg0);
+      if (!sudden_steps(t).empty()) {  // each hop's window from scratch, as above
+        auto& [delays, never] = l.steps[name];
+        step_reactions(t, [&](double te) {
+          auto [s, e] = range(te - kWin, te);
+          return fn(x.data() + s, e - s);
+        }, delays, never);
+      }
     };
     inproc("aubio", aubio_window, aubio_track);
     // aubio's beats, as a live tracker (the tempo rows above restart it on every window).
@@ -775,6 +837,13 @@ int main(int argc, char** argv) {
         if (r.process && n.rfind("essentia", 0) != 0) m["wall_ms_per_window"] = c;
         else m["cpu_us_per_hop"] = c;
         for (auto& [g, s] : r.win_by_group) m["window_by_group"][g] = s.to_json();
+        if (!r.step_delays.empty()) {
+          std::vector<double> d = r.step_delays;
+          double sum = 0;
+          for (double x : d) sum += x;
+          m["tempo_steps"] = {{"steps", d.size()}, {"median_s", median(d)}, {"mean_s", sum / static_cast<double>(d.size())},
+                              {"max_s", *std::max_element(d.begin(), d.end())}, {"never_followed", r.steps_never}};
+        }
         j["methods"].push_back(m);
       }
       std::cout << j.dump(1) << "\n";
@@ -827,6 +896,21 @@ int main(int argc, char** argv) {
         for (double x : e) a.push_back(std::abs(x));
         std::fprintf(tout, "%-20s %7ld %6.1f%% %8.1f%% %9.1f ms %9.1f ms\n", n.c_str(), r.beat_n,
                      100.0 * r.beat_hit / r.beat_n, 100.0 * r.beat_off / r.beat_n, 1000 * median(e), 1000 * median(a));
+      }
+      bool any_steps = false;
+      for (auto& n : b.names) any_steps = any_steps || !b.res[n].step_delays.empty();
+      if (any_steps) {
+        std::fprintf(tout, "\nsudden tempo steps (> 8 %%): seconds until within 8 %% of the new tempo (x1, x2, x1/2) for 3 hops in a row\n");
+        std::fprintf(tout, "%-20s %6s %8s %8s %8s %6s\n", "method", "steps", "median", "mean", "max", "never");
+        for (auto& n : b.names) {
+          auto& r = b.res[n];
+          if (r.step_delays.empty()) continue;
+          double sum = 0;
+          for (double x : r.step_delays) sum += x;
+          std::fprintf(tout, "%-20s %6zu %7.2fs %7.2fs %7.2fs %6ld\n", n.c_str(), r.step_delays.size(), median(r.step_delays),
+                       sum / static_cast<double>(r.step_delays.size()),
+                       *std::max_element(r.step_delays.begin(), r.step_delays.end()), r.steps_never);
+        }
       }
       std::fprintf(tout, "\nper track: ours = median of its hop tempos after the first 3 s; peers run once on the whole music\n"
                   "(tempo-change items excluded). Wall time %.0f s.\n", wall);
