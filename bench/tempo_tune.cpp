@@ -44,6 +44,7 @@
 #include "dancecraft/audio/resample.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
+#include "tempo_steps.hpp"
 
 namespace fs = std::filesystem;
 using namespace dancecraft;
@@ -62,23 +63,10 @@ bool acc2(double est, double truth) {
     if (acc1(est, truth * f)) return true;
   return false;
 }
-// Within 8 % of the truth, or of its double or half: the test for "has followed a change".
-bool near_octave(double est, double truth) {
-  for (double f : {1.0, 2.0, 0.5})
-    if (est > 0 && std::abs(est - truth * f) <= 0.08 * truth * f) return true;
-  return false;
-}
+using bench::near_octave;
 
-// Seconds from t0 until the estimates (hop time, bpm) are near_octave(truth) for three hops in
-// a row, counted at the first of them; -1 if that does not happen before t1.
 double followed_after(const std::vector<std::pair<double, float>>& est, double t0, double t1, double truth) {
-  int run = 0;
-  for (const auto& [t, bpm] : est) {
-    if (t < t0 || t >= t1) continue;
-    run = near_octave(bpm, truth) ? run + 1 : 0;
-    if (run == 3) return t - 2 * kHop - t0;
-  }
-  return -1;
+  return bench::followed_after(est, t0, t1, truth, kHop);
 }
 
 // The seconds the YAMNet patch spans: the analyzer places a boundary at its start.
@@ -421,9 +409,7 @@ struct Reaction {
 
 void add_reactions(const Item& it, const Config& cfg, Reaction& out, bool trace) {
   const auto& map = it.meta.tempo_map;
-  std::vector<std::pair<double, double>> steps;  // (time, new bpm)
-  for (std::size_t i = 1; i < map.size(); ++i)
-    if (std::abs(map[i].second / map[i - 1].second - 1.0) > 0.08) steps.push_back(map[i]);
+  const auto steps = bench::sudden_steps(map);  // (time, new bpm)
   TempoTracker tr(cfg.tracker);
   std::vector<std::pair<double, float>> est;
   feed_hops(it, tr, [&](int, double t) { est.push_back({t, tr.update(t).bpm}); });

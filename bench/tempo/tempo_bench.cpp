@@ -42,6 +42,7 @@
 #include "dancecraft/audio/resample.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
+#include "../tempo_steps.hpp"
 #ifndef DANCECRAFT_BENCH_NO_OURS
 #include "dancecraft/analysis/analyzer.hpp"
 #endif
@@ -109,37 +110,25 @@ std::optional<double> window_truth(const Track& t, double end) {
   return truth;
 }
 
-// Sudden tempo steps (consecutive tempo-map entries more than 8 % apart): (time, new bpm).
-std::vector<std::pair<double, double>> sudden_steps(const Track& t) {
-  std::vector<std::pair<double, double>> out;
-  for (std::size_t i = 1; i < t.tempo_map.size(); ++i)
-    if (std::abs(t.tempo_map[i].second / t.tempo_map[i - 1].second - 1.0) > 0.08) out.push_back(t.tempo_map[i]);
-  return out;
-}
-
-// Seconds from each sudden step until `est(hop time)` is within 8 % of the new tempo (or its x2,
-// x1/2) for three hops in a row, counted at the first of them, as bench_tempo_tune measures it;
-// a step never followed gives the time to the next step or the music's end, and a NaN beside it
-// in `never`. Every hop after the step is read, not only the scored windows (those that straddle
-// the step are skipped there).
+// Seconds from each sudden step until `est(hop time)` follows it (tempo_steps.hpp); a step never
+// followed gives the time to the next step or the music's end, and counts in `never`. Every hop
+// after the step is read, not only the scored windows (those that straddle the step are
+// skipped there).
 template <class Est>
 void step_reactions(const Track& t, Est&& est, std::vector<double>& delays, long& never) {
-  const auto steps = sudden_steps(t);
+  const auto steps = dancecraft::bench::sudden_steps(t.tempo_map);
   for (std::size_t s = 0; s < steps.size(); ++s) {
-    const double t0 = steps[s].first, bpm = steps[s].second;
+    const double t0 = steps[s].first;
     const double t1 = s + 1 < steps.size() ? steps[s + 1].first : t.offset;
-    int run = 0;
+    std::vector<std::pair<double, double>> series;
+    for (int k = static_cast<int>(std::ceil(t0 / kHop - 1e-9)); k * kHop < t1 - 1e-9; ++k)
+      series.push_back({k * kHop, est(k * kHop)});
+    // From the first hop read (it may sit a rounding error before t0), timed from t0.
     double found = -1;
-    for (int k = static_cast<int>(std::ceil(t0 / kHop - 1e-9)); k * kHop < t1 - 1e-9; ++k) {
-      const double e = est(k * kHop);
-      bool hit = false;
-      for (double m : {1.0, 2.0, 0.5})
-        if (e > 0 && std::abs(e - bpm * m) <= 0.08 * bpm * m) hit = true;
-      run = hit ? run + 1 : 0;
-      if (run == 3) {
-        found = (k - 2) * kHop - t0;
-        break;
-      }
+    if (!series.empty()) {
+      const double start = series.front().first;
+      found = dancecraft::bench::followed_after(series, start, t1, steps[s].second, kHop);
+      if (found >= 0) found += start - t0;
     }
     if (found < 0) {
       ++never;
@@ -575,7 +564,7 @@ struct Bench {
         if (d.time_s >= t.onset + kWin - 1e-6 && d.time_s <= t.offset + 1e-6 && d.tempo_bpm > 0) hop_tempi.push_back(d.tempo_bpm);
       }
       l.track_est[name] = median(hop_tempi);
-      if (!sudden_steps(t).empty()) {
+      if (!dancecraft::bench::sudden_steps(t.tempo_map).empty()) {
         auto& [delays, never] = l.steps[name];
         step_reactions(t, [&](double te) {
           for (auto& d : ds)
@@ -609,7 +598,7 @@ struct Bench {
         l.win[name].push_back({est, truth});
       }
       if (single) l.track_est[name] = whole(x.data() + seg0, seg1 - seg0);
-      if (!sudden_steps(t).empty()) {  // each hop's window from scratch, as above
+      if (!dancecraft::bench::sudden_steps(t.tempo_map).empty()) {  // each hop's window from scratch, as above
         auto& [delays, never] = l.steps[name];
         step_reactions(t, [&](double te) {
           auto [s, e] = range(te - kWin, te);
