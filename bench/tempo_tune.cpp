@@ -57,6 +57,8 @@ constexpr double kHop = 0.3;
 constexpr double kWin = 3.0;
 constexpr double kTol = 0.04;
 
+constexpr double kFastBpm = 100;  // analysis::kFastTempoBpm
+
 bool acc1(double est, double truth) { return est > 0 && std::abs(est - truth) <= kTol * truth; }
 bool acc2(double est, double truth) {
   for (double f : {1.0, 2.0, 0.5, 3.0, 1.0 / 3.0})
@@ -284,6 +286,8 @@ void save_dbn(const fs::path& f, const Item& it) {
 
 struct Score {
   long n = 0, a1 = 0, a2 = 0;
+  // Slow (< 100 BPM) or fast read right, as the music type's pace reads it from the tracker.
+  long pace = 0;
 };
 
 // Walks the item's 0.3 s hops as the live analyzer sees them: before on_hop(k, t), the
@@ -337,6 +341,7 @@ Score eval_item(const Item& it, const Config& cfg, std::vector<LogRow>* log) {
       ++sc.n;
       sc.a1 += acc1(est.bpm, *truth);
       sc.a2 += acc2(est.bpm, *truth);
+      sc.pace += est.bpm > 0 && (est.bpm >= kFastBpm) == (*truth >= kFastBpm);
       if (log) log->push_back({t, est.bpm, *truth});
     }
   });
@@ -510,16 +515,21 @@ void print_errors(const std::vector<Item>& items, const Config& cfg) {
   // ACC2 misses by seconds since the item's first scored window, to tell a slow first lock
   // from a wrong steady reading.
   constexpr double kEdges[] = {3.0, 6.0, 10.0};
-  long windows[4] = {}, misses2[4] = {};
+  // The same over items scored for 20 s or more only, so that short items (most of the
+  // mixtures) do not weigh on the early buckets alone.
+  long windows[4] = {}, misses2[4] = {}, long_windows[4] = {}, long_misses2[4] = {};
   for (std::size_t i = 0; i < items.size(); ++i) {
     std::vector<LogRow> log;
     eval_item(items[i], cfg, &log);
     const double first = log.empty() ? 0.0 : log.front().t;
+    const bool long_item = !log.empty() && log.back().t - first >= 20.0;
     for (const auto& [when, e, t] : log) {
       int b = 0;
       while (b < 3 && when - first >= kEdges[b]) ++b;
       ++windows[b];
       misses2[b] += !acc2(e, t);
+      long_windows[b] += long_item;
+      long_misses2[b] += long_item && !acc2(e, t);
       if (acc1(e, t)) continue;
       ++wrong;
       std::string name = e <= 0 ? "none" : "other";
@@ -535,6 +545,10 @@ void print_errors(const std::vector<Item>& items, const Config& cfg) {
   for (int b = 0; b < 4; ++b)
     std::printf("    %-7s windows %6ld  ACC2 misses %5ld (%5.1f %% of them)\n", names[b], windows[b], misses2[b],
                 100.0 * static_cast<double>(misses2[b]) / static_cast<double>(std::max(1L, windows[b])));
+  std::printf("  the same, items scored for 20 s or more:\n");
+  for (int b = 0; b < 4; ++b)
+    std::printf("    %-7s windows %6ld  ACC2 misses %5ld (%5.1f %% of them)\n", names[b], long_windows[b],
+                long_misses2[b], 100.0 * static_cast<double>(long_misses2[b]) / static_cast<double>(std::max(1L, long_windows[b])));
 }
 
 // Every item under one configuration, on two threads: per-item scores in `per`, the total
@@ -552,6 +566,7 @@ Score score_items(const std::vector<const Item*>& items, const Config& cfg, std:
     tot.n += s.n;
     tot.a1 += s.a1;
     tot.a2 += s.a2;
+    tot.pace += s.pace;
   }
   return tot;
 }
@@ -902,6 +917,15 @@ int main(int argc, char** argv) try {
     const Score tot = score_items(all_items, configs[c], per);
     std::printf("ACC1 %5.1f  ACC2 %5.1f  (%ld windows)  %s\n", tot.n ? 100.0 * tot.a1 / tot.n : 0.0,
                 tot.n ? 100.0 * tot.a2 / tot.n : 0.0, tot.n, labels[c].c_str());
+    {
+      long paced = 0, paced_items = 0;
+      for (const Score& s : per) {
+        paced_items += s.n > 0;
+        paced += s.n > 0 && 2 * s.pace > s.n;
+      }
+      std::printf("  pace (slow < %.0f BPM) per window %.1f %%, items by majority %ld of %ld\n", kFastBpm,
+                  tot.n ? 100.0 * tot.pace / tot.n : 0.0, paced, paced_items);
+    }
     if (errors_out) print_errors(its, configs[c]);
     {
       Reaction r;

@@ -1,8 +1,13 @@
-// dancecraft train-music-type --corpus DIR [--out models/music_type_head.json]
+// dancecraft train-music-type --corpus DIR [--out models/music_type_head.json] [--cv]
 // Trains the paper's 3-class head (none / slow / fast) on YAMNet embeddings plus tempo and
 // energy features, on the training split of the corpus that scripts/make_audio_corpus.sh
-// renders. The held-out split is never read here.
+// renders. The held-out split is never read here. --cv also scores the head by family
+// cross-validation on the training split.
+#include <atomic>
 #include <chrono>
+#include <cstdint>
+#include <mutex>
+#include <thread>
 #include <cstdio>
 #include <optional>
 #include <string>
@@ -17,6 +22,107 @@
 
 namespace dancecraft::cli {
 
+namespace {
+
+struct ItemHops {
+  std::vector<float> features;  // hops x kHeadFeatures
+  std::vector<int> labels;      // none / slow / fast per hop
+  std::vector<float> p_fast;    // the rule's p(fast) from the pace tempo, per hop
+};
+
+ItemHops gather(const analysis::CorpusItem& it, const std::shared_ptr<const analysis::AnalyzerModels>& m, double margin) {
+  ItemHops r;
+  audio::AudioBuffer b;
+  try {
+    b = audio::decode_file(it.path);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "skipping %s\n", e.what());
+    return r;
+  }
+  const auto mono = audio::to_mono(b);
+  analysis::Analyzer a(m, b.sample_rate);
+  std::vector<analysis::Descriptor> hops;
+  const std::size_t block = static_cast<std::size_t>(b.sample_rate) * 3 / 10;
+  for (std::size_t i = 0; i < mono.size(); i += block) {
+    hops.clear();
+    if (a.push(std::span<const float>(mono).subspan(i, std::min(block, mono.size() - i)), hops) == 0) continue;
+    const analysis::Descriptor& d = hops.back();
+    // The first second has too little audio behind it to be a fair example.
+    if (d.time_s < 1.0) continue;
+    const auto label = analysis::type_at(it, d.time_s, margin);
+    if (!label) continue;
+    const auto f = a.head_features();
+    r.features.insert(r.features.end(), f.begin(), f.end());
+    r.labels.push_back(static_cast<int>(*label));
+    const float music = d.type_probability[1] + d.type_probability[2];
+    r.p_fast.push_back(music > 0 ? d.type_probability[2] / music : 0.5f);
+  }
+  return r;
+}
+
+// One decision per hop, and each clip's majority over the hops where its own label holds
+// (inside its music, or all of a no-music clip), as bench_musictype votes.
+struct Tally {
+  std::size_t hops = 0, hops_ok = 0, clips = 0, clips_ok = 0;
+};
+
+void add_item(Tally& t, const analysis::CorpusItem& it, const ItemHops& g, const std::vector<int>& pred) {
+  std::array<long, 3> votes{};
+  for (std::size_t i = 0; i < pred.size(); ++i) {
+    ++t.hops;
+    t.hops_ok += pred[i] == g.labels[i];
+    if (g.labels[i] == static_cast<int>(it.type) || !it.is_music) ++votes[static_cast<std::size_t>(pred[i])];
+  }
+  if (votes[0] + votes[1] + votes[2] == 0) return;
+  ++t.clips;
+  t.clips_ok += std::max_element(votes.begin(), votes.end()) - votes.begin() == static_cast<long>(it.type);
+}
+
+// Family 4-fold cross-validation: each quarter of the style families is scored by a head fitted
+// on the other three, as the head (the paper's) and as the hybrid (its presence, the tempo's
+// pace). The shipped head is fitted on every family, so bench_musictype on the training split
+// flatters it; this says what it does on families it has not seen.
+void cross_validate(const std::vector<analysis::CorpusItem>& items, const std::vector<ItemHops>& g,
+                    const analysis::TrainOptions& topt) {
+  constexpr auto kF = static_cast<std::size_t>(analysis::kHeadFeatures);
+  Tally head, hybrid, tempo_only;
+  for (std::uint32_t q = 0; q < 4; ++q) {
+    std::vector<float> x;
+    std::vector<int> y;
+    for (std::size_t k = 0; k < items.size(); ++k) {
+      if (analysis::family_hash(items[k]) % 4 == q) continue;
+      x.insert(x.end(), g[k].features.begin(), g[k].features.end());
+      y.insert(y.end(), g[k].labels.begin(), g[k].labels.end());
+    }
+    const analysis::MusicTypeHead h = analysis::train_music_type_head(x, y, topt);
+    for (std::size_t k = 0; k < items.size(); ++k) {
+      if (analysis::family_hash(items[k]) % 4 != q) continue;
+      std::vector<int> ph, py, pt;
+      for (std::size_t i = 0; i < g[k].labels.size(); ++i) {
+        const auto p = h.predict(std::span<const float>(g[k].features).subspan(i * kF, kF));
+        const float music = 1 - p[0], pf = g[k].p_fast[i];
+        const auto arg = [](const std::array<float, 3>& v) { return static_cast<int>(std::max_element(v.begin(), v.end()) - v.begin()); };
+        ph.push_back(arg(p));
+        py.push_back(arg({p[0], music * (1 - pf), music * pf}));
+        // The truth's presence with the tempo's pace: what pace alone costs.
+        pt.push_back(g[k].labels[i] == 0 ? 0 : (pf >= 0.5f ? 2 : 1));
+      }
+      add_item(head, items[k], g[k], ph);
+      add_item(hybrid, items[k], g[k], py);
+      add_item(tempo_only, items[k], g[k], pt);
+    }
+  }
+  const auto pc = [](std::size_t a, std::size_t b) { return 100.0 * static_cast<double>(a) / static_cast<double>(std::max<std::size_t>(1, b)); };
+  std::printf("family 4-fold cross-validation on the training split (%zu clips):\n", head.clips);
+  for (const auto& [name, t] : {std::pair<const char*, const Tally&>{"head (the paper's)", head},
+                                {"hybrid (head presence, tempo pace)", hybrid},
+                                {"true presence, tempo pace", tempo_only}})
+    std::printf("  %-36s hop %6.2f %%  clip %6.2f %% (%zu wrong)\n", name, pc(t.hops_ok, t.hops), pc(t.clips_ok, t.clips),
+                t.clips - t.clips_ok);
+}
+
+}  // namespace
+
 void add_train_music_type_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("train-music-type", "Train the music-type head on the corpus' training split");
   static std::string corpus = "build/cache/audio-corpus", out = "models/music_type_head.json";
@@ -29,49 +135,47 @@ void add_train_music_type_command(CLI::App& app) {
   cmd->add_option("--iterations", topt.iterations, "Gradient steps");
   cmd->add_option("--l2", topt.l2, "L2 weight");
   cmd->add_option("--margin", margin, "Seconds around a music start/stop left unlabelled");
+  static int jobs = 2;
+  static bool cv = false;
+  cmd->add_option("--jobs", jobs, "Items analysed in parallel");
+  cmd->add_flag("--cv", cv, "Also score the head and the hybrid by family 4-fold cross-validation");
   cmd->callback([] {
-    const auto items = analysis::load_corpus(std::filesystem::path(corpus) / "manifest.json");
+    const auto all = analysis::load_corpus(std::filesystem::path(corpus) / "manifest.json");
+    std::vector<analysis::CorpusItem> items;
+    for (const auto& it : all)
+      if (it.split == "train") items.push_back(it);
     // The rule decides while features are gathered; the head's own output plays no part.
     const auto m = analysis::load_analyzer_models(core::resolve_models_dir(models), "none");
+    std::vector<ItemHops> gathered(items.size());
+    std::atomic<std::size_t> next{0}, done{0};
+    std::mutex io;
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto work = [&] {
+      for (std::size_t k; (k = next++) < items.size();) {
+        gathered[k] = gather(items[k], m, margin);
+        const std::lock_guard<std::mutex> lock(io);
+        const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::fprintf(stderr, "\r[%zu/%zu] %.0f s", ++done, items.size(), el);
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int j = 0; j < std::max(1, jobs); ++j) pool.emplace_back(work);
+    for (auto& th : pool) th.join();
+    const std::size_t train_items = items.size();
     std::vector<float> features;
     std::vector<int> labels;
     std::array<int, 3> per_class{};
-    std::size_t done = 0, train_items = 0;
-    for (const auto& it : items) train_items += it.split == "train";
-    const auto t0 = std::chrono::steady_clock::now();
-    for (const auto& it : items) {
-      if (it.split != "train") continue;
-      ++done;
-      audio::AudioBuffer b;
-      try {
-        b = audio::decode_file(it.path);
-      } catch (const Error& e) {
-        std::fprintf(stderr, "skipping %s\n", e.what());
-        continue;
+    for (const auto& g : gathered) {
+      features.insert(features.end(), g.features.begin(), g.features.end());
+      for (int l : g.labels) {
+        labels.push_back(l);
+        ++per_class[static_cast<std::size_t>(l)];
       }
-      const auto mono = audio::to_mono(b);
-      analysis::Analyzer a(m, b.sample_rate);
-      std::vector<analysis::Descriptor> hops;
-      const std::size_t block = static_cast<std::size_t>(b.sample_rate) * 3 / 10;
-      for (std::size_t i = 0; i < mono.size(); i += block) {
-        hops.clear();
-        if (a.push(std::span<const float>(mono).subspan(i, std::min(block, mono.size() - i)), hops) == 0) continue;
-        const double t = hops.back().time_s;
-        // The first second has too little audio behind it to be a fair example.
-        if (t < 1.0) continue;
-        const auto label = analysis::type_at(it, t, margin);
-        if (!label) continue;
-        const auto f = a.head_features();
-        features.insert(features.end(), f.begin(), f.end());
-        labels.push_back(static_cast<int>(*label));
-        ++per_class[static_cast<std::size_t>(*label)];
-      }
-      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      std::fprintf(stderr, "\r[%zu/%zu] %zu examples, %.0f s", done, train_items, labels.size(), el);
     }
     std::fprintf(stderr, "\n");
     if (labels.empty()) fail(corpus, "no training examples (is the training split empty?)");
     std::printf("examples: none %d, slow %d, fast %d\n", per_class[0], per_class[1], per_class[2]);
+    if (cv) cross_validate(items, gathered, topt);
     analysis::MusicTypeHead head = analysis::train_music_type_head(features, labels, topt);
     int correct = 0;
     for (std::size_t r = 0; r < labels.size(); ++r) {
