@@ -3,20 +3,18 @@
 // energy features, on the training split of the corpus that scripts/make_audio_corpus.sh
 // renders. The held-out split is never read here. --cv also scores the head by family
 // cross-validation on the training split.
-#include <atomic>
-#include <chrono>
+#include <algorithm>
+#include <array>
 #include <cstdint>
-#include <mutex>
-#include <thread>
 #include <cstdio>
 #include <optional>
 #include <string>
 
 #include "commands.hpp"
+#include "corpus_walk.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
 #include "dancecraft/analysis/corpus.hpp"
 #include "dancecraft/analysis/music_type.hpp"
-#include "dancecraft/audio/decode.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
 
@@ -32,31 +30,17 @@ struct ItemHops {
 
 ItemHops gather(const analysis::CorpusItem& it, const std::shared_ptr<const analysis::AnalyzerModels>& m, double margin) {
   ItemHops r;
-  audio::AudioBuffer b;
-  try {
-    b = audio::decode_file(it.path);
-  } catch (const Error& e) {
-    std::fprintf(stderr, "skipping %s\n", e.what());
-    return r;
-  }
-  const auto mono = audio::to_mono(b);
-  analysis::Analyzer a(m, b.sample_rate);
-  std::vector<analysis::Descriptor> hops;
-  const std::size_t block = static_cast<std::size_t>(b.sample_rate) * 3 / 10;
-  for (std::size_t i = 0; i < mono.size(); i += block) {
-    hops.clear();
-    if (a.push(std::span<const float>(mono).subspan(i, std::min(block, mono.size() - i)), hops) == 0) continue;
-    const analysis::Descriptor& d = hops.back();
+  walk_item(it, m, 0.3, [&](const analysis::Analyzer& a, const analysis::Descriptor& d) {
     // The first second has too little audio behind it to be a fair example.
-    if (d.time_s < 1.0) continue;
+    if (d.time_s < 1.0) return;
     const auto label = analysis::type_at(it, d.time_s, margin);
-    if (!label) continue;
+    if (!label) return;
     const auto f = a.head_features();
     r.features.insert(r.features.end(), f.begin(), f.end());
     r.labels.push_back(static_cast<int>(*label));
     const float music = d.type_probability[1] + d.type_probability[2];
     r.p_fast.push_back(music > 0 ? d.type_probability[2] / music : 0.5f);
-  }
+  });
   return r;
 }
 
@@ -147,20 +131,7 @@ void add_train_music_type_command(CLI::App& app) {
     // The rule decides while features are gathered; the head's own output plays no part.
     const auto m = analysis::load_analyzer_models(core::resolve_models_dir(models), "none");
     std::vector<ItemHops> gathered(items.size());
-    std::atomic<std::size_t> next{0}, done{0};
-    std::mutex io;
-    const auto t0 = std::chrono::steady_clock::now();
-    const auto work = [&] {
-      for (std::size_t k; (k = next++) < items.size();) {
-        gathered[k] = gather(items[k], m, margin);
-        const std::lock_guard<std::mutex> lock(io);
-        const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        std::fprintf(stderr, "\r[%zu/%zu] %.0f s", ++done, items.size(), el);
-      }
-    };
-    std::vector<std::thread> pool;
-    for (int j = 0; j < std::max(1, jobs); ++j) pool.emplace_back(work);
-    for (auto& th : pool) th.join();
+    for_each_item(items.size(), jobs, [&](std::size_t k) { gathered[k] = gather(items[k], m, margin); });
     const std::size_t train_items = items.size();
     std::vector<float> features;
     std::vector<int> labels;
@@ -172,7 +143,6 @@ void add_train_music_type_command(CLI::App& app) {
         ++per_class[static_cast<std::size_t>(l)];
       }
     }
-    std::fprintf(stderr, "\n");
     if (labels.empty()) fail(corpus, "no training examples (is the training split empty?)");
     std::printf("examples: none %d, slow %d, fast %d\n", per_class[0], per_class[1], per_class[2]);
     if (cv) cross_validate(items, gathered, topt);

@@ -3,22 +3,18 @@
 // runs the Analyzer hop by hop, labels each hop with the multiplier that puts the tracker's
 // tempo within 4 % of the truth over the last 3 s, and fits a softmax regression. The
 // held-out split is never read here.
-#include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <fstream>
-#include <mutex>
 #include <optional>
 #include <string>
-#include <thread>
 
 #include "commands.hpp"
+#include "corpus_walk.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
 #include "dancecraft/analysis/corpus.hpp"
 #include "dancecraft/analysis/tempo_octave.hpp"
-#include "dancecraft/audio/decode.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
 
@@ -35,27 +31,14 @@ constexpr std::size_t kF = static_cast<std::size_t>(analysis::kOctaveFeatures);
 
 ItemHops collect(const analysis::CorpusItem& it, const std::shared_ptr<const analysis::AnalyzerModels>& m) {
   ItemHops r;
-  audio::AudioBuffer b;
-  try {
-    b = audio::decode_file(it.path);
-  } catch (const Error& e) {
-    std::fprintf(stderr, "skipping %s\n", e.what());
-    return r;
-  }
-  const auto mono = audio::to_mono(b);
-  analysis::Analyzer a(m, b.sample_rate);
-  std::vector<analysis::Descriptor> hops;
-  const std::size_t block = static_cast<std::size_t>(b.sample_rate / 50);
-  for (std::size_t i = 0; i < mono.size(); i += block) {
-    hops.clear();
-    if (a.push(std::span<const float>(mono).subspan(i, std::min(block, mono.size() - i)), hops) == 0) continue;
-    const double t = hops.back().time_s;
+  walk_item(it, m, 0.02, [&](const analysis::Analyzer& a, const analysis::Descriptor& d) {
+    const double t = d.time_s;
     const auto f = a.tempo_octave_features();
     r.features.insert(r.features.end(), f.begin(), f.end());
     r.bpm.push_back(a.tracker_bpm());
     const auto truth = analysis::tempo_over(it, t, 3.0);
     r.truth.push_back(truth && t >= 1.0 ? static_cast<float>(*truth) : 0.f);
-  }
+  });
   return r;
 }
 
@@ -241,21 +224,7 @@ void add_train_tempo_octave_command(CLI::App& app) {
     } else {
       const auto m = analysis::load_analyzer_models(core::resolve_models_dir(models));
       items.resize(train.size());
-      std::atomic<std::size_t> next{0}, done{0};
-      std::mutex io;
-      const auto t0 = std::chrono::steady_clock::now();
-      const auto work = [&] {
-        for (std::size_t k; (k = next++) < train.size();) {
-          items[k] = collect(train[k], m);
-          const std::lock_guard<std::mutex> lock(io);
-          const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-          std::fprintf(stderr, "\r[%zu/%zu] %.0f s", ++done, train.size(), el);
-        }
-      };
-      std::vector<std::thread> pool;
-      for (int j = 0; j < std::max(1, jobs); ++j) pool.emplace_back(work);
-      for (auto& th : pool) th.join();
-      std::fprintf(stderr, "\n");
+      for_each_item(train.size(), jobs, [&](std::size_t k) { items[k] = collect(train[k], m); });
       if (!cache.empty()) save_cache(items, cache);
     }
     if (!use_embedding)

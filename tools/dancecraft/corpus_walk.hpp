@@ -1,0 +1,22 @@
+#pragma once
+// What the two training commands share: one corpus item walked through a fresh Analyzer hop by
+// hop, and many items walked on a few threads with a progress line.
+#include <cstddef>
+#include <functional>
+#include <memory>
+
+#include "dancecraft/analysis/analyzer.hpp"
+#include "dancecraft/analysis/corpus.hpp"
+
+namespace dancecraft::cli {
+
+// Feeds the item to a fresh Analyzer in blocks of `block_s` seconds (at most one hop each) and
+// calls on_hop after every block that completed a hop. False, with a line on stderr naming the
+// file, when the item cannot be decoded; the caller skips it.
+bool walk_item(const analysis::CorpusItem& item, const std::shared_ptr<const analysis::AnalyzerModels>& models,
+               double block_s, const std::function<void(const analysis::Analyzer&, const analysis::Descriptor&)>& on_hop);
+
+// Runs work(k) for every k in [0, n) on `jobs` threads, with "[done/n] seconds" on stderr.
+void for_each_item(std::size_t n, int jobs, const std::function<void(std::size_t)>& work);
+
+}  // namespace dancecraft::cli
