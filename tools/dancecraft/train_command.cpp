@@ -78,6 +78,7 @@ void cross_validate(const std::vector<analysis::CorpusItem>& items, const std::v
       x.insert(x.end(), g[k].features.begin(), g[k].features.end());
       y.insert(y.end(), g[k].labels.begin(), g[k].labels.end());
     }
+    if (y.empty()) continue;  // every family in this quarter: nothing to fit, its items go unscored
     const analysis::MusicTypeHead h = analysis::train_music_type_head(x, y, topt);
     for (std::size_t k = 0; k < items.size(); ++k) {
       if (analysis::family_hash(items[k]) % 4 != q) continue;

@@ -355,6 +355,72 @@ TEST(AnalyzeCli, RefusesBadInputNamingIt) {
 
 namespace {
 
+// A corpus manifest of shared recordings, written in the test: two music items of known pace,
+// speech and noise for "none", and a held-out item whose file does not exist (the command must
+// never read the held-out split).
+fs::path write_small_corpus(const fs::path& dir) {
+  fs::create_directories(dir);
+  const fs::path a = kData / "audio-examples", sp = kData / "speech", no = kData / "noise";
+  nlohmann::json items = nlohmann::json::array();
+  const auto music = [&](const std::string& name, double bpm, const char* type, double len) {
+    items.push_back({{"id", "shared/" + name}, {"kind", "music"}, {"split", "train"}, {"family", name},
+                     {"path", (a / name).string()}, {"tempo_map", {{0.0, bpm}}}, {"onset_s", 0.0},
+                     {"offset_s", len}, {"duration_s", len}, {"music_type", type}});
+  };
+  music("latin_samba_brid_M4-01-SA.flac", 80, "slow", 5.7);
+  music("latin_tango_macleod_tango_de_manzana_first120s.ogg", 127, "fast", 120.01);
+  items.push_back({{"id", "speech"}, {"kind", "speech"}, {"split", "train"}, {"family", "speech"},
+                   {"path", (sp / "en_librispeech_198-209-0000.ogg").string()}, {"music_type", "none"}});
+  items.push_back({{"id", "noise"}, {"kind", "noise"}, {"split", "train"}, {"family", "noise"},
+                   {"path", (no / "applause_osu.mp3").string()}, {"music_type", "none"}});
+  items.push_back({{"id", "held"}, {"kind", "music"}, {"split", "heldout"}, {"family", "held"},
+                   {"path", (dir / "held_out_never_read.wav").string()}, {"music_type", "fast"}});
+  std::ofstream(dir / "manifest.json") << nlohmann::json{{"items", items}}.dump();
+  return dir;
+}
+
+TEST(TrainMusicTypeCli, TrainsAHeadOnTheTrainingSplitAndCrossValidatesByFamily) {
+  if (!fs::exists(kData / "audio-examples") || !fs::exists(kData / "speech") || !fs::exists(kData / "noise"))
+    GTEST_SKIP();
+  const fs::path corpus = write_small_corpus(kTmp / "corpus");
+  const fs::path head = kTmp / "head.json";
+  const RunResult r = run("train-music-type --corpus " + corpus.string() + " -o " + head.string() + " --cv");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(r.out.find("held_out_never_read"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("[4/4]"), std::string::npos) << r.out;
+  // Every class is present: slow from the samba, fast from the tango, none from the rest.
+  unsigned none = 0, slow = 0, fast = 0;
+  ASSERT_EQ(std::sscanf(r.out.substr(r.out.find("examples: ")).c_str(), "examples: none %u, slow %u, fast %u", &none,
+                        &slow, &fast),
+            3)
+      << r.out;
+  EXPECT_GT(none, 10u);
+  EXPECT_GT(slow, 5u);
+  EXPECT_GT(fast, 300u);
+  // Cross-validation scores at most the 4 training clips, each by a head that never saw it.
+  const auto cv = r.out.find("family 4-fold cross-validation on the training split (");
+  ASSERT_NE(cv, std::string::npos) << r.out;
+  unsigned clips = 99;
+  std::sscanf(r.out.c_str() + cv, "family 4-fold cross-validation on the training split (%u clips)", &clips);
+  EXPECT_LE(clips, 4u);
+  for (const char* row : {"head (the paper's)", "hybrid (head presence, tempo pace)", "true presence, tempo pace"})
+    EXPECT_NE(r.out.find(row, cv), std::string::npos) << row;
+  // The head written is complete: 3 classes over 1024 embedding values and 8 features.
+  const auto j = nlohmann::json::parse(std::ifstream(head));
+  EXPECT_EQ(j["mean"].size(), 1032u);
+  EXPECT_EQ(j["weight"].size(), 3u * 1032u);
+  EXPECT_NE(j["trained_on"].get<std::string>().find("4 training items"), std::string::npos);
+  // A missing corpus is an error naming its manifest.
+  const RunResult bad = run("train-music-type --corpus " + (kTmp / "nowhere").string() + " -o " + head.string());
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.out.find("nowhere"), std::string::npos) << bad.out;
+  fs::remove_all(kTmp);
+}
+
+}  // namespace
+
+namespace {
+
 TEST(LabelCli, LabelsEveryDanceWithMelodySequenceThatHasAnOnsetEnvelope) {
   if (!fs::exists(kData / "dance-with-melody")) GTEST_SKIP();
   const RunResult r = run("label-dwm-tempo --json --data " + kData.string(), false);
