@@ -57,7 +57,8 @@ void add_item(Tally& t, const analysis::CorpusItem& it, const ItemHops& g, const
     t.hops_ok += pred[i] == g.labels[i];
     if (g.labels[i] == static_cast<int>(it.type) || !it.is_music) ++votes[static_cast<std::size_t>(pred[i])];
   }
-  if (votes[0] + votes[1] + votes[2] == 0) return;
+  // Music of unknown pace has no clip label (bench_musictype skips it too).
+  if (votes[0] + votes[1] + votes[2] == 0 || (it.is_music && !it.pace_known)) return;
   ++t.clips;
   t.clips_ok += std::max_element(votes.begin(), votes.end()) - votes.begin() == static_cast<long>(it.type);
 }
