@@ -37,6 +37,7 @@
 #include "dancecraft/analysis/bass_onsets.hpp"
 #include "dancecraft/analysis/beatnet.hpp"
 #include "dancecraft/analysis/corpus.hpp"
+#include "dancecraft/analysis/music_type.hpp"
 #include "dancecraft/analysis/tempo_likelihood.hpp"
 #include "dancecraft/analysis/tempo_tracker.hpp"
 #include "dancecraft/audio/audio_buffer.hpp"
@@ -56,8 +57,6 @@ namespace {
 constexpr double kHop = 0.3;
 constexpr double kWin = 3.0;
 constexpr double kTol = 0.04;
-
-constexpr double kFastBpm = 100;  // analysis::kFastTempoBpm
 
 bool acc1(double est, double truth) { return est > 0 && std::abs(est - truth) <= kTol * truth; }
 bool acc2(double est, double truth) {
@@ -341,7 +340,7 @@ Score eval_item(const Item& it, const Config& cfg, std::vector<LogRow>* log) {
       ++sc.n;
       sc.a1 += acc1(est.bpm, *truth);
       sc.a2 += acc2(est.bpm, *truth);
-      sc.pace += est.bpm > 0 && (est.bpm >= kFastBpm) == (*truth >= kFastBpm);
+      sc.pace += est.bpm > 0 && (est.bpm >= analysis::kFastTempoBpm) == (*truth >= analysis::kFastTempoBpm);
       if (log) log->push_back({t, est.bpm, *truth});
     }
   });
@@ -923,7 +922,8 @@ int main(int argc, char** argv) try {
         paced_items += s.n > 0;
         paced += s.n > 0 && 2 * s.pace > s.n;
       }
-      std::printf("  pace (slow < %.0f BPM) per window %.1f %%, items by majority %ld of %ld\n", kFastBpm,
+      std::printf("  pace (slow < %.0f BPM) per window %.1f %%, items by majority %ld of %ld\n",
+                  static_cast<double>(analysis::kFastTempoBpm),
                   tot.n ? 100.0 * tot.pace / tot.n : 0.0, paced, paced_items);
     }
     if (errors_out) print_errors(its, configs[c]);

@@ -79,9 +79,7 @@ void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<flo
       auto& i = m.by_item[item.id];
       i[0] += t == pred;
       ++i[1];
-      // Clip votes only where the clip's own label holds (inside its music, or all of a
-      // no-music clip).
-      if (*truth == item.type || !item.is_music) ++votes[pred];
+      if (analysis::votes_for_clip(item, *truth)) ++votes[pred];
     }
     if (item.is_music && item.onset_s > 0.5 && started < 0 && d.time_s >= item.onset_s && d.type != MusicType::kNone)
       started = d.time_s;
@@ -89,7 +87,7 @@ void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<flo
         d.type == MusicType::kNone)
       stopped = d.time_s;
   }
-  if (item.pace_known || !item.is_music) {
+  if (analysis::has_clip_label(item)) {
     const long total = votes[0] + votes[1] + votes[2];
     if (total > 0) {
       ++m.clips;

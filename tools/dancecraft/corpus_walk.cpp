@@ -15,14 +15,14 @@
 
 namespace dancecraft::cli {
 
-bool walk_item(const analysis::CorpusItem& item, const std::shared_ptr<const analysis::AnalyzerModels>& models,
+void walk_item(const analysis::CorpusItem& item, const std::shared_ptr<const analysis::AnalyzerModels>& models,
                double block_s, const std::function<void(const analysis::Analyzer&, const analysis::Descriptor&)>& on_hop) {
   audio::AudioBuffer b;
   try {
     b = audio::decode_file(item.path);
   } catch (const Error& e) {
     std::fprintf(stderr, "skipping %s\n", e.what());
-    return false;
+    return;
   }
   const auto mono = audio::to_mono(b);
   analysis::Analyzer a(models, b.sample_rate);
@@ -34,7 +34,6 @@ bool walk_item(const analysis::CorpusItem& item, const std::shared_ptr<const ana
     if (a.push(std::span<const float>(mono).subspan(i, std::min(block, mono.size() - i)), hops) == 0) continue;
     on_hop(a, hops.back());
   }
-  return true;
 }
 
 void for_each_item(std::size_t n, int jobs, const std::function<void(std::size_t)>& work) {

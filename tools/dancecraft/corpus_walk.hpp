@@ -11,9 +11,9 @@
 namespace dancecraft::cli {
 
 // Feeds the item to a fresh Analyzer in blocks of `block_s` seconds (at most one hop each) and
-// calls on_hop after every block that completed a hop. False, with a line on stderr naming the
-// file, when the item cannot be decoded; the caller skips it.
-bool walk_item(const analysis::CorpusItem& item, const std::shared_ptr<const analysis::AnalyzerModels>& models,
+// calls on_hop after every block that completed a hop. An item that cannot be decoded gets a
+// line on stderr naming the file and no hops, so the caller's tally skips it.
+void walk_item(const analysis::CorpusItem& item, const std::shared_ptr<const analysis::AnalyzerModels>& models,
                double block_s, const std::function<void(const analysis::Analyzer&, const analysis::Descriptor&)>& on_hop);
 
 // Runs work(k) for every k in [0, n) on `jobs` threads, with "[done/n] seconds" on stderr.

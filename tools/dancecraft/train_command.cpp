@@ -44,8 +44,8 @@ ItemHops gather(const analysis::CorpusItem& it, const std::shared_ptr<const anal
   return r;
 }
 
-// One decision per hop, and each clip's majority over the hops where its own label holds
-// (inside its music, or all of a no-music clip), as bench_musictype votes.
+// One decision per hop, and each clip's majority, voted as bench_musictype votes
+// (analysis::votes_for_clip, has_clip_label).
 struct Tally {
   std::size_t hops = 0, hops_ok = 0, clips = 0, clips_ok = 0;
 };
@@ -55,10 +55,9 @@ void add_item(Tally& t, const analysis::CorpusItem& it, const ItemHops& g, const
   for (std::size_t i = 0; i < pred.size(); ++i) {
     ++t.hops;
     t.hops_ok += pred[i] == g.labels[i];
-    if (g.labels[i] == static_cast<int>(it.type) || !it.is_music) ++votes[static_cast<std::size_t>(pred[i])];
+    if (analysis::votes_for_clip(it, static_cast<analysis::MusicType>(g.labels[i]))) ++votes[static_cast<std::size_t>(pred[i])];
   }
-  // Music of unknown pace has no clip label (bench_musictype skips it too).
-  if (votes[0] + votes[1] + votes[2] == 0 || (it.is_music && !it.pace_known)) return;
+  if (votes[0] + votes[1] + votes[2] == 0 || !analysis::has_clip_label(it)) return;
   ++t.clips;
   t.clips_ok += std::max_element(votes.begin(), votes.end()) - votes.begin() == static_cast<long>(it.type);
 }

@@ -35,6 +35,12 @@ std::optional<MusicType> type_at(const CorpusItem& item, double t, double margin
 // Whether music plays at time t; empty within `margin_s` of a start or stop.
 std::optional<bool> music_at(const CorpusItem& item, double t, double margin_s);
 
+// Per-clip scoring, shared by bench_musictype and train-music-type --cv: a clip has a label of
+// its own unless it is music of unknown pace, and a hop whose label is `truth` votes for the clip
+// only where that label is the clip's own (inside its music, or anywhere in a no-music clip).
+inline bool has_clip_label(const CorpusItem& item) { return item.pace_known || !item.is_music; }
+inline bool votes_for_clip(const CorpusItem& item, MusicType truth) { return truth == item.type || !item.is_music; }
+
 // The tempo over the window [t - window_s, t]: the tempo map's value if it holds one tempo
 // for the whole window inside the music, else empty (windows across a change are not scored).
 std::optional<double> tempo_over(const CorpusItem& item, double t, double window_s);
