@@ -16,7 +16,7 @@ packages=(
   # ATLAS, which makes a transition twice as slow (bench_transition_cost prints which).
   # OpenBLAS's priority puts it first as soon as it is installed.
   libopenblas0-serial
-  libboost-dev libcurl4-openssl-dev libnats-dev nats-server
+  libboost-dev libssl-dev libqrencode-dev libcurl4-openssl-dev libnats-dev nats-server
   # The browser tests drive Debian's headless Chromium (WebGL2 through SwiftShader).
   chromium
 )
