@@ -17,6 +17,8 @@ packages=(
   # OpenBLAS's priority puts it first as soon as it is installed.
   libopenblas0-serial
   libboost-dev libssl-dev libqrencode-dev libcurl4-openssl-dev libnats-dev nats-server
+  # The NATS TLS test makes its certificates with the openssl CLI.
+  openssl
   # The browser tests drive Debian's headless Chromium (WebGL2 through SwiftShader).
   chromium
 )
