@@ -129,12 +129,131 @@ std::string one_line(std::string text) {
   return text.empty() ? "no reason given" : text;
 }
 
+// ---------------------------------------------------------------------------------------
+// Caps (GltfLimits)
+
+// The top-level arrays whose length is capped.
+struct CountedArray {
+  const char* key;
+  std::size_t GltfLimits::*cap;
+  const char* cap_name;
+};
+constexpr CountedArray kCounted[] = {
+    {"nodes", &GltfLimits::max_nodes, "max_nodes"},
+    {"skins", &GltfLimits::max_skins, "max_skins"},
+    {"meshes", &GltfLimits::max_meshes, "max_meshes"},
+    {"accessors", &GltfLimits::max_accessors, "max_accessors"},
+    {"bufferViews", &GltfLimits::max_buffer_views, "max_buffer_views"},
+    {"buffers", &GltfLimits::max_buffers, "max_buffers"},
+    {"animations", &GltfLimits::max_animations, "max_animations"},
+};
+constexpr std::size_t kNoArray = std::size(kCounted);
+
+// Counts the elements of the capped arrays and the nesting depth without building a
+// document, stopping at the first cap passed. Syntax errors end the scan quietly: tinygltf
+// reports them in its own words.
+class CapScan final : public nlohmann::json_sax<nlohmann::json> {
+ public:
+  explicit CapScan(const GltfLimits& limits) : limits_(limits) {}
+
+  bool null() override { return value(); }
+  bool boolean(bool) override { return value(); }
+  bool number_integer(number_integer_t) override { return value(); }
+  bool number_unsigned(number_unsigned_t) override { return value(); }
+  bool number_float(number_float_t, const string_t&) override { return value(); }
+  bool string(string_t&) override { return value(); }
+  bool binary(binary_t&) override { return value(); }
+  bool start_object(std::size_t) override { return open(false); }
+  bool end_object() override { return close(); }
+  bool start_array(std::size_t) override { return open(true); }
+  bool end_array() override { return close(); }
+  bool key(string_t& k) override {
+    if (depth_ == 1) top_key_ = k;
+    return true;
+  }
+  bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception&) override {
+    return false;
+  }
+
+  // What was over a cap, or "" when nothing was.
+  std::string over() const {
+    if (too_deep_)
+      return "JSON nested more than " + std::to_string(limits_.max_json_depth) +
+             " levels deep (GltfLimits::max_json_depth)";
+    if (over_ == kNoArray) return "";
+    const CountedArray& c = kCounted[over_];
+    return "more than " + std::to_string(limits_.*c.cap) + " " + c.key +
+           " (GltfLimits::" + c.cap_name + ")";
+  }
+
+ private:
+  // An element directly inside a capped top-level array is one more of that kind.
+  bool value() {
+    if (depth_ != 2 || counting_ == kNoArray) return true;
+    if (++counts_[counting_] <= limits_.*kCounted[counting_].cap) return true;
+    over_ = counting_;
+    return false;
+  }
+  bool open(bool array) {
+    if (!value()) return false;
+    if (++depth_ > limits_.max_json_depth) {
+      too_deep_ = true;
+      return false;
+    }
+    if (depth_ == 2) {
+      counting_ = kNoArray;
+      for (std::size_t i = 0; array && i < kNoArray; ++i)
+        if (top_key_ == kCounted[i].key) counting_ = i;
+    }
+    return true;
+  }
+  bool close() {
+    if (depth_ == 2) counting_ = kNoArray;
+    --depth_;
+    return true;
+  }
+
+  const GltfLimits& limits_;
+  std::size_t depth_ = 0;
+  std::string top_key_;
+  std::size_t counting_ = kNoArray;
+  std::size_t counts_[kNoArray] = {};
+  std::size_t over_ = kNoArray;
+  bool too_deep_ = false;
+};
+
+void check_caps(std::string_view json, const GltfLimits& limits, std::string_view source) {
+  CapScan scan(limits);
+  nlohmann::json::sax_parse(json.begin(), json.end(), &scan, nlohmann::json::input_format_t::json,
+                            false);
+  if (const std::string over = scan.over(); !over.empty())
+    fail(source, "refused: " + over + "; this importer reads no larger glTF");
+}
+
+// Bytes the import holds decoded, against GltfLimits::max_decoded_bytes; taken before each
+// allocation so that a file over the cap is refused before it is decoded.
+class DecodeBudget {
+ public:
+  DecodeBudget(std::size_t cap, std::string_view source) : cap_(cap), source_(source) {}
+  void take(std::size_t bytes, const std::string& what) {
+    if (bytes > cap_ - used_)
+      fail(source_, "refused: " + what + " would bring the decoded data to more than " +
+                        std::to_string(cap_) + " bytes (GltfLimits::max_decoded_bytes)");
+    used_ += bytes;
+  }
+
+ private:
+  std::size_t cap_, used_ = 0;
+  std::string_view source_;
+};
+
 enum class Container { kGlb, kJson };
 
 // Parses the file with tinygltf. `folder` resolves external buffers of a file on disk;
 // without it no other file is read.
 tinygltf::Model load_model(Bytes bytes, Container kind, std::string_view source,
-                           const std::optional<std::filesystem::path>& folder) {
+                           const std::optional<std::filesystem::path>& folder,
+                           const GltfLimits& limits) {
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(skip_image, nullptr);
   if (!folder)
@@ -146,6 +265,7 @@ tinygltf::Model load_model(Bytes bytes, Container kind, std::string_view source,
   Bytes input = bytes;
   if (kind == Container::kGlb) {
     const glb::Layout g = glb::check(bytes, source);
+    check_caps(g.json, limits, source);
     input = bytes.first(g.length);
     if (auto json = stub_meshopt_fallbacks(g.json)) {
       patched = glb::with_json_chunk(bytes, g, std::move(*json), source);
@@ -153,6 +273,7 @@ tinygltf::Model load_model(Bytes bytes, Container kind, std::string_view source,
     }
   } else {
     text.assign(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+    check_caps(text, limits, source);
     if (auto json = stub_meshopt_fallbacks(text)) text = std::move(*json);
   }
   if (input.size() > std::numeric_limits<unsigned>::max() ||
@@ -214,8 +335,8 @@ long long whole_number(const tinygltf::Value& v) {
 
 class ViewReader {
  public:
-  ViewReader(const tinygltf::Model& model, std::string_view source)
-      : model_(model), source_(source) {}
+  ViewReader(const tinygltf::Model& model, DecodeBudget& budget, std::string_view source)
+      : model_(model), budget_(budget), source_(source) {}
 
   // The bytes of a buffer view; decoded (once) when it is meshopt-compressed.
   Bytes view(int index) {
@@ -275,6 +396,7 @@ class ViewReader {
     const Bytes src = range(static_cast<int>(buffer), offset, length, what);
     if (count == 0 || stride == 0 || count > kMaxViewBytes / stride)
       fail(source_, what + ": count x byteStride must be between 1 byte and 512 MiB");
+    budget_.take(count * stride, what);
     std::vector<unsigned char> out(count * stride);
     int rc = 0;
     if (mode == "ATTRIBUTES") {
@@ -317,6 +439,7 @@ class ViewReader {
   }
 
   const tinygltf::Model& model_;
+  DecodeBudget& budget_;
   std::string_view source_;
   std::map<int, std::vector<unsigned char>> decoded_;
 };
@@ -401,8 +524,9 @@ bool fits(std::size_t offset, std::size_t stride, std::size_t element, std::size
 
 class AccessorReader {
  public:
-  AccessorReader(const tinygltf::Model& model, ViewReader& views, std::string_view source)
-      : model_(model), views_(views), source_(source) {}
+  AccessorReader(const tinygltf::Model& model, ViewReader& views, DecodeBudget& budget,
+                 std::string_view source)
+      : model_(model), views_(views), budget_(budget), source_(source) {}
 
   // All elements of an accessor of type `want`, as floats, element-major. `what` names the
   // use in errors ("animation 'Walk' sampler 3 output").
@@ -415,6 +539,7 @@ class AccessorReader {
     if (bytes == 0) fail(source_, name + " has an unknown component type");
     if (a.count > kMaxAccessorFloats / static_cast<std::size_t>(width))
       fail(source_, name + ": count " + std::to_string(a.count) + " is too large");
+    budget_.take(a.count * static_cast<std::size_t>(width) * sizeof(float), name);
     std::vector<float> values(a.count * static_cast<std::size_t>(width), 0.0f);
     if (a.bufferView >= 0) read_dense(a, width, bytes, name, values);
     if (a.sparse.isSparse) read_sparse(a, width, bytes, name, values);
@@ -479,6 +604,7 @@ class AccessorReader {
 
   const tinygltf::Model& model_;
   ViewReader& views_;
+  DecodeBudget& budget_;
   std::string_view source_;
 };
 
@@ -1104,8 +1230,11 @@ GltfRig build_rig(const tinygltf::Model& model, std::string_view source,
   }
   const RigLayout rig =
       rig_layout(joint_tree(std::move(nodes), node_parent), model, node_parent, source);
-  ViewReader views(model, source);
-  AccessorReader reader(model, views, source);
+  DecodeBudget budget(options.limits.max_decoded_bytes, source);
+  for (std::size_t b = 0; b < model.buffers.size(); ++b)
+    budget.take(model.buffers[b].data.size(), "buffer " + std::to_string(b));
+  ViewReader views(model, budget, source);
+  AccessorReader reader(model, views, budget, source);
 
   GltfRig out;
   out.skeleton = rig_skeleton(rig, model, source);
@@ -1153,13 +1282,15 @@ GltfRig import_gltf(const std::filesystem::path& path, const GltfImportOptions& 
   const Bytes bytes(reinterpret_cast<const unsigned char*>(data.data()), data.size());
   const Container kind =
       !glb::has_magic(bytes) && looks_like_json(bytes) ? Container::kJson : Container::kGlb;
-  return build_rig(load_model(bytes, kind, source, path.parent_path()), source, options);
+  return build_rig(load_model(bytes, kind, source, path.parent_path(), options.limits), source,
+                   options);
 }
 
 GltfRig parse_glb(std::span<const std::byte> bytes, std::string_view source,
                   const GltfImportOptions& options) {
-  return build_rig(load_model(as_bytes(bytes), Container::kGlb, source, std::nullopt), source,
-                   options);
+  return build_rig(
+      load_model(as_bytes(bytes), Container::kGlb, source, std::nullopt, options.limits), source,
+      options);
 }
 
 }  // namespace dancecraft::motion

@@ -713,5 +713,151 @@ TEST(GltfErrors, RandomDamageNeverCrashes) {
   EXPECT_GT(errors, 100);
 }
 
+// ---------------------------------------------------------------------------------------
+// Caps (GltfLimits): a file over one is refused with an error naming the file and the cap
+
+// The JSON chunk of a GLB.
+json glb_json(const std::vector<std::byte>& glb) {
+  const char* text = reinterpret_cast<const char*>(glb.data()) + 20;
+  return json::parse(text, text + get_u32(glb, 12));
+}
+
+// Every glTF file in the shared data imports with the default caps, and stays within a
+// tenth of each count cap (so the caps are not tuned to the data by a hair). The counts are
+// printed: they are the figures GltfLimits' comment quotes.
+TEST(GltfCaps, EveryFileInTheDataIsWellWithinTheCaps) {
+  const GltfLimits caps;
+  std::size_t most_nodes = 0, most_accessors = 0, checked = 0;
+  for (const auto& e : fs::recursive_directory_iterator(kData)) {
+    const std::string ext = core::logical_extension(e.path());
+    if (ext != ".glb" && ext != ".vrm") continue;
+    const std::vector<std::byte> bytes = file_bytes(e.path());
+    const json doc = glb_json(bytes);
+    const auto count = [&](const char* key) { return doc.contains(key) ? doc[key].size() : 0u; };
+    EXPECT_LE(count("nodes") * 10, caps.max_nodes) << e.path();
+    EXPECT_LE(count("skins") * 10, caps.max_skins) << e.path();
+    EXPECT_LE(count("meshes") * 10, caps.max_meshes) << e.path();
+    EXPECT_LE(count("accessors") * 10, caps.max_accessors) << e.path();
+    EXPECT_LE(count("bufferViews") * 10, caps.max_buffer_views) << e.path();
+    EXPECT_LE(count("buffers") * 10, caps.max_buffers) << e.path();
+    EXPECT_LE(count("animations") * 10, caps.max_animations) << e.path();
+    most_nodes = std::max(most_nodes, count("nodes"));
+    most_accessors = std::max(most_accessors, count("accessors"));
+    EXPECT_NO_THROW(parse_glb(bytes, e.path().string())) << e.path();
+    ++checked;
+  }
+  EXPECT_GE(checked, 20u);  // 18 avatars and 3 mesh2motion files
+  std::cout << "[ caps     ] " << checked << " files, at most " << most_nodes << " nodes and "
+            << most_accessors << " accessors\n";
+}
+
+// A count over its cap is refused before tinygltf builds the model; at the cap it imports.
+TEST(GltfCaps, CountsOverTheCapsAreRefusedNamingTheFileAndTheCap) {
+  struct Case {
+    const char* key;
+    std::size_t GltfLimits::*cap;
+    const char* cap_name;
+  };
+  for (const Case& c : {Case{"nodes", &GltfLimits::max_nodes, "max_nodes"},
+                        Case{"skins", &GltfLimits::max_skins, "max_skins"},
+                        Case{"meshes", &GltfLimits::max_meshes, "max_meshes"},
+                        Case{"accessors", &GltfLimits::max_accessors, "max_accessors"},
+                        Case{"bufferViews", &GltfLimits::max_buffer_views, "max_buffer_views"},
+                        Case{"buffers", &GltfLimits::max_buffers, "max_buffers"},
+                        Case{"animations", &GltfLimits::max_animations, "max_animations"}}) {
+    GlbBuilder b = small_rig();
+    const bool buffers = c.key == std::string("buffers");
+    const std::size_t have = glb_json(b.glb()).value(c.key, json::array()).size();
+    GltfImportOptions o;
+    o.limits.*c.cap = std::max<std::size_t>(have, 1);
+    if (have > 0) {
+      EXPECT_EQ(glb_error(b.glb(), "at-cap.glb", o), "") << c.key;
+    }
+    // One more element than the cap: copies of the last, or empty objects. (The builder adds
+    // the BIN buffer itself, in front of extra_buffers.)
+    json& list = buffers ? b.extra_buffers : b.doc[c.key];
+    while (list.size() + (buffers ? 1 : 0) <= o.limits.*c.cap)
+      list.push_back(list.empty() ? json::object() : list.back());
+    const std::string e = glb_error(b.glb(), "over-cap.glb", o);
+    EXPECT_NE(e.find("over-cap.glb"), std::string::npos) << c.key << ": " << e;
+    EXPECT_NE(e.find(std::string("GltfLimits::") + c.cap_name), std::string::npos)
+        << c.key << ": " << e;
+    EXPECT_NE(e.find(std::string("more than ") + std::to_string(o.limits.*c.cap) + " " + c.key),
+              std::string::npos)
+        << e;
+  }
+  // The default cap, with a file that is over it: 65537 empty nodes (about 200 kB of JSON).
+  GlbBuilder b = small_rig();
+  while (b.doc["nodes"].size() <= GltfLimits{}.max_nodes) b.doc["nodes"].push_back(json::object());
+  const std::string e = glb_error(b.glb(), "many-nodes.glb");
+  EXPECT_NE(e.find("many-nodes.glb"), std::string::npos) << e;
+  EXPECT_NE(e.find("more than 65536 nodes"), std::string::npos) << e;
+}
+
+// tinygltf converts "extras" recursively: JSON nested 200 000 deep would overflow the stack
+// (a crash, not an error) if it got that far.
+TEST(GltfCaps, DeepJsonIsRefusedBeforeTinygltfRecursesIntoIt) {
+  GlbBuilder b = small_rig();
+  b.doc["nodes"][1]["extras"] = json::object();
+  std::string text = b.doc.dump();
+  const std::string deep = std::string(200'000, '[') + std::string(200'000, ']');
+  const std::string marker = "\"extras\":{}";
+  const std::size_t at = text.find(marker);
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, marker.size(), "\"extras\":" + deep);
+  const std::vector<std::byte> good = b.glb();
+  const std::size_t old_json = get_u32(good, 12);
+  text.resize((text.size() + 3) / 4 * 4, ' ');
+  std::vector<std::byte> bad(20 + text.size() + (good.size() - 20 - old_json));
+  std::memcpy(bad.data(), good.data(), 20);
+  put_u32(bad, 8, static_cast<std::uint32_t>(bad.size()));
+  put_u32(bad, 12, static_cast<std::uint32_t>(text.size()));
+  std::memcpy(bad.data() + 20, text.data(), text.size());
+  std::memcpy(bad.data() + 20 + text.size(), good.data() + 20 + old_json,
+              good.size() - 20 - old_json);
+  const std::string e = glb_error(bad, "deep.glb");
+  EXPECT_NE(e.find("deep.glb"), std::string::npos) << e.substr(0, 300);
+  EXPECT_NE(e.find("GltfLimits::max_json_depth"), std::string::npos) << e.substr(0, 300);
+  // 60 levels of extras are fine.
+  GlbBuilder ok = small_rig();
+  json nested = json::object();
+  for (int i = 0; i < 60; ++i) nested = json::array({nested});
+  ok.doc["nodes"][1]["extras"] = nested;
+  EXPECT_EQ(glb_error(ok.glb(), "nested.glb"), "");
+}
+
+// Decoded bytes are counted over the whole import: buffers as loaded, meshopt views as
+// decoded, accessors as read; the error names the file and the cap, and a real avatar passes
+// the default.
+TEST(GltfCaps, DecodedBytesOverTheCapAreRefused) {
+  GltfImportOptions o;
+  GlbBuilder b = small_rig();
+  const std::size_t bin = b.bin.size();
+  o.limits.max_decoded_bytes = bin - 1;  // the buffer alone is over
+  std::string e = glb_error(b.glb(), "tight.glb", o);
+  EXPECT_NE(e.find("tight.glb"), std::string::npos) << e;
+  EXPECT_NE(e.find("buffer 0"), std::string::npos) << e;
+  EXPECT_NE(e.find("GltfLimits::max_decoded_bytes"), std::string::npos) << e;
+  o.limits.max_decoded_bytes = bin + 8;  // the buffer fits, the accessors read do not
+  e = glb_error(b.glb(), "tight.glb", o);
+  EXPECT_NE(e.find("accessor"), std::string::npos) << e;
+  EXPECT_NE(e.find("GltfLimits::max_decoded_bytes"), std::string::npos) << e;
+  o.limits.max_decoded_bytes = 1 << 20;
+  EXPECT_EQ(glb_error(b.glb(), "roomy.glb", o), "");
+
+  // A meshopt view is charged before it is decoded: 10 million elements of 12 bytes, which
+  // would be allocated (120 MB) and only then found corrupt, are refused under a 64 MiB cap.
+  std::size_t view = 0;
+  GlbBuilder m = meshopt_rig(&view);
+  EXPECT_EQ(glb_error(m.glb(), "meshopt.glb"), "");
+  m.doc["bufferViews"][view]["byteLength"] = 120'000'000;
+  m.doc["bufferViews"][view]["extensions"]["EXT_meshopt_compression"]["count"] = 10'000'000;
+  o.limits.max_decoded_bytes = 64 << 20;
+  e = glb_error(m.glb(), "meshopt-big.glb", o);
+  EXPECT_NE(e.find("meshopt-big.glb"), std::string::npos) << e;
+  EXPECT_NE(e.find("EXT_meshopt_compression"), std::string::npos) << e;
+  EXPECT_NE(e.find("GltfLimits::max_decoded_bytes"), std::string::npos) << e;
+}
+
 }  // namespace
 }  // namespace dancecraft::motion

@@ -3,7 +3,8 @@
 // skeleton and its clips need: node transforms, skins and animation accessors. Meshes and
 // images are never decoded, so a file whose meshes need a decoder we lack still gives its rig;
 // EXT_meshopt_compression views that the rig needs are decoded with meshoptimizer. Errors
-// name the file (dancecraft::Error), and a required extension that cannot be handled is named.
+// name the file (dancecraft::Error), and a required extension that cannot be handled is named;
+// a file over one of the GltfLimits is refused, naming the cap.
 #include <cstddef>
 #include <filesystem>
 #include <optional>
@@ -50,10 +51,32 @@ struct GltfRig {
   const GltfAnimation* find_animation(std::string_view name) const;
 };
 
+// Caps on what one glTF file may hold, checked before tinygltf builds its model (counts and
+// nesting, from a scan of the JSON) and while the importer decodes (bytes), so that a hostile
+// upload or fetched avatar cannot exhaust memory, time or the stack. They are generous: the
+// largest files in shared/data hold 121 nodes, 7 skins, 10 meshes, 7064 accessors and
+// bufferViews, 2 buffers, 44 animations, JSON 9 levels deep and about 45 MB decoded.
+struct GltfLimits {
+  std::size_t max_nodes = 65'536;
+  std::size_t max_skins = 1'024;
+  std::size_t max_meshes = 16'384;
+  std::size_t max_accessors = 262'144;
+  std::size_t max_buffer_views = 262'144;
+  std::size_t max_buffers = 256;
+  std::size_t max_animations = 16'384;
+  // tinygltf turns "extras" and "extensions" into values recursively; deeper JSON would
+  // overflow the stack.
+  std::size_t max_json_depth = 64;
+  // Buffers as loaded, plus EXT_meshopt_compression views as decoded, plus accessors as read
+  // into floats, over the whole import.
+  std::size_t max_decoded_bytes = std::size_t{512} << 20;
+};
+
 struct GltfImportOptions {
   // Sampling rate of every clip. Default: the key rate the file was baked at (e.g. 24).
   std::optional<float> fps;
   bool load_animations = true;
+  GltfLimits limits;
 };
 
 // Reads a .glb, .vrm or .gltf file (gzip is inflated; a .gltf may reference .bin files).
