@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "commands.hpp"
+#include "nats_options.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
 #include "dancecraft/audio/audio_buffer.hpp"
 #include "dancecraft/audio/capture.hpp"
@@ -42,6 +43,7 @@ struct ServeOptions {
   std::uint64_t seed = 1;
   double seconds = 0;  // 0: until Ctrl-C
   std::string nats;    // "": no NATS
+  server::NatsOptions nats_security;  // --nats-user, --nats-tls ... (nats_options.cpp)
   bool edge = false;
   std::string public_url;  // edge: how browsers reach it; "": http://ADDRESS:PORT
   std::size_t keep_frames = 90;
@@ -65,7 +67,7 @@ void run_edge(const ServeOptions& o) {
   const auto directory = std::make_shared<server::EdgeDirectory>();
   so.edges = directory;
   server::Server srv(so);
-  server::NatsLink link(o.nats);
+  server::NatsLink link(nats_options(o.nats, o.nats_security));
   std::atomic<std::uint64_t> foreign{0};
   link.subscribe(std::string(server::kAllGatherings), [&](std::string_view subject, std::span<const std::byte> bytes) {
     const std::string session = server::session_of_subject(subject);
@@ -156,7 +158,7 @@ void run(const ServeOptions& o) {
   if (o.keep_frames == 0) so.join_frames = 0;
   std::unique_ptr<server::NatsLink> link;
   if (!o.nats.empty()) {
-    link = std::make_unique<server::NatsLink>(o.nats);
+    link = std::make_unique<server::NatsLink>(nats_options(o.nats, o.nats_security));
     so.frame_sink = [l = link.get()](const std::string& session, std::span<const std::byte> frame) {
       l->publish(server::gathering_subject(session), frame);
     };
@@ -221,7 +223,7 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--transition-weights", o->weights, "Transition network weights (default: the repository's)");
   cmd->add_option("--seed", o->seed, "Random seed of the dancer");
   cmd->add_option("--seconds", o->seconds, "Stop after this many seconds (0: at Ctrl-C)");
-  cmd->add_option("--nats", o->nats, "NATS server URL (nats://host:4222): publish every session's frames there, or with --edge read them");
+  add_nats_options(*cmd, o->nats, o->nats_security);
   cmd->add_flag("--edge", o->edge, "Run as an edge: serve viewers the gatherings' frames from --nats (no audio, no dancer)");
   cmd->add_option("--public-url", o->public_url, "Edge: the address browsers reach it at, announced to the gathering's other edges for failover (default http://ADDRESS:PORT; with --address 0.0.0.0, this machine's host name)");
   cmd->add_option("--keep-frames", o->keep_frames, "Frames each session keeps for late joiners and viewers failing over from another edge (0: none)")
