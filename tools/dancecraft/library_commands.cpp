@@ -3,7 +3,9 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "commands.hpp"
 #include "dancecraft/core/data_path.hpp"
@@ -183,16 +185,25 @@ void add_library_commands(CLI::App& app) {
   add->add_option("--name", add_name, "Clip name (default user/<file stem>)");
   add->callback([] {
     if (!add_name.empty()) add_opt.name = add_name;
-    Library l = motion::load_library(add_lib);
+    // The import (seconds for a long routine) runs before the library is locked; only the
+    // read, the name check and the save hold the lock, so a concurrent add waits briefly and
+    // neither loses its clip.
     auto clips = motion::import_user_file(add_file, add_opt);
-    for (auto& c : clips) {
-      if (l.find(c.info.name) != nullptr)
-        fail(add_lib, "already has a clip named " + c.info.name + " (choose another with --name)");
-      std::printf("added %s: %d frames, %.1f s, bone-direction error %.2f°\n", c.info.name.c_str(),
-                  c.motion.num_frames, c.duration_s(), c.info.bone_direction_error_deg);
-      l.clips.push_back(std::move(c));
-    }
-    motion::save_library(l, add_lib);
+    std::vector<std::string> lines;
+    motion::update_library(add_lib, [&](Library& l) {
+      for (auto& c : clips) {
+        if (l.find(c.info.name) != nullptr)
+          fail(add_lib,
+               "already has a clip named " + c.info.name + " (choose another with --name)");
+        char line[512];
+        std::snprintf(line, sizeof line, "added %s: %d frames, %.1f s, bone-direction error %.2f°",
+                      c.info.name.c_str(), c.motion.num_frames, c.duration_s(),
+                      c.info.bone_direction_error_deg);
+        lines.emplace_back(line);
+        l.clips.push_back(std::move(c));
+      }
+    });
+    for (const auto& line : lines) std::printf("%s\n", line.c_str());
   });
 }
 

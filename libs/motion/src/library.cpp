@@ -1,15 +1,22 @@
 #include "dancecraft/motion/library.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <zlib.h>
 
+#include <atomic>
 #include <bit>
 
+#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <string>
+#include <utility>
 
 #include "dancecraft/core/error.hpp"
-#include "dancecraft/core/file_io.hpp"
 #include "dancecraft/core/mapped_file.hpp"
 #include "dancecraft/motion/canonical.hpp"
 
@@ -195,9 +202,114 @@ Library parse_library(std::string_view bytes, std::string_view source) {
   return lib;
 }
 
+namespace {
+
+std::string errno_text() { return std::strerror(errno); }
+
+// The temporary file lies beside the target (a rename stays in one file system), under a
+// name no other save uses at the same time (process id, a counter, and O_EXCL to be sure),
+// and is removed again unless it was renamed into place. Unlike mkstemp's 0600 it is
+// created 0666 less the umask, as any new file.
+class TempFile {
+ public:
+  explicit TempFile(const std::filesystem::path& target) {
+    static std::atomic<unsigned> counter{0};
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      path_ = target.string() + ".tmp." + std::to_string(::getpid()) + "." +
+              std::to_string(counter.fetch_add(1));
+      fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+      if (fd_ >= 0 || errno != EEXIST) break;  // EEXIST: left by a crashed save of a reused pid
+    }
+    if (fd_ < 0) {
+      renamed_ = true;  // nothing of ours to remove
+      fail(path_, "cannot create a temporary file: " + errno_text());
+    }
+  }
+  ~TempFile() {
+    if (fd_ >= 0) ::close(fd_);
+    if (!renamed_) ::unlink(path_.c_str());
+  }
+  TempFile(const TempFile&) = delete;
+  TempFile& operator=(const TempFile&) = delete;
+
+  int fd() const { return fd_; }
+  const std::string& path() const { return path_; }
+  // Closes the descriptor, reporting what a delayed write error close returns.
+  void close() {
+    const int fd = std::exchange(fd_, -1);
+    if (::close(fd) != 0) fail(path_, "write failed: " + errno_text());
+  }
+  void renamed() { renamed_ = true; }
+
+ private:
+  int fd_ = -1;
+  std::string path_;
+  bool renamed_ = false;
+};
+
+void write_all(int fd, std::string_view bytes, const std::string& name) {
+  while (!bytes.empty()) {
+    const ssize_t n = ::write(fd, bytes.data(), bytes.size());
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) fail(name, "write failed: " + errno_text());
+    bytes.remove_prefix(static_cast<std::size_t>(n));
+  }
+}
+
+// Without this the rename itself may be lost in a power cut, leaving the old file (or, on
+// some file systems, none).
+void sync_folder(const std::filesystem::path& folder) {
+  const int fd = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) fail(folder.string(), "cannot open the folder to flush it: " + errno_text());
+  const int rc = ::fsync(fd);
+  const int saved = errno;
+  ::close(fd);
+  if (rc != 0)
+    fail(folder.string(), std::string("cannot flush the folder: ") + std::strerror(saved));
+}
+
+}  // namespace
+
 void save_library(const Library& lib, const std::filesystem::path& path) {
   const std::string bytes = serialize_library(lib);
-  core::write_file_atomic(path, std::as_bytes(std::span(bytes)));
+  TempFile tmp(path);
+  // A library replacing another keeps its mode (a server running as another user may read it).
+  struct stat old {};
+  if (::stat(path.c_str(), &old) == 0 && ::fchmod(tmp.fd(), old.st_mode & 07777) != 0)
+    fail(tmp.path(), "cannot set its mode: " + errno_text());
+  write_all(tmp.fd(), bytes, tmp.path());
+  if (::fsync(tmp.fd()) != 0) fail(tmp.path(), "cannot flush to disk: " + errno_text());
+  tmp.close();
+  if (::rename(tmp.path().c_str(), path.c_str()) != 0)
+    fail(path.string(), "cannot replace: " + errno_text());
+  tmp.renamed();
+  const std::filesystem::path folder = path.parent_path();
+  sync_folder(folder.empty() ? std::filesystem::path(".") : folder);
+}
+
+LibraryLock::LibraryLock(const std::filesystem::path& library) {
+  const std::string name = library.string() + ".lock";
+  fd_ = ::open(name.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) fail(name, "cannot open the library's lock file: " + errno_text());
+  while (::flock(fd_, LOCK_EX) != 0) {
+    if (errno == EINTR) continue;
+    const std::string why = errno_text();
+    ::close(fd_);
+    fail(name, "cannot lock: " + why);
+  }
+}
+
+LibraryLock::~LibraryLock() {
+  if (fd_ >= 0) ::close(fd_);  // closing the last descriptor releases the flock
+}
+
+Library update_library(const std::filesystem::path& path,
+                       const std::function<void(Library&)>& change) {
+  const LibraryLock lock(path);
+  Library lib = load_library(path);
+  change(lib);
+  save_library(lib, path);
+  return lib;
 }
 
 Library load_library(const std::filesystem::path& path) {

@@ -4,11 +4,13 @@
 #include <array>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string>
 #include <unistd.h>
 
@@ -124,6 +126,16 @@ TEST_F(Cli, AddAppendsWithoutRebuilding) {
   r = run("library add " + glb + " -l " + lib.string() + " --style mixed");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("added user/human-addon-animations/dance-body-roll"), std::string::npos) << r.out;
+  // Two adds at once: each holds the library's lock across its read, check and save, so
+  // neither overwrites the other's clip.
+  const std::string add = kCli.string() + " library add " + bvh + " -l " + lib.string() + " --style ballet --name user/together";
+  ASSERT_EQ(std::system((add + "1 >/dev/null 2>&1 & " + add + "2 >/dev/null 2>&1; wait").c_str()), 0);
+  const auto both = nlohmann::json::parse(run("library info " + lib.string() + " --json").out);
+  std::set<std::string> names;
+  for (const auto& c : both["clips"]) names.insert(c["name"].get<std::string>());
+  EXPECT_EQ(names.count("user/together1"), 1u);
+  EXPECT_EQ(names.count("user/together2"), 1u);
+  EXPECT_EQ(names.count("user/arabesque"), 1u);
 }
 
 TEST_F(Cli, BenchInbetweenScoresTheBaselinesOnTheFixedSplit) {

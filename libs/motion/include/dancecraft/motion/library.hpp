@@ -4,6 +4,7 @@
 // transition corpus trains the in-between network; idle clips are rest states.
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -46,8 +47,31 @@ struct Library {
   const LibraryClip* find(std::string_view name) const;
 };
 
-// Writes atomically (a failed save leaves the old file); the file ends in a CRC-32.
+// Writes through a temporary file of its own beside `path` (a unique name, so two saves at
+// once never share one), flushed to disk (fsync), renamed over `path`, and the folder flushed:
+// readers, and a crash or power cut at any moment, see the old library or the new one,
+// never part of one. The file ends in a CRC-32. Errors name the file.
 void save_library(const Library& library, const std::filesystem::path& path);
+
+// An exclusive lock (flock) on "<library>.lock" beside a library, held while the object
+// lives; the constructor waits for it. Every read-modify-write of one library under it
+// lands: two `library add` runs at once both keep their clips. The lock file is left in
+// place (removing it would let a third process lock a file the second has just unlinked).
+class LibraryLock {
+ public:
+  explicit LibraryLock(const std::filesystem::path& library);
+  ~LibraryLock();
+  LibraryLock(const LibraryLock&) = delete;
+  LibraryLock& operator=(const LibraryLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
+// Under the library's LibraryLock: loads it, lets `change` edit it and saves it. When
+// `change` throws, the file is left as it was. Returns the library as saved.
+Library update_library(const std::filesystem::path& path,
+                       const std::function<void(Library&)>& change);
 // Checks magic, version, every size against the file, the CRC and every value; errors name
 // the file.
 Library load_library(const std::filesystem::path& path);
