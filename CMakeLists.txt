@@ -116,11 +116,15 @@ if(DANCECRAFT_TESTS AND NODE_EXECUTABLE)
     # 300 viewers spread over them; every viewer must get every frame, in order. Then the faults:
     # late joiners start within a frame interval, an edge killed under 100 viewers costs them
     # under 1 s and no frame, NATS killed and restarted leaves the conductor's viewers alone.
+    # With --auth (issue 25) NATS has users with per-subject permissions: frames only from the
+    # conductor, announcements only from edges; a stranger's edge is refused, and no process
+    # prints a password.
     find_program(NATS_SERVER_EXECUTABLE nats-server PATHS /usr/sbin /usr/bin)
     if(NATS_SERVER_EXECUTABLE)
       add_test(NAME gathering.integration
                COMMAND bench_gathering --cli $<TARGET_FILE:dancecraft> --nats-server ${NATS_SERVER_EXECUTABLE}
-                       --library ${CMAKE_BINARY_DIR}/web-test-library.dclib --edges 3 --viewers 300 --seconds 5 --faults --check)
+                       --library ${CMAKE_BINARY_DIR}/web-test-library.dclib --edges 3 --viewers 300 --seconds 5 --faults
+                       --auth --check)
       set_tests_properties(gathering.integration PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
       # The conductor killed and restarted under a viewer on an edge, in the browser.
       add_test(NAME web.gathering

@@ -11,13 +11,22 @@
 // With --check it is the integration test: exit 1 unless every viewer connected and got
 // frames, gaps stay within --max-loss of the frames, nothing arrived out of order, and (with
 // --faults) every fault case stayed within the issue's bounds.
+// With --auth NATS runs as on an open network (issue 25, docs/gathering.md "NATS security"):
+// users with per-subject permissions, the conductor's password in its URL, the edges' from
+// DANCECRAFT_NATS_PASSWORD with --nats-user, and a stranger (an NKey user who may listen but
+// publish nothing) running an edge of its own. Then also: the conductor's /api/edges lists the
+// edges and never the stranger, the stranger's refused announcements do not stop it, and no
+// process printed a password.
 // Usage: bench_gathering [--cli FILE] [--nats-server FILE] [--song FILE] [--library FILE]
-//                        [--edges 3] [--viewers 300] [--seconds 10] [--faults] [--check] [--max-loss 0.001] [--json]
+//                        [--edges 3] [--viewers 300] [--seconds 10] [--faults] [--auth] [--check] [--max-loss 0.001]
+//                        [--json]
 #include <sys/resource.h>
 
 #include <algorithm>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <random>
@@ -105,6 +114,27 @@ Stats measure(const std::string& setup, unsigned short reference, const std::vec
   return st;
 }
 
+// --auth: who may do what on the gathering's NATS (the permissions docs/gathering.md shows).
+constexpr const char* kConductorPassword = "bench-conductor-pw-41c9";
+constexpr const char* kEdgePassword = "bench-edge-pw-0b7e";
+// nats.io's documented example user NKey (nkey_auth.md): a public test pair, no secret.
+constexpr const char* kStrangerNKey =
+    "SUACSSL3UAHUDXKFSNVUZRF5UHPMWZ6BFDTJ7M6USDXIEDNPPQYYYCU3VY\n"
+    "UDXU4RCSJNZOIQHZNWXHXORDPRTGNJAHAHFRGZNEEJCPQTT2M7NLCNF4\n";
+std::string authorization_config() {
+  return std::string(R"(authorization {
+  users = [
+    { user: conductor, password: ")") + kConductorPassword + R"(",
+      permissions: { publish: ["dancecraft.gathering.*.frames"], subscribe: ["dancecraft.edges"] } }
+    { user: edge, password: ")" + kEdgePassword + R"(",
+      permissions: { publish: ["dancecraft.edges"], subscribe: ["dancecraft.gathering.*.frames", "dancecraft.edges"] } }
+    { nkey: UDXU4RCSJNZOIQHZNWXHXORDPRTGNJAHAHFRGZNEEJCPQTT2M7NLCNF4,
+      permissions: { publish: { deny: [">"] }, subscribe: [">"] } }
+  ]
+}
+)";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -113,7 +143,7 @@ int main(int argc, char** argv) {
                       "latin_tango_macleod_tango_de_manzana_first120s.ogg").string();
   int edges = 3, viewers = 300;
   double seconds = 10, max_loss = 0.001;
-  bool json = false, check = false, faults = false;
+  bool json = false, check = false, faults = false, auth = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
@@ -127,10 +157,11 @@ int main(int argc, char** argv) {
     else if (a == "--max-loss") max_loss = std::atof(next().c_str());
     else if (a == "--check") check = true;
     else if (a == "--faults") faults = true;
+    else if (a == "--auth") auth = true;
     else if (a == "--json") json = true;
     else {
       std::cerr << "usage: bench_gathering [--cli FILE] [--nats-server FILE] [--song FILE] [--library FILE] [--edges N] "
-                   "[--viewers N] [--seconds S] [--faults] [--check] [--max-loss F] [--json]\n";
+                   "[--viewers N] [--seconds S] [--faults] [--auth] [--check] [--max-loss F] [--json]\n";
       return 2;
     }
   }
@@ -141,17 +172,42 @@ int main(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);
   std::vector<Child> children;
   int rc = 0;
+  const std::filesystem::path auth_dir =
+      std::filesystem::temp_directory_path() / ("dancecraft_bench_gathering_" + std::to_string(getpid()));
   try {
     // Ports for NATS from the process id, so parallel runs on one machine do not collide.
     const int port = 20000 + static_cast<int>(getpid() % 20000), monitor = port + 20000;
     const std::string url = "nats://127.0.0.1:" + std::to_string(port);
+    // The conductor's URL and the edges' NATS options: with --auth, each its own user.
+    std::string conductor_url = url;
+    std::vector<std::string> edge_auth;
+    const std::string conf = (auth_dir / "nats.conf").string(), stranger_nkey = (auth_dir / "stranger.nk").string();
+    if (auth) {
+      std::filesystem::create_directories(auth_dir);
+      std::ofstream(conf) << authorization_config();
+      std::ofstream(stranger_nkey) << kStrangerNKey;
+      conductor_url = "nats://conductor:" + std::string(kConductorPassword) + "@127.0.0.1:" + std::to_string(port);
+      edge_auth = {"--nats-user", "edge"};
+      setenv("DANCECRAFT_NATS_PASSWORD", kEdgePassword, 1);  // before any thread: the edges inherit it
+    }
+    const auto edge_args = [&](std::vector<std::string> extra) {
+      std::vector<std::string> args = {"serve", "--edge", "--port", "0", "--nats", url, "--seconds", "600"};
+      args.insert(args.end(), edge_auth.begin(), edge_auth.end());
+      args.insert(args.end(), extra.begin(), extra.end());
+      return args;
+    };
     // `settle`: wait for it to listen. The restart in the fault cases does not, so the bench
     // keeps reading its viewers' sockets meanwhile.
     const auto start_nats = [&](bool settle) {
       const pid_t pid = fork();
       if (pid == 0) {
-        execl(nats_server.c_str(), nats_server.c_str(), "-a", "127.0.0.1", "-p", std::to_string(port).c_str(), "-m",
-              std::to_string(monitor).c_str(), static_cast<char*>(nullptr));
+        // The command line's listen and monitor ports win over the configuration's.
+        if (auth)
+          execl(nats_server.c_str(), nats_server.c_str(), "-c", conf.c_str(), "-a", "127.0.0.1", "-p",
+                std::to_string(port).c_str(), "-m", std::to_string(monitor).c_str(), static_cast<char*>(nullptr));
+        else
+          execl(nats_server.c_str(), nats_server.c_str(), "-a", "127.0.0.1", "-p", std::to_string(port).c_str(), "-m",
+                std::to_string(monitor).c_str(), static_cast<char*>(nullptr));
         _exit(127);
       }
       if (settle) std::this_thread::sleep_for(std::chrono::milliseconds(500));
@@ -160,17 +216,43 @@ int main(int argc, char** argv) {
     children.push_back({start_nats(true), 0});
     const std::size_t nats_child = children.size() - 1;
     const std::vector<std::string> conductor_args = {"serve", "--port", "0", "--audio", song, "--library", library,
-                                                     "--nats", url, "--seconds", "600"};
+                                                     "--nats", conductor_url, "--seconds", "600"};
     const Child conductor = start_child(cli, conductor_args);
     children.push_back(conductor);
     const std::size_t conductor_child = children.size() - 1;
     std::vector<unsigned short> edge_ports;
     for (int e = 0; e < edges; ++e) {
-      const Child c = start_child(cli, {"serve", "--edge", "--port", "0", "--nats", url, "--seconds", "600"});
+      const Child c = start_child(cli, edge_args({}));
       children.push_back(c);
       edge_ports.push_back(c.port);
     }
+    // --auth: a stranger who may connect and listen runs an edge and announces it, refused.
+    const std::string stranger_url = "http://127.0.0.1:9/";
+    std::size_t stranger_child = 0;
+    if (auth) {
+      children.push_back(start_child(cli, {"serve", "--edge", "--port", "0", "--nats", url, "--nats-nkey", stranger_nkey,
+                                           "--public-url", stranger_url, "--seconds", "600"}));
+      stranger_child = children.size() - 1;
+    }
     std::this_thread::sleep_for(std::chrono::seconds(2));  // subscriptions in place, the clock ticking
+    std::vector<std::string> auth_failures;
+    if (auth) {
+      const nlohmann::json listed = get_json(conductor.port, "/api/edges");
+      std::vector<std::string> urls;
+      if (listed.is_object() && listed.contains("edges") && listed["edges"].is_array())
+        for (const auto& e : listed["edges"]) urls.push_back(e.value("url", ""));
+      const bool stranger_listed = std::find(urls.begin(), urls.end(), stranger_url) != urls.end();
+      const bool stranger_alive = waitpid(children[stranger_child].pid, nullptr, WNOHANG) == 0;
+      const bool stranger_refused = children[stranger_child].log->snapshot().find("Permissions Violation") != std::string::npos;
+      if (!json)
+        std::printf("NATS authorization: the conductor lists %zu edges (of %d), the stranger %s; the stranger %s, %s\n\n",
+                    urls.size() - (stranger_listed ? 1 : 0), edges, stranger_listed ? "LISTED" : "not",
+                    stranger_refused ? "refused" : "NOT refused", stranger_alive ? "still running" : "GONE");
+      if (stranger_listed) auth_failures.push_back("the stranger announced an edge the conductor lists");
+      if (static_cast<int>(urls.size()) != edges) auth_failures.push_back("the conductor does not list every edge");
+      if (!stranger_refused) auth_failures.push_back("the stranger's announcements were not refused (no Permissions Violation)");
+      if (!stranger_alive) auth_failures.push_back("the stranger's edge stopped when refused");
+    }
     const auto varz = [&] { return get_json(static_cast<unsigned short>(monitor), "/varz"); };
     const nlohmann::json v0 = varz();
     const auto w0 = Clock::now();
@@ -188,9 +270,9 @@ int main(int argc, char** argv) {
       FaultSetup f;
       f.conductor = conductor.port;
       f.keeping = edge_ports[0];
-      const Child forgetful = start_child(cli, {"serve", "--edge", "--port", "0", "--nats", url, "--seconds", "600", "--keep-frames", "0"});
+      const Child forgetful = start_child(cli, edge_args({"--keep-frames", "0"}));
       children.push_back(forgetful);
-      const Child doomed = start_child(cli, {"serve", "--edge", "--port", "0", "--nats", url, "--seconds", "600"});
+      const Child doomed = start_child(cli, edge_args({}));
       children.push_back(doomed);
       const std::size_t doomed_child = children.size() - 1;
       std::this_thread::sleep_for(std::chrono::seconds(2));  // subscribed, frames kept
@@ -226,6 +308,19 @@ int main(int argc, char** argv) {
     }
     if (faults) run_fault_cases();
     if (json) std::cout << (faults ? nlohmann::json{{"load", out}, {"faults", fault_json}} : out).dump(2) << "\n";
+    if (auth) {
+      // No process printed a password: every line that names a NATS URL redacts it.
+      for (const Child& c : children) {
+        const std::string log = c.log->snapshot();
+        if (log.find(kConductorPassword) != std::string::npos || log.find(kEdgePassword) != std::string::npos)
+          auth_failures.push_back("a password in the log of process " + std::to_string(c.pid));
+      }
+      if (!json) std::printf("NATS authorization: %zu check(s) failed\n", auth_failures.size());
+    }
+    if (check && !auth_failures.empty()) {
+      for (const std::string& f : auth_failures) std::fprintf(stderr, "bench_gathering: FAIL — %s\n", f.c_str());
+      rc = 1;
+    }
     if (check && !fault_checks.ok) {
       for (const std::string& f : fault_checks.failures) std::fprintf(stderr, "bench_gathering: FAIL — %s\n", f.c_str());
       rc = 1;
@@ -248,5 +343,7 @@ int main(int argc, char** argv) {
     rc = 1;
   }
   for (auto it = children.rbegin(); it != children.rend(); ++it) stop_child(*it);
+  std::error_code ec;
+  std::filesystem::remove_all(auth_dir, ec);
   return rc;
 }
