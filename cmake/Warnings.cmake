@@ -19,12 +19,16 @@ function(dancecraft_library name)
   dancecraft_warnings(dancecraft_${name})
 endfunction()
 
-# dancecraft_tests(name SOURCES ... DEPS ...): one test binary per stage, registered with ctest.
+# dancecraft_tests(name SOURCES ... DEPS ... [LABEL label]): one test binary per stage,
+# registered with ctest. Every test the binary holds gets the ctest label `label`, so that
+# `ctest -L label` runs them alone (`concurrency`: the tests the ThreadSanitizer build runs,
+# scripts/tsan.sh). One label per binary: gtest_discover_tests takes PROPERTIES as plain
+# key/value pairs, and a list there would split.
 function(dancecraft_tests name)
   if(NOT DANCECRAFT_TESTS)
     return()
   endif()
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "LABEL" "SOURCES;DEPS" ${ARGN})
   add_executable(${name}_test ${ARG_SOURCES})
   target_link_libraries(${name}_test PRIVATE ${ARG_DEPS} GTest::gtest_main)
   # Helpers every stage's tests share (dancecraft/testing/*.hpp).
@@ -32,5 +36,9 @@ function(dancecraft_tests name)
   target_compile_definitions(${name}_test PRIVATE
       DANCECRAFT_TEST_DATA="${DANCECRAFT_DEFAULT_DATA}")
   dancecraft_warnings(${name}_test)
-  gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  set(labels)
+  if(ARG_LABEL)
+    set(labels LABELS ${ARG_LABEL})
+  endif()
+  gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${labels})
 endfunction()

@@ -2,6 +2,9 @@
 # learned transition network G_T on libtorch (Debian's libtorch-dev 1.13).
 file(GLOB INBETWEEN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 file(GLOB INBETWEEN_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test/*_test.cpp)
+# The concurrency tests are a binary of their own (label `concurrency`): the ThreadSanitizer
+# build compiles and runs only them.
+list(FILTER INBETWEEN_TESTS EXCLUDE REGEX "/concurrency_test\\.cpp$")
 dancecraft_library(inbetween
   SOURCES ${INBETWEEN_SOURCES}
   DEPS dancecraft::motion dancecraft::core
@@ -17,3 +20,5 @@ if(TARGET inbetween_test)
   target_include_directories(inbetween_test SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
   target_link_libraries(inbetween_test PRIVATE ${TORCH_LIBRARIES})
 endif()
+dancecraft_tests(inbetween_concurrency SOURCES test/concurrency_test.cpp DEPS dancecraft::inbetween
+                 LABEL concurrency)

@@ -67,7 +67,10 @@ std::vector<BenchmarkRow> run_benchmark(
       if (used > s.test_length)
         fail(s.name, "gap " + std::to_string(gap) + " needs " + std::to_string(used) +
                          " frames, windows have " + std::to_string(s.test_length));
-      std::vector<MetricAccumulator> accumulators(threads, MetricAccumulator(data.stats));
+      // One accumulator per window, summed in window order at the end: the figures are then
+      // the same doubles for any thread count (per-thread sums would depend on which thread
+      // took which window, and differ in the last bits from run to run).
+      std::vector<MetricAccumulator> accumulators(W, MetricAccumulator(data.stats));
       std::vector<double> seconds(threads, 0.0);
       std::atomic<std::size_t> next{0};
       auto work = [&](unsigned t) {
@@ -85,7 +88,7 @@ std::vector<BenchmarkRow> run_benchmark(
           method->fill(input, s.past, gap);
           seconds[t] += std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
                             .count();
-          accumulators[t].add(global_poses(input, s.past, gap), global_poses(truth, s.past, gap));
+          accumulators[i].add(global_poses(input, s.past, gap), global_poses(truth, s.past, gap));
           done.fetch_add(1);
         }
       };
@@ -105,10 +108,8 @@ std::vector<BenchmarkRow> run_benchmark(
       BenchmarkRow row{.setting = s.name, .method = method->name(), .gap = gap, .metrics = {}, .ms_per_window = 0};
       MetricAccumulator all(data.stats);
       double secs = 0;
-      for (unsigned t = 0; t < threads; ++t) {
-        all.merge(accumulators[t]);
-        secs += seconds[t];
-      }
+      for (const MetricAccumulator& a : accumulators) all.merge(a);
+      for (double t : seconds) secs += t;
       row.metrics = all.result();
       row.ms_per_window = row.metrics.windows > 0 ? 1e3 * secs / row.metrics.windows : 0.0;
       rows.push_back(row);

@@ -166,18 +166,21 @@ void MetricAccumulator::add(const GlobalPoses& prediction, const GlobalPoses& tr
   }
   // NPSS features: the four components of every joint's global quaternion, in w, x, y, z order.
   const std::size_t F = J * 4;
-  pred_features_.resize(static_cast<std::size_t>(T) * F);
-  truth_features_.resize(pred_features_.size());
+  // Reused between windows, per thread: an accumulator is then only its sums, cheap to keep
+  // one per window (run_benchmark sums them in window order, whichever thread filled them).
+  thread_local std::vector<float> pred_features, truth_features;
+  pred_features.resize(static_cast<std::size_t>(T) * F);
+  truth_features.resize(pred_features.size());
   for (int f = 0; f < T; ++f)
     for (std::size_t j = 0; j < J; ++j) {
       const Quat& a = prediction.rotations[f * J + j];
       const Quat& b = truth.rotations[f * J + j];
-      float* p = &pred_features_[f * F + j * 4];
-      float* t = &truth_features_[f * F + j * 4];
+      float* p = &pred_features[f * F + j * 4];
+      float* t = &truth_features[f * F + j * 4];
       p[0] = a.w(), p[1] = a.x(), p[2] = a.y(), p[3] = a.z();
       t[0] = b.w(), t[1] = b.x(), t[2] = b.y(), t[3] = b.z();
     }
-  const NpssTerm term = npss_term(pred_features_, truth_features_, T, static_cast<int>(F));
+  const NpssTerm term = npss_term(pred_features, truth_features, T, static_cast<int>(F));
   npss_emd_ += term.weighted_emd;
   npss_weight_ += term.weight;
   frames_ += static_cast<std::size_t>(T);

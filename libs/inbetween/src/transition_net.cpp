@@ -10,6 +10,7 @@
 #include <cstring>
 #include <deque>
 #include <fstream>
+#include <mutex>
 #include <system_error>
 
 #include "dancecraft/core/error.hpp"
@@ -622,6 +623,24 @@ TransitionModel load_weights(const std::string& path) {
 
 // --- public API --------------------------------------------------------------------------
 
+namespace {
+// Debian's libtorch does its GEMMs through the libblas.so.3 alternative, and the one
+// scripts/setup.sh installs, libopenblas0-serial (OpenBLAS 0.3.21, SINGLE_THREADED, built
+// without USE_LOCKING), is not safe to call from two threads at once: its buffer allocator
+// takes no lock, so two concurrent sgemm_ calls can pack into the same buffer. One forward in
+// a few hundred then came out wrong (by up to 60 m of root on 2 threads), and `bench
+// inbetween --threads 2` printed a different ablation L2P on every run. Nothing else in a
+// forward is shared (the modules are only read in eval mode; every tensor is the call's own),
+// so this one process-wide lock, held around the network's forward alone, makes concurrent
+// fill() calls on one net, or on two, bit-identical to one thread's. A serial BLAS gives no
+// parallelism to lose: the network already runs on one core (set_num_threads(1)), and the
+// features, placeholders and write-back around the forward stay outside the lock.
+std::mutex& forward_mutex() {
+  static std::mutex m;
+  return m;
+}
+}  // namespace
+
 struct TransitionNet::Impl {
   detail::TransitionModel model{nullptr};
   std::string source;
@@ -656,7 +675,11 @@ void TransitionNet::fill(motion::Motion& window, int past, int count) const {
   using torch::indexing::Slice;
   const auto batch = detail::make_batch({&window}, past, count);
   // predict() restricted to the gap frames (the only ones written).
-  auto res = impl_->model->forward_range(batch.input, past, past + count).index({0});
+  torch::Tensor res;
+  {
+    const std::lock_guard lock(forward_mutex());
+    res = impl_->model->forward_range(batch.input, past, past + count).index({0});
+  }
   res = res.reshape({detail::kNodes, 6, count}).permute({2, 0, 1});  // [n, 23, 6]
   const auto gap = Slice(past, past + count);
   auto rot = detail::matrix_from_rot6(batch.place_rot6.index({0, gap}) + res.index({Slice(), Slice(0, detail::kJoints)}))

@@ -73,7 +73,6 @@ class MetricAccumulator {
   const PositionStats* stats_;
   double l2q_sum_ = 0, l2p_sum_ = 0, npss_emd_ = 0, npss_weight_ = 0;
   std::size_t windows_ = 0, frames_ = 0;
-  std::vector<float> pred_features_, truth_features_;  // reused between windows
 };
 
 }  // namespace dancecraft::inbetween

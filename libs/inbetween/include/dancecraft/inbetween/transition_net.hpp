@@ -11,7 +11,9 @@
 
 namespace dancecraft::inbetween {
 
-// Weights loaded for inference (one thread).
+// Weights loaded for inference. fill() may be called on one net from any number of threads
+// at once, and gives each the bits one thread would get: the network's forward runs under a
+// process-wide lock (the system BLAS is not thread-safe), the rest of a call in parallel.
 class TransitionNet final : public Inbetweener {
  public:
   // Throws Error naming the file when it is missing, truncated or not this network's weights.
@@ -29,6 +31,7 @@ class TransitionNet final : public Inbetweener {
 // The synthesizer's entry point: 65 past frames and 65 target frames in, 30 frames out, all
 // on the canonical skeleton at 30 fps in the caller's world frame. With missing or corrupt
 // weights it warns once (warning()) and falls back to SLERP; it never throws for them.
+// Immutable after construction: one generator serves every session's worker thread at once.
 class TransitionGenerator {
  public:
   static constexpr int kPast = 65;
