@@ -63,6 +63,11 @@ dancecraft_warnings(bench_gathering)
 add_executable(bench_load load/load_bench.cpp)
 target_link_libraries(bench_load PRIVATE dancecraft::server Boost::headers Threads::Threads nlohmann_json::nlohmann_json)
 dancecraft_warnings(bench_load)
+# Viewers under attack (issue 25): slowloris, sockets that never read, audio floods, session
+# names, big GET/HEAD, each from a process of its own, side by side with the calm baseline.
+add_executable(bench_attack attack/attack_bench.cpp attack/attacks.cpp)
+target_link_libraries(bench_attack PRIVATE dancecraft::server Boost::headers Threads::Threads nlohmann_json::nlohmann_json)
+dancecraft_warnings(bench_attack)
 
 # Reaction to music start/stop/tempo change, and diversity between seeds.
 add_executable(bench_reaction dance/reaction_bench.cpp)

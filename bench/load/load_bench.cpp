@@ -33,11 +33,11 @@
 #include <thread>
 #include <vector>
 
+#include "../common_loopback.hpp"
 #include "dancecraft/audio/audio_buffer.hpp"
 #include "dancecraft/audio/decode.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/server/pose_frame.hpp"
-#include "../common_loopback.hpp"
 
 namespace asio = boost::asio;
 namespace beast = boost::beast;
@@ -49,16 +49,11 @@ using namespace dancecraft::bench;
 
 namespace {
 
-// The server, dancing to `song` looped (or, with song "", listening to browsers).
-Child start_server(const std::string& cli, const std::string& song, const std::string& library) {
-  return start_child(cli, {"serve", "--port", "0", "--audio", song.empty() ? "browser" : song, "--library", library,
-                           "--seconds", "600"});
-}
-
 // A kiosk's browser: streams the song in real time (a 20 ms block per 20 ms of a steady
 // timer, so a late tick sends what is due) over /ws/audio?session=NAME.
 struct AudioSender : std::enable_shared_from_this<AudioSender> {
-  AudioSender(asio::io_context& ioc, const std::vector<float>& pcm, double pcm_rate, std::size_t offset)
+  AudioSender(asio::io_context& ioc, const std::vector<float>& pcm, double pcm_rate,
+              std::size_t offset)
       : ws(ioc), timer(ioc), song(pcm), rate(pcm_rate), cursor(offset % pcm.size()) {}
   websocket::stream<beast::tcp_stream> ws;
   asio::steady_timer timer;
@@ -72,12 +67,14 @@ struct AudioSender : std::enable_shared_from_this<AudioSender> {
   bool open = false, failed = false, writing = false;
 
   void start(const tcp::endpoint& ep) {
-    beast::get_lowest_layer(ws).async_connect(ep, [self = shared_from_this()](beast::error_code ec) {
+    beast::get_lowest_layer(ws).async_connect(ep, [self =
+                                                       shared_from_this()](beast::error_code ec) {
       if (ec) return void(self->failed = true);
       beast::get_lowest_layer(self->ws).expires_never();
       self->ws.async_handshake("127.0.0.1", self->target, [self](beast::error_code e) {
         if (e) return void(self->failed = true);
-        self->header = nlohmann::json{{"rate", self->rate}, {"channels", 1}, {"format", "f32"}}.dump();
+        self->header =
+            nlohmann::json{{"rate", self->rate}, {"channels", 1}, {"format", "f32"}}.dump();
         self->ws.text(true);
         self->ws.async_write(asio::buffer(self->header), [self](beast::error_code e2, std::size_t) {
           if (e2) return void(self->failed = true);
@@ -96,7 +93,8 @@ struct AudioSender : std::enable_shared_from_this<AudioSender> {
       if (!self->writing) {
         const double due_s = std::chrono::duration<double>(Clock::now() - self->started).count();
         const auto due = static_cast<std::uint64_t>(due_s * self->rate);
-        const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(due - std::min(due, self->sent), 48000));
+        const std::size_t n = static_cast<std::size_t>(
+            std::min<std::uint64_t>(due - std::min(due, self->sent), 48000));
         if (n > 0) {
           self->block.resize(n);
           for (std::size_t i = 0; i < n; ++i) {
@@ -105,10 +103,11 @@ struct AudioSender : std::enable_shared_from_this<AudioSender> {
           }
           self->sent += n;
           self->writing = true;
-          self->ws.async_write(asio::buffer(self->block.data(), n * sizeof(float)), [self](beast::error_code e, std::size_t) {
-            self->writing = false;
-            if (e) self->open = false;
-          });
+          self->ws.async_write(asio::buffer(self->block.data(), n * sizeof(float)),
+                               [self](beast::error_code e, std::size_t) {
+                                 self->writing = false;
+                                 if (e) self->open = false;
+                               });
         }
       }
       self->tick();
@@ -133,9 +132,10 @@ struct Result {
 };
 
 // `sessions` > 0: kiosk load (one viewer and one audio sender per session, main idle).
-Result run(const std::string& cli, const std::string& song, const std::string& library, int viewers, double seconds,
-           int sessions = 0, const std::vector<float>* audio = nullptr, double audio_rate = 0) {
-  const Child server = start_server(cli, sessions > 0 ? "" : song, library);
+Result run(const std::string& cli, const std::string& song, const std::string& library, int viewers,
+           double seconds, int sessions = 0, const std::vector<float>* audio = nullptr,
+           double audio_rate = 0) {
+  const Child server = start_serve(cli, sessions > 0 ? "" : song, library);
   std::this_thread::sleep_for(std::chrono::seconds(2));  // the library loaded, the clock ticking
   Result r;
   r.viewers = viewers;
@@ -158,7 +158,8 @@ Result run(const std::string& cli, const std::string& song, const std::string& l
   for (int i = 0; i < sessions; ++i) {
     // Each kiosk plays the song from its own place, so the analyzers' hops do not all coincide
     // by content (their timing still does: all started together).
-    auto a = std::make_shared<AudioSender>(ioc, *audio, audio_rate, static_cast<std::size_t>(i * 7.3 * audio_rate));
+    auto a = std::make_shared<AudioSender>(ioc, *audio, audio_rate,
+                                           static_cast<std::size_t>(i * 7.3 * audio_rate));
     a->target = "/ws/audio?session=k" + std::to_string(i);
     a->start(ep);
     senders.push_back(a);
@@ -167,7 +168,8 @@ Result run(const std::string& cli, const std::string& song, const std::string& l
   const auto connect_deadline = Clock::now() + std::chrono::seconds(30);
   while (Clock::now() < connect_deadline) {
     ioc.run_for(std::chrono::milliseconds(100));
-    const auto n = std::count_if(all.begin(), all.end(), [](const auto& v) { return v->open || v->failed; });
+    const auto n =
+        std::count_if(all.begin(), all.end(), [](const auto& v) { return v->open || v->failed; });
     if (n == viewers) break;
   }
   // Settle: kiosks need their first 3 s window and a transition before they dance.
@@ -177,7 +179,8 @@ Result run(const std::string& cli, const std::string& song, const std::string& l
   measuring = true;
   ioc.run_for(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds)));
   measuring = false;
-  r.server_cpu = (cpu_s(server.pid) - cpu0) / std::chrono::duration<double>(Clock::now() - t0).count();
+  r.server_cpu =
+      (cpu_s(server.pid) - cpu0) / std::chrono::duration<double>(Clock::now() - t0).count();
   r.rss_after_kib = rss_kib(server.pid);
   r.sessions = sessions;
   for (int i = 0; i < sessions; ++i) {
@@ -198,15 +201,15 @@ Result run(const std::string& cli, const std::string& song, const std::string& l
     r.connected += v->open ? 1 : 0;
     r.gaps += v->gaps;
     frames += v->frames;
-    for (std::size_t i = 1; i < v->arrivals.size(); ++i) intervals.push_back(1000.0 * (v->arrivals[i] - v->arrivals[i - 1]));
+    for (std::size_t i = 1; i < v->arrivals.size(); ++i)
+      intervals.push_back(1000.0 * (v->arrivals[i] - v->arrivals[i - 1]));
   }
-  std::sort(intervals.begin(), intervals.end());
-  if (!intervals.empty()) {
-    r.p50_ms = intervals[intervals.size() / 2];
-    r.p99_ms = intervals[std::min(intervals.size() - 1, intervals.size() * 99 / 100)];
-    r.max_ms = intervals.back();
-  }
-  r.frames_per_viewer_per_s = r.connected > 0 ? static_cast<double>(frames) / r.connected / seconds : 0;
+  const Spread sp = spread(intervals);
+  r.p50_ms = sp.p50;
+  r.p99_ms = sp.p99;
+  r.max_ms = sp.max;
+  r.frames_per_viewer_per_s =
+      r.connected > 0 ? static_cast<double>(frames) / r.connected / seconds : 0;
   for (const auto& v : all) {
     beast::error_code ec;
     beast::get_lowest_layer(v->ws).socket().close(ec);
@@ -227,22 +230,31 @@ Result run(const std::string& cli, const std::string& song, const std::string& l
 int main(int argc, char** argv) {
   std::string cli = "build/tools/dancecraft/dancecraft", library = "build/library.dclib";
   std::string song = (dancecraft::core::default_data_dir() / "audio-examples" /
-                      "latin_tango_macleod_tango_de_manzana_first120s.ogg").string();
+                      "latin_tango_macleod_tango_de_manzana_first120s.ogg")
+                         .string();
   int viewers = 1000, sessions = 0;
   double seconds = 20;
   bool json = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
-    if (a == "--cli") cli = next();
-    else if (a == "--song") song = next();
-    else if (a == "--library") library = next();
-    else if (a == "--viewers") viewers = std::clamp(std::atoi(next().c_str()), 1, 10000);
-    else if (a == "--sessions") sessions = std::clamp(std::atoi(next().c_str()), 1, 64);
-    else if (a == "--seconds") seconds = std::clamp(std::atof(next().c_str()), 1.0, 300.0);
-    else if (a == "--json") json = true;
+    if (a == "--cli")
+      cli = next();
+    else if (a == "--song")
+      song = next();
+    else if (a == "--library")
+      library = next();
+    else if (a == "--viewers")
+      viewers = std::clamp(std::atoi(next().c_str()), 1, 10000);
+    else if (a == "--sessions")
+      sessions = std::clamp(std::atoi(next().c_str()), 1, 64);
+    else if (a == "--seconds")
+      seconds = std::clamp(std::atof(next().c_str()), 1.0, 300.0);
+    else if (a == "--json")
+      json = true;
     else {
-      std::cerr << "usage: bench_load [--cli FILE] [--song FILE] [--library FILE] [--viewers N | --sessions N] [--seconds S] [--json]\n";
+      std::cerr << "usage: bench_load [--cli FILE] [--song FILE] [--library FILE] [--viewers N | "
+                   "--sessions N] [--seconds S] [--json]\n";
       return 2;
     }
   }
@@ -257,22 +269,36 @@ int main(int argc, char** argv) {
       const dancecraft::audio::AudioBuffer buf = dancecraft::audio::decode_file(song);
       const std::vector<float> mono = dancecraft::audio::to_mono(buf);
       std::vector<Result> results;
-      for (int n : {1, sessions}) results.push_back(run(cli, song, library, 0, seconds, n, &mono, buf.sample_rate));
+      for (int n : {1, sessions})
+        results.push_back(run(cli, song, library, 0, seconds, n, &mono, buf.sample_rate));
       nlohmann::json out = nlohmann::json::array();
       if (!json)
-        std::printf("%8s %8s %8s %10s %10s %10s %6s %14s %10s %14s %13s\n", "sessions", "hearing", "dancing", "p50 ms",
-                    "p99 ms", "max ms", "gaps", "audio dropped", "server CPU", "server RSS MiB", "late / jumps");
+        std::printf("%8s %8s %8s %10s %10s %10s %6s %14s %10s %14s %13s\n", "sessions", "hearing",
+                    "dancing", "p50 ms", "p99 ms", "max ms", "gaps", "audio dropped", "server CPU",
+                    "server RSS MiB", "late / jumps");
       for (const Result& r : results) {
-        out.push_back({{"sessions", r.sessions}, {"hearing_music", r.hearing}, {"dancing", r.dancing},
-                       {"p50_interval_ms", r.p50_ms}, {"p99_interval_ms", r.p99_ms}, {"max_interval_ms", r.max_ms},
-                       {"sequence_gaps", r.gaps}, {"samples_sent", r.samples_sent}, {"samples_in", r.samples_in},
-                       {"samples_dropped", r.samples_dropped}, {"server_cpu_cores", r.server_cpu},
-                       {"seconds", r.seconds}, {"server_rss_after_kib", r.rss_after_kib},
-                       {"transitions", r.transitions}, {"late_switches", r.late_switches}});
+        out.push_back({{"sessions", r.sessions},
+                       {"hearing_music", r.hearing},
+                       {"dancing", r.dancing},
+                       {"p50_interval_ms", r.p50_ms},
+                       {"p99_interval_ms", r.p99_ms},
+                       {"max_interval_ms", r.max_ms},
+                       {"sequence_gaps", r.gaps},
+                       {"samples_sent", r.samples_sent},
+                       {"samples_in", r.samples_in},
+                       {"samples_dropped", r.samples_dropped},
+                       {"server_cpu_cores", r.server_cpu},
+                       {"seconds", r.seconds},
+                       {"server_rss_after_kib", r.rss_after_kib},
+                       {"transitions", r.transitions},
+                       {"late_switches", r.late_switches}});
         if (!json)
-          std::printf("%8d %8d %8d %10.1f %10.1f %10.1f %6llu %13.2f%% %9.2f %14.0f %5ld / %-5ld\n", r.sessions, r.hearing,
-                      r.dancing, r.p50_ms, r.p99_ms, r.max_ms, static_cast<unsigned long long>(r.gaps),
-                      r.samples_in ? 100.0 * static_cast<double>(r.samples_dropped) / static_cast<double>(r.samples_in) : 0.0,
+          std::printf("%8d %8d %8d %10.1f %10.1f %10.1f %6llu %13.2f%% %9.2f %14.0f %5ld / %-5ld\n",
+                      r.sessions, r.hearing, r.dancing, r.p50_ms, r.p99_ms, r.max_ms,
+                      static_cast<unsigned long long>(r.gaps),
+                      r.samples_in ? 100.0 * static_cast<double>(r.samples_dropped) /
+                                         static_cast<double>(r.samples_in)
+                                   : 0.0,
                       r.server_cpu, r.rss_after_kib / 1024.0, r.late_switches, r.transitions);
       }
       if (json) std::cout << out.dump(2) << "\n";
@@ -282,25 +308,34 @@ int main(int argc, char** argv) {
     for (int n : {1, viewers}) results.push_back(run(cli, song, library, n, seconds));
     nlohmann::json out = nlohmann::json::array();
     if (!json)
-      std::printf("%8s %9s %10s %10s %10s %12s %6s %14s\n", "viewers", "connected", "p50 ms", "p99 ms", "max ms",
-                  "fps/viewer", "gaps", "server RSS MiB");
+      std::printf("%8s %9s %10s %10s %10s %12s %6s %14s\n", "viewers", "connected", "p50 ms",
+                  "p99 ms", "max ms", "fps/viewer", "gaps", "server RSS MiB");
     for (const Result& r : results) {
       const double per_viewer_kib =
           r.viewers > 1 ? static_cast<double>(r.rss_after_kib - r.rss_before_kib) / r.viewers : 0.0;
-      out.push_back({{"viewers", r.viewers}, {"connected", r.connected}, {"seconds", r.seconds},
-                     {"p50_interval_ms", r.p50_ms}, {"p99_interval_ms", r.p99_ms}, {"max_interval_ms", r.max_ms},
-                     {"frames_per_viewer_per_s", r.frames_per_viewer_per_s}, {"sequence_gaps", r.gaps},
-                     {"server_rss_before_kib", r.rss_before_kib}, {"server_rss_after_kib", r.rss_after_kib},
+      out.push_back({{"viewers", r.viewers},
+                     {"connected", r.connected},
+                     {"seconds", r.seconds},
+                     {"p50_interval_ms", r.p50_ms},
+                     {"p99_interval_ms", r.p99_ms},
+                     {"max_interval_ms", r.max_ms},
+                     {"frames_per_viewer_per_s", r.frames_per_viewer_per_s},
+                     {"sequence_gaps", r.gaps},
+                     {"server_rss_before_kib", r.rss_before_kib},
+                     {"server_rss_after_kib", r.rss_after_kib},
                      {"server_kib_per_viewer", per_viewer_kib}});
       if (!json)
-        std::printf("%8d %9d %10.1f %10.1f %10.1f %12.2f %6llu %6.0f -> %.0f\n", r.viewers, r.connected, r.p50_ms,
-                    r.p99_ms, r.max_ms, r.frames_per_viewer_per_s, static_cast<unsigned long long>(r.gaps),
-                    r.rss_before_kib / 1024.0, r.rss_after_kib / 1024.0);
+        std::printf("%8d %9d %10.1f %10.1f %10.1f %12.2f %6llu %6.0f -> %.0f\n", r.viewers,
+                    r.connected, r.p50_ms, r.p99_ms, r.max_ms, r.frames_per_viewer_per_s,
+                    static_cast<unsigned long long>(r.gaps), r.rss_before_kib / 1024.0,
+                    r.rss_after_kib / 1024.0);
     }
-    if (json) std::cout << out.dump(2) << "\n";
+    if (json)
+      std::cout << out.dump(2) << "\n";
     else if (results.size() > 1)
       std::printf("server memory per viewer: %.1f KiB\n",
-                  static_cast<double>(results[1].rss_after_kib - results[1].rss_before_kib) / results[1].viewers);
+                  static_cast<double>(results[1].rss_after_kib - results[1].rss_before_kib) /
+                      results[1].viewers);
   } catch (const std::exception& e) {
     std::cerr << "bench_load: " << e.what() << "\n";
     return 1;
