@@ -25,6 +25,8 @@ find_package(Torch REQUIRED)
 # The server: Boost.Beast/Asio (header-only, Debian's libboost-dev) on threads.
 find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
+# TLS for https/wss (serve --tls-cert) and the operator's random token: Debian's OpenSSL.
+find_package(OpenSSL REQUIRED)
 # Avatars by URL are fetched with libcurl (Debian's libcurl4-openssl-dev).
 pkg_check_modules(CURL REQUIRED IMPORTED_TARGET libcurl)
 # NATS (libnats, core pub/sub): a gathering fanned out over edge processes (issue 8).

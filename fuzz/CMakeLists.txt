@@ -49,3 +49,20 @@ target_include_directories(server_input_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/libs/
     ${PROJECT_SOURCE_DIR}/libs/inbetween/include ${PROJECT_SOURCE_DIR}/libs/motion/include
     ${PROJECT_SOURCE_DIR}/libs/audio/include)
 target_link_libraries(server_input_fuzz PRIVATE Eigen3::Eigen)
+
+# What comes over the network (issue 25), each compiled from the server's own sources.
+set(_server_src ${PROJECT_SOURCE_DIR}/libs/server/src)
+set(_server_includes ${PROJECT_SOURCE_DIR}/libs/server/include ${PROJECT_SOURCE_DIR}/libs/synth/include
+    ${PROJECT_SOURCE_DIR}/libs/analysis/include ${PROJECT_SOURCE_DIR}/libs/inbetween/include
+    ${PROJECT_SOURCE_DIR}/libs/motion/include ${PROJECT_SOURCE_DIR}/libs/audio/include)
+dancecraft_fuzzer(http_request_fuzz SOURCE http_request_fuzz.cpp DEPS dancecraft::core Boost::headers OpenSSL::Crypto)
+target_sources(http_request_fuzz PRIVATE ${_server_src}/access.cpp ${_server_src}/query.cpp ${_server_src}/static_files.cpp)
+dancecraft_fuzzer(audio_socket_fuzz SOURCE audio_socket_fuzz.cpp DEPS dancecraft::core nlohmann_json::nlohmann_json)
+target_sources(audio_socket_fuzz PRIVATE ${_server_src}/json_input.cpp ${_server_src}/pcm.cpp)
+dancecraft_fuzzer(edge_message_fuzz SOURCE edge_message_fuzz.cpp DEPS dancecraft::core nlohmann_json::nlohmann_json PkgConfig::NATS)
+target_sources(edge_message_fuzz PRIVATE ${_server_src}/edge_directory.cpp ${_server_src}/json_input.cpp
+               ${_server_src}/nats_link.cpp ${_server_src}/pose_frame.cpp ${_server_src}/query.cpp)
+foreach(t http_request_fuzz audio_socket_fuzz edge_message_fuzz)
+  target_include_directories(${t} PRIVATE ${_server_includes})
+  target_link_libraries(${t} PRIVATE Eigen3::Eigen)
+endforeach()

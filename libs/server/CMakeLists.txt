@@ -5,7 +5,8 @@ file(GLOB SERVER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test/*_test
 dancecraft_library(server
   SOURCES ${SERVER_SOURCES}
   DEPS dancecraft::synth dancecraft::analysis dancecraft::inbetween dancecraft::motion dancecraft::core
-  PRIVATE_DEPS Boost::headers Threads::Threads nlohmann_json::nlohmann_json PkgConfig::CURL PkgConfig::NATS)
+  PRIVATE_DEPS Boost::headers Threads::Threads nlohmann_json::nlohmann_json PkgConfig::CURL PkgConfig::NATS
+               OpenSSL::SSL OpenSSL::Crypto)
 
 dancecraft_tests(server SOURCES ${SERVER_TESTS} DEPS dancecraft::server Boost::headers Threads::Threads nlohmann_json::nlohmann_json)
 if(TARGET server_test)

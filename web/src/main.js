@@ -205,6 +205,11 @@ setInterval(async () => {
   try {
     const s = await (await fetch(`${edges.current}/api/status${sessionQuery}`)).json();
     $('hud-clip').textContent = dancerLine(s);
+    // Music and the export are the operator's (the kiosk itself, or a phone that opened the
+    // operator's link); a viewer's buttons say so instead of failing.
+    document.body.dataset.operator = s.operator ? 'yes' : 'no';
+    const hint = s.operator ? '' : 'Only the operator plays music here: open the link (or QR code) the server printed';
+    for (const id of ['mic', 'music-file', 'export']) if ($(id)) $(id).title = hint;
   } catch { /* the server may be restarting */ }
 }, 1000);
 
@@ -226,7 +231,11 @@ if (session !== 'main') document.title = `DanceCraft · ${session}`;
 $('mic').onclick = async () => {
   try {
     if ($('mic').classList.toggle('on')) await audioLink.microphone(); else audioLink.stop();
-  } catch (e) { message(`microphone: ${e.message}`); $('mic').classList.remove('on'); }
+  } catch (e) {
+    const who = document.body.dataset.operator === 'no' ? ' (only the operator plays music here)' : '';
+    message(`microphone: ${e.message}${who}`);
+    $('mic').classList.remove('on');
+  }
 };
 $('music-file').onchange = async (e) => {
   const f = e.target.files[0];

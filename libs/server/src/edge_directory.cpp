@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <nlohmann/json.hpp>
 
+#include "dancecraft/core/error.hpp"
+#include "json_input.hpp"
+
 namespace dancecraft::server {
 
 namespace {
@@ -16,7 +19,8 @@ bool EdgeDirectory::valid_url(std::string_view u) {
   if (u.rfind("http://", 0) != 0 && u.rfind("https://", 0) != 0) return false;
   const std::size_t host = u.find("://") + 3;
   if (host >= u.size()) return false;
-  return std::all_of(u.begin(), u.end(), [](char c) { return c > 0x20 && c < 0x7f && c != '"' && c != '\\'; });
+  return std::all_of(u.begin(), u.end(),
+                     [](char c) { return c > 0x20 && c < 0x7f && c != '"' && c != '\\'; });
 }
 
 std::string EdgeDirectory::announcement(std::string_view url, std::size_t viewers, bool leaving) {
@@ -26,11 +30,21 @@ std::string EdgeDirectory::announcement(std::string_view url, std::size_t viewer
 }
 
 bool EdgeDirectory::heard(std::span<const std::byte> message, Clock::time_point now) {
+  // Anyone who may publish on the subject can send anything: read it strictly.
+  static const Schema schema = Schema("edge announcement")
+                                   .text("url", kMaxUrl)
+                                   .number("viewers", 0, kMaxViewers)
+                                   .boolean("leaving");
   const std::string_view text(reinterpret_cast<const char*>(message.data()), message.size());
-  const nlohmann::json j = message.size() <= 1024 ? nlohmann::json::parse(text, nullptr, false) : nlohmann::json();
-  const bool ok = j.is_object() && j.contains("url") && j["url"].is_string() && j.contains("viewers") &&
-                  j["viewers"].is_number() && j["viewers"].get<double>() >= 0 && j["viewers"].get<double>() <= kMaxViewers &&
-                  valid_url(j["url"].get<std::string>());
+  nlohmann::json j;
+  bool ok = false;
+  try {
+    j = parse_object(text, schema.source(), 1024, 2);
+    schema.validate(j);
+    ok = valid_url(j["url"].get<std::string>());
+  } catch (const Error&) {
+    ok = false;
+  }
   std::lock_guard lock(mutex_);
   if (!ok) {
     ++malformed_;
@@ -62,15 +76,18 @@ std::vector<EdgeInfo> EdgeDirectory::live(Clock::time_point now) const {
     std::lock_guard lock(mutex_);
     const auto limit = std::chrono::duration<double>(expiry_s_);
     for (const auto& [url, e] : edges_)
-      if (now - e.seen <= limit) out.push_back({url, e.viewers, std::chrono::duration<double>(now - e.seen).count()});
+      if (now - e.seen <= limit)
+        out.push_back({url, e.viewers, std::chrono::duration<double>(now - e.seen).count()});
   }
-  std::stable_sort(out.begin(), out.end(), [](const EdgeInfo& a, const EdgeInfo& b) { return a.viewers < b.viewers; });
+  std::stable_sort(out.begin(), out.end(),
+                   [](const EdgeInfo& a, const EdgeInfo& b) { return a.viewers < b.viewers; });
   return out;
 }
 
 std::string EdgeDirectory::json(Clock::time_point now) const {
   nlohmann::json list = nlohmann::json::array();
-  for (const EdgeInfo& e : live(now)) list.push_back({{"url", e.url}, {"viewers", e.viewers}, {"age_s", e.age_s}});
+  for (const EdgeInfo& e : live(now))
+    list.push_back({{"url", e.url}, {"viewers", e.viewers}, {"age_s", e.age_s}});
   return nlohmann::json{{"edges", list}}.dump();
 }
 

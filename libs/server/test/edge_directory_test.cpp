@@ -11,14 +11,17 @@ namespace {
 
 using namespace std::chrono_literals;
 
-std::span<const std::byte> bytes(const std::string& s) { return std::as_bytes(std::span(s.data(), s.size())); }
+std::span<const std::byte> bytes(const std::string& s) {
+  return std::as_bytes(std::span(s.data(), s.size()));
+}
 
 TEST(EdgeDirectory, ListsLiveEdgesFewestViewersFirstAndForgetsSilentOnes) {
   EdgeDirectory d(3.0);
   const auto t0 = EdgeDirectory::Clock::now();
   ASSERT_TRUE(d.heard(bytes(EdgeDirectory::announcement("http://10.0.0.2:8080", 900)), t0));
   ASSERT_TRUE(d.heard(bytes(EdgeDirectory::announcement("http://10.0.0.1:8080", 12)), t0));
-  ASSERT_TRUE(d.heard(bytes(EdgeDirectory::announcement("https://edge-3.example:443", 12)), t0 + 1s));
+  ASSERT_TRUE(
+      d.heard(bytes(EdgeDirectory::announcement("https://edge-3.example:443", 12)), t0 + 1s));
   auto live = d.live(t0 + 1s);
   ASSERT_EQ(live.size(), 3u);
   EXPECT_EQ(live[0].url, "http://10.0.0.1:8080");  // 12 viewers; ties by URL
@@ -47,8 +50,10 @@ TEST(EdgeDirectory, ForgetsAnEdgeThatSaysItIsLeaving) {
   ASSERT_TRUE(d.heard(bytes(EdgeDirectory::announcement("http://a:1", 3, true))));
   ASSERT_EQ(d.live().size(), 1u);
   EXPECT_EQ(d.live()[0].url, "http://b:1");
-  // "leaving" of the wrong type is not a crash: the edge is simply heard.
-  EXPECT_TRUE(d.heard(bytes(R"({"url": "http://b:1", "viewers": 1, "leaving": "yes"})")));
+  // "leaving" of the wrong type, or a key twice, is not a crash: the message is refused whole.
+  EXPECT_FALSE(d.heard(bytes(R"({"url": "http://b:1", "viewers": 1, "leaving": "yes"})")));
+  EXPECT_FALSE(d.heard(bytes(R"({"url": "http://b:1", "viewers": 1, "viewers": 9})")));
+  EXPECT_EQ(d.malformed(), 2u);
   EXPECT_EQ(d.live().size(), 1u);
   EXPECT_TRUE(EdgeDirectory::valid_url("https://edge-1.example:8443"));
   EXPECT_FALSE(EdgeDirectory::valid_url("edge-1.example:8443"));
@@ -58,12 +63,22 @@ TEST(EdgeDirectory, DropsAndCountsMalformedAnnouncements) {
   EdgeDirectory d;
   const std::string too_long = "http://" + std::string(300, 'a');
   const std::vector<std::string> bad = {
-      "", "not json", "[]", R"({"url": "http://a:1"})", R"({"viewers": 3})", R"({"url": 7, "viewers": 3})",
-      R"({"url": "ftp://a:1", "viewers": 3})", R"x({"url": "javascript:alert(1)", "viewers": 3})x",
-      R"({"url": "http://", "viewers": 3})", R"({"url": "http://a b", "viewers": 3})",
-      R"({"url": "http://a:1", "viewers": -1})", R"({"url": "http://a:1", "viewers": 1e300})",
-      R"({"url": "http://a:1", "viewers": "many"})", "{\"url\": \"" + too_long + "\", \"viewers\": 1}",
-      std::string("{\"url\": \"http://a\x01:1\", \"viewers\": 1}"), std::string(5000, '{')};
+      "",
+      "not json",
+      "[]",
+      R"({"url": "http://a:1"})",
+      R"({"viewers": 3})",
+      R"({"url": 7, "viewers": 3})",
+      R"({"url": "ftp://a:1", "viewers": 3})",
+      R"x({"url": "javascript:alert(1)", "viewers": 3})x",
+      R"({"url": "http://", "viewers": 3})",
+      R"({"url": "http://a b", "viewers": 3})",
+      R"({"url": "http://a:1", "viewers": -1})",
+      R"({"url": "http://a:1", "viewers": 1e300})",
+      R"({"url": "http://a:1", "viewers": "many"})",
+      "{\"url\": \"" + too_long + "\", \"viewers\": 1}",
+      std::string("{\"url\": \"http://a\x01:1\", \"viewers\": 1}"),
+      std::string(5000, '{')};
   for (const std::string& m : bad) EXPECT_FALSE(d.heard(bytes(m))) << m;
   EXPECT_EQ(d.malformed(), bad.size());
   EXPECT_TRUE(d.live().empty());

@@ -26,7 +26,8 @@ PoseFrame sample_frame() {
   std::normal_distribution<float> n;
   for (Quat& q : f.pose.rotations) q = Quat(n(rng), n(rng), n(rng), n(rng)).normalized();
   f.pose.root = Vec3(0.1f, 0.95f, -2.5f);
-  for (std::size_t i = 0; i < f.pose.face.size(); ++i) f.pose.face[i] = 0.1f * static_cast<float>(i);
+  for (std::size_t i = 0; i < f.pose.face.size(); ++i)
+    f.pose.face[i] = 0.1f * static_cast<float>(i);
   return f;
 }
 
@@ -46,7 +47,8 @@ TEST(PoseFrame, RoundTripsEveryField) {
   EXPECT_EQ(g.tempo_bpm, f.tempo_bpm);
   EXPECT_EQ(g.energy, f.energy);
   EXPECT_EQ(g.pose.root, f.pose.root);
-  for (std::size_t j = 0; j < f.pose.rotations.size(); ++j) EXPECT_EQ(g.pose.rotations[j].coeffs(), f.pose.rotations[j].coeffs());
+  for (std::size_t j = 0; j < f.pose.rotations.size(); ++j)
+    EXPECT_EQ(g.pose.rotations[j].coeffs(), f.pose.rotations[j].coeffs());
   EXPECT_EQ(g.pose.face, f.pose.face);
 }
 
@@ -73,7 +75,9 @@ TEST(PoseFrame, LayoutIsTheDocumentedOne) {
 
 TEST(PoseFrame, BadFramesAreErrorsNamingTheSource) {
   std::vector<std::byte> b = encoded(sample_frame());
-  EXPECT_NE(error_of([&] { (void)decode_pose_frame(std::span(b).first(100), "edge 3"); }).find("edge 3"), std::string::npos);
+  EXPECT_NE(
+      error_of([&] { (void)decode_pose_frame(std::span(b).first(100), "edge 3"); }).find("edge 3"),
+      std::string::npos);
   auto corrupt = [&](std::size_t at, std::byte v) {
     std::vector<std::byte> c = b;
     c[at] = v;

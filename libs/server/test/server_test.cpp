@@ -1,133 +1,13 @@
 // The server end to end on loopback: pages, the status API, avatars, the viewer socket's
 // frames, audio in over a socket making the dancer dance, and hostile input.
-#include "dancecraft/server/server.hpp"
-
 #include <gtest/gtest.h>
-#include <unistd.h>
 
-#include <utility>  // before Boost 1.74's asio (it uses std::exchange unincluded)
-
-#include <boost/asio.hpp>
-#include <boost/beast.hpp>
-#include <boost/beast/websocket.hpp>
-#include <atomic>
-#include <chrono>
-#include <filesystem>
-#include <fstream>
-#include <functional>
-#include <nlohmann/json.hpp>
-#include <set>
-#include <thread>
-
-#include "../../synth/test/synth_test_clips.hpp"
-#include "dancecraft/audio/audio_buffer.hpp"
-#include "dancecraft/audio/decode.hpp"
-#include "dancecraft/core/data_path.hpp"
-#include "dancecraft/core/error.hpp"
-#include "dancecraft/motion/bvh.hpp"
+#include "server_world.hpp"
 
 namespace dancecraft::server {
 namespace {
 
-namespace fs = std::filesystem;
-namespace asio = boost::asio;
-namespace beast = boost::beast;
-namespace http = beast::http;
-namespace websocket = beast::websocket;
-using tcp = asio::ip::tcp;
-using motion::ClipKind;
-
-const fs::path kData = DANCECRAFT_TEST_DATA;
-
-struct World {
-  motion::Library lib;
-  std::vector<synth::Segment> segments;
-  std::shared_ptr<const inbetween::TransitionGenerator> slerp =
-      std::make_shared<inbetween::TransitionGenerator>("/nonexistent/weights.safetensors");
-  std::shared_ptr<const analysis::AnalyzerModels> models =
-      analysis::load_analyzer_models(core::resolve_models_dir(std::nullopt));
-  // One folder per process: ctest runs these tests in parallel, and a World that ends removes
-  // its folder (a shared one vanished under another test: a 404 for "/").
-  fs::path web = fs::temp_directory_path() / ("dancecraft_server_test_web_" + std::to_string(getpid()));
-  std::unique_ptr<Stage> stage;
-  std::unique_ptr<Server> server;
-
-  // `sessions`: named sessions allowed (a factory like serve's), with these limits.
-  explicit World(double rate = 44100, std::vector<std::string> fetch_allow = {}, bool sessions = false,
-                 std::size_t max_sessions = 64, double idle_s = 60) {
-    lib.clips.push_back(synth::test::clip("d/a", ClipKind::kDance, "salsa", synth::test::flapping(0.5f, 20.0f, 1.4f)));
-    lib.clips.push_back(synth::test::clip("d/b", ClipKind::kDance, "waltz", synth::test::flapping(1.0f, 20.0f, 1.2f)));
-    lib.clips.push_back(synth::test::clip("i/stand", ClipKind::kIdle, "idle", synth::test::flapping(0.0f, 10.0f)));
-    segments = synth::cut_segments(lib);
-    fs::create_directories(web);
-    std::ofstream(web / "index.html") << "<!doctype html><title>DanceCraft</title>";
-    stage = std::make_unique<Stage>(lib, segments, slerp, models, rate);
-    ServerOptions o;
-    o.port = 0;
-    o.web_root = web;
-    o.avatars_dir = kData / "avatars";
-    o.fetch.allow_addresses = std::move(fetch_allow);
-    o.max_sessions = max_sessions;
-    o.session_idle_s = idle_s;
-    StageFactory factory;
-    if (sessions)
-      factory = [this](const std::string&) { return std::make_unique<Stage>(lib, segments, slerp, models, 48000.0); };
-    server = std::make_unique<Server>(o, *stage, LoopedAudio{}, factory);
-    server->start();
-  }
-  ~World() {
-    server->stop();
-    fs::remove_all(web);
-  }
-  unsigned short port() const { return server->port(); }
-};
-
-struct Reply {
-  unsigned status = 0;
-  std::string body, type;
-};
-
-Reply get(unsigned short port, const std::string& target, http::verb verb = http::verb::get) {
-  asio::io_context ioc;
-  beast::tcp_stream s(ioc);
-  s.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
-  http::request<http::string_body> req{verb, target, 11};
-  req.set(http::field::host, "localhost");
-  http::write(s, req);
-  beast::flat_buffer buf;
-  http::response_parser<http::string_body> p;
-  p.body_limit(64 * 1024 * 1024);
-  http::read(s, buf, p);
-  return {p.get().result_int(), p.get().body(), std::string(p.get()[http::field::content_type])};
-}
-
-// Sends raw bytes and returns whatever comes back before the server closes the connection.
-std::string raw(unsigned short port, const std::string& bytes) {
-  asio::io_context ioc;
-  tcp::socket s(ioc);
-  s.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
-  asio::write(s, asio::buffer(bytes));
-  std::string out;
-  beast::error_code ec;
-  char chunk[4096];
-  for (;;) {
-    const std::size_t n = s.read_some(asio::buffer(chunk), ec);
-    if (ec) break;
-    out.append(chunk, n);
-  }
-  return out;
-}
-
-std::string testing_err(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const dancecraft::Error& e) {
-    return e.what();
-  }
-  return "";
-}
-
-nlohmann::json status(unsigned short port) { return nlohmann::json::parse(get(port, "/api/status").body); }
+using namespace test;
 
 TEST(Server, ServesThePageTheStatusAndTheAvatars) {
   World w;
@@ -190,7 +70,8 @@ TEST(Server, AViewerGetsAHelloThenThirtyFramesASecondInOrder) {
     frames.push_back(decode_pose_frame({static_cast<const std::byte*>(d.data()), d.size()}, "ws"));
     buf.clear();
   }
-  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_GT(elapsed, 0.8);  // 30 intervals at 30 fps
   EXPECT_LT(elapsed, 2.0);
   for (std::size_t i = 1; i < frames.size(); ++i) {
@@ -204,14 +85,16 @@ TEST(Server, AViewerGetsAHelloThenThirtyFramesASecondInOrder) {
 
 TEST(Server, MusicOverTheAudioSocketMakesItDance) {
   World w;
-  const audio::AudioBuffer song = audio::decode_file(kData / "audio-examples" / "electronic_nekodex_welcome_to_osu.ogg");
+  const audio::AudioBuffer song =
+      audio::decode_file(kData / "audio-examples" / "electronic_nekodex_welcome_to_osu.ogg");
   ASSERT_EQ(song.channels, 2);
   asio::io_context ioc;
   websocket::stream<tcp::socket> ws(ioc);
   ws.next_layer().connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), w.port()));
   ws.handshake("localhost", "/ws/audio");
   ws.text(true);
-  ws.write(asio::buffer(nlohmann::json{{"rate", song.sample_rate}, {"channels", 2}, {"format", "s16"}}.dump()));
+  ws.write(asio::buffer(
+      nlohmann::json{{"rate", song.sample_rate}, {"channels", 2}, {"format", "s16"}}.dump()));
   ws.binary(true);
   // 12 s of the song from 20 s in, as 16-bit stereo in 50 ms blocks, four times real time.
   const std::size_t block = static_cast<std::size_t>(song.sample_rate / 20);
@@ -222,7 +105,8 @@ TEST(Server, MusicOverTheAudioSocketMakesItDance) {
   for (std::size_t b = 0; b < 240 && !(danced && b >= 120); ++b) {
     const std::size_t first = static_cast<std::size_t>(20 * song.sample_rate) + b * block;
     for (std::size_t i = 0; i < block * 2; ++i)
-      pcm[i] = static_cast<std::int16_t>(std::clamp(song.samples[first * 2 + i], -1.0f, 1.0f) * 32767.0f);
+      pcm[i] = static_cast<std::int16_t>(std::clamp(song.samples[first * 2 + i], -1.0f, 1.0f) *
+                                         32767.0f);
     ws.write(asio::buffer(pcm.data(), pcm.size() * 2));
     std::this_thread::sleep_for(std::chrono::microseconds(12500));
     if (b % 10 == 9) {
@@ -243,13 +127,17 @@ TEST(Server, MusicOverTheAudioSocketMakesItDance) {
 // Streams `seconds` of a song from `from_s` as 16-bit stereo into session `name`, four times
 // real time, in 50 ms blocks; returns the socket, still open.
 std::unique_ptr<websocket::stream<tcp::socket>> feed(asio::io_context& ioc, unsigned short port,
-                                                     const std::string& name, const audio::AudioBuffer& song,
-                                                     double from_s, double seconds) {
+                                                     const std::string& name,
+                                                     const audio::AudioBuffer& song, double from_s,
+                                                     double seconds) {
   auto ws = std::make_unique<websocket::stream<tcp::socket>>(ioc);
   ws->next_layer().connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
   ws->handshake("localhost", "/ws/audio?session=" + name);
   ws->text(true);
-  ws->write(asio::buffer(nlohmann::json{{"rate", song.sample_rate}, {"channels", song.channels}, {"format", "s16"}}.dump()));
+  ws->write(asio::buffer(nlohmann::json{
+      {"rate", song.sample_rate},
+      {"channels", song.channels},
+      {"format", "s16"}}.dump()));
   ws->binary(true);
   const auto block = static_cast<std::size_t>(song.sample_rate / 20);
   const auto ch = static_cast<std::size_t>(song.channels);
@@ -257,7 +145,8 @@ std::unique_ptr<websocket::stream<tcp::socket>> feed(asio::io_context& ioc, unsi
   for (std::size_t b = 0; b < static_cast<std::size_t>(seconds * 20); ++b) {
     const std::size_t first = static_cast<std::size_t>(from_s * song.sample_rate) + b * block;
     for (std::size_t i = 0; i < block * ch; ++i)
-      pcm[i] = static_cast<std::int16_t>(std::clamp(song.samples[first * ch + i], -1.0f, 1.0f) * 32767.0f);
+      pcm[i] = static_cast<std::int16_t>(std::clamp(song.samples[first * ch + i], -1.0f, 1.0f) *
+                                         32767.0f);
     ws->write(asio::buffer(pcm.data(), pcm.size() * 2));
     std::this_thread::sleep_for(std::chrono::microseconds(12500));
   }
@@ -266,7 +155,8 @@ std::unique_ptr<websocket::stream<tcp::socket>> feed(asio::io_context& ioc, unsi
 
 TEST(Server, EachKioskSessionDancesToItsOwnAudio) {
   World w(44100, {}, true);
-  const audio::AudioBuffer song = audio::decode_file(kData / "audio-examples" / "electronic_nekodex_welcome_to_osu.ogg");
+  const audio::AudioBuffer song =
+      audio::decode_file(kData / "audio-examples" / "electronic_nekodex_welcome_to_osu.ogg");
   // Session b exists (a viewer watches it) but hears nothing; session a gets 8 s of music.
   asio::io_context ioc;
   websocket::stream<tcp::socket> viewer(ioc);
@@ -299,7 +189,8 @@ TEST(Server, EachKioskSessionDancesToItsOwnAudio) {
     buf.clear();
     viewer.read(buf);
     const auto d = buf.cdata();
-    const PoseFrame f = decode_pose_frame({static_cast<const std::byte*>(d.data()), d.size()}, "ws");
+    const PoseFrame f =
+        decode_pose_frame({static_cast<const std::byte*>(d.data()), d.size()}, "ws");
     if (i > 0) {
       EXPECT_EQ(f.sequence, last + 1);
     }
@@ -316,8 +207,10 @@ TEST(Server, RefusesBadUnknownAndTooManySessionsAndClosesIdleOnes) {
     World only_main;  // no factory: main only
     EXPECT_EQ(get(only_main.port(), "/api/status?session=main").status, 200u);
     EXPECT_EQ(get(only_main.port(), "/api/status?session=other").status, 404u);
-    const std::string upgrade = "GET /ws?session=other HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-                                "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n";
+    const std::string upgrade =
+        "GET /ws?session=other HTTP/1.1\r\nHost: localhost\r\nUpgrade: websocket\r\nConnection: "
+        "Upgrade\r\n"
+        "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n";
     const std::string reply = raw(only_main.port(), upgrade);
     EXPECT_NE(reply.find("404"), std::string::npos) << reply;
     EXPECT_NE(reply.find("only main"), std::string::npos) << reply;
@@ -338,9 +231,11 @@ TEST(Server, RefusesBadUnknownAndTooManySessionsAndClosesIdleOnes) {
   auto y = open_viewer(ioc, "y");
   ASSERT_TRUE(x && y);
   EXPECT_EQ(open_viewer(ioc, "z"), nullptr);  // past max_sessions = 2 named ones
-  const std::string reply = raw(w.port(), "GET /ws?session=z HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\n"
-                                          "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
-                                          "Sec-WebSocket-Version: 13\r\n\r\n");
+  const std::string reply =
+      raw(w.port(),
+          "GET /ws?session=z HTTP/1.1\r\nHost: localhost\r\nUpgrade: websocket\r\n"
+          "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+          "Sec-WebSocket-Version: 13\r\n\r\n");
   EXPECT_NE(reply.find("503"), std::string::npos) << reply;
   EXPECT_NE(reply.find("too many sessions"), std::string::npos) << reply;
   // x is left: closed after 0.5 s unused (the sweep runs each second); y is still watched.
@@ -364,8 +259,11 @@ TEST(Server, RefusesBadUnknownAndTooManySessionsAndClosesIdleOnes) {
 TEST(Server, HostileInputGetsAnAnswerOrAClosedSocketAndTheServerGoesOn) {
   World w;
   EXPECT_NE(raw(w.port(), "GARBAGE\r\n\r\n").find("400"), std::string::npos);
-  EXPECT_NE(raw(w.port(), "GET / HTTP/1.1\r\nX-Big: " + std::string(20000, 'a') + "\r\n\r\n").find("400"), std::string::npos);
-  EXPECT_NE(raw(w.port(), "GET / HTTP/1.1\r\nContent-Length: 999999999\r\n\r\n").find("400"), std::string::npos);
+  EXPECT_NE(
+      raw(w.port(), "GET / HTTP/1.1\r\nX-Big: " + std::string(20000, 'a') + "\r\n\r\n").find("400"),
+      std::string::npos);
+  EXPECT_NE(raw(w.port(), "GET / HTTP/1.1\r\nContent-Length: 999999999\r\n\r\n").find("400"),
+            std::string::npos);
   // Audio sockets that break the protocol are closed with a reason.
   auto audio_session = [&](const std::function<void(websocket::stream<tcp::socket>&)>& send) {
     asio::io_context ioc;
@@ -376,15 +274,22 @@ TEST(Server, HostileInputGetsAnAnswerOrAClosedSocketAndTheServerGoesOn) {
     beast::flat_buffer buf;
     beast::error_code ec;
     ws.read(buf, ec);
-    return ec == websocket::error::closed ? std::string(ws.reason().reason.c_str()) : "not closed: " + ec.message();
+    return ec == websocket::error::closed ? std::string(ws.reason().reason.c_str())
+                                          : "not closed: " + ec.message();
   };
   const auto text = [](websocket::stream<tcp::socket>& ws, const std::string& t) {
     ws.text(true);
     ws.write(asio::buffer(t));
   };
-  EXPECT_NE(audio_session([&](auto& ws) { text(ws, "{not json"); }).find("JSON"), std::string::npos);
-  EXPECT_NE(audio_session([&](auto& ws) { text(ws, R"({"rate": 5, "channels": 1})"); }).find("rate"), std::string::npos);
-  EXPECT_NE(audio_session([&](auto& ws) { text(ws, R"({"rate": 48000, "format": "mp3"})"); }).find("format"), std::string::npos);
+  EXPECT_NE(audio_session([&](auto& ws) { text(ws, "{not json"); }).find("JSON"),
+            std::string::npos);
+  EXPECT_NE(
+      audio_session([&](auto& ws) { text(ws, R"({"rate": 5, "channels": 1})"); }).find("rate"),
+      std::string::npos);
+  EXPECT_NE(audio_session([&](auto& ws) {
+              text(ws, R"({"rate": 48000, "format": "mp3"})");
+            }).find("format"),
+            std::string::npos);
   EXPECT_NE(audio_session([&](auto& ws) {
               ws.binary(true);
               ws.write(asio::buffer(std::string(64, 'x')));
@@ -420,11 +325,13 @@ TEST(Server, HostileInputGetsAnAnswerOrAClosedSocketAndTheServerGoesOn) {
 }
 
 TEST(AvatarFetch, ForbiddenAddressClasses) {
-  for (const char* a : {"127.0.0.1", "127.9.9.9", "10.1.2.3", "172.16.0.1", "172.31.255.255", "192.168.1.1",
-                        "169.254.169.254", "100.64.0.1", "0.0.0.0", "224.0.0.1", "255.255.255.255", "::1", "::",
-                        "fe80::1", "fc00::1", "fd00:ec2::254", "::ffff:127.0.0.1", "::ffff:10.0.0.1", "ff02::1"})
+  for (const char* a : {"127.0.0.1", "127.9.9.9", "10.1.2.3", "172.16.0.1", "172.31.255.255",
+                        "192.168.1.1", "169.254.169.254", "100.64.0.1", "0.0.0.0", "224.0.0.1",
+                        "255.255.255.255", "::1", "::", "fe80::1", "fc00::1", "fd00:ec2::254",
+                        "::ffff:127.0.0.1", "::ffff:10.0.0.1", "ff02::1"})
     EXPECT_TRUE(is_forbidden_address(a)) << a;
-  for (const char* a : {"8.8.8.8", "93.184.216.34", "172.32.0.1", "192.169.0.1", "2606:4700::1111", "::ffff:8.8.8.8"})
+  for (const char* a : {"8.8.8.8", "93.184.216.34", "172.32.0.1", "192.169.0.1", "2606:4700::1111",
+                        "::ffff:8.8.8.8"})
     EXPECT_FALSE(is_forbidden_address(a)) << a;
   EXPECT_FALSE(is_forbidden_address("not an address"));
 }
@@ -440,8 +347,11 @@ TEST(AvatarFetch, RefusesWhatIsNotAnHttpGlbFromAPublicAddress) {
   };
   EXPECT_NE(err("file:///etc/passwd").find("only http"), std::string::npos);
   EXPECT_NE(err("ftp://example.com/a.glb").find("only http"), std::string::npos);
-  EXPECT_NE(err("http://169.254.169.254/latest/meta-data/").find("refused to connect to 169.254.169.254"), std::string::npos);
-  EXPECT_NE(err("http://127.0.0.1:9/a.glb").find("refused to connect to 127.0.0.1"), std::string::npos);
+  EXPECT_NE(
+      err("http://169.254.169.254/latest/meta-data/").find("refused to connect to 169.254.169.254"),
+      std::string::npos);
+  EXPECT_NE(err("http://127.0.0.1:9/a.glb").find("refused to connect to 127.0.0.1"),
+            std::string::npos);
   EXPECT_NE(err("http://[::1]:9/a.glb").find("refused to connect to ::1"), std::string::npos);
   World w;  // a loopback server with the shared avatars, allowed by name below
   FetchPolicy allow;
@@ -453,34 +363,42 @@ TEST(AvatarFetch, RefusesWhatIsNotAnHttpGlbFromAPublicAddress) {
   EXPECT_NE(err(base + "/avatars/missing.glb", allow).find("404"), std::string::npos);
   FetchPolicy small = allow;
   small.max_bytes = 1000;
-  EXPECT_NE(err(base + "/avatars/khronos-cesiumman.glb", small).find("larger than"), std::string::npos);
+  EXPECT_NE(err(base + "/avatars/khronos-cesiumman.glb", small).find("larger than"),
+            std::string::npos);
   EXPECT_NO_THROW(check_glb(glb, "cesium"));
   std::string truncated = glb.substr(0, glb.size() - 10);
-  EXPECT_NE(testing_err([&] { check_glb(truncated, "cut.glb"); }).find("cut.glb"), std::string::npos);
+  EXPECT_NE(testing_err([&] { check_glb(truncated, "cut.glb"); }).find("cut.glb"),
+            std::string::npos);
 }
 
 // A GLB of one JSON chunk (no binary chunk), padded as the spec asks.
 std::string glb_of(std::string json) {
   while (json.size() % 4) json += ' ';
-  const auto u32 = [](std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
-  return "glTF" + u32(2) + u32(static_cast<std::uint32_t>(12 + 8 + json.size())) + u32(static_cast<std::uint32_t>(json.size())) +
-         "JSON" + json;
+  const auto u32 = [](std::uint32_t v) {
+    return std::string(reinterpret_cast<const char*>(&v), 4);
+  };
+  return "glTF" + u32(2) + u32(static_cast<std::uint32_t>(12 + 8 + json.size())) +
+         u32(static_cast<std::uint32_t>(json.size())) + "JSON" + json;
 }
 
 // The whole file is imported, not only its header: a consistent header around a broken or
 // rigless glTF is refused, naming the source; every avatar in the data passes.
 TEST(AvatarFetch, ChecksTheWholeGlbAndThatItHasARig) {
-  const std::string rigless = glb_of(R"({"asset":{"version":"2.0"},"nodes":[{"name":"box"}],"scenes":[{"nodes":[0]}],"scene":0})");
+  const std::string rigless = glb_of(
+      R"({"asset":{"version":"2.0"},"nodes":[{"name":"box"}],"scenes":[{"nodes":[0]}],"scene":0})");
   EXPECT_NO_THROW(check_glb(rigless, "box.glb"));  // the header alone is fine
   const std::string e1 = testing_err([&] { check_avatar(rigless, "box.glb"); });
   EXPECT_NE(e1.find("box.glb"), std::string::npos) << e1;
   EXPECT_NE(e1.find("rig"), std::string::npos) << e1;
-  const std::string broken = glb_of(R"({"asset":{"version":"2.0"},"nodes":[{"children":[7]}],"skins":[{"joints":[0,9]}]})");
+  const std::string broken = glb_of(
+      R"({"asset":{"version":"2.0"},"nodes":[{"children":[7]}],"skins":[{"joints":[0,9]}]})");
   const std::string e2 = testing_err([&] { check_avatar(broken, "broken.glb"); });
   EXPECT_NE(e2.find("broken.glb"), std::string::npos) << e2;
   const std::string junk = glb_of("{not json at all");
-  EXPECT_NE(testing_err([&] { check_avatar(junk, "junk.glb"); }).find("junk.glb"), std::string::npos);
-  for (const auto& f : std::filesystem::directory_iterator(dancecraft::core::default_data_dir() / "avatars")) {
+  EXPECT_NE(testing_err([&] { check_avatar(junk, "junk.glb"); }).find("junk.glb"),
+            std::string::npos);
+  for (const auto& f :
+       std::filesystem::directory_iterator(dancecraft::core::default_data_dir() / "avatars")) {
     const std::string ext = f.path().extension().string();
     if (ext != ".glb" && ext != ".vrm") continue;
     std::ifstream in(f.path(), std::ios::binary);
@@ -521,17 +439,21 @@ struct Redirector {
     }
     thread.join();
   }
-  std::string url() const { return "http://127.0.0.1:" + std::to_string(acceptor.local_endpoint().port()) + "/me.glb"; }
+  std::string url() const {
+    return "http://127.0.0.1:" + std::to_string(acceptor.local_endpoint().port()) + "/me.glb";
+  }
 };
 
 TEST(AvatarFetch, ChecksTheAddressOfEveryRedirect) {
-  World w;  // serves the shared avatars on 127.0.0.1 and, being loopback, is reachable as 127.0.0.2 too
+  World w;  // serves the shared avatars on 127.0.0.1 and, being loopback, is reachable as 127.0.0.2
+            // too
   FetchPolicy allow;
   allow.allow_addresses = {"127.0.0.1"};  // the first hop is allowed, 127.0.0.2 is not
   const std::string avatar = "/avatars/khronos-cesiumman.glb";
   {
     Redirector r("http://127.0.0.1:" + std::to_string(w.port()) + avatar);
-    EXPECT_EQ(fetch_avatar(r.url(), allow).substr(0, 4), "glTF");  // an allowed redirect is followed
+    EXPECT_EQ(fetch_avatar(r.url(), allow).substr(0, 4),
+              "glTF");  // an allowed redirect is followed
   }
   {
     Redirector r("http://127.0.0.2:" + std::to_string(w.port()) + avatar);
@@ -551,13 +473,17 @@ TEST(AvatarFetch, ChecksTheAddressOfEveryRedirect) {
 
 TEST(Server, FetchesAVisitorsAvatarOnlyWhereThePolicyAllows) {
   World strict;  // default policy: its own loopback address is refused
-  const std::string self_url = "http://127.0.0.1:" + std::to_string(strict.port()) + "/avatars/khronos-cesiumman.glb";
+  const std::string self_url =
+      "http://127.0.0.1:" + std::to_string(strict.port()) + "/avatars/khronos-cesiumman.glb";
   const Reply refused = get(strict.port(), "/api/avatar?url=" + self_url);
   EXPECT_EQ(refused.status, 403u);
-  EXPECT_NE(refused.body.find("refused to connect to 127.0.0.1"), std::string::npos);
+  // A generic answer: the addresses tried (what an SSRF probe wants to learn) go to the log only.
+  EXPECT_EQ(refused.body.find("127.0.0.1"), std::string::npos) << refused.body;
+  EXPECT_EQ(status(strict.port()).at("refusals").at("avatar fetch refused").get<int>(), 1);
   EXPECT_EQ(get(strict.port(), "/api/avatar").status, 400u);
   World open(44100, {"127.0.0.1"});
-  const std::string url = "http%3A%2F%2F127.0.0.1%3A" + std::to_string(open.port()) + "%2Favatars%2Fkhronos-cesiumman.glb";
+  const std::string url = "http%3A%2F%2F127.0.0.1%3A" + std::to_string(open.port()) +
+                          "%2Favatars%2Fkhronos-cesiumman.glb";
   const Reply ok = get(open.port(), "/api/avatar?url=" + url);
   EXPECT_EQ(ok.status, 200u);
   EXPECT_EQ(ok.type, "model/gltf-binary");

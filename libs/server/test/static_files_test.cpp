@@ -43,8 +43,9 @@ TEST(StaticFiles, ServesTheClientWithItsType) {
 
 TEST(StaticFiles, NeverLeavesItsFolder) {
   const Site s;
-  for (const char* p : {"/../outside.txt", "/js/../../outside.txt", "/.secret", "/link.txt", "//etc/passwd",
-                        "/js\\..\\..\\outside.txt", "relative", "", "/js/", "/%2e%2e/outside.txt"})
+  for (const char* p :
+       {"/../outside.txt", "/js/../../outside.txt", "/.secret", "/link.txt", "//etc/passwd",
+        "/js\\..\\..\\outside.txt", "relative", "", "/js/", "/%2e%2e/outside.txt"})
     EXPECT_FALSE(read_static(s.dir / "web", p).found) << p;
   const std::string nul("/index.html\0.png", 16);
   EXPECT_FALSE(read_static(s.dir / "web", nul).found);
