@@ -21,9 +21,9 @@ endfunction()
 
 # dancecraft_tests(name SOURCES ... DEPS ... [LABEL label]): one test binary per stage,
 # registered with ctest. Every test the binary holds gets the ctest label `label`, so that
-# `ctest -L label` runs them alone (`concurrency`: the tests the ThreadSanitizer build runs,
-# scripts/tsan.sh). One label per binary: gtest_discover_tests takes PROPERTIES as plain
-# key/value pairs, and a list there would split.
+# `ctest -L label` runs them alone, and the target `<label>_tests` builds them alone
+# (`concurrency`: what the ThreadSanitizer build runs, scripts/tsan.sh). One label per binary:
+# gtest_discover_tests takes PROPERTIES as plain key/value pairs, and a list there would split.
 function(dancecraft_tests name)
   if(NOT DANCECRAFT_TESTS)
     return()
@@ -39,6 +39,12 @@ function(dancecraft_tests name)
   set(labels)
   if(ARG_LABEL)
     set(labels LABELS ${ARG_LABEL})
+    # `<label>_tests` builds every test binary of the label and nothing else (the tsan build
+    # preset builds concurrency_tests).
+    if(NOT TARGET ${ARG_LABEL}_tests)
+      add_custom_target(${ARG_LABEL}_tests)
+    endif()
+    add_dependencies(${ARG_LABEL}_tests ${name}_test)
   endif()
   gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${labels})
 endfunction()
