@@ -196,7 +196,9 @@ void add_bench_command(CLI::App& app) {
                  "Transition network weights (default: models/transition_net.safetensors "
                  "when present; none: leave out)");
   ib->add_option("--ablation", o->ablation, "No-transformer weights (as --model)");
-  ib->add_option("--threads", o->threads, "Worker threads");
+  ib->add_option("--threads", o->threads,
+                 "Worker threads (the scores are the same for any number; with more than one, "
+                 "ms/window includes waiting for the network's forward lock)");
   ib->add_flag("--json", o->json, "Print JSON instead of the table");
   ib->add_option("--picture", o->picture,
                  "PNG of the truth and every method on one held-out dance window");
