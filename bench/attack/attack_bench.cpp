@@ -155,6 +155,7 @@ struct Result {
   long rss_before_kib = 0, rss_peak_kib = 0, rss_after_kib = 0;
   long tcp_before_kib = 0, tcp_peak_kib = 0;  // the kernel's TCP buffers, machine-wide
   bool alive = false, answered = false, answered_after = false, attacker_ready = false;
+  double recovery_s = 0;  // attacker gone -> the server's next answer (when mute under attack)
   nlohmann::json status;  // /api/status at the end
   Tally tally;
   std::string server_said;  // its stderr's last lines, when it died
@@ -294,10 +295,16 @@ Result run(const Options& o, Attack attack, const std::string& avatar) {
   close(attacker.out);
   if (const auto brace = attacker.text.find('{'); brace != std::string::npos)
     r.tally = Tally::from_json(nlohmann::json::parse(attacker.text.substr(brace), nullptr, false));
+  // Once the attacker is gone: how long until the server answers again (up to 15 s)?
   Answer final_status = st;
-  if (!r.answered)
+  const auto gone = Clock::now();
+  while (final_status.status != 200 && Clock::now() - gone < std::chrono::seconds(15)) {
     final_status = get_within(server.port, "/api/status", std::chrono::seconds(3), token);
+    if (final_status.status != 200) std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
   r.answered_after = final_status.status == 200;
+  if (!r.answered && r.answered_after)
+    r.recovery_s = std::chrono::duration<double>(Clock::now() - gone).count();
   r.status = nlohmann::json::parse(final_status.body, nullptr, false);
   if (r.status.is_discarded()) r.status = nullptr;
   r.alive = waitpid(server.pid, nullptr, WNOHANG) == 0;
@@ -414,6 +421,7 @@ nlohmann::json to_json(const Result& r) {
           {"server_alive", r.alive},
           {"server_answered_under_attack", r.answered},
           {"server_answered_after", r.answered_after},
+          {"server_recovery_s", r.recovery_s},
           {"server_status", r.status},
           {"server_said", r.server_said},
           {"attacker", r.tally.json()}};
@@ -431,6 +439,7 @@ void print_tables(const std::vector<Result>& results, const Options& o) {
         std::to_string(r.rss_before_kib / 1024) + "->" + std::to_string(r.rss_peak_kib / 1024);
     const std::string tcp_mem =
         std::to_string(r.tcp_before_kib / 1024) + "->" + std::to_string(r.tcp_peak_kib / 1024);
+    // yes: answered /api/status within 3 s under attack; slow: only once the attacker was gone.
     const char* alive = !r.alive ? "DEAD" : r.answered ? "yes" : r.answered_after ? "slow" : "mute";
     std::printf("%-15s %9d %5d %7.1f %7.1f %8.1f %7llu %6.2f %6s %7.0f %11s %10s %6.2f %6.2f %6s\n",
                 std::string(attack_name(r.attack)).c_str(), r.connected, r.dropped,
@@ -472,7 +481,8 @@ int usage() {
                "[--seconds S]\n"
                "                    [--only NAME[,NAME...]] [--token TOKEN] [--scale F] "
                "[--serve-arg ARG]... [--json]\n"
-               "scenarios: calm slowloris noread audio-stranger audio-operator sessions bigget\n";
+               "scenarios: calm slowloris noread audio-stranger audio-operator sessions bigget\n"
+               "           (and, only when named, bigget-hammer bigget-hoard: bigget's halves)\n";
   return 2;
 }
 

@@ -32,7 +32,7 @@ using tcp = asio::ip::tcp;
 using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
 
-constexpr std::array<std::pair<Attack, std::string_view>, 7> kNames{{
+constexpr std::array<std::pair<Attack, std::string_view>, 9> kNames{{
     {Attack::kNone, "calm"},
     {Attack::kSlowloris, "slowloris"},
     {Attack::kNoRead, "noread"},
@@ -40,6 +40,8 @@ constexpr std::array<std::pair<Attack, std::string_view>, 7> kNames{{
     {Attack::kAudioOperator, "audio-operator"},
     {Attack::kSessionSpam, "sessions"},
     {Attack::kBigGet, "bigget"},
+    {Attack::kBigGetHammer, "bigget-hammer"},
+    {Attack::kBigGetHoard, "bigget-hoard"},
 }};
 
 // The strengths (before --scale).
@@ -689,7 +691,11 @@ void launch(Ctx& c) {
       say_ready();
       return;
     }
-    case Attack::kBigGet: {
+    case Attack::kBigGet:
+    case Attack::kBigGetHammer:
+    case Attack::kBigGetHoard: {
+      const bool hammers = c.o.attack != Attack::kBigGetHoard;
+      const bool hoarders = c.o.attack != Attack::kBigGetHammer;
       const std::vector<std::string> targets{"/avatars/" + c.o.avatar, "/api/export.bvh"};
       auto hoard = std::make_shared<std::vector<std::shared_ptr<Hoarder>>>();
       auto slow = std::make_shared<std::vector<std::shared_ptr<SlowReader>>>();
@@ -697,7 +703,7 @@ void launch(Ctx& c) {
         for (const auto& h : *hoard) h->last_word();
         for (const auto& s : *slow) s->last_word();
       });
-      for (int i = 0; i < scaled(kSlowReaders, k); ++i) {
+      for (int i = 0; hoarders && i < scaled(kSlowReaders, k); ++i) {
         slow->push_back(std::make_shared<SlowReader>(c, targets[static_cast<std::size_t>(i) % 2]));
         slow->back()->start();
       }
@@ -705,15 +711,16 @@ void launch(Ctx& c) {
                                                                  {http::verb::head, targets[1]},
                                                                  {http::verb::get, targets[1]},
                                                                  {http::verb::get, targets[0]}};
-      for (int i = 0; i < scaled(kHammers, k); ++i)
+      for (int i = 0; hammers && i < scaled(kHammers, k); ++i)
         std::make_shared<Hammer>(c, asks, static_cast<std::size_t>(i))->start();
       auto n = std::make_shared<std::size_t>(0);
       const auto period =
           std::chrono::microseconds(static_cast<long>(1e6 / (kHoardersPerSecond * k)));
-      every(c, period, [&c, hoard, n, targets] {
-        hoard->push_back(std::make_shared<Hoarder>(c, targets[(*n)++ % 2]));
-        hoard->back()->start();
-      });
+      if (hoarders)
+        every(c, period, [&c, hoard, n, targets] {
+          hoard->push_back(std::make_shared<Hoarder>(c, targets[(*n)++ % 2]));
+          hoard->back()->start();
+        });
       say_ready();
       return;
     }

@@ -11,7 +11,8 @@
 //   sessions        100 new ?session= names a second, each on /ws and on /api/status
 //   bigget          GET/HEAD of the largest avatar and of /api/export.bvh: hoarders that never
 //                   read (20 new a second), slow readers (1 KiB / 200 ms), and keep-alive
-//                   hammers that ask again as soon as they are answered
+//                   hammers that ask again as soon as they are answered (bigget-hammer and
+//                   bigget-hoard: the hammers alone, the hoarders and slow readers alone)
 // Every try is tallied by how it ended: an HTTP status, a WebSocket upgrade (accepted), a
 // close code from the server, a connection the server closed or reset, one still held open
 // at the end (the attack holding a resource), or a connection never made.
@@ -24,6 +25,8 @@
 
 namespace dancecraft::bench {
 
+// kBigGetHammer and kBigGetHoard are bigget's two halves, apart (only with --only): which
+// of them hurts.
 enum class Attack {
   kNone,
   kSlowloris,
@@ -31,7 +34,9 @@ enum class Attack {
   kAudioStranger,
   kAudioOperator,
   kSessionSpam,
-  kBigGet
+  kBigGet,
+  kBigGetHammer,
+  kBigGetHoard
 };
 
 std::string_view attack_name(Attack a);
