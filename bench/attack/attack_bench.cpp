@@ -14,10 +14,14 @@
 // figures do not depend on the machine's core count.
 // Usage: bench_attack [--cli build/tools/dancecraft/dancecraft] [--library build/library.dclib]
 //                     [--song FILE] [--viewers 1000] [--seconds 15] [--only NAME[,NAME...]]
-//                     [--token TOKEN] [--scale 1] [--serve-arg ARG]... [--json]
+//                     [--token TOKEN] [--scale 1] [--serve-arg ARG]... [--attacker-host NAME]
+//                     [--json]
 // --token: the operator's token (else the one the server prints as "operator token: ..."),
 // sent by the bench's own requests and the audio-operator socket; strangers send none.
-// --scale: multiplies the attacks' counts and rates (the smoke test's small run).
+// --scale: multiplies the attacks' counts and rates (a small run).
+// --attacker-host: the Host header the attackers send (default: this machine's name, as a
+// stranger's browser would; 127.0.0.1 makes them a local process claiming to be the kiosk's
+// own page, which a server trusting loopback as its operator lets in).
 #include <poll.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
@@ -63,6 +67,7 @@ struct Options {
   double seconds = 15, scale = 1;
   std::vector<Attack> scenarios;
   std::string token;
+  std::string attacker_host;  // "": this machine's host name
   std::vector<std::string> serve_args;
   bool json = false;
 };
@@ -120,7 +125,7 @@ bool read_until(Attacker& a, const std::string& want, std::chrono::milliseconds 
 }
 
 Attacker start_attacker(const std::string& name, unsigned short port, const std::string& token,
-                        const std::string& avatar, double scale) {
+                        const std::string& avatar, const std::string& host, double scale) {
   int fds[2];
   if (pipe(fds) != 0) throw std::runtime_error("pipe");
   const pid_t pid = fork();
@@ -134,6 +139,7 @@ Attacker start_attacker(const std::string& name, unsigned short port, const std:
         "bench_attack", "--attacker",          name,       "--port", std::to_string(port),
         "--scale",      std::to_string(scale), "--avatar", avatar};
     if (!token.empty()) args.insert(args.end(), {"--token", token});
+    args.insert(args.end(), {"--host", host});
     std::vector<char*> argv;
     for (auto& s : args) argv.push_back(s.data());
     argv.push_back(nullptr);
@@ -224,8 +230,8 @@ Result run(const Options& o, Attack attack, const std::string& avatar) {
   // The attack begins; the measurement with it once the attacker's connections are made.
   r.rss_before_kib = rss_kib(server.pid);
   r.tcp_before_kib = tcp_kernel_kib();
-  Attacker attacker =
-      start_attacker(std::string(attack_name(attack)), server.port, token, avatar, o.scale);
+  Attacker attacker = start_attacker(std::string(attack_name(attack)), server.port, token, avatar,
+                                     o.attacker_host, o.scale);
   r.attacker_ready = read_until(attacker, "ready\n", std::chrono::seconds(15));
   const double server_cpu0 = cpu_s(server.pid), attacker_cpu0 = cpu_s(attacker.pid);
   for (auto& g : groups)
@@ -480,7 +486,7 @@ int usage() {
   std::cerr << "usage: bench_attack [--cli FILE] [--library FILE] [--song FILE] [--viewers N] "
                "[--seconds S]\n"
                "                    [--only NAME[,NAME...]] [--token TOKEN] [--scale F] "
-               "[--serve-arg ARG]... [--json]\n"
+               "[--serve-arg ARG]... [--attacker-host NAME] [--json]\n"
                "scenarios: calm slowloris noread audio-stranger audio-operator sessions bigget\n"
                "           (and, only when named, bigget-hammer bigget-hoard: bigget's halves)\n";
   return 2;
@@ -512,6 +518,10 @@ int main(int argc, char** argv) {
       o.token = attacker.token = next();
     else if (a == "--serve-arg")
       o.serve_args.push_back(next());
+    else if (a == "--attacker-host")
+      o.attacker_host = next();
+    else if (a == "--host")
+      attacker.host = next();
     else if (a == "--json")
       o.json = true;
     else if (a == "--only") {
@@ -559,6 +569,10 @@ int main(int argc, char** argv) {
   if (std::find(o.scenarios.begin(), o.scenarios.end(), Attack::kNone) == o.scenarios.end())
     o.scenarios.insert(o.scenarios.begin(), Attack::kNone);
   const std::string avatar = largest_avatar();
+  if (o.attacker_host.empty()) {
+    char name[256] = {};
+    o.attacker_host = gethostname(name, sizeof name - 1) == 0 && name[0] ? name : "127.0.0.1";
+  }
   try {
     std::vector<Result> results;
     for (Attack a : o.scenarios) {

@@ -790,7 +790,7 @@ int run_attacker(const AttackOptions& o) {
   Ctx c;
   c.o = o;
   c.ep = tcp::endpoint(asio::ip::make_address("127.0.0.1"), o.port);
-  c.host = "127.0.0.1:" + std::to_string(o.port);
+  c.host = o.host + ":" + std::to_string(o.port);
   asio::signal_set stop(c.ioc, SIGTERM, SIGINT);
   stop.async_wait([&c](beast::error_code, int) {
     c.stopping = true;

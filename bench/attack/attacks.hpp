@@ -47,6 +47,11 @@ struct AttackOptions {
   unsigned short port = 0;
   std::string token;   // the operator's (audio-operator only: strangers send none)
   std::string avatar;  // the largest file under /avatars/ (bigget)
+  // The Host header the attacker sends (with the port added): by default this machine's name,
+  // as a stranger's browser on the network would send, so a server that takes a loopback peer
+  // asking for a loopback host as its own kiosk's page (the operator) sees a stranger; with
+  // "127.0.0.1" the attacker is a local process claiming to be that page.
+  std::string host = "127.0.0.1";
   double scale = 1.0;  // multiplies every count and rate (the smoke test's small run)
 };
 
