@@ -478,7 +478,7 @@ void print_tables(const std::vector<Result>& results, const Options& o) {
   }
   for (const Result& r : results)
     if (!r.alive)
-      std::printf("\n%s: the server died; its last words:\n%s\n",
+      std::printf("\n%s: the server died or never started; its last words:\n%s\n",
                   std::string(attack_name(r.attack)).c_str(), r.server_said.c_str());
 }
 
@@ -578,7 +578,19 @@ int main(int argc, char** argv) {
     for (Attack a : o.scenarios) {
       if (!o.json)
         std::fprintf(stderr, "bench_attack: %s...\n", std::string(attack_name(a)).c_str());
-      results.push_back(run(o, a, avatar));
+      // A server that does not start fails its row, not the run: the other scenarios still count.
+      try {
+        results.push_back(run(o, a, avatar));
+      } catch (const std::exception& e) {
+        Result r;
+        r.attack = a;
+        r.viewers = o.viewers;
+        r.seconds = o.seconds;
+        r.server_said = std::string("did not start: ") + e.what();
+        results.push_back(r);
+        std::fprintf(stderr, "bench_attack: %s: %s\n", std::string(attack_name(a)).c_str(),
+                     e.what());
+      }
     }
     if (o.json) {
       nlohmann::json out = nlohmann::json::array();
@@ -587,6 +599,10 @@ int main(int argc, char** argv) {
     } else {
       print_tables(results, o);
     }
+    // A scenario whose server never started has no figures: the run did not do its job.
+    if (std::any_of(results.begin(), results.end(),
+                    [](const Result& r) { return r.server_said.rfind("did not start", 0) == 0; }))
+      return 1;
   } catch (const std::exception& e) {
     std::cerr << "bench_attack: " << e.what() << "\n";
     return 1;
