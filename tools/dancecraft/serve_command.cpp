@@ -1,17 +1,16 @@
 // dancecraft serve: the web page, its avatars, and the "main" dancer that listens to the
 // browser's microphone (default), the machine's sound device, or an audio file played in a
 // loop; pages that name a session (/?session=NAME) get a dancer of their own.
+#include <unistd.h>
 #include <atomic>
 #include <csignal>
-#include <functional>
 #include <cstdio>
+#include <functional>
 #include <iostream>
 #include <optional>
 #include <thread>
-#include <unistd.h>
 
 #include "commands.hpp"
-#include "nats_options.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
 #include "dancecraft/audio/audio_buffer.hpp"
 #include "dancecraft/audio/capture.hpp"
@@ -23,6 +22,8 @@
 #include "dancecraft/server/nats_link.hpp"
 #include "dancecraft/server/server.hpp"
 #include "dancecraft/server/stage.hpp"
+#include "nats_options.hpp"
+#include "serve_access.hpp"
 
 namespace dancecraft::cli {
 
@@ -41,9 +42,10 @@ struct ServeOptions {
   std::string web = DANCECRAFT_REPO_WEB "/dist";
   std::string weights;
   std::uint64_t seed = 1;
-  double seconds = 0;  // 0: until Ctrl-C
-  std::string nats;    // "": no NATS
+  double seconds = 0;                 // 0: until Ctrl-C
+  std::string nats;                   // "": no NATS
   server::NatsOptions nats_security;  // --nats-user, --nats-tls ... (nats_options.cpp)
+  AccessCli access;                   // --operator-token, --tls-cert ... (serve_access.cpp)
   bool edge = false;
   std::string public_url;  // edge: how browsers reach it; "": http://ADDRESS:PORT
   std::size_t keep_frames = 90;
@@ -54,7 +56,8 @@ struct ServeOptions {
 // loads no library and no models, and takes no audio.
 void run_edge(const ServeOptions& o) {
   const std::filesystem::path data = core::resolve_data_dir(o.data);
-  if (o.nats.empty()) fail("serve --edge", "needs --nats URL (the NATS server the conductor publishes to)");
+  if (o.nats.empty())
+    fail("serve --edge", "needs --nats URL (the NATS server the conductor publishes to)");
   if (!std::filesystem::exists(std::filesystem::path(o.web) / "index.html"))
     fail(o.web, "no built web client here (scripts/build.sh runs `npm run build` in web/)");
   server::ServerOptions so;
@@ -66,27 +69,36 @@ void run_edge(const ServeOptions& o) {
   if (o.keep_frames == 0) so.join_frames = 0;
   const auto directory = std::make_shared<server::EdgeDirectory>();
   so.edges = directory;
+  apply_access_options(o.access, so);
   server::Server srv(so);
   server::NatsLink link(nats_options(o.nats, o.nats_security));
   std::atomic<std::uint64_t> foreign{0};
-  link.subscribe(std::string(server::kAllGatherings), [&](std::string_view subject, std::span<const std::byte> bytes) {
-    const std::string session = server::session_of_subject(subject);
-    if (session.empty()) ++foreign;  // not ours: dropped, counted
-    else srv.deliver(session, bytes);
-  });
-  link.subscribe(std::string(server::kEdgeSubject),
-                 [&](std::string_view, std::span<const std::byte> bytes) { directory->heard(bytes); });
+  link.subscribe(std::string(server::kAllGatherings),
+                 [&](std::string_view subject, std::span<const std::byte> bytes) {
+                   const std::string session = server::session_of_subject(subject);
+                   if (session.empty())
+                     ++foreign;  // not ours: dropped, counted
+                   else
+                     srv.deliver(session, bytes);
+                 });
+  link.subscribe(
+      std::string(server::kEdgeSubject),
+      [&](std::string_view, std::span<const std::byte> bytes) { directory->heard(bytes); });
   srv.start();
   std::string host = o.address;
   if (host == "0.0.0.0") {
     char name[256] = {};
     host = gethostname(name, sizeof name - 1) == 0 ? name : "localhost";
   }
-  const std::string public_url = o.public_url.empty() ? "http://" + host + ":" + std::to_string(srv.port()) : o.public_url;
+  const std::string public_url =
+      o.public_url.empty() ? "http://" + host + ":" + std::to_string(srv.port()) : o.public_url;
   if (!server::EdgeDirectory::valid_url(public_url))
-    fail("serve --public-url", "'" + public_url.substr(0, 80) + "' is not an http(s) URL other edges would accept");
-  std::fprintf(stderr, "dancecraft serve: edge http://%s:%u/  (gatherings from %s; announced as %s)\n",
-               o.address == "0.0.0.0" ? "localhost" : o.address.c_str(), srv.port(), o.nats.c_str(), public_url.c_str());
+    fail("serve --public-url",
+         "'" + public_url.substr(0, 80) + "' is not an http(s) URL other edges would accept");
+  std::fprintf(stderr,
+               "dancecraft serve: edge http://%s:%u/  (gatherings from %s; announced as %s)\n",
+               o.address == "0.0.0.0" ? "localhost" : o.address.c_str(), srv.port(),
+               server::redact_nats_url(o.nats).c_str(), public_url.c_str());
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   const auto start = std::chrono::steady_clock::now();
@@ -100,7 +112,9 @@ void run_edge(const ServeOptions& o) {
       next_announcement = now + std::chrono::seconds(1);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    if (o.seconds > 0 && std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.seconds)) break;
+    if (o.seconds > 0 &&
+        std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.seconds))
+      break;
   }
   // The last word: the other edges and pages forget this one now, not 3 s later.
   const std::string bye = server::EdgeDirectory::announcement(public_url, 0, true);
@@ -108,9 +122,13 @@ void run_edge(const ServeOptions& o) {
   srv.stop();
   const server::ServerCounters c = srv.counters();
   const server::NatsCounters n = link.counters();
-  std::fprintf(stderr, "dancecraft serve: edge stopped; %llu frames from NATS, %llu delivered, %llu refused, %llu sent\n",
-               static_cast<unsigned long long>(n.received), static_cast<unsigned long long>(c.frames_delivered),
-               static_cast<unsigned long long>(c.foreign_messages + foreign), static_cast<unsigned long long>(c.frames_sent));
+  std::fprintf(stderr,
+               "dancecraft serve: edge stopped; %llu frames from NATS, %llu delivered, %llu "
+               "refused, %llu sent\n",
+               static_cast<unsigned long long>(n.received),
+               static_cast<unsigned long long>(c.frames_delivered),
+               static_cast<unsigned long long>(c.foreign_messages + foreign),
+               static_cast<unsigned long long>(c.frames_sent));
 }
 
 void run(const ServeOptions& o) {
@@ -122,9 +140,11 @@ void run(const ServeOptions& o) {
   // Segments first: a routine's own motion file plays only as that routine.
   const std::vector<synth::Segment> segments = synth::cut_segments(library);
   synth::RoutineSet routines;
-  if (!o.routines.empty()) routines = synth::bind_routines(synth::load_routines(o.routines, data), library);
+  if (!o.routines.empty())
+    routines = synth::bind_routines(synth::load_routines(o.routines, data), library);
   const auto transitions = std::make_shared<inbetween::TransitionGenerator>(
-      o.weights.empty() ? inbetween::default_transition_weights() : std::filesystem::path(o.weights));
+      o.weights.empty() ? inbetween::default_transition_weights()
+                        : std::filesystem::path(o.weights));
   const auto models = analysis::load_analyzer_models(core::resolve_models_dir(o.models));
 
   server::LoopedAudio looped;
@@ -165,14 +185,27 @@ void run(const ServeOptions& o) {
     // The conductor lists the gathering's edges too (GET /api/edges), for its operator.
     const auto directory = std::make_shared<server::EdgeDirectory>();
     link->subscribe(std::string(server::kEdgeSubject),
-                    [directory](std::string_view, std::span<const std::byte> bytes) { directory->heard(bytes); });
+                    [directory](std::string_view, std::span<const std::byte> bytes) {
+                      directory->heard(bytes);
+                    });
     so.edges = directory;
   }
+  apply_access_options(o.access, so);
   server::Server srv(so, stage, std::move(looped), factory);
   srv.start();
-  std::fprintf(stderr, "dancecraft serve: http://%s:%u/  (audio: %s, %zu segments, transitions: %s)\n",
-               o.address == "0.0.0.0" ? "localhost" : o.address.c_str(), srv.port(), o.audio.c_str(),
-               segments.size(), transitions->learned() ? "network" : "SLERP fallback");
+  // The operator's rights (music in, export, sessions): the kiosk's own page has them; a
+  // phone gets them by opening this link once (it becomes an HttpOnly cookie).
+  const std::string link_url = operator_link(srv, o.address);
+  std::fprintf(stderr, "dancecraft serve: operator token: %s\n", srv.operator_token().c_str());
+  std::fprintf(
+      stderr, "dancecraft serve: operator link (open it on the phone that plays the music): %s\n%s",
+      link_url.c_str(),
+      o.address == "127.0.0.1" || o.address == "::1" ? "" : terminal_qr(link_url).c_str());
+  std::fprintf(
+      stderr, "dancecraft serve: %s://%s:%u/  (audio: %s, %zu segments, transitions: %s)\n",
+      srv.tls() ? "https" : "http", o.address == "0.0.0.0" ? "localhost" : o.address.c_str(),
+      srv.port(), o.audio.c_str(), segments.size(),
+      transitions->learned() ? "network" : "SLERP fallback");
 
   std::thread device;
   std::atomic<bool> device_failed{false};
@@ -196,14 +229,18 @@ void run(const ServeOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   while (!g_stop && !device_failed) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    if (o.seconds > 0 && std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.seconds)) break;
+    if (o.seconds > 0 &&
+        std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.seconds))
+      break;
   }
   g_stop = true;
   srv.stop();
   if (device.joinable()) device.join();
   const server::ServerCounters c = srv.counters();
-  std::fprintf(stderr, "dancecraft serve: stopped; %llu frames sent, %llu dropped, %llu bad requests\n",
-               static_cast<unsigned long long>(c.frames_sent), static_cast<unsigned long long>(c.frames_dropped),
+  std::fprintf(stderr,
+               "dancecraft serve: stopped; %llu frames sent, %llu dropped, %llu bad requests\n",
+               static_cast<unsigned long long>(c.frames_sent),
+               static_cast<unsigned long long>(c.frames_dropped),
                static_cast<unsigned long long>(c.bad_requests));
   if (device_failed) fail("serve", "the sound device stopped");
 }
@@ -212,23 +249,37 @@ void run(const ServeOptions& o) {
 
 void add_serve_command(CLI::App& app) {
   auto o = std::make_shared<ServeOptions>();
-  auto* cmd = app.add_subcommand("serve", "Serve the web page and dance live to the music it hears");
+  auto* cmd =
+      app.add_subcommand("serve", "Serve the web page and dance live to the music it hears");
   cmd->add_option("--address", o->address, "Address to listen on (0.0.0.0: every interface)");
   cmd->add_option("--port", o->port, "TCP port (0: any free one)");
-  cmd->add_option("--audio", o->audio, "browser (the page's microphone), device (this machine's), or an audio file, looped");
+  cmd->add_option(
+      "--audio", o->audio,
+      "browser (the page's microphone), device (this machine's), or an audio file, looped");
   cmd->add_option("--data", o->data, "Shared data folder (avatars)");
-  cmd->add_option("--models", o->models, "Pretrained analyzer weights folder (default: ../shared/models)");
+  cmd->add_option("--models", o->models,
+                  "Pretrained analyzer weights folder (default: ../shared/models)");
   cmd->add_option("--library", o->library, "Library file (dancecraft library build)");
   cmd->add_option("--web", o->web, "The built web client folder");
-  cmd->add_option("--transition-weights", o->weights, "Transition network weights (default: the repository's)");
+  cmd->add_option("--transition-weights", o->weights,
+                  "Transition network weights (default: the repository's)");
   cmd->add_option("--seed", o->seed, "Random seed of the dancer");
   cmd->add_option("--seconds", o->seconds, "Stop after this many seconds (0: at Ctrl-C)");
   add_nats_options(*cmd, o->nats, o->nats_security);
-  cmd->add_flag("--edge", o->edge, "Run as an edge: serve viewers the gatherings' frames from --nats (no audio, no dancer)");
-  cmd->add_option("--public-url", o->public_url, "Edge: the address browsers reach it at, announced to the gathering's other edges for failover (default http://ADDRESS:PORT; with --address 0.0.0.0, this machine's host name)");
-  cmd->add_option("--keep-frames", o->keep_frames, "Frames each session keeps for late joiners and viewers failing over from another edge (0: none)")
+  add_access_options(*cmd, o->access);
+  cmd->add_flag(
+      "--edge", o->edge,
+      "Run as an edge: serve viewers the gatherings' frames from --nats (no audio, no dancer)");
+  cmd->add_option(
+      "--public-url", o->public_url,
+      "Edge: the address browsers reach it at, announced to the gathering's other edges for "
+      "failover (default http://ADDRESS:PORT; with --address 0.0.0.0, this machine's host name)");
+  cmd->add_option("--keep-frames", o->keep_frames,
+                  "Frames each session keeps for late joiners and viewers failing over from "
+                  "another edge (0: none)")
       ->check(CLI::Range(0, 300));
-  cmd->add_option("--routines", o->routines, "Folder of authored routines (*.json, e.g. routines/); default: none");
+  cmd->add_option("--routines", o->routines,
+                  "Folder of authored routines (*.json, e.g. routines/); default: none");
   cmd->callback([o] { run(*o); });
 }
 

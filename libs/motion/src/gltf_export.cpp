@@ -410,8 +410,9 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
     if (!std::isfinite(w)) fail(source, "the face track has a weight that is not finite");
 
   const glb::Layout layout = glb::check(avatar, source);
-  const GltfRig rig =
-      parse_glb(std::as_bytes(avatar), source, {.fps = std::nullopt, .load_animations = false});
+  GltfImportOptions rig_only;
+  rig_only.load_animations = false;
+  const GltfRig rig = parse_glb(std::as_bytes(avatar), source, rig_only);
   json doc = json::parse(layout.json.begin(), layout.json.end(), nullptr, false);
   if (doc.is_discarded() || !doc.is_object()) fail(source, "its JSON chunk does not parse");
 

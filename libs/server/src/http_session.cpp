@@ -14,12 +14,12 @@ namespace dancecraft::server {
 template <class Stream>
 void HttpSession<Stream>::read() {
   if (!pending_) {
-    if (!server_->addresses.take(peer_.address, Hold::kPending)) {
+    if (!server_->addresses.take(peer_.key, Hold::kPending)) {
       server_->refuse(Refusal::kAddressBusy,
                       peer_.address + ": too many requests being read at once");
       return shutdown();
     }
-    pending_ = AddressTicket(&server_->addresses, peer_.address, Hold::kPending);
+    pending_ = AddressTicket(&server_->addresses, peer_.key, Hold::kPending);
   }
   parser_.emplace();
   parser_->header_limit(kHeaderLimit);

@@ -115,21 +115,21 @@ void Server::Impl::on_connection(tcp::socket socket) {
   asio::ip::address a = remote.address();
   if (a.is_v6() && a.to_v6().is_v4_mapped())
     a = asio::ip::make_address_v4(asio::ip::v4_mapped, a.to_v6());
-  Peer peer{a.to_string(), a.is_loopback()};
+  Peer peer{a.to_string(), fetch_client_key(a.to_string()), a.is_loopback()};
   if (connections >= connection_cap) {
     refuse(Refusal::kServerFull,
            peer.address + ": at " + std::to_string(connection_cap) + " connections");
     socket.close(ec);  // at capacity: refuse rather than queue
     return;
   }
-  if (!addresses.take(peer.address, Hold::kConnection)) {
+  if (!addresses.take(peer.key, Hold::kConnection)) {
     refuse(
         Refusal::kAddressBusy,
         peer.address + ": holds " + std::to_string(addresses.caps().connections) + " connections");
     socket.close(ec);
     return;
   }
-  AddressTicket ticket(&addresses, peer.address, Hold::kConnection);
+  AddressTicket ticket(&addresses, peer.key, Hold::kConnection);
   socket.set_option(tcp::no_delay(true), ec);
   if (tls) {
     std::make_shared<DetectSession>(this, std::move(socket), std::move(peer), std::move(ticket))

@@ -59,7 +59,8 @@ void encode_pose_frame(const PoseFrame& f, std::span<std::byte, kPoseFrameBytes>
   w.put(kPoseFrameVersion);
   w.put(static_cast<std::uint8_t>(kJoints));
   w.put(static_cast<std::uint8_t>(kFace));
-  w.put(static_cast<std::uint8_t>(static_cast<unsigned>(f.activity) | (static_cast<unsigned>(f.music_type) << 2)));
+  w.put(static_cast<std::uint8_t>(static_cast<unsigned>(f.activity) |
+                                  (static_cast<unsigned>(f.music_type) << 2)));
   w.put(f.sequence);
   w.put(f.time_s);
   w.put(f.tempo_bpm);
@@ -76,7 +77,8 @@ void encode_pose_frame(const PoseFrame& f, std::span<std::byte, kPoseFrameBytes>
 
 PoseFrame decode_pose_frame(std::span<const std::byte> bytes, std::string_view source) {
   if (bytes.size() != kPoseFrameBytes)
-    fail(source, "a pose frame is " + std::to_string(kPoseFrameBytes) + " bytes, got " + std::to_string(bytes.size()));
+    fail(source, "a pose frame is " + std::to_string(kPoseFrameBytes) + " bytes, got " +
+                     std::to_string(bytes.size()));
   Reader r(bytes.data(), source);
   for (char c : kMagic)
     if (r.get<char>() != c) fail(source, "not a pose frame (bad magic)");
@@ -85,9 +87,11 @@ PoseFrame decode_pose_frame(std::span<const std::byte> bytes, std::string_view s
     fail(source, "pose frame version " + std::to_string(version) + ", this build reads " +
                      std::to_string(kPoseFrameVersion));
   if (r.get<std::uint8_t>() != kJoints) fail(source, "pose frame with a joint count other than 22");
-  if (r.get<std::uint8_t>() != kFace) fail(source, "pose frame with a face weight count other than 6");
+  if (r.get<std::uint8_t>() != kFace)
+    fail(source, "pose frame with a face weight count other than 6");
   const auto flags = r.get<std::uint8_t>();
-  if ((flags & 3) > 2 || ((flags >> 2) & 3) > 2 || (flags >> 4) != 0) fail(source, "pose frame with bad activity/type flags");
+  if ((flags & 3) > 2 || ((flags >> 2) & 3) > 2 || (flags >> 4) != 0)
+    fail(source, "pose frame with bad activity/type flags");
   PoseFrame f;
   f.activity = static_cast<synth::Activity>(flags & 3);
   f.music_type = static_cast<analysis::MusicType>((flags >> 2) & 3);

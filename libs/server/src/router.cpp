@@ -173,12 +173,12 @@ Reply route(Server::Impl& server, const Request& req, const Peer& peer) {
     if (server.fetching >= server.options.max_fetches)
       return refused(server, req, peer, Refusal::kServerFull, http::status::service_unavailable,
                      "too many avatar fetches at once; try again");
-    if (!server.addresses.take(peer.address, Hold::kFetch))
+    if (!server.addresses.take(peer.key, Hold::kFetch))
       return refused(server, req, peer, Refusal::kAddressBusy, http::status::too_many_requests,
                      "this address is fetching avatars already; wait for them");
     Deferred d;
     d.own_thread = true;
-    d.slot = AddressTicket(&server.addresses, peer.address, Hold::kFetch);
+    d.slot = AddressTicket(&server.addresses, peer.key, Hold::kFetch);
     d.work = [&server, url, version = req.version(), keep = req.keep_alive(),
               address = peer.address] {
       try {

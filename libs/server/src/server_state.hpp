@@ -105,7 +105,8 @@ using SessionPtr = std::shared_ptr<SessionState>;
 
 // Who asks: what the listener knows of a connection.
 struct Peer {
-  std::string address;  // numeric, for the per-address caps and the log
+  std::string address;  // numeric, for the log
+  std::string key;      // for the per-address caps: the IPv4 address, or an IPv6 address's /64
   bool loopback = false;
 };
 

@@ -52,7 +52,7 @@ SessionPtr Server::Impl::session_for(std::string_view target, bool create, const
     why = "too many sessions (" + std::to_string(options.max_sessions) + "); try again later";
     return nullptr;
   }
-  if (!op && !addresses.may_make_session(peer.address, std::chrono::steady_clock::now())) {
+  if (!op && !addresses.may_make_session(peer.key, std::chrono::steady_clock::now())) {
     status = http::status::too_many_requests;
     why = "this address made too many sessions in the last minute";
     return nullptr;

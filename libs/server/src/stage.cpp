@@ -10,13 +10,15 @@ namespace dancecraft::server {
 
 namespace {
 void check_rate(double rate) {
-  if (!(rate >= 8000 && rate <= 192000)) fail("audio input", "sample rate " + std::to_string(rate) + " Hz is outside 8000..192000");
+  if (!(rate >= 8000 && rate <= 192000))
+    fail("audio input", "sample rate " + std::to_string(rate) + " Hz is outside 8000..192000");
 }
 }  // namespace
 
 Stage::Stage(const motion::Library& library, const std::vector<synth::Segment>& segments,
              std::shared_ptr<const inbetween::TransitionGenerator> transitions,
-             std::shared_ptr<const analysis::AnalyzerModels> models, double input_rate, StageOptions options)
+             std::shared_ptr<const analysis::AnalyzerModels> models, double input_rate,
+             StageOptions options)
     : library_(&library),
       segments_(&segments),
       models_(std::move(models)),
