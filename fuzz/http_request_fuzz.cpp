@@ -63,8 +63,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const bool op =
       a.is_operator(sv(req[http::field::authorization]), sv(req[http::field::cookie]),
                     dancecraft::server::query_value(target, "token"), (size & 1) != 0, host);
-  // Without the token, only the loopback rule can make the operator.
-  if (op && (size & 1) == 0) std::abort();
+  // Only the token (in one of its three places) or the loopback rule makes the operator.
+  const std::string token(32, 't');
+  const bool has_token =
+      dancecraft::server::bearer_token(sv(req[http::field::authorization])) == token ||
+      dancecraft::server::cookie_value(sv(req[http::field::cookie]),
+                                       dancecraft::server::kOperatorCookie) == token ||
+      dancecraft::server::query_value(target, "token") == token;
+  if (op && (size & 1) == 0 && !has_token) std::abort();
   (void)allowed;
   (void)origin;
   for (const char* key : {"session", "since", "url", "token"}) {

@@ -32,6 +32,15 @@ using tcp = asio::ip::tcp;
 using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
 
+// The attacker comes from an address of its own (127.0.0.2, any 127/8 address reaches the
+// server on loopback), as a stranger on the network does: the server's per-address budgets
+// can then tell it from the viewers, as they tell two machines apart.
+void bind_attacker(tcp::socket& s) {
+  beast::error_code ec;
+  if (!s.is_open()) s.open(tcp::v4(), ec);
+  s.bind(tcp::endpoint(asio::ip::make_address("127.0.0.2"), 0), ec);
+}
+
 constexpr std::array<std::pair<Attack, std::string_view>, 9> kNames{{
     {Attack::kNone, "calm"},
     {Attack::kSlowloris, "slowloris"},
@@ -122,6 +131,7 @@ struct Loris : std::enable_shared_from_this<Loris> {
     got.clear();
     open = answered = false;
     s = tcp::socket(c.ioc);
+    bind_attacker(s);
     s.async_connect(c.ep, [self = shared_from_this()](beast::error_code ec) {
       if (ec) {
         ++self->c.tally.connect_failed;
@@ -196,6 +206,7 @@ struct Mute : std::enable_shared_from_this<Mute> {
     beast::error_code ec;
     sock.open(tcp::v4(), ec);
     sock.set_option(asio::socket_base::receive_buffer_size(kMuteReceiveBuffer), ec);
+    bind_attacker(beast::get_lowest_layer(ws).socket());
     beast::get_lowest_layer(ws).async_connect(
         c.ep, [self = shared_from_this()](beast::error_code e) {
           if (e) return void(++self->c.tally.connect_failed);
@@ -266,6 +277,7 @@ struct Flood : std::enable_shared_from_this<Flood> {
           }));
     const std::string target =
         op && !c.o.token.empty() ? "/ws/audio?token=" + c.o.token : "/ws/audio";
+    bind_attacker(beast::get_lowest_layer(ws()).socket());
     beast::get_lowest_layer(ws()).async_connect(
         c.ep, [self = shared_from_this(), target](beast::error_code e) {
           if (e) {
@@ -367,6 +379,7 @@ struct SpamStatus : std::enable_shared_from_this<SpamStatus> {
   void start() {
     ++c.tally.attempts;
     s.expires_after(std::chrono::seconds(5));
+    bind_attacker(s.socket());
     s.async_connect(c.ep, [self = shared_from_this()](beast::error_code e) {
       if (e) return void(++self->c.tally.connect_failed);
       self->req = {http::verb::get, self->target, 11};
@@ -394,6 +407,7 @@ struct SpamViewer : std::enable_shared_from_this<SpamViewer> {
   void start() {
     ++c.tally.attempts;
     beast::get_lowest_layer(ws).expires_after(std::chrono::seconds(5));
+    bind_attacker(beast::get_lowest_layer(ws).socket());
     beast::get_lowest_layer(ws).async_connect(c.ep, [self =
                                                          shared_from_this()](beast::error_code e) {
       if (e) return void(++self->c.tally.connect_failed);
@@ -434,6 +448,7 @@ struct Hoarder : std::enable_shared_from_this<Hoarder> {
     beast::error_code ec;
     s.open(tcp::v4(), ec);
     s.set_option(asio::socket_base::receive_buffer_size(kMuteReceiveBuffer), ec);
+    bind_attacker(s);
     s.async_connect(c.ep, [self = shared_from_this()](beast::error_code e) {
       if (e) return void(++self->c.tally.connect_failed);
       self->connected = true;
@@ -471,6 +486,7 @@ struct SlowReader : std::enable_shared_from_this<SlowReader> {
     beast::error_code ec;
     s.open(tcp::v4(), ec);
     s.set_option(asio::socket_base::receive_buffer_size(kMuteReceiveBuffer), ec);
+    bind_attacker(s);
     s.async_connect(c.ep, [self = shared_from_this()](beast::error_code e) {
       if (e) {
         ++self->c.tally.connect_failed;
@@ -537,6 +553,7 @@ struct Hammer : std::enable_shared_from_this<Hammer> {
     s.close();
     buf.clear();
     s.expires_after(std::chrono::seconds(35));
+    bind_attacker(s.socket());
     s.async_connect(c.ep, [self = shared_from_this()](beast::error_code e) {
       if (e) {
         ++self->c.tally.attempts;
