@@ -11,29 +11,13 @@ namespace {
 
 using namespace test;
 
-struct Answer {
-  unsigned status = 0;
-  std::string body, cookie, location;
-};
+using Answer = Reply;
 
-// A GET with the given extra headers (Host defaults to localhost).
+// A request with extra headers.
 Answer ask(unsigned short port, const std::string& target,
            const std::vector<std::pair<http::field, std::string>>& headers = {},
            http::verb verb = http::verb::get) {
-  asio::io_context ioc;
-  beast::tcp_stream s(ioc);
-  s.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
-  http::request<http::string_body> req{verb, target, 11};
-  req.set(http::field::host, "localhost");
-  for (const auto& [f, v] : headers) req.set(f, v);
-  http::write(s, req);
-  beast::flat_buffer buf;
-  http::response_parser<http::string_body> p;
-  p.body_limit(64 * 1024 * 1024);
-  if (verb == http::verb::head) p.skip(true);
-  http::read(s, buf, p);
-  return {p.get().result_int(), p.get().body(), std::string(p.get()[http::field::set_cookie]),
-          std::string(p.get()[http::field::location])};
+  return get(port, target, verb, headers);
 }
 
 // Opens a WebSocket; returns "" when upgraded, else the HTTP status line's code and body.

@@ -92,22 +92,27 @@ struct World {
 
 struct Reply {
   unsigned status = 0;
-  std::string body, type;
+  std::string body, type, cookie, location;
 };
 
-inline Reply get(unsigned short port, const std::string& target,
-                 http::verb verb = http::verb::get) {
+// One request, Host localhost unless `headers` say otherwise.
+inline Reply get(unsigned short port, const std::string& target, http::verb verb = http::verb::get,
+                 const std::vector<std::pair<http::field, std::string>>& headers = {}) {
   asio::io_context ioc;
   beast::tcp_stream s(ioc);
   s.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
   http::request<http::string_body> req{verb, target, 11};
   req.set(http::field::host, "localhost");
+  for (const auto& [f, v] : headers) req.set(f, v);
   http::write(s, req);
   beast::flat_buffer buf;
   http::response_parser<http::string_body> p;
   p.body_limit(64 * 1024 * 1024);
+  if (verb == http::verb::head) p.skip(true);
   http::read(s, buf, p);
-  return {p.get().result_int(), p.get().body(), std::string(p.get()[http::field::content_type])};
+  const auto& r = p.get();
+  return {r.result_int(), r.body(), std::string(r[http::field::content_type]),
+          std::string(r[http::field::set_cookie]), std::string(r[http::field::location])};
 }
 
 // Sends raw bytes and returns whatever comes back before the server closes the connection.
