@@ -8,9 +8,11 @@
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
+
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include "dancecraft/testing/error_of.hpp"
 
 #include <utility>  // before Boost 1.74's asio (it uses std::exchange unincluded)
 
@@ -350,16 +352,7 @@ struct TempDir {
   }
 };
 
-// The message of the Error `f` throws ("" if none).
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using testing_support::error_of;
 
 // nats.io's documented example user NKey (nkey_auth.md): a public test pair, no secret.
 constexpr const char* kNKeySeed = "SUACSSL3UAHUDXKFSNVUZRF5UHPMWZ6BFDTJ7M6USDXIEDNPPQYYYCU3VY";

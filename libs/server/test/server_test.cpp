@@ -367,8 +367,7 @@ TEST(AvatarFetch, RefusesWhatIsNotAnHttpGlbFromAPublicAddress) {
             std::string::npos);
   EXPECT_NO_THROW(check_glb(glb, "cesium"));
   std::string truncated = glb.substr(0, glb.size() - 10);
-  EXPECT_NE(testing_err([&] { check_glb(truncated, "cut.glb"); }).find("cut.glb"),
-            std::string::npos);
+  EXPECT_NE(error_of([&] { check_glb(truncated, "cut.glb"); }).find("cut.glb"), std::string::npos);
 }
 
 // A GLB of one JSON chunk (no binary chunk), padded as the spec asks.
@@ -387,16 +386,15 @@ TEST(AvatarFetch, ChecksTheWholeGlbAndThatItHasARig) {
   const std::string rigless = glb_of(
       R"({"asset":{"version":"2.0"},"nodes":[{"name":"box"}],"scenes":[{"nodes":[0]}],"scene":0})");
   EXPECT_NO_THROW(check_glb(rigless, "box.glb"));  // the header alone is fine
-  const std::string e1 = testing_err([&] { check_avatar(rigless, "box.glb"); });
+  const std::string e1 = error_of([&] { check_avatar(rigless, "box.glb"); });
   EXPECT_NE(e1.find("box.glb"), std::string::npos) << e1;
   EXPECT_NE(e1.find("rig"), std::string::npos) << e1;
   const std::string broken = glb_of(
       R"({"asset":{"version":"2.0"},"nodes":[{"children":[7]}],"skins":[{"joints":[0,9]}]})");
-  const std::string e2 = testing_err([&] { check_avatar(broken, "broken.glb"); });
+  const std::string e2 = error_of([&] { check_avatar(broken, "broken.glb"); });
   EXPECT_NE(e2.find("broken.glb"), std::string::npos) << e2;
   const std::string junk = glb_of("{not json at all");
-  EXPECT_NE(testing_err([&] { check_avatar(junk, "junk.glb"); }).find("junk.glb"),
-            std::string::npos);
+  EXPECT_NE(error_of([&] { check_avatar(junk, "junk.glb"); }).find("junk.glb"), std::string::npos);
   for (const auto& f :
        std::filesystem::directory_iterator(dancecraft::core::default_data_dir() / "avatars")) {
     const std::string ext = f.path().extension().string();
@@ -457,17 +455,17 @@ TEST(AvatarFetch, ChecksTheAddressOfEveryRedirect) {
   }
   {
     Redirector r("http://127.0.0.2:" + std::to_string(w.port()) + avatar);
-    const std::string e = testing_err([&] { (void)fetch_avatar(r.url(), allow); });
+    const std::string e = error_of([&] { (void)fetch_avatar(r.url(), allow); });
     EXPECT_NE(e.find("refused to connect to 127.0.0.2"), std::string::npos) << e;
   }
   {
     Redirector r("http://169.254.169.254/latest/meta-data/");
-    const std::string e = testing_err([&] { (void)fetch_avatar(r.url(), allow); });
+    const std::string e = error_of([&] { (void)fetch_avatar(r.url(), allow); });
     EXPECT_NE(e.find("refused to connect to 169.254.169.254"), std::string::npos) << e;
   }
   {
     Redirector r("file:///etc/passwd");
-    EXPECT_FALSE(testing_err([&] { (void)fetch_avatar(r.url(), allow); }).empty());
+    EXPECT_FALSE(error_of([&] { (void)fetch_avatar(r.url(), allow); }).empty());
   }
 }
 

@@ -26,6 +26,7 @@
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/motion/bvh.hpp"
+#include "dancecraft/testing/error_of.hpp"
 
 namespace dancecraft::server::test {
 
@@ -132,14 +133,7 @@ inline std::string raw(unsigned short port, const std::string& bytes) {
   return out;
 }
 
-inline std::string testing_err(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const dancecraft::Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using testing_support::error_of;
 
 inline nlohmann::json status(unsigned short port) {
   return nlohmann::json::parse(get(port, "/api/status").body);
