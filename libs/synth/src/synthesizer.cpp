@@ -127,6 +127,7 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
       options_(options),
       rng_(options.seed),
       face_(FaceOptions{.seed = options.seed ^ 0x9e3779b97f4a7c15ull}),
+      gate_(options.presence),
       worker_(options.worker ? options.worker : std::make_shared<TransitionWorker>()) {
   if (segments.empty()) fail("synthesizer", "the library has no segments to dance");
   if (!transitions_) fail("synthesizer", "no transition generator");
@@ -508,8 +509,9 @@ bool Synthesizer::update_routine() {
   return soon;
 }
 
-void Synthesizer::update(const analysis::Descriptor& d) {
-  music_ = d;
+void Synthesizer::update(const analysis::Descriptor& heard) {
+  music_ = gate_.apply(heard);
+  const analysis::Descriptor& d = music_;
   face_.update(d, activity_ != Activity::kIdle);
   heard_music_ = d.type != analysis::MusicType::kNone;
   // At most one dropped worker still computing: music that flickers on and off cannot pile
@@ -562,7 +564,8 @@ void Synthesizer::update(const analysis::Descriptor& d) {
       // The music changed (a song cut, or a section inside one): move on at once. The target
       // is picked for the tempo heard so far; a "tempo" jump follows if the new song's differs.
       plan_transition(pick(d), "cut");
-    } else if (tempo_moved && !lookup_.tempo_fits((*segments_)[static_cast<std::size_t>(segment_)], d.tempo_bpm)) {
+    } else if (tempo_moved && segment_seconds_ >= options_.min_segment_s &&
+               !lookup_.tempo_fits((*segments_)[static_cast<std::size_t>(segment_)], d.tempo_bpm)) {
       plan_transition(pick(d), "tempo");
     } else if (bars >= options_.min_bars && !(*segments_)[static_cast<std::size_t>(segment_)].plays_to_end &&
                coin(rng_) < options_.jump_probability) {

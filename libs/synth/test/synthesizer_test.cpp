@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <limits>
+#include <random>
 #include <thread>
 
 #include "dancecraft/core/error.hpp"
@@ -31,9 +32,17 @@ struct World {
   }
 };
 
+// The dancer's own answers, hop by hop, to the state the presence gate passes: these tests
+// hand it that state directly (the gate is tested on its own and in the Presence tests).
+SynthOptions ungated(SynthOptions o = {}) {
+  o.presence.enabled = false;
+  return o;
+}
+
 analysis::Descriptor music(float bpm) {
   analysis::Descriptor d;
   d.type = analysis::MusicType::kFast;
+  d.type_probability = {0, 0, 1};
   d.tempo_bpm = bpm;
   d.energy = 0.5f;
   return d;
@@ -135,7 +144,7 @@ TEST(Synthesizer, DancesWithinAHopOfMusicAndReturnsToIdleInSilence) {
   World w;
   SynthOptions o;
   o.lead_frames = 6;
-  Synthesizer s(w.lib, w.segments, w.slerp, o);
+  Synthesizer s(w.lib, w.segments, w.slerp, ungated(o));
   run(s, analysis::Descriptor{}, 1.5);
   s.update(music(120));
   // The transition starts `lead_frames` after the hop that heard the music, within the hop.
@@ -162,9 +171,96 @@ TEST(Synthesizer, DancesWithinAHopOfMusicAndReturnsToIdleInSilence) {
 // Silence that arrives while a transition into a dance shows cuts it short: the way to idle
 // starts at the lead, from the frames the transition was about to show. Reactions do not wait
 // for a beat.
-TEST(Synthesizer, SilenceDuringATransitionLeavesItForIdleAtOnce) {
+// Whether the dancer is on the dancing side: dancing, or in a transition into a dance.
+bool on_dance_side(const Synthesizer& s, const World& w) {
+  if (s.activity() == Activity::kDance) return true;
+  if (s.activity() == Activity::kIdle || s.transitions().empty()) return false;
+  const int to = s.transitions().back().to_segment;
+  return to >= 0 && static_cast<std::size_t>(to) < w.segments.size() &&
+         !w.segments[static_cast<std::size_t>(to)].idle;
+}
+
+// Frames at which the dancer went from idle to dancing or back, for hops heard[i] (music or
+// none, reason `none`), 9 frames a hop.
+std::vector<int> activity_changes(const std::vector<bool>& heard,
+                                  analysis::NoneReason none = analysis::NoneReason::kNoise,
+                                  float p_music = 0.6f) {
   World w;
   Synthesizer s(w.lib, w.segments, w.slerp);
+  std::vector<int> at;
+  bool dancing = false;
+  for (std::size_t i = 0; i < heard.size(); ++i) {
+    analysis::Descriptor d = music(120);
+    d.time_s = static_cast<double>(i + 1) * 0.3;
+    d.type_probability = {1 - p_music, 0, p_music};
+    if (!heard[i])
+      d = analysis::Descriptor{}, d.time_s = static_cast<double>(i + 1) * 0.3, d.reason = none;
+    s.update(d);
+    for (int f = 0; f < 9; ++f) {
+      (void)s.next_frame();
+      if (on_dance_side(s, w) != dancing)
+        dancing = !dancing, at.push_back(static_cast<int>(s.frames_out()));
+    }
+  }
+  return at;
+}
+
+TEST(Presence, FlickeringMusicChangesTheDancersActivityAtMostOncePerTwoSeconds) {
+  std::mt19937 rng(3);
+  for (double share : {0.3, 0.5, 0.7}) {
+    std::bernoulli_distribution coin(share);
+    std::vector<bool> heard;
+    for (int i = 0; i < 200; ++i) heard.push_back(coin(rng));  // 60 s of flicker
+    const std::vector<int> at = activity_changes(heard);
+    for (std::size_t i = 1; i < at.size(); ++i)
+      EXPECT_GE(at[i] - at[i - 1], 60)
+          << "share " << share << ": changes at frames " << at[i - 1] << " and " << at[i];
+  }
+  // Every other hop heard as none: the dancer starts once and dances on.
+  std::vector<bool> half;
+  for (int i = 0; i < 200; ++i) half.push_back(i % 2 == 0);
+  EXPECT_EQ(activity_changes(half).size(), 1u);
+}
+
+TEST(Presence, TheDancerStartsWithinASecondOfMusicThatHoldsAndStopsWithinASecondOfSilence) {
+  // 3 s of noise, 10 s of (unsure) music, then silence proper, and the same with noise after.
+  for (analysis::NoneReason after :
+       {analysis::NoneReason::kSilence, analysis::NoneReason::kNoise}) {
+    std::vector<bool> heard(10, false);
+    heard.resize(10 + 33, true);
+    heard.resize(10 + 33 + 20, false);
+    const std::vector<int> at = activity_changes(heard, after);
+    ASSERT_EQ(at.size(), 2u);
+    // Music is first heard at the hop ending at 3.3 s (frame 90 on): dancing by 1 s later.
+    EXPECT_LE(at[0] - 90, 30);
+    EXPECT_LE(at[1] - 43 * 9, 30);
+  }
+}
+
+TEST(Presence, ATempoThatWobblesNeverCutsASegmentShorterThanTwoSeconds) {
+  World w;
+  Synthesizer s(w.lib, w.segments, w.slerp);
+  for (int hop = 0; hop < 200; ++hop) {
+    analysis::Descriptor d = music(hop % 4 < 2 ? 100.0f : 150.0f);  // 0.6 s at each
+    d.time_s = (hop + 1) * 0.3;
+    s.update(d);
+    for (int f = 0; f < 9; ++f) (void)s.next_frame();
+  }
+  const auto& ev = s.transitions();
+  ASSERT_GE(ev.size(), 3u);
+  int tempo_jumps = 0;
+  for (std::size_t i = 1; i < ev.size(); ++i) {
+    if (ev[i].reason != "tempo") continue;
+    ++tempo_jumps;
+    // The segment before it was entered when the transition before ended (30 frames on).
+    EXPECT_GE(ev[i].frame - (ev[i - 1].frame + 30), 60) << "jump " << i;
+  }
+  EXPECT_GT(tempo_jumps, 0);
+}
+
+TEST(Synthesizer, SilenceDuringATransitionLeavesItForIdleAtOnce) {
+  World w;
+  Synthesizer s(w.lib, w.segments, w.slerp, ungated());
   run(s, analysis::Descriptor{}, 1.5);
   analysis::Descriptor d = music(120);
   d.next_beat_s = s.frames_out() / 30.0 + 0.45;  // a beat grid that a jump would wait for
@@ -181,7 +277,7 @@ TEST(Synthesizer, SilenceDuringATransitionLeavesItForIdleAtOnce) {
 // starts at the lead, not after the idle transition's second.
 TEST(Synthesizer, MusicDuringAnIdleTransitionLeavesItForADanceAtOnce) {
   World w;
-  Synthesizer s(w.lib, w.segments, w.slerp);
+  Synthesizer s(w.lib, w.segments, w.slerp, ungated());
   std::vector<Pose> shown;
   for (int hop = 0; hop < 200 && s.activity() != Activity::kTransition; ++hop) {
     s.update(analysis::Descriptor{});
@@ -198,7 +294,7 @@ TEST(Synthesizer, MusicDuringAnIdleTransitionLeavesItForADanceAtOnce) {
 // cut short itself, so the dancer is not kept in transitions that each last a few frames.
 TEST(Synthesizer, FlickeringMusicNeverCutsShortTwoTransitionsInARow) {
   World w;
-  Synthesizer s(w.lib, w.segments, w.slerp);
+  Synthesizer s(w.lib, w.segments, w.slerp, ungated());
   run(s, analysis::Descriptor{}, 1.5);
   for (int hop = 0; hop < 40; ++hop) {
     s.update(hop % 2 ? analysis::Descriptor{} : music(120));
@@ -223,7 +319,7 @@ TEST(Synthesizer, SilenceCancelsAPlannedJumpThatIsNotShowingYet) {
   World w;
   SynthOptions o;
   o.jump_probability = 1.0f;  // a random jump at every hop once min_bars have played
-  Synthesizer s(w.lib, w.segments, w.slerp, o);
+  Synthesizer s(w.lib, w.segments, w.slerp, ungated(o));
   run(s, analysis::Descriptor{}, 1.5);
   run(s, music(120), 3.0);
   ASSERT_EQ(s.activity(), Activity::kDance);
@@ -309,7 +405,7 @@ TEST(Synthesizer, ACutLeavesAJumpPickedForTheOldMusic) {
   World w;
   SynthOptions o;
   o.jump_probability = 1.0f;  // a random jump at every hop once min_bars have played
-  Synthesizer s(w.lib, w.segments, w.slerp, o);
+  Synthesizer s(w.lib, w.segments, w.slerp, ungated(o));
   run(s, analysis::Descriptor{}, 1.5);
   run(s, music(120), 3.0);
   // A random jump waits for a beat 0.45 s past the earliest it could end.
@@ -364,7 +460,7 @@ TEST(Synthesizer, ACutLeavesAJumpPickedForTheOldMusic) {
   EXPECT_EQ(s.transitions().back().reason, "cut");
   EXPECT_EQ(s.transitions().back().frame, cut_at + 3);
   // A "music started" transition out of idle plays out; the cut heard during it is held.
-  Synthesizer fresh(w.lib, w.segments, w.slerp, o);
+  Synthesizer fresh(w.lib, w.segments, w.slerp, ungated(o));
   run(fresh, analysis::Descriptor{}, 1.5);
   analysis::Descriptor start = music(120);
   start.time_s = 1.5;
@@ -384,7 +480,7 @@ TEST(Synthesizer, AHeldCutIsForgottenWhenTheStreamTimeStartsOver) {
   World w;
   SynthOptions o;
   o.jump_probability = 0.0f;
-  Synthesizer s(w.lib, w.segments, w.slerp, o);
+  Synthesizer s(w.lib, w.segments, w.slerp, ungated(o));
   run(s, analysis::Descriptor{}, 1.5);
   analysis::Descriptor d = music(120);
   d.time_s = 20;
@@ -412,7 +508,7 @@ TEST(Synthesizer, ALateWorkerIsRejoinedWhereTheDanceHasGot) {
   o.wait_for_worker = false;
   o.jump_probability = 0.0f;
   o.worker = std::make_shared<TransitionWorker>();
-  Synthesizer s(w.lib, w.segments, w.slerp, o);
+  Synthesizer s(w.lib, w.segments, w.slerp, ungated(o));
   const auto wait_for = [&s](auto done) {
     for (int i = 0; i < 5000 && !done(); ++i) {
       (void)s.next_frame();
@@ -728,7 +824,7 @@ TEST(Synthesizer, ARoutineFollowsASongThatRunsFastAndLeavesWhenTheSongIsLost) {
 
 TEST(Synthesizer, SilenceLeavesARoutineAtOnce) {
   RoutineWorld w;
-  Synthesizer s(w.lib, w.segments, w.slerp);
+  Synthesizer s(w.lib, w.segments, w.slerp, ungated());
   s.set_routines({w.routine});
   (void)run_song(s, 14.0, [](double now) { return now + 30.0; });
   ASSERT_EQ(s.routine(), 0);

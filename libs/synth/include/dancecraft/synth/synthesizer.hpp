@@ -22,6 +22,7 @@
 #include "dancecraft/motion/canonical.hpp"
 #include "dancecraft/motion/library.hpp"
 #include "dancecraft/synth/face.hpp"
+#include "dancecraft/synth/presence_gate.hpp"
 #include "dancecraft/synth/routine.hpp"
 #include "dancecraft/synth/segment_lookup.hpp"
 #include "dancecraft/synth/segments.hpp"
@@ -47,8 +48,13 @@ struct SynthOptions {
   // each hop jumps with this probability (never out of a segment that plays to its end).
   float min_bars = 2.0f;
   float jump_probability = 0.15f;
-  // A tempo change by more than this fraction jumps to a segment that fits the new tempo.
+  // A tempo change by more than this fraction jumps to a segment that fits the new tempo,
+  // once the playing segment has shown min_segment_s (a tempo reading that wobbles for a hop
+  // must not cut a phrase short).
   float tempo_change = 0.08f;
+  float min_segment_s = 2.0f;
+  // Music must hold before the dancer starts, and silence before it stops (presence_gate.hpp).
+  PresenceGateOptions presence;
   // The analyzer's Descriptor::cut (the music changed sharply: a song cut, or a new section)
   // jumps at once, without waiting for a beat, once the playing segment has shown
   // min_cut_segment_s. A false cut costs one extra jump, and random jumps come every few
@@ -138,6 +144,7 @@ class Synthesizer {
   Synthesizer(const Synthesizer&) = delete;
   Synthesizer& operator=(const Synthesizer&) = delete;
 
+  // The descriptor goes through the presence gate (SynthOptions::presence) first.
   void update(const analysis::Descriptor& descriptor);
   // Authored routines (routine.hpp), their clips in the library. Without routines, or
   // without set_song_position() calls, the dancer only improvises.
@@ -200,7 +207,8 @@ class Synthesizer {
   std::mt19937_64 rng_;
   FaceAnimator face_;
 
-  analysis::Descriptor music_;   // the latest descriptor
+  PresenceGate gate_;            // the analyzer's music type, with hysteresis
+  analysis::Descriptor music_;   // the latest descriptor, as the gate passed it
   bool heard_music_ = false;
   float segment_tempo_ = 0;      // the music tempo the playing segment was chosen for
   double last_cut_s_ = -1;       // stream time of the latest Descriptor::cut, or -1
