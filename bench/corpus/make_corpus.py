@@ -24,6 +24,7 @@ import zlib
 sys.dont_write_bytecode = True  # keep the source tree clean
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from midi import read_midi, clip_tempo_map, tempo_at  # noqa: E402
+import categories  # noqa: E402
 
 RATE = 22050
 SF2 = "/usr/share/sounds/sf2/FluidR3_GM.sf2"
@@ -31,7 +32,7 @@ MMA_STDLIB = "/usr/share/mma/lib/stdlib"
 OPENMSX = "/usr/share/games/openttd/baseset/openmsx"
 WESNOTH = "/usr/share/games/wesnoth/1.16/data/core/music"
 SLOW_FAST_BPM = 100.0  # music_type: "slow" below, "fast" at or above
-VERSION = 2  # 2: felt-beat labels (FELT_BEAT_PER_QUARTER, FELT_BEAT_OPENMSX)
+VERSION = 3  # 2: felt-beat labels (FELT_BEAT_PER_QUARTER, FELT_BEAT_OPENMSX); 3: categories (categories.py)
 
 
 def h32(s):
@@ -163,8 +164,9 @@ def write_wav(path, samples):
         w.writeframes(a.tobytes())
 
 
-def to_corpus_wav(src, dst, trim=None, gain_db=None, extra=()):
-    cmd = ["sox", "-V1", src, "-r", str(RATE), "-c", "1", "-b", "16", dst]
+def to_corpus_wav(src, dst, trim=None, gain_db=None, extra=(), repeatable=False):
+    # repeatable (category items): sox -R seeds its dither, so a rerun gives the same bytes
+    cmd = ["sox", "-V1"] + (["-R"] if repeatable else []) + [src, "-r", str(RATE), "-c", "1", "-b", "16", dst]
     if trim:
         cmd += ["trim", f"{trim[0]:.4f}", f"{trim[1]:.4f}"]
     if gain_db is not None:
@@ -202,15 +204,27 @@ def render_mma(ctx, it):
     open(mma_path, "w").write("\n".join(lines) + "\n")
     mid = os.path.join(work, "song.mid")
     run(["mma", "-w", mma_path, "-f", mid])
+    kept = None
+    if it.get("keep"):  # category items: the drums alone, or one instrument (song.mid: what is heard)
+        full = os.path.join(work, "full.mid")
+        os.replace(mid, full)
+        kept = categories.keep_channels(full, it["keep"], mid)
     info = read_midi(mid)
     tmp = os.path.join(work, "fluid.wav")
     run(["fluidsynth", "-ni", "-g", "0.5", "-F", tmp, "-r", str(RATE), SF2, mid])
     end = info["offset_s"] + 1.0
-    to_corpus_wav(tmp, it["abs"] + ".tmp.wav", trim=(0, end), extra=["norm", "-1"])
+    # category items mix down before normalising, so that the mono file peaks at -1 dBFS
+    to_corpus_wav(tmp, it["abs"] + ".tmp.wav", trim=(0, end), extra=(["remix", "-"] if kept else []) + ["norm", "-1"],
+                  repeatable=bool(kept))
     os.remove(tmp)
     tm = clip_tempo_map(info["tempo_map"], 0, end)
-    return {"tempo_map": tm, "onset_s": info["onset_s"], "offset_s": info["offset_s"],
+    meta = {"tempo_map": tm, "onset_s": info["onset_s"], "offset_s": info["offset_s"],
             "has_drums": info["has_drums"], "mma_source": lines}
+    if kept:
+        meta["kept_channel"] = kept[0] + 1
+        if kept[1] is not None:
+            meta["program"] = kept[1]
+    return meta
 
 
 def render_openmsx(ctx, it):
@@ -329,9 +343,10 @@ def render_mix(ctx, it):
     m = it["music"]
     mpath = component_path(ctx, m)
     mus = os.path.join(work, "music.wav")
-    to_corpus_wav(mpath, mus, trim=(it["music_start"], it["music_len"]))
+    rep = bool(it.get("category"))  # category sequences: sox -R throughout
+    to_corpus_wav(mpath, mus, trim=(it["music_start"], it["music_len"]), repeatable=rep)
     mus_g = os.path.join(work, "music_g.wav")
-    to_corpus_wav(mus, mus_g, gain_db=gain_to(mus, it["music_dbfs"]))
+    to_corpus_wav(mus, mus_g, gain_db=gain_to(mus, it["music_dbfs"]), repeatable=rep)
     out = it["abs"] + ".tmp.wav"
     if it["mix"] == "alone":
         os.replace(mus_g, out)
@@ -346,14 +361,15 @@ def render_mix(ctx, it):
     elif it["mix"] == "start_stop":
         pre = os.path.join(work, "pre.wav")
         post = os.path.join(work, "post.wav")
+        sx = ["sox", "-V1"] + (["-R"] if rep else [])
         if it["pre"] == "silence":
-            run(["sox", "-V1", "-n", "-r", str(RATE), "-c", "1", "-b", "16", pre, "trim", "0", str(it["pre_s"])])
+            run(sx + ["-n", "-r", str(RATE), "-c", "1", "-b", "16", pre, "trim", "0", str(it["pre_s"])])
         else:
             sp = os.path.join(work, "speech.wav")
             to_corpus_wav(component_path(ctx, it["other"]), sp, extra=["repeat", "3", "trim", "0", str(it["pre_s"])])
             to_corpus_wav(sp, pre, gain_db=gain_to(sp, -22), extra=["pad", "0", str(max(0.0, it["pre_s"] - duration(sp)))])
-        run(["sox", "-V1", "-n", "-r", str(RATE), "-c", "1", "-b", "16", post, "trim", "0", str(it["post_s"])])
-        run(["sox", "-V1", pre, mus_g, post, "-b", "16", out])
+        run(sx + ["-n", "-r", str(RATE), "-c", "1", "-b", "16", post, "trim", "0", str(it["post_s"])])
+        run(sx + [pre, mus_g, post, "-b", "16", out])
     for f in os.listdir(work):
         os.remove(os.path.join(work, f))
     os.rmdir(work)
@@ -363,6 +379,7 @@ def render_mix(ctx, it):
 RENDERERS = {"mma": render_mma, "openmsx": render_openmsx, "ogg": render_ogg_excerpt,
              "espeak": render_espeak, "sox_noise": render_sox_noise, "synth": render_synth,
              "silence": render_silence, "mix": render_mix}
+RENDERERS.update(categories.RENDERERS)
 
 # ---------------------------------------------------------------- the plan
 TEXTS = {
@@ -592,15 +609,49 @@ def plan(args):
         base["path"] = f"mix/{kind}_{j:02d}_{name}.wav"
         base["depends"] = m["id"]
         add(base)
+
+    # category items (categories.py), after every older item so that those are unchanged
+    def tempo_for(s, name):
+        r = rng(name)
+        return int(round(s["lo"] + (s["hi"] - s["lo"]) * r.uniform(0.15, 0.85)))
+
+    new = categories.plan_categories(args, add, mma_styles(), style_family, tempo_for)
+    # start/stop sequences of some of them: silence, 15 s of the music from 1 s in, silence
+    by_id = {it["id"]: it for it in new}
+    for j, (mid, dbfs) in enumerate(categories.START_STOP_ITEMS, start=60):
+        m = by_id.get(mid)
+        if not m:
+            continue
+        name = m["id"].split("/")[-1]
+        add({"id": f"mix/start_stop_{j:02d}_{name}", "path": f"mix/start_stop_{j:02d}_{name}.wav", "kind": "mix",
+             "render": "mix", "source": "mix", "category": "mix", "music_item": m["id"], "split": m["split"],
+             "family": m["family"], "style": m.get("style", m.get("pattern")), "mix": "start_stop",
+             "music": comp(m), "music_start": 1.0, "music_len": 15.0, "music_dbfs": dbfs, "pre": "silence",
+             "pre_s": 6.0, "post_s": 6.0, "depends": m["id"]})
+
+    only = set(filter(None, (args.only_category or os.environ.get("DANCECRAFT_CORPUS_ONLY", "")).split(",")))
+    pat = re.compile(args.only_id) if args.only_id else None
+    if only or pat:
+        def wanted(it):
+            return (not only or category_of(it) in only) and (not pat or pat.search(it["id"]))
+        keep = {it["id"] for it in items if it["kind"] != "mix" and wanted(it)}
+        items = [it for it in items if it["id"] in keep
+                 or (it["kind"] == "mix" and it.get("music_item") in keep and wanted(it))]
     return items
+
+
+def category_of(it):
+    return it.get("category") or categories.default_category(it)
 
 
 # ---------------------------------------------------------------- execution
 def finish_entry(it, meta, corpus):
     e = {k: it[k] for k in ("id", "kind", "source", "split", "family") if k in it}
     e["path"] = it["path"] if it.get("path") else it["abs_path"]
+    e["category"] = category_of(it)
     for k in ("style", "groove", "meter", "genre", "licence", "voice", "text", "color", "synth", "level_dbfs",
-              "tempo_change", "music_item", "other_item", "mix", "music_dbfs", "other_dbfs"):
+              "tempo_change", "music_item", "other_item", "mix", "music_dbfs", "other_dbfs", "pattern", "kit",
+              "instrument", "syllables", "voices", "people", "appliance", "keep"):
         if k in it:
             e[k] = it[k]
     e.update({k: v for k, v in meta.items() if k not in ("mma_source",)})
@@ -649,6 +700,11 @@ def main():
     ap.add_argument("--shared", required=True)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--only-category", default="",
+                    help="comma-separated categories to plan and render (also DANCECRAFT_CORPUS_ONLY); "
+                         "the manifest then lists only those")
+    ap.add_argument("--only-id", default="", help="a regular expression: plan and render only the items whose id "
+                                                  "it matches (mixtures also need their music to match)")
     args = ap.parse_args()
     args.out = os.path.abspath(args.out)
     os.makedirs(os.path.join(args.out, "work"), exist_ok=True)
@@ -757,6 +813,13 @@ def print_summary(entries):
     print(f"{'kind':10} {'split':8} {'items':>6} {'minutes':>8}", file=sys.stderr)
     for (k, s), (n, d) in sorted(rows.items()):
         print(f"{k:10} {s:8} {n:6d} {d / 60:8.1f}", file=sys.stderr)
+    cats = {}
+    for e in entries:
+        c = cats.setdefault(e.get("category"), {"train": 0, "heldout": 0})
+        c[e["split"]] += 1
+    print(f"{'category':12} {'train':>6} {'heldout':>8}", file=sys.stderr)
+    for c, v in sorted(cats.items()):
+        print(f"{c:12} {v['train']:6d} {v['heldout']:8d}", file=sys.stderr)
 
 
 if __name__ == "__main__":
