@@ -85,3 +85,9 @@ add_executable(bench_song_cut song_cut_bench.cpp)
 target_link_libraries(bench_song_cut PRIVATE dancecraft::analysis dancecraft::audio nlohmann_json::nlohmann_json)
 target_include_directories(bench_song_cut PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 dancecraft_warnings(bench_song_cut)
+
+# Whether the dancer settles (issue 26): dancing share, jumps a minute, segment lengths and
+# false cuts per category of the corpus' split, with and without the presence gate.
+add_executable(bench_settle dance/settle_bench.cpp)
+target_link_libraries(bench_settle PRIVATE dancecraft::synth dancecraft::audio nlohmann_json::nlohmann_json Threads::Threads)
+dancecraft_warnings(bench_settle)

@@ -38,6 +38,24 @@ std::vector<CorpusItem> load_corpus(const std::filesystem::path& manifest) {
         c.onset_s = i.contains("onset_s") && i["onset_s"].is_number() ? i["onset_s"].get<double>() : 0.0;
         c.offset_s = i.contains("offset_s") && i["offset_s"].is_number() ? i["offset_s"].get<double>() : 1e12;
       }
+      c.meter = i.contains("meter") && i["meter"].is_string() ? i["meter"].get<std::string>() : "";
+      if (i.contains("category") && i["category"].is_string()) {
+        c.category = i["category"].get<std::string>();
+      } else if (c.kind == "mix") {
+        c.category = "mix:" + (i.contains("mix") && i["mix"].is_string() ? i["mix"].get<std::string>() : "other");
+      } else if (c.kind == "music") {
+        c.category = c.source == "mma"                                  ? "groove"
+                     : c.source == "openmsx"                            ? "song"
+                     : c.source.starts_with("wesnoth")                  ? "produced"
+                     : c.source.starts_with("shared/audio-examples") ? "recording"
+                                                                        : c.source;
+      } else {
+        c.category = c.kind;
+      }
+      const std::string change = i.contains("tempo_change") && i["tempo_change"].is_string()
+                                     ? i["tempo_change"].get<std::string>()
+                                     : "none";
+      c.steady = c.kind == "music" && c.is_music && change == "none" && c.tempo_map.size() <= 1;
       out.push_back(std::move(c));
     } catch (const nlohmann::json::exception& e) {
       fail(where, std::string("malformed: ") + e.what());

@@ -49,6 +49,27 @@ TEST(Corpus, ReadsItemsAndLabelsTimes) {
   EXPECT_EQ(tempo_over(items[1], 5, 3), std::nullopt);
 }
 
+TEST(Corpus, ReadsCategoryMeterAndWhetherAnItemIsSteady) {
+  const auto p = write_manifest("c.json", R"({"items":[
+    {"id":"p","kind":"music","split":"train","path":"p.wav","music_type":"fast","category":"percussion",
+     "meter":"3/4","tempo_map":[[0,124]],"tempo_change":"none"},
+    {"id":"s","kind":"music","split":"train","path":"s.wav","music_type":"fast","source":"mma",
+     "tempo_map":[[0,120],[12,100]],"tempo_change":"sudden"},
+    {"id":"m","kind":"mix","split":"train","path":"m.wav","music_type":"slow","mix":"start_stop"},
+    {"id":"n","kind":"noise","split":"train","path":"n.wav","music_type":"none"}]})");
+  const auto items = load_corpus(p);
+  ASSERT_EQ(items.size(), 4u);
+  EXPECT_EQ(items[0].category, "percussion");
+  EXPECT_EQ(items[0].meter, "3/4");
+  EXPECT_TRUE(items[0].steady);
+  EXPECT_EQ(items[1].category, "groove");  // from the source where the manifest has none
+  EXPECT_FALSE(items[1].steady);           // a tempo step
+  EXPECT_EQ(items[2].category, "mix:start_stop");
+  EXPECT_FALSE(items[2].steady);           // mixtures are not steady songs
+  EXPECT_EQ(items[3].category, "noise");
+  EXPECT_FALSE(items[3].steady);
+}
+
 TEST(Corpus, FamilyHashIsFnv1aOfTheFamilyOrTheId) {
   CorpusItem a, b, c;
   a.id = "mma/waltz_95";

@@ -23,6 +23,14 @@ struct CorpusItem {
   std::vector<std::pair<double, double>> tempo_map;  // (from time s, bpm), sorted
   double onset_s = -1, offset_s = -1;  // music plays in [onset, offset); -1 = no music
   double duration_s = 0;
+  // What kind of material, for the benches' rows: the manifest's "category" where it has one
+  // (percussion, solo, voice, crowd, traffic, appliance...), else from the source: "groove"
+  // (mma), "song" (openmsx), "produced" (wesnoth), "recording" (shared), "mix:<mix>", or the kind.
+  std::string category;
+  std::string meter;    // "3/4", "4/4", "2/4", "6/8"...; empty where not labelled
+  // One tempo, one style, one level from start to end: a music item (not a mixture) whose
+  // tempo never changes. A cut reported inside it is a false one.
+  bool steady = false;
 };
 
 // Throws Error naming the manifest on malformed JSON or items without path/kind/split.
