@@ -7,8 +7,14 @@
 // Prints per-hop and per-clip accuracy, the per-hop confusion matrix, music start/stop
 // detection delays (items with a music onset/offset inside them), and cost per hop.
 //
+// Per category of material (percussion, solo, voice, crowd...: docs/audio-corpus.md) it prints
+// clip, hop and presence accuracy and tempo ACC2 per 3 s window (within 4 % of the label at
+// x1, x2, x1/2, x3 or x1/3). --levels adds, for the first method, the same run with every item
+// set to each integrated loudness (EBU R128, libebur128; louder than full scale clips, as a
+// line input into a limiter would; silence stays silence).
+//
 //   bench_musictype [--corpus DIR] [--split heldout|train|all] [--json] [--models DIR] [--head FILE]
-//                   [--only hybrid|hybrid-raw|head|rule|beats]
+//                   [--only hybrid|hybrid-raw|head|rule|beats] [--levels -45,-35,-25,-10]
 #include <algorithm>
 #include <array>
 #include <cstdio>
@@ -21,6 +27,7 @@
 
 #include "dancecraft/analysis/analyzer.hpp"
 #include "dancecraft/analysis/corpus.hpp"
+#include "dancecraft/analysis/energy.hpp"
 #include "dancecraft/audio/decode.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
@@ -48,7 +55,30 @@ struct Method {
   std::map<std::string, std::array<long, 2>> by_kind;  // kind -> (ok, total) per hop
   std::map<std::string, std::array<long, 2>> by_item;  // item id -> (ok, total) per hop
   std::vector<std::string> wrong_clips;  // one line per clip whose vote missed (--misses)
+  float level_lufs = 0;  // 0: each item as rendered; else set to this integrated loudness
+  // Per category: clips (right, scored), hops (right, scored), presence hops (right, scored),
+  // tempo windows (right at ACC2, scored).
+  std::map<std::string, std::array<long, 8>> by_category;
+  long tempo_windows = 0, tempo_ok2 = 0;
 };
+
+// ACC2: within 4 % of the label at x1, x2, x1/2, x3 or x1/3.
+bool acc2(double got, double truth) {
+  for (double k : {1.0, 2.0, 0.5, 3.0, 1.0 / 3.0})
+    if (std::abs(got - truth * k) <= 0.04 * truth * k) return true;
+  return false;
+}
+
+// The item at `lufs` integrated loudness (unchanged when it is silence, or lufs is 0).
+std::vector<float> at_level(const std::vector<float>& mono, int rate, float lufs) {
+  if (lufs == 0) return mono;
+  const float now = analysis::integrated_loudness_lufs(mono, rate);
+  if (now <= -60) return mono;
+  const auto gain = static_cast<float>(std::pow(10.0, (lufs - now) / 20.0));
+  std::vector<float> out(mono.size());
+  for (std::size_t i = 0; i < mono.size(); ++i) out[i] = std::clamp(mono[i] * gain, -1.0f, 1.0f);
+  return out;
+}
 
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return -1;
@@ -56,8 +86,10 @@ double percentile(std::vector<double> v, double p) {
   return v[static_cast<std::size_t>(std::min<double>(v.size() - 1, p * (v.size() - 1) + 0.5))];
 }
 
-void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<float>& mono, int rate) {
+void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<float>& rendered, int rate) {
+  const std::vector<float> mono = at_level(rendered, rate, m.level_lufs);
   const std::vector<analysis::Descriptor> hops = analysis::analyze_samples(mono, rate, m.models, m.options);
+  auto& cat = m.by_category[item.category];
   std::array<long, 3> votes{};
   double started = -1, stopped = -1;
   for (const auto& d : hops) {
@@ -67,6 +99,13 @@ void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<flo
     if (const auto music = analysis::music_at(item, d.time_s, kMargin)) {
       ++m.presence_hops;
       m.presence_ok += *music == (d.type != MusicType::kNone);
+      cat[4] += *music == (d.type != MusicType::kNone);
+      ++cat[5];
+    }
+    if (const auto bpm = analysis::tempo_over(item, d.time_s, analysis::kWindowSeconds)) {
+      const bool ok = d.tempo_bpm > 0 && acc2(d.tempo_bpm, *bpm);
+      ++m.tempo_windows, ++cat[7];
+      m.tempo_ok2 += ok, cat[6] += ok;
     }
     if (const auto truth = analysis::type_at(item, d.time_s, kMargin)) {
       const auto t = static_cast<std::size_t>(*truth);
@@ -76,6 +115,8 @@ void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<flo
       auto& k = m.by_kind[item.kind];
       k[0] += t == pred;
       ++k[1];
+      cat[2] += t == pred;
+      ++cat[3];
       auto& i = m.by_item[item.id];
       i[0] += t == pred;
       ++i[1];
@@ -93,6 +134,8 @@ void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<flo
       ++m.clips;
       const auto best = static_cast<std::size_t>(std::max_element(votes.begin(), votes.end()) - votes.begin());
       m.clips_ok += best == static_cast<std::size_t>(item.type);
+      cat[0] += best == static_cast<std::size_t>(item.type);
+      ++cat[1];
       if (best != static_cast<std::size_t>(item.type)) {
         char line[256];
         std::snprintf(line, sizeof line, "%-44s %-8s truth %s  votes none/slow/fast %ld/%ld/%ld  tempo %.0f",
@@ -115,6 +158,7 @@ int main(int argc, char** argv) {
     std::optional<std::string> models;
     bool json_out = false, misses = false;
     std::string only;  // one method, by the first word of its name
+    std::vector<float> levels;
     for (int i = 1; i < argc; ++i) {
       const std::string a = argv[i];
       auto val = [&]() -> std::string {
@@ -128,9 +172,19 @@ int main(int argc, char** argv) {
       else if (a == "--head") head = val();
       else if (a == "--only") only = val();
       else if (a == "--misses") misses = true;
+      else if (a == "--levels") {
+        std::string v = val();
+        for (std::size_t at = 0; at <= v.size();) {
+          const std::size_t comma = std::min(v.find(',', at), v.size());
+          const float l = std::stof(v.substr(at, comma - at));
+          if (!(l < 0 && l > -70)) throw Error("--levels: " + v.substr(at, comma - at) + " is not a level in LUFS (-70..0)");
+          levels.push_back(l);
+          at = comma + 1;
+        }
+      }
       else {
         std::cerr << "usage: bench_musictype [--corpus DIR] [--split heldout|train|all] [--json] [--models DIR] [--head FILE]"
-                     " [--only hybrid|hybrid-raw|head|rule|beats] [--misses]\n";
+                     " [--only hybrid|hybrid-raw|head|rule|beats] [--misses] [--levels L,L,...]\n";
         return 2;
       }
     }
@@ -159,6 +213,15 @@ int main(int argc, char** argv) {
       std::erase_if(methods, [&](const Method& m) { return m.name.rfind(only + " ", 0) != 0; });
       if (methods.empty()) throw Error("--only " + only + ": no such method (hybrid, hybrid-raw, head, rule, beats)");
     }
+    {
+      const Method first = methods.front();
+      for (float l : levels) {
+        Method m(first.name.substr(0, first.name.find(' ')) + " @ " + std::to_string(static_cast<int>(l)) + " LUFS",
+                 first.models, first.options);
+        m.level_lufs = l;
+        methods.push_back(std::move(m));
+      }
+    }
 
     std::size_t n = 0, total = 0;
     for (const auto& it : items) total += split == "all" || it.split == split;
@@ -183,19 +246,27 @@ int main(int argc, char** argv) {
     j["split"] = split;
     j["items"] = n;
     std::printf("music type on the %s split of %s (%zu items)\n\n", split.c_str(), corpus.c_str(), n);
-    std::printf("%-24s %9s %9s %9s %9s %9s %9s %9s %9s\n", "method", "hop acc", "clip acc", "presence", "start p50",
-                "start max", "stop p50", "stop max", "cost p50");
+    std::printf("%-24s %9s %9s %9s %9s %9s %9s %9s %9s %9s\n", "method", "hop acc", "clip acc", "presence", "ACC2",
+                "start p50", "start max", "stop p50", "stop max", "cost p50");
     for (auto& m : methods) {
       const double hop_acc = m.hops ? 100.0 * m.hops_ok / m.hops : 0;
       const double clip_acc = m.clips ? 100.0 * m.clips_ok / m.clips : 0;
       const double pres = m.presence_hops ? 100.0 * m.presence_ok / m.presence_hops : 0;
-      std::printf("%-24s %8.2f%% %8.2f%% %8.2f%% %8.2fs %8.2fs %8.2fs %8.2fs %7.0fus\n", m.name.c_str(), hop_acc,
-                  clip_acc, pres, percentile(m.start_delay, 0.5), percentile(m.start_delay, 1.0),
+      const double tempo2 = m.tempo_windows ? 100.0 * m.tempo_ok2 / m.tempo_windows : 0;
+      std::printf("%-24s %8.2f%% %8.2f%% %8.2f%% %8.2f%% %8.2fs %8.2fs %8.2fs %8.2fs %7.0fus\n", m.name.c_str(), hop_acc,
+                  clip_acc, pres, tempo2, percentile(m.start_delay, 0.5), percentile(m.start_delay, 1.0),
                   percentile(m.stop_delay, 0.5), percentile(m.stop_delay, 1.0), percentile(m.cost_us, 0.5));
       nlohmann::json r;
       r["hop_accuracy"] = hop_acc;
       r["clip_accuracy"] = clip_acc;
       r["presence_accuracy"] = pres;
+      r["tempo_acc2_per_window"] = tempo2;
+      r["level_lufs"] = m.level_lufs;
+      for (const auto& [k, v] : m.by_category) {
+        const auto pc = [](long a, long b) { return b ? 100.0 * static_cast<double>(a) / static_cast<double>(b) : -1.0; };
+        r["by_category"][k] = {{"clips", v[1]},          {"clip_accuracy", pc(v[0], v[1])}, {"hop_accuracy", pc(v[2], v[3])},
+                               {"presence", pc(v[4], v[5])}, {"tempo_acc2", pc(v[6], v[7])}};
+      }
       r["hops"] = m.hops;
       r["clips"] = m.clips;
       r["confusion_truth_by_predicted"] = m.confusion;
@@ -218,6 +289,11 @@ int main(int argc, char** argv) {
       for (const auto& [k, v] : m.by_kind) std::printf("  %s %.1f%%", k.c_str(), v[1] ? 100.0 * v[0] / v[1] : 0);
       std::printf("   starts %zu (missed %ld), stops %zu (missed %ld)\n", m.start_delay.size(), m.missed_starts,
                   m.stop_delay.size(), m.missed_stops);
+      std::printf("  %-26s %6s %9s %9s %9s %9s\n", "category", "clips", "clip acc", "hop acc", "presence", "ACC2");
+      const auto pc = [](long a, long b) { return b ? 100.0 * static_cast<double>(a) / static_cast<double>(b) : -1.0; };
+      for (const auto& [k, v] : m.by_category)
+        std::printf("  %-26s %6ld %8.1f%% %8.1f%% %8.1f%% %8.1f%%\n", k.c_str(), v[1], pc(v[0], v[1]), pc(v[2], v[3]),
+                    pc(v[4], v[5]), pc(v[6], v[7]));
       if (misses)
         for (const auto& line : m.wrong_clips) std::printf("  wrong clip: %s\n", line.c_str());
     }

@@ -76,4 +76,16 @@ float EnergyMeter::loudness_lufs() const {
   return static_cast<float>(std::max(lufs, -70.0));
 }
 
+float integrated_loudness_lufs(std::span<const float> mono, double rate) {
+  if (!(rate >= 1000 && rate <= 768000)) fail("integrated_loudness_lufs", "sample rate out of range");
+  ebur128_state* r128 = ebur128_init(1, static_cast<unsigned long>(std::lround(rate)), EBUR128_MODE_I);
+  if (r128 == nullptr) fail("libebur128", "cannot create a loudness meter");
+  if (!mono.empty()) ebur128_add_frames_float(r128, mono.data(), mono.size());
+  double lufs = -HUGE_VAL;
+  const bool ok = ebur128_loudness_global(r128, &lufs) == EBUR128_SUCCESS;
+  ebur128_destroy(&r128);
+  if (!ok || !std::isfinite(lufs)) return -70.f;
+  return static_cast<float>(std::max(lufs, -70.0));
+}
+
 }  // namespace dancecraft::analysis

@@ -6,6 +6,8 @@
 #include <numbers>
 #include <vector>
 
+#include "dancecraft/core/error.hpp"
+
 namespace dancecraft::analysis {
 namespace {
 
@@ -49,6 +51,19 @@ TEST(EnergyMeter, BlockSizeDoesNotMatter) {
     b.push(std::span<const float>(s).subspan(i, std::min<std::size_t>(37, s.size() - i)));
   EXPECT_FLOAT_EQ(a.intensity(), b.intensity());
   EXPECT_NEAR(a.loudness_lufs(), b.loudness_lufs(), 1e-3);
+}
+
+TEST(IntegratedLoudness, ASineReadsAsTheShortTermMeterDoesAndGainMovesItDecibelForDecibel) {
+  // As the short-term meter above: a 1 kHz sine of peak 0.1 (-20 dBFS) on one channel reads
+  // about -23 LUFS, and 20 dB less gain reads 20 LU less.
+  constexpr double kRate = 48000;
+  std::vector<float> tone = sine(kRate, 5, 1000, 0.1);
+  const float at = integrated_loudness_lufs(tone, kRate);
+  EXPECT_NEAR(at, -23.0f, 0.3f);
+  for (float& s : tone) s *= 0.1f;
+  EXPECT_NEAR(integrated_loudness_lufs(tone, kRate), at - 20.0f, 0.1f);
+  EXPECT_EQ(integrated_loudness_lufs(std::vector<float>(48000, 0.0f), kRate), -70.0f);
+  EXPECT_THROW(integrated_loudness_lufs(tone, 10), Error);
 }
 
 }  // namespace

@@ -34,4 +34,9 @@ class EnergyMeter {
   std::unique_ptr<Impl> impl_;
 };
 
+// EBU R128 integrated loudness (gated, libebur128) of mono samples: what a level meter reads
+// over a whole excerpt; -70 for silence or too little audio. The benches set an item to a
+// level with it ("the same music at -45 and at -10 LUFS").
+float integrated_loudness_lufs(std::span<const float> mono, double rate);
+
 }  // namespace dancecraft::analysis
