@@ -57,7 +57,11 @@ SegmentLookup::SegmentLookup(const std::vector<Segment>& segments, LookupOptions
   for (std::size_t i = 0; i < segments.size(); ++i) {
     const Segment& s = segments[i];
     if (s.idle) idle_.push_back(static_cast<int>(i));
-    if (s.dance && !s.idle) dance_.push_back(static_cast<int>(i));
+    if (s.dance && !s.idle) {
+      dance_.push_back(static_cast<int>(i));
+      has_triple_ = has_triple_ || s.beats_per_bar == 3;
+      has_duple_ = has_duple_ || s.beats_per_bar == 4;
+    }
     rank_.push_back(energy_rank(s.energy));
     const auto known = std::find(styles_.begin(), styles_.end(), std::string_view(s.style));
     style_of_.push_back(static_cast<std::uint16_t>(known - styles_.begin()));
@@ -78,6 +82,21 @@ bool SegmentLookup::tempo_fits(const Segment& s, float music_bpm) const {
   for (float k : options_.pulse_ratios)
     if (std::abs(s.pulse_bpm * k - music_bpm) <= options_.tempo_tolerance * music_bpm) return true;
   return false;
+}
+
+int SegmentLookup::heard_beats_per_bar(const analysis::Descriptor& d) const {
+  return d.meter_confidence >= options_.min_meter_confidence ? d.beats_per_bar : 0;
+}
+
+bool SegmentLookup::offers_meter(const analysis::Descriptor& d) const {
+  const int heard = heard_beats_per_bar(d);
+  return heard == 3 ? has_triple_ : heard != 0 && has_duple_;
+}
+
+bool SegmentLookup::meter_fits(const Segment& s, const analysis::Descriptor& d) const {
+  const int heard = heard_beats_per_bar(d);
+  if (heard == 0 || s.beats_per_bar == 0) return true;
+  return (heard == 3) == (s.beats_per_bar == 3);
 }
 
 float SegmentLookup::style_weight(const Segment& s, const analysis::Descriptor& d) const {
@@ -124,6 +143,14 @@ std::vector<int> SegmentLookup::candidates(const analysis::Descriptor& d) const 
       if (keep(i)) kept.push_back(i);
     if (!kept.empty()) out.swap(kept);
   };
+  // Triple time: waltzes where the library has them, else the free-form styles; duple time:
+  // anything but a waltz. Then the tempo among those.
+  if (const int heard = heard_beats_per_bar(d); heard == 3) {
+    narrow([&](int i) { return all[static_cast<std::size_t>(i)].beats_per_bar == 3; });
+    narrow([&](int i) { return all[static_cast<std::size_t>(i)].beats_per_bar != 4; });
+  } else if (heard != 0) {
+    narrow([&](int i) { return all[static_cast<std::size_t>(i)].beats_per_bar != 3; });
+  }
   if (d.tempo_bpm > 0) narrow([&](int i) { return tempo_fits(all[static_cast<std::size_t>(i)], d.tempo_bpm); });
   // Music energy is about 0..1 (Stevens); its place in that range picks the segments at the
   // same place among the library's dance energies.

@@ -18,6 +18,15 @@ float mean_of(const std::vector<float>& v, int begin, int end) {
 
 }  // namespace
 
+int beats_per_bar_of_style(std::string_view style) {
+  if (style.find("waltz") != std::string_view::npos || style == "mazurka" || style == "minuet") return 3;
+  // CMU's modern dance and ballet (docs/motion.md), the free-form robot and Bandai pieces
+  // named after their movement rather than a count.
+  for (std::string_view free : {"modern", "ballet", "spiral-dance", "stretch-dance", "midnight-sun", "long-dance"})
+    if (style == free) return 0;
+  return 4;
+}
+
 std::vector<Segment> cut_segments(const motion::Library& library, const SegmentOptions& o) {
   std::vector<Segment> out;
   const float min_hips = o.idle_min_hips_height * motion::canonical::leg_length();
@@ -67,6 +76,7 @@ std::vector<Segment> cut_segments(const motion::Library& library, const SegmentO
       s.pulse_bpm = t.bpm;
       s.pulse_strength = t.strength;
       s.style = clip.info.style;
+      s.beats_per_bar = dance && !s.idle ? beats_per_bar_of_style(s.style) : 0;
       for (int beat : beats)
         if (beat >= b && beat < s.end) s.beats.push_back(beat - b);
       out.push_back(std::move(s));

@@ -25,7 +25,7 @@ bool is_reaction(std::string_view reason) { return reason == "music started" || 
 // Jumps picked for the music as it was, which a cut in the music makes stale: the random
 // ones, a segment's end, a tempo change.
 bool picked_for_old_music(std::string_view reason) {
-  return reason == "random" || reason == "segment end" || reason == "tempo";
+  return reason == "random" || reason == "segment end" || reason == "tempo" || reason == "meter";
 }
 
 // The rotation about +Y that turns floor direction `from` onto `to`.
@@ -567,6 +567,10 @@ void Synthesizer::update(const analysis::Descriptor& heard) {
     } else if (tempo_moved && segment_seconds_ >= options_.min_segment_s &&
                !lookup_.tempo_fits((*segments_)[static_cast<std::size_t>(segment_)], d.tempo_bpm)) {
       plan_transition(pick(d), "tempo");
+    } else if (segment_seconds_ >= options_.min_segment_s && lookup_.offers_meter(d) &&
+               !lookup_.meter_fits((*segments_)[static_cast<std::size_t>(segment_)], d)) {
+      // Triple time heard while a 4/4 dance plays, or the other way round.
+      plan_transition(pick(d), "meter");
     } else if (bars >= options_.min_bars && !(*segments_)[static_cast<std::size_t>(segment_)].plays_to_end &&
                coin(rng_) < options_.jump_probability) {
       plan_transition(pick(d), "random");

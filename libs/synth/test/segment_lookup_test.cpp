@@ -65,6 +65,41 @@ TEST(SegmentLookup, TempoPicksSegmentsWhosePulseFitsAtARatio) {
   EXPECT_FALSE(lookup.candidates(music(97, 0.5f)).empty());
 }
 
+analysis::Descriptor in_meter(float bpm, int beats_per_bar, float confidence) {
+  analysis::Descriptor d = music(bpm, 0.5f);
+  d.beats_per_bar = static_cast<std::uint8_t>(beats_per_bar);
+  d.meter_confidence = confidence;
+  return d;
+}
+
+TEST(SegmentLookup, TripleTimeIsDancedWithWaltzesAndDupleTimeWithAnythingElse) {
+  const Fixture f;
+  EXPECT_EQ(beats_per_bar_of_style("waltz"), 3);
+  EXPECT_EQ(beats_per_bar_of_style("viennese-waltz"), 3);
+  EXPECT_EQ(beats_per_bar_of_style("salsa"), 4);
+  EXPECT_EQ(beats_per_bar_of_style("modern"), 0);
+  const SegmentLookup lookup(f.segments);
+  // 150 BPM fits the waltz (pulse 75, at 2x) and the salsa and freestyle pulses (120, 0.8 s
+  // flap: 75) only partly; heard in 3/4, only the waltz is offered, even at a tempo it fits
+  // worse than the others (120: salsa's own pulse).
+  for (float bpm : {150.0f, 120.0f}) {
+    const auto triple = f.clips_of(lookup.candidates(in_meter(bpm, 3, 0.8f)));
+    ASSERT_EQ(triple.size(), 1u) << bpm;
+    EXPECT_EQ(triple.begin()->first, 1) << bpm;
+    // Heard in 4/4 or 2/4: never the waltz, even at its own tempo.
+    for (int duple : {4, 2}) EXPECT_EQ(f.clips_of(lookup.candidates(in_meter(75, duple, 0.8f))).count(1), 0u) << duple;
+  }
+  // Unsure or unknown metre: the tempo alone decides, as before (75 BPM: the waltz only).
+  EXPECT_EQ(f.clips_of(lookup.candidates(in_meter(75, 4, 0.1f))).count(1), 1u);
+  EXPECT_EQ(f.clips_of(lookup.candidates(in_meter(75, 0, 0.0f))).count(1), 1u);
+  EXPECT_TRUE(lookup.meter_fits(f.segments[0], in_meter(120, 0, 0)));
+  // Without any waltz in the library, triple time keeps the other dances.
+  motion::Library no_waltz;
+  no_waltz.clips.push_back(f.lib.clips[0]);
+  const std::vector<Segment> segs = cut_segments(no_waltz);
+  EXPECT_FALSE(SegmentLookup(segs).candidates(in_meter(120, 3, 0.9f)).empty());
+}
+
 TEST(SegmentLookup, LouderMusicPicksMoreEnergeticDance) {
   const Fixture f;
   const SegmentLookup lookup(f.segments);

@@ -258,6 +258,45 @@ TEST(Presence, ATempoThatWobblesNeverCutsASegmentShorterThanTwoSeconds) {
   EXPECT_GT(tempo_jumps, 0);
 }
 
+TEST(Presence, TripleTimeIsDancedAsAWaltzAndAChangeOfMetreJumpsOnceASegmentHasShownTwoSeconds) {
+  World w;  // clip 0 salsa (4/4), clip 1 waltz (3/4)
+  Synthesizer s(w.lib, w.segments, w.slerp);
+  const auto metre = [](int beats, double t) {
+    analysis::Descriptor d = music(150);
+    d.beats_per_bar = static_cast<std::uint8_t>(beats);
+    d.meter_confidence = 0.8f;
+    d.time_s = t;
+    return d;
+  };
+  const auto clip_now = [&] { return s.current_segment() < 0 ? -1 : w.segments[static_cast<std::size_t>(s.current_segment())].clip; };
+  int hop = 0;
+  int waltz_frames = 0, dance_frames = 0;
+  for (; hop < 60; ++hop) {  // 18 s in 3/4
+    s.update(metre(3, (hop + 1) * 0.3));
+    for (int f = 0; f < 9; ++f) {
+      (void)s.next_frame();
+      if (s.activity() == Activity::kDance) ++dance_frames, waltz_frames += clip_now() == 1;
+    }
+  }
+  EXPECT_GT(dance_frames, 300);
+  EXPECT_EQ(waltz_frames, dance_frames);
+  const std::size_t before = s.transitions().size();
+  int salsa_from = -1;
+  for (; hop < 100; ++hop) {  // then 4/4
+    s.update(metre(4, (hop + 1) * 0.3));
+    for (int f = 0; f < 9; ++f) {
+      (void)s.next_frame();
+      if (salsa_from < 0 && s.activity() == Activity::kDance && clip_now() == 0) salsa_from = (hop - 60) * 9 + f;
+    }
+  }
+  ASSERT_GT(s.transitions().size(), before);
+  EXPECT_GE(salsa_from, 0);
+  // Within the 2 s the waltz segment may still need, the transition's second and a hop.
+  EXPECT_LE(salsa_from, 30 * 2 + 30 + 9 + 3);
+  for (std::size_t i = before; i < s.transitions().size(); ++i)
+    EXPECT_NE(w.segments[static_cast<std::size_t>(s.transitions()[i].to_segment)].clip, 1) << "a waltz in 4/4";
+}
+
 TEST(Synthesizer, SilenceDuringATransitionLeavesItForIdleAtOnce) {
   World w;
   Synthesizer s(w.lib, w.segments, w.slerp, ungated());

@@ -37,6 +37,10 @@ struct LookupOptions {
   // before it repeats much, while a 3-5x style preference still outweighs one repeat.
   float repeat_penalty = 2.0f;
   float novelty_floor = 0.1f;
+  // The metre as a rule: music heard in triple time with at least this meter_confidence is
+  // danced with triple-time segments (waltzes), duple time with anything but those; each
+  // narrowing kept only if some segment fits. Above 1: off.
+  float min_meter_confidence = 0.3f;
 };
 
 class SegmentLookup {
@@ -44,8 +48,9 @@ class SegmentLookup {
   SegmentLookup(const std::vector<Segment>& segments, LookupOptions options = {});
 
   // Indices of the segments that suit the descriptor: idle ones when there is no music;
-  // otherwise dance segments, narrowed by tempo (when known), then energy, each narrowing
-  // kept only if it leaves some segment. Never empty while the index has a matching kind.
+  // otherwise dance segments, narrowed by metre (when sure), tempo (when known), then energy,
+  // each narrowing kept only if it leaves some segment. Never empty while the index has a
+  // matching kind.
   std::vector<int> candidates(const analysis::Descriptor& d) const;
   // One candidate, weighted by how well its style suits the heard genres and, when
   // `play_counts` (one per segment) is given, by 1 / (1 + times played)^repeat_penalty: the dancer prefers
@@ -62,6 +67,13 @@ class SegmentLookup {
   // this rank, so loud music picks the library's most energetic dance whatever the units).
   float energy_rank(float segment_energy) const;
   bool tempo_fits(const Segment& s, float music_bpm) const;
+  // Whether segment s may be danced to the descriptor's metre: always when the metre is
+  // unknown or unsure or the segment keeps no bar; else triple with triple, duple with duple.
+  bool meter_fits(const Segment& s, const analysis::Descriptor& d) const;
+  // The metre the descriptor's is sure enough to count (0: none).
+  int heard_beats_per_bar(const analysis::Descriptor& d) const;
+  // Whether some dance segment is of the heard metre (so leaving one that is not can help).
+  bool offers_meter(const analysis::Descriptor& d) const;
   float style_weight(const Segment& s, const analysis::Descriptor& d) const;
 
  private:
@@ -76,6 +88,7 @@ class SegmentLookup {
   std::vector<int> idle_, dance_;             // idle segments; dance segments that are not idle
   std::vector<float> rank_;                   // energy_rank() of each segment
   std::vector<std::string_view> styles_;      // the distinct styles
+  bool has_triple_ = false, has_duple_ = false;  // dance segments of 3 / of 4 beats to the bar
   std::vector<std::uint16_t> style_of_;       // each segment's index in styles_
 };
 

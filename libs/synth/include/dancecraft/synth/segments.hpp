@@ -3,6 +3,7 @@
 // descriptors the lookup matches against the music (motion pulse tempo, kinetic energy,
 // style) and whether it is idle (a low-motion standing stretch).
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "dancecraft/motion/library.hpp"
@@ -30,6 +31,9 @@ struct Segment {
   bool idle = false;
   bool dance = false;        // cut from a dance clip (else idle or transition material)
   std::string style;         // the clip's style
+  // The metre the style is danced in (beats_per_bar_of_style): 3, 4, or 0 where the dance
+  // keeps no bar (free-form modern dance) or for idle material.
+  int beats_per_bar = 0;
   std::vector<int> beats;    // kinematic beats, frames relative to begin
   // The clip's last segment of its kind (dance, or idle): no later segment covers its tail,
   // so the dancer plays it to its end instead of jumping out at random (else the clip's
@@ -38,6 +42,11 @@ struct Segment {
 
   int frames() const { return end - begin; }
 };
+
+// Beats to the bar a dance style is danced in: 3 for waltzes, 0 for free-form styles (modern
+// dance, ballet: no bar to clash with), 4 for the rest (ballroom and Latin 4/4 and 2/4, and
+// the freestyle sources' eight-counts).
+int beats_per_bar_of_style(std::string_view style);
 
 // Segments of every dance and idle clip, and the idle stretches of every other clip: one
 // every hop, plus one ending at the clip's last frame. Clips shorter than one segment give one

@@ -127,7 +127,7 @@ struct TransitionEvent {
   std::int64_t frame = 0;  // output frame of the transition's first frame
   int from_segment = -1;
   int to_segment = -1;
-  // "music started", "silence", "cut", "tempo", "random", "segment end"; "routine:NAME" into a
+  // "music started", "silence", "cut", "tempo", "meter", "random", "segment end"; "routine:NAME" into a
   // routine (to_segment is then segments.size()), "routine end" or "routine lost" out of it.
   std::string reason;
   bool learned = false;    // through the network (else its SLERP fallback)
