@@ -69,16 +69,6 @@ bool acc2(double got, double truth) {
   return false;
 }
 
-// The item at `lufs` integrated loudness (unchanged when it is silence, or lufs is 0).
-std::vector<float> at_level(const std::vector<float>& mono, int rate, float lufs) {
-  if (lufs == 0) return mono;
-  const float now = analysis::integrated_loudness_lufs(mono, rate);
-  if (now <= -60) return mono;
-  const auto gain = static_cast<float>(std::pow(10.0, (lufs - now) / 20.0));
-  std::vector<float> out(mono.size());
-  for (std::size_t i = 0; i < mono.size(); ++i) out[i] = std::clamp(mono[i] * gain, -1.0f, 1.0f);
-  return out;
-}
 
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return -1;
@@ -87,7 +77,7 @@ double percentile(std::vector<double> v, double p) {
 }
 
 void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<float>& rendered, int rate) {
-  const std::vector<float> mono = at_level(rendered, rate, m.level_lufs);
+  const std::vector<float> mono = m.level_lufs == 0 ? rendered : analysis::at_loudness(rendered, rate, m.level_lufs);
   const std::vector<analysis::Descriptor> hops = analysis::analyze_samples(mono, rate, m.models, m.options);
   auto& cat = m.by_category[item.category];
   std::array<long, 3> votes{};

@@ -10,13 +10,15 @@
 #include <thread>
 #include <vector>
 
+#include "dancecraft/analysis/energy.hpp"
 #include "dancecraft/audio/decode.hpp"
 #include "dancecraft/core/error.hpp"
 
 namespace dancecraft::cli {
 
 void walk_item(const analysis::CorpusItem& item, const std::shared_ptr<const analysis::AnalyzerModels>& models,
-               double block_s, const std::function<void(const analysis::Analyzer&, const analysis::Descriptor&)>& on_hop) {
+               double block_s, const std::function<void(const analysis::Analyzer&, const analysis::Descriptor&)>& on_hop,
+               float level_lufs) {
   audio::AudioBuffer b;
   try {
     b = audio::decode_file(item.path);
@@ -24,7 +26,7 @@ void walk_item(const analysis::CorpusItem& item, const std::shared_ptr<const ana
     std::fprintf(stderr, "skipping %s\n", e.what());
     return;
   }
-  const auto mono = audio::to_mono(b);
+  const auto mono = level_lufs == 0 ? audio::to_mono(b) : analysis::at_loudness(audio::to_mono(b), b.sample_rate, level_lufs);
   analysis::Analyzer a(models, b.sample_rate);
   std::vector<analysis::Descriptor> hops;
   // floor, with a margin for 0.3 not being exact in binary: 44.1 kHz gives 13 230 samples.

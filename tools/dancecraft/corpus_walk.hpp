@@ -12,9 +12,11 @@ namespace dancecraft::cli {
 
 // Feeds the item to a fresh Analyzer in blocks of `block_s` seconds (at most one hop each) and
 // calls on_hop after every block that completed a hop. An item that cannot be decoded gets a
-// line on stderr naming the file and no hops, so the caller's tally skips it.
+// line on stderr naming the file and no hops, so the caller's tally skips it. `level_lufs`
+// other than 0 first sets the item to that integrated loudness (analysis::at_loudness).
 void walk_item(const analysis::CorpusItem& item, const std::shared_ptr<const analysis::AnalyzerModels>& models,
-               double block_s, const std::function<void(const analysis::Analyzer&, const analysis::Descriptor&)>& on_hop);
+               double block_s, const std::function<void(const analysis::Analyzer&, const analysis::Descriptor&)>& on_hop,
+               float level_lufs = 0);
 
 // Runs work(k) for every k in [0, n) on `jobs` threads, with "[done/n] seconds" on stderr.
 void for_each_item(std::size_t n, int jobs, const std::function<void(std::size_t)>& work);

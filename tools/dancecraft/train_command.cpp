@@ -2,7 +2,9 @@
 // Trains the paper's 3-class head (none / slow / fast) on YAMNet embeddings plus tempo and
 // energy features, on the training split of the corpus that scripts/make_audio_corpus.sh
 // renders. The held-out split is never read here. --cv also scores the head by family
-// cross-validation on the training split.
+// cross-validation on the training split. --levels: each item is also gathered once more at
+// one of these integrated loudnesses (picked by its id), so that the head does not learn the
+// corpus' own levels (peak-normalised renders) as a sign of music.
 #include <algorithm>
 #include <array>
 #include <cstdint>
@@ -28,7 +30,8 @@ struct ItemHops {
   std::vector<float> p_fast;    // the rule's p(fast) from the pace tempo, per hop
 };
 
-ItemHops gather(const analysis::CorpusItem& it, const std::shared_ptr<const analysis::AnalyzerModels>& m, double margin) {
+ItemHops gather(const analysis::CorpusItem& it, const std::shared_ptr<const analysis::AnalyzerModels>& m, double margin,
+               float level_lufs = 0) {
   ItemHops r;
   walk_item(it, m, 0.3, [&](const analysis::Analyzer& a, const analysis::Descriptor& d) {
     // The first second has too little audio behind it to be a fair example.
@@ -40,8 +43,14 @@ ItemHops gather(const analysis::CorpusItem& it, const std::shared_ptr<const anal
     r.labels.push_back(static_cast<int>(*label));
     const float music = d.type_probability[1] + d.type_probability[2];
     r.p_fast.push_back(music > 0 ? d.type_probability[2] / music : 0.5f);
-  });
+  }, level_lufs);
   return r;
+}
+
+void append(ItemHops& to, const ItemHops& from) {
+  to.features.insert(to.features.end(), from.features.begin(), from.features.end());
+  to.labels.insert(to.labels.end(), from.labels.begin(), from.labels.end());
+  to.p_fast.insert(to.p_fast.end(), from.p_fast.begin(), from.p_fast.end());
 }
 
 // One decision per hop, and each clip's majority, voted as bench_musictype votes
@@ -120,6 +129,10 @@ void add_train_music_type_command(CLI::App& app) {
   cmd->add_option("--iterations", topt.iterations, "Gradient steps");
   cmd->add_option("--l2", topt.l2, "L2 weight");
   cmd->add_option("--margin", margin, "Seconds around a music start/stop left unlabelled");
+  static std::vector<float> levels{-45, -35, -25, -15};
+  cmd->add_option("--levels", levels, "Integrated loudnesses (LUFS) to gather each item at once more, one per item; "
+                                      "none: as rendered only")
+      ->delimiter(',');
   static int jobs = 2;
   static bool cv = false;
   cmd->add_option("--jobs", jobs, "Items analysed in parallel");
@@ -132,7 +145,13 @@ void add_train_music_type_command(CLI::App& app) {
     // The rule decides while features are gathered; the head's own output plays no part.
     const auto m = analysis::load_analyzer_models(core::resolve_models_dir(models), "none");
     std::vector<ItemHops> gathered(items.size());
-    for_each_item(items.size(), jobs, [&](std::size_t k) { gathered[k] = gather(items[k], m, margin); });
+    for_each_item(items.size(), jobs, [&](std::size_t k) {
+      gathered[k] = gather(items[k], m, margin);
+      if (levels.empty()) return;
+      analysis::CorpusItem by_id;  // FNV-1a of the id alone: a style's two tempi get different levels
+      by_id.id = items[k].id;
+      append(gathered[k], gather(items[k], m, margin, levels[analysis::family_hash(by_id) % levels.size()]));
+    });
     const std::size_t train_items = items.size();
     std::vector<float> features;
     std::vector<int> labels;
@@ -155,7 +174,8 @@ void add_train_music_type_command(CLI::App& app) {
     }
     head.trained_on = "dancecraft train-music-type on " + std::to_string(train_items) + " training items (" +
                       std::to_string(labels.size()) + " hops) of the corpus made by scripts/make_audio_corpus.sh; " +
-                      std::to_string(topt.iterations) + " iterations, l2 " + std::to_string(topt.l2);
+                      std::to_string(topt.iterations) + " iterations, l2 " + std::to_string(topt.l2) +
+                      (levels.empty() ? "" : ", each item also at one of " + std::to_string(levels.size()) + " levels (LUFS)");
     analysis::save_music_type_head(head, out);
     std::printf("training accuracy %.2f %% over %zu hops; wrote %s\n", 100.0 * correct / static_cast<double>(labels.size()),
                 labels.size(), out.c_str());

@@ -88,4 +88,13 @@ float integrated_loudness_lufs(std::span<const float> mono, double rate) {
   return static_cast<float>(std::max(lufs, -70.0));
 }
 
+std::vector<float> at_loudness(std::span<const float> mono, double rate, float lufs) {
+  const float now = integrated_loudness_lufs(mono, rate);
+  std::vector<float> out(mono.begin(), mono.end());
+  if (now <= -60) return out;
+  const auto gain = static_cast<float>(std::pow(10.0, (lufs - now) / 20.0));
+  for (float& x : out) x = std::clamp(x * gain, -1.0f, 1.0f);
+  return out;
+}
+
 }  // namespace dancecraft::analysis

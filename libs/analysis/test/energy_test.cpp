@@ -64,6 +64,10 @@ TEST(IntegratedLoudness, ASineReadsAsTheShortTermMeterDoesAndGainMovesItDecibelF
   EXPECT_NEAR(integrated_loudness_lufs(tone, kRate), at - 20.0f, 0.1f);
   EXPECT_EQ(integrated_loudness_lufs(std::vector<float>(48000, 0.0f), kRate), -70.0f);
   EXPECT_THROW(integrated_loudness_lufs(tone, 10), Error);
+  // at_loudness sets the level, and leaves silence alone.
+  EXPECT_NEAR(integrated_loudness_lufs(at_loudness(tone, kRate, -40.0f), kRate), -40.0f, 0.05f);
+  const std::vector<float> quiet(48000, 0.0f);
+  EXPECT_EQ(at_loudness(quiet, kRate, -20.0f), quiet);
 }
 
 }  // namespace

@@ -38,5 +38,9 @@ class EnergyMeter {
 // over a whole excerpt; -70 for silence or too little audio. The benches set an item to a
 // level with it ("the same music at -45 and at -10 LUFS").
 float integrated_loudness_lufs(std::span<const float> mono, double rate);
+// The samples with a gain that brings their integrated loudness to `lufs`, clamped to
+// [-1, 1] (louder than full scale clips, as a line input into a limiter would). Unchanged
+// when they are silence (below -60 LUFS).
+std::vector<float> at_loudness(std::span<const float> mono, double rate, float lufs);
 
 }  // namespace dancecraft::analysis
