@@ -9,7 +9,11 @@
 //  - segment lengths: seconds between one transition's end and the next one's start while
 //    dancing, median and 10th percentile;
 //  - false cuts: on steady items (one tempo, one style, docs/audio-corpus.md), the analyzer's
-//    Descriptor::cut flags and the dancer's "cut" transitions, a minute.
+//    Descriptor::cut flags and the dancer's "cut" transitions, a minute;
+//  - style fit: the share of dance time whose segment fits the item's labelled metre, and the
+//    share whose style the genre table names for a genre heard at the time.
+// Variants: shipped; without the metre rule; before issue 26 (no presence gate, tempo jumps
+// at any time, no metre rule).
 // Next to them, as a scale, the real dances' own phrase: 8 counts of each Dance-with-Melody and
 // CMU salsa clip's motion pulse (segments.hpp, folded into 80-160 BPM), median and 10th
 // percentile over the clips.
@@ -44,23 +48,31 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr int kVariants = 2;
-constexpr const char* kVariantNames[kVariants] = {"shipped (gate)", "no gate (before)"};
+constexpr int kVariants = 3;
+constexpr const char* kVariantNames[kVariants] = {"shipped", "no metre rule", "before issue 26"};
 
 synth::SynthOptions variant_options(int v) {
   synth::SynthOptions o;
   o.seed = 1;
-  if (v == 1) {
+  if (v >= 1) o.lookup.min_meter_confidence = 2;  // never sure enough
+  if (v == 2) {
     o.presence.enabled = false;
     o.min_segment_s = 0;
   }
   return o;
 }
 
+
+
 // One item danced by one variant.
 struct Tally {
   double music_s = 0, dancing_s = 0;  // music time (or the whole item without music), danced
   int transitions = 0, changes = 0, dancer_cuts = 0, heard_cuts = 0;
+  // Dance time on items with a metre label, and the part of it whose segment fits that metre
+  // (triple with a waltz, duple with anything else; a free-form segment fits both) and the
+  // genres heard at the time (a style the genre table names for one of them, or any style
+  // when none is heard).
+  double metred_s = 0, meter_fit_s = 0, segment_s = 0, genre_fit_s = 0;
   std::vector<double> segments_s;
 };
 
@@ -111,8 +123,26 @@ ItemResult run_item(const Context& c, const analysis::CorpusItem& item) {
     Tally& t = r.v[static_cast<std::size_t>(v)];
     synth::Synthesizer dancer(c.library, c.segments, c.transitions, variant_options(v));
     std::vector<char> side(static_cast<std::size_t>(frames), 0);
+    const int label = item.meter.starts_with("3/4") ? 3 : item.meter.starts_with("4/4") || item.meter.starts_with("2/4") ? 4 : 0;
     (void)synth::dance_offline(dancer, hops, frames, [&](int f) {
       side[static_cast<std::size_t>(f)] = dance_side(dancer, c.segments) ? 1 : 0;
+      const int seg = dancer.current_segment();
+      if (dancer.activity() != synth::Activity::kDance || seg < 0 || f / 30.0 < on || f / 30.0 >= off) return;
+      const synth::Segment& s = c.segments[static_cast<std::size_t>(seg)];
+      t.segment_s += 1.0 / 30.0;
+      if (label != 0) {
+        t.metred_s += 1.0 / 30.0;
+        if (s.beats_per_bar == 0 || (s.beats_per_bar == 3) == (label == 3)) t.meter_fit_s += 1.0 / 30.0;
+      }
+      // The descriptor the dancer last had: hop k ends at (k + 1) * 0.3 s.
+      const auto k = static_cast<std::size_t>(std::clamp(static_cast<int>(f / 9) - 1, 0, static_cast<int>(hops.size()) - 1));
+      bool heard = false, fits = false;
+      for (std::size_t g = 0; g < analysis::kGenreNames.size() && !hops.empty(); ++g) {
+        if (hops[k].genre[g] < synth::LookupOptions{}.genre_threshold) continue;
+        heard = true;
+        for (const synth::StyleWeight& w : synth::styles_for_genre(analysis::kGenreNames[g])) fits = fits || w.style == s.style;
+      }
+      if (!heard || fits) t.genre_fit_s += 1.0 / 30.0;
     });
     const auto in_span = [&](double time) { return time >= on && time < off; };
     for (int f = 0; f < frames; ++f) {
@@ -156,6 +186,10 @@ struct Row {
     ++items;
     for (std::size_t k = 0; k < kVariants; ++k) {
       const Tally& t = r.v[k];
+      v[k].metred_s += t.metred_s;
+      v[k].meter_fit_s += t.meter_fit_s;
+      v[k].genre_fit_s += t.genre_fit_s;
+      v[k].segment_s += t.segment_s;
       v[k].music_s += t.music_s;
       v[k].dancing_s += t.dancing_s;
       v[k].transitions += t.transitions;
@@ -176,7 +210,9 @@ struct Row {
             {"segment_p10_s", percentile(t.segments_s, 0.1)},
             {"steady_min", steady_min},
             {"false_cuts_heard_per_min", steady_min > 0 ? steady_heard[k] / steady_min : 0},
-            {"false_cuts_danced_per_min", steady_min > 0 ? steady_dancer[k] / steady_min : 0}};
+            {"false_cuts_danced_per_min", steady_min > 0 ? steady_dancer[k] / steady_min : 0},
+            {"meter_fit", t.metred_s > 0 ? t.meter_fit_s / t.metred_s : -1},
+            {"genre_fit", t.segment_s > 0 ? t.genre_fit_s / t.segment_s : -1}};
   }
 };
 
@@ -273,20 +309,24 @@ int main(int argc, char** argv) {
       return 0;
     }
     std::printf("bench_settle, split %s, %zu items\n", split.c_str(), items.size());
-    std::printf("%-28s %-17s %5s %7s %8s %7s %7s %10s %7s %7s %7s\n", "category", "dancer", "items", "music m",
-                "dancing", "jumps/m", "flips/m", "seg median", "seg p10", "cuts/m", "danced");
+    std::printf("%-28s %-17s %5s %7s %8s %7s %7s %10s %7s %7s %7s %7s %7s\n", "category", "dancer", "items", "music m",
+                "dancing", "jumps/m", "flips/m", "seg median", "seg p10", "cuts/m", "danced", "metre", "genre");
     for (const Row* row : rows)
       for (std::size_t k = 0; k < kVariants; ++k) {
         const nlohmann::json j = row->json(k);
-        std::printf("%-28s %-17s %5d %7.1f %7.1f%% %7.1f %7.1f %9.2fs %6.2fs %7.2f %7.2f\n", k == 0 ? row->name.c_str() : "",
+        std::printf("%-28s %-17s %5d %7.1f %7.1f%% %7.1f %7.1f %9.2fs %6.2fs %7.2f %7.2f %6.1f%% %6.1f%%\n",
+                    k == 0 ? row->name.c_str() : "",
                     kVariantNames[k], row->items, j["music_s"].get<double>() / 60, 100 * j["dancing"].get<double>(),
                     j["transitions_per_min"].get<double>(), j["changes_per_min"].get<double>(),
                     j["segment_median_s"].get<double>(), j["segment_p10_s"].get<double>(),
-                    j["false_cuts_heard_per_min"].get<double>(), j["false_cuts_danced_per_min"].get<double>());
+                    j["false_cuts_heard_per_min"].get<double>(), j["false_cuts_danced_per_min"].get<double>(),
+                    100 * j["meter_fit"].get<double>(), 100 * j["genre_fit"].get<double>());
       }
     std::printf("real dances' phrase (8 counts of the motion pulse at 80-160 BPM, %zu DWM and CMU salsa clips): median %.2f s, p10 %.2f s\n",
                 phrase.size(), percentile(phrase, 0.5), percentile(phrase, 0.1));
-    std::printf("cuts/m: the analyzer's cut flags a minute on steady items; danced: the dancer's \"cut\" jumps a minute there\n");
+    std::printf("cuts/m: the analyzer's cut flags a minute on steady items; danced: the dancer's \"cut\" jumps a minute there\n"
+                "metre: dance time on items with a metre label whose segment fits it; genre: dance time whose style the\n"
+                "genre table names for a genre heard then (or any style when none is heard)\n");
   } catch (const std::exception& e) {
     std::cerr << "bench_settle: " << e.what() << "\n";
     return 1;

@@ -122,7 +122,7 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
                          SynthOptions options)
     : library_(&library),
       segments_(&segments),
-      lookup_(segments),
+      lookup_(segments, options.lookup),
       transitions_(std::move(transitions)),
       options_(options),
       rng_(options.seed),

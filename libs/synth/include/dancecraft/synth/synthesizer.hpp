@@ -55,6 +55,8 @@ struct SynthOptions {
   float min_segment_s = 2.0f;
   // Music must hold before the dancer starts, and silence before it stops (presence_gate.hpp).
   PresenceGateOptions presence;
+  // How segments are matched to the music (segment_lookup.hpp).
+  LookupOptions lookup;
   // The analyzer's Descriptor::cut (the music changed sharply: a song cut, or a new section)
   // jumps at once, without waiting for a beat, once the playing segment has shown
   // min_cut_segment_s. A false cut costs one extra jump, and random jumps come every few
