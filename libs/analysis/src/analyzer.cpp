@@ -100,11 +100,21 @@ constexpr int kRestartSilentHops = 2;
 // --set false_boundary_every_s=3), so the threshold is set low. Cuts read 0.5-0.8, sections
 // inside a song up to about 0.5.
 constexpr float kNoveltyBoundary = 0.35f;
-// Descriptor::cut: the song-cut score rising through this (bench_song_cut, training split: 78 %
-// of corpus cuts within 1 s, median 0.7 s, 4.7 rises a minute inside songs; the novelty
-// boundary above gives 56 % within 1 s at 3.4 a minute), and not again within the refractory.
-constexpr float kCutThreshold = 1.0f;
-constexpr double kCutRefractory_s = 1.0;
+// Descriptor::cut is set at most once in this long. After a cut the references of the views
+// still hold the last song for a few seconds (the two-view score's reference is 1.2-3.9 s old),
+// and the tracker's beat grid is still re-locking: with a 1 s hold the new songs read 2.7 false
+// cuts a minute after their first 3 s, with 3 s 2.0 (bench_song_cut, train; steady songs 2.5
+// and 2.1 a minute, cuts within 1 s 76.4 % and 75.5 %).
+constexpr double kCutRefractory_s = 3.0;
+// The song-cut evidence (set in finish_hop(); docs/analysis.md "Song cuts"):
+// weights of its five views and its offset, fitted by logistic regression on the corpus'
+// training split (hops 0.3-1.0 s after a cut against hops inside steady songs) and rounded.
+constexpr float kCutWeightEmbedding = 0.5f, kCutWeightMel = 1.5f, kCutWeightUnheard = 10.f,
+                kCutWeightBeats2 = 1.0f, kCutWeightBeats3 = 0.75f, kCutOffset = 4.f;
+// The beat test: phases tried per period, and the frames either side of a grid point.
+constexpr int kCutPhases = 24;
+constexpr long kCutBeatTolerance = 1;
+constexpr float kNoEvidence = -1e9f;
 // A log-mel frame whose mean over the bands is below this is near digital silence (the floor
 // is ln(0.001) = -6.9).
 constexpr float kCutSilentLogMel = -6.5f;
@@ -146,8 +156,29 @@ struct Analyzer::State {
   // The song-cut score (Descriptor::cut_score): the mean log-mel of the newest 0.3 s of each
   // hop's patch, in the same ring as the embeddings, and the last hop a cut was reported.
   std::array<std::array<float, YamnetFrontend::kBands>, kNoveltyRing> past_mel{};
-  float cut_score = -1, previous_cut_score = -1;
+  float cut_score = -1;
   double last_cut_s = -1e9;
+  // The song-cut evidence. Its views: the embedding and log-mel distances of cut_score
+  // (each over the value where it alone would report), the newest patch's distance to the
+  // nearest of the patches 1.5-12 s old (kUnheardRing), and the beat test over the last 2 and
+  // 3 hops. The last kMaxCutHops evidences, newest first, for the run of cut_hops.
+  static constexpr std::size_t kUnheardRing = 40;
+  std::array<std::vector<float>, kUnheardRing> unheard_embeddings;
+  std::array<float, kUnheardRing> unheard_norms{};
+  float embedding_view = 0, mel_view = 0, unheard_view = 0;
+  static constexpr int kMaxCutHops = 4;
+  std::array<float, kMaxCutHops> cut_evidences{kNoEvidence, kNoEvidence, kNoEvidence, kNoEvidence};
+  bool cut_run_before = false;  // the last hop's run of cut_hops was at the threshold
+  std::array<float, Analyzer::kCutTerms> cut_terms{};
+  // For the beat test: the combined activation the tracker combs (newest kCombRing frames),
+  // and for the last kGridRing hops the tracker's grid (raw tempo, last beat) and the frame
+  // count at the hop's end.
+  static constexpr std::size_t kCombRing = 256, kGridRing = 8;
+  std::array<float, kCombRing> comb_ring{};
+  std::size_t comb_frames = 0;
+  std::array<float, kGridRing> grid_bpm{};
+  std::array<double, kGridRing> grid_last_beat{};
+  std::array<std::size_t, kGridRing> grid_frames{};
   bool newest_has_silence = false;  // a near-silent frame in the newest 0.3 s: a stop, not a cut
 
   // BeatNet, streaming, then the tempo tracker over its beat activation.
@@ -185,6 +216,7 @@ struct Analyzer::State {
         ring16(YamnetFrontend::kPatchSamples, 0.f), patch_wave(YamnetFrontend::kPatchSamples, 0.f),
         embedding_mean(YamnetOutput::kEmbedding, 0.f), bass(o.bass_onsets) {
     for (auto& e : past_embeddings) e.assign(YamnetOutput::kEmbedding, 0.f);
+    for (auto& e : unheard_embeddings) e.assign(YamnetOutput::kEmbedding, 0.f);
     act_ring.assign(2 * 150, 0.f);
     act_window.reserve(2 * 150);
     chunk.reserve(hop_samples);
@@ -242,6 +274,7 @@ struct Analyzer::State {
       }
       act_beat.push_back(bass.options().enabled() ? bass.boost(low_band_flux(in), mean_beat) : mean_beat);
       act_down.push_back(mean_down);
+      comb_ring[comb_frames++ % kCombRing] = act_beat.back() + mean_down;
     }
     if (!activation.empty()) {
       float& peak = hop_peaks[hops % hop_peaks.size()];
@@ -271,6 +304,13 @@ struct Analyzer::State {
       slow_scores[c] += kSlowAlpha * (yout.scores[c] - slow_scores[c]);
     }
     std::copy(yout.embedding.begin(), yout.embedding.end(), past_embeddings[yamnet_runs % kNoveltyRing].begin());
+    {
+      auto& u = unheard_embeddings[yamnet_runs % kUnheardRing];
+      std::copy(yout.embedding.begin(), yout.embedding.end(), u.begin());
+      double square = 0;
+      for (float v : u) square += static_cast<double>(v) * v;
+      unheard_norms[yamnet_runs % kUnheardRing] = static_cast<float>(std::sqrt(square));
+    }
     ++yamnet_runs;
     // The head sees the mean of the newest two patches (1.3 s of audio; the first one twice).
     const std::vector<float>& e0 = past_embeddings[(yamnet_runs - 1) % kNoveltyRing];
@@ -336,7 +376,70 @@ struct Analyzer::State {
       z += std::abs(newest - m) / (std::sqrt(std::max(0.0, q / 10 - m * m)) + 0.5);
     }
     const double mel_distance = z / YamnetFrontend::kBands;
-    return static_cast<float>(0.5 * (embedding_distance / 0.35 + mel_distance / 0.8));
+    embedding_view = static_cast<float>(embedding_distance / 0.35);
+    mel_view = static_cast<float>(mel_distance / 0.8);
+    unheard_view = static_cast<float>(unheard_distance());
+    return static_cast<float>(0.5 * (embedding_view + mel_view));
+  }
+
+  // The cosine distance between the newest patch's embedding and the nearest of the patches
+  // 5 to 40 hops back (1.5-12 s; those the stream has): 0 when the song played something like
+  // it lately. A bar, a chord or a riff comes back within a song; after a cut, nothing heard
+  // before is near.
+  double unheard_distance() const {
+    const auto& now = unheard_embeddings[(yamnet_runs - 1) % kUnheardRing];
+    const double now_norm = unheard_norms[(yamnet_runs - 1) % kUnheardRing];
+    double nearest = 1;
+    const std::size_t have = std::min(yamnet_runs, kUnheardRing);
+    for (std::size_t k = 5; k <= have; ++k) {
+      const std::size_t slot = (yamnet_runs - k) % kUnheardRing;
+      const auto& e = unheard_embeddings[slot];
+      double dot = 0;
+      for (std::size_t i = 0; i < now.size(); ++i) dot += static_cast<double>(now[i]) * e[i];
+      const double norms = now_norm * unheard_norms[slot];
+      nearest = std::min(nearest, norms > 0 ? 1 - dot / norms : 1.0);
+    }
+    return nearest;
+  }
+
+  // The beat test: does the tracker's grid of `lag` hops ago still fit the activation since
+  // then? For the tracker's period P, the comb over those frames (the mean over the grid
+  // points of the highest activation within one frame) at the old grid's phase and at 24
+  // phases across P: (own - mean) / (best - mean) is 1 when the old grid is still the best
+  // fit and about 0 or below when the beats moved (a song cut; a section change keeps them).
+  // Returns 1 - that, clamped to 0..2; 0 (no evidence) without a grid or without beats.
+  float beat_break(std::size_t lag) const {
+    if (hops < lag) return 0;
+    const std::size_t then = (hops - lag) % kGridRing;
+    const float bpm = grid_bpm[then];
+    const double last_beat = grid_last_beat[then];
+    const long lo = static_cast<long>(grid_frames[then]), hi = static_cast<long>(comb_frames);
+    if (bpm <= 0 || last_beat <= 0 || hi - lo < 5 || hi - lo >= static_cast<long>(kCombRing)) return 0;
+    const double period = 60.0 / bpm * BeatNetFeatures::kFps;
+    const double anchor = last_beat * BeatNetFeatures::kFps;
+    const auto comb = [&](double a) {
+      double sum = 0;
+      int n = 0;
+      for (double g = a + std::ceil((static_cast<double>(lo) - a) / period) * period; g < static_cast<double>(hi); g += period) {
+        const long c = std::lround(g);
+        float peak = 0;
+        for (long f = std::max(lo, c - kCutBeatTolerance); f < std::min(hi, c + kCutBeatTolerance + 1); ++f)
+          peak = std::max(peak, comb_ring[static_cast<std::size_t>(f) % kCombRing]);
+        sum += peak;
+        ++n;
+      }
+      return n ? sum / n : 0.0;
+    };
+    const double own = comb(anchor);
+    double mean = 0, best = 0;
+    for (int k = 0; k < kCutPhases; ++k) {
+      const double v = comb(anchor + period * k / kCutPhases);
+      mean += v;
+      best = std::max(best, v);
+    }
+    mean /= kCutPhases;
+    if (best - mean <= 1e-3) return 0;
+    return static_cast<float>(1 - std::clamp((own - mean) / (best - mean), -1.0, 1.0));
   }
 
   TempoEstimate dbn_tempo(double now_s) {
@@ -397,6 +500,11 @@ struct Analyzer::State {
       dbn_tempi = {};
       t = TempoEstimate{};
     }
+    // The cut's beat test reads the grids of the hops before this one; then this hop's is kept.
+    const float beats2 = beat_break(2), beats3 = beat_break(3);
+    grid_bpm[hops % kGridRing] = t.bpm;
+    grid_last_beat[hops % kGridRing] = t.last_beat_s;
+    grid_frames[hops % kGridRing] = comb_frames;
     float beat_strength = 0;
     const std::size_t window_hops = std::min<std::size_t>(hops + 1, hop_peaks.size());
     for (std::size_t i = 0; i < window_hops; ++i) beat_strength += hop_peaks[i];
@@ -476,15 +584,32 @@ struct Analyzer::State {
     if (d.type == MusicType::kNone) d.tempo_confidence *= d.type_probability[1] + d.type_probability[2];
     d.novelty = novelty;
     d.cut_score = cut_score;
-    // A cut when the score rises through 1 while music plays and the newest 0.3 s has no
-    // silence in it (music stopping is the music type's to report, and a jump there would hold
-    // up the dancer's way to idle), at most once a second.
-    if (cut_score >= kCutThreshold && previous_cut_score < kCutThreshold && previous_cut_score >= 0 &&
-        d.type != MusicType::kNone && !newest_has_silence && d.time_s - last_cut_s >= kCutRefractory_s) {
+    // The song-cut evidence (docs/analysis.md "Song cuts"): undefined until cut_score is.
+    std::rotate(cut_evidences.rbegin(), cut_evidences.rbegin() + 1, cut_evidences.rend());
+    cut_evidences[0] = kNoEvidence;
+    if (cut_score >= 0) {
+      cut_evidences[0] = kCutWeightEmbedding * embedding_view + kCutWeightMel * mel_view +
+                         kCutWeightUnheard * unheard_view + kCutWeightBeats2 * beats2 + kCutWeightBeats3 * beats3 -
+                         kCutOffset;
+      cut_terms = {cut_evidences[0], embedding_view, mel_view, unheard_view, beats2, beats3};
+    } else {
+      cut_terms = {};
+    }
+    // A cut when the evidence has been at the threshold for cut_hops hops in a row, and was not
+    // on the hop before, while music plays and the newest 0.3 s has no silence in it (music
+    // stopping is the music type's to report, and a jump there would hold up the dancer's way
+    // to idle), at most once a second.
+    const int run_hops = std::clamp(options.cut_hops, 1, kMaxCutHops);
+    bool run_now = true;
+    for (int k = 0; k < run_hops; ++k)
+      run_now &= cut_evidences[static_cast<std::size_t>(k)] != kNoEvidence &&
+                 cut_evidences[static_cast<std::size_t>(k)] >= options.cut_threshold;
+    if (run_now && !cut_run_before && d.type != MusicType::kNone && !newest_has_silence &&
+        d.time_s - last_cut_s >= kCutRefractory_s) {
       d.cut = true;
       last_cut_s = d.time_s;
     }
-    previous_cut_score = cut_score;
+    cut_run_before = run_now;
     if (have_scores) {
       d.music_score = fast_scores[kYamnetMusic];
       d.speech_score = fast_scores[kYamnetSpeech];
@@ -513,6 +638,7 @@ Analyzer::~Analyzer() = default;
 std::span<const float> Analyzer::head_features() const { return state_->last_features; }
 std::span<const float> Analyzer::tempo_octave_features() const { return state_->octave_features; }
 float Analyzer::tracker_bpm() const { return state_->raw_bpm; }
+std::span<const float> Analyzer::cut_terms() const { return state_->cut_terms; }
 
 double Analyzer::time_s() const { return static_cast<double>(state_->total_in) / state_->rate; }
 

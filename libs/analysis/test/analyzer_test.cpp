@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <string>
+#include <utility>
 
 #include "dancecraft/audio/decode.hpp"
 #include "dancecraft/audio/resample.hpp"
@@ -193,8 +195,8 @@ TEST(Analyzer, ReportsASongCutWithinASecond) {
     }
     if (first_cut < 0 && d.cut && d.time_s >= 12) first_cut = d.time_s - 12;
   }
-  // The tango's timbre changes sharply once in this excerpt, 5.4 s in (its 15.4 s; score
-  // 1.43, loudness unchanged): the score reads changes inside a song too, by design.
+  // The tango's timbre changes sharply once in this excerpt, 5.4 s in (its 15.4 s, the end of
+  // an 8-bar phrase; cut_score 1.43): the evidence may read a change of section too.
   EXPECT_LE(cuts_before, 1) << "highest score in the tango " << score_before;
   ASSERT_GE(first_cut, 0) << "the cut into circles was not reported";
   EXPECT_LE(first_cut, 1.0);
@@ -203,6 +205,53 @@ TEST(Analyzer, ReportsASongCutWithinASecond) {
   for (const auto& d : hops) cuts_after += d.cut && d.time_s >= 12 && d.time_s < 15;
   EXPECT_EQ(cuts_after, 1);
   std::cout << "cut reported " << first_cut << " s after it; highest score in the tango " << score_before << "\n";
+}
+
+// Every Descriptor::cut in the file's [from_s, from_s + seconds), analysed from from_s.
+std::vector<double> cuts_in(const std::filesystem::path& file, double from_s, double seconds) {
+  const Mono m = load(file, from_s + seconds);
+  const auto at = [&](double t) { return m.samples.begin() + static_cast<std::ptrdiff_t>(std::min<double>(t * m.rate, static_cast<double>(m.samples.size()))); };
+  const std::vector<float> x(at(from_s), at(from_s + seconds));
+  std::vector<double> cuts;
+  for (const auto& d : run(x, m.rate, 1024))
+    if (d.cut) cuts.push_back(d.time_s);
+  return cuts;
+}
+
+TEST(Analyzer, ASteadySongGivesNoCut) {
+  // Issue 26: a steady song must not be answered with "cut" jumps. Downtown Boogie (one
+  // tempo, one band, one level) read 8 cuts in its first 120 s with the two-view score alone
+  // (cut_score rising through 1); with the evidence held for two hops, none after its first
+  // 6 s (where the references are still short).
+  const auto boogie = kData / "audio-examples" / "rock_boogie_teoh_downtown_boogie.mp3";
+  NEED_MODELS_AND(boogie);
+  std::string at;
+  int late = 0;
+  for (double t : cuts_in(boogie, 0, 120)) {
+    at += " " + std::to_string(t);
+    late += t >= 6;
+  }
+  EXPECT_EQ(late, 0) << "cuts at" << at;
+}
+
+TEST(Analyzer, ASongCutBetweenTwoSteadySongsIsReportedWithinASecond) {
+  // Circles (184 BPM) cut into Vibe Ace (130 BPM jazz), 20 s each from their 10 s: reported
+  // once, within 1 s, and nothing else after the first 6 s (where the references are short, as
+  // bench_song_cut counts).
+  const auto vibe = kData / "audio-examples" / "jazz_macleod_vibe_ace.ogg";
+  NEED_MODELS_AND(vibe);
+  NEED_MODELS_AND(kCircles);
+  const auto hops = joined(kCircles, 10, 0, vibe, 10, 20);
+  if (hops.empty()) GTEST_SKIP() << "the two files differ in rate";
+  std::vector<double> cuts;
+  std::string at;
+  for (const auto& d : hops) {
+    if (d.cut) at += " " + std::to_string(d.time_s);
+    if (d.cut && d.time_s >= 6) cuts.push_back(d.time_s);
+  }
+  ASSERT_EQ(cuts.size(), 1u) << "cuts at" << at;
+  EXPECT_GE(cuts[0], 20.0);
+  EXPECT_LE(cuts[0], 21.0);
 }
 
 TEST(Analyzer, ASongAfterAShortPauseDoesNotInheritTheLastOnesBeats) {

@@ -58,6 +58,12 @@ struct AnalyzerOptions {
   // Kick and bass onsets added to BeatNet's beat activation before the comb tracker
   // (bass_onsets.hpp); zero weights: BeatNet alone. The DBN method always reads BeatNet alone.
   BassOnsetOptions bass_onsets;
+  // Descriptor::cut: the song-cut evidence (docs/analysis.md "Song cuts") must reach this on
+  // cut_hops hops in a row (1 to 4). A higher threshold trades cuts found within 1 s for fewer
+  // false ones (bench_song_cut's evidence rows, training split: 76.9 % within 1 s at 3.3 rises a
+  // minute inside steady songs for 1, 67.5 % at 2.9 for 1.5, 58.5 % at 2.5 for 2).
+  float cut_threshold = 1.0f;
+  int cut_hops = 2;
 };
 
 class Analyzer {
@@ -82,6 +88,10 @@ class Analyzer {
   // tracker's own tempo before any correction, for training the corrector.
   std::span<const float> tempo_octave_features() const;
   float tracker_bpm() const;
+  // The song-cut detector's terms at the last hop (kCutTerms values: the evidence, then the
+  // five views it weighs; docs/analysis.md "Song cuts"), for tuning it (bench_song_cut --dump).
+  static constexpr int kCutTerms = 6;
+  std::span<const float> cut_terms() const;
 
  private:
   struct State;

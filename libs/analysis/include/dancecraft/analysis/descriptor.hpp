@@ -65,10 +65,12 @@ struct Descriptor {
   float novelty = -1;
   // A song cut, read sooner than the novelty can (song_cut_score() in analyzer.cpp):
   // the newest patch's embedding and the newest 0.6 s of log-mel against the seconds before,
-  // each over the value where it alone would report, averaged; about 1 marks a cut. `cut` is
-  // true on the hop the score rises through 1 while music plays, without silence in the newest
-  // 0.3 s (a stop is not a cut), at most once a second. Also
-  // true at section changes inside songs (about 5 a minute on the corpus' grooves), so a
+  // each over the value where it alone would report, averaged. `cut` reads a wider evidence
+  // (docs/analysis.md "Song cuts": these two views, whether anything heard in the last 12 s is
+  // like the newest patch, and whether the beats left the tracked grid): true on the hop it has
+  // stayed at AnalyzerOptions::cut_threshold for two hops, while music plays, without silence
+  // in the newest 0.3 s (a stop is not a cut), at most once in 3 s. It still fires at some
+  // section changes inside songs (about 2 a minute on the corpus' steady grooves and songs), so a
   // consumer should treat it as "the music changed", not as a new song. Without YAMNet: -1 and
   // false; otherwise -1 for the first 13 hops.
   float cut_score = -1;
