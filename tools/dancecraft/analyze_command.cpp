@@ -27,6 +27,8 @@ nlohmann::json to_json(const analysis::Descriptor& d) {
   j["beat_phase"] = d.beat_phase;
   j["next_beat_s"] = d.next_beat_s;
   j["last_beat_s"] = d.last_beat_s;
+  j["beats_per_bar"] = d.beats_per_bar;
+  j["meter_confidence"] = d.meter_confidence;
   j["type"] = analysis::to_string(d.type);
   j["reason"] = analysis::to_string(d.reason);
   j["type_probability"] = {{"none", d.type_probability[0]}, {"slow", d.type_probability[1]}, {"fast", d.type_probability[2]}};
@@ -101,13 +103,13 @@ void add_analyze_command(CLI::App& app) {
       for (const auto& d : hops) j["hops"].push_back(to_json(d));
       std::cout << j.dump(1) << "\n";
     } else if (csv) {
-      std::printf("time_s,energy,loudness_lufs,tempo_bpm,tempo_confidence,beat_phase,next_beat_s,type,reason,p_none,p_slow,p_fast,music_score,speech_score,top_genre,cost_us,novelty,cut_score,cut\n");
+      std::printf("time_s,energy,loudness_lufs,tempo_bpm,tempo_confidence,beat_phase,next_beat_s,type,reason,p_none,p_slow,p_fast,music_score,speech_score,top_genre,cost_us,novelty,cut_score,cut,beats_per_bar,meter_confidence\n");
       for (const auto& d : hops)
-        std::printf("%.2f,%.4f,%.2f,%.2f,%.3f,%.3f,%.3f,%s,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%s,%.0f,%.3f,%.3f,%d\n", d.time_s, d.energy,
+        std::printf("%.2f,%.4f,%.2f,%.2f,%.3f,%.3f,%.3f,%s,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%s,%.0f,%.3f,%.3f,%d,%d,%.3f\n", d.time_s, d.energy,
                     d.loudness_lufs, d.tempo_bpm, d.tempo_confidence, d.beat_phase, d.next_beat_s,
                     std::string(analysis::to_string(d.type)).c_str(), std::string(analysis::to_string(d.reason)).c_str(),
                     d.type_probability[0], d.type_probability[1], d.type_probability[2], d.music_score, d.speech_score,
-                    top_genre(d).c_str(), d.cost_us, d.novelty, d.cut_score, d.cut ? 1 : 0);
+                    top_genre(d).c_str(), d.cost_us, d.novelty, d.cut_score, d.cut ? 1 : 0, d.beats_per_bar, d.meter_confidence);
     } else {
       std::printf("%s: %.1f s, %d Hz, %d channel(s), music type by %s\n", file.c_str(), buffer.duration_s(),
                   buffer.sample_rate, buffer.channels, analysis::has_music_type_head(*m) ? "trained head" : "rule");

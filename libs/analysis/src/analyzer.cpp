@@ -11,6 +11,7 @@
 #include "dancecraft/analysis/beat_dbn.hpp"
 #include "dancecraft/analysis/beatnet.hpp"
 #include "dancecraft/analysis/energy.hpp"
+#include "dancecraft/analysis/meter.hpp"
 #include "dancecraft/analysis/music_type.hpp"
 #include "dancecraft/analysis/tempo_octave.hpp"
 #include "dancecraft/analysis/bass_onsets.hpp"
@@ -189,6 +190,7 @@ struct Analyzer::State {
   std::vector<float> activation;      // beat + downbeat, per frame
   std::vector<float> act_beat, act_down;
   TempoTracker tempo;
+  MeterTracker meter;  // beats to the bar, on the tracker's grid
   BassOnsets bass;  // kick and bass onsets added to the beat activation the tracker combs
   std::array<float, 10> hop_peaks{};  // per-hop activation peaks over the last 3 s
 
@@ -282,6 +284,7 @@ struct Analyzer::State {
     }
     // Beats and downbeats apart: the tracker checks each tempo's fit to a bar of 2, 3 or 4.
     tempo.push(act_beat, act_down);
+    meter.push(act_beat, act_down);
   }
 
   void run_yamnet() {
@@ -487,6 +490,7 @@ struct Analyzer::State {
     if (silent_hops > 0) {
       if (silent_hops >= kRestartSilentHops) {
         tempo.restart();
+        meter.restart();
         act_frames = 0;  // the paper's DBN window (--tempo dbn) starts afresh too
         // BeatNet's LSTM too, as at the start of a stream: after a 1 s pause its state still
         // held the last song, and circles after welcome to osu read 14.7 % ACC1 over its
@@ -550,6 +554,9 @@ struct Analyzer::State {
     d.beat_phase = t.beat_phase;
     d.next_beat_s = t.next_beat_s;
     d.last_beat_s = t.last_beat_s;
+    const Meter bar = meter.update(d.time_s, t.bpm, t.last_beat_s);
+    d.beats_per_bar = bar.beats_per_bar;
+    d.meter_confidence = bar.confidence;
 
     MusicTypeInput in;
     in.embedding = embedding_mean;

@@ -172,6 +172,7 @@ std::string Server::Impl::status_json(const SessionState& session, bool op) cons
                         {"reason", analysis::to_string(m.reason)},
                         {"tempo_bpm", m.tempo_bpm},
                         {"tempo_confidence", m.tempo_confidence},
+                        {"beats_per_bar", m.beats_per_bar},
                         {"energy", m.energy},
                         {"loudness_lufs", m.loudness_lufs},
                         {"genre", genres},
