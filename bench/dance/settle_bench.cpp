@@ -19,7 +19,8 @@
 // percentile over the clips.
 //
 //   bench_settle [--corpus DIR] [--split heldout|train|all] [--library FILE] [--limit N]
-//                [--jobs N] [--json]
+//                [--jobs N] [--json] [--sure P] [--start-hops N] [--start-window N] [--dwell-hops N]
+// The gate flags change the shipped variant's presence gate, to tune it on the train split.
 // Items are independent and are summed in manifest order, so --jobs changes nothing but time.
 #include <algorithm>
 #include <atomic>
@@ -51,9 +52,12 @@ namespace {
 constexpr int kVariants = 3;
 constexpr const char* kVariantNames[kVariants] = {"shipped", "no metre rule", "before issue 26"};
 
+synth::PresenceGateOptions shipped_gate;  // --sure, --start-hops, --start-window (train-split tuning)
+
 synth::SynthOptions variant_options(int v) {
   synth::SynthOptions o;
   o.seed = 1;
+  o.presence = shipped_gate;
   if (v >= 1) o.lookup.min_meter_confidence = 2;  // never sure enough
   if (v == 2) {
     o.presence.enabled = false;
@@ -229,9 +233,13 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--limit") && i + 1 < argc) limit = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--jobs") && i + 1 < argc) jobs = std::max(1, std::atoi(argv[++i]));
     else if (!std::strcmp(argv[i], "--json")) json = true;
+    else if (!std::strcmp(argv[i], "--sure") && i + 1 < argc) shipped_gate.sure_music = std::stof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--start-hops") && i + 1 < argc) shipped_gate.start_hops = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--start-window") && i + 1 < argc) shipped_gate.start_window = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--dwell-hops") && i + 1 < argc) shipped_gate.dwell_hops = std::atoi(argv[++i]);
     else {
       std::cerr << "usage: bench_settle [--corpus DIR] [--split heldout|train|all] [--library FILE] [--limit N] "
-                   "[--jobs N] [--json]\n";
+                   "[--jobs N] [--json] [--sure P] [--start-hops N] [--start-window N] [--dwell-hops N]\n";
       return 2;
     }
   }

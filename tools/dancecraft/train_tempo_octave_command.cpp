@@ -29,7 +29,8 @@ struct ItemHops {
 
 constexpr std::size_t kF = static_cast<std::size_t>(analysis::kOctaveFeatures);
 
-ItemHops collect(const analysis::CorpusItem& it, const std::shared_ptr<const analysis::AnalyzerModels>& m) {
+ItemHops collect(const analysis::CorpusItem& it, const std::shared_ptr<const analysis::AnalyzerModels>& m,
+                 float level_lufs = 0) {
   ItemHops r;
   walk_item(it, m, 0.02, [&](const analysis::Analyzer& a, const analysis::Descriptor& d) {
     const double t = d.time_s;
@@ -38,7 +39,7 @@ ItemHops collect(const analysis::CorpusItem& it, const std::shared_ptr<const ana
     r.bpm.push_back(a.tracker_bpm());
     const auto truth = analysis::tempo_over(it, t, 3.0);
     r.truth.push_back(truth && t >= 1.0 ? static_cast<float>(*truth) : 0.f);
-  });
+  }, level_lufs);
   return r;
 }
 
@@ -135,12 +136,14 @@ void print(const char* what, const Score& s) {
 
 // What the gathered hops depend on besides the corpus: the analyzer's tempo front end. A cache
 // made with other settings is not reused.
+int levels_in_key = 0;  // how many --levels the cached hops were gathered at
+
 std::string cache_key() {
   const analysis::AnalyzerOptions o;
   char key[160];
-  std::snprintf(key, sizeof key, "tempo-octave hops v2: features %d, ensemble %d, model %d, kick %.3f, bass %.3f",
+  std::snprintf(key, sizeof key, "tempo-octave hops v3: features %d, ensemble %d, model %d, kick %.3f, bass %.3f, levels %d",
                 analysis::kOctaveFeatures, o.beatnet_ensemble ? 1 : 0, o.beatnet_model, o.bass_onsets.kick_weight,
-                o.bass_onsets.bass_weight);
+                o.bass_onsets.bass_weight, levels_in_key);
   return key;
 }
 
@@ -203,6 +206,10 @@ void add_train_tempo_octave_command(CLI::App& app) {
   static int stride = 3, jobs = 2;
   static bool use_embedding = true;
   static float smoothing = 0.3f;
+  static std::vector<float> levels{-45, -35, -25, -15};
+  cmd->add_option("--levels", levels, "Integrated loudnesses (LUFS) to gather each item at once more, one per item "
+                                      "(as train-music-type); none: as rendered only")
+      ->delimiter(',');
   cmd->add_option("--corpus", corpus, "Corpus folder holding manifest.json (scripts/make_audio_corpus.sh)");
   cmd->add_option("-o,--out", out, "Corrector weights to write (JSON)");
   cmd->add_option("--models", models, "Pretrained weights folder (YAMNet, BeatNet)");
@@ -219,12 +226,22 @@ void add_train_tempo_octave_command(CLI::App& app) {
     for (const auto& it : all)
       if (it.split == "train" && it.is_music) train.push_back(it);
     std::vector<ItemHops> items;
+    levels_in_key = static_cast<int>(levels.size());
     if (auto c = cache.empty() ? std::nullopt : load_cache(cache, train.size())) {
       items = std::move(*c);
     } else {
       const auto m = analysis::load_analyzer_models(core::resolve_models_dir(models));
       items.resize(train.size());
-      for_each_item(train.size(), jobs, [&](std::size_t k) { items[k] = collect(train[k], m); });
+      for_each_item(train.size(), jobs, [&](std::size_t k) {
+        items[k] = collect(train[k], m);
+        if (levels.empty()) return;
+        analysis::CorpusItem by_id;  // FNV-1a of the id alone, as train-music-type picks
+        by_id.id = train[k].id;
+        const ItemHops more = collect(train[k], m, levels[analysis::family_hash(by_id) % levels.size()]);
+        items[k].features.insert(items[k].features.end(), more.features.begin(), more.features.end());
+        items[k].bpm.insert(items[k].bpm.end(), more.bpm.begin(), more.bpm.end());
+        items[k].truth.insert(items[k].truth.end(), more.truth.begin(), more.truth.end());
+      });
       if (!cache.empty()) save_cache(items, cache);
     }
     if (!use_embedding)
