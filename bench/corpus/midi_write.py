@@ -6,6 +6,8 @@ to render an mma groove's drums alone, or one of its instruments). Standard libr
 """
 import struct
 
+from midi import _varlen as _read_varlen  # the reader's own decoding
+
 TPQ = 480  # ticks per quarter note of the files written here
 
 
@@ -16,16 +18,6 @@ def _varlen(value):
         out.append(0x80 | (value & 0x7F))
         value >>= 7
     return bytes(reversed(out))
-
-
-def _read_varlen(data, pos):
-    value = 0
-    while True:
-        b = data[pos]
-        pos += 1
-        value = (value << 7) | (b & 0x7F)
-        if not b & 0x80:
-            return value, pos
 
 
 def _track(events):
