@@ -60,6 +60,10 @@ struct Method {
   // tempo windows (right at ACC2, scored).
   std::map<std::string, std::array<long, 8>> by_category;
   long tempo_windows = 0, tempo_ok2 = 0;
+  // The metre per clip (items with a "meter" label): [truth triple?][heard triple?], by the
+  // majority of the hops that read one in the music; clips that never read one apart.
+  std::array<std::array<long, 2>, 2> meter{};
+  long meter_unknown = 0;
 };
 
 // ACC2: within 4 % of the label at x1, x2, x1/2, x3 or x1/3.
@@ -81,6 +85,7 @@ void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<flo
   const std::vector<analysis::Descriptor> hops = analysis::analyze_samples(mono, rate, m.models, m.options);
   auto& cat = m.by_category[item.category];
   std::array<long, 3> votes{};
+  std::array<long, 2> meter_votes{};  // duple, triple
   double started = -1, stopped = -1;
   for (const auto& d : hops) {
     m.cost_us.push_back(d.cost_us);
@@ -92,6 +97,8 @@ void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<flo
       cat[4] += *music == (d.type != MusicType::kNone);
       ++cat[5];
     }
+    if (analysis::music_at(item, d.time_s, kMargin).value_or(false) && d.beats_per_bar != 0 && d.meter_confidence > 0)
+      ++meter_votes[d.beats_per_bar == 3 ? 1 : 0];
     if (const auto bpm = analysis::tempo_over(item, d.time_s, analysis::kWindowSeconds)) {
       const bool ok = d.tempo_bpm > 0 && acc2(d.tempo_bpm, *bpm);
       ++m.tempo_windows, ++cat[7];
@@ -117,6 +124,10 @@ void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<flo
     if (item.is_music && item.offset_s < item.duration_s - 1.5 && stopped < 0 && d.time_s >= item.offset_s &&
         d.type == MusicType::kNone)
       stopped = d.time_s;
+  }
+  if (item.meter.starts_with("3/4") || item.meter.starts_with("4/4") || item.meter.starts_with("2/4")) {
+    if (meter_votes[0] + meter_votes[1] == 0) ++m.meter_unknown;
+    else ++m.meter[item.meter.starts_with("3/4") ? 1 : 0][meter_votes[1] > meter_votes[0] ? 1 : 0];
   }
   if (analysis::has_clip_label(item)) {
     const long total = votes[0] + votes[1] + votes[2];
@@ -252,6 +263,13 @@ int main(int argc, char** argv) {
       r["presence_accuracy"] = pres;
       r["tempo_acc2_per_window"] = tempo2;
       r["level_lufs"] = m.level_lufs;
+      const long metered = m.meter[0][0] + m.meter[0][1] + m.meter[1][0] + m.meter[1][1];
+      r["meter"] = {{"clips", metered + m.meter_unknown},
+                    {"accuracy", metered + m.meter_unknown ? 100.0 * static_cast<double>(m.meter[0][0] + m.meter[1][1]) /
+                                                                static_cast<double>(metered + m.meter_unknown)
+                                                          : -1.0},
+                    {"truth_by_heard", m.meter},  // [duple, triple][duple, triple]
+                    {"unknown", m.meter_unknown}};
       for (const auto& [k, v] : m.by_category) {
         const auto pc = [](long a, long b) { return b ? 100.0 * static_cast<double>(a) / static_cast<double>(b) : -1.0; };
         r["by_category"][k] = {{"clips", v[1]},          {"clip_accuracy", pc(v[0], v[1])}, {"hop_accuracy", pc(v[2], v[3])},
@@ -279,6 +297,9 @@ int main(int argc, char** argv) {
       for (const auto& [k, v] : m.by_kind) std::printf("  %s %.1f%%", k.c_str(), v[1] ? 100.0 * v[0] / v[1] : 0);
       std::printf("   starts %zu (missed %ld), stops %zu (missed %ld)\n", m.start_delay.size(), m.missed_starts,
                   m.stop_delay.size(), m.missed_stops);
+      std::printf("  metre per clip (triple vs duple): duple read duple %ld, triple %ld; triple read triple %ld, duple %ld; "
+                  "never read %ld\n",
+                  m.meter[0][0], m.meter[0][1], m.meter[1][1], m.meter[1][0], m.meter_unknown);
       std::printf("  %-26s %6s %9s %9s %9s %9s\n", "category", "clips", "clip acc", "hop acc", "presence", "ACC2");
       const auto pc = [](long a, long b) { return b ? 100.0 * static_cast<double>(a) / static_cast<double>(b) : -1.0; };
       for (const auto& [k, v] : m.by_category)
