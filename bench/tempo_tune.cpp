@@ -56,14 +56,9 @@ namespace {
 
 constexpr double kHop = 0.3;
 constexpr double kWin = 3.0;
-constexpr double kTol = 0.04;
 
-bool acc1(double est, double truth) { return est > 0 && std::abs(est - truth) <= kTol * truth; }
-bool acc2(double est, double truth) {
-  for (double f : {1.0, 2.0, 0.5, 3.0, 1.0 / 3.0})
-    if (acc1(est, truth * f)) return true;
-  return false;
-}
+using analysis::tempo_acc1;
+using analysis::tempo_acc2;
 using bench::near_octave;
 
 double followed_after(const std::vector<std::pair<double, float>>& est, double t0, double t1, double truth) {
@@ -338,8 +333,8 @@ Score eval_item(const Item& it, const Config& cfg, std::vector<LogRow>* log) {
     const auto est = tr.update(t);
     if (auto truth = analysis::tempo_over(it.meta, t, kWin)) {
       ++sc.n;
-      sc.a1 += acc1(est.bpm, *truth);
-      sc.a2 += acc2(est.bpm, *truth);
+      sc.a1 += tempo_acc1(est.bpm, *truth);
+      sc.a2 += tempo_acc2(est.bpm, *truth);
       sc.pace += est.bpm > 0 && (est.bpm >= analysis::kFastTempoBpm) == (*truth >= analysis::kFastTempoBpm);
       if (log) log->push_back({t, est.bpm, *truth});
     }
@@ -526,14 +521,14 @@ void print_errors(const std::vector<Item>& items, const Config& cfg) {
       int b = 0;
       while (b < 3 && when - first >= kEdges[b]) ++b;
       ++windows[b];
-      misses2[b] += !acc2(e, t);
+      misses2[b] += !tempo_acc2(e, t);
       long_windows[b] += long_item;
-      long_misses2[b] += long_item && !acc2(e, t);
-      if (acc1(e, t)) continue;
+      long_misses2[b] += long_item && !tempo_acc2(e, t);
+      if (tempo_acc1(e, t)) continue;
       ++wrong;
       std::string name = e <= 0 ? "none" : "other";
       for (auto& [n, r] : ratios)
-        if (e > 0 && acc1(e, t * r)) name = n;
+        if (e > 0 && tempo_acc1(e, t * r)) name = n;
       ++count[name];
     }
   }

@@ -66,14 +66,6 @@ struct Method {
   long meter_unknown = 0;
 };
 
-// ACC2: within 4 % of the label at x1, x2, x1/2, x3 or x1/3.
-bool acc2(double got, double truth) {
-  for (double k : {1.0, 2.0, 0.5, 3.0, 1.0 / 3.0})
-    if (std::abs(got - truth * k) <= 0.04 * truth * k) return true;
-  return false;
-}
-
-
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return -1;
   std::sort(v.begin(), v.end());
@@ -100,7 +92,7 @@ void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<flo
     if (analysis::music_at(item, d.time_s, kMargin).value_or(false) && d.beats_per_bar != 0 && d.meter_confidence > 0)
       ++meter_votes[d.beats_per_bar == 3 ? 1 : 0];
     if (const auto bpm = analysis::tempo_over(item, d.time_s, analysis::kWindowSeconds)) {
-      const bool ok = d.tempo_bpm > 0 && acc2(d.tempo_bpm, *bpm);
+      const bool ok = analysis::tempo_acc2(d.tempo_bpm, *bpm);
       ++m.tempo_windows, ++cat[7];
       m.tempo_ok2 += ok, cat[6] += ok;
     }

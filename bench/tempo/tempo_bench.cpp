@@ -44,6 +44,7 @@
 #include "dancecraft/core/error.hpp"
 #include "../tempo_steps.hpp"
 #ifndef DANCECRAFT_BENCH_NO_OURS
+#include "dancecraft/analysis/corpus.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
 #endif
 
@@ -78,12 +79,8 @@ double bpm_from_beats(const std::vector<double>& beats_s) {
   return m > 0 ? 60.0 / m : 0.0;
 }
 
-bool acc1(double est, double truth) { return est > 0 && std::abs(est - truth) <= kTol * truth; }
-bool acc2(double est, double truth) {
-  for (double f : {1.0, 2.0, 0.5, 3.0, 1.0 / 3.0})
-    if (acc1(est, truth * f)) return true;
-  return false;
-}
+using dancecraft::analysis::tempo_acc1;
+using dancecraft::analysis::tempo_acc2;
 
 // ------------------------------------------------------------------ corpus
 struct Track {
@@ -404,8 +401,8 @@ struct Score {
   long n = 0, a1 = 0, a2 = 0;
   void add(double est, double truth) {
     ++n;
-    a1 += acc1(est, truth);
-    a2 += acc2(est, truth);
+    a1 += tempo_acc1(est, truth);
+    a2 += tempo_acc2(est, truth);
   }
   json to_json() const {
     return {{"n", n}, {"acc1", n ? double(a1) / n : 0.0}, {"acc2", n ? double(a2) / n : 0.0}};

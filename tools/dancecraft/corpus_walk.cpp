@@ -38,6 +38,13 @@ void walk_item(const analysis::CorpusItem& item, const std::shared_ptr<const ana
   }
 }
 
+float extra_level(const analysis::CorpusItem& item, std::span<const float> levels) {
+  if (levels.empty()) return 0;
+  analysis::CorpusItem by_id;
+  by_id.id = item.id;
+  return levels[analysis::family_hash(by_id) % levels.size()];
+}
+
 void for_each_item(std::size_t n, int jobs, const std::function<void(std::size_t)>& work) {
   std::atomic<std::size_t> next{0}, done{0};
   std::mutex io;

@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <functional>
 #include <memory>
+#include <span>
 
 #include "dancecraft/analysis/analyzer.hpp"
 #include "dancecraft/analysis/corpus.hpp"
@@ -17,6 +18,11 @@ namespace dancecraft::cli {
 void walk_item(const analysis::CorpusItem& item, const std::shared_ptr<const analysis::AnalyzerModels>& models,
                double block_s, const std::function<void(const analysis::Analyzer&, const analysis::Descriptor&)>& on_hop,
                float level_lufs = 0);
+
+// The one extra level (LUFS) an item is also gathered at by the trainers' --levels: picked by
+// the FNV-1a of its id alone, so a style's two tempi get different levels. 0 when `levels` is
+// empty (as rendered only).
+float extra_level(const analysis::CorpusItem& item, std::span<const float> levels);
 
 // Runs work(k) for every k in [0, n) on `jobs` threads, with "[done/n] seconds" on stderr.
 void for_each_item(std::size_t n, int jobs, const std::function<void(std::size_t)>& work);

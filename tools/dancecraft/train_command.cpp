@@ -147,10 +147,7 @@ void add_train_music_type_command(CLI::App& app) {
     std::vector<ItemHops> gathered(items.size());
     for_each_item(items.size(), jobs, [&](std::size_t k) {
       gathered[k] = gather(items[k], m, margin);
-      if (levels.empty()) return;
-      analysis::CorpusItem by_id;  // FNV-1a of the id alone: a style's two tempi get different levels
-      by_id.id = items[k].id;
-      append(gathered[k], gather(items[k], m, margin, levels[analysis::family_hash(by_id) % levels.size()]));
+      if (!levels.empty()) append(gathered[k], gather(items[k], m, margin, extra_level(items[k], levels)));
     });
     const std::size_t train_items = items.size();
     std::vector<float> features;

@@ -43,12 +43,8 @@ ItemHops collect(const analysis::CorpusItem& it, const std::shared_ptr<const ana
   return r;
 }
 
-bool near(double bpm, double truth) { return bpm > 0 && std::abs(bpm - truth) <= 0.04 * truth; }
-bool near2(double bpm, double truth) {
-  for (double k : {1.0, 2.0, 0.5, 3.0, 1.0 / 3})
-    if (near(bpm, truth * k)) return true;
-  return false;
-}
+constexpr auto near = analysis::tempo_acc1;
+constexpr auto near2 = analysis::tempo_acc2;
 
 struct Score {
   std::size_t n = 0, raw1 = 0, raw2 = 0, cor1 = 0, cor2 = 0;
@@ -235,9 +231,7 @@ void add_train_tempo_octave_command(CLI::App& app) {
       for_each_item(train.size(), jobs, [&](std::size_t k) {
         items[k] = collect(train[k], m);
         if (levels.empty()) return;
-        analysis::CorpusItem by_id;  // FNV-1a of the id alone, as train-music-type picks
-        by_id.id = train[k].id;
-        const ItemHops more = collect(train[k], m, levels[analysis::family_hash(by_id) % levels.size()]);
+        const ItemHops more = collect(train[k], m, extra_level(train[k], levels));
         items[k].features.insert(items[k].features.end(), more.features.begin(), more.features.end());
         items[k].bpm.insert(items[k].bpm.end(), more.bpm.begin(), more.bpm.end());
         items[k].truth.insert(items[k].truth.end(), more.truth.begin(), more.truth.end());

@@ -3,6 +3,7 @@
 // a manifest.json naming each item's file, kind, split, music type, tempo map and the times
 // music starts and stops. Read by the music-type trainer and by bench/tempo and
 // bench/musictype, so all of them agree on labels and on which part is held out.
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -52,6 +53,15 @@ inline bool votes_for_clip(const CorpusItem& item, MusicType truth) { return tru
 // The tempo over the window [t - window_s, t]: the tempo map's value if it holds one tempo
 // for the whole window inside the music, else empty (windows across a change are not scored).
 std::optional<double> tempo_over(const CorpusItem& item, double t, double window_s);
+
+// The tempo scores every bench and trainer reads the same way: ACC1, within 4 % of the label;
+// ACC2, ACC1 at x1, x2, x1/2, x3 or x1/3 of it. An estimate of 0 (unknown) is never right.
+inline bool tempo_acc1(double est, double truth) { return est > 0 && std::abs(est - truth) <= 0.04 * truth; }
+inline bool tempo_acc2(double est, double truth) {
+  for (double f : {1.0, 2.0, 0.5, 3.0, 1.0 / 3.0})
+    if (tempo_acc1(est, truth * f)) return true;
+  return false;
+}
 
 // FNV-1a (32 bit) of the item's style family, or of its id when it has none. The tuning tools
 // split the training items with it (bench_tempo_tune --fold, train-tempo-octave's check part),
