@@ -43,6 +43,13 @@ TempoTracker::TempoTracker(TempoTrackerOptions options) : options_(options) {
   change_frames_ = std::clamp<std::size_t>(
       static_cast<std::size_t>(std::lround(std::max(0.0, options_.change_window_s) * options_.fps)), shortest,
       std::max(window_frames, shortest));
+  fast_frames_ = options_.fast_window_s > 0
+                     ? std::clamp<std::size_t>(
+                           static_cast<std::size_t>(std::lround(options_.fast_window_s * options_.fps)), shortest,
+                           std::max(window_frames, shortest))
+                     : 0;
+  fast_posterior_.assign(n, 0.f);
+  fast_score_.assign(n, 0.f);
   window_.assign(window_frames, 0.f);
   dilated_.assign(window_frames, 0.f);
   const auto bar_frames = std::max<std::size_t>(
@@ -71,6 +78,10 @@ void TempoTracker::restart() {
   reset();
   history_start_ = total_frames_;
   boundary_frame_ = -1;
+  std::fill(fast_posterior_.begin(), fast_posterior_.end(), 0.f);
+  fast_have_ = false;
+  fast_bin_ = -1;
+  fast_still_ = 0;
 }
 
 namespace {
@@ -131,22 +142,93 @@ void TempoTracker::score_window(std::span<const float> w, std::vector<float>& sc
   }
 }
 
+namespace {
+// The best comb score of the tracked tempo's family (its bin, x2 and x1/2, `radius` bins either
+// side) over the best of all, 1 without a score: an octave a short window prefers is the usual
+// ambiguity of a few beats, not a change.
+float family_share(std::span<const float> score, std::size_t map_bin, float bins_per_octave, long radius) {
+  const float best = *std::max_element(score.begin(), score.end());
+  if (!(best > 0)) return 1.f;
+  const auto nb = static_cast<long>(score.size());
+  const auto octave = std::lround(bins_per_octave);
+  float family = 0;
+  for (const long centre : {static_cast<long>(map_bin), static_cast<long>(map_bin) + octave,
+                            static_cast<long>(map_bin) - octave})
+    for (long d = -radius; d <= radius; ++d)
+      if (centre + d >= 0 && centre + d < nb) family = std::max(family, score[static_cast<std::size_t>(centre + d)]);
+  return family / best;
+}
+
+// Bins from `bin` to the nearest of the tracked tempo, its x2 and x1/2.
+long family_distance(long bin, std::size_t map_bin, float bins_per_octave) {
+  const auto octave = std::lround(bins_per_octave);
+  const auto m = static_cast<long>(map_bin);
+  return std::min({std::abs(bin - m), std::abs(bin - m - octave), std::abs(bin - m + octave)});
+}
+}  // namespace
+
 bool TempoTracker::family_fits(std::span<const float> w) {
   score_window(w, short_score_, nullptr);
-  const float best = *std::max_element(short_score_.begin(), short_score_.end());
-  if (!(best > 0)) return true;
-  // The tracked tempo, or its double or half: an octave the short window prefers is the usual
-  // ambiguity of a few beats, not a change. Two bins either side absorb the short window's
-  // coarser resolution.
-  const auto nb = static_cast<long>(bpm_.size());
-  const auto octave = std::lround(options_.bins_per_octave);
-  float family = 0;
-  for (const long centre : {static_cast<long>(map_bin_), static_cast<long>(map_bin_) + octave,
-                            static_cast<long>(map_bin_) - octave})
-    for (long d = -2; d <= 2; ++d)
-      if (centre + d >= 0 && centre + d < nb)
-        family = std::max(family, short_score_[static_cast<std::size_t>(centre + d)]);
-  return family >= options_.change_threshold * best;
+  // Two bins either side absorb the short window's coarser resolution.
+  return family_share(short_score_, map_bin_, options_.bins_per_octave, 2) >= options_.change_threshold;
+}
+
+void TempoTracker::predict(const std::vector<float>& from, bool have_belief, float jump_probability) {
+  // Drift, plus the jump floor spread by the prior.
+  const float prior_sum = std::accumulate(prior_.begin(), prior_.end(), 0.f);
+  const int half = static_cast<int>(kernel_.size() / 2);
+  const auto nb = static_cast<int>(bpm_.size());
+  for (int b = 0; b < nb; ++b) {
+    float v = 0;
+    if (have_belief)
+      for (int k = -half; k <= half; ++k) {
+        const int j = std::clamp(b + k, 0, nb - 1);
+        v += kernel_[static_cast<std::size_t>(k + half)] * from[static_cast<std::size_t>(j)];
+      }
+    const float floor = have_belief ? jump_probability : 1.f;
+    predicted_[static_cast<std::size_t>(b)] =
+        (have_belief ? (1.f - floor) * v : 0.f) + floor * prior_[static_cast<std::size_t>(b)] / prior_sum;
+  }
+}
+
+bool TempoTracker::fast_takes_over(std::span<const float> w) {
+  if (w.size() < min_test_frames_) {
+    fast_still_ = 0;
+    return false;
+  }
+  const std::span<const float> seg = w.last(std::min(w.size(), fast_frames_));
+  score_window(seg, fast_score_, nullptr);
+  const float best = *std::max_element(fast_score_.begin(), fast_score_.end());
+  if (!(best > 0)) {
+    fast_still_ = 0;
+    return false;
+  }
+  predict(fast_posterior_, fast_have_, options_.fast_jump_probability);
+  float total = 0;
+  for (std::size_t b = 0; b < bpm_.size(); ++b)
+    total += fast_posterior_[b] = predicted_[b] * std::exp(options_.sharpness * (fast_score_[b] / best - 1.f)) * prior_[b];
+  fast_have_ = total > 0;
+  if (!fast_have_) {
+    fast_still_ = 0;
+    return false;
+  }
+  for (float& p : fast_posterior_) p /= total;
+  const auto bin = static_cast<long>(std::max_element(fast_posterior_.begin(), fast_posterior_.end()) - fast_posterior_.begin());
+  const long distance = family_distance(bin, map_bin_, options_.bins_per_octave);
+  const bool outside = have_posterior_ && distance > options_.fast_family_bins && distance <= options_.fast_max_family_bins;
+  // Its belief must be sure, as the main estimate's confidence is read: the mass within +-4 %.
+  const float tol = std::log2(1.04f) * options_.bins_per_octave;
+  float mass = 0;
+  for (std::size_t b = 0; b < bpm_.size(); ++b)
+    if (std::abs(static_cast<float>(b) - static_cast<float>(bin)) <= tol) mass += fast_posterior_[b];
+  const bool still = fast_bin_ >= 0 && std::abs(bin - fast_bin_) <= 2 && mass >= options_.fast_min_mass;
+  fast_still_ = outside ? (still ? fast_still_ + 1 : 1) : 0;
+  fast_bin_ = bin;
+  // Only once the main filter has read a change window of its own (at a piece's start both
+  // hypotheses are young, and the main one reads more beats), and only while the main comb
+  // still reads frames older than the fast window.
+  if (fast_still_ < std::max(1, options_.fast_hops) || w.size() <= std::max(seg.size(), change_frames_)) return false;
+  return family_share(fast_score_, map_bin_, options_.bins_per_octave, 2) < options_.fast_threshold;
 }
 
 bool TempoTracker::tempo_unsupported(std::span<const float> w) {
@@ -343,8 +425,10 @@ TempoEstimate TempoTracker::update(double now_s) {
   const float peak = *std::max_element(w.end() - static_cast<std::ptrdiff_t>(recent), w.end());
   const double newest_frame_s = static_cast<double>(total_frames_ - 1) / options_.fps;
 
+  bool show_fast = false;  // this hop reports the fast hypothesis' tempo (fast_report_only)
   if (peak < options_.min_activation) {
     unsupported_hops_ = 0;  // "in a row" means hops with beats, one after the other
+    fast_still_ = 0;
     if (now_s - last_beat_seen_s_ > options_.reset_after_s) restart();
   } else {
     last_beat_seen_s_ = now_s;
@@ -376,12 +460,29 @@ TempoEstimate TempoTracker::update(double now_s) {
     } else {
       drift_seen_ = 0;
     }
+    // The fast hypothesis steps every hop with beats, so it is ready when a step comes.
+    bool adopt_fast = false;
+    if (fast_frames_ > 0) {
+      const bool fast = fast_takes_over(w) && keep == 0;
+      show_fast = fast && options_.fast_report_only;
+      adopt_fast = fast && !options_.fast_report_only;
+      if (adopt_fast) {
+        keep = std::min(fast_frames_, have);
+        ++fast_changes_;
+      }
+    }
     if (keep > 0) {
-      // The tempo changed: forget what came before, and the filter's belief.
+      // The tempo changed: forget what came before, and the filter's belief (or take the fast
+      // hypothesis' belief, which has read only the frames kept).
       history_start_ = total_frames_ - keep;
       w = w.last(keep);
       have = keep;
       reset();
+      if (adopt_fast) {
+        posterior_ = fast_posterior_;
+        have_posterior_ = true;
+        fast_still_ = 0;
+      }
       ++changes_;
     }
     score_window(w, score_, &best_phase_);
@@ -439,21 +540,7 @@ TempoEstimate TempoTracker::update(double now_s) {
       if (likelihood_[b] > likelihood_[raw]) raw = b;
     est.raw_bpm = bpm_[raw];
 
-    // Predict: drift, plus the jump floor spread by the prior.
-    const float prior_sum = std::accumulate(prior_.begin(), prior_.end(), 0.f);
-    const int half = static_cast<int>(kernel_.size() / 2);
-    const auto nb = static_cast<int>(bpm_.size());
-    for (int b = 0; b < nb; ++b) {
-      float v = 0;
-      if (have_posterior_)
-        for (int k = -half; k <= half; ++k) {
-          const int j = std::clamp(b + k, 0, nb - 1);
-          v += kernel_[static_cast<std::size_t>(k + half)] * posterior_[static_cast<std::size_t>(j)];
-        }
-      const float floor = have_posterior_ ? options_.jump_probability : 1.f;
-      predicted_[static_cast<std::size_t>(b)] =
-          (have_posterior_ ? (1.f - floor) * v : 0.f) + floor * prior_[static_cast<std::size_t>(b)] / prior_sum;
-    }
+    predict(posterior_, have_posterior_, options_.jump_probability);
     float total = 0;
     for (std::size_t b = 0; b < bpm_.size(); ++b) total += posterior_[b] = predicted_[b] * likelihood_[b];
     if (total > 0)
@@ -467,10 +554,12 @@ TempoEstimate TempoTracker::update(double now_s) {
   for (std::size_t b = 1; b < bpm_.size(); ++b)
     if (posterior_[b] > posterior_[map]) map = b;
   map_bin_ = map;
+  const std::vector<float>& shown = show_fast ? fast_posterior_ : posterior_;
+  if (show_fast) map = static_cast<std::size_t>(fast_bin_);
   // Parabolic refinement between neighbouring bins, in log tempo.
   float offset = 0;
   if (map > 0 && map + 1 < bpm_.size()) {
-    const float l = posterior_[map - 1], c = posterior_[map], r = posterior_[map + 1];
+    const float l = shown[map - 1], c = shown[map], r = shown[map + 1];
     const float d = l - 2 * c + r;
     if (d < 0) offset = std::clamp(0.5f * (l - r) / d, -0.5f, 0.5f);
   }
@@ -478,7 +567,7 @@ TempoEstimate TempoTracker::update(double now_s) {
   float mass = 0;
   const float tol = std::log2(1.04f) * options_.bins_per_octave;
   for (std::size_t b = 0; b < bpm_.size(); ++b)
-    if (std::abs(static_cast<float>(b) - static_cast<float>(map)) <= tol) mass += posterior_[b];
+    if (std::abs(static_cast<float>(b) - static_cast<float>(map)) <= tol) mass += shown[b];
   est.confidence = std::clamp(mass * std::min(1.f, peak / 0.5f), 0.f, 1.f);
 
   // Beat grid: the comb's best phase for this tempo, refined to the nearest activation peak.
