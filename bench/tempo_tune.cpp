@@ -604,8 +604,6 @@ bool set_option(Config& c, const std::string& name, double v) {
       {"fast_jump_probability", [&](double x) { o.fast_jump_probability = static_cast<float>(x); }},
       {"fast_threshold", [&](double x) { o.fast_threshold = static_cast<float>(x); }},
       {"fast_family_bins", [&](double x) { o.fast_family_bins = static_cast<int>(x); }},
-      {"fast_report_only", [&](double x) { o.fast_report_only = x != 0; }},
-      {"fast_min_mass", [&](double x) { o.fast_min_mass = static_cast<float>(x); }},
       {"fast_max_family_bins", [&](double x) { o.fast_max_family_bins = static_cast<int>(x); }},
       {"boundary_delay_s", [&](double x) { c.boundary_delay_s = x; }},
       {"false_boundary_every_s", [&](double x) { c.false_boundary_every_s = x; }},

@@ -191,7 +191,7 @@ void TempoTracker::predict(const std::vector<float>& from, bool have_belief, flo
   }
 }
 
-bool TempoTracker::fast_takes_over(std::span<const float> w) {
+bool TempoTracker::fast_holds(std::span<const float> w) {
   if (w.size() < min_test_frames_) {
     fast_still_ = 0;
     return false;
@@ -216,12 +216,7 @@ bool TempoTracker::fast_takes_over(std::span<const float> w) {
   const auto bin = static_cast<long>(std::max_element(fast_posterior_.begin(), fast_posterior_.end()) - fast_posterior_.begin());
   const long distance = family_distance(bin, map_bin_, options_.bins_per_octave);
   const bool outside = have_posterior_ && distance > options_.fast_family_bins && distance <= options_.fast_max_family_bins;
-  // Its belief must be sure, as the main estimate's confidence is read: the mass within +-4 %.
-  const float tol = std::log2(1.04f) * options_.bins_per_octave;
-  float mass = 0;
-  for (std::size_t b = 0; b < bpm_.size(); ++b)
-    if (std::abs(static_cast<float>(b) - static_cast<float>(bin)) <= tol) mass += fast_posterior_[b];
-  const bool still = fast_bin_ >= 0 && std::abs(bin - fast_bin_) <= 2 && mass >= options_.fast_min_mass;
+  const bool still = fast_bin_ >= 0 && std::abs(bin - fast_bin_) <= 2;
   fast_still_ = outside ? (still ? fast_still_ + 1 : 1) : 0;
   fast_bin_ = bin;
   // Only once the main filter has read a change window of its own (at a piece's start both
@@ -425,7 +420,7 @@ TempoEstimate TempoTracker::update(double now_s) {
   const float peak = *std::max_element(w.end() - static_cast<std::ptrdiff_t>(recent), w.end());
   const double newest_frame_s = static_cast<double>(total_frames_ - 1) / options_.fps;
 
-  bool show_fast = false;  // this hop reports the fast hypothesis' tempo (fast_report_only)
+  bool show_fast = false;  // this hop reports the fast hypothesis' tempo
   if (peak < options_.min_activation) {
     unsupported_hops_ = 0;  // "in a row" means hops with beats, one after the other
     fast_still_ = 0;
@@ -461,28 +456,16 @@ TempoEstimate TempoTracker::update(double now_s) {
       drift_seen_ = 0;
     }
     // The fast hypothesis steps every hop with beats, so it is ready when a step comes.
-    bool adopt_fast = false;
     if (fast_frames_ > 0) {
-      const bool fast = fast_takes_over(w) && keep == 0;
-      show_fast = fast && options_.fast_report_only;
-      adopt_fast = fast && !options_.fast_report_only;
-      if (adopt_fast) {
-        keep = std::min(fast_frames_, have);
-        ++fast_changes_;
-      }
+      show_fast = fast_holds(w) && keep == 0;
+      fast_reports_ += show_fast ? 1 : 0;
     }
     if (keep > 0) {
-      // The tempo changed: forget what came before, and the filter's belief (or take the fast
-      // hypothesis' belief, which has read only the frames kept).
+      // The tempo changed: forget what came before, and the filter's belief.
       history_start_ = total_frames_ - keep;
       w = w.last(keep);
       have = keep;
       reset();
-      if (adopt_fast) {
-        posterior_ = fast_posterior_;
-        have_posterior_ = true;
-        fast_still_ = 0;
-      }
       ++changes_;
     }
     score_window(w, score_, &best_phase_);

@@ -179,11 +179,13 @@ TEST(TempoTracker, ChangeDetectionIgnoresOctaveAmbiguityAndNoise) {
 // The beat-drift detector (off by default: on the held-out corpus it cost 0.6 points of ACC1 and
 // ACC2 for 0.15 s of reaction, docs/analysis.md) on a 12 % step inside a groove.
 TEST(TempoTracker, BeatDriftCatchesATempoStepSoonerAndLeavesASteadyGrooveAlone) {
-  TempoTrackerOptions drift;
+  TempoTrackerOptions plain;
+  plain.fast_window_s = 0;  // the drift alone against neither
+  TempoTrackerOptions drift = plain;
   drift.drift_window_s = 2.0;
   drift.drift_confirm = true;
   const auto act = render({{12, {110, 0.2, 0.03, 0.3}}, {10, {123, 0.2, 0.03, 0.3}}}, 50, 7);
-  TempoTracker with(drift), without{TempoTrackerOptions{}};
+  TempoTracker with(drift), without(plain);
   const auto a = track(act, with), b = track(act, without);
   ASSERT_TRUE(within(a[39].bpm, 110));
   const double t_with = seconds_to(a, 40, 123), t_without = seconds_to(b, 40, 123);
@@ -198,6 +200,37 @@ TEST(TempoTracker, BeatDriftCatchesATempoStepSoonerAndLeavesASteadyGrooveAlone) 
   const auto est = track(render({{30, {120, 0.25, 0.15, 0.7}}}, 50, 11), steady);
   EXPECT_EQ(steady.drift_changes(), 0u);
   EXPECT_TRUE(within(est.back().bpm, 120));
+}
+
+// The fast hypothesis (on by default) reports a 12 % step inside a groove before the main
+// tracker follows it, and stays silent on jittered beats of one tempo and on a triplet feel.
+TEST(TempoTracker, TheFastHypothesisReportsATempoStepSoonerAndOnlyThen) {
+  TempoTrackerOptions off;
+  off.fast_window_s = 0;
+  const auto act = render({{12, {110, 0.2, 0.03, 0.3}}, {10, {123, 0.2, 0.03, 0.3}}}, 50, 7);
+  TempoTracker with{TempoTrackerOptions{}}, without(off);
+  const auto a = track(act, with), b = track(act, without);
+  ASSERT_TRUE(within(a[39].bpm, 110));
+  const double t_with = seconds_to(a, 40, 123), t_without = seconds_to(b, 40, 123);
+  std::cout << "110 -> 123 BPM followed after " << t_with << " s with the fast hypothesis, " << t_without
+            << " s without\n";
+  ASSERT_GE(t_with, 0);
+  ASSERT_GE(t_without, 0);
+  EXPECT_LT(t_with, t_without);
+  EXPECT_GE(with.fast_reports(), 1u);
+  EXPECT_EQ(without.fast_reports(), 0u);
+  // Once the main tracker follows, it reports its own tempo again, and both agree.
+  EXPECT_TRUE(within(a.back().bpm, 123));
+  EXPECT_TRUE(within(b.back().bpm, 123));
+  TempoTracker steady{TempoTrackerOptions{}};
+  const auto est = track(render({{30, {120, 0.25, 0.15, 0.7}}}, 50, 11), steady);
+  EXPECT_EQ(steady.fast_reports(), 0u);
+  EXPECT_TRUE(within(est.back().bpm, 120));
+  // A bar of triplets (the 3:2 of 120 is 180 BPM) inside a 120 BPM groove is no tempo step.
+  TempoTracker triplets{TempoTrackerOptions{}};
+  const auto t = track(render({{12, {120, 0.2}}, {2, {180, 0}}, {8, {120, 0.2}}}, 50, 3), triplets);
+  EXPECT_EQ(triplets.fast_reports(), 0u);
+  EXPECT_TRUE(within(t.back().bpm, 120));
 }
 
 TEST(TempoTracker, DoesNotFlickerOnNoisyBeats) {

@@ -103,24 +103,24 @@ struct TempoTrackerOptions {
   bool drift_confirm = false;        // the family test must also fail on the chain's frames
   // A second, faster hypothesis (0 = off). Its own filter reads only the newest fast_window_s
   // each hop, so after a tempo step it holds the new tempo while the main comb's 5 s and the
-  // main filter still hold the old. It takes over (the main filter adopts its belief and the
-  // history before its window is dropped) once its tempo has held still, within +-2 bins, for
-  // fast_hops hops in a row outside the tracked family (more than fast_family_bins from the
-  // tracked tempo, its x2 and x1/2), and the tracked family scores below fast_threshold of the
-  // best on its window.
-  double fast_window_s = 0.0;
-  int fast_hops = 3;
+  // main filter still hold the old. Its tempo is reported in place of the main one for each hop
+  // where it has held still, within +-2 bins, for fast_hops hops in a row outside the tracked
+  // family (more than fast_family_bins from the tracked tempo, its x2 and x1/2, and no more than
+  // fast_max_family_bins), and the tracked family scores below fast_threshold of the best on its
+  // window. The main filter and its history are left as they are: a wrong fast reading costs
+  // only the hops it is shown, and the main tracker's own change detection follows the step a
+  // few hops later. Taking over instead (the main filter adopting the fast belief and dropping
+  // its history) followed sooner but cost 0.4 points of held-out ACC2 (docs/analysis.md).
+  // Folded into one octave, a 3:2 or 3:1 relation (a triplet feel, a fill) lies 0.415 octave
+  // from the family (30 bins at 72 per octave); a step inside a song is smaller, and a larger
+  // leap is a song cut (mark_boundary()): hence fast_max_family_bins. Chosen on the training
+  // split with bench_tempo_tune.
+  double fast_window_s = 2.0;
+  int fast_hops = 2;
   float fast_jump_probability = 0.05f;
-  float fast_threshold = 0.6f;
+  float fast_threshold = 0.45f;
   int fast_family_bins = 5;
-  // ... and within fast_max_family_bins of it. Folded into one octave, a 3:2 or 3:1 relation
-  // (a triplet feel, a fill) lies 0.415 octave from the family (30 bins at 72 per octave); a
-  // step inside a song is smaller, and a larger leap is a song cut (mark_boundary()).
   int fast_max_family_bins = 26;
-  // Report the fast hypothesis' tempo for the hops it holds, instead of taking over: the main
-  // filter and its history stay as they are.
-  bool fast_report_only = false;
-  float fast_min_mass = 0.0f;  // its posterior mass within +-4 % of its tempo, on each of those hops
   // Keep each update's per-bin feature matrix (features()) even without a learned model:
   // the trainer reads it.
   bool keep_features = false;
@@ -173,8 +173,8 @@ class TempoTracker {
   std::size_t changes() const { return changes_; }
   // Of those, the ones the beat drift found (see drift_window_s).
   std::size_t drift_changes() const { return drift_changes_; }
-  // Of those, the ones the fast hypothesis took over (see fast_window_s).
-  std::size_t fast_changes() const { return fast_changes_; }
+  // Updates that reported the fast hypothesis' tempo (see fast_window_s).
+  std::size_t fast_reports() const { return fast_reports_; }
   // bins() x kTempoFeatures, row-major, from the last update() that saw beats (learned or
   // keep_features only; empty otherwise).
   std::span<const float> features() const { return features_; }
@@ -188,9 +188,9 @@ class TempoTracker {
   bool family_fits(std::span<const float> window);
   // The frames since the first peak of a drifting beat chain in `window`, or 0 (see drift_window_s).
   std::size_t drift_keep(std::span<const float> window);
-  // One step of the fast hypothesis on the newest frames of `window`; true when it takes over
-  // (see fast_window_s).
-  bool fast_takes_over(std::span<const float> window);
+  // One step of the fast hypothesis on the newest frames of `window`; true when its tempo is
+  // the one to report (see fast_window_s).
+  bool fast_holds(std::span<const float> window);
   // The filter's predict step from `from` into predicted_ (no belief: the prior alone).
   void predict(const std::vector<float>& from, bool have_belief, float jump_probability);
   bool score_bars(std::size_t have);  // fills bar_support_; false without downbeats
@@ -220,7 +220,7 @@ class TempoTracker {
   int unsupported_hops_ = 0;
   std::size_t changes_ = 0;
   std::size_t drift_changes_ = 0;
-  std::size_t fast_changes_ = 0;
+  std::size_t fast_reports_ = 0;
   std::size_t fast_frames_ = 0;                // fast_window_s in frames
   std::vector<float> fast_posterior_, fast_score_;
   bool fast_have_ = false;
