@@ -30,14 +30,17 @@ struct ItemHops {
   std::vector<float> p_fast;    // the rule's p(fast) from the pace tempo, per hop
 };
 
+// `onsets`: also the first second's hops where they are labelled none. The stream's first hops
+// read a patch that is mostly the silence before the sound, as after any pause; without them
+// the head calls a crowd's, a voice's or a noise's onset music, sure of it (docs/synth.md).
 ItemHops gather(const analysis::CorpusItem& it, const std::shared_ptr<const analysis::AnalyzerModels>& m, double margin,
-               float level_lufs = 0) {
+               bool onsets, float level_lufs = 0) {
   ItemHops r;
   walk_item(it, m, 0.3, [&](const analysis::Analyzer& a, const analysis::Descriptor& d) {
-    // The first second has too little audio behind it to be a fair example.
-    if (d.time_s < 1.0) return;
+    // The first second has too little audio behind it to be a fair example of music.
+    if (d.time_s < 1.0 && !onsets) return;
     const auto label = analysis::type_at(it, d.time_s, margin);
-    if (!label) return;
+    if (!label || (d.time_s < 1.0 && *label != analysis::MusicType::kNone)) return;
     const auto f = a.head_features();
     r.features.insert(r.features.end(), f.begin(), f.end());
     r.labels.push_back(static_cast<int>(*label));
@@ -134,8 +137,9 @@ void add_train_music_type_command(CLI::App& app) {
                                       "none: as rendered only")
       ->delimiter(',');
   static int jobs = 2;
-  static bool cv = false;
+  static bool cv = false, onsets = false;
   cmd->add_option("--jobs", jobs, "Items analysed in parallel");
+  cmd->add_flag("--onsets", onsets, "Also train on the first second of sound without music (labelled none)");
   cmd->add_flag("--cv", cv, "Also score the head and the hybrid by family 4-fold cross-validation");
   cmd->callback([] {
     const auto all = analysis::load_corpus(std::filesystem::path(corpus) / "manifest.json");
@@ -146,8 +150,8 @@ void add_train_music_type_command(CLI::App& app) {
     const auto m = analysis::load_analyzer_models(core::resolve_models_dir(models), "none");
     std::vector<ItemHops> gathered(items.size());
     for_each_item(items.size(), jobs, [&](std::size_t k) {
-      gathered[k] = gather(items[k], m, margin);
-      if (!levels.empty()) append(gathered[k], gather(items[k], m, margin, extra_level(items[k], levels)));
+      gathered[k] = gather(items[k], m, margin, onsets);
+      if (!levels.empty()) append(gathered[k], gather(items[k], m, margin, onsets, extra_level(items[k], levels)));
     });
     const std::size_t train_items = items.size();
     std::vector<float> features;
