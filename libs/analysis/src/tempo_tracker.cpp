@@ -191,6 +191,15 @@ void TempoTracker::predict(const std::vector<float>& from, bool have_belief, flo
   }
 }
 
+template <class Likelihood>
+bool TempoTracker::correct(std::vector<float>& belief, Likelihood&& likelihood) {
+  float total = 0;
+  for (std::size_t b = 0; b < bpm_.size(); ++b) total += belief[b] = predicted_[b] * likelihood(b);
+  if (!(total > 0)) return false;
+  for (float& p : belief) p /= total;
+  return true;
+}
+
 bool TempoTracker::fast_holds(std::span<const float> w) {
   if (w.size() < min_test_frames_) {
     fast_still_ = 0;
@@ -204,15 +213,11 @@ bool TempoTracker::fast_holds(std::span<const float> w) {
     return false;
   }
   predict(fast_posterior_, fast_have_, options_.fast_jump_probability);
-  float total = 0;
-  for (std::size_t b = 0; b < bpm_.size(); ++b)
-    total += fast_posterior_[b] = predicted_[b] * std::exp(options_.sharpness * (fast_score_[b] / best - 1.f)) * prior_[b];
-  fast_have_ = total > 0;
+  fast_have_ = correct(fast_posterior_, [&](std::size_t b) { return comb_likelihood(fast_score_, b, best); });
   if (!fast_have_) {
     fast_still_ = 0;
     return false;
   }
-  for (float& p : fast_posterior_) p /= total;
   const auto bin = static_cast<long>(std::max_element(fast_posterior_.begin(), fast_posterior_.end()) - fast_posterior_.begin());
   const long distance = family_distance(bin, map_bin_, options_.bins_per_octave);
   const bool outside = have_posterior_ && distance > options_.fast_family_bins && distance <= options_.fast_max_family_bins;
@@ -485,7 +490,7 @@ TempoEstimate TempoTracker::update(double now_s) {
       for (float& l : likelihood_) l = std::exp(l - top);
     } else {
       for (std::size_t b = 0; b < bpm_.size(); ++b)
-        likelihood_[b] = best > 0 ? std::exp(options_.sharpness * (score_[b] / best - 1.f)) * prior_[b] : 0.f;
+        likelihood_[b] = comb_likelihood(score_, b, best);
       if (options_.bar_weight > 0 && bars)
         for (std::size_t b = 0; b < bpm_.size(); ++b) likelihood_[b] *= bar_support_[b];
       if (penalties) {
@@ -524,11 +529,7 @@ TempoEstimate TempoTracker::update(double now_s) {
     est.raw_bpm = bpm_[raw];
 
     predict(posterior_, have_posterior_, options_.jump_probability);
-    float total = 0;
-    for (std::size_t b = 0; b < bpm_.size(); ++b) total += posterior_[b] = predicted_[b] * likelihood_[b];
-    if (total > 0)
-      for (float& p : posterior_) p /= total;
-    have_posterior_ = total > 0;
+    have_posterior_ = correct(posterior_, [&](std::size_t b) { return likelihood_[b]; });
   }
   hint_bpm_ = 0;
   if (!have_posterior_) return est;

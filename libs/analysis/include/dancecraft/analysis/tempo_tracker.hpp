@@ -11,6 +11,7 @@
 // tempo drift about 1 % per hop and keeps a small floor for a jump, so the estimate neither
 // flickers nor leaps between octaves on one ambiguous window, yet follows a real change
 // within a few hops.
+#include <cmath>
 #include <cstddef>
 #include <memory>
 #include <span>
@@ -193,6 +194,14 @@ class TempoTracker {
   bool fast_holds(std::span<const float> window);
   // The filter's predict step from `from` into predicted_ (no belief: the prior alone).
   void predict(const std::vector<float>& from, bool have_belief, float jump_probability);
+  // Its correct step: belief = predicted_ x likelihood(bin), normalised; false when nothing is
+  // left. Shared by the main filter and the fast hypothesis (defined in the .cpp, used there).
+  template <class Likelihood>
+  bool correct(std::vector<float>& belief, Likelihood&& likelihood);
+  // The hand-set likelihood of bin b from a comb whose best score is `best`, with the prior.
+  float comb_likelihood(std::span<const float> score, std::size_t b, float best) const {
+    return best > 0 ? std::exp(options_.sharpness * (score[b] / best - 1.f)) * prior_[b] : 0.f;
+  }
   bool score_bars(std::size_t have);  // fills bar_support_; false without downbeats
   float grid_mean(std::span<const float> w, float period) const;
   void fill_long_window();
