@@ -17,6 +17,12 @@
 // the frames the streaming front end has emitted by each 0.3 s hop, and its estimate at hop time
 // t = k * 0.3 s is compared with tempo_over(item, t, 3). ACC1: within 4 %; ACC2: also at x2, x1/2,
 // x3, x1/3. Tune on train; look at heldout once.
+//
+// The metre (meter.hpp) rides along on the tracker's grid as the analyzer runs it: each item with a
+// 2/4, 3/4 or 4/4 label gets the majority of its scored hops' beats per bar (2 and 4 count as
+// duple), and --meter-items lists each triple item and each miss (--set meter_margin=...,
+// meter_window_s=..., meter_smoothing=..., meter_min_contrast=..., meter_min_beats=...,
+// meter_w_down / _beat / _kick / _bass=..., the views' weights).
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -37,6 +43,7 @@
 #include "dancecraft/analysis/bass_onsets.hpp"
 #include "dancecraft/analysis/beatnet.hpp"
 #include "dancecraft/analysis/corpus.hpp"
+#include "dancecraft/analysis/meter.hpp"
 #include "dancecraft/analysis/music_type.hpp"
 #include "dancecraft/analysis/tempo_likelihood.hpp"
 #include "dancecraft/analysis/tempo_tracker.hpp"
@@ -100,6 +107,7 @@ struct Config {
   // one every that many seconds on every item, to measure what false alarms cost.
   double boundary_delay_s = 1.0;
   double false_boundary_every_s = 0;
+  analysis::MeterOptions meter;
 };
 
 // Frames the streaming front end has emitted once `samples` samples at 22 050 Hz have arrived.
@@ -282,17 +290,41 @@ struct Score {
   long n = 0, a1 = 0, a2 = 0;
   // Slow (< 100 BPM) or fast read right, as the music type's pace reads it from the tracker.
   long pace = 0;
+  // Scored hops that read a metre: [duple, triple].
+  std::array<long, 2> meter_votes{};
+  std::array<double, 3> meter_contrast{};  // summed over those hops: bars of 2, 3, 4
 };
 
+// The item's labelled metre: 0 duple (2/4, 4/4), 1 triple (3/4), -1 not labelled.
+int meter_truth(const analysis::CorpusItem& m) {
+  if (m.meter.starts_with("3/4")) return 1;
+  if (m.meter.starts_with("4/4") || m.meter.starts_with("2/4")) return 0;
+  return -1;
+}
+
 // Walks the item's 0.3 s hops as the live analyzer sees them: before on_hop(k, t), the
-// tracker has been fed every activation frame the streaming front end has emitted by t.
+// tracker (and the metre, where given) has been fed every activation frame the streaming front
+// end has emitted by t.
 template <class F>
-void feed_hops(const Item& it, TempoTracker& tr, F&& on_hop) {
+void feed_hops(const Item& it, TempoTracker& tr, F&& on_hop, analysis::MeterTracker* meter = nullptr) {
   std::size_t fed = 0;
+  std::vector<float> kick, bass;
   walk_hops(it, [&](double t, std::size_t ready) {
     if (ready > fed) {
-      tr.push(std::span<const float>(it.beat).subspan(fed, ready - fed),
-              std::span<const float>(it.downbeat).subspan(fed, ready - fed));
+      const auto beat = std::span<const float>(it.beat).subspan(fed, ready - fed);
+      const auto down = std::span<const float>(it.downbeat).subspan(fed, ready - fed);
+      tr.push(beat, down);
+      if (meter) {
+        // The kick and bass flux of the same frames, where the item has them (as the analyzer gives them).
+        kick.clear();
+        bass.clear();
+        for (std::size_t f = fed; f < ready && (f + 1) * kBandGroups <= it.bands.size(); ++f) {
+          kick.push_back(it.bands[f * kBandGroups]);
+          bass.push_back(it.bands[f * kBandGroups + 1]);
+        }
+        if (kick.size() != beat.size()) kick.clear(), bass.clear();
+        meter->push(beat, down, kick, bass);
+      }
       fed = ready;
     }
     on_hop(static_cast<int>(std::lround(t / kHop)), t);
@@ -307,6 +339,7 @@ struct LogRow {
 
 Score eval_item(const Item& it, const Config& cfg, std::vector<LogRow>* log) {
   TempoTracker tr(cfg.tracker);
+  analysis::MeterTracker meter(cfg.meter);
   const HintConfig& hc = cfg.hint;
   std::vector<float> recent(static_cast<std::size_t>(std::max(1, hc.median)), 0.f), sorted;
   Score sc;
@@ -331,14 +364,19 @@ Score eval_item(const Item& it, const Config& cfg, std::vector<LogRow>* log) {
     if (cfg.false_boundary_every_s > 0 && k % std::max(1L, std::lround(cfg.false_boundary_every_s / kHop)) == 0)
       tr.mark_boundary(t - kPatchSeconds);
     const auto est = tr.update(t);
+    const analysis::Meter bar = meter.update(t, est.bpm, est.last_beat_s);
     if (auto truth = analysis::tempo_over(it.meta, t, kWin)) {
+      if (bar.beats_per_bar != 0 && bar.confidence > 0) {
+        ++sc.meter_votes[bar.beats_per_bar == 3 ? 1 : 0];
+        for (std::size_t m = 0; m < 3; ++m) sc.meter_contrast[m] += bar.contrast[m];
+      }
       ++sc.n;
       sc.a1 += tempo_acc1(est.bpm, *truth);
       sc.a2 += tempo_acc2(est.bpm, *truth);
       sc.pace += est.bpm > 0 && (est.bpm >= analysis::kFastTempoBpm) == (*truth >= analysis::kFastTempoBpm);
       if (log) log->push_back({t, est.bpm, *truth});
     }
-  });
+  }, &meter);
   return sc;
 }
 
@@ -606,6 +644,16 @@ bool set_option(Config& c, const std::string& name, double v) {
       {"fast_family_bins", [&](double x) { o.fast_family_bins = static_cast<int>(x); }},
       {"fast_max_family_bins", [&](double x) { o.fast_max_family_bins = static_cast<int>(x); }},
       {"boundary_delay_s", [&](double x) { c.boundary_delay_s = x; }},
+      {"meter_margin", [&](double x) { c.meter.margin = static_cast<float>(x); }},
+      {"meter_window_s", [&](double x) { c.meter.window_s = x; }},
+      {"meter_smoothing", [&](double x) { c.meter.smoothing = static_cast<float>(x); }},
+      {"meter_min_contrast", [&](double x) { c.meter.min_contrast = static_cast<float>(x); }},
+      {"meter_min_beats", [&](double x) { c.meter.min_beats = static_cast<int>(x); }},
+      {"meter_four_scale", [&](double x) { c.meter.four_scale = static_cast<float>(x); }},
+      {"meter_w_down", [&](double x) { c.meter.weights[0] = static_cast<float>(x); }},
+      {"meter_w_beat", [&](double x) { c.meter.weights[1] = static_cast<float>(x); }},
+      {"meter_w_kick", [&](double x) { c.meter.weights[2] = static_cast<float>(x); }},
+      {"meter_w_bass", [&](double x) { c.meter.weights[3] = static_cast<float>(x); }},
       {"false_boundary_every_s", [&](double x) { c.false_boundary_every_s = x; }},
       {"hint_dbn", [&](double x) { c.hint.dbn = static_cast<int>(x); }},
       {"hint_median", [&](double x) { c.hint.median = static_cast<int>(x); }},
@@ -630,7 +678,7 @@ int main(int argc, char** argv) try {
   fs::path cache = fs::path(DANCECRAFT_TUNE_BUILD_DIR) / "cache/tempo_tune";
   std::optional<std::string> models;
   std::vector<std::pair<std::string, std::vector<double>>> grid;
-  bool verbose = false, items_out = false, errors_out = false;
+  bool verbose = false, items_out = false, errors_out = false, meter_items = false;
   std::string model_file, train_out;
   int fold = 0, folds = 1, every = 2, iterations = 300;
   float learning_rate = 0.05f;
@@ -651,6 +699,7 @@ int main(int argc, char** argv) try {
     else if (a == "--verbose") verbose = true;
     else if (a == "--items") items_out = true;
     else if (a == "--errors") errors_out = true;
+    else if (a == "--meter-items") meter_items = true;
     else if (a == "--only") only = val();
     else if (a == "--model") model_file = val();
     else if (a == "--train-likelihood") train_out = val();
@@ -926,6 +975,31 @@ int main(int argc, char** argv) try {
       std::printf("  pace (slow < %.0f BPM) per window %.1f %%, items by majority %ld of %ld\n",
                   static_cast<double>(analysis::kFastTempoBpm),
                   tot.n ? 100.0 * tot.pace / tot.n : 0.0, paced, paced_items);
+    }
+    {
+      // [truth][heard]: duple, triple; heard -1 = no metre read.
+      std::array<std::array<long, 2>, 2> conf{};
+      std::array<long, 2> unknown{};
+      for (std::size_t i = 0; i < its.size(); ++i) {
+        const int truth = meter_truth(its[i].meta);
+        if (truth < 0) continue;
+        const auto& v = per[i].meter_votes;
+        const int heard = v[0] + v[1] == 0 ? -1 : (v[1] > v[0] ? 1 : 0);
+        if (heard < 0) ++unknown[static_cast<std::size_t>(truth)];
+        else ++conf[static_cast<std::size_t>(truth)][static_cast<std::size_t>(heard)];
+        if (meter_items && (truth == 1 || heard != truth))
+          std::printf("  metre %-28s %s  heard duple %4ld triple %4ld hops, mean contrast 2/3/4 %.3f %.3f %.3f\n",
+                      its[i].meta.id.c_str(), its[i].meta.meter.c_str(), v[0], v[1],
+                      per[i].meter_contrast[0] / static_cast<double>(std::max(1L, v[0] + v[1])),
+                      per[i].meter_contrast[1] / static_cast<double>(std::max(1L, v[0] + v[1])),
+                      per[i].meter_contrast[2] / static_cast<double>(std::max(1L, v[0] + v[1])));
+      }
+      const long clips = conf[0][0] + conf[0][1] + conf[1][0] + conf[1][1] + unknown[0] + unknown[1];
+      if (clips > 0)
+        std::printf("  metre per clip %.1f %% of %ld: duple read duple %ld, triple %ld, none %ld; triple read triple "
+                    "%ld, duple %ld, none %ld\n",
+                    100.0 * static_cast<double>(conf[0][0] + conf[1][1]) / static_cast<double>(clips), clips,
+                    conf[0][0], conf[0][1], unknown[0], conf[1][1], conf[1][0], unknown[1]);
     }
     if (errors_out) print_errors(its, configs[c]);
     {

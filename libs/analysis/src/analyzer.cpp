@@ -188,7 +188,7 @@ struct Analyzer::State {
   BeatNetOutput bout;
   std::vector<float> frames;
   std::vector<float> activation;      // beat + downbeat, per frame
-  std::vector<float> act_beat, act_down;
+  std::vector<float> act_beat, act_down, act_kick, act_bass;
   TempoTracker tempo;
   MeterTracker meter;  // beats to the bar, on the tracker's grid
   BassOnsets bass;  // kick and bass onsets added to the beat activation the tracker combs
@@ -229,6 +229,8 @@ struct Analyzer::State {
     activation.reserve(64);
     act_beat.reserve(64);
     act_down.reserve(64);
+    act_kick.reserve(64);
+    act_bass.reserve(64);
   }
 
   void feed(std::span<const float> block) {
@@ -251,6 +253,8 @@ struct Analyzer::State {
     activation.clear();
     act_beat.clear();
     act_down.clear();
+    act_kick.clear();
+    act_bass.clear();
     const std::size_t n = frames.size() / BeatNetFeatures::kFeatures;
     const auto primary = static_cast<std::size_t>(std::clamp(options.beatnet_model, 1, 3) - 1);
     for (std::size_t f = 0; f < n; ++f) {
@@ -274,8 +278,11 @@ struct Analyzer::State {
         mean_beat /= static_cast<float>(lstm.size());
         mean_down /= static_cast<float>(lstm.size());
       }
-      act_beat.push_back(bass.options().enabled() ? bass.boost(low_band_flux(in), mean_beat) : mean_beat);
+      const std::array<float, 2> flux = low_band_flux(in);
+      act_beat.push_back(bass.options().enabled() ? bass.boost(flux, mean_beat) : mean_beat);
       act_down.push_back(mean_down);
+      act_kick.push_back(flux[0]);
+      act_bass.push_back(flux[1]);
       comb_ring[comb_frames++ % kCombRing] = act_beat.back() + mean_down;
     }
     if (!activation.empty()) {
@@ -284,7 +291,7 @@ struct Analyzer::State {
     }
     // Beats and downbeats apart: the tracker checks each tempo's fit to a bar of 2, 3 or 4.
     tempo.push(act_beat, act_down);
-    meter.push(act_beat, act_down);
+    meter.push(act_beat, act_down, act_kick, act_bass);
   }
 
   void run_yamnet() {

@@ -73,9 +73,62 @@ TEST(Meter, TooFewBeatsIsUnknownAndARestartForgets) {
   EXPECT_EQ(run(w, 96, 4, 12, 21).beats_per_bar, 4);
 }
 
+// As BeatNet hears many waltzes: beat and downbeat activation alike on every beat, so only the
+// accompaniment marks the bar. The bass note comes on every `bass_every`-th beat (the kick
+// flux is noise); with_flux false leaves the flux out, as a caller without it would.
+Meter run_bass(MeterTracker& t, double bpm, int bass_every, double seconds, bool with_flux, unsigned seed = 2) {
+  const double first_s = 0.21;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> noise(0.0f, 0.08f);
+  const double period = 60.0 / bpm;
+  Meter m;
+  std::vector<float> beat, down, kick, bass;
+  double last_beat = -1;
+  const int frames = static_cast<int>(seconds * 50);
+  for (int f = 0; f < frames; ++f) {
+    const double time = f / 50.0;
+    const double k = std::round((time - first_s) / period);
+    const bool on = k >= 0 && std::lround((first_s + k * period) * 50) == std::lround(time * 50);
+    if (on) last_beat = first_s + k * period;
+    beat.push_back(on ? 0.5f + noise(rng) : noise(rng));
+    down.push_back(on ? 0.4f + noise(rng) : noise(rng));
+    kick.push_back(noise(rng));
+    bass.push_back(on && static_cast<long>(k) % bass_every == 0 ? 2.0f : 0.1f * noise(rng));
+    if ((f + 1) % 15 == 0) {
+      if (with_flux) t.push(beat, down, kick, bass);
+      else t.push(beat, down);
+      beat.clear(), down.clear(), kick.clear(), bass.clear();
+      m = t.update((f + 1) / 50.0, static_cast<float>(bpm), last_beat);
+    }
+  }
+  return m;
+}
+
+TEST(Meter, TheBassLineMarksTheBarWhereTheDownbeatActivationDoesNot) {
+  for (double bpm : {90.0, 140.0}) {
+    MeterTracker waltz;
+    const Meter w = run_bass(waltz, bpm, 3, 20, true);
+    EXPECT_EQ(w.beats_per_bar, 3) << bpm << " BPM";
+    EXPECT_GT(w.confidence, 0.3f) << bpm << " BPM";
+    // A bass note on one and three of a 4/4 bar is duple.
+    MeterTracker four;
+    const Meter f = run_bass(four, bpm, 2, 20, true);
+    EXPECT_TRUE(f.beats_per_bar == 2 || f.beats_per_bar == 4) << bpm << " BPM: " << int(f.beats_per_bar);
+    // Without the flux, the flat activations say nothing sure about the bar.
+    MeterTracker blind;
+    const Meter b = run_bass(blind, bpm, 3, 20, false);
+    EXPECT_TRUE(b.beats_per_bar != 3 || b.confidence < 0.3f) << bpm << " BPM";
+  }
+}
+
 TEST(Meter, RefusesMismatchedSpans) {
   MeterTracker t;
   EXPECT_ANY_THROW(t.push(std::vector<float>(3), std::vector<float>(4)));
+  EXPECT_ANY_THROW(t.push(std::vector<float>(3), std::vector<float>(3), std::vector<float>(3), std::vector<float>(2)));
+  EXPECT_NO_THROW(t.push(std::vector<float>(3), std::vector<float>(3), std::vector<float>(3), std::vector<float>(3)));
+  MeterOptions bad;
+  bad.weights[2] = -1;
+  EXPECT_ANY_THROW(MeterTracker{bad});
 }
 
 }  // namespace

@@ -42,8 +42,8 @@ struct Descriptor {
   float beat_phase = 0;        // fraction of the beat period elapsed at time_s, 0..1
   double next_beat_s = -1;     // predicted time of the next beat (stream time), -1 if unknown
   double last_beat_s = -1;     // the last beat detected in the window, -1 if none
-  // The metre (meter.hpp): beats to the bar, 2, 3 or 4, from the downbeats of the last 12 s;
-  // 0 while unknown. meter_confidence (0..1) is how far triple and duple time lie apart.
+  // The metre (meter.hpp): beats to the bar, 2, 3 or 4, from the downbeats, beats, kick and
+  // bass of the last 12 s; 0 while unknown. meter_confidence (0..1) is how far triple and duple time lie apart.
   std::uint8_t beats_per_bar = 0;
   float meter_confidence = 0;
 
