@@ -8,7 +8,8 @@
 //    one (so A-pose, arms-down and +X-facing rigs dance like T-posed ones facing +Z); the
 //    local rotation follows from the parent's new world rotation.
 import { Quaternion, Vector3, Matrix4, Box3 } from 'three';
-import { CANONICAL_JOINTS, CANONICAL_PARENTS, guessHumanoid } from './bone-map.js';
+import { CANONICAL_JOINTS, CANONICAL_PARENTS } from './bone-map.js';
+import { mapRig } from './rig-structure.js';
 
 export const CANONICAL_HIPS_HEIGHT = 0.95;
 const CHILD = { hips: 'spine', spine: 'chest', chest: 'upperChest', upperChest: 'neck', neck: 'head',
@@ -69,6 +70,40 @@ export class VrmRig {
   rawNode(name) { return this.vrm.humanoid.getRawBoneNode(name) ?? null; }
 }
 
+// The skeleton as rig-structure.js reads it: each named bone's nearest named bone above it, its
+// rest world position, and whether any vertex of the avatar's skinned meshes (or a rigid mesh
+// it carries) follows it: IK targets and control bones move nothing.
+function skeletonOf(root, byName) {
+  const weighted = new Set();
+  let skinned = false;
+  root.traverse((o) => {
+    if (o.isMesh && !o.isSkinnedMesh) {
+      // A rigid part carried by a bone (the monk's head mesh, the VRM robot's boxes) counts too.
+      let p = o.parent;
+      while (p && !(p.isBone || p.type === 'Bone')) p = p.parent;
+      if (p) weighted.add(p);
+      return;
+    }
+    if (!o.isSkinnedMesh || !o.skeleton) return;
+    const index = o.geometry?.attributes?.skinIndex, weight = o.geometry?.attributes?.skinWeight;
+    if (!index || !weight) return;
+    skinned = true;
+    const bones = o.skeleton.bones;
+    for (let v = 0; v < index.count; ++v)
+      for (let k = 0; k < Math.min(4, index.itemSize); ++k)
+        if (weight.getComponent(v, k) > 0) weighted.add(bones[index.getComponent(v, k)]);
+  });
+  const bones = [...byName.values()];
+  const at = new Map(bones.map((b, i) => [b, i]));
+  return [...byName.entries()].map(([name, b]) => {
+    let p = b.parent;
+    while (p && !at.has(p)) p = p.parent;
+    const w = b.getWorldPosition(new Vector3());
+    // With no skinned mesh at all (a skeleton, rigid parts on bones) every bone counts.
+    return { name, parent: p ? at.get(p) : -1, position: [w.x, w.y, w.z], weighted: !skinned || weighted.has(b) };
+  });
+}
+
 export class GltfRig {
   // `fileName(bone)`: the bone's name as the file spells it (three.js strips '.' and ':' from
   // object names); the object's own name by default.
@@ -78,8 +113,10 @@ export class GltfRig {
     root.traverse((o) => { if (o.isBone || o.type === 'Bone') bones.push(o); });
     const byName = new Map();
     for (const b of bones) if (!byName.has(fileName(b))) byName.set(fileName(b), b); // first of a repeated name, as the exporter does
-    const { map, missing } = guessHumanoid([...byName.keys()], source);
+    const { map, missing, by } = mapRig(skeletonOf(root, byName), source);
     this.missing = missing;
+    this.mappedBy = by;  // 'names' or 'structure'
+    if (by === 'structure') console.info(`${source}: bone names unknown, mapped by the skeleton's shape`);
     this.joint = new Map(); // bone -> canonical joint index
     this.byName = new Map(); // canonical joint name -> bone
     const world = (o) => o.getWorldQuaternion(new Quaternion());
