@@ -112,6 +112,14 @@ if(DANCECRAFT_TESTS AND NODE_EXECUTABLE)
                      ${DANCECRAFT_DEFAULT_DATA}/avatars/valid-asian-f1-casual.glb
              WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
     set_tests_properties(web.glb_export PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 200 RUN_SERIAL TRUE)
+    # Every avatar of the server's list (the 18 shared ones) loads and dances as the canonical
+    # skeleton does: limbs aligned at rest, following the dance, moving; a contact sheet.
+    add_test(NAME web.avatars
+             COMMAND ${NODE_EXECUTABLE} browser-test/avatars.mjs $<TARGET_FILE:dancecraft>
+                     ${DANCECRAFT_DEFAULT_DATA}/audio-examples/latin_tango_macleod_tango_de_manzana_first120s.ogg
+                     ${CMAKE_BINARY_DIR}/avatars-sheet.png --library ${CMAKE_BINARY_DIR}/web-test-library.dclib
+             WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
+    set_tests_properties(web.avatars PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 300 RUN_SERIAL TRUE)
     # A gathering over NATS (issue 8): nats-server on loopback, one conductor, three edges and
     # 300 viewers spread over them; every viewer must get every frame, in order. Then the faults:
     # late joiners start within a frame interval, an edge killed under 100 viewers costs them

@@ -10,6 +10,7 @@ import { StallIdle } from './stall-idle.js';
 import { EdgeList, socketBase } from './edge-list.js';
 import { dancerLine } from './hud-text.js';
 import { followDancer } from './follow-camera.js';
+import { checkLimbs } from './limb-check.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 
 const $ = (id) => document.getElementById(id);
@@ -74,7 +75,9 @@ async function useAvatar(url, name) {
     const box = new THREE.Box3().setFromObject(a.object);
     height = Math.max(0.5, box.max.y - Math.min(0, box.min.y));
     frame();
-    message(a.rig.missing?.length ? `${name}: no bones for ${a.rig.missing.join(', ')}` : '');
+    // Optional joints a rig lacks (an upper chest, collarbones, toes) are danced without: no warning.
+    message('');
+    if (a.rig.missing?.length) console.info(`${name}: no bones for ${a.rig.missing.join(', ')}`);
     document.body.dataset.avatar = name;
     showChoice(url, name);
   } catch (e) {
@@ -266,7 +269,7 @@ renderer.setAnimationLoop(() => {
       document.body.dataset.activity = 'idle';
       $('hud-activity').textContent = 'waiting for the dancer';
       shown = null;
-    } else if (pose.frame !== shown) { shown = pose.frame; hud(shown); }
+    } else if (!held && pose.frame !== shown) { shown = pose.frame; hud(shown); }  // a held recording has no HUD frame
   }
   avatar?.rig.update(dt);
   aim(dt);
@@ -325,6 +328,7 @@ function measureBodyShape(widths, list = recorder.frames.slice(-300)) {
 }
 
 window.dancecraft = { frames, session, recorder, stall, edges, link, reloadExport, measureBodyShape,
+  checkLimbs: (list = recorder.frames.slice(-300)) => (avatar ? checkLimbs(avatar, list) : null),
   hold: (frame, body = true) => { held = frame ? { frame, body } : null; }, get received() { return received; }, get avatar() { return avatar?.name; },
   get body() { return avatar?.body ?? null; },
   // Where the dancer is in the picture: the hips in normalised device coordinates (-1..1 is on

@@ -20,7 +20,7 @@ const CHILD = { hips: 'spine', spine: 'chest', chest: 'upperChest', upperChest: 
 
 // Rest offsets of the canonical joints in their parents (libs/motion/src/canonical.cpp), for
 // the rest direction between a joint and one further down its chain.
-const OFFSET = {
+export const OFFSET = {
   hips: [0, 0.95, 0], spine: [0, 0.1, 0], chest: [0, 0.12, 0], upperChest: [0, 0.12, 0], neck: [0, 0.13, 0], head: [0, 0.1, 0],
   leftShoulder: [0.03, 0.09, 0], leftUpperArm: [0.15, 0, 0], leftLowerArm: [0.28, 0, 0], leftHand: [0.25, 0, 0],
   rightShoulder: [-0.03, 0.09, 0], rightUpperArm: [-0.15, 0, 0], rightLowerArm: [-0.28, 0, 0], rightHand: [-0.25, 0, 0],
@@ -161,6 +161,20 @@ export class GltfRig {
       this.byName.set(name, bone);
       this.entries.push({ bone, j, turn: CANONICAL_JOINTS.indexOf(turns.get(name)), target: align.multiply(rest) });
     }
+    // Bones that hang elsewhere than under their canonical parent's bone (IK-style feet
+    // parented to the rig's root, Quaternius): each frame they are carried to where that bone
+    // would hold them, at their rest offset in its frame; left alone, a foot stays on the floor
+    // where it stood while its leg dances away.
+    const isBelow = (o, above) => { for (let p = o.parent; p; p = p.parent) if (p === above) return true; return false; };
+    this.followers = [];
+    for (const [name, boneName] of Object.entries(map)) {
+      let p = CANONICAL_PARENTS[CANONICAL_JOINTS.indexOf(name)];
+      while (p >= 0 && !map[CANONICAL_JOINTS[p]]) p = CANONICAL_PARENTS[p];
+      if (p < 0) continue;
+      const bone = byName.get(boneName), leader = byName.get(map[CANONICAL_JOINTS[p]]);
+      if (isBelow(bone, leader)) continue;
+      this.followers.push({ bone, leader, offset: leader.worldToLocal(pos(bone)) });
+    }
     // Top-down order: a parent's new world rotation is known before its children's.
     const depth = (o) => { let d = 0; for (let p = o.parent; p; p = p.parent) ++d; return d; };
     this.entries.sort((a, b) => depth(a.bone) - depth(b.bone));
@@ -214,11 +228,18 @@ export class GltfRig {
       e.bone.quaternion.copy(pw.clone().invert().multiply(w));
       this.worldNow.set(e.bone, w);
     }
-    // The hips' place: the canonical root scaled to this avatar's leg length.
+    // The hips' place: the canonical root scaled to this avatar's leg length, feet on the floor
+    // (y = 0) wherever the file put them (orangejuice's stand at y = -1 under its origin).
     const hp = this.hips.parent;
-    this.v.set(pose.root[0] * this.scale, this.ground + pose.root[1] * this.scale, pose.root[2] * this.scale);
+    this.v.set(pose.root[0] * this.scale, pose.root[1] * this.scale, pose.root[2] * this.scale);
     if (hp) { hp.updateWorldMatrix(true, false); hp.worldToLocal(this.v); }
     this.hips.position.copy(this.v);
+    for (const f of this.followers) {
+      f.leader.updateWorldMatrix(true, false);
+      this.v.copy(f.offset).applyMatrix4(f.leader.matrixWorld);
+      if (f.bone.parent) { f.bone.parent.updateWorldMatrix(true, false); f.bone.parent.worldToLocal(this.v); }
+      f.bone.position.copy(this.v);
+    }
   }
 
   face(weights, names) {
