@@ -11,6 +11,8 @@ import { EdgeList, socketBase } from './edge-list.js';
 import { dancerLine } from './hud-text.js';
 import { followDancer } from './follow-camera.js';
 import { checkLimbs } from './limb-check.js';
+import { Framer, lifeSizeDistance, parseScreenSize, reachInView } from './framing.js';
+import { CANONICAL_JOINTS } from './bone-map.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 
 const $ = (id) => document.getElementById(id);
@@ -54,14 +56,34 @@ function frame() {
   camera.aspect = w / h;
   camera.updateProjectionMatrix();
 }
-// The whole body with some room, life size on a portrait kiosk; the view follows the dancer's
-// travel (follow-camera.js: slowly near, catching up further off).
+// The whole body in the picture, raised hands and feet included (framing.js), on any screen;
+// life size on a kiosk given its screen (?screen=65in) where the whole body fits so; the view
+// follows the dancer's travel (follow-camera.js: slowly near, catching up further off).
+const screenInches = parseScreenSize(new URLSearchParams(location.search).get('screen'));
+let framer = null, framePoints = [], headTop = 0;
+const view = { frames: 0, outside: 0, worst: 0 };  // frames drawn, frames with a sphere outside the picture
+const scratch = new THREE.Vector3();
 function aim(dt) {
   followDancer(target, avatar?.rig.hipsWorld?.(), dt);
-  const fit = (height * 1.2) / (2 * Math.tan(THREE.MathUtils.degToRad(camera.fov / 2)));
-  const dist = fit * Math.max(1, 0.5 / camera.aspect);
-  camera.position.set(target.x, height * 0.5, target.z + Math.max(dist, 2.0));
-  camera.lookAt(target.x, height * 0.48, target.z);
+  if (!framer) {
+    camera.position.set(target.x, height * 0.5, target.z + 3);
+    camera.lookAt(target.x, height * 0.5, target.z);
+    return;
+  }
+  avatar.object.updateMatrixWorld(true);
+  for (const p of framePoints) {
+    p.node.getWorldPosition(scratch);
+    p.x = scratch.x, p.y = scratch.y, p.z = scratch.z;
+  }
+  framer.update(framePoints, target, dt);
+  const c = framer.camera(target, camera.fov, camera.aspect);
+  const life = screenInches ? lifeSizeDistance(screenInches, camera.aspect, camera.fov) : null;
+  camera.position.set(c.position.x, c.position.y, life ? target.z + Math.max(c.position.z - target.z, life) : c.position.z);
+  camera.lookAt(c.look.x, c.look.y, c.look.z);
+  const reach = reachInView(framePoints, camera.position, camera.fov, camera.aspect, height, headTop);
+  ++view.frames;
+  if (reach > 1) ++view.outside;
+  view.worst = Math.max(view.worst, reach);
 }
 addEventListener('resize', frame);
 
@@ -74,6 +96,11 @@ async function useAvatar(url, name) {
     scene.add(a.object);
     const box = new THREE.Box3().setFromObject(a.object);
     height = Math.max(0.5, box.max.y - Math.min(0, box.min.y));
+    // The spheres the framing keeps in the picture: every joint the rig has.
+    framePoints = CANONICAL_JOINTS.filter((j) => a.rig.rawNode(j)).map((j) => ({ joint: j, node: a.rig.rawNode(j), x: 0, y: 0, z: 0 }));
+    const headY = a.rig.rawNode('head')?.getWorldPosition(new THREE.Vector3()).y;
+    headTop = Number.isFinite(headY) ? Math.max(0, box.max.y - headY) : 0.15 * height;
+    framer = new Framer(height, headTop);
     frame();
     // Optional joints a rig lacks (an upper chest, collarbones, toes) are danced without: no warning.
     message('');
@@ -329,6 +356,9 @@ function measureBodyShape(widths, list = recorder.frames.slice(-300)) {
 
 window.dancecraft = { frames, session, recorder, stall, edges, link, reloadExport, measureBodyShape,
   checkLimbs: (list = recorder.frames.slice(-300)) => (avatar ? checkLimbs(avatar, list) : null),
+  // The framing's record since the last reset: frames drawn, those with any part of the dancer
+  // outside the picture, and the farthest reach (1 = the picture's edge).
+  view: () => ({ ...view }), resetView: () => { view.frames = 0; view.outside = 0; view.worst = 0; },
   hold: (frame, body = true) => { held = frame ? { frame, body } : null; }, get received() { return received; }, get avatar() { return avatar?.name; },
   get body() { return avatar?.body ?? null; },
   // Where the dancer is in the picture: the hips in normalised device coordinates (-1..1 is on

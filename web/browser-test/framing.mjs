@@ -1,0 +1,76 @@
+// web.framing: the whole dancer stays in the picture on a 9:16 kiosk (1080x1920), a 16:9
+// screen (1920x1080) and a phone (390x844), for avatars from the bunny to the orc, while the
+// server dances the tango. For each screen and avatar the page counts the frames it drew and
+// those in which any joint's sphere (web/src/framing.js: the head's reaching the top of the
+// skull, the hands with their fingers) left the picture; the test wants none. One screenshot a
+// screen (at full size) is written to OUT_DIR (framing-kiosk.png, framing-landscape.png, framing-phone.png).
+// Usage: node browser-test/framing.mjs DANCECRAFT SONG OUT_DIR [--library FILE] [--seconds 6]
+//        [--avatars NAME,...] [--json]
+import { Harness } from './harness.mjs';
+
+const args = process.argv.slice(2);
+const [binary, song, outDir] = args;
+const opt = (name, dflt) => { const i = args.indexOf(`--${name}`); return i >= 0 ? args[i + 1] : dflt; };
+if (!binary || !song || !outDir) {
+  console.error('usage: framing.mjs DANCECRAFT SONG OUT_DIR [--library FILE] [--seconds 6] [--avatars NAME,...] [--json]');
+  process.exit(2);
+}
+const library = opt('library', null);
+const seconds = Number(opt('seconds', 6));
+const json = args.includes('--json');
+const names = opt('avatars', 'm2m-quaternius-female.glb,m2m-bunny.glb,quaternius-orc.glb,m2m-sophia.glb,orangejuice-male-base.glb,godette.vrm').split(',');
+// The framing depends on the picture's aspect alone, so each screen is measured at that aspect
+// on fewer pixels (SwiftShader draws 1080x1920 at a frame or two a second on two cores); the
+// screenshots are taken at full size.
+const screens = [['kiosk', 1080, 1920, 4], ['landscape', 1920, 1080, 4], ['phone', 390, 844, 1]];
+
+const h = new Harness('framing');
+setTimeout(() => h.fail('timed out'), 540_000).unref();
+const port = await h.serve(binary, ['--audio', song, ...(library ? ['--library', library] : [])], 600);
+const page = await h.page(port);
+await page.waitForFunction(() => document.body.dataset.activity === 'dance', null, { timeout: 40_000 })
+  .catch(() => h.fail('the dancer never danced'));
+const list = await page.evaluate(() => fetch('/api/avatars').then((r) => r.json()));
+const avatars = names.map((n) => list.find((a) => a.name === n)).filter(Boolean);
+if (avatars.length === 0) h.fail('none of the avatars is on the server');
+
+const rows = [];
+for (const [screen, width, height, shrink] of screens) {
+  await page.setViewportSize({ width: Math.round(width / shrink), height: Math.round(height / shrink) });
+  for (const a of avatars) {
+    await page.evaluate((url) => { const s = document.getElementById('avatar-list'); s.value = url; s.dispatchEvent(new Event('change')); }, a.url);
+    const loaded = await page.waitForFunction((n) => document.body.dataset.avatar === n, a.name, { timeout: 60_000 })
+      .then(() => true, () => false);
+    if (!loaded) { rows.push({ screen, avatar: a.name, error: (await page.textContent('#message')).slice(0, 160) }); continue; }
+    await page.evaluate(() => window.dancecraft.resetView());
+    await page.waitForTimeout(seconds * 1000);
+    rows.push({ screen, avatar: a.name, ...(await page.evaluate(() => window.dancecraft.view())) });
+  }
+}
+// The first avatar on each screen at full size.
+await page.evaluate((url) => { const s = document.getElementById('avatar-list'); s.value = url; s.dispatchEvent(new Event('change')); }, avatars[0].url);
+await page.waitForFunction((n) => document.body.dataset.avatar === n, avatars[0].name, { timeout: 60_000 }).catch(() => {});
+for (const [screen, width, height] of screens) {
+  await page.setViewportSize({ width, height });
+  await page.waitForTimeout(2500);
+  await page.screenshot({ path: `${outDir}/framing-${screen}.png` });
+}
+const errors = h.errors.slice();
+h.close();
+
+if (json) console.log(JSON.stringify(rows, null, 2));
+else {
+  console.log(`${'screen'.padEnd(10)} ${'avatar'.padEnd(30)} frames  outside  farthest reach`);
+  for (const r of rows)
+    console.log(r.error ? `${r.screen.padEnd(10)} ${r.avatar.padEnd(30)} ${r.error}`
+      : `${r.screen.padEnd(10)} ${r.avatar.padEnd(30)} ${String(r.frames).padStart(6)} ${String(r.outside).padStart(8)}  ${r.worst.toFixed(3).padStart(8)}`);
+}
+const bad = rows.filter((r) => r.error || r.frames < 10 || r.outside > 0);
+if (bad.length || errors.length) {
+  console.error(`framing: FAIL — ${bad.map((r) => `${r.screen}/${r.avatar}`).join(', ')}${errors.length ? `; page errors: ${errors.join(' | ')}` : ''}`);
+  process.exit(1);
+}
+const frames = rows.reduce((s, r) => s + r.frames, 0);
+console.error(`framing: ok — ${rows.length} screen and avatar pairs, ${frames} frames, none with the dancer outside the picture; ` +
+  `farthest reach ${Math.max(...rows.map((r) => r.worst)).toFixed(3)} of the half picture`);
+process.exit(0);
