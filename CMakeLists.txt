@@ -121,13 +121,14 @@ if(DANCECRAFT_TESTS AND NODE_EXECUTABLE)
              WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
     set_tests_properties(web.avatars PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 300 RUN_SERIAL TRUE)
     # The whole dancer in the picture on a 9:16 kiosk, a 16:9 screen and a phone, for six
-    # avatars from the bunny to the orc: no frame with any part outside (framing.js).
+    # avatars from the bunny to the orc: no frame with any part outside (framing.js), side by
+    # side with the framing before issue 27.
     add_test(NAME web.framing
              COMMAND ${NODE_EXECUTABLE} browser-test/framing.mjs $<TARGET_FILE:dancecraft>
                      ${DANCECRAFT_DEFAULT_DATA}/audio-examples/latin_tango_macleod_tango_de_manzana_first120s.ogg
-                     ${CMAKE_BINARY_DIR} --library ${CMAKE_BINARY_DIR}/web-test-library.dclib
+                     ${CMAKE_BINARY_DIR} --library ${CMAKE_BINARY_DIR}/web-test-library.dclib --seconds 4
              WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
-    set_tests_properties(web.framing PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 400 RUN_SERIAL TRUE)
+    set_tests_properties(web.framing PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 560 RUN_SERIAL TRUE)
     # A gathering over NATS (issue 8): nats-server on loopback, one conductor, three edges and
     # 300 viewers spread over them; every viewer must get every frame, in order. Then the faults:
     # late joiners start within a frame interval, an edge killed under 100 viewers costs them

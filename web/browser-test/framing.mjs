@@ -5,7 +5,9 @@
 // skull, the hands with their fingers) left the picture; the test wants none. One screenshot a
 // screen (at full size) is written to OUT_DIR (framing-kiosk.png, framing-landscape.png, framing-phone.png).
 // Usage: node browser-test/framing.mjs DANCECRAFT SONG OUT_DIR [--library FILE] [--seconds 6]
-//        [--avatars NAME,...] [--json]
+//        [--avatars NAME,...] [--no-baseline] [--json]
+// The framing before issue 27 (?framing=fixed) is measured after it on the same dance, side by
+// side; only the shipped one must keep the dancer in.
 import { Harness } from './harness.mjs';
 
 const args = process.argv.slice(2);
@@ -34,19 +36,24 @@ const list = await page.evaluate(() => fetch('/api/avatars').then((r) => r.json(
 const avatars = names.map((n) => list.find((a) => a.name === n)).filter(Boolean);
 if (avatars.length === 0) h.fail('none of the avatars is on the server');
 
-const rows = [];
-for (const [screen, width, height, shrink] of screens) {
-  await page.setViewportSize({ width: Math.round(width / shrink), height: Math.round(height / shrink) });
-  for (const a of avatars) {
-    await page.evaluate((url) => { const s = document.getElementById('avatar-list'); s.value = url; s.dispatchEvent(new Event('change')); }, a.url);
-    const loaded = await page.waitForFunction((n) => document.body.dataset.avatar === n, a.name, { timeout: 60_000 })
-      .then(() => true, () => false);
-    if (!loaded) { rows.push({ screen, avatar: a.name, error: (await page.textContent('#message')).slice(0, 160) }); continue; }
-    await page.evaluate(() => window.dancecraft.resetView());
-    await page.waitForTimeout(seconds * 1000);
-    rows.push({ screen, avatar: a.name, ...(await page.evaluate(() => window.dancecraft.view())) });
+// Each screen and avatar: the shipped framing, then (--baseline, on by default) the one before
+// issue 27 (?framing=fixed: 1.2 times the rest height), on the same dance.
+async function measure(rows, framing) {
+  for (const [screen, width, height, shrink] of screens) {
+    await page.setViewportSize({ width: Math.round(width / shrink), height: Math.round(height / shrink) });
+    for (const a of avatars) {
+      await page.evaluate((url) => { const s = document.getElementById('avatar-list'); s.value = url; s.dispatchEvent(new Event('change')); }, a.url);
+      const loaded = await page.waitForFunction((n) => document.body.dataset.avatar === n, a.name, { timeout: 60_000 })
+        .then(() => true, () => false);
+      if (!loaded) { rows.push({ framing, screen, avatar: a.name, error: (await page.textContent('#message')).slice(0, 160) }); continue; }
+      await page.evaluate(() => window.dancecraft.resetView());
+      await page.waitForTimeout(seconds * 1000);
+      rows.push({ framing, screen, avatar: a.name, ...(await page.evaluate(() => window.dancecraft.view())) });
+    }
   }
 }
+const rows = [], baseline = [];
+await measure(rows, 'shipped');
 // The first avatar on each screen at full size.
 await page.evaluate((url) => { const s = document.getElementById('avatar-list'); s.value = url; s.dispatchEvent(new Event('change')); }, avatars[0].url);
 await page.waitForFunction((n) => document.body.dataset.avatar === n, avatars[0].name, { timeout: 60_000 }).catch(() => {});
@@ -55,15 +62,22 @@ for (const [screen, width, height] of screens) {
   await page.waitForTimeout(2500);
   await page.screenshot({ path: `${outDir}/framing-${screen}.png` });
 }
+if (!args.includes('--no-baseline')) {
+  await page.goto(`http://127.0.0.1:${port}/?framing=fixed`);
+  await page.waitForFunction(() => window.dancecraft?.avatar && document.body.dataset.activity === 'dance', null, { timeout: 60_000 })
+    .catch(() => h.fail('the baseline page never danced'));
+  await measure(baseline, 'before');
+}
 const errors = h.errors.slice();
 h.close();
 
-if (json) console.log(JSON.stringify(rows, null, 2));
+if (json) console.log(JSON.stringify({ shipped: rows, before: baseline }, null, 2));
 else {
-  console.log(`${'screen'.padEnd(10)} ${'avatar'.padEnd(30)} frames  outside  farthest reach`);
-  for (const r of rows)
-    console.log(r.error ? `${r.screen.padEnd(10)} ${r.avatar.padEnd(30)} ${r.error}`
-      : `${r.screen.padEnd(10)} ${r.avatar.padEnd(30)} ${String(r.frames).padStart(6)} ${String(r.outside).padStart(8)}  ${r.worst.toFixed(3).padStart(8)}`);
+  const cell = (r) => (!r ? '' : r.error ? r.error.slice(0, 40) : `${String(r.outside).padStart(5)} of ${String(r.frames).padEnd(5)} ${r.worst.toFixed(3)}`);
+  console.log(`${'screen'.padEnd(10)} ${'avatar'.padEnd(30)} shipped: outside, reach   before: outside, reach`);
+  rows.forEach((r, i) => console.log(`${r.screen.padEnd(10)} ${r.avatar.padEnd(30)} ${cell(r).padEnd(24)} ${cell(baseline[i])}`));
+  const share = (list) => { const f = list.reduce((s, r) => s + (r.frames ?? 0), 0), o = list.reduce((s, r) => s + (r.outside ?? 0), 0); return `${o} of ${f} frames (${(100 * o / Math.max(1, f)).toFixed(1)} %)`; };
+  console.log(`all: shipped ${share(rows)} outside the picture${baseline.length ? `; before ${share(baseline)}` : ''}`);
 }
 const bad = rows.filter((r) => r.error || r.frames < 10 || r.outside > 0);
 if (bad.length || errors.length) {

@@ -60,6 +60,7 @@ function frame() {
 // life size on a kiosk given its screen (?screen=65in) where the whole body fits so; the view
 // follows the dancer's travel (follow-camera.js: slowly near, catching up further off).
 const screenInches = parseScreenSize(new URLSearchParams(location.search).get('screen'));
+const fixedFraming = new URLSearchParams(location.search).get('framing') === 'fixed';
 let framer = null, framePoints = [], headTop = 0;
 const view = { frames: 0, outside: 0, worst: 0 };  // frames drawn, frames with a sphere outside the picture
 const scratch = new THREE.Vector3();
@@ -75,11 +76,19 @@ function aim(dt) {
     p.node.getWorldPosition(scratch);
     p.x = scratch.x, p.y = scratch.y, p.z = scratch.z;
   }
-  framer.update(framePoints, target, dt);
-  const c = framer.camera(target, camera.fov, camera.aspect);
-  const life = screenInches ? lifeSizeDistance(screenInches, camera.aspect, camera.fov) : null;
-  camera.position.set(c.position.x, c.position.y, life ? target.z + Math.max(c.position.z - target.z, life) : c.position.z);
-  camera.lookAt(c.look.x, c.look.y, c.look.z);
+  if (fixedFraming) {
+    // The framing before issue 27, kept as the benchmark's baseline (?framing=fixed): 1.2 times
+    // the rest height, looking level at its middle.
+    const fit = (height * 1.2) / (2 * Math.tan(THREE.MathUtils.degToRad(camera.fov / 2)));
+    camera.position.set(target.x, height * 0.5, target.z + Math.max(fit * Math.max(1, 0.5 / camera.aspect), 2.0));
+    camera.lookAt(target.x, height * 0.5, target.z);
+  } else {
+    framer.update(framePoints, target, dt);
+    const c = framer.camera(target, camera.fov, camera.aspect);
+    const life = screenInches ? lifeSizeDistance(screenInches, camera.aspect, camera.fov) : null;
+    camera.position.set(c.position.x, c.position.y, life ? target.z + Math.max(c.position.z - target.z, life) : c.position.z);
+    camera.lookAt(c.look.x, c.look.y, c.look.z);
+  }
   const reach = reachInView(framePoints, camera.position, camera.fov, camera.aspect, height, headTop);
   ++view.frames;
   if (reach > 1) ++view.outside;
