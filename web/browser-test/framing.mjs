@@ -2,8 +2,10 @@
 // screen (1920x1080) and a phone (390x844), for avatars from the bunny to the orc, while the
 // server dances the tango. For each screen and avatar the page counts the frames it drew and
 // those in which any joint's sphere (web/src/framing.js: the head's reaching the top of the
-// skull, the hands with their fingers) left the picture; the test wants none. One screenshot a
-// screen (at full size) is written to OUT_DIR (framing-kiosk.png, framing-landscape.png, framing-phone.png).
+// skull, the hands with their fingers) left the picture, and those in which the dancer's chest
+// faced the camera within 60 degrees (facing.js turns the camera to it); the test wants none
+// outside. One screenshot a screen (at full size) is written to OUT_DIR (framing-kiosk.png,
+// framing-landscape.png, framing-phone.png).
 // Usage: node browser-test/framing.mjs DANCECRAFT SONG OUT_DIR [--library FILE] [--seconds 6]
 //        [--avatars NAME,...] [--no-baseline] [--json]
 // The framing before issue 27 (?framing=fixed) is measured after it on the same dance, side by
@@ -76,8 +78,11 @@ else {
   const cell = (r) => (!r ? '' : r.error ? r.error.slice(0, 40) : `${String(r.outside).padStart(5)} of ${String(r.frames).padEnd(5)} ${r.worst.toFixed(3)}`);
   console.log(`${'screen'.padEnd(10)} ${'avatar'.padEnd(30)} shipped: outside, reach   before: outside, reach`);
   rows.forEach((r, i) => console.log(`${r.screen.padEnd(10)} ${r.avatar.padEnd(30)} ${cell(r).padEnd(24)} ${cell(baseline[i])}`));
-  const share = (list) => { const f = list.reduce((s, r) => s + (r.frames ?? 0), 0), o = list.reduce((s, r) => s + (r.outside ?? 0), 0); return `${o} of ${f} frames (${(100 * o / Math.max(1, f)).toFixed(1)} %)`; };
+  const sum = (list, k) => list.reduce((s, r) => s + (r[k] ?? 0), 0);
+  const share = (list) => `${sum(list, 'outside')} of ${sum(list, 'frames')} frames (${(100 * sum(list, 'outside') / Math.max(1, sum(list, 'frames'))).toFixed(1)} %)`;
+  const faced = (list) => `${(100 * sum(list, 'facing') / Math.max(1, sum(list, 'frames'))).toFixed(1)} %`;
   console.log(`all: shipped ${share(rows)} outside the picture${baseline.length ? `; before ${share(baseline)}` : ''}`);
+  console.log(`chest facing the camera within 60 degrees: shipped ${faced(rows)} of frames${baseline.length ? `; before ${faced(baseline)}` : ''}`);
 }
 const bad = rows.filter((r) => r.error || r.frames < 10 || r.outside > 0);
 if (bad.length || errors.length) {

@@ -3,11 +3,12 @@
 //
 // The dancer is a set of spheres: one at each joint the rig has (its world position), sized
 // from the avatar's height (the head's reaches the top of the skull). The camera looks level
-// along -Z at the followed point on the floor (follow-camera.js) and stands far enough back
-// that every sphere lies inside the picture less the margin, vertically and horizontally for
-// the screen's aspect. The extent it frames is an envelope: it grows on the frame a limb
-// needs more room (so nothing leaves the picture, ever) and shrinks back slowly (shrinkTau)
-// once nothing has needed more for `hold` seconds, so a beat's arm swing does not pump the zoom. It starts with room for raised hands.
+// at the followed point on the floor (follow-camera.js), from the azimuth facing.js turns it
+// to, and stands far enough back that every sphere lies inside the picture less the margin,
+// vertically and horizontally for the screen's aspect. The extent it frames is an envelope: it
+// grows on the frame a limb needs more room (so nothing leaves the picture, ever) and shrinks
+// back slowly (shrinkTau) toward the most room needed over the last `hold` seconds, so a
+// beat's arm swing does not pump the zoom. It starts with room for raised hands.
 // No three.js here: points are plain {x, y, z}, so Node tests can run it.
 
 export const FRAMING = { margin: 0.06, shrinkTau: 4, hold: 3, raisedHands: 0.28, minDistance: 1.2 };
@@ -37,17 +38,21 @@ export class Framer {
     this.recent = new Array(4);
   }
 
-  // points: [{ joint, x, y, z }] this frame; target: {x, z} the followed point; dt seconds.
-  // Updates the envelope.
-  update(points, target, dt) {
+  // points: [{ joint, x, y, z }] this frame; target: {x, z} the followed point; dt seconds;
+  // azimuth: where the camera stands around the target (radians about +Y, 0 = on +Z looking
+  // along -Z). Updates the envelope.
+  update(points, target, dt, azimuth = 0) {
+    const c = Math.cos(azimuth), s = Math.sin(azimuth);
     let top = -Infinity, bottom = Infinity, half = 0, front = 0;
     for (const p of points) {
       if (!Number.isFinite(p.x) || !Number.isFinite(p.y) || !Number.isFinite(p.z)) continue;
       const r = radiusOf(p.joint, this.height) + (p.joint === 'head' ? this.headTop : 0);
       top = Math.max(top, p.y + r);
       bottom = Math.min(bottom, p.y - (p.joint === 'head' ? radiusOf('head', this.height) : r));
-      half = Math.max(half, Math.abs(p.x - target.x) + r);
-      front = Math.max(front, p.z - target.z + r);
+      // In the camera's frame: across the picture, and toward the camera.
+      const dx = p.x - target.x, dz = p.z - target.z;
+      half = Math.max(half, Math.abs(dx * c - dz * s) + r);
+      front = Math.max(front, dx * s + dz * c + r);
     }
     if (!Number.isFinite(top)) return;
     // The most room needed over the last `hold` seconds, in one-second buckets (no allocation).
@@ -70,12 +75,13 @@ export class Framer {
 
   // Where the camera stands and looks, for a vertical field of view fovDeg and aspect
   // (width / height): { position: {x, y, z}, look: {x, y, z} }.
-  camera(target, fovDeg, aspect) {
+  camera(target, fovDeg, aspect, azimuth = 0) {
     const t = Math.tan((fovDeg * Math.PI) / 360) * (1 - this.o.margin);
     const halfHeight = (this.top - this.bottom) / 2, centre = (this.top + this.bottom) / 2;
     // A sphere nearer the camera than the followed point looks bigger: stand back by its depth too.
     const distance = Math.max(this.o.minDistance, halfHeight / t + this.front, this.half / (t * aspect) + this.front);
-    return { position: { x: target.x, y: centre, z: target.z + distance }, look: { x: target.x, y: centre, z: target.z } };
+    return { position: { x: target.x + distance * Math.sin(azimuth), y: centre, z: target.z + distance * Math.cos(azimuth) },
+      look: { x: target.x, y: centre, z: target.z }, distance };
   }
 }
 
@@ -99,19 +105,21 @@ export function parseScreenSize(text) {
   return v >= 5 && v <= 400 ? v : null;
 }
 
-// How far the dancer's spheres reach in the picture of a level camera looking along -Z from
-// `position` (as Framer.camera places it): the largest |normalised device coordinate| of any
+// How far the dancer's spheres reach in the picture of a level camera at `position` looking
+// toward azimuth + pi (as Framer.camera places it): the largest |normalised device coordinate| of any
 // sphere's edge, so 1 is the picture's edge and anything above it has left the picture.
-export function reachInView(points, position, fovDeg, aspect, height, headTop = 0) {
+export function reachInView(points, position, fovDeg, aspect, height, headTop = 0, azimuth = 0) {
   const t = Math.tan((fovDeg * Math.PI) / 360);
+  const c = Math.cos(azimuth), s = Math.sin(azimuth);
   let worst = 0;
   for (const p of points) {
-    const d = position.z - p.z;
+    const dx = p.x - position.x, dz = p.z - position.z;
+    const d = -(dx * s + dz * c);  // depth along the view
     if (!(d > 0)) return Infinity;  // at or behind the camera
     const r = radiusOf(p.joint, height);
     const up = p.joint === 'head' ? r + headTop : r;
     const y = Math.max((p.y + up - position.y) / (d * t), (position.y - p.y + r) / (d * t));
-    const x = (Math.abs(p.x - position.x) + r) / (d * t * aspect);
+    const x = (Math.abs(dx * c - dz * s) + r) / (d * t * aspect);
     worst = Math.max(worst, x, y);
   }
   return worst;

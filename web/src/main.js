@@ -12,6 +12,7 @@ import { dancerLine } from './hud-text.js';
 import { followDancer } from './follow-camera.js';
 import { checkLimbs } from './limb-check.js';
 import { Framer, lifeSizeDistance, parseScreenSize, reachInView } from './framing.js';
+import { Facing, chestHeading, wrap } from './facing.js';
 import { CANONICAL_JOINTS } from './bone-map.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 
@@ -62,10 +63,15 @@ function frame() {
 const screenInches = parseScreenSize(new URLSearchParams(location.search).get('screen'));
 const fixedFraming = new URLSearchParams(location.search).get('framing') === 'fixed';
 let framer = null, framePoints = [], headTop = 0;
-const view = { frames: 0, outside: 0, worst: 0 };  // frames drawn, frames with a sphere outside the picture
+// Frames drawn, frames with a sphere outside the picture, the farthest reach, and frames with
+// the dancer's chest facing the camera within 60 degrees.
+const view = { frames: 0, outside: 0, worst: 0, facing: 0 };
+const facing = new Facing();
 const scratch = new THREE.Vector3();
-function aim(dt) {
+function aim(dt, pose) {
   followDancer(target, avatar?.rig.hipsWorld?.(), dt);
+  const heading = pose ? chestHeading(pose.rotations) : NaN;
+  const azimuth = fixedFraming ? 0 : facing.update(heading, dt);
   if (!framer) {
     camera.position.set(target.x, height * 0.5, target.z + 3);
     camera.lookAt(target.x, height * 0.5, target.z);
@@ -83,16 +89,18 @@ function aim(dt) {
     camera.position.set(target.x, height * 0.5, target.z + Math.max(fit * Math.max(1, 0.5 / camera.aspect), 2.0));
     camera.lookAt(target.x, height * 0.5, target.z);
   } else {
-    framer.update(framePoints, target, dt);
-    const c = framer.camera(target, camera.fov, camera.aspect);
+    framer.update(framePoints, target, dt, azimuth);
+    const c = framer.camera(target, camera.fov, camera.aspect, azimuth);
     const life = screenInches ? lifeSizeDistance(screenInches, camera.aspect, camera.fov) : null;
-    camera.position.set(c.position.x, c.position.y, life ? target.z + Math.max(c.position.z - target.z, life) : c.position.z);
+    const d = life ? Math.max(c.distance, life) : c.distance;
+    camera.position.set(target.x + d * Math.sin(azimuth), c.position.y, target.z + d * Math.cos(azimuth));
     camera.lookAt(c.look.x, c.look.y, c.look.z);
   }
-  const reach = reachInView(framePoints, camera.position, camera.fov, camera.aspect, height, headTop);
+  const reach = reachInView(framePoints, camera.position, camera.fov, camera.aspect, height, headTop, azimuth);
   ++view.frames;
   if (reach > 1) ++view.outside;
   view.worst = Math.max(view.worst, reach);
+  if (Number.isFinite(heading) && Math.abs(wrap(heading - azimuth)) <= Math.PI / 3) ++view.facing;
 }
 addEventListener('resize', frame);
 
@@ -308,7 +316,7 @@ renderer.setAnimationLoop(() => {
     } else if (!held && pose.frame !== shown) { shown = pose.frame; hud(shown); }  // a held recording has no HUD frame
   }
   avatar?.rig.update(dt);
-  aim(dt);
+  aim(dt, pose);
   renderer.render(scene, camera);
 });
 
@@ -367,7 +375,7 @@ window.dancecraft = { frames, session, recorder, stall, edges, link, reloadExpor
   checkLimbs: (list = recorder.frames.slice(-300)) => (avatar ? checkLimbs(avatar, list) : null),
   // The framing's record since the last reset: frames drawn, those with any part of the dancer
   // outside the picture, and the farthest reach (1 = the picture's edge).
-  view: () => ({ ...view }), resetView: () => { view.frames = 0; view.outside = 0; view.worst = 0; },
+  view: () => ({ ...view }), resetView: () => { view.frames = 0; view.outside = 0; view.worst = 0; view.facing = 0; },
   hold: (frame, body = true) => { held = frame ? { frame, body } : null; }, get received() { return received; }, get avatar() { return avatar?.name; },
   get body() { return avatar?.body ?? null; },
   // Where the dancer is in the picture: the hips in normalised device coordinates (-1..1 is on

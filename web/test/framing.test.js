@@ -85,3 +85,22 @@ test('points without a finite position are ignored, and one behind the camera is
   assert.equal(reachInView([{ joint: 'hips', x: 0, y: 1, z: 10 }], { x: 0, y: 1, z: 3 }, FOV, 1, 1.7), Infinity);
   assert.ok(FRAMING.margin > 0);
 });
+
+test('from a camera turned round the dancer the picture still holds it all', () => {
+  for (const azimuth of [Math.PI / 2, Math.PI, -2.2]) {
+    const f = new Framer(1.7, 0.2);
+    const target = { x: 0.3, z: -0.4 };
+    let worst = 0;
+    for (let t = 0; t < 10; t += 1 / 30) {
+      const pts = dancer(1.7, 0.3, -0.4, 0.5 + 0.5 * Math.sin(2 * Math.PI * t)).map((p) => {
+        // The stick dancer turned to face the camera.
+        const dx = p.x - 0.3, dz = p.z + 0.4;
+        return { ...p, x: 0.3 + dx * Math.cos(azimuth) + dz * Math.sin(azimuth), z: -0.4 - dx * Math.sin(azimuth) + dz * Math.cos(azimuth) };
+      });
+      f.update(pts, target, 1 / 30, azimuth);
+      const cam = f.camera(target, FOV, 9 / 16, azimuth);
+      worst = Math.max(worst, reachInView(pts, cam.position, FOV, 9 / 16, 1.7, 0.2, azimuth));
+    }
+    assert.ok(worst <= 1 && worst > 0.5, `azimuth ${azimuth}: reaches ${worst}`);
+  }
+});
