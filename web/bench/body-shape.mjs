@@ -28,22 +28,12 @@ const pictures = opt('pictures', null), pictureAvatar = opt('picture-avatar', 'g
 
 const h = new Harness('body-shape');
 setTimeout(() => h.fail('timed out'), 600_000).unref();
-const port = await h.serve(binary, ['--audio', song, ...(library ? ['--library', library] : [])], 600);
-const page = await h.page(port);
-await page.waitForFunction(() => document.body.dataset.activity === 'dance', null, { timeout: 40_000 })
-  .catch(() => h.fail('the dancer never danced'));
-await page.waitForFunction((n) => window.dancecraft.recorder.frames.length >= n, count, { timeout: 60_000 })
-  .catch(() => h.fail(`fewer than ${count} frames recorded`));
+const { page } = await h.dancing(binary, song, library, count);
 const avatars = (await page.evaluate(() => fetch('/api/avatars').then((r) => r.json())))
   .filter((a) => !only.length || only.includes(a.name)).slice(0, limit);
-// The same frames for every avatar.
-await page.evaluate((n) => { window.benchFrames = window.dancecraft.recorder.frames.slice(-n); }, count);
 const rows = [];
 for (const a of avatars) {
-  await page.selectOption('#avatar-list', a.url);
-  const loaded = await page.waitForFunction((n) => document.body.dataset.avatar === n, a.name, { timeout: 60_000 })
-    .then(() => true, () => false);
-  if (!loaded) { rows.push({ avatar: a.name, error: (await page.textContent('#message')).slice(0, 100) }); continue; }
+  if (!(await Harness.choose(page, a))) { rows.push({ avatar: a.name, error: (await page.textContent('#message')).slice(0, 100) }); continue; }
   const m = await page.evaluate((w) => window.dancecraft.measureBodyShape(w, window.benchFrames), widths);
   if (!m) { rows.push({ avatar: a.name, error: 'no skinned torso to measure' }); continue; }
   if (pictures && a.name === pictureAvatar) {

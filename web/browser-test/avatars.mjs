@@ -26,13 +26,7 @@ const LIMITS = { rest_max_deg: 35, motion_mean_deg: 15, turn_per_frame_deg: 0.5,
 
 const h = new Harness('avatars');
 setTimeout(() => h.fail('timed out'), 600_000).unref();
-const port = await h.serve(binary, ['--audio', song, ...(library ? ['--library', library] : [])], 600);
-const page = await h.page(port);
-await page.waitForFunction(() => document.body.dataset.activity === 'dance', null, { timeout: 40_000 })
-  .catch(() => h.fail('the dancer never danced'));
-await page.waitForFunction((n) => window.dancecraft.recorder.frames.length >= n, count, { timeout: 60_000 })
-  .catch(() => h.fail(`fewer than ${count} frames recorded`));
-await page.evaluate((n) => { window.benchFrames = window.dancecraft.recorder.frames.slice(-n); }, count);
+const { page } = await h.dancing(binary, song, library, count);
 const only = opt('only', '').split(',').filter(Boolean);
 const avatars = (await page.evaluate(() => fetch('/api/avatars').then((r) => r.json()))).filter((a) => !only.length || only.includes(a.name));
 if (avatars.length === 0) h.fail('the server lists no avatars');
@@ -45,11 +39,7 @@ await page.addStyleTag({ content: 'body > *:not(#stage) { visibility: hidden !im
 const cells = [];
 const rows = [];
 for (const a of avatars) {
-  // Chosen as a visitor would from the list (set in the page: the hidden list is not clickable).
-  await page.evaluate((url) => { const s = document.getElementById('avatar-list'); s.value = url; s.dispatchEvent(new Event('change')); }, a.url);
-  const loaded = await page.waitForFunction((n) => document.body.dataset.avatar === n, a.name, { timeout: 60_000 })
-    .then(() => true, () => false);
-  if (!loaded) { rows.push({ avatar: a.name, error: (await page.textContent('#message')).slice(0, 160) }); continue; }
+  if (!(await Harness.choose(page, a))) { rows.push({ avatar: a.name, error: (await page.textContent('#message')).slice(0, 160) }); continue; }
   const m = await page.evaluate(() => window.dancecraft.checkLimbs(window.benchFrames));
   rows.push({ avatar: a.name, ...m });
   await page.evaluate(() => window.dancecraft.hold(window.benchFrames[Math.floor(window.benchFrames.length / 2)]));

@@ -30,10 +30,7 @@ const screens = [['kiosk', 1080, 1920, 4], ['landscape', 1920, 1080, 4], ['phone
 
 const h = new Harness('framing');
 setTimeout(() => h.fail('timed out'), 540_000).unref();
-const port = await h.serve(binary, ['--audio', song, ...(library ? ['--library', library] : [])], 600);
-const page = await h.page(port);
-await page.waitForFunction(() => document.body.dataset.activity === 'dance', null, { timeout: 40_000 })
-  .catch(() => h.fail('the dancer never danced'));
+const { page, port } = await h.dancing(binary, song, library);
 const list = await page.evaluate(() => fetch('/api/avatars').then((r) => r.json()));
 const avatars = names.map((n) => list.find((a) => a.name === n)).filter(Boolean);
 if (avatars.length === 0) h.fail('none of the avatars is on the server');
@@ -44,10 +41,7 @@ async function measure(rows, framing) {
   for (const [screen, width, height, shrink] of screens) {
     await page.setViewportSize({ width: Math.round(width / shrink), height: Math.round(height / shrink) });
     for (const a of avatars) {
-      await page.evaluate((url) => { const s = document.getElementById('avatar-list'); s.value = url; s.dispatchEvent(new Event('change')); }, a.url);
-      const loaded = await page.waitForFunction((n) => document.body.dataset.avatar === n, a.name, { timeout: 60_000 })
-        .then(() => true, () => false);
-      if (!loaded) { rows.push({ framing, screen, avatar: a.name, error: (await page.textContent('#message')).slice(0, 160) }); continue; }
+      if (!(await Harness.choose(page, a))) { rows.push({ framing, screen, avatar: a.name, error: (await page.textContent('#message')).slice(0, 160) }); continue; }
       await page.evaluate(() => window.dancecraft.resetView());
       await page.waitForTimeout(seconds * 1000);
       rows.push({ framing, screen, avatar: a.name, ...(await page.evaluate(() => window.dancecraft.view())) });
@@ -57,8 +51,7 @@ async function measure(rows, framing) {
 const rows = [], baseline = [];
 await measure(rows, 'shipped');
 // The first avatar on each screen at full size.
-await page.evaluate((url) => { const s = document.getElementById('avatar-list'); s.value = url; s.dispatchEvent(new Event('change')); }, avatars[0].url);
-await page.waitForFunction((n) => document.body.dataset.avatar === n, avatars[0].name, { timeout: 60_000 }).catch(() => {});
+await Harness.choose(page, avatars[0]);
 for (const [screen, width, height] of screens) {
   await page.setViewportSize({ width, height });
   await page.waitForTimeout(2500);

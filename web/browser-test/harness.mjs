@@ -46,6 +46,29 @@ export class Harness {
     return page;
   }
 
+  // `binary serve --audio SONG [--library FILE]` and the page, once its dancer dances; with
+  // `frames`, also once that many frames are recorded, the newest of them kept in the page as
+  // window.benchFrames (the same frames for every avatar a benchmark replays them on).
+  async dancing(binary, song, library, frames = 0) {
+    const port = await this.serve(binary, ['--audio', song, ...(library ? ['--library', library] : [])], 600);
+    const page = await this.page(port);
+    await page.waitForFunction(() => document.body.dataset.activity === 'dance', null, { timeout: 40_000 })
+      .catch(() => this.fail('the dancer never danced'));
+    if (frames > 0) {
+      await page.waitForFunction((n) => window.dancecraft.recorder.frames.length >= n, frames, { timeout: 60_000 })
+        .catch(() => this.fail(`fewer than ${frames} frames recorded`));
+      await page.evaluate((n) => { window.benchFrames = window.dancecraft.recorder.frames.slice(-n); }, frames);
+    }
+    return { page, port };
+  }
+
+  // Chooses `avatar` ({ name, url } from /api/avatars) in the page's list as a visitor would
+  // (set in the page, so a hidden list works too); resolves true once the page shows it.
+  static async choose(page, avatar) {
+    await page.evaluate((url) => { const s = document.getElementById('avatar-list'); s.value = url; s.dispatchEvent(new Event('change')); }, avatar.url);
+    return page.waitForFunction((n) => document.body.dataset.avatar === n, avatar.name, { timeout: 60_000 }).then(() => true, () => false);
+  }
+
   // How much the body moves: the mean, over the main limb and spine bones the avatar has, of
   // the rotation path length per second (quaternion distance summed over 100 ms steps).
   // `only`: count only the 100 ms steps that begin and end with the page showing that
