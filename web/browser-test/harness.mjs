@@ -38,11 +38,16 @@ export class Harness {
         '--autoplay-policy=no-user-gesture-required', ...extraArgs] });
     const page = await this.browser.newPage({ viewport: { width: 720, height: 1080 }, acceptDownloads: true });
     this.errors = [];
+    this.warnings = [];
     page.on('pageerror', (e) => this.errors.push(e.message));
-    page.on('console', (m) => { if (m.type() === 'error') this.errors.push(m.text()); });
+    page.on('console', (m) => {
+      if (m.type() === 'error') this.errors.push(m.text());
+      if (m.type() === 'warning') this.warnings.push(m.text());
+    });
     await page.goto(`http://127.0.0.1:${port}/${query}`);
     await page.waitForFunction(() => window.dancecraft?.avatar && window.dancecraft.received > 30, null, { timeout: 60_000 })
       .catch(() => this.fail(`no avatar or frames: ${this.errors.join(' | ')}`));
+    this.loadWarnings = this.warnings.slice();  // the console's warnings while the page loaded
     return page;
   }
 

@@ -1,6 +1,7 @@
 // The page in a real browser against `dancecraft serve` dancing to a song looped on the
 // server: the avatar loads, frames arrive, the dancer dances, the avatar's bones move, the
-// BVH and GLB exports hold the dance, and the screenshot is not blank.
+// BVH and GLB exports hold the dance, the screenshot is not blank, and the console held no
+// warning while the page loaded.
 // Usage: node browser-test/kiosk.mjs DANCECRAFT_BINARY SONG SCREENSHOT.png [--library FILE]
 import { readFileSync } from 'node:fs';
 import { Harness } from './harness.mjs';
@@ -96,6 +97,8 @@ await page.waitForTimeout(500);
 await page.screenshot({ path: screenshot });
 const colours = await Harness.colours(page);
 if (colours < 20) h.fail(`the screenshot looks blank (${colours} colours)`);
+// A clean console on load (three.js' deprecations, our own progress lines as warnings).
+if (h.loadWarnings.length) h.fail(`console warnings on load: ${h.loadWarnings.join(' | ')}`);
 console.log(`kiosk: ok — avatar ${avatar}, dancing, body motion ${moved.toFixed(3)} rad/s per bone, export ${framesLine[1]} frames, GLB ${glbReport.channels} channels (${glbReport.faceChannels} of the face) x ${glbReport.keys} keys ` +
             `(${(glbReport.bytes / 1024).toFixed(0)} KiB; loaded back: ${reloaded.tracks} tracks, ${reloaded.duration.toFixed(1)} s, ` +
             `bones turn up to ${reloaded.moved.toFixed(2)} rad)${faceLine}, ${colours} colours, ` +

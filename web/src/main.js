@@ -23,6 +23,8 @@ const wsBase = socketBase(location.origin);
 const session = new URLSearchParams(location.search).get('session') || 'main';
 const sessionQuery = `?session=${encodeURIComponent(session)}`;
 const message = (text) => { $('message').textContent = text; if (text) console.warn(text); };
+// Progress ("loading …"): shown the same way, but no warning in the console.
+const progress = (text) => { $('message').textContent = text; };
 
 // --- scene: portrait framing, soft key light, a floor to stand on ---
 const canvas = $('stage');
@@ -105,7 +107,7 @@ function aim(dt, pose) {
 addEventListener('resize', frame);
 
 async function useAvatar(url, name) {
-  message(`loading ${name} …`);
+  progress(`loading ${name} …`);
   try {
     const a = await loadAvatar(url, name);
     if (avatar) scene.remove(avatar.object);
@@ -160,7 +162,7 @@ async function avatarFromUrl(u) {
   let elsewhere = false;
   try { elsewhere = new URL(u, location.href).origin !== location.origin; } catch { return message(`not a URL: ${u}`); }
   if (!elsewhere) return useAvatar(u, u);
-  message(`fetching ${u} …`);
+  progress(`fetching ${u} …`);
   const res = await fetch(`/api/avatar?url=${encodeURIComponent(u)}`);
   if (!res.ok) return message(await res.text());
   useAvatar(URL.createObjectURL(new Blob([await res.arrayBuffer()])), u);
@@ -298,9 +300,13 @@ $('music-file').onchange = async (e) => {
 let held = null;
 
 // --- the render loop: display rate, poses interpolated between server frames ---
-const clock = new THREE.Clock();
+// THREE.Timer (THREE.Clock is deprecated and warns on load); connected to the page's
+// visibility, so a tab coming back does not see the hidden time as one long frame.
+const clock = new THREE.Timer();
+clock.connect(document);
 let shown = null;
 renderer.setAnimationLoop(() => {
+  clock.update();
   const dt = clock.getDelta();
   const now = performance.now() / 1000;
   const streamed = frames.sample(now);
