@@ -5,7 +5,8 @@
 // skull, the hands with their fingers) left the picture, and those in which the dancer's chest
 // faced the camera within 60 degrees (facing.js turns the camera to it); the test wants none
 // outside. One screenshot a screen (at full size) is written to OUT_DIR (framing-kiosk.png,
-// framing-landscape.png, framing-phone.png).
+// framing-landscape.png, framing-phone.png). On the phone the controls must be folded behind one
+// button that opens them.
 // Usage: node browser-test/framing.mjs DANCECRAFT SONG OUT_DIR [--library FILE] [--seconds 6]
 //        [--avatars NAME,...] [--no-baseline] [--json]
 // The framing before issue 27 (?framing=fixed) is measured after it on the same dance, side by
@@ -57,6 +58,11 @@ for (const [screen, width, height] of screens) {
   await page.waitForTimeout(2500);
   await page.screenshot({ path: `${outDir}/framing-${screen}.png` });
 }
+// On the phone the controls fold behind one button, which opens them.
+if (await page.isVisible('#avatar-list')) h.fail('on a phone the controls cover the dancer');
+await page.click('#controls-toggle');
+if (!(await page.isVisible('#avatar-list'))) h.fail('the controls button does not open the controls');
+await page.click('#controls-toggle');
 if (!args.includes('--no-baseline')) {
   await page.goto(`http://127.0.0.1:${port}/?framing=fixed`);
   await page.waitForFunction(() => window.dancecraft?.avatar && document.body.dataset.activity === 'dance', null, { timeout: 60_000 })

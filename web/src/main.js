@@ -147,6 +147,12 @@ function showChoice(url, name) {
   select.value = option.value;
 }
 
+// On a phone the controls fold behind one button (style.css), so the dancer has the screen.
+$('controls-toggle').onclick = () => {
+  const open = document.body.classList.toggle('controls-open');
+  $('controls-toggle').setAttribute('aria-expanded', String(open));
+};
+
 // --- avatars: the server's list, a URL, or a dropped file ---
 async function listAvatars() {
   const list = await (await fetch('/api/avatars')).json();
