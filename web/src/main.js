@@ -311,7 +311,12 @@ let held = null;
 const clock = new THREE.Timer();
 clock.connect(document);
 let shown = null;
+// The work of each frame (pose, body, camera, draw), the last 600 frames: the client's frame
+// time (web.avatars reports p50 and p99 per avatar).
+const workMs = new Float32Array(600);
+let workFrames = 0;
 renderer.setAnimationLoop(() => {
+  const began = performance.now();
   clock.update();
   const dt = clock.getDelta();
   const now = performance.now() / 1000;
@@ -330,6 +335,7 @@ renderer.setAnimationLoop(() => {
   avatar?.rig.update(dt);
   aim(dt, pose);
   renderer.render(scene, camera);
+  workMs[workFrames++ % workMs.length] = performance.now() - began;
 });
 
 // For the browser tests and the curious: what the page is doing.
@@ -387,7 +393,14 @@ window.dancecraft = { frames, session, recorder, stall, edges, link, reloadExpor
   checkLimbs: (list = recorder.frames.slice(-300)) => (avatar ? checkLimbs(avatar, list) : null),
   // The framing's record since the last reset: frames drawn, those with any part of the dancer
   // outside the picture, and the farthest reach (1 = the picture's edge).
-  view: () => ({ ...view }), resetView: () => { view.frames = 0; view.outside = 0; view.worst = 0; view.facing = 0; },
+  view: () => ({ ...view }),
+  // Milliseconds of work per frame since the last reset (at most the last 600 frames).
+  frameTimes: () => {
+    const t = Array.from(workMs.subarray(0, Math.min(workFrames, workMs.length))).sort((a, b) => a - b);
+    const at = (q) => t[Math.min(t.length - 1, Math.floor(q * t.length))] ?? NaN;
+    return { frames: t.length, p50: at(0.5), p99: at(0.99) };
+  },
+  resetFrameTimes: () => { workFrames = 0; }, resetView: () => { view.frames = 0; view.outside = 0; view.worst = 0; view.facing = 0; },
   hold: (frame, body = true) => { held = frame ? { frame, body } : null; }, get received() { return received; }, get avatar() { return avatar?.name; },
   get body() { return avatar?.body ?? null; },
   // Where the dancer is in the picture: the hips in normalised device coordinates (-1..1 is on
