@@ -13,12 +13,17 @@ export const SEGMENTS = [['hips', 'head'], ['leftUpperArm', 'leftLowerArm'], ['l
   ['leftLowerLeg', 'leftFoot'], ['rightUpperLeg', 'rightLowerLeg'], ['rightLowerLeg', 'rightFoot']];
 const index = (n) => CANONICAL_JOINTS.indexOf(n);
 
-// The canonical direction of segment a -> b under a pose's rotations (b below a in the tree).
-function canonicalDirection(rotations, a, b, global) {
+// Each canonical joint's world rotation under a pose's rotations (parents first), into `global`.
+function globalRotations(rotations, global) {
   for (let j = 0; j < CANONICAL_JOINTS.length; ++j) {
     const q = new Quaternion(rotations[4 * j], rotations[4 * j + 1], rotations[4 * j + 2], rotations[4 * j + 3]);
     global[j] = CANONICAL_PARENTS[j] < 0 ? q : global[CANONICAL_PARENTS[j]].clone().multiply(q);
   }
+  return global;
+}
+
+// The canonical direction of segment a -> b (b below a in the tree) under those rotations.
+function canonicalDirection(global, a, b) {
   const d = new Vector3();
   for (let k = index(b); k !== index(a) && k >= 0; k = CANONICAL_PARENTS[k])
     d.add(new Vector3(...OFFSET[CANONICAL_JOINTS[k]]).applyQuaternion(global[CANONICAL_PARENTS[k]]));
@@ -45,10 +50,11 @@ export function checkLimbs(avatar, frames) {
     avatar.rig.apply(pose);
     avatar.rig.update(0);
     avatar.object.updateMatrixWorld(true);
+    globalRotations(pose.rotations, global);  // once per pose, for all the segments
     return present.map(([a, b]) => {
       const pa = avatar.rig.rawNode(a).getWorldPosition(new Vector3());
       const d = avatar.rig.rawNode(b).getWorldPosition(new Vector3()).sub(pa).normalize();
-      return { avatar: d, canonical: canonicalDirection(pose.rotations, a, b, global) };
+      return { avatar: d, canonical: canonicalDirection(global, a, b) };
     });
   };
   const rest = measure(restPose()).map((m) => deg(m.avatar.angleTo(m.canonical)));

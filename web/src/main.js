@@ -32,6 +32,7 @@ const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDraw
 renderer.setPixelRatio(Math.min(devicePixelRatio, 2));
 renderer.outputColorSpace = THREE.SRGBColorSpace;
 const scene = new THREE.Scene();
+scene.matrixWorldAutoUpdate = false;  // updated once a frame in the render loop, before the framing
 scene.background = new THREE.Color(0x1b1e26);
 const camera = new THREE.PerspectiveCamera(30, 1, 0.1, 50);
 scene.add(new THREE.HemisphereLight(0xdde6ff, 0x30241c, 1.2));
@@ -79,8 +80,7 @@ function aim(dt, pose) {
     camera.lookAt(target.x, height * 0.5, target.z);
     return;
   }
-  avatar.object.updateMatrixWorld(true);
-  for (const p of framePoints) {
+  for (const p of framePoints) {  // world matrices are fresh: the loop updates the scene once a frame
     p.node.getWorldPosition(scratch);
     p.x = scratch.x, p.y = scratch.y, p.z = scratch.z;
   }
@@ -333,6 +333,9 @@ renderer.setAnimationLoop(() => {
     } else if (!held && pose.frame !== shown) { shown = pose.frame; hud(shown); }  // a held recording has no HUD frame
   }
   avatar?.rig.update(dt);
+  // The posed scene's world matrices, once: the framing reads the joints from them, and the
+  // renderer (scene.matrixWorldAutoUpdate off) draws with them.
+  scene.updateMatrixWorld();
   aim(dt, pose);
   renderer.render(scene, camera);
   workMs[workFrames++ % workMs.length] = performance.now() - began;
