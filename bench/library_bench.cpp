@@ -3,8 +3,13 @@
 //   unscaled  - hips path copied as is (no leg-length scaling), no foot locking
 //   retarget  - bone directions + leg-length root scaling
 //   +lock     - the same plus foot locking (what the library stores)
+// and the head's and hands' roll against the source's, without and with the twist carried.
+// Also the reference for the page's facing figure: in each captured dance, the share of frames
+// whose chest faces within 60 degrees of the clip's own front (its mean chest heading).
 // Usage: bench_library [--data DIR] [--json]
+#include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <map>
@@ -18,6 +23,7 @@
 #include "dancecraft/motion/bvh.hpp"
 #include "dancecraft/motion/canonical.hpp"
 #include "dancecraft/motion/foot_lock.hpp"
+#include "dancecraft/motion/forward_kinematics.hpp"
 #include "dancecraft/motion/library_build.hpp"
 #include "dancecraft/motion/retarget.hpp"
 
@@ -27,6 +33,26 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
+// Frames of a clip whose chest heading lies within `half_deg` of the clip's mean heading.
+int frames_facing_front(const Motion& m, float half_deg) {
+  const Skeleton& sk = canonical::skeleton();
+  std::vector<Transform> world(sk.size());
+  std::vector<float> heading(static_cast<std::size_t>(m.num_frames));
+  double sx = 0, sz = 0;
+  for (int f = 0; f < m.num_frames; ++f) {
+    forward_kinematics(sk, m, f, world);
+    const Vec3 fwd = world[canonical::kUpperChest].rotation * Vec3::UnitZ();
+    heading[static_cast<std::size_t>(f)] = std::atan2(fwd.x(), fwd.z());
+    const double n = std::hypot(fwd.x(), fwd.z());
+    if (n > 1e-6) { sx += fwd.x() / n; sz += fwd.z() / n; }
+  }
+  const float front = static_cast<float>(std::atan2(sx, sz));
+  const float half = half_deg * 3.14159265f / 180;
+  int in = 0;
+  for (const float h : heading) in += std::abs(std::remainder(h - front, 2 * 3.14159265f)) <= half;
+  return in;
+}
+
 double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
@@ -34,8 +60,12 @@ double seconds_since(Clock::time_point t) {
 struct Variant {
   double bone = 0, skate = 0, frames = 0;
 };
+struct Twist {
+  std::array<double, kTwistCount> before{}, after{}, frames{};
+};
 struct SourceRow {
   double src_skate = 0, frames = 0;
+  Twist twist;
   std::map<std::string, Variant> v;
 };
 
@@ -74,6 +104,14 @@ int main(int argc, char** argv) {
     double dance_frames_lib = 0;
     for (const auto& c : loaded.clips) if (c.info.kind == ClipKind::kDance) dance_frames_lib += c.motion.num_frames;
 
+    std::map<std::string, std::pair<double, double>> facing;  // source -> (frames facing, frames)
+    for (const auto& c : loaded.clips) {
+      if (c.info.kind != ClipKind::kDance) continue;
+      auto& [in, all] = facing[c.info.source];
+      in += frames_facing_front(c.motion, 60.0f);
+      all += c.motion.num_frames;
+    }
+
     // Quality variants on every clip (re-fitting from the targets the build used).
     std::map<std::string, SourceRow> rows;
     for (const SourceFile& f : list_sources(data)) {
@@ -96,8 +134,18 @@ int main(int argc, char** argv) {
         v.skate += w * foot_skate(canonical::skeleton(), mm).mean_slide_cm;
       };
       add("unscaled", m);
+      FitOptions no_twist;
+      no_twist.carry_twist = false;
+      const auto before = twist_error_deg(t, canonical::skeleton(), fit_to_targets(t, no_twist));
       m = fit_to_targets(t);
       add("retarget", m);
+      const auto after = twist_error_deg(t, canonical::skeleton(), m);
+      for (int b = 0; b < kTwistCount; ++b) {
+        if (before[b] < 0) continue;
+        row.twist.before[b] += w * before[b];
+        row.twist.after[b] += w * after[b];
+        row.twist.frames[b] += w;
+      }
       lock_feet(canonical::skeleton(), m, detect_contacts(t));
       add("+lock", m);
     }
@@ -118,7 +166,21 @@ int main(int argc, char** argv) {
         j["quality"][src][name]["bone_direction_error_deg"] = v.bone / v.frames;
         j["quality"][src][name]["skate_cm"] = v.skate / v.frames;
       }
+      for (int b = 0; b < kTwistCount; ++b) {
+        if (row.twist.frames[b] <= 0) continue;
+        auto& tj = j["quality"][src]["twist_error_deg"][std::string(canonical::joint_name(kTwistJoints[b]))];
+        tj["without"] = row.twist.before[b] / row.twist.frames[b];
+        tj["with"] = row.twist.after[b] / row.twist.frames[b];
+        tj["frames"] = row.twist.frames[b];
+      }
     }
+    double facing_in = 0, facing_all = 0;
+    for (auto& [src, f] : facing) {
+      j["dance_chest_within_60deg_of_front"][src] = f.first / f.second;
+      facing_in += f.first;
+      facing_all += f.second;
+    }
+    j["dance_chest_within_60deg_of_front"]["all"] = facing_in / facing_all;
     if (json) {
       std::cout << j.dump(2) << "\n";
       return 0;
@@ -138,6 +200,21 @@ int main(int argc, char** argv) {
       std::printf("\n");
     }
     std::printf("\n(skate: cm of sliding per contact frame at 30 fps; bone°: mean world bone-direction error)\n");
+    std::printf("\ntwist error, mean degrees of roll against the source's (without -> with the twist carried)\n");
+    std::printf("%-20s %9s | %-16s | %-16s | %-16s\n", "source", "frames", "head", "leftHand", "rightHand");
+    for (auto& [src, row] : rows) {
+      if (row.twist.frames[0] <= 0 && row.twist.frames[1] <= 0 && row.twist.frames[2] <= 0) continue;
+      std::printf("%-20s %9.0f", src.c_str(), row.frames);
+      for (int b = 0; b < kTwistCount; ++b) {
+        if (row.twist.frames[b] <= 0) std::printf(" | %16s", "-");
+        else std::printf(" | %6.2f -> %6.2f", row.twist.before[b] / row.twist.frames[b], row.twist.after[b] / row.twist.frames[b]);
+      }
+      std::printf("\n");
+    }
+    std::printf("(rows weigh each clip by its frames; a clip whose arms never bend gives its hands no twist)\n");
+    std::printf("\ncaptured dances, frames whose chest faces within 60 degrees of the clip's front (its mean heading)\n");
+    for (auto& [src, f] : facing) std::printf("%-20s %9.0f  %5.1f %%\n", src.c_str(), f.second, 100 * f.first / f.second);
+    std::printf("%-20s %9.0f  %5.1f %%\n", "all", facing_all, 100 * facing_in / facing_all);
   } catch (const Error& e) {
     std::fprintf(stderr, "bench_library: %s\n", e.what());
     return 1;

@@ -3,6 +3,7 @@
 #include <tinyxml2.h>
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <initializer_list>
@@ -603,10 +604,23 @@ PoseTargets g1_targets(const G1Model& model, const G1Clip& clip) {
   }
   std::vector<Transform> world(model.bodies.size());
   std::vector<float> lowest_sole(static_cast<std::size_t>(clip.num_frames));
+  // The hands' roll (the wrist's roll hinge) from the link the hand tip is on, in canonical
+  // axes; the robot's head is fixed on its torso, so it has no twist of its own to give.
+  Mat3 axes;
+  axes << 0, 1, 0, 0, 0, 1, 1, 0, 0;  // g1_to_canonical as a rotation
+  const Quat to_canonical(axes);
+  const int hand_body[2] = {model.targets[canon::kSiteBase + canon::kLeftHandTip].body,
+                            model.targets[canon::kSiteBase + canon::kRightHandTip].body};
+  std::array<std::vector<Quat>, 2> hand_rot;
+  for (int s = 0; s < 2; ++s)
+    if (hand_body[s] >= 0) hand_rot[s].resize(static_cast<std::size_t>(clip.num_frames));
   for (int f = 0; f < clip.num_frames; ++f) {
     const auto fi = static_cast<std::size_t>(f);
     g1_forward_kinematics(model, clip.root_position[fi], clip.root_rotation[fi],
                           clip.frame_angles(f), world);
+    for (int s = 0; s < 2; ++s)
+      if (!hand_rot[s].empty())
+        hand_rot[s][fi] = to_canonical * world[static_cast<std::size_t>(hand_body[s])].rotation;
     for (int t = 0; t < canon::kTargetCount; ++t) {
       const G1Point& p = model.targets[static_cast<std::size_t>(t)];
       if (p.body >= 0)
@@ -616,6 +630,8 @@ PoseTargets g1_targets(const G1Model& model, const G1Clip& clip) {
   }
   lower_measured(out, floor_height(std::move(lowest_sole)));
   complete_targets(out);
+  if (!hand_rot[0].empty()) calibrate_twist(out, kTwistLeftHand, hand_rot[0]);
+  if (!hand_rot[1].empty()) calibrate_twist(out, kTwistRightHand, hand_rot[1]);
   return out;
 }
 

@@ -1,5 +1,6 @@
 #include "dancecraft/motion/pose_targets.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <span>
 #include <string>
@@ -33,6 +34,87 @@ void PoseTargets::validate(std::string_view source) const {
       fail(source, "non-finite position of " +
                        std::string(target_name(static_cast<int>(i % kTargetCount))) +
                        " at frame " + std::to_string(i / kTargetCount));
+  if (!twist.empty() && twist.size() != static_cast<std::size_t>(num_frames) * kTwistCount)
+    fail(source, "twist array does not match the frame count");
+  for (std::size_t i = 0; i < twist.size(); ++i)
+    if (!twist[i].allFinite())
+      fail(source, "non-finite twist of " +
+                       std::string(target_name(kTwistJoints[i % kTwistCount])) + " at frame " +
+                       std::to_string(i / kTwistCount));
+}
+
+namespace {
+
+// A bend below this (sine of the elbow's angle) leaves the hinge, and so a hand's neutral
+// roll, undefined; the same threshold the solver uses for the limb plane.
+constexpr float kBendFull = 0.35f;
+
+float smooth01(float x) {
+  x = std::clamp(x, 0.0f, 1.0f);
+  return x * x * (3 - 2 * x);
+}
+
+Vec3 across(const Vec3& v, const Vec3& unit_bone) { return v - v.dot(unit_bone) * unit_bone; }
+
+// Where each twist bone points: its tip.
+constexpr int kTwistTips[kTwistCount] = {kSiteBase + kHeadTop, kSiteBase + kLeftHandTip,
+                                         kSiteBase + kRightHandTip};
+
+}  // namespace
+
+Vec3 twist_reference(const PoseTargets& pt, int f, int b, float& weight) {
+  const int j = kTwistJoints[b];
+  const Vec3 bone = pt.at(f, kTwistTips[b]) - pt.at(f, j);
+  weight = 0.0f;
+  if (bone.norm() < 1e-9f) return Vec3::UnitX();
+  const Vec3 d = bone.normalized();
+  Vec3 ref;
+  if (b == kTwistHead) {
+    ref = pt.at(f, kLeftShoulder) - pt.at(f, kRightShoulder);
+    weight = 1.0f;
+  } else {
+    const int upper = b == kTwistLeftHand ? kLeftUpperArm : kRightUpperArm;
+    const Vec3 a = pt.at(f, upper + 1) - pt.at(f, upper);
+    const Vec3 c = pt.at(f, j) - pt.at(f, upper + 1);
+    ref = a.cross(c);
+    weight = smooth01(ref.norm() / std::max(a.norm() * c.norm(), 1e-12f) / kBendFull);
+  }
+  const float n = ref.norm();
+  if (n < 1e-9f) { weight = 0.0f; return Vec3::UnitX(); }
+  const Vec3 r = across(ref / n, d);
+  weight *= smooth01(r.norm() / kBendFull);  // a reference along the bone says nothing
+  return r.norm() > 1e-9f ? Vec3(r.normalized()) : Vec3(d.unitOrthogonal());
+}
+
+void calibrate_twist(PoseTargets& pt, int b, const std::vector<Quat>& rot) {
+  if (rot.size() != static_cast<std::size_t>(pt.num_frames)) fail("twist", "one rotation per frame is needed");
+  if (pt.twist.empty()) pt.twist.assign(static_cast<std::size_t>(pt.num_frames) * kTwistCount, Vec3::UnitX());
+  const int j = kTwistJoints[b];
+  // The bone and the neutral roll in the source joint's own frame, averaged over the clip.
+  Vec3 bone_local = Vec3::Zero(), ref_local = Vec3::Zero();
+  double weights = 0;
+  for (int f = 0; f < pt.num_frames; ++f) {
+    const Quat inv = rot[static_cast<std::size_t>(f)].conjugate();
+    const Vec3 bone = pt.at(f, kTwistTips[b]) - pt.at(f, j);
+    if (bone.norm() > 1e-9f) bone_local += inv * bone.normalized();
+    float w = 0;
+    const Vec3 ref = twist_reference(pt, f, b, w);
+    ref_local += w * (inv * ref);
+    weights += w;
+  }
+  pt.twist_measured[static_cast<std::size_t>(b)] = false;
+  if (bone_local.norm() < 1e-6f || weights < 1.0) return;
+  const Vec3 u = across(ref_local, bone_local.normalized());
+  // References that disagree all over the joint's frame average to nothing: no axis is neutral.
+  if (u.norm() < 0.2 * weights) return;
+  const Vec3 axis = u.normalized();
+  for (int f = 0; f < pt.num_frames; ++f) {
+    const Vec3 bone = pt.at(f, kTwistTips[b]) - pt.at(f, j);
+    const Vec3 w = rot[static_cast<std::size_t>(f)] * axis;
+    const Vec3 a = bone.norm() > 1e-9f ? across(w, bone.normalized()) : w;
+    pt.twist_at(f, b) = a.norm() > 1e-6f ? Vec3(a.normalized()) : w;
+  }
+  pt.twist_measured[static_cast<std::size_t>(b)] = true;
 }
 
 namespace {
@@ -144,6 +226,20 @@ PoseTargets resample_targets(const PoseTargets& in, float fps) {
     const int b = std::min(a + 1, in.num_frames - 1);
     const float t = static_cast<float>(u - a);
     for (int i = 0; i < canonical::kTargetCount; ++i) out.at(k, i) = (1 - t) * in.at(a, i) + t * in.at(b, i);
+  }
+  if (!in.twist.empty()) {
+    out.twist_measured = in.twist_measured;
+    out.twist.resize(static_cast<std::size_t>(frames) * kTwistCount);
+    for (int k = 0; k < frames; ++k) {
+      const double u = static_cast<double>(k) / fps * in.fps;
+      const int a = std::min(static_cast<int>(std::floor(u)), in.num_frames - 1);
+      const int b = std::min(a + 1, in.num_frames - 1);
+      const float t = static_cast<float>(u - a);
+      for (int i = 0; i < kTwistCount; ++i) {
+        const Vec3 v = (1 - t) * in.twist_at(a, i) + t * in.twist_at(b, i);
+        out.twist_at(k, i) = v.norm() > 1e-9f ? Vec3(v.normalized()) : in.twist_at(a, i);
+      }
+    }
   }
   return out;
 }

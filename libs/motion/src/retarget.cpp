@@ -45,6 +45,9 @@ RestFrames rest_frames(const Skeleton& sk) {
   // forward (+Z): -Y on the left arm, +Y on the right. A knee bends backward: +X on both.
   for (int j : {kLeftUpperArm, kLeftLowerArm}) r.secondary[j] = -Vec3::UnitY();
   for (int j : {kRightUpperArm, kRightLowerArm}) r.secondary[j] = Vec3::UnitY();
+  // A hand's roll is measured as the hinge axis it carries (twist_reference()): the forearm's.
+  r.secondary[kLeftHand] = -Vec3::UnitY();
+  r.secondary[kRightHand] = Vec3::UnitY();
   return r;
 }
 
@@ -57,13 +60,20 @@ constexpr Limb kLimbs[] = {{kLeftUpperArm, kLeftLowerArm, kLeftHand, -1, false},
 // Solves one frame's world rotations. `limb_secondary` carries each limb's twist axis from
 // the previous frame, which is what a nearly straight limb falls back on.
 void solve_frame(const PoseTargets& pt, int f, const RestFrames& rest,
-                 std::array<Vec3, 4>& limb_secondary, bool first,
+                 std::array<Vec3, 4>& limb_secondary, bool first, bool carry_twist,
                  std::array<Quat, kJointCount>& world) {
   auto p = [&](int t) -> const Vec3& { return pt.at(f, t); };
   auto dir = [&](int j) { return Vec3(p(primary_child_target(j)) - p(j)); };
   auto swing = [&](int j, int parent) {
     const Vec3 from = world[parent] * rest.primary[j];
     world[j] = (shortest_arc(from.normalized(), normalized_or(dir(j), from)) * world[parent]).normalized();
+  };
+  // A twist bone points at its tip and, where the source gives its roll, rolls as the source's.
+  auto twist_or_swing = [&](int b, int parent) {
+    const int j = kTwistJoints[b];
+    if (!carry_twist || !pt.has_twist(b)) return swing(j, parent);
+    const Vec3 from = world[parent] * rest.primary[j];
+    world[j] = align_two_axes(rest.primary[j], rest.secondary[j], normalized_or(dir(j), from), pt.twist_at(f, b));
   };
   const Vec3 hip_line = p(kLeftUpperLeg) - p(kRightUpperLeg);
   // The shoulder joints hang off upperChest by fixed offsets, so their line is its twist.
@@ -76,7 +86,7 @@ void solve_frame(const PoseTargets& pt, int f, const RestFrames& rest,
     world[j] = align_two_axes(rest.primary[j], rest.secondary[j], dir(j),
                               (1 - t) * hip_line.normalized() + t * shoulder_line.normalized());
   }
-  swing(kHead, kNeck);
+  twist_or_swing(kTwistHead, kNeck);
   swing(kLeftShoulder, kUpperChest);
   swing(kRightShoulder, kUpperChest);
   for (int i = 0; i < 4; ++i) {
@@ -101,7 +111,8 @@ void solve_frame(const PoseTargets& pt, int f, const RestFrames& rest,
     const Vec3 hinge = world[l.upper] * rest.secondary[l.upper];
     world[l.lower] = align_two_axes(rest.primary[l.lower], rest.secondary[l.lower], b, hinge);
     limb_secondary[i] = hinge;
-    swing(l.end, l.lower);
+    if (l.leg) swing(l.end, l.lower);
+    else twist_or_swing(i == 0 ? kTwistLeftHand : kTwistRightHand, l.lower);
     if (l.toes >= 0) swing(l.toes, l.end);
   }
 }
@@ -162,7 +173,7 @@ Motion fit_to_targets(const PoseTargets& pt, const FitOptions& opt) {
   std::array<Vec3, 4> limb_secondary{};
   std::array<Quat, kJointCount> world;
   for (int f = 0; f < pt.num_frames; ++f) {
-    solve_frame(pt, f, rest, limb_secondary, f == 0, world);
+    solve_frame(pt, f, rest, limb_secondary, f == 0, opt.carry_twist, world);
     for (int j = 0; j < kJointCount; ++j) {
       const int parent = sk.parents[j];
       Quat local = parent < 0 ? world[j] : Quat(world[parent].conjugate() * world[j]);
@@ -240,6 +251,27 @@ double joint_position_error_m(const PoseTargets& pt, const Skeleton& sk, const M
                             [&](int f, int t, const std::vector<Vec3>& fit) -> std::optional<double> {
                               return (pt.at(f, t) - fit[t]).norm();
                             });
+}
+
+std::array<double, kTwistCount> twist_error_deg(const PoseTargets& pt, const Skeleton& sk, const Motion& m) {
+  if (m.num_frames != pt.num_frames) fail("twist error", "frame counts differ");
+  const RestFrames rest = rest_frames(sk);
+  std::array<double, kTwistCount> sum{};
+  std::vector<Transform> world(sk.size());
+  for (int f = 0; f < m.num_frames; ++f) {
+    forward_kinematics(sk, m, f, world);
+    for (int b = 0; b < kTwistCount; ++b) {
+      if (!pt.has_twist(b)) continue;
+      const int j = kTwistJoints[b];
+      const Vec3 bone = (world[j].rotation * rest.primary[j]).normalized();
+      const Vec3 fitted = world[j].rotation * rest.secondary[j];
+      const Vec3 source = pt.twist_at(f, b);
+      sum[b] += angle_deg(fitted - fitted.dot(bone) * bone, source - source.dot(bone) * bone);
+    }
+  }
+  std::array<double, kTwistCount> out{};
+  for (int b = 0; b < kTwistCount; ++b) out[b] = pt.has_twist(b) ? sum[b] / m.num_frames : -1.0;
+  return out;
 }
 
 FootSkate foot_skate(const std::vector<Vec3>& left, const std::vector<Vec3>& right,

@@ -1,6 +1,8 @@
 #include "dancecraft/motion/rig_map.hpp"
 
+#include <array>
 #include <string>
+#include <vector>
 
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/motion/forward_kinematics.hpp"
@@ -138,9 +140,15 @@ PoseTargets targets_from_skeleton(const Skeleton& sk, const Motion& m, const Bou
   }
   std::vector<Transform> world(sk.size());
   std::vector<Vec3> sites(sk.sites.size());
+  // The twist bones' world rotations, for their roll (calibrate_twist).
+  std::array<std::vector<Quat>, kTwistCount> twist_rot;
+  for (int b = 0; b < kTwistCount; ++b)
+    if (rig.source[kTwistJoints[b]] >= 0) twist_rot[b].resize(static_cast<std::size_t>(m.num_frames));
   for (int f = 0; f < m.num_frames; ++f) {
     forward_kinematics(sk, m, f, world);
     site_positions(sk, world, sites);
+    for (int b = 0; b < kTwistCount; ++b)
+      if (!twist_rot[b].empty()) twist_rot[b][static_cast<std::size_t>(f)] = world[rig.source[kTwistJoints[b]]].rotation;
     for (int t = 0; t < kTargetCount; ++t) {
       const int s = rig.source[t];
       if (s >= 0) pt.at(f, t) = world[s].translation * to_metres;
@@ -154,6 +162,8 @@ PoseTargets targets_from_skeleton(const Skeleton& sk, const Motion& m, const Bou
     }
   }
   complete_targets(pt);
+  for (int b = 0; b < kTwistCount; ++b)
+    if (!twist_rot[b].empty()) calibrate_twist(pt, b, twist_rot[b]);
   pt.validate(source);
   return pt;
 }

@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
+#include "dancecraft/core/error.hpp"
 #include "dancecraft/motion/bvh.hpp"
 #include "dancecraft/motion/forward_kinematics.hpp"
 #include "dancecraft/motion/resample.hpp"
@@ -79,6 +81,99 @@ TEST(Retarget, ElbowTwistFollowsTheLimbPlane) {
   const Motion fit_late = fit_to_targets(late);
   for (int f = 0; f < 30; ++f)
     EXPECT_GT(std::abs(fit.rotation(30 + f, kLeftUpperArm).dot(fit_late.rotation(f, kLeftUpperArm))), 0.9999f);
+}
+
+// The canonical clip with each hand rolling about its forearm and the head turning about
+// the neck by up to 0.8 rad, as a source with orientations shows them.
+Motion rolling_clip(int frames, unsigned seed) {
+  Motion m = random_canonical_clip(frames, seed);
+  for (int f = 0; f < frames; ++f) {
+    const float t = f / 30.0f;
+    m.rotation(f, kLeftHand) = Quat(Eigen::AngleAxisf(0.8f * std::sin(1.7f * t), Vec3::UnitX())) *
+                               Quat(Eigen::AngleAxisf(0.2f * std::sin(t), Vec3::UnitZ()));
+    m.rotation(f, kRightHand) = Quat(Eigen::AngleAxisf(-0.7f * std::cos(1.3f * t), Vec3::UnitX()));
+    m.rotation(f, kHead) = Quat(Eigen::AngleAxisf(0.8f * std::sin(1.1f * t), Vec3::UnitY())) *
+                           Quat(Eigen::AngleAxisf(0.2f * std::sin(2 * t), Vec3::UnitX()));
+  }
+  return m;
+}
+
+// Largest angle (degrees) by which fitted-to-source world rotation of joint j strays from its
+// value at frame 0: a twist carried over leaves one constant offset (the neutral roll).
+float stray_deg(const Motion& source, const Motion& fitted, int j) {
+  const Skeleton& sk = skeleton();
+  std::vector<Transform> ws(sk.size()), wf(sk.size());
+  Quat first = Quat::Identity();
+  float worst = 0;
+  for (int f = 0; f < source.num_frames; ++f) {
+    forward_kinematics(sk, source, f, ws);
+    forward_kinematics(sk, fitted, f, wf);
+    const Quat rel = wf[j].rotation.conjugate() * ws[j].rotation;
+    if (f == 0) first = rel;
+    worst = std::max(worst, static_cast<float>(first.angularDistance(rel) * 180 / 3.14159265));
+  }
+  return worst;
+}
+
+TEST(Retarget, HeadAndHandRollCarriedFromASourceWithOrientations) {
+  const Motion source = rolling_clip(150, 11);
+  const BoundRig rig = bind_rig(skeleton(), *find_rig_map("vrm"));
+  const PoseTargets pt = targets_from_skeleton(skeleton(), source, rig, "rolling clip");
+  for (int b = 0; b < kTwistCount; ++b) EXPECT_TRUE(pt.has_twist(b)) << b;
+  FitOptions carried, dropped;
+  carried.ground_feet = dropped.ground_feet = false;
+  dropped.carry_twist = false;
+  const Motion with = fit_to_targets(pt, carried);
+  const Motion without = fit_to_targets(pt, dropped);
+  for (int j : {kHead, kLeftHand, kRightHand}) {
+    EXPECT_LT(stray_deg(source, with, j), 1.0f) << joint_name(j);
+    EXPECT_GT(stray_deg(source, without, j), 40.0f) << joint_name(j);
+  }
+  // Positions are the same either way: the roll turns the bone about itself.
+  EXPECT_LT(joint_position_error_m(pt, skeleton(), with), 1e-4);
+  EXPECT_NEAR(bone_direction_error_deg(pt, skeleton(), with), bone_direction_error_deg(pt, skeleton(), without), 1e-3);
+  const auto err_with = twist_error_deg(pt, skeleton(), with);
+  const auto err_without = twist_error_deg(pt, skeleton(), without);
+  for (int b = 0; b < kTwistCount; ++b) {
+    EXPECT_LT(err_with[b], 0.1) << b;
+    EXPECT_GT(err_without[b], 15.0) << b;
+  }
+}
+
+TEST(Retarget, PositionsAloneGiveNoTwistAndTheSameFit) {
+  const PoseTargets pt = targets_of(rolling_clip(60, 2));
+  for (int b = 0; b < kTwistCount; ++b) EXPECT_FALSE(pt.has_twist(b));
+  FitOptions dropped;
+  dropped.carry_twist = false;
+  const Motion a = fit_to_targets(pt), b = fit_to_targets(pt, dropped);
+  for (int f = 0; f < a.num_frames; ++f)
+    for (int j = 0; j < kJointCount; ++j) EXPECT_GT(std::abs(a.rotation(f, j).dot(b.rotation(f, j))), 0.99999f);
+  for (double e : twist_error_deg(pt, skeleton(), a)) EXPECT_EQ(e, -1.0);
+}
+
+TEST(Retarget, StraightArmsThroughoutLeaveTheHandsRollUnmeasured) {
+  // No frame bends an elbow, so no frame says which roll of the hand is neutral.
+  Motion m = rolling_clip(60, 4);
+  for (int f = 0; f < m.num_frames; ++f)
+    m.rotation(f, kLeftLowerArm) = m.rotation(f, kRightLowerArm) = Quat::Identity();
+  const PoseTargets pt = targets_from_skeleton(skeleton(), m, bind_rig(skeleton(), *find_rig_map("vrm")), "straight");
+  EXPECT_TRUE(pt.has_twist(kTwistHead));
+  EXPECT_FALSE(pt.has_twist(kTwistLeftHand));
+  EXPECT_FALSE(pt.has_twist(kTwistRightHand));
+  EXPECT_NO_THROW(fit_to_targets(pt));
+}
+
+TEST(Retarget, TwistSurvivesResamplingAndIsChecked) {
+  const Motion source = rolling_clip(90, 6);
+  PoseTargets pt = targets_from_skeleton(skeleton(), source, bind_rig(skeleton(), *find_rig_map("vrm")), "rolling");
+  const PoseTargets half = resample_targets(pt, 15.0f);
+  ASSERT_EQ(half.twist.size(), static_cast<std::size_t>(half.num_frames) * kTwistCount);
+  EXPECT_EQ(half.twist_measured, pt.twist_measured);
+  for (const Vec3& v : half.twist) EXPECT_NEAR(v.norm(), 1.0f, 1e-4f);
+  pt.twist_at(7, kTwistLeftHand) = Vec3(std::nanf(""), 0, 0);
+  EXPECT_THROW(pt.validate("bad twist"), Error);
+  pt.twist.pop_back();
+  EXPECT_THROW(pt.validate("short twist"), Error);
 }
 
 TEST(Retarget, GroundsTheFeet) {

@@ -10,6 +10,12 @@
 
 namespace dancecraft::motion {
 
+// The bones whose roll about themselves positions cannot show: the head's yaw about the neck
+// and each hand's roll about the forearm (pronation). Sources with orientations give it.
+enum TwistBone : int { kTwistHead, kTwistLeftHand, kTwistRightHand, kTwistCount };
+inline constexpr int kTwistJoints[kTwistCount] = {canonical::kHead, canonical::kLeftHand,
+                                                  canonical::kRightHand};
+
 struct PoseTargets {
   float fps = 30.0f;
   int num_frames = 0;
@@ -18,6 +24,17 @@ struct PoseTargets {
   std::vector<Vec3> positions;
   // Which targets the source really has; complete_targets() fills in the others.
   std::array<bool, canonical::kTargetCount> measured{};
+  // frames x kTwistCount unit world directions across each twist bone, where the source gives
+  // orientations (empty otherwise): for the head its left, for a hand the forearm's hinge axis
+  // as the hand carries it (twist_reference() is the body's own version of each).
+  std::vector<Vec3> twist;
+  std::array<bool, kTwistCount> twist_measured{};
+
+  bool has_twist(int b) const { return !twist.empty() && twist_measured[static_cast<std::size_t>(b)]; }
+  Vec3& twist_at(int f, int b) { return twist[static_cast<std::size_t>(f) * kTwistCount + b]; }
+  const Vec3& twist_at(int f, int b) const {
+    return twist[static_cast<std::size_t>(f) * kTwistCount + b];
+  }
 
   static PoseTargets with_size(int frames, float fps);
   Vec3& at(int f, int t) {
@@ -30,6 +47,20 @@ struct PoseTargets {
   // limbs, hands, feet, neck) is missing, or a value is not finite.
   void validate(std::string_view source) const;
 };
+
+// The body's own direction across twist bone `b` at frame f, from positions alone: the
+// shoulder line for the head, the bent elbow's hinge axis ((upper arm) x (forearm)) for a
+// hand; both made perpendicular to the bone. `weight` (0..1) says how well the positions
+// define it (0 for a straight arm). It is what a solver without twist gives the bone, and what
+// calibrate_twist() takes as the source's neutral roll.
+Vec3 twist_reference(const PoseTargets& targets, int f, int b, float& weight);
+
+// Fills `targets.twist` for bone b from a source joint's world rotations (frames of them):
+// the direction across the bone that is fixed in the source joint's own frame and, over the
+// clip, agrees best with twist_reference(). The source's rest pose need not be known (Bandai's
+// all-zero pose is no T-pose): the clip itself says which of the joint's axes is "neutral".
+// A clip where no frame defines the reference (arms straight throughout) leaves b unmeasured.
+void calibrate_twist(PoseTargets& targets, int b, const std::vector<Quat>& source_rotations);
 
 // Fills the targets a source lacks. A joint between two measured joints of one canonical
 // chain (spine, chest, upperChest between hips and neck; a shoulder between upperChest and

@@ -2,8 +2,10 @@
 // Retargeting by world-space bone directions: the canonical skeleton's rotations are solved
 // so that each bone points where the source's bone points. Twist comes from the body's own
 // geometry (hip line, shoulder line, the plane of each bent elbow and knee, the foot), so it
-// is consistent across sources that only give positions. The root path is scaled by leg
-// length and the feet are set on the floor.
+// is consistent across sources that only give positions; the head's and hands' roll, which no
+// position shows, comes from the source where it has orientations (PoseTargets::twist). The
+// root path is scaled by leg length and the feet are set on the floor.
+#include <array>
 #include <vector>
 
 #include "dancecraft/motion/motion.hpp"
@@ -16,6 +18,9 @@ struct FitOptions {
   const Skeleton* skeleton = nullptr;
   bool scale_root_by_leg_length = true;  // scale the hips path by target/source leg length
   bool ground_feet = true;               // shift so the feet's low point is on the floor
+  // Roll the head and hands as the source does where it gives their twist; off, they take
+  // the smallest swing from the bone above (the baseline for twist_error_deg()).
+  bool carry_twist = true;
 };
 
 // Canonical motion at the targets' frame rate.
@@ -28,6 +33,11 @@ double bone_direction_error_deg(const PoseTargets& targets, const Skeleton& skel
 // Mean distance (metres) between measured joints and the fitted motion's joints.
 double joint_position_error_m(const PoseTargets& targets, const Skeleton& skeleton,
                               const Motion& motion);
+
+// Mean angle (degrees) per twist bone between the fitted bone's roll and the source's, both
+// taken across the fitted bone; -1 for a bone the targets carry no twist for.
+std::array<double, kTwistCount> twist_error_deg(const PoseTargets& targets, const Skeleton& skeleton,
+                                                const Motion& motion);
 
 // Foot sliding: for each foot (toes joint), frames where it is within `contact_height_m` of
 // the clip's floor are contacts; the horizontal distance it moves between two successive
