@@ -37,6 +37,22 @@ const SAME_POINT = 1e-4;
 
 const q = (r, j) => new Quaternion(r[4 * j], r[4 * j + 1], r[4 * j + 2], r[4 * j + 3]);
 
+// The forearm's share of the hand's roll. The library carries pronation as the hand's roll
+// about the forearm (docs/motion.md, twist); left all at the wrist, the skin there pinches, as
+// a twisted sleeve would. Half of it goes to the forearm, whose own bone only rolls (its hinge
+// and the hand's world rotation stay where the dance put them).
+export const FOREARM_ROLL_SHARE = 0.5;
+const FOREARMS = ['leftLowerArm', 'rightLowerArm'].map((n) => [CANONICAL_JOINTS.indexOf(n), CANONICAL_JOINTS.indexOf(n) + 1]);
+
+// Writes into `out` the forearm's share of hand rotation `hand` (a local rotation under the
+// forearm, whose bone runs along X), a roll about X; returns `out`.
+export function forearmRoll(hand, out, share = FOREARM_ROLL_SHARE) {
+  const w = hand.w, x = hand.x, n = Math.hypot(w, x);
+  if (n < 1e-6) return out.set(0, 0, 0, 1); // a half-turn swing: no roll to speak of
+  const half = share * Math.atan2(x / n, w / n); // the twist's angle is twice this over share
+  return out.set(Math.sin(half), 0, 0, Math.cos(half));
+}
+
 export class VrmRig {
   constructor(vrm) {
     this.vrm = vrm;
@@ -46,6 +62,7 @@ export class VrmRig {
     this.hipsRest = hips.position.clone();
     this.scale = this.hipsRest.y / CANONICAL_HIPS_HEIGHT;
     this.tmp = new Quaternion();
+    this.roll = new Quaternion();
   }
   apply(pose) {
     const r = pose.rotations;
@@ -54,6 +71,15 @@ export class VrmRig {
       if (!b) continue;
       const s = this.mirror ? -1 : 1;
       b.quaternion.set(s * r[4 * j], r[4 * j + 1], s * r[4 * j + 2], r[4 * j + 3]);
+    }
+    // The forearm takes its share of the hand's roll, the hand gives it back: the hand ends
+    // where it was. Mirroring (VRM 0.x) keeps X, the roll's axis, so it commutes.
+    for (const [lower, hand] of FOREARMS) {
+      const l = this.bones[lower], h = this.bones[hand];
+      if (!l || !h) continue;
+      forearmRoll(h.quaternion, this.roll);
+      l.quaternion.multiply(this.roll);
+      h.quaternion.premultiply(this.roll.invert());
     }
     const s = this.mirror ? -1 : 1;
     this.bones[0].position.set(s * pose.root[0] * this.scale, pose.root[1] * this.scale, s * pose.root[2] * this.scale);
@@ -187,6 +213,7 @@ export class GltfRig {
     this.worldNow = new Map();
     this.global = Array.from({ length: CANONICAL_JOINTS.length }, () => new Quaternion());
     this.tmp = new Quaternion();
+    this.roll = new Quaternion();
     this.v = new Vector3();
   }
 
@@ -212,6 +239,11 @@ export class GltfRig {
       if (p < 0) this.global[j].copy(q(r, j));
       else this.global[j].copy(this.global[p]).multiply(q(r, j));
     }
+    // The forearm's share of the hand's roll; the hands' world rotations were composed above.
+    for (const [lower, hand] of FOREARMS) {
+      this.tmp.set(r[4 * hand], r[4 * hand + 1], r[4 * hand + 2], r[4 * hand + 3]);
+      this.global[lower].multiply(forearmRoll(this.tmp, this.roll));
+    }
     this.worldNow.clear();
     const parentWorld = (o) => {
       const p = o.parent;
@@ -234,6 +266,12 @@ export class GltfRig {
     this.v.set(pose.root[0] * this.scale, pose.root[1] * this.scale, pose.root[2] * this.scale);
     if (hp) { hp.updateWorldMatrix(true, false); hp.worldToLocal(this.v); }
     this.hips.position.copy(this.v);
+    this.follow();
+  }
+
+  // The bones that hang elsewhere carried to their leaders (again after the body shape turns
+  // a leg: body-shape.js).
+  follow() {
     for (const f of this.followers) {
       f.leader.updateWorldMatrix(true, false);
       this.v.copy(f.offset).applyMatrix4(f.leader.matrixWorld);

@@ -3,7 +3,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { Bone, Group, PropertyBinding, Quaternion, Vector3 } from 'three';
-import { GltfRig } from '../src/retarget.js';
+import { GltfRig, forearmRoll } from '../src/retarget.js';
 import { CANONICAL_JOINTS } from '../src/bone-map.js';
 
 // name, parent, world position at rest (facing +X: the figure's left is -Z).
@@ -98,4 +98,40 @@ test('a chest standing for the upper chest too turns as the upper chest', () => 
   assert.ok(across.dot(want) > 0.999, `shoulders ${across.toArray()} against ${want.toArray()}`);
   // The hips and legs stay put.
   assert.ok(Math.abs(at('UpperLeg.L').sub(at('UpperLeg.R')).normalize().x - 1) < 1e-6);
+});
+
+test("a hand's roll about the forearm is shared with the forearm, the hand ending where the dance put it", () => {
+  const { root, bones, fileName } = build();
+  const rig = new GltfRig(root, 'dotted.glb', fileName);
+  rig.apply(rest);
+  root.updateMatrixWorld(true);
+  const world = (n) => bones.get(n).getWorldQuaternion(new Quaternion());
+  const restHand = world('Hand.L'), restForearm = world('LowerArm.L'), restRight = world('LowerArm.R'), restAt = bones.get('Hand.L').getWorldPosition(new Vector3());
+  const roll = 80 * Math.PI / 180;
+  const pose = { rotations: rest.rotations.slice(), root: rest.root };
+  const j = CANONICAL_JOINTS.indexOf('leftHand');
+  pose.rotations.set([Math.sin(roll / 2), 0, 0, Math.cos(roll / 2)], 4 * j); // roll about the forearm (canonical +X)
+  rig.apply(pose);
+  root.updateMatrixWorld(true);
+  // Each turned about the arm's line (the left arm runs along +X once the figure faces +Z).
+  const turn = (now, before) => now.clone().multiply(before.clone().invert());
+  const angleAbout = (qt, axis) => 2 * Math.atan2(new Vector3(qt.x, qt.y, qt.z).dot(axis), qt.w);
+  const axis = new Vector3(1, 0, 0);
+  const hand = turn(world('Hand.L'), restHand), forearm = turn(world('LowerArm.L'), restForearm);
+  assert.ok(Math.abs(angleAbout(hand, axis) - roll) < 1e-3, `hand rolled ${angleAbout(hand, axis)}`);
+  assert.ok(Math.abs(angleAbout(forearm, axis) - roll / 2) < 1e-3, `forearm rolled ${angleAbout(forearm, axis)}`);
+  assert.ok(Math.abs(hand.w ** 2 + (hand.x ** 2) - 1) < 1e-6 && Math.abs(forearm.w ** 2 + forearm.x ** 2 - 1) < 1e-6, 'about the arm only');
+  assert.ok(bones.get('Hand.L').getWorldPosition(new Vector3()).distanceTo(restAt) < 1e-6, 'the wrist stays put');
+  // The other arm, not rolled, is left alone.
+  assert.ok(world('LowerArm.R').angleTo(restRight) < 1e-6, 'the right forearm rolled with no hand roll');
+});
+
+test('only the roll of a hand reaches the forearm, never its bend', () => {
+  const out = new Quaternion();
+  const bend = new Quaternion().setFromAxisAngle(new Vector3(0, 0, 1), 0.9);
+  forearmRoll(bend, out);
+  assert.ok(Math.abs(out.w - 1) < 1e-9, `a wrist bend gave ${out.toArray()}`);
+  const both = new Quaternion().setFromAxisAngle(new Vector3(1, 0, 0), 1.2).multiply(bend);
+  forearmRoll(both, out);
+  assert.ok(Math.abs(2 * Math.atan2(out.x, out.w) - 0.6) < 1e-6, `roll then bend gave ${out.toArray()}`);
 });
