@@ -42,9 +42,10 @@ function fileNames(gltf) {
 }
 
 // The avatar's body measured at rest (before any pose), and the collider that keeps its arms
-// out of it; none when the mesh has no skinned torso to measure.
+// out of it and its legs out of each other; none when the mesh has no skinned torso to measure.
 function withBody(a) {
   const shape = measureBody(a.object, (n) => a.rig.rawNode(n));
-  a.body = shape ? new BodyCollider(a.object, (n) => a.rig.node(n), shape) : null;
+  const follow = a.rig.followers?.length ? () => a.rig.follow() : null; // feet not under the shin (Quaternius)
+  a.body = shape ? new BodyCollider(a.object, (n) => a.rig.node(n), shape, { follow }) : null;
   return a;
 }
