@@ -21,6 +21,8 @@ packages=(
   openssl
   # The browser tests drive Debian's headless Chromium (WebGL2 through SwiftShader).
   chromium
+  # web.recording and the README's screen recording encode the page's frames (GIF, WebM).
+  ffmpeg
 )
 # `setup.sh --bench` adds the peers and the audio renderers that bench/tempo and
 # bench/musictype compare against and make their data with (never needed by the tests).

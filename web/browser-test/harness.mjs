@@ -31,12 +31,14 @@ export class Harness {
     });
   }
 
-  async page(port, extraArgs = [], query = '') {
+  // `options`: the viewport ({ width, height }, 720x1080 by default) and its deviceScaleFactor.
+  async page(port, extraArgs = [], query = '', options = {}) {
     if (!browserPath) this.fail('no chromium (scripts/setup.sh installs it)');
     this.browser = await chromium.launch({ executablePath: browserPath,
       args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist',
         '--autoplay-policy=no-user-gesture-required', ...extraArgs] });
-    const page = await this.browser.newPage({ viewport: { width: 720, height: 1080 }, acceptDownloads: true });
+    const page = await this.browser.newPage({ viewport: options.viewport ?? { width: 720, height: 1080 },
+      deviceScaleFactor: options.deviceScaleFactor, acceptDownloads: true });
     this.errors = [];
     this.warnings = [];
     page.on('pageerror', (e) => this.errors.push(e.message));
