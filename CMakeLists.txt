@@ -129,6 +129,19 @@ if(DANCECRAFT_TESTS AND NODE_EXECUTABLE)
                      ${CMAKE_BINARY_DIR} --library ${CMAKE_BINARY_DIR}/web-test-library.dclib --seconds 4
              WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
     set_tests_properties(web.framing PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 560 RUN_SERIAL TRUE)
+    # The README's screen recording (browser-test/record.mjs), 2 s of it: the kiosk page taped
+    # dancing the tango, drawn frame by frame at 12 fps, a GIF and a WebM through ffmpeg (which
+    # scripts/setup.sh installs), read back with every frame at the size and rate asked for.
+    find_program(FFMPEG_EXECUTABLE ffmpeg)
+    if(FFMPEG_EXECUTABLE)
+      add_test(NAME web.recording
+               COMMAND ${NODE_EXECUTABLE} browser-test/record.mjs --dancecraft $<TARGET_FILE:dancecraft>
+                       --song ${DANCECRAFT_DEFAULT_DATA}/audio-examples/latin_tango_macleod_tango_de_manzana_first120s.ogg
+                       --library ${CMAKE_BINARY_DIR}/web-test-library.dclib --ffmpeg ${FFMPEG_EXECUTABLE}
+                       --out ${CMAKE_BINARY_DIR}/recording.gif --seconds 2 --lead 1 --check
+               WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/web)
+      set_tests_properties(web.recording PROPERTIES FIXTURES_REQUIRED web_library TIMEOUT 120 RUN_SERIAL TRUE)
+    endif()
     # A gathering over NATS (issue 8): nats-server on loopback, one conductor, three edges and
     # 300 viewers spread over them; every viewer must get every frame, in order. Then the faults:
     # late joiners start within a frame interval, an edge killed under 100 viewers costs them
