@@ -41,7 +41,9 @@ add_subdirectory(libs/core)
 add_subdirectory(libs/motion)
 add_subdirectory(libs/audio)
 add_subdirectory(libs/analysis)
+add_subdirectory(libs/analysis_train)
 add_subdirectory(libs/inbetween)
+add_subdirectory(libs/inbetween_train)
 add_subdirectory(libs/synth)
 add_subdirectory(libs/server)
 add_subdirectory(libs/preview)
@@ -168,4 +170,22 @@ if(DANCECRAFT_TESTS AND NODE_EXECUTABLE)
 endif()
 if(DANCECRAFT_FUZZ)
   add_subdirectory(fuzz)
+endif()
+
+# Runtime apart from offline (cmake/LinkGraph.cmake): the graph as configured, and a check
+# that no runtime stage links training, corpus or benchmark code; the second test shows that
+# the check fails on a graph where one does.
+include(cmake/LinkGraph.cmake)
+dancecraft_write_link_graph(${CMAKE_BINARY_DIR}/link-graph.txt)
+if(DANCECRAFT_TESTS)
+  add_test(NAME build.runtime_links_no_offline
+           COMMAND ${CMAKE_COMMAND} -DGRAPH=${CMAKE_BINARY_DIR}/link-graph.txt
+                   "-DRUNTIME=${DANCECRAFT_RUNTIME_LIBRARIES}" "-DOFFLINE=${DANCECRAFT_OFFLINE_LIBRARIES}"
+                   -P ${CMAKE_SOURCE_DIR}/cmake/CheckRuntimeLinks.cmake)
+  file(WRITE ${CMAKE_BINARY_DIR}/link-graph-bad.txt "server: synth inbetween_train core\n")
+  add_test(NAME build.runtime_link_check_catches_offline
+           COMMAND ${CMAKE_COMMAND} -DGRAPH=${CMAKE_BINARY_DIR}/link-graph-bad.txt "-DRUNTIME=server"
+                   "-DOFFLINE=${DANCECRAFT_OFFLINE_LIBRARIES}" -P ${CMAKE_SOURCE_DIR}/cmake/CheckRuntimeLinks.cmake)
+  set_tests_properties(build.runtime_link_check_catches_offline PROPERTIES
+                       PASS_REGULAR_EXPRESSION "server links inbetween_train")
 endif()

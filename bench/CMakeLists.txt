@@ -20,20 +20,20 @@ dancecraft_warnings(bench_beatnet)
 
 # Music type (none / slow / fast) on the corpus' held-out split: trained head vs rule vs no YAMNet.
 add_executable(bench_musictype musictype/musictype_bench.cpp)
-target_link_libraries(bench_musictype PRIVATE dancecraft::analysis dancecraft::audio nlohmann_json::nlohmann_json)
+target_link_libraries(bench_musictype PRIVATE dancecraft::analysis dancecraft::analysis_train dancecraft::audio nlohmann_json::nlohmann_json)
 dancecraft_warnings(bench_musictype)
 
 # TempoTracker options on cached BeatNet activations of the corpus (tune on train, check heldout).
 add_executable(bench_tempo_tune tempo_tune.cpp)
-target_link_libraries(bench_tempo_tune PRIVATE dancecraft::analysis dancecraft::audio nlohmann_json::nlohmann_json)
+target_link_libraries(bench_tempo_tune PRIVATE dancecraft::analysis dancecraft::analysis_train dancecraft::audio nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_tempo_tune PRIVATE DANCECRAFT_TUNE_BUILD_DIR="${CMAKE_BINARY_DIR}")
 dancecraft_warnings(bench_tempo_tune)
 
 # One transition (65 + 30 + 65) on one thread: network, ablation and SLERP fallback.
 add_executable(bench_transition_cost inbetween/transition_cost_bench.cpp)
-target_link_libraries(bench_transition_cost PRIVATE dancecraft::inbetween nlohmann_json::nlohmann_json ${TORCH_LIBRARIES})
-# Its full-decoder baseline reaches into the network's private torch header, as the tests do.
-target_include_directories(bench_transition_cost SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+# Its full-decoder baseline reaches into the network's torch module, as the tests do.
+target_link_libraries(bench_transition_cost PRIVATE dancecraft::inbetween_train dancecraft::inbetween_internal
+                      nlohmann_json::nlohmann_json)
 dancecraft_warnings(bench_transition_cost)
 
 # The synthesizer's cost per frame and per hop, live mode, network vs SLERP fallback.
@@ -82,12 +82,12 @@ dancecraft_warnings(bench_routines)
 # Song cuts: how soon the analyzer's change scores notice one song cut into another, and how
 # often they rise inside one song (corpus pairs and the shared charted songs).
 add_executable(bench_song_cut song_cut_bench.cpp)
-target_link_libraries(bench_song_cut PRIVATE dancecraft::analysis dancecraft::audio nlohmann_json::nlohmann_json)
+target_link_libraries(bench_song_cut PRIVATE dancecraft::analysis dancecraft::analysis_train dancecraft::audio nlohmann_json::nlohmann_json)
 target_include_directories(bench_song_cut PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 dancecraft_warnings(bench_song_cut)
 
 # Whether the dancer settles (issue 26): dancing share, jumps a minute, segment lengths and
 # false cuts per category of the corpus' split, with and without the presence gate.
 add_executable(bench_settle dance/settle_bench.cpp)
-target_link_libraries(bench_settle PRIVATE dancecraft::synth dancecraft::audio nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(bench_settle PRIVATE dancecraft::synth dancecraft::analysis_train dancecraft::audio nlohmann_json::nlohmann_json Threads::Threads)
 dancecraft_warnings(bench_settle)

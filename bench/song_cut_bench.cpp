@@ -28,7 +28,7 @@
 
 #include "dance/charted_songs.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
-#include "dancecraft/analysis/corpus.hpp"
+#include "dancecraft/analysis_train/corpus.hpp"
 #include "dancecraft/audio/decode.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"

@@ -42,7 +42,7 @@
 
 #include "dancecraft/analysis/bass_onsets.hpp"
 #include "dancecraft/analysis/beatnet.hpp"
-#include "dancecraft/analysis/corpus.hpp"
+#include "dancecraft/analysis_train/corpus.hpp"
 #include "dancecraft/analysis/meter.hpp"
 #include "dancecraft/analysis/music_type.hpp"
 #include "dancecraft/analysis/tempo_likelihood.hpp"

@@ -18,12 +18,12 @@
 #include <vector>
 
 #include "dancecraft/core/error.hpp"
-#include "dancecraft/inbetween/split.hpp"
+#include "dancecraft/inbetween_train/split.hpp"
 #include "dancecraft/inbetween/transition_net.hpp"
 #include "dancecraft/inbetween/window.hpp"
 #include "dancecraft/motion/library.hpp"
 // The full-decoder baseline needs the model itself (a bench, like the tests, may look inside).
-#include "../../libs/inbetween/src/transition_net_impl.hpp"
+#include "dancecraft/inbetween/transition_net_impl.hpp"
 
 using namespace dancecraft;
 using namespace dancecraft::inbetween;

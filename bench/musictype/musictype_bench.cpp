@@ -26,7 +26,7 @@
 #include <vector>
 
 #include "dancecraft/analysis/analyzer.hpp"
-#include "dancecraft/analysis/corpus.hpp"
+#include "dancecraft/analysis_train/corpus.hpp"
 #include "dancecraft/analysis/energy.hpp"
 #include "dancecraft/audio/decode.hpp"
 #include "dancecraft/core/data_path.hpp"

@@ -19,7 +19,7 @@ target_include_directories(bench_tempo SYSTEM PRIVATE ${QM_DSP_INCLUDE_DIR} ${QM
 target_link_libraries(bench_tempo PRIVATE dancecraft::audio dancecraft::core nlohmann_json::nlohmann_json
                       PkgConfig::AUBIO PkgConfig::VAMP_HOSTSDK ${QM_DSP_LIBRARY} Threads::Threads)
 if(DANCECRAFT_BENCH_TEMPO_OURS)
-  target_link_libraries(bench_tempo PRIVATE dancecraft::analysis)
+  target_link_libraries(bench_tempo PRIVATE dancecraft::analysis dancecraft::analysis_train)
 else()
   target_compile_definitions(bench_tempo PRIVATE DANCECRAFT_BENCH_NO_OURS=1)
 endif()

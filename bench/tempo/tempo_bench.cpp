@@ -44,7 +44,7 @@
 #include "dancecraft/core/error.hpp"
 #include "../tempo_steps.hpp"
 #ifndef DANCECRAFT_BENCH_NO_OURS
-#include "dancecraft/analysis/corpus.hpp"
+#include "dancecraft/analysis_train/corpus.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
 #endif
 

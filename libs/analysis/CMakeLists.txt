@@ -10,4 +10,5 @@ dancecraft_library(analysis
 target_compile_definitions(dancecraft_analysis PRIVATE
   DANCECRAFT_REPO_MODELS="${CMAKE_SOURCE_DIR}/models")
 
-dancecraft_tests(analysis SOURCES ${ANALYSIS_TESTS} DEPS dancecraft::analysis)
+# The heads' tests train small heads too (analysis_train).
+dancecraft_tests(analysis SOURCES ${ANALYSIS_TESTS} DEPS dancecraft::analysis dancecraft::analysis_train)

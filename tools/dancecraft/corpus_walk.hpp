@@ -7,7 +7,7 @@
 #include <span>
 
 #include "dancecraft/analysis/analyzer.hpp"
-#include "dancecraft/analysis/corpus.hpp"
+#include "dancecraft/analysis_train/corpus.hpp"
 
 namespace dancecraft::cli {
 

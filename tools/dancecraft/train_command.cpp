@@ -15,10 +15,11 @@
 #include "commands.hpp"
 #include "corpus_walk.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
-#include "dancecraft/analysis/corpus.hpp"
+#include "dancecraft/analysis_train/corpus.hpp"
 #include "dancecraft/analysis/music_type.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
+#include "dancecraft/analysis_train/training.hpp"
 
 namespace dancecraft::cli {
 

@@ -9,7 +9,7 @@
 
 #include "commands.hpp"
 #include "dancecraft/core/error.hpp"
-#include "dancecraft/inbetween/training.hpp"
+#include "dancecraft/inbetween_train/training.hpp"
 #include "dancecraft/motion/library.hpp"
 
 namespace dancecraft::cli {

@@ -95,17 +95,6 @@ void save_music_type_head(const MusicTypeHead& head, const std::filesystem::path
   core::write_file_atomic(file, std::as_bytes(std::span<const char>(text.data(), text.size())));
 }
 
-MusicTypeHead train_music_type_head(std::span<const float> features, std::span<const int> labels,
-                                    const TrainOptions& options) {
-  const SoftmaxRegression r = train_softmax_regression(features, labels, static_cast<std::size_t>(kHeadFeatures), 3, options);
-  MusicTypeHead h;
-  h.mean = r.mean;
-  h.inv_std = r.inv_std;
-  h.weight = r.weight;
-  std::copy(r.bias.begin(), r.bias.end(), h.bias.begin());
-  return h;
-}
-
 MusicTypeDecision decide_music_type(const std::array<float, 521>& s, const MusicTypeInput& input,
                                     const MusicTypeHead* head, MusicTypeMethod method, const MusicTypeRule& rule) {
   MusicTypeDecision d;

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "dancecraft/core/error.hpp"
+#include "dancecraft/analysis_train/training.hpp"
 
 namespace dancecraft::analysis {
 namespace {

@@ -9,6 +9,7 @@
 
 #include "dancecraft/analysis/tempo_tracker.hpp"
 #include "dancecraft/core/error.hpp"
+#include "dancecraft/analysis_train/training.hpp"
 
 namespace dancecraft::analysis {
 namespace {

@@ -18,7 +18,7 @@
 #include "dancecraft/inbetween/baselines.hpp"
 #include "dancecraft/inbetween/window.hpp"
 #include "dancecraft/motion/canonical.hpp"
-#include "transition_net_impl.hpp"
+#include "dancecraft/inbetween/transition_net_impl.hpp"
 
 namespace dancecraft::inbetween {
 namespace detail {

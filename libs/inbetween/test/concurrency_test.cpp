@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "dancecraft/inbetween/baselines.hpp"
-#include "dancecraft/inbetween/benchmark.hpp"
+#include "dancecraft/inbetween_train/benchmark.hpp"
 #include "dancecraft/inbetween/transition_net.hpp"
 #include "dancecraft/inbetween/window.hpp"
 #include "test_clips.hpp"

@@ -13,7 +13,7 @@
 #include <limits>
 #include <random>
 
-#include "../src/transition_net_impl.hpp"
+#include "dancecraft/inbetween/transition_net_impl.hpp"
 #include "dancecraft/core/safetensors.hpp"
 #include "dancecraft/inbetween/baselines.hpp"
 #include "dancecraft/motion/canonical.hpp"

@@ -257,10 +257,24 @@ TEST_F(Cli, DanceWritesAGlbOnTheAvatarOrAMannequin) {
   // -o takes one file each time, so the song may come after it.
   r = run("dance -o " + (kTmp / "after.bvh").string() + " " + song + " --library " + (kTmp / "lib.dclib").string());
   EXPECT_EQ(r.code, 0) << r.out;
+  // CesiumMan's bone names match no rule: it dances by its skeleton's shape.
   r = run("dance " + song + " -o " + (kTmp / "y.glb").string() + " --avatar " +
           (kData / "avatars/khronos-cesiumman.glb").string() + " --library " + (kTmp / "lib.dclib").string());
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(glb_json(kTmp / "y.glb")["animations"][0]["name"], "dancecraft");
+  // A GLB with no skin has no rig to dance.
+  const fs::path cube = kTmp / "cube.glb";
+  {
+    std::string text = R"({"asset":{"version":"2.0"},"nodes":[{"name":"Cube"}],"scenes":[{"nodes":[0]}]})";
+    text.resize((text.size() + 3) / 4 * 4, ' ');
+    const std::uint32_t header[5] = {0x46546C67u, 2, static_cast<std::uint32_t>(20 + text.size()),
+                                     static_cast<std::uint32_t>(text.size()), 0x4E4F534Au};
+    std::ofstream(cube, std::ios::binary).write(reinterpret_cast<const char*>(header), 20) << text;
+  }
+  r = run("dance " + song + " -o " + (kTmp / "z.glb").string() + " --avatar " + cube.string() +
+          " --library " + (kTmp / "lib.dclib").string());
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.out.find("khronos-cesiumman.glb: not a humanoid rig"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("cube.glb: no skin"), std::string::npos) << r.out;
 }
 
 // The committed routine on its song: entered at its range's start, left at its end.

@@ -68,11 +68,6 @@ struct MusicTypeHead {
 MusicTypeHead load_music_type_head(const std::filesystem::path& file);
 void save_music_type_head(const MusicTypeHead& head, const std::filesystem::path& file);
 
-using TrainOptions = SoftmaxTrainOptions;
-// Full-batch gradient descent with L2, on rows of kHeadFeatures; labels 0/1/2. Deterministic.
-MusicTypeHead train_music_type_head(std::span<const float> features, std::span<const int> labels,
-                                    const TrainOptions& options = {});
-
 // The decision of one hop, from the smoothed YAMNet scores and the head (or the rule).
 struct MusicTypeDecision {
   MusicType type = MusicType::kNone;

@@ -1,11 +1,11 @@
-#include "dancecraft/inbetween/benchmark.hpp"
+#include "dancecraft/inbetween_train/benchmark.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "dancecraft/inbetween/baselines.hpp"
-#include "dancecraft/inbetween/split.hpp"
+#include "dancecraft/inbetween_train/split.hpp"
 #include "dancecraft/inbetween/window.hpp"
 #include "test_clips.hpp"
 

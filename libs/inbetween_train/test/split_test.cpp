@@ -1,4 +1,4 @@
-#include "dancecraft/inbetween/split.hpp"
+#include "dancecraft/inbetween_train/split.hpp"
 
 #include <gtest/gtest.h>
 

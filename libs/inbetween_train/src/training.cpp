@@ -1,5 +1,5 @@
 // Training loop of the transition network (training.hpp).
-#include "dancecraft/inbetween/training.hpp"
+#include "dancecraft/inbetween_train/training.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -10,10 +10,10 @@
 #include <sstream>
 
 #include "dancecraft/core/error.hpp"
-#include "dancecraft/inbetween/split.hpp"
+#include "dancecraft/inbetween_train/split.hpp"
 #include "dancecraft/inbetween/window.hpp"
 #include "dancecraft/motion/mirror.hpp"
-#include "transition_net_impl.hpp"
+#include "dancecraft/inbetween/transition_net_impl.hpp"
 
 namespace dancecraft::inbetween {
 namespace {

@@ -1,4 +1,4 @@
-#include "dancecraft/inbetween/metrics.hpp"
+#include "dancecraft/inbetween_train/metrics.hpp"
 
 #include <fftw3.h>
 

@@ -1,4 +1,4 @@
-#include "dancecraft/analysis/corpus.hpp"
+#include "dancecraft/analysis_train/corpus.hpp"
 
 #include <gtest/gtest.h>
 

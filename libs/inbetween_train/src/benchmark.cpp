@@ -1,4 +1,4 @@
-#include "dancecraft/inbetween/benchmark.hpp"
+#include "dancecraft/inbetween_train/benchmark.hpp"
 
 #include <atomic>
 #include <chrono>

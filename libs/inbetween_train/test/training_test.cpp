@@ -1,13 +1,13 @@
 // Training of the transition network: the loss falls, the job is reproducible, checkpoints
 // resume exactly, and bad inputs are errors.
-#include "dancecraft/inbetween/training.hpp"
+#include "dancecraft/inbetween_train/training.hpp"
 
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
-#include "../src/transition_net_impl.hpp"
+#include "dancecraft/inbetween/transition_net_impl.hpp"
 #include "dancecraft/core/safetensors.hpp"
 #include "dancecraft/inbetween/transition_net.hpp"
 #include "dancecraft/inbetween/window.hpp"

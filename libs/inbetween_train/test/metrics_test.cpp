@@ -1,4 +1,4 @@
-#include "dancecraft/inbetween/metrics.hpp"
+#include "dancecraft/inbetween_train/metrics.hpp"
 
 #include <gtest/gtest.h>
 

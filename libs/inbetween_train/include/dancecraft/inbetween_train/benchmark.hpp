@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "dancecraft/inbetween/inbetweener.hpp"
-#include "dancecraft/inbetween/metrics.hpp"
-#include "dancecraft/inbetween/split.hpp"
+#include "dancecraft/inbetween_train/metrics.hpp"
+#include "dancecraft/inbetween_train/split.hpp"
 #include "dancecraft/motion/library.hpp"
 
 namespace dancecraft::inbetween {
