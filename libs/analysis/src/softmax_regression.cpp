@@ -6,7 +6,6 @@
 #include "dancecraft/core/error.hpp"
 
 namespace dancecraft::analysis {
-namespace {
 
 void softmax_in_place(std::span<double> z) {
   const double m = *std::max_element(z.begin(), z.end());
@@ -14,8 +13,6 @@ void softmax_in_place(std::span<double> z) {
   for (double& v : z) s += v = std::exp(v - m);
   for (double& v : z) v /= s;
 }
-
-}  // namespace
 
 void SoftmaxRegression::predict(std::span<const float> x, std::span<float> p) const {
   const std::size_t n = features(), k = classes();

@@ -7,17 +7,6 @@
 #include "dancecraft/core/error.hpp"
 
 namespace dancecraft::analysis {
-namespace {
-
-// As SoftmaxRegression::predict computes it (softmax_regression.cpp), in double.
-void softmax_in_place(std::span<double> z) {
-  const double m = *std::max_element(z.begin(), z.end());
-  double s = 0;
-  for (double& v : z) s += v = std::exp(v - m);
-  for (double& v : z) v /= s;
-}
-
-}  // namespace
 
 SoftmaxRegression train_softmax_regression(std::span<const float> features, std::span<const int> labels,
                                            std::size_t n, std::size_t k, const SoftmaxTrainOptions& options) {

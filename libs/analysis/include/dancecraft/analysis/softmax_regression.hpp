@@ -8,6 +8,9 @@
 
 namespace dancecraft::analysis {
 
+// z <- softmax(z), shifted by its maximum: what predict() applies, and training with it.
+void softmax_in_place(std::span<double> z);
+
 struct SoftmaxRegression {
   std::vector<float> mean, inv_std;  // features each
   std::vector<float> weight;         // [classes][features]
