@@ -14,6 +14,7 @@
 #include "dancecraft/motion/forward_kinematics.hpp"
 #include "dancecraft/motion/gltf.hpp"
 #include "dancecraft/motion/humanoid_names.hpp"
+#include "dancecraft/motion/rig_structure.hpp"
 #include "glb_container.hpp"
 
 // The avatar's JSON is edited as JSON (nlohmann) and its BIN chunk is copied, rather than
@@ -230,7 +231,8 @@ struct Mapping {
   bool vrm = false;
 };
 
-Mapping map_bones(const GltfRig& rig, const json& nodes, std::string_view source) {
+Mapping map_bones(const GltfRig& rig, const json& nodes, const std::vector<Affine>& world,
+                  std::string_view source) {
   Mapping m;
   m.node_of.fill(-1);
   const auto node_of_joint = [&](int joint) {
@@ -248,17 +250,31 @@ Mapping map_bones(const GltfRig& rig, const json& nodes, std::string_view source
         lacking += (lacking.empty() ? "" : ", ") + std::string(joint_name(j));
     if (!lacking.empty()) fail(source, "its VRM humanoid has no bone for " + lacking);
   } else {
-    // The skin joints by their own node names (the importer's names are made unique).
-    std::vector<std::string> names;
+    // The skin joints by their own node names (the importer's names are made unique), with
+    // their nearest listed ancestors, rest world positions and whether a vertex follows them
+    // (the importer reads the skins' vertex weights), as the web client's GltfRig gives them
+    // to mapRig: names win, the skeleton's shape fills what they miss or maps it alone.
+    std::vector<RigJoint> joints;
     std::vector<int> node_index;
-    for (const int n : rig.node_of_joint) {
+    std::vector<int> listed(rig.node_of_joint.size(), -1);  // rig joint -> index in `joints`
+    for (std::size_t k = 0; k < rig.node_of_joint.size(); ++k) {
+      const int n = rig.node_of_joint[k];
       if (n < 0) continue;
       const json& node = nodes[static_cast<std::size_t>(n)];
       const auto name = node.find("name");
-      names.push_back(name != node.end() && name->is_string() ? name->get<std::string>() : "");
+      const int p = rig.skeleton.parents[k];  // parents first: already listed, or none
+      listed[k] = static_cast<int>(joints.size());
+      joints.push_back({name != node.end() && name->is_string() ? name->get<std::string>() : "",
+                        p >= 0 ? listed[static_cast<std::size_t>(p)] : -1,
+                        world[static_cast<std::size_t>(n)].translation(),
+                        rig.weighted.size() != rig.node_of_joint.size() || rig.weighted[k]});
       node_index.push_back(n);
     }
-    const HumanoidGuess g = require_humanoid(names, source);
+    // The named hips stay even where they carry no thigh (Quaternius' CharacterArmature): the
+    // exporter carries such thighs with them (below), where the browser takes the shape's hips.
+    MapRigOptions options;
+    options.hips_carry_legs = false;
+    const RigMap g = map_rig(joints, source, options);
     for (int j = 0; j < kJointCount; ++j) {
       const int b = g.bone[static_cast<std::size_t>(j)];
       m.node_of[static_cast<std::size_t>(j)] = b < 0 ? -1 : node_index[static_cast<std::size_t>(b)];
@@ -412,6 +428,7 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
   const glb::Layout layout = glb::check(avatar, source);
   GltfImportOptions rig_only;
   rig_only.load_animations = false;
+  rig_only.read_skin_weights = true;
   const GltfRig rig = parse_glb(std::as_bytes(avatar), source, rig_only);
   json doc = json::parse(layout.json.begin(), layout.json.end(), nullptr, false);
   if (doc.is_discarded() || !doc.is_object()) fail(source, "its JSON chunk does not parse");
@@ -427,7 +444,7 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
     });
     const std::vector<Affine> world = world_rest(nodes, order);
 
-    const Mapping map = map_bones(rig, nodes_json, source);
+    const Mapping map = map_bones(rig, nodes_json, world, source);
     out.missing = map.missing;
     out.vrm_humanoid = map.vrm;
     const auto node = [&](int j) { return map.node_of[static_cast<std::size_t>(j)]; };

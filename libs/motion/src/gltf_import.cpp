@@ -1215,6 +1215,111 @@ std::vector<GltfAnimation> sample_animations(const tinygltf::Model& model, const
 }
 
 // ---------------------------------------------------------------------------------------
+// Which joints move a vertex (GltfRig::weighted), as the web client reads them from three.js'
+// skinIndex / skinWeight (web/src/retarget.js, skeletonOf)
+
+// Vertices read over the whole file; past it every joint counts (the weights are unknown), so
+// accessors aliased many times over cannot make the read slow.
+constexpr std::size_t kMaxWeightReads = std::size_t{1} << 26;
+
+// Marks the joints of `skin` that vertices of one primitive put weight on; false (nothing
+// marked) when the weights cannot be read here.
+bool mark_weighted(const tinygltf::Model& model, ViewReader& views, int joints_accessor,
+                   int weights_accessor, const tinygltf::Skin& skin,
+                   const std::vector<int>& joint_of_node, std::vector<bool>& weighted,
+                   std::size_t& reads) {
+  const auto n_accessors = static_cast<int>(model.accessors.size());
+  if (joints_accessor < 0 || joints_accessor >= n_accessors || weights_accessor < 0 ||
+      weights_accessor >= n_accessors)
+    return false;
+  const auto& ja = model.accessors[static_cast<std::size_t>(joints_accessor)];
+  const auto& wa = model.accessors[static_cast<std::size_t>(weights_accessor)];
+  // Draco-compressed attributes have no bufferView; sparse weights are rare enough to skip.
+  if (ja.bufferView < 0 || wa.bufferView < 0 || ja.sparse.isSparse || wa.sparse.isSparse ||
+      ja.type != TINYGLTF_TYPE_VEC4 || wa.type != TINYGLTF_TYPE_VEC4 || ja.count != wa.count)
+    return false;
+  const std::size_t jb = component_bytes(ja.componentType), wb = component_bytes(wa.componentType);
+  if (jb == 0 || wb == 0) return false;
+  if (ja.count > kMaxWeightReads - reads) {
+    reads = kMaxWeightReads;  // too much to read: every joint counts
+    return false;
+  }
+  reads += ja.count;
+  const Bytes jv = views.view(ja.bufferView), wv = views.view(wa.bufferView);
+  const auto stride = [&](const tinygltf::Accessor& a, std::size_t element) {
+    const std::size_t s = model.bufferViews[static_cast<std::size_t>(a.bufferView)].byteStride;
+    return s != 0 ? s : element;
+  };
+  const std::size_t js = stride(ja, 4 * jb), ws = stride(wa, 4 * wb);
+  if (js < 4 * jb || ws < 4 * wb || !fits(ja.byteOffset, js, 4 * jb, ja.count, jv.size()) ||
+      !fits(wa.byteOffset, ws, 4 * wb, wa.count, wv.size()))
+    return false;
+  for (std::size_t v = 0; v < ja.count; ++v)
+    for (std::size_t c = 0; c < 4; ++c) {
+      const float w =
+          component(wv.data() + wa.byteOffset + v * ws + c * wb, wa.componentType, wa.normalized);
+      if (!(w > 0)) continue;
+      const float j =
+          component(jv.data() + ja.byteOffset + v * js + c * jb, ja.componentType, false);
+      if (!(j >= 0) || j >= static_cast<float>(skin.joints.size())) continue;
+      const int node = skin.joints[static_cast<std::size_t>(j)];
+      if (node >= 0 && static_cast<std::size_t>(node) < joint_of_node.size() &&
+          joint_of_node[static_cast<std::size_t>(node)] >= 0)
+        weighted[static_cast<std::size_t>(joint_of_node[static_cast<std::size_t>(node)])] = true;
+    }
+  return true;
+}
+
+std::vector<bool> skin_weighted(const tinygltf::Model& model, const std::vector<int>& joint_nodes,
+                                const std::vector<int>& node_parent, const GltfLimits& limits,
+                                std::string_view source) {
+  std::vector<int> joint_of_node(model.nodes.size(), -1);
+  for (std::size_t j = 0; j < joint_nodes.size(); ++j)
+    if (joint_nodes[j] >= 0)
+      joint_of_node[static_cast<std::size_t>(joint_nodes[j])] = static_cast<int>(j);
+  std::vector<bool> weighted(joint_nodes.size(), false);
+  // Its own budget: what is decoded for the weights does not count against the rig's import.
+  DecodeBudget budget(limits.max_decoded_bytes, source);
+  ViewReader views(model, budget, source);
+  bool skinned = false;
+  std::size_t reads = 0;
+  for (std::size_t n = 0; n < model.nodes.size(); ++n) {
+    const tinygltf::Node& node = model.nodes[n];
+    if (node.mesh < 0 || static_cast<std::size_t>(node.mesh) >= model.meshes.size()) continue;
+    if (node.skin < 0 || static_cast<std::size_t>(node.skin) >= model.skins.size()) {
+      // A rigid part carried by a bone (the monk's head mesh, the VRM robot's boxes).
+      for (int p = static_cast<int>(n); p >= 0; p = node_parent[static_cast<std::size_t>(p)])
+        if (joint_of_node[static_cast<std::size_t>(p)] >= 0) {
+          weighted[static_cast<std::size_t>(joint_of_node[static_cast<std::size_t>(p)])] = true;
+          break;
+        }
+      continue;
+    }
+    const tinygltf::Skin& skin = model.skins[static_cast<std::size_t>(node.skin)];
+    for (const tinygltf::Primitive& prim :
+         model.meshes[static_cast<std::size_t>(node.mesh)].primitives) {
+      const auto j = prim.attributes.find("JOINTS_0"), w = prim.attributes.find("WEIGHTS_0");
+      if (j == prim.attributes.end() || w == prim.attributes.end()) continue;
+      skinned = true;
+      bool read = false;
+      try {
+        read =
+            mark_weighted(model, views, j->second, w->second, skin, joint_of_node, weighted, reads);
+      } catch (const Error&) {  // a corrupt or over-budget meshopt view: weights unknown
+      }
+      if (read) continue;
+      for (const int k : skin.joints)
+        if (k >= 0 && static_cast<std::size_t>(k) < joint_of_node.size() &&
+            joint_of_node[static_cast<std::size_t>(k)] >= 0)
+          weighted[static_cast<std::size_t>(joint_of_node[static_cast<std::size_t>(k)])] = true;
+    }
+  }
+  // With no skinned mesh at all (a skeleton, rigid parts on bones) every bone counts.
+  if (!skinned || reads >= kMaxWeightReads) weighted.assign(joint_nodes.size(), true);
+  return weighted;
+}
+
+// ---------------------------------------------------------------------------------------
 
 GltfRig build_rig(const tinygltf::Model& model, std::string_view source,
                   const GltfImportOptions& options) {
@@ -1246,6 +1351,8 @@ GltfRig build_rig(const tinygltf::Model& model, std::string_view source,
       out.humanoid.emplace_back(bone, static_cast<int>(it - rig.nodes.begin()));
   }
   out.extensions_required = model.extensionsRequired;
+  if (options.read_skin_weights)
+    out.weighted = skin_weighted(model, rig.nodes, node_parent, options.limits, source);
   if (options.load_animations)
     out.animations = sample_animations(model, rig, out.skeleton, reader, options, source);
   return out;

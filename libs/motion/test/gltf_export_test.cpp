@@ -2,11 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -16,6 +18,7 @@
 #include "dancecraft/motion/forward_kinematics.hpp"
 #include "dancecraft/motion/gltf.hpp"
 #include "dancecraft/motion/humanoid_names.hpp"
+#include "dancecraft/motion/rig_structure.hpp"
 
 namespace dancecraft::motion {
 namespace {
@@ -144,6 +147,7 @@ TEST(GltfExport, AvatarsDanceTheCanonicalPoses) {
                               {"quaternius-rpg-monk.glb", false},
                               {"valid-black-m1-casual.glb", false},
                               {"quaternius-orc.glb", false},
+                              {"khronos-cesiumman.glb", false},
                               {"godette.vrm", true},
                               {"cryptovoxels.vrm", true},
                               {"vrm1-debug-robot.vrm", true}};
@@ -193,6 +197,15 @@ TEST(GltfExport, AvatarsDanceTheCanonicalPoses) {
       const HumanoidGuess g = guess_humanoid(names);
       for (int j = 0; j < kJointCount; ++j)
         joint[static_cast<std::size_t>(j)] = g.bone[static_cast<std::size_t>(j)];
+      if (!g.lacking.empty()) {
+        // Names no rule knows (CesiumMan): its shape, read off the skeleton played back.
+        std::vector<Transform> at_rest(static_cast<std::size_t>(back.skeleton.size()));
+        rest_pose(back.skeleton, at_rest);
+        std::vector<RigJoint> joints;
+        for (std::size_t k = 0; k < at_rest.size(); ++k)
+          joints.push_back({names[k], back.skeleton.parents[k], at_rest[k].translation, true});
+        joint = map_by_structure(joints, c.file).bone;
+      }
     }
     const auto has = [&](int j) { return joint[static_cast<std::size_t>(j)] >= 0; };
     std::vector<Transform> rest(static_cast<std::size_t>(back.skeleton.size()));
@@ -247,6 +260,63 @@ TEST(GltfExport, AvatarsDanceTheCanonicalPoses) {
               << " bytes\n";
   }
   EXPECT_GE(tested, 7);
+}
+
+// CesiumMan's COLLADA names ("Skeleton_torso_joint_1", "leg_joint_L_1") match no rule: its
+// bones come from its skeleton's shape, the bones the web client maps (web/test/
+// rig-structure.test.js), and the dance moves them.
+TEST(GltfExport, CesiumManDancesByItsSkeletonsShape) {
+  const fs::path path = kAvatars / "khronos-cesiumman.glb";
+  if (!fs::exists(path)) GTEST_SKIP() << "no " << path;
+  const std::string in = read(path);
+  const GlbExport e = export_glb(swinging_dance(), bytes_of(in), "CesiumMan");
+  EXPECT_FALSE(e.vrm_humanoid);
+  EXPECT_EQ(e.missing, (std::vector<int>{kUpperChest, kLeftShoulder, kRightShoulder}));
+  EXPECT_EQ(e.animated_bones, kJointCount - 3);
+  const json doc = glb_json(e.bytes);
+  std::set<std::string> rotated;
+  for (const json& ch : doc["animations"][0]["channels"])
+    if (ch["target"]["path"] == "rotation")
+      rotated.insert(doc["nodes"][ch["target"]["node"].get<std::size_t>()].value("name", ""));
+  for (const char* bone :
+       {"Skeleton_torso_joint_1", "Skeleton_neck_joint_2", "Skeleton_arm_joint_L__4_",
+        "Skeleton_arm_joint_R__3_", "leg_joint_L_2", "leg_joint_R_3", "leg_joint_R_5"})
+    EXPECT_TRUE(rotated.count(bone)) << bone;
+  // Played back, the left thigh is on the dancer's left and the left shin goes where the
+  // canonical one goes.
+  const GltfRig back = parse_glb(e.bytes, "CesiumMan dance");
+  ASSERT_EQ(back.animations[0].name, "dancecraft");
+  const Motion dance = swinging_dance();
+  const int thigh = back.skeleton.find("leg_joint_L_1"), knee = back.skeleton.find("leg_joint_L_2"),
+            other = back.skeleton.find("leg_joint_R_1");
+  ASSERT_TRUE(thigh >= 0 && knee >= 0 && other >= 0);
+  for (int f = 0; f < dance.num_frames; f += 5) {
+    const std::vector<Vec3> want = positions(skeleton(), dance, f),
+                            got = positions(back.skeleton, back.animations[0].motion, f);
+    const auto at = [&](int k) { return got[static_cast<std::size_t>(k)]; };
+    EXPECT_LT(angle_deg(at(knee) - at(thigh), want[kLeftLowerLeg] - want[kLeftUpperLeg]), 1.0f);
+    EXPECT_LT(angle_deg(at(thigh) - at(other), want[kLeftUpperLeg] - want[kRightUpperLeg]), 12.0f);
+  }
+}
+
+// Every avatar in the shared data exports: by its VRM humanoid, its bone names or its shape.
+TEST(GltfExport, EverySharedAvatarExports) {
+  if (!fs::exists(kAvatars)) GTEST_SKIP() << "no " << kAvatars;
+  const Motion dance = swinging_dance(4);
+  int exported = 0;
+  for (const auto& f : fs::directory_iterator(kAvatars)) {
+    const std::string ext = f.path().extension().string();
+    if (ext != ".glb" && ext != ".vrm") continue;
+    SCOPED_TRACE(f.path().filename().string());
+    const std::string in = read(f.path());
+    const GlbExport e = export_glb(dance, bytes_of(in), f.path().filename().string());
+    EXPECT_GE(e.animated_bones, 17);
+    for (const int j : required_humanoid_joints())
+      EXPECT_EQ(std::count(e.missing.begin(), e.missing.end(), j), 0) << joint_name(j);
+    EXPECT_EQ(parse_glb(e.bytes, "exported").animations.at(0).name, "dancecraft");
+    ++exported;
+  }
+  EXPECT_EQ(exported, 18);
 }
 
 // The weights of a "weights" channel's output accessor: frames x targets floats.
@@ -400,12 +470,17 @@ TEST(GltfExport, BadInputIsAnErrorNamingIt) {
   const std::string junk = "this is not a glb at all, not even close";
   EXPECT_NE(message([&] { export_glb(dance, bytes_of(junk), "junk.glb"); }).find("junk.glb"),
             std::string::npos);
-  // A figure whose bones have names no rule knows.
+  // A figure whose bones have names no rule knows dances by its shape; with no shape either
+  // (every bone at one point) it is refused for both.
   const std::vector<std::byte> m = mannequin_glb();
   json doc = glb_json(m);
   for (auto& n : doc["nodes"]) n["name"] = "bone";
+  EXPECT_EQ(export_glb(dance, with_json(m, doc), "anonymous.glb").animated_bones, kJointCount);
+  for (auto& n : doc["nodes"]) n["translation"] = {0.0, 0.0, 0.0};
   const std::string anon = message([&] { export_glb(dance, with_json(m, doc), "anonymous.glb"); });
   EXPECT_NE(anon.find("anonymous.glb: not a humanoid rig"), std::string::npos) << anon;
+  EXPECT_NE(anon.find("anonymous.glb: not a humanoid skeleton (no height)"), std::string::npos)
+      << anon;
   // Hips under a node scaled to nothing: the way into its frame cannot be inverted.
   doc = glb_json(m);
   doc["nodes"].push_back({{"name", "armature"}, {"scale", {0.0, 0.0, 0.0}}, {"children", {0}}});

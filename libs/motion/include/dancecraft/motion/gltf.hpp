@@ -44,6 +44,12 @@ struct GltfRig {
   // (extensions.VRM) or VRM 1.0 (extensions.VRMC_vrm); empty for a plain glTF.
   std::vector<std::pair<std::string, int>> humanoid;
   std::vector<std::string> extensions_required;
+  // Per joint, with GltfImportOptions::read_skin_weights (else empty): whether a vertex of a
+  // skinned mesh has weight on it (JOINTS_0 / WEIGHTS_0) or a mesh without a skin hangs from
+  // it (a rigid part: the nearest joint at or above the mesh's node). IK targets and control
+  // bones have none. All true when no skinned primitive has both attributes, and a skin whose
+  // weights cannot be read here (Draco, sparse, malformed) counts all its joints.
+  std::vector<bool> weighted;
 
   // Joint of a VRM humanoid bone, or -1.
   int humanoid_joint(std::string_view bone) const;
@@ -76,6 +82,7 @@ struct GltfImportOptions {
   // Sampling rate of every clip. Default: the key rate the file was baked at (e.g. 24).
   std::optional<float> fps;
   bool load_animations = true;
+  bool read_skin_weights = false;  // fills GltfRig::weighted
   GltfLimits limits;
 };
 
