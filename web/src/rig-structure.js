@@ -151,6 +151,7 @@ export function mapByStructure(joints, source = 'avatar') {
   const toeOf = (c) => {
     const floorY = pos[lowest(c)][1], reach = pos[c][1] - floorY;
     const floor = subtree(c).filter((k) => pos[k][1] - floorY < ANKLE_HEIGHT * 0.5 * reach);
+    if (floor.length === 0) fail('a leg reaches no joint below its hip');
     return floor.reduce((x, y) => (chainLength(c, y) > chainLength(c, x) ? y : x));
   };
   const legPaths = legs.map((c) => pathDown(c, toeOf(c)));

@@ -140,6 +140,11 @@ test('hostile or broken skeletons are refused with the source named, never a cra
     Array.from({ length: 20 }, (_, i) => ({ name: `c${i}`, parent: i - 1, position: [0, i * 0.1, 0] })),  // a rope
     Array.from({ length: 20 }, (_, i) => ({ name: `d${i}`, parent: -1, position: [i, 0, 0] })),  // no tree
   ];
+  // A leg whose first joint is its lowest (the chain turns back up): no joint at its floor.
+  const upturned = stick();
+  const thigh = upturned.findIndex((b) => b.parent === 0 && b.position[1] < 0.92);
+  upturned[thigh].position[1] = -0.2;
+  bad.push(upturned);
   for (const b of bad) assert.throws(() => mapByStructure(b, 'hostile.glb'), /hostile\.glb: not a humanoid skeleton/);
   assert.throws(() => mapRig([{ name: 'Cube', parent: -1, position: [0, 0, 0] }], 'box.glb'), /box\.glb/);
   // Big, with a loop deep in it: answered quickly.
