@@ -35,6 +35,21 @@ constexpr int kArrayBuffer = 34962;
 constexpr int kElementArrayBuffer = 34963;
 constexpr std::size_t kMaxNodes = 100'000;
 
+// The forearm's share of the hand's roll. The library carries pronation as the hand's roll
+// about the forearm (docs/motion.md, twist); left all at the wrist, the skin there pinches.
+// Half goes to the forearm bone, the page's FOREARM_ROLL_SHARE (web/src/retarget.js); the hand's
+// world rotation and every joint's place stay as the dance has them.
+constexpr float kForearmRollShare = 0.5f;
+
+// That share of `hand` (a local rotation under the forearm, whose bone runs along X), as a
+// roll about X; a bend of the wrist passes nothing on.
+Quat forearm_roll(const Quat& hand) {
+  const float n = std::hypot(hand.w(), hand.x());
+  if (n < 1e-6f) return Quat::Identity();  // a half-turn swing: no roll to speak of
+  const float half = kForearmRollShare * std::atan2(hand.x() / n, hand.w() / n);
+  return Quat(std::cos(half), std::sin(half), 0.0f, 0.0f);
+}
+
 // The new bytes of a file: appended to the BIN chunk, each piece on a 4-byte boundary.
 class BinWriter {
  public:
@@ -590,6 +605,9 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
         g[static_cast<std::size_t>(j)] =
             p < 0 ? local[0] : g[static_cast<std::size_t>(p)] * local[static_cast<std::size_t>(j)];
       }
+      // The forearm's share of the hand's roll, after the hands' own rotations were composed.
+      g[kLeftLowerArm] = g[kLeftLowerArm] * forearm_roll(local[kLeftHand]);
+      g[kRightLowerArm] = g[kRightLowerArm] * forearm_roll(local[kRightHand]);
       const Vec3& root = motion.root_translation[static_cast<std::size_t>(f)];
       const Vec3 hips_at(root.x() * out.scale, ground + root.y() * out.scale, root.z() * out.scale);
       for (const int n : order) {

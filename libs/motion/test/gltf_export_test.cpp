@@ -110,6 +110,33 @@ TEST(GltfExport, TheMannequinDancesExactlyTheCanonicalPoses) {
   }
 }
 
+TEST(GltfExport, TheForearmTakesHalfTheHandsRollAsThePageDoes) {
+  // The left hand rolled 80 degrees about the forearm, bent 30 at the wrist; all else at rest.
+  Motion m = Motion::with_size(2, kJointCount, 30.0f);
+  const float roll = deg_to_rad(80.0f);
+  for (int f = 0; f < 2; ++f) {
+    for (int j = 0; j < kJointCount; ++j) m.rotation(f, j) = Quat::Identity();
+    m.rotation(f, kLeftHand) = Quat(Eigen::AngleAxisf(roll, Vec3::UnitX())) *
+                               Quat(Eigen::AngleAxisf(deg_to_rad(30.0f), Vec3::UnitZ()));
+    m.root_translation[static_cast<std::size_t>(f)] = Vec3(0, 0.95f, 0);
+  }
+  const GltfRig back = parse_glb(export_glb(m).bytes, "rolled hand");
+  std::vector<Transform> w(static_cast<std::size_t>(back.skeleton.size())), rest(w.size());
+  forward_kinematics(back.skeleton, back.animations[0].motion, 0, w);
+  Motion still = back.animations[0].motion;
+  for (int j = 0; j < still.num_joints; ++j) still.rotation(0, j) = back.skeleton.rest_rotations[static_cast<std::size_t>(j)];
+  forward_kinematics(back.skeleton, still, 0, rest);
+  const auto at = [&](int j) { return static_cast<std::size_t>(back.skeleton.find(std::string(joint_name(j)))); };
+  const Quat forearm = w[at(kLeftLowerArm)].rotation * rest[at(kLeftLowerArm)].rotation.conjugate();
+  EXPECT_NEAR(2 * std::atan2(forearm.x(), forearm.w()), roll / 2, 1e-3f);
+  EXPECT_NEAR(std::hypot(forearm.y(), forearm.z()), 0.0f, 1e-4f);  // about the arm only
+  const Quat want_hand = m.rotation(0, kLeftHand);
+  EXPECT_LT(want_hand.angularDistance(w[at(kLeftHand)].rotation * rest[at(kLeftHand)].rotation.conjugate()), 1e-3f);
+  for (int j = 0; j < kJointCount; ++j)  // every joint where the dance puts it
+    EXPECT_LT((w[at(j)].translation - positions(skeleton(), m, 0)[static_cast<std::size_t>(j)]).norm(), 1e-4f) << joint_name(j);
+  EXPECT_LT(w[at(kRightLowerArm)].rotation.angularDistance(rest[at(kRightLowerArm)].rotation), 1e-4f);
+}
+
 TEST(GltfExport, TheMannequinAtRestIsASkinnedFigure) {
   const std::vector<std::byte> glb = mannequin_glb();
   const json doc = glb_json(glb);
