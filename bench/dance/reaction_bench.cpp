@@ -161,8 +161,8 @@ int main(int argc, char** argv) {
       // idle-to-idle transitions at a segment's end are not reactions.
       for (const auto& e : r.events) {
         const double t = static_cast<double>(e.frame) / 30.0;
-        if (danced < 0 && t >= t_on && e.reason == "music started") danced = t - t_on;
-        if (idle < 0 && t >= t_off && e.reason == "silence") idle = t - t_off;
+        if (danced < 0 && t >= t_on && e.reason == synth::SwitchReason::kMusicStarted) danced = t - t_on;
+        if (idle < 0 && t >= t_off && e.reason == synth::SwitchReason::kSilence) idle = t - t_off;
       }
       if (danced >= 0) danced_all.push_back(danced);
       if (idle >= 0) idle_all.push_back(idle);
@@ -189,7 +189,7 @@ int main(int argc, char** argv) {
       double reacted_without = -1;
       for (const auto& e : w.dance(audio, 1, false).events) {
         const double t = static_cast<double>(e.frame) / 30.0;
-        if (reacted_without < 0 && t >= cut && e.reason == "tempo") reacted_without = t - cut;
+        if (reacted_without < 0 && t >= cut && e.reason == synth::SwitchReason::kTempo) reacted_without = t - cut;
       }
       // heard: the analyzer's tempo reaches the new song's; cut heard: its Descriptor::cut;
       // reacted: the dancer's first jump for the change itself ("cut" or "tempo"); any jump:
@@ -201,7 +201,8 @@ int main(int argc, char** argv) {
           if (found.first < 0 && d.time_s >= at && d.cut) found.first = d.time_s - at;
         for (const auto& e : run.events) {
           const double t = static_cast<double>(e.frame) / 30.0;
-          if (found.second < 0 && t >= at && (e.reason == "cut" || e.reason == "tempo")) found.second = t - at;
+          const bool answer = e.reason == synth::SwitchReason::kCut || e.reason == synth::SwitchReason::kTempo;
+          if (found.second < 0 && t >= at && answer) found.second = t - at;
         }
         return found;
       };

@@ -164,7 +164,7 @@ ItemResult run_item(const Context& c, const analysis::CorpusItem& item) {
       const double start = static_cast<double>(ev[i].frame) / 30.0;
       if (!in_span(start)) continue;
       ++t.transitions;
-      if (ev[i].reason == "cut") ++t.dancer_cuts;
+      if (ev[i].reason == synth::SwitchReason::kCut) ++t.dancer_cuts;
       // The segment this transition led into, while dancing, up to the next transition.
       const bool into_dance = ev[i].to_segment >= 0 && static_cast<std::size_t>(ev[i].to_segment) < c.segments.size() &&
                               !c.segments[static_cast<std::size_t>(ev[i].to_segment)].idle;

@@ -237,7 +237,7 @@ void run(const DanceOptions& o) {
   j["timeline"] = timeline;
   j["transitions"] = nlohmann::json::array();
   for (const synth::TransitionEvent& e : dancer.transitions())
-    j["transitions"].push_back({{"frame", e.frame}, {"time_s", e.frame / fps}, {"reason", e.reason},
+    j["transitions"].push_back({{"frame", e.frame}, {"time_s", e.frame / fps}, {"reason", synth::reason_text(e)},
                                 {"from_segment", e.from_segment}, {"to_segment", e.to_segment},
                                 {"learned", e.learned}});
   j["music"] = nlohmann::json::array();

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <numeric>
 
 namespace dancecraft::synth {
 
@@ -113,9 +115,9 @@ float SegmentLookup::style_weight(const Segment& s, const analysis::Descriptor& 
   return heard > 0 ? weight + heard : 1.0f;
 }
 
-std::vector<float> SegmentLookup::style_weights(const analysis::Descriptor& d) const {
+void SegmentLookup::style_weights(const analysis::Descriptor& d, std::vector<float>& weight) const {
   // The same sums, in the same order, as style_weight(), so a pick is the same either way.
-  std::vector<float> weight(styles_.size(), 0.0f);
+  weight.assign(styles_.size(), 0.0f);
   float heard = 0;
   for (std::size_t g = 0; g < analysis::kGenreNames.size(); ++g) {
     const float score = d.genre[g];
@@ -127,15 +129,22 @@ std::vector<float> SegmentLookup::style_weights(const analysis::Descriptor& d) c
     }
   }
   for (float& w : weight) w = heard > 0 ? w + heard : 1.0f;
-  return weight;
 }
 
 std::vector<int> SegmentLookup::candidates(const analysis::Descriptor& d) const {
+  std::vector<int> out, kept;
+  candidates(d, out, kept);
+  return out;
+}
+
+void SegmentLookup::candidates(const analysis::Descriptor& d, std::vector<int>& out, std::vector<int>& kept) const {
   const std::vector<Segment>& all = *segments_;
-  if (d.type == analysis::MusicType::kNone) return idle_;
+  if (d.type == analysis::MusicType::kNone) {
+    out.assign(idle_.begin(), idle_.end());
+    return;
+  }
   // Dance, not its standing-still stretches (those are idle material).
-  std::vector<int> out = dance_;
-  std::vector<int> kept;
+  out.assign(dance_.begin(), dance_.end());
   kept.reserve(out.size());
   const auto narrow = [&](auto keep) {
     kept.clear();
@@ -156,18 +165,49 @@ std::vector<int> SegmentLookup::candidates(const analysis::Descriptor& d) const 
   // same place among the library's dance energies.
   const float target = std::clamp(d.energy, 0.0f, 1.0f);
   narrow([&](int i) { return std::abs(rank_[static_cast<std::size_t>(i)] - target) <= options_.energy_window; });
-  return out;
+}
+
+std::size_t discrete_draw(std::span<double> weights, std::mt19937_64& rng) {
+  // libstdc++'s discrete_distribution: fewer than two weights draw nothing and give 0; else
+  // the weights over their sum, their partial sums with the last set to 1, and the first of
+  // those not below a canonical double.
+  if (weights.size() < 2) return 0;
+  const double sum = std::accumulate(weights.begin(), weights.end(), 0.0);
+  for (double& w : weights) w = w / sum;
+  std::partial_sum(weights.begin(), weights.end(), weights.begin());
+  weights.back() = 1.0;
+  const double p = std::generate_canonical<double, std::numeric_limits<double>::digits>(rng);
+  return static_cast<std::size_t>(std::lower_bound(weights.begin(), weights.end(), p) - weights.begin());
+}
+
+SegmentLookup::PickScratch SegmentLookup::pick_scratch() const {
+  PickScratch s;
+  const std::size_t n = std::max(idle_.size(), dance_.size());
+  s.candidates.reserve(n);
+  s.kept.reserve(n);
+  s.weights.reserve(n);
+  s.style_weights.reserve(styles_.size());
+  return s;
 }
 
 int SegmentLookup::pick(const analysis::Descriptor& d, std::mt19937_64& rng, std::span<const int> play_counts,
                         std::span<const float> unseen, std::span<const float> affinity) const {
-  const std::vector<int> c = candidates(d);
+  PickScratch scratch;
+  return pick(d, rng, scratch, play_counts, unseen, affinity);
+}
+
+int SegmentLookup::pick(const analysis::Descriptor& d, std::mt19937_64& rng, PickScratch& scratch,
+                        std::span<const int> play_counts, std::span<const float> unseen,
+                        std::span<const float> affinity) const {
+  candidates(d, scratch.candidates, scratch.kept);
+  const std::vector<int>& c = scratch.candidates;
   if (c.empty()) return -1;
-  const std::vector<float> by_style = d.type == analysis::MusicType::kNone ? std::vector<float>{} : style_weights(d);
-  std::vector<double> weights;
-  weights.reserve(c.size());
+  const bool by_style = d.type != analysis::MusicType::kNone && !styles_.empty();
+  if (by_style) style_weights(d, scratch.style_weights);
+  std::vector<double>& weights = scratch.weights;
+  weights.clear();
   for (int i : c) {
-    double w = by_style.empty() ? 1.0 : by_style[style_of_[static_cast<std::size_t>(i)]];
+    double w = by_style ? scratch.style_weights[style_of_[static_cast<std::size_t>(i)]] : 1.0;
     // (1 + 0)^p is 1: most segments have not played, and pow costs.
     if (static_cast<std::size_t>(i) < play_counts.size() && play_counts[static_cast<std::size_t>(i)] != 0)
       w /= std::pow(1.0 + play_counts[static_cast<std::size_t>(i)], static_cast<double>(options_.repeat_penalty));
@@ -176,8 +216,7 @@ int SegmentLookup::pick(const analysis::Descriptor& d, std::mt19937_64& rng, std
     if (static_cast<std::size_t>(i) < affinity.size()) w *= affinity[static_cast<std::size_t>(i)];
     weights.push_back(w);
   }
-  std::discrete_distribution<std::size_t> choose(weights.begin(), weights.end());
-  return c[choose(rng)];
+  return c[discrete_draw(weights, rng)];
 }
 
 }  // namespace dancecraft::synth

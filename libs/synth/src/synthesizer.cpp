@@ -20,12 +20,15 @@ constexpr int kGap = inbetween::TransitionGenerator::kGap;
 constexpr int kFuture = inbetween::TransitionGenerator::kFuture;
 
 // Reactions (music started, silence, a cut) are planned at once, without waiting for a beat.
-bool is_reaction(std::string_view reason) { return reason == "music started" || reason == "silence" || reason == "cut"; }
+bool is_reaction(SwitchReason reason) {
+  return reason == SwitchReason::kMusicStarted || reason == SwitchReason::kSilence || reason == SwitchReason::kCut;
+}
 
 // Jumps picked for the music as it was, which a cut in the music makes stale: the random
 // ones, a segment's end, a tempo change.
-bool picked_for_old_music(std::string_view reason) {
-  return reason == "random" || reason == "segment end" || reason == "tempo" || reason == "meter";
+bool picked_for_old_music(SwitchReason reason) {
+  return reason == SwitchReason::kRandom || reason == SwitchReason::kSegmentEnd || reason == SwitchReason::kTempo ||
+         reason == SwitchReason::kMeter;
 }
 
 // The rotation about +Y that turns floor direction `from` onto `to`.
@@ -80,12 +83,43 @@ struct Stretch {
   float breath = 0;  // the idle layer's amplitude, 0 when not idle
   int frames = 0;
 
+  Pose frame(int i) const {
+    Pose p = sample_clip(*clip, begin, position + rate * static_cast<float>(i), at);
+    add_breath(p, frame0 + i, breath);
+    return p;
+  }
   void append_to(std::vector<Pose>& out) const {
-    for (int i = 0; i < frames; ++i) {
-      Pose p = sample_clip(*clip, begin, position + rate * static_cast<float>(i), at);
-      add_breath(p, frame0 + i, breath);
-      out.push_back(p);
-    }
+    for (int i = 0; i < frames; ++i) out.push_back(frame(i));
+  }
+};
+
+// A transition's computation, handed to the worker with all it needs by value: the frame
+// clock's thread then allocates only in the hand-off itself (TransitionWorker::submit: the
+// std::function's copy of this job, the packaged_task's state), not for the frames shown.
+struct TransitionJob {
+  std::shared_ptr<const inbetween::TransitionGenerator> generator;
+  std::array<Pose, kPast> past;  // the first past_frames: shown, or (interrupting) to show
+  int past_frames = 0;
+  Stretch lead;    // the lead frames the playing segment will still show (none interrupting)
+  Stretch target;  // the new segment's first frames
+  int seam_blend_frames = 0;
+  bool plant_feet = false;
+
+  motion::Motion operator()() const {
+    std::vector<Pose> frames;
+    frames.reserve(kPast);
+    frames.assign(past.begin(), past.begin() + past_frames);
+    lead.append_to(frames);
+    std::vector<Pose> future;
+    future.reserve(kFuture);
+    target.append_to(future);
+    const motion::Motion p = to_motion(frames), t = to_motion(future);
+    motion::Motion gap = generator->generate(p, t);
+    // Feet first: the blend then smooths what pinning changed at the seams (the other
+    // order: seams 1.19x, skating 4.3x).
+    if (plant_feet) plant_transition_feet(p, gap, t);
+    if (seam_blend_frames > 0) inbetween::blend_seams(p, gap, t, {.frames = seam_blend_frames});
+    return gap;
   }
 };
 
@@ -100,6 +134,27 @@ std::string_view to_string(Activity a) {
   return "?";
 }
 
+std::string_view to_string(SwitchReason r) {
+  switch (r) {
+    case SwitchReason::kMusicStarted: return "music started";
+    case SwitchReason::kSilence: return "silence";
+    case SwitchReason::kCut: return "cut";
+    case SwitchReason::kTempo: return "tempo";
+    case SwitchReason::kMeter: return "meter";
+    case SwitchReason::kRandom: return "random";
+    case SwitchReason::kSegmentEnd: return "segment end";
+    case SwitchReason::kRoutine: return "routine";
+    case SwitchReason::kRoutineEnd: return "routine end";
+    case SwitchReason::kRoutineLost: return "routine lost";
+  }
+  return "?";
+}
+
+std::string reason_text(const TransitionEvent& e) {
+  if (e.reason == SwitchReason::kRoutine) return "routine:" + e.routine;
+  return std::string(to_string(e.reason));
+}
+
 // A transition being computed on the worker: where and how the target segment will play.
 struct Synthesizer::Planned {
   std::future<motion::Motion> frames;
@@ -110,7 +165,8 @@ struct Synthesizer::Planned {
   Vec3 offset = Vec3::Zero();
   float rate = 1.0f;
   float tempo = 0;
-  std::string reason;
+  SwitchReason reason = SwitchReason::kSegmentEnd;
+  std::string routine;  // kRoutine: its name
   // Cuts a showing transition short: its past ends with that transition's frames up to the
   // switch, so it can only start exactly at switch_frame.
   bool interrupts = false;
@@ -140,11 +196,23 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
       fail("synthesizer", "a segment does not name a canonical clip of the library");
   options_.lead_frames = std::clamp(options_.lead_frames, 1, kPast);
   play_counts_.assign(segments.size(), 0);
+  // What the frame clock's thread fills, sized once, so that next_frame() allocates nothing
+  // (the test SynthesizerAllocations): pick()'s and idle_pose_affinity()'s buffers, the gap,
+  // the dropped jobs, rejoin_late()'s motions, and room for the first switches (update()
+  // makes more before they are needed).
+  pick_scratch_ = lookup_.pick_scratch();
+  affinity_.reserve(segments.size());
+  gap_.reserve(static_cast<std::size_t>(kGap));
+  abandoned_.reserve(4);
+  events_.reserve(64);
+  late_shown_ = motion::Motion::with_size(2, kJoints, 30.0f);
+  late_target_ = motion::Motion::with_size(2, kJoints, 30.0f);
   // The first frame of every idle segment, for idle_pose_sigma: joint-major, then w/x/y/z,
   // then segment.
   for (std::size_t i = 0; i < segments.size(); ++i)
     if (segments[i].idle) idle_ids_.push_back(static_cast<int>(i));
   const std::size_t idle_count = idle_ids_.size();
+  idle_distance_.reserve(idle_count);
   idle_first_.resize(static_cast<std::size_t>(kJoints - 1) * 4 * idle_count);
   for (std::size_t k = 0; k < idle_count; ++k) {
     const Segment& s = segments[static_cast<std::size_t>(idle_ids_[k])];
@@ -190,7 +258,7 @@ void Synthesizer::cancel_planned() {
   // The worker cannot be stopped; its answer is dropped when it comes. It is kept to count
   // the dropped jobs still computing (update() allows one).
   abandoned_.push_back(std::move(planned_->frames));
-  planned_.reset();
+  spare_plan_ = std::move(planned_);
 }
 
 std::span<const float> Synthesizer::idle_pose_affinity() {
@@ -223,7 +291,7 @@ int Synthesizer::pick(const analysis::Descriptor& d) {
   const bool match_pose = d.type == analysis::MusicType::kNone && options_.idle_pose_sigma > 0 &&
                           !history_.empty() && !idle_ids_.empty();
   const std::span<const float> affinity = match_pose ? idle_pose_affinity() : std::span<const float>{};
-  const int i = lookup_.pick(d, rng_, play_counts_, unseen_, affinity);
+  const int i = lookup_.pick(d, rng_, pick_scratch_, play_counts_, unseen_, affinity);
   if (i >= 0) ++play_counts_[static_cast<std::size_t>(i)];
   return i;
 }
@@ -296,7 +364,7 @@ void Synthesizer::choose_rate() {
   rate_ = std::clamp(base * steer, lo, hi);
 }
 
-void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_lead) {
+void Synthesizer::plan_transition(int to_segment, SwitchReason reason, int exact_lead) {
   // Silence, music or a cut may cut a showing transition short (update()); nothing else
   // plans during one.
   const bool interrupt = !gap_.empty();
@@ -330,32 +398,31 @@ void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_
   // what is cheap is done here, on the frame clock's thread: the shown frames are copied, and
   // one pose (the last of the lead, where the target is placed) is sampled. The worker samples
   // the other lead frames and the target's (TransitionWorker's first comment).
-  std::vector<Pose> past;
-  past.reserve(kPast);
+  TransitionJob job;
   const int from_history = kPast - lead;
   const int have = static_cast<int>(history_.size());
   for (int i = 0; i < from_history; ++i) {
     const int h = have - from_history + i;
-    past.push_back(h >= 0 ? history_[static_cast<std::size_t>(h)]
-                          : (have > 0 ? history_.front() : sample(segment_, position_)));
+    job.past[static_cast<std::size_t>(job.past_frames++)] =
+        h >= 0 ? history_[static_cast<std::size_t>(h)] : (have > 0 ? history_.front() : sample(segment_, position_));
   }
   const std::int64_t now = frame_;
-  Stretch lead_frames;
   Pose last_lead;
   if (interrupt) {  // the transition's own next frames, as they will show
-    past.insert(past.end(), gap_.begin() + static_cast<std::ptrdiff_t>(gap_index_),
-                gap_.begin() + static_cast<std::ptrdiff_t>(gap_index_) + lead);
-    last_lead = past.back();
+    std::copy(gap_.begin() + static_cast<std::ptrdiff_t>(gap_index_),
+              gap_.begin() + static_cast<std::ptrdiff_t>(gap_index_) + lead, job.past.begin() + job.past_frames);
+    job.past_frames += lead;
+    last_lead = job.past[static_cast<std::size_t>(job.past_frames - 1)];
   } else {
     const Segment& from = segment_at(segment_);
-    lead_frames = {.clip = &library_->clips[static_cast<std::size_t>(from.clip)].motion,
-                   .begin = from.begin,
-                   .position = position_,
-                   .rate = rate_,
-                   .at = {yaw_, anchor_, offset_},
-                   .frame0 = now,
-                   .breath = activity_ == Activity::kIdle ? options_.idle_breath : 0.0f,
-                   .frames = lead};
+    job.lead = {.clip = &library_->clips[static_cast<std::size_t>(from.clip)].motion,
+                .begin = from.begin,
+                .position = position_,
+                .rate = rate_,
+                .at = {yaw_, anchor_, offset_},
+                .frame0 = now,
+                .breath = activity_ == Activity::kIdle ? options_.idle_breath : 0.0f,
+                .frames = lead};
     last_lead = sample(segment_, position_ + rate_ * static_cast<float>(lead - 1));
     frame_ = now + lead - 1;
     add_idle_layer(last_lead);
@@ -363,10 +430,13 @@ void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_
   }
   // Target: the new segment's first frames, placed where and as the dancer faces at the end
   // of the past, at the rate it will play.
-  auto plan = std::make_unique<Planned>();
+  std::unique_ptr<Planned> plan = spare_plan_ ? std::move(spare_plan_) : std::make_unique<Planned>();
+  *plan = Planned{};
   plan->to_segment = to_segment;
   plan->switch_frame = now + lead;
-  plan->reason = std::move(reason);
+  plan->reason = reason;
+  // (Routines are entered from update(), off the frame clock: the name may allocate.)
+  if (reason == SwitchReason::kRoutine) plan->routine = routines_[static_cast<std::size_t>(routine_)].name;
   plan->tempo = music_.tempo_bpm;
   plan->interrupts = interrupt;
   const Quat keep_yaw = yaw_;
@@ -386,31 +456,22 @@ void Synthesizer::plan_transition(int to_segment, std::string reason, int exact_
   plan->offset = offset_;
   plan->rate = rate_;
   const Segment& to = segment_at(to_segment);
-  const Stretch target = {.clip = &library_->clips[static_cast<std::size_t>(to.clip)].motion,
-                          .begin = to.begin,
-                          .position = 0,
-                          .rate = rate_,
-                          .at = {yaw_, anchor_, offset_},
-                          .frame0 = now + lead + kGap,
-                          .breath = to.idle ? options_.idle_breath : 0.0f,
-                          .frames = kFuture};
+  job.target = {.clip = &library_->clips[static_cast<std::size_t>(to.clip)].motion,
+                .begin = to.begin,
+                .position = 0,
+                .rate = rate_,
+                .at = {yaw_, anchor_, offset_},
+                .frame0 = now + lead + kGap,
+                .breath = to.idle ? options_.idle_breath : 0.0f,
+                .frames = kFuture};
   yaw_ = keep_yaw, anchor_ = keep_anchor, offset_ = keep_offset;
   segment_ = keep_segment, activity_ = keep_activity, rate_ = keep_rate;
   position_ = keep_position, segment_seconds_ = keep_seconds;
-  plan->frames = worker_->submit([generator = transitions_, past = std::move(past), lead_frames, target,
-                                  k = options_.seam_blend_frames, feet = options_.plant_feet]() mutable {
-    lead_frames.append_to(past);
-    std::vector<Pose> future;
-    future.reserve(kFuture);
-    target.append_to(future);
-    const motion::Motion p = to_motion(past), t = to_motion(future);
-    motion::Motion gap = generator->generate(p, t);
-    // Feet first: the blend then smooths what pinning changed at the seams (the other
-    // order: seams 1.19x, skating 4.3x).
-    if (feet) plant_transition_feet(p, gap, t);
-    if (k > 0) inbetween::blend_seams(p, gap, t, {.frames = k});
-    return gap;
-  });
+  job.generator = transitions_;
+  job.seam_blend_frames = options_.seam_blend_frames;
+  job.plant_feet = options_.plant_feet;
+  // The one step that allocates on this thread: the hand-off to the worker.
+  plan->frames = worker_->submit(std::move(job));
   planned_ = std::move(plan);
   ++plans_made_;
 }
@@ -448,7 +509,7 @@ bool Synthesizer::update_routine() {
     // Silence is answered at once, as out of improvisation: the locator's 8 s window goes on
     // matching the song for seconds after it stops.
     if (!heard_music_) {
-      plan_transition(pick(music_), "silence");
+      plan_transition(pick(music_), SwitchReason::kSilence);
       return true;
     }
     const bool located = song && song_->track == r.track;
@@ -462,7 +523,7 @@ bool Synthesizer::update_routine() {
     const bool after_cut = last_cut_s_ >= 0 && music_.time_s - last_cut_s_ <= options_.routine_cut_window_s;
     const double grace = after_cut ? options_.routine_cut_grace_s : options_.routine_grace_s;
     if (now - song_seen_s_ > grace || std::abs(error) > 30.0) {
-      plan_transition(pick(music_), "routine lost");
+      plan_transition(pick(music_), SwitchReason::kRoutineLost);
       return true;
     }
     // Follow the song: half the error out over the next hop (9 frames).
@@ -470,7 +531,7 @@ bool Synthesizer::update_routine() {
     rate_ = std::clamp(static_cast<float>(1.0 + 0.5 * error / 9.0), 1.0f - m, 1.0f + m);
     // Leave so that the exit transition's first frame is the range's end.
     const int left = static_cast<int>(std::lround((r.end_s - at) * 30.0));
-    if (left <= kPast) plan_transition(pick(music_), "routine end", std::max(left, options_.lead_frames));
+    if (left <= kPast) plan_transition(pick(music_), SwitchReason::kRoutineEnd, std::max(left, options_.lead_frames));
     return true;
   }
   // No entry in silence either, though the locator may still place the song's last seconds.
@@ -502,7 +563,7 @@ bool Synthesizer::update_routine() {
     routine_segment_ = std::move(s);
     routine_ = static_cast<int>(i);
     song_seen_s_ = now;
-    plan_transition(routine_index(), "routine:" + r.name, lead);
+    plan_transition(routine_index(), SwitchReason::kRoutine, lead);
     return true;
   }
   if (soon) choose_rate();
@@ -510,6 +571,8 @@ bool Synthesizer::update_routine() {
 }
 
 void Synthesizer::update(const analysis::Descriptor& heard) {
+  // Room for the switches to come, made at a hop so that no switch frame grows the record.
+  if (events_.capacity() - events_.size() < 4) events_.reserve(2 * events_.capacity() + 4);
   music_ = gate_.apply(heard);
   const analysis::Descriptor& d = music_;
   face_.update(d, activity_ != Activity::kIdle);
@@ -534,7 +597,7 @@ void Synthesizer::update(const analysis::Descriptor& heard) {
   if (!planned_ && !gap_.empty() && !gap_interrupted_ && abandoned_.empty() && segment_ != routine_index() &&
       segment_at(segment_).idle == heard_music_ &&
       gap_.size() - gap_index_ > static_cast<std::size_t>(options_.lead_frames))
-    plan_transition(pick(d), heard_music_ ? "music started" : "silence");
+    plan_transition(pick(d), heard_music_ ? SwitchReason::kMusicStarted : SwitchReason::kSilence);
   // A cut while a jump picked for the old music waits for its beat, or shows: that jump is
   // left and the cut answered at the lead. Waiting for its end and then for the new segment's
   // min_cut_segment_s took up to 2.3 s (bench_reaction).
@@ -544,14 +607,14 @@ void Synthesizer::update(const analysis::Descriptor& heard) {
     if (!planned_ && !gap_.empty() && !events_.empty() && picked_for_old_music(events_.back().reason) &&
         segment_seconds_ >= options_.min_cut_segment_s &&
         gap_.size() - gap_index_ > static_cast<std::size_t>(options_.lead_frames))
-      plan_transition(pick(d), "cut");
+      plan_transition(pick(d), SwitchReason::kCut);
   }
   if (planned_ || !gap_.empty()) return;  // one transition at a time
   if (update_routine()) return;
   if (activity_ == Activity::kIdle && heard_music_) {
-    plan_transition(pick(d), "music started");
+    plan_transition(pick(d), SwitchReason::kMusicStarted);
   } else if (activity_ == Activity::kDance && !heard_music_) {
-    plan_transition(pick(d), "silence");
+    plan_transition(pick(d), SwitchReason::kSilence);
   } else if (activity_ == Activity::kDance && heard_music_) {
     const float bars = static_cast<float>(segment_seconds_) * std::max(d.tempo_bpm, 60.0f) / 240.0f;
     const bool tempo_moved = d.tempo_bpm > 0 && segment_tempo_ > 0 &&
@@ -563,17 +626,17 @@ void Synthesizer::update(const analysis::Descriptor& heard) {
     if (cut_heard_s_ >= 0 && options_.react_to_cuts && segment_seconds_ >= options_.min_cut_segment_s) {
       // The music changed (a song cut, or a section inside one): move on at once. The target
       // is picked for the tempo heard so far; a "tempo" jump follows if the new song's differs.
-      plan_transition(pick(d), "cut");
+      plan_transition(pick(d), SwitchReason::kCut);
     } else if (tempo_moved && segment_seconds_ >= options_.min_segment_s &&
                !lookup_.tempo_fits((*segments_)[static_cast<std::size_t>(segment_)], d.tempo_bpm)) {
-      plan_transition(pick(d), "tempo");
+      plan_transition(pick(d), SwitchReason::kTempo);
     } else if (segment_seconds_ >= options_.min_segment_s && lookup_.offers_meter(d) &&
                !lookup_.meter_fits((*segments_)[static_cast<std::size_t>(segment_)], d)) {
       // Triple time heard while a 4/4 dance plays, or the other way round.
-      plan_transition(pick(d), "meter");
+      plan_transition(pick(d), SwitchReason::kMeter);
     } else if (bars >= options_.min_bars && !(*segments_)[static_cast<std::size_t>(segment_)].plays_to_end &&
                coin(rng_) < options_.jump_probability) {
-      plan_transition(pick(d), "random");
+      plan_transition(pick(d), SwitchReason::kRandom);
     } else {
       choose_rate();
     }
@@ -612,8 +675,17 @@ void Synthesizer::rejoin_late(motion::Motion& gap) {
   late_frames_ += planned_->late_frames;
   if (history_.size() < 2) return;
   const int skip = std::clamp(planned_->late_frames, 0, gap.num_frames - 20);
-  if (skip > 0) gap = gap.slice(skip, gap.num_frames);
-  std::vector<Pose> shown(history_.end() - 2, history_.end());
+  if (skip > 0) {  // gap.slice(skip, num_frames), in place
+    const auto joints = static_cast<std::ptrdiff_t>(gap.num_joints);
+    gap.rotations.erase(gap.rotations.begin(), gap.rotations.begin() + skip * joints);
+    gap.root_translation.erase(gap.root_translation.begin(), gap.root_translation.begin() + skip);
+    if (!gap.joint_translation.empty())
+      gap.joint_translation.erase(gap.joint_translation.begin(), gap.joint_translation.begin() + skip * joints);
+    gap.num_frames -= skip;
+  }
+  // The last two frames shown, and the target's first two (into motions made once).
+  write_pose(history_[history_.size() - 2], late_shown_, 0);
+  write_pose(history_.back(), late_shown_, 1);
   const Segment& to = segment_at(planned_->to_segment);
   const Stretch head = {.clip = &library_->clips[static_cast<std::size_t>(to.clip)].motion,
                         .begin = to.begin,
@@ -623,9 +695,8 @@ void Synthesizer::rejoin_late(motion::Motion& gap) {
                         .frame0 = planned_->switch_frame + kGap,
                         .breath = to.idle ? options_.idle_breath : 0.0f,
                         .frames = 2};
-  std::vector<Pose> target;
-  head.append_to(target);
-  inbetween::blend_seams(to_motion(shown), gap, to_motion(target), {.frames = 10});
+  for (int i = 0; i < head.frames; ++i) write_pose(head.frame(i), late_target_, i);
+  inbetween::blend_seams(late_shown_, gap, late_target_, {.frames = 10});
 }
 
 void Synthesizer::mark_shown(int clip, int frame) {
@@ -649,7 +720,7 @@ Pose Synthesizer::next_frame() {
     // Live, its worker late: starting it later would jump back to the frame it was planned
     // from. The showing transition plays out instead, and its end answers the silence; a cut
     // is held again, to be answered once the segment has shown min_cut_segment_s.
-    if (planned_->reason == "cut") cut_heard_s_ = music_.time_s;
+    if (planned_->reason == SwitchReason::kCut) cut_heard_s_ = music_.time_s;
     cancel_planned();
   }
   if (planned_ && !planned_->interrupts && !switch_due && frame_ >= planned_->switch_frame) ++planned_->late_frames;
@@ -677,7 +748,8 @@ Pose Synthesizer::next_frame() {
       std::copy(m.frame(f).begin(), m.frame(f).end(), gap_[static_cast<std::size_t>(f)].rotations.begin());
       gap_[static_cast<std::size_t>(f)].root = m.root_translation[static_cast<std::size_t>(f)];
     }
-    events_.push_back({frame_, segment_, planned_->to_segment, planned_->reason, transitions_->learned()});
+    events_.push_back({frame_, segment_, planned_->to_segment, planned_->reason, transitions_->learned(),
+                       std::move(planned_->routine)});
     gap_interrupted_ = planned_->interrupts;
     // The new segment starts right after the gap, placed as planned.
     segment_ = planned_->to_segment;
@@ -686,7 +758,7 @@ Pose Synthesizer::next_frame() {
     yaw_ = planned_->yaw, anchor_ = planned_->anchor, offset_ = planned_->offset;
     rate_ = planned_->rate;
     segment_tempo_ = planned_->tempo;
-    planned_.reset();
+    spare_plan_ = std::move(planned_);
     activity_ = Activity::kTransition;
     shown_clip_ = shown_frame_ = -1;
     out = gap_[gap_index_++];
@@ -696,23 +768,22 @@ Pose Synthesizer::next_frame() {
   }
   out.face = face_.next_frame();
   history_.push_back(out);
-  if (history_.size() > static_cast<std::size_t>(kPast)) history_.pop_front();
   ++frame_;
   if (gap_ended_) {
     gap_ended_ = false;
     if (segment_ == routine_index()) {
       // A routine follows the song, not the music type (update_routine decides).
     } else if (activity_ == Activity::kIdle && heard_music_) {
-      plan_transition(pick(music_), "music started");
+      plan_transition(pick(music_), SwitchReason::kMusicStarted);
     } else if (activity_ == Activity::kDance && !heard_music_) {
-      plan_transition(pick(music_), "silence");
+      plan_transition(pick(music_), SwitchReason::kSilence);
     }
   }
   if (segment_ending_) {
     segment_ending_ = false;
     analysis::Descriptor d = music_;  // the same kind: idle stays idle
     if (activity_ == Activity::kIdle) d.type = analysis::MusicType::kNone;
-    plan_transition(pick(d), "segment end");
+    plan_transition(pick(d), SwitchReason::kSegmentEnd);
   }
   return out;
 }

@@ -9,7 +9,10 @@
 
 namespace dancecraft::synth {
 
-TransitionWorker::TransitionWorker() : thread_([this] { loop(); }) {}
+TransitionWorker::TransitionWorker() {
+  jobs_.reserve(16);
+  thread_ = std::thread([this] { loop(); });
+}
 
 TransitionWorker::~TransitionWorker() {
   {
@@ -46,7 +49,7 @@ void TransitionWorker::loop() {
       wake_.wait(lock, [this] { return stopping_ || !jobs_.empty(); });
       if (jobs_.empty()) return;  // stopping, and nothing left to finish
       task = std::move(jobs_.front());
-      jobs_.pop_front();
+      jobs_.erase(jobs_.begin());
     }
     task();  // an exception is stored in the task's future
   }

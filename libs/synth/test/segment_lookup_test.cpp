@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <map>
+#include <numeric>
+#include <random>
 
 #include "synth_test_clips.hpp"
 
@@ -165,6 +168,43 @@ TEST(SegmentLookup, RepeatsWeighLessAndUnseenFramesWeighMore) {
   const double fresh = share(plays, unseen, b);
   EXPECT_NEAR(fresh, 11.0 / (11.0 + 1.0 * (static_cast<double>(c.size()) - 1)), 0.03);
   EXPECT_GT(fresh, 3 * even);
+}
+
+// A pick draws as std::discrete_distribution did before (so a seed dances as it did), without
+// allocating: the same index and the same numbers taken from the generator, for weights of
+// every spread, one weight and zeros included.
+TEST(SegmentLookup, DiscreteDrawIsTheStandardDistributionsDraw) {
+  std::mt19937_64 make(7);
+  for (int trial = 0; trial < 2000; ++trial) {
+    const std::size_t n = 1 + make() % 40;
+    std::vector<double> w(n);
+    for (double& x : w) {
+      const auto r = make() % 8;
+      x = r == 0 ? 0.0 : std::ldexp(static_cast<double>(make() % 1000 + 1), -static_cast<int>(make() % 30));
+    }
+    if (std::accumulate(w.begin(), w.end(), 0.0) <= 0) w[0] = 1;
+    std::mt19937_64 a(static_cast<std::uint64_t>(trial)), b = a;
+    std::discrete_distribution<std::size_t> standard(w.begin(), w.end());
+    const std::size_t want = standard(a);
+    EXPECT_EQ(discrete_draw(w, b), want) << "trial " << trial;
+    EXPECT_EQ(a(), b()) << "trial " << trial;  // as many numbers taken
+  }
+}
+
+TEST(SegmentLookup, APickWithScratchIsThePlainPick) {
+  Fixture f;
+  SegmentLookup lookup(f.segments);
+  SegmentLookup::PickScratch scratch = lookup.pick_scratch();
+  std::mt19937_64 a(3), b(3);
+  std::vector<int> counts(f.segments.size(), 0);
+  for (int i = 0; i < 200; ++i) {
+    analysis::Descriptor d = music(i % 2 ? 120.0f : 75.0f, 0.1f * static_cast<float>(i % 10));
+    if (i % 7 == 0) d = analysis::Descriptor{};
+    d.genre[static_cast<std::size_t>(i % 16)] = 0.5f;
+    const int plain = lookup.pick(d, a, counts);
+    EXPECT_EQ(lookup.pick(d, b, scratch, counts), plain);
+    if (plain >= 0) ++counts[static_cast<std::size_t>(plain)];
+  }
 }
 
 }  // namespace

@@ -72,7 +72,7 @@ void expect_continuous(const Pose& a, const Pose& b) {
 
 // Cuts the showing transition short: 5 more frames of it, then descriptor d; the new
 // transition (of `reason`) must start at the lead, 3 frames on, continuing what showed.
-void expect_cut_short(Synthesizer& s, const analysis::Descriptor& d, const std::string& reason,
+void expect_cut_short(Synthesizer& s, const analysis::Descriptor& d, SwitchReason reason,
                       std::vector<Pose>& shown) {
   for (int f = 0; f < 5; ++f) shown.push_back(s.next_frame());
   const std::int64_t at = s.frames_out();
@@ -84,6 +84,27 @@ void expect_cut_short(Synthesizer& s, const analysis::Descriptor& d, const std::
   expect_continuous(shown[shown.size() - 2], shown.back());
 }
 
+// The words the reports (dance --report, the benches) print for each reason.
+TEST(Synthesizer, SwitchReasonsReadAsTheReportsPrintThem) {
+  const std::pair<SwitchReason, std::string_view> words[] = {
+      {SwitchReason::kMusicStarted, "music started"}, {SwitchReason::kSilence, "silence"},
+      {SwitchReason::kCut, "cut"}, {SwitchReason::kTempo, "tempo"}, {SwitchReason::kMeter, "meter"},
+      {SwitchReason::kRandom, "random"}, {SwitchReason::kSegmentEnd, "segment end"},
+      {SwitchReason::kRoutine, "routine"}, {SwitchReason::kRoutineEnd, "routine end"},
+      {SwitchReason::kRoutineLost, "routine lost"}};
+  TransitionEvent e;
+  for (const auto& [reason, word] : words) {
+    EXPECT_EQ(to_string(reason), word);
+    e.reason = reason;
+    if (reason != SwitchReason::kRoutine) {
+      EXPECT_EQ(reason_text(e), word);
+    }
+  }
+  e.reason = SwitchReason::kRoutine;
+  e.routine = "tango-de-manzana";
+  EXPECT_EQ(reason_text(e), "routine:tango-de-manzana");
+}
+
 TEST(Synthesizer, IdlesWithoutMusicAndTheIdleBreathes) {
   World w;
   Synthesizer s(w.lib, w.segments, w.slerp);
@@ -93,7 +114,7 @@ TEST(Synthesizer, IdlesWithoutMusicAndTheIdleBreathes) {
   EXPECT_FALSE(s.transitions().empty());
   for (const TransitionEvent& e : s.transitions()) {
     EXPECT_TRUE(w.segments[static_cast<std::size_t>(e.to_segment)].idle);
-    EXPECT_EQ(e.reason, "segment end");
+    EXPECT_EQ(e.reason, SwitchReason::kSegmentEnd);
   }
   // The idle clip stands still; the breathing layer still moves the chest.
   float chest = 0;
@@ -157,14 +178,14 @@ TEST(Synthesizer, DancesWithinAHopOfMusicAndReturnsToIdleInSilence) {
   const std::vector<Activity> later = run(s, music(120), 3.0);
   EXPECT_EQ(later.back(), Activity::kDance);
   ASSERT_FALSE(s.transitions().empty());
-  EXPECT_EQ(s.transitions().front().reason, "music started");
+  EXPECT_EQ(s.transitions().front().reason, SwitchReason::kMusicStarted);
   EXPECT_FALSE(s.transitions().front().learned);  // the SLERP fallback here
   EXPECT_FALSE(w.segments[static_cast<std::size_t>(s.current_segment())].idle);
   // Silence: back to idle through a transition.
   const std::vector<Activity> quiet = run(s, analysis::Descriptor{}, 3.0);
   EXPECT_EQ(quiet.back(), Activity::kIdle);
   bool saw_silence = false;
-  for (const TransitionEvent& e : s.transitions()) saw_silence |= e.reason == "silence";
+  for (const TransitionEvent& e : s.transitions()) saw_silence |= e.reason == SwitchReason::kSilence;
   EXPECT_TRUE(saw_silence);
 }
 
@@ -250,7 +271,7 @@ TEST(Presence, ATempoThatWobblesNeverCutsASegmentShorterThanTwoSeconds) {
   ASSERT_GE(ev.size(), 3u);
   int tempo_jumps = 0;
   for (std::size_t i = 1; i < ev.size(); ++i) {
-    if (ev[i].reason != "tempo") continue;
+    if (ev[i].reason != SwitchReason::kTempo) continue;
     ++tempo_jumps;
     // The segment before it was entered when the transition before ended (30 frames on).
     EXPECT_GE(ev[i].frame - (ev[i - 1].frame + 30), 60) << "jump " << i;
@@ -307,7 +328,7 @@ TEST(Synthesizer, SilenceDuringATransitionLeavesItForIdleAtOnce) {
   std::vector<Pose> shown;
   while (s.activity() != Activity::kTransition) shown.push_back(s.next_frame());
   EXPECT_LE(s.transitions().back().frame, 1 + 3 + 45);  // lead 3 frames, not a beat's wait
-  expect_cut_short(s, analysis::Descriptor{}, "silence", shown);  // 6 frames into the transition
+  expect_cut_short(s, analysis::Descriptor{}, SwitchReason::kSilence, shown);  // 6 frames into the transition
   for (int f = 0; f < 60; ++f) (void)s.next_frame();
   EXPECT_EQ(s.activity(), Activity::kIdle);
 }
@@ -323,8 +344,8 @@ TEST(Synthesizer, MusicDuringAnIdleTransitionLeavesItForADanceAtOnce) {
     for (int f = 0; f < 9 && s.activity() != Activity::kTransition; ++f) shown.push_back(s.next_frame());
   }
   ASSERT_EQ(s.activity(), Activity::kTransition);
-  ASSERT_EQ(s.transitions().back().reason, "segment end");  // idle to idle
-  expect_cut_short(s, music(120), "music started", shown);
+  ASSERT_EQ(s.transitions().back().reason, SwitchReason::kSegmentEnd);  // idle to idle
+  expect_cut_short(s, music(120), SwitchReason::kMusicStarted, shown);
   for (int f = 0; f < 60; ++f) (void)s.next_frame();
   EXPECT_EQ(s.activity(), Activity::kDance);
 }
@@ -378,7 +399,7 @@ TEST(Synthesizer, SilenceCancelsAPlannedJumpThatIsNotShowingYet) {
   const std::int64_t quiet_at = s.frames_out();
   s.update(analysis::Descriptor{});
   while (s.transitions().size() == before) (void)s.next_frame();
-  EXPECT_EQ(s.transitions().back().reason, "silence");
+  EXPECT_EQ(s.transitions().back().reason, SwitchReason::kSilence);
   EXPECT_LE(s.transitions().back().frame, quiet_at + 3);  // lead 3: no waiting for the old jump
   EXPECT_EQ(s.transitions().size(), before + 1);
   for (int f = 0; f < 60; ++f) (void)s.next_frame();
@@ -406,7 +427,7 @@ TEST(Synthesizer, ACutInTheMusicJumpsAtOnce) {
   s.update(d);
   for (int f = 0; f < 9; ++f) (void)s.next_frame();
   ASSERT_EQ(s.transitions().size(), before + 1);
-  EXPECT_EQ(s.transitions().back().reason, "cut");
+  EXPECT_EQ(s.transitions().back().reason, SwitchReason::kCut);
   EXPECT_EQ(s.transitions().back().frame, cut_at + 3);  // the lead alone
   // Right after that jump a second cut waits until the new segment has shown 1 s, then is
   // answered (within 2 s of it); with react_to_cuts off none is.
@@ -423,7 +444,7 @@ TEST(Synthesizer, ACutInTheMusicJumpsAtOnce) {
     for (int f = 0; f < 9; ++f) (void)s.next_frame();
   }
   ASSERT_EQ(s.transitions().size(), before + 2);
-  EXPECT_EQ(s.transitions().back().reason, "cut");
+  EXPECT_EQ(s.transitions().back().reason, SwitchReason::kCut);
   EXPECT_GE(s.transitions().back().frame, second_at + 30);
   EXPECT_LE(s.transitions().back().frame, second_at + 60);
   d.time_s = 0;
@@ -467,7 +488,7 @@ TEST(Synthesizer, ACutLeavesAJumpPickedForTheOldMusic) {
   std::int64_t cut_at = s.frames_out();
   s.update(cut);
   while (s.transitions().size() == before) (void)s.next_frame();
-  EXPECT_EQ(s.transitions().back().reason, "cut");
+  EXPECT_EQ(s.transitions().back().reason, SwitchReason::kCut);
   EXPECT_EQ(s.transitions().back().frame, cut_at + 3);  // not the waiting jump's beat
   // Next, a random jump that shows: 6 frames into it, a cut cuts it short at the lead.
   while (s.activity() == Activity::kTransition) (void)s.next_frame();
@@ -479,13 +500,13 @@ TEST(Synthesizer, ACutLeavesAJumpPickedForTheOldMusic) {
     s.update(d);
     for (int f = 0; f < 9 && !showing; ++f) {
       shown.push_back(s.next_frame());
-      showing = s.activity() == Activity::kTransition && s.transitions().back().reason == "random";
+      showing = s.activity() == Activity::kTransition && s.transitions().back().reason == SwitchReason::kRandom;
     }
   }
   ASSERT_TRUE(showing);
   before = s.transitions().size();
   cut.time_s = (s.frames_out() + 5) / 30.0;  // the hop expect_cut_short hears it on
-  expect_cut_short(s, cut, "cut", shown);
+  expect_cut_short(s, cut, SwitchReason::kCut, shown);
   ASSERT_EQ(s.transitions().size(), before + 1);
   // A cut heard right after that jump ends (by default there is no wait) is answered at the
   // lead too, though the new segment has barely shown.
@@ -496,7 +517,7 @@ TEST(Synthesizer, ACutLeavesAJumpPickedForTheOldMusic) {
   s.update(cut);
   for (int f = 0; f < 4; ++f) (void)s.next_frame();
   ASSERT_EQ(s.transitions().size(), before + 1);
-  EXPECT_EQ(s.transitions().back().reason, "cut");
+  EXPECT_EQ(s.transitions().back().reason, SwitchReason::kCut);
   EXPECT_EQ(s.transitions().back().frame, cut_at + 3);
   // A "music started" transition out of idle plays out; the cut heard during it is held.
   Synthesizer fresh(w.lib, w.segments, w.slerp, ungated(o));
@@ -643,7 +664,7 @@ TEST(Synthesizer, ShowsEveryFrameOfAFittingClipAndPlaysItsLastSegmentOut) {
   EXPECT_TRUE(seen[590]);
   int random = 0;
   for (const TransitionEvent& e : s.transitions())
-    if (e.reason == "random") {
+    if (e.reason == SwitchReason::kRandom) {
       ++random;
       EXPECT_FALSE(w.segments[static_cast<std::size_t>(e.from_segment)].plays_to_end) << e.frame;
     }
@@ -794,7 +815,7 @@ Trace run_song(Synthesizer& s, double seconds, F song_at) {
   return t;
 }
 
-const TransitionEvent* find_event(const Synthesizer& s, const std::string& reason) {
+const TransitionEvent* find_event(const Synthesizer& s, SwitchReason reason) {
   for (const TransitionEvent& e : s.transitions())
     if (e.reason == reason) return &e;
   return nullptr;
@@ -806,10 +827,13 @@ TEST(Synthesizer, EntersARoutineAtItsRangePlaysItInStepAndLeavesAtItsEnd) {
   s.set_routines({w.routine});
   // The song started 30 s before the stream: its 40 s come at stream time 10 s.
   const Trace t = run_song(s, 40.0, [](double now) { return now + 30.0; });
-  const TransitionEvent* in = find_event(s, "routine:steps");
-  const TransitionEvent* out = find_event(s, "routine end");
+  const TransitionEvent* in = find_event(s, SwitchReason::kRoutine);
+  const TransitionEvent* out = find_event(s, SwitchReason::kRoutineEnd);
   ASSERT_NE(in, nullptr);
   ASSERT_NE(out, nullptr);
+  EXPECT_EQ(in->routine, "steps");
+  EXPECT_EQ(reason_text(*in), "routine:steps");
+  EXPECT_EQ(reason_text(*out), "routine end");
   // The entry transition fills the second before the range; the exit starts at its end.
   EXPECT_NEAR((in->frame + 30) / 30.0 + 30.0, 40.0, 1.5 / 30);
   EXPECT_NEAR(out->frame / 30.0 + 30.0, 55.0, 1.5 / 30);
@@ -843,7 +867,8 @@ TEST(Synthesizer, ARoutineFollowsASongThatRunsFastAndLeavesWhenTheSongIsLost) {
     const double at = 30.0 + 1.04 * now;
     return at > 48 ? -1.0 : at;
   });
-  ASSERT_NE(find_event(s, "routine:steps"), nullptr);
+  ASSERT_NE(find_event(s, SwitchReason::kRoutine), nullptr);
+  EXPECT_EQ(find_event(s, SwitchReason::kRoutine)->routine, "steps");
   int checked = 0;
   for (std::size_t f = 0; f < t.song.size(); ++f) {
     if (t.song[f] < 41 || t.song[f] > 47.9) continue;
@@ -853,12 +878,12 @@ TEST(Synthesizer, ARoutineFollowsASongThatRunsFastAndLeavesWhenTheSongIsLost) {
   }
   EXPECT_GT(checked, 150);
   // Lost: the routine plays on by its own clock for the grace (1.5 s), then the dancer leaves.
-  const TransitionEvent* lost = find_event(s, "routine lost");
+  const TransitionEvent* lost = find_event(s, SwitchReason::kRoutineLost);
   ASSERT_NE(lost, nullptr);
   const double lost_at = (48.0 - 30.0) / 1.04;
   EXPECT_GT(lost->frame / 30.0, lost_at + 1.4);
   EXPECT_LT(lost->frame / 30.0, lost_at + 2.0);
-  EXPECT_EQ(find_event(s, "routine end"), nullptr);
+  EXPECT_EQ(find_event(s, SwitchReason::kRoutineEnd), nullptr);
 }
 
 TEST(Synthesizer, SilenceLeavesARoutineAtOnce) {
@@ -874,7 +899,7 @@ TEST(Synthesizer, SilenceLeavesARoutineAtOnce) {
   s.update(analysis::Descriptor{});
   for (int f = 0; f < 9; ++f) (void)s.next_frame();
   ASSERT_FALSE(s.transitions().empty());
-  EXPECT_EQ(s.transitions().back().reason, "silence");
+  EXPECT_EQ(s.transitions().back().reason, SwitchReason::kSilence);
   EXPECT_LE(s.transitions().back().frame - stop, 4);
   // Nor is the routine entered again while the locator goes on placing the song in silence.
   for (int hop = 0; hop < 20; ++hop) {
@@ -916,7 +941,7 @@ TEST(Synthesizer, ARoutineWhoseSongIsLostAfterACutIsLeftAtOnce) {
   const std::int64_t lost = s.frames_out();
   hop(false, false);
   hop(false, false);
-  const TransitionEvent* left = find_event(s, "routine lost");
+  const TransitionEvent* left = find_event(s, SwitchReason::kRoutineLost);
   ASSERT_NE(left, nullptr);
   EXPECT_EQ(left->frame - lost, 9 + 3);  // the second hop without it and the lead, not 1.5 s later
   EXPECT_EQ(s.routine(), -1);
@@ -933,7 +958,8 @@ TEST(Synthesizer, NoRoutineWithoutTheSongOrOnAnotherTrack) {
   s2.set_routines({other});
   (void)run_song(s2, 20.0, [](double now) { return now + 35; });
   for (const Synthesizer* d : {&s, &s2})
-    for (const TransitionEvent& e : d->transitions()) EXPECT_EQ(e.reason.rfind("routine", 0), std::string::npos);
+    for (const TransitionEvent& e : d->transitions())
+      EXPECT_EQ(to_string(e.reason).rfind("routine", 0), std::string_view::npos);
   // A routine on a clip the library lacks is refused.
   BoundRoutine bad = w.routine;
   bad.clip = 9;

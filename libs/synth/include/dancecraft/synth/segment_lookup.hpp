@@ -43,6 +43,12 @@ struct LookupOptions {
   float min_meter_confidence = 0.3f;
 };
 
+// Index i with probability weights[i] / sum: the draw std::discrete_distribution<std::size_t>
+// makes over `weights` (libstdc++'s arithmetic: the same index, the same numbers taken from
+// rng), without its allocations. `weights` (none negative, a positive sum) is overwritten
+// with the cumulative probabilities.
+std::size_t discrete_draw(std::span<double> weights, std::mt19937_64& rng);
+
 class SegmentLookup {
  public:
   SegmentLookup(const std::vector<Segment>& segments, LookupOptions options = {});
@@ -62,6 +68,18 @@ class SegmentLookup {
   // synthesizer's preference for idle segments that start in the pose it is in).
   int pick(const analysis::Descriptor& d, std::mt19937_64& rng, std::span<const int> play_counts = {},
            std::span<const float> unseen = {}, std::span<const float> affinity = {}) const;
+  // Working memory of a pick. Kept from one pick to the next (pick_scratch() sizes it for this
+  // index), a pick allocates nothing: the synthesizer picks on the frame clock's thread.
+  struct PickScratch {
+    std::vector<int> candidates, kept;
+    std::vector<float> style_weights;
+    std::vector<double> weights;
+  };
+  PickScratch pick_scratch() const;
+  // The same pick, in `scratch`.
+  int pick(const analysis::Descriptor& d, std::mt19937_64& rng, PickScratch& scratch,
+           std::span<const int> play_counts = {}, std::span<const float> unseen = {},
+           std::span<const float> affinity = {}) const;
 
   // The fraction of dance segments with energy below e (the music's energy is compared with
   // this rank, so loud music picks the library's most energetic dance whatever the units).
@@ -77,8 +95,10 @@ class SegmentLookup {
   float style_weight(const Segment& s, const analysis::Descriptor& d) const;
 
  private:
-  // style_weight() for each of styles_, for one descriptor.
-  std::vector<float> style_weights(const analysis::Descriptor& d) const;
+  // style_weight() for each of styles_, for one descriptor, into `weight`.
+  void style_weights(const analysis::Descriptor& d, std::vector<float>& weight) const;
+  // candidates(), into `out` (`kept`: working memory).
+  void candidates(const analysis::Descriptor& d, std::vector<int>& out, std::vector<int>& kept) const;
 
   const std::vector<Segment>* segments_;
   LookupOptions options_;

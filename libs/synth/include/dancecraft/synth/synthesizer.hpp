@@ -6,7 +6,6 @@
 // next_frame() never waits on the network.
 #include <array>
 #include <cstdint>
-#include <deque>
 #include <functional>
 #include <future>
 #include <memory>
@@ -14,6 +13,7 @@
 #include <random>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "dancecraft/analysis/descriptor.hpp"
@@ -124,16 +124,27 @@ struct SynthOptions {
   std::shared_ptr<TransitionWorker> worker;
 };
 
+// Why the dancer switched. Reactions to the music (kMusicStarted, kSilence, kCut) are planned
+// at once; the others wait for a beat. kRoutine enters a routine (TransitionEvent::routine
+// names it); kRoutineEnd and kRoutineLost leave one.
+enum class SwitchReason : std::uint8_t {
+  kMusicStarted, kSilence, kCut, kTempo, kMeter, kRandom, kSegmentEnd, kRoutine, kRoutineEnd, kRoutineLost
+};
+// "music started", "silence", "cut", "tempo", "meter", "random", "segment end", "routine",
+// "routine end", "routine lost" (the report's words; reason_text() adds a routine's name).
+std::string_view to_string(SwitchReason r);
+
 // A record of one switch, for the report and the benchmarks.
 struct TransitionEvent {
   std::int64_t frame = 0;  // output frame of the transition's first frame
   int from_segment = -1;
-  int to_segment = -1;
-  // "music started", "silence", "cut", "tempo", "meter", "random", "segment end"; "routine:NAME" into a
-  // routine (to_segment is then segments.size()), "routine end" or "routine lost" out of it.
-  std::string reason;
+  int to_segment = -1;     // segments.size() into a routine
+  SwitchReason reason = SwitchReason::kSegmentEnd;
   bool learned = false;    // through the network (else its SLERP fallback)
+  std::string routine;     // kRoutine: the routine's name (BoundRoutine::name); else empty
 };
+// The reason as the reports print it: to_string(reason), but "routine:NAME" into a routine.
+std::string reason_text(const TransitionEvent& e);
 
 class Synthesizer {
  public:
@@ -153,6 +164,8 @@ class Synthesizer {
   void set_routines(std::vector<BoundRoutine> routines);
   // The song locator's answer at this hop (none: no known song plays), before update().
   void set_song_position(const std::optional<analysis::SongMatch>& song);
+  // The next frame. Once warm it allocates nothing, but in the one call that hands a
+  // transition it plans to the worker (test/synthesizer_allocation_test.cpp).
   Pose next_frame();
 
   Activity activity() const { return activity_; }
@@ -183,7 +196,8 @@ class Synthesizer {
   Pose sample(int segment, double position) const;
   void start_segment(int segment, const Pose& from, bool align);
   // lead >= 0: switch after exactly that many frames (routines), not on a beat.
-  void plan_transition(int to_segment, std::string reason, int lead = -1);
+  // A kRoutine plan enters routines_[routine_].
+  void plan_transition(int to_segment, SwitchReason reason, int lead = -1);
   // A planned transition not yet showing whose target no longer suits the music (to a dance
   // in silence, to idle once music plays) is dropped, so the reaction need not wait for it.
   bool plan_contradicts_music() const;
@@ -227,8 +241,33 @@ class Synthesizer {
   Vec3 anchor_ = Vec3::Zero();
   Vec3 offset_ = Vec3::Zero();
 
-  std::deque<Pose> history_;     // the last frames output, newest at the back
+  // The last kPast frames output, oldest first: a ring, filled in place (a deque of poses
+  // allocated a node a frame).
+  class PoseHistory {
+   public:
+    PoseHistory() : frames_(static_cast<std::size_t>(inbetween::TransitionGenerator::kPast)) {}
+    bool empty() const { return size_ == 0; }
+    std::size_t size() const { return size_; }
+    const Pose& operator[](std::size_t i) const { return frames_[(head_ + i) % frames_.size()]; }
+    const Pose& front() const { return (*this)[0]; }
+    const Pose& back() const { return (*this)[size_ - 1]; }
+    void push_back(const Pose& p) {  // the oldest goes once it is full
+      if (size_ < frames_.size()) {
+        frames_[(head_ + size_++) % frames_.size()] = p;
+      } else {
+        frames_[head_] = p;
+        head_ = (head_ + 1) % frames_.size();
+      }
+    }
+
+   private:
+    std::vector<Pose> frames_;
+    std::size_t head_ = 0, size_ = 0;
+  };
+  PoseHistory history_;
   std::unique_ptr<Planned> planned_;  // a transition being computed
+  std::unique_ptr<Planned> spare_plan_;  // the last one, kept for the next (no allocation a plan)
+  SegmentLookup::PickScratch pick_scratch_;  // pick()'s working memory
   std::vector<std::future<motion::Motion>> abandoned_;  // cancelled ones, still computing
   std::shared_ptr<TransitionWorker> worker_;  // computes them (transition_worker.hpp)
   int late_switches_ = 0;
@@ -254,6 +293,7 @@ class Synthesizer {
   void mark_shown(int clip, int frame);
   // Live: a switch that came late_frames after it was planned; the gap is fitted to what showed.
   void rejoin_late(motion::Motion& gap);
+  motion::Motion late_shown_, late_target_;  // rejoin_late(): 2 frames each, made once
   int shown_clip_ = -1, shown_frame_ = -1;
   std::vector<TransitionEvent> events_;
 

@@ -3,11 +3,11 @@
 // asked for. Starting a thread for each one (std::async) cost the frame that planned it up to
 // 0.1 ms; handing a job to a waiting thread costs a lock and a wake-up.
 #include <condition_variable>
-#include <deque>
 #include <functional>
 #include <future>
 #include <mutex>
 #include <thread>
+#include <vector>
 
 #include "dancecraft/motion/motion.hpp"
 
@@ -22,7 +22,9 @@ class TransitionWorker {
   TransitionWorker& operator=(const TransitionWorker&) = delete;
 
   // Queues `job`; its result, or the exception it threw, comes through the future. Unlike
-  // std::async's, the future does not block when it is dropped unread.
+  // std::async's, the future does not block when it is dropped unread. What it allocates on
+  // the caller's thread: `job` held by the std::function (unless it is small), and the
+  // packaged_task's state; the queue has room for a few jobs from the start.
   std::future<motion::Motion> submit(std::function<motion::Motion()> job);
 
  private:
@@ -30,7 +32,10 @@ class TransitionWorker {
 
   std::mutex mutex_;
   std::condition_variable wake_;
-  std::deque<std::packaged_task<motion::Motion()>> jobs_;
+  // The jobs queued, oldest first: a handful at most (a synthesizer has one computing and
+  // one dropped at a time), so a vector with room for them, not a deque that allocates a
+  // node now and then.
+  std::vector<std::packaged_task<motion::Motion()>> jobs_;
   bool stopping_ = false;
   std::thread thread_;  // last: it starts once the rest is built
 };
