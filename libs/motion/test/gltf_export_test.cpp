@@ -19,6 +19,7 @@
 #include "dancecraft/motion/gltf.hpp"
 #include "dancecraft/motion/humanoid_names.hpp"
 #include "dancecraft/motion/rig_structure.hpp"
+#include "glb_chunks.hpp"
 
 namespace dancecraft::motion {
 namespace {
@@ -26,6 +27,8 @@ namespace {
 namespace fs = std::filesystem;
 using namespace canonical;
 using nlohmann::json;
+using test::glb_json;
+using test::with_json;
 const fs::path kAvatars = fs::path(DANCECRAFT_TEST_DATA) / "avatars";
 
 // A dance with every joint turning a long way about its own axis, and the root travelling.
@@ -55,30 +58,6 @@ std::vector<Vec3> positions(const Skeleton& s, const Motion& m, int f) {
 std::string read(const fs::path& p) { return core::read_file(p, std::size_t{64} << 20); }
 std::span<const std::byte> bytes_of(const std::string& s) {
   return std::as_bytes(std::span(s.data(), s.size()));
-}
-
-json glb_json(std::span<const std::byte> glb) {
-  std::uint32_t length = 0;
-  std::memcpy(&length, glb.data() + 12, 4);
-  const char* p = reinterpret_cast<const char*>(glb.data() + 20);
-  return json::parse(p, p + length);
-}
-
-// `glb` with its JSON chunk replaced by `doc` (the BIN chunk kept).
-std::vector<std::byte> with_json(std::span<const std::byte> glb, const json& doc) {
-  std::string text = doc.dump();
-  text.resize((text.size() + 3) / 4 * 4, ' ');
-  std::uint32_t old_length = 0;
-  std::memcpy(&old_length, glb.data() + 12, 4);
-  std::vector<std::byte> out(20 + text.size());
-  std::memcpy(out.data(), glb.data(), 20);
-  std::memcpy(out.data() + 20, text.data(), text.size());
-  out.insert(out.end(), glb.begin() + 20 + old_length, glb.end());
-  const auto total = static_cast<std::uint32_t>(out.size()),
-             json_length = static_cast<std::uint32_t>(text.size());
-  std::memcpy(out.data() + 8, &total, 4);
-  std::memcpy(out.data() + 12, &json_length, 4);
-  return out;
 }
 
 float angle_deg(const Vec3& a, const Vec3& b) {

@@ -23,6 +23,7 @@
 #include "dancecraft/motion/gltf.hpp"
 #include "dancecraft/motion/gltf_export.hpp"
 #include "dancecraft/motion/humanoid_names.hpp"
+#include "glb_chunks.hpp"
 
 // The same checks as web/test/rig-structure.test.js: the shared avatars' bone lists
 // (shared/data/avatars/*.bones.txt: name, parent, rest position, and for the VRM files the
@@ -34,6 +35,8 @@ namespace {
 namespace fs = std::filesystem;
 using namespace canonical;
 using nlohmann::json;
+using test::glb_json;
+using test::with_json;
 const fs::path kAvatars = fs::path(DANCECRAFT_TEST_DATA) / "avatars";
 
 struct BoneList {
@@ -401,30 +404,6 @@ TEST(RigStructure, HostileOrBrokenSkeletonsAreRefusedNamingTheSourceNeverACrashO
 
 // ---------------------------------------------------------------------------------------
 // The importer's weights, which the GLB exporter gives the mapper
-
-json glb_json(std::span<const std::byte> glb) {
-  std::uint32_t length = 0;
-  std::memcpy(&length, glb.data() + 12, 4);
-  const char* p = reinterpret_cast<const char*>(glb.data() + 20);
-  return json::parse(p, p + length);
-}
-
-// `glb` with its JSON chunk replaced by `doc` (the BIN chunk kept).
-std::vector<std::byte> with_json(std::span<const std::byte> glb, const json& doc) {
-  std::string text = doc.dump();
-  text.resize((text.size() + 3) / 4 * 4, ' ');
-  std::uint32_t old_length = 0;
-  std::memcpy(&old_length, glb.data() + 12, 4);
-  std::vector<std::byte> out(20 + text.size());
-  std::memcpy(out.data(), glb.data(), 20);
-  std::memcpy(out.data() + 20, text.data(), text.size());
-  out.insert(out.end(), glb.begin() + 20 + old_length, glb.end());
-  const auto total = static_cast<std::uint32_t>(out.size()),
-             json_length = static_cast<std::uint32_t>(text.size());
-  std::memcpy(out.data() + 8, &total, 4);
-  std::memcpy(out.data() + 12, &json_length, 4);
-  return out;
-}
 
 TEST(RigStructure, TheImporterSaysWhichJointsMoveAVertex) {
   GltfImportOptions weights;

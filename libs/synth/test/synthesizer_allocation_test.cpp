@@ -22,6 +22,7 @@
 #include "dancecraft/synth/synthesizer.hpp"
 #include "dancecraft/synth/transition_worker.hpp"
 #include "synth_test_clips.hpp"
+#include "synth_test_world.hpp"
 
 namespace {
 
@@ -118,18 +119,7 @@ long hand_off_allocations() {
   return n;
 }
 
-struct World {
-  motion::Library lib;
-  std::vector<Segment> segments;
-  std::shared_ptr<const inbetween::TransitionGenerator> slerp =
-      std::make_shared<inbetween::TransitionGenerator>("/nonexistent/weights.safetensors");
-  World() {
-    lib.clips.push_back(test::clip("d/a", ClipKind::kDance, "salsa", test::flapping(1.0f, 20.0f, 1.4f)));
-    lib.clips.push_back(test::clip("d/b", ClipKind::kDance, "waltz", test::flapping(1.6f, 20.0f, 1.2f)));
-    lib.clips.push_back(test::clip("i/stand", ClipKind::kIdle, "idle", test::flapping(0.0f, 10.0f)));
-    segments = cut_segments(lib);
-  }
-};
+using test::World;
 
 analysis::Descriptor music(float bpm, double time_s) {
   analysis::Descriptor d;

@@ -13,24 +13,14 @@
 #include "dancecraft/synth/kinematic_beats.hpp"
 #include "dancecraft/synth/transition_worker.hpp"
 #include "synth_test_clips.hpp"
+#include "synth_test_world.hpp"
 
 namespace dancecraft::synth {
 namespace {
 
 using motion::ClipKind;
 
-struct World {
-  motion::Library lib;
-  std::vector<Segment> segments;
-  std::shared_ptr<const inbetween::TransitionGenerator> slerp =
-      std::make_shared<inbetween::TransitionGenerator>("/nonexistent/weights.safetensors");
-  World() {
-    lib.clips.push_back(test::clip("d/a", ClipKind::kDance, "salsa", test::flapping(1.0f, 20.0f, 1.4f)));
-    lib.clips.push_back(test::clip("d/b", ClipKind::kDance, "waltz", test::flapping(1.6f, 20.0f, 1.2f)));
-    lib.clips.push_back(test::clip("i/stand", ClipKind::kIdle, "idle", test::flapping(0.0f, 10.0f)));
-    segments = cut_segments(lib);
-  }
-};
+using test::World;
 
 // The dancer's own answers, hop by hop, to the state the presence gate passes: these tests
 // hand it that state directly (the gate is tested on its own and in the Presence tests).
