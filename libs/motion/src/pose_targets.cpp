@@ -6,6 +6,7 @@
 #include <string>
 
 #include "dancecraft/core/error.hpp"
+#include "limb_plane.hpp"
 
 namespace dancecraft::motion {
 
@@ -45,14 +46,9 @@ void PoseTargets::validate(std::string_view source) const {
 
 namespace {
 
-// A bend below this (sine of the elbow's angle) leaves the hinge, and so a hand's neutral
-// roll, undefined; the same threshold the solver uses for the limb plane.
-constexpr float kBendFull = 0.35f;
-
-float smooth01(float x) {
-  x = std::clamp(x, 0.0f, 1.0f);
-  return x * x * (3 - 2 * x);
-}
+// A straight elbow leaves the hinge, and so a hand's neutral roll, undefined (limb_plane.hpp).
+using detail::kBendFull;
+using detail::smooth01;
 
 Vec3 across(const Vec3& v, const Vec3& unit_bone) { return v - v.dot(unit_bone) * unit_bone; }
 

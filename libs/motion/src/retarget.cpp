@@ -7,6 +7,7 @@
 
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/motion/forward_kinematics.hpp"
+#include "limb_plane.hpp"
 
 namespace dancecraft::motion {
 
@@ -14,13 +15,8 @@ using namespace canonical;
 
 namespace {
 
-// Below this bend the plane of a limb is too poorly defined to give its twist.
-constexpr float kBendFull = 0.35f;  // sin(~20 degrees): at or above, trust the limb plane
-
-float smooth01(float x) {
-  x = std::clamp(x, 0.0f, 1.0f);
-  return x * x * (3 - 2 * x);
-}
+using detail::kBendFull;
+using detail::smooth01;
 
 Vec3 normalized_or(const Vec3& v, const Vec3& fallback) {
   const float n = v.norm();
