@@ -6,9 +6,9 @@
 // would; cache sharing with other processes still does.
 // Usage: bench_beatnet [--models DIR] [--json]
 #include <algorithm>
-#include <ctime>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -50,7 +50,9 @@ Stat measure(const std::string& name, const std::string& unit, int warmup, int r
     us.push_back((thread_cpu_us() - t0) / per);
   }
   std::sort(us.begin(), us.end());
-  Stat s{name, unit, us[us.size() / 2], us[std::min(us.size() - 1, static_cast<std::size_t>(0.95 * static_cast<double>(us.size())))]};
+  Stat s{
+      name, unit, us[us.size() / 2],
+      us[std::min(us.size() - 1, static_cast<std::size_t>(0.95 * static_cast<double>(us.size())))]};
   return s;
 }
 
@@ -61,9 +63,14 @@ int main(int argc, char** argv) {
   bool json = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--json") json = true;
-    else if (a == "--models" && i + 1 < argc) models_flag = argv[++i];
-    else { std::fprintf(stderr, "usage: bench_beatnet [--models DIR] [--json]\n"); return 2; }
+    if (a == "--json")
+      json = true;
+    else if (a == "--models" && i + 1 < argc)
+      models_flag = argv[++i];
+    else {
+      std::fprintf(stderr, "usage: bench_beatnet [--models DIR] [--json]\n");
+      return 2;
+    }
   }
   try {
     const auto models = core::resolve_models_dir(models_flag);
@@ -85,27 +92,33 @@ int main(int argc, char** argv) {
     std::vector<float> feats;
     feats.reserve(static_cast<std::size_t>(wave_frames + 4) * BeatNetFeatures::kFeatures);
     // Streaming in 0.3 s blocks, as the analyzer pushes.
-    stats.push_back(measure("features (push, 6615-sample blocks)", "us/frame", 2, 20, wave_frames, [&] {
-      feats.clear();
-      for (std::size_t pos = 0; pos < wave.size(); pos += 6615)
-        fe.push(std::span<const float>(wave).subspan(pos, std::min<std::size_t>(6615, wave.size() - pos)), feats);
-      fe.flush(feats);
-    }));
+    stats.push_back(
+        measure("features (push, 6615-sample blocks)", "us/frame", 2, 20, wave_frames, [&] {
+          feats.clear();
+          for (std::size_t pos = 0; pos < wave.size(); pos += 6615)
+            fe.push(std::span<const float>(wave).subspan(
+                        pos, std::min<std::size_t>(6615, wave.size() - pos)),
+                    feats);
+          fe.flush(feats);
+        }));
     const std::size_t t_count = feats.size() / BeatNetFeatures::kFeatures;
 
     BeatNetState st;
     BeatNetOutput out;
-    stats.push_back(measure("CRNN step (frame by frame)", "us/frame", 2, 20, static_cast<double>(t_count), [&] {
-      for (std::size_t t = 0; t < t_count; ++t)
-        model.step(std::span<const float, 272>(feats.data() + t * 272, 272), st, out);
-    }));
+    stats.push_back(
+        measure("CRNN step (frame by frame)", "us/frame", 2, 20, static_cast<double>(t_count), [&] {
+          for (std::size_t t = 0; t < t_count; ++t)
+            model.step(std::span<const float, 272>(feats.data() + t * 272, 272), st, out);
+        }));
     BeatNetRunScratch scratch;
     std::vector<float> soft;
     const std::size_t hop_frames = 15;
-    stats.push_back(measure("CRNN run (15-frame hops)", "us/frame", 2, 20, static_cast<double>(t_count), [&] {
-      for (std::size_t t = 0; t + hop_frames <= t_count; t += hop_frames)
-        model.run(std::span<const float>(feats).subspan(t * 272, hop_frames * 272), st, soft, nullptr, scratch);
-    }));
+    stats.push_back(
+        measure("CRNN run (15-frame hops)", "us/frame", 2, 20, static_cast<double>(t_count), [&] {
+          for (std::size_t t = 0; t + hop_frames <= t_count; t += hop_frames)
+            model.run(std::span<const float>(feats).subspan(t * 272, hop_frames * 272), st, soft,
+                      nullptr, scratch);
+        }));
     st.reset();
     std::vector<float> all_soft;
     model.run(feats, st, all_soft);
@@ -133,7 +146,8 @@ int main(int argc, char** argv) {
 
     if (json) {
       nlohmann::json j = nlohmann::json::array();
-      for (const Stat& s : stats) j.push_back({{"name", s.name}, {"unit", s.unit}, {"median", s.median}, {"p95", s.p95}});
+      for (const Stat& s : stats)
+        j.push_back({{"name", s.name}, {"unit", s.unit}, {"median", s.median}, {"p95", s.p95}});
       std::printf("%s\n", j.dump(2).c_str());
     } else {
       std::printf("%-40s %-10s %10s %10s\n", "what", "unit", "median", "p95");

@@ -44,7 +44,10 @@ int frames_facing_front(const Motion& m, float half_deg) {
     const Vec3 fwd = world[canonical::kUpperChest].rotation * Vec3::UnitZ();
     heading[static_cast<std::size_t>(f)] = std::atan2(fwd.x(), fwd.z());
     const double n = std::hypot(fwd.x(), fwd.z());
-    if (n > 1e-6) { sx += fwd.x() / n; sz += fwd.z() / n; }
+    if (n > 1e-6) {
+      sx += fwd.x() / n;
+      sz += fwd.z() / n;
+    }
   }
   const float front = static_cast<float>(std::atan2(sx, sz));
   const float half = half_deg * 3.14159265f / 180;
@@ -76,9 +79,14 @@ int main(int argc, char** argv) {
   bool json = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--json") json = true;
-    else if (a == "--data" && i + 1 < argc) data_flag = argv[++i];
-    else { std::fprintf(stderr, "usage: bench_library [--data DIR] [--json]\n"); return 2; }
+    if (a == "--json")
+      json = true;
+    else if (a == "--data" && i + 1 < argc)
+      data_flag = argv[++i];
+    else {
+      std::fprintf(stderr, "usage: bench_library [--data DIR] [--json]\n");
+      return 2;
+    }
   }
   try {
     const auto data = core::resolve_data_dir(data_flag);
@@ -94,7 +102,8 @@ int main(int argc, char** argv) {
     const Library loaded = load_library(path);
     const double load_s = seconds_since(t0);
     const auto bytes = std::filesystem::file_size(path);
-    // Baseline for load: parsing the dance BVH sources again (BVH only) (what a server would do without a library).
+    // Baseline for load: parsing the dance BVH sources again (BVH only) (what a server would do
+    // without a library).
     t0 = Clock::now();
     long parsed_frames = 0;
     for (const SourceFile& f : list_sources(data))
@@ -102,7 +111,8 @@ int main(int argc, char** argv) {
         parsed_frames += import_bvh(f.path).motion.num_frames;
     const double parse_dance_s = seconds_since(t0);
     double dance_frames_lib = 0;
-    for (const auto& c : loaded.clips) if (c.info.kind == ClipKind::kDance) dance_frames_lib += c.motion.num_frames;
+    for (const auto& c : loaded.clips)
+      if (c.info.kind == ClipKind::kDance) dance_frames_lib += c.motion.num_frames;
 
     std::map<std::string, std::pair<double, double>> facing;  // source -> (frames facing, frames)
     for (const auto& c : loaded.clips) {
@@ -115,11 +125,15 @@ int main(int argc, char** argv) {
     // Quality variants on every clip (re-fitting from the targets the build used).
     std::map<std::string, SourceRow> rows;
     for (const SourceFile& f : list_sources(data)) {
-      if (f.info.kind == ClipKind::kTransitionCorpus && f.info.name.find("_001") == std::string::npos) continue;
+      if (f.info.kind == ClipKind::kTransitionCorpus &&
+          f.info.name.find("_001") == std::string::npos)
+        continue;
       PoseTargets t;
       try {
         t = resample_targets(source_targets(f), 30.0f);
-      } catch (const Error&) { continue; }
+      } catch (const Error&) {
+        continue;
+      }
       SourceRow& row = rows[f.source];
       const double w = t.num_frames;
       row.frames += w;
@@ -168,7 +182,8 @@ int main(int argc, char** argv) {
       }
       for (int b = 0; b < kTwistCount; ++b) {
         if (row.twist.frames[b] <= 0) continue;
-        auto& tj = j["quality"][src]["twist_error_deg"][std::string(canonical::joint_name(kTwistJoints[b]))];
+        auto& tj = j["quality"][src]["twist_error_deg"]
+                    [std::string(canonical::joint_name(kTwistJoints[b]))];
         tj["without"] = row.twist.before[b] / row.twist.frames[b];
         tj["with"] = row.twist.after[b] / row.twist.frames[b];
         tj["frames"] = row.twist.frames[b];
@@ -185,10 +200,12 @@ int main(int argc, char** argv) {
       std::cout << j.dump(2) << "\n";
       return 0;
     }
-    std::printf("library: %zu clips, %.1f MB; build %.2f s (%u threads), save %.3f s, load %.3f s\n",
-                loaded.clips.size(), bytes / 1e6, build_s, threads, save_s, load_s);
-    std::printf("baseline: parsing the dance sources' BVH again takes %.3f s (%ld source frames)\n\n",
-                parse_dance_s, parsed_frames);
+    std::printf(
+        "library: %zu clips, %.1f MB; build %.2f s (%u threads), save %.3f s, load %.3f s\n",
+        loaded.clips.size(), bytes / 1e6, build_s, threads, save_s, load_s);
+    std::printf(
+        "baseline: parsing the dance sources' BVH again takes %.3f s (%ld source frames)\n\n",
+        parse_dance_s, parsed_frames);
     std::printf("%-20s %9s %10s | %-22s | %-22s | %-22s\n", "source", "frames", "src skate",
                 "unscaled: bone° skate", "retarget: bone° skate", "+lock: bone° skate");
     for (auto& [src, row] : rows) {
@@ -199,21 +216,35 @@ int main(int argc, char** argv) {
       }
       std::printf("\n");
     }
-    std::printf("\n(skate: cm of sliding per contact frame at 30 fps; bone°: mean world bone-direction error)\n");
-    std::printf("\ntwist error, mean degrees of roll against the source's (without -> with the twist carried)\n");
-    std::printf("%-20s %9s | %-16s | %-16s | %-16s\n", "source", "frames", "head", "leftHand", "rightHand");
+    std::printf(
+        "\n(skate: cm of sliding per contact frame at 30 fps; bone°: mean world bone-direction "
+        "error)\n");
+    std::printf(
+        "\ntwist error, mean degrees of roll against the source's (without -> with the twist "
+        "carried)\n");
+    std::printf("%-20s %9s | %-16s | %-16s | %-16s\n", "source", "frames", "head", "leftHand",
+                "rightHand");
     for (auto& [src, row] : rows) {
-      if (row.twist.frames[0] <= 0 && row.twist.frames[1] <= 0 && row.twist.frames[2] <= 0) continue;
+      if (row.twist.frames[0] <= 0 && row.twist.frames[1] <= 0 && row.twist.frames[2] <= 0)
+        continue;
       std::printf("%-20s %9.0f", src.c_str(), row.frames);
       for (int b = 0; b < kTwistCount; ++b) {
-        if (row.twist.frames[b] <= 0) std::printf(" | %16s", "-");
-        else std::printf(" | %6.2f -> %6.2f", row.twist.before[b] / row.twist.frames[b], row.twist.after[b] / row.twist.frames[b]);
+        if (row.twist.frames[b] <= 0)
+          std::printf(" | %16s", "-");
+        else
+          std::printf(" | %6.2f -> %6.2f", row.twist.before[b] / row.twist.frames[b],
+                      row.twist.after[b] / row.twist.frames[b]);
       }
       std::printf("\n");
     }
-    std::printf("(rows weigh each clip by its frames; a clip whose arms never bend gives its hands no twist)\n");
-    std::printf("\ncaptured dances, frames whose chest faces within 60 degrees of the clip's front (its mean heading)\n");
-    for (auto& [src, f] : facing) std::printf("%-20s %9.0f  %5.1f %%\n", src.c_str(), f.second, 100 * f.first / f.second);
+    std::printf(
+        "(rows weigh each clip by its frames; a clip whose arms never bend gives its hands no "
+        "twist)\n");
+    std::printf(
+        "\ncaptured dances, frames whose chest faces within 60 degrees of the clip's front (its "
+        "mean heading)\n");
+    for (auto& [src, f] : facing)
+      std::printf("%-20s %9.0f  %5.1f %%\n", src.c_str(), f.second, 100 * f.first / f.second);
     std::printf("%-20s %9.0f  %5.1f %%\n", "all", facing_all, 100 * facing_in / facing_all);
   } catch (const Error& e) {
     std::fprintf(stderr, "bench_library: %s\n", e.what());

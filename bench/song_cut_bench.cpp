@@ -75,13 +75,17 @@ Run analyze(const std::vector<float>& mono, double rate,
     r.t.push_back(d.time_s);
     // The evidence as Descriptor::cut reads it with the default options: the lower of this
     // hop's and the last one's (undefined while cut_score is).
-    const auto evidence = [&](std::size_t h) { return hops[h].cut_score >= 0 ? r.terms[h][0] : kUndefined; };
+    const auto evidence = [&](std::size_t h) {
+      return hops[h].cut_score >= 0 ? r.terms[h][0] : kUndefined;
+    };
     const float held = i > 0 ? std::min(evidence(i), evidence(i - 1)) : kUndefined;
-    r.s.push_back({d.novelty >= 0 ? d.novelty : kUndefined, d.cut_score >= 0 ? d.cut_score : kUndefined,
-                   std::isnan(evidence(i)) || (i > 0 && std::isnan(evidence(i - 1))) ? kUndefined : held});
+    r.s.push_back(
+        {d.novelty >= 0 ? d.novelty : kUndefined, d.cut_score >= 0 ? d.cut_score : kUndefined,
+         std::isnan(evidence(i)) || (i > 0 && std::isnan(evidence(i - 1))) ? kUndefined : held});
     if (d.cut) r.flagged.push_back(d.time_s);
     if (i > 0 && d.cut_score >= 1.f && hops[i - 1].cut_score >= 0 && hops[i - 1].cut_score < 1.f &&
-        d.type != analysis::MusicType::kNone && (r.flagged_before.empty() || d.time_s - r.flagged_before.back() >= 1.0))
+        d.type != analysis::MusicType::kNone &&
+        (r.flagged_before.empty() || d.time_s - r.flagged_before.back() >= 1.0))
       r.flagged_before.push_back(d.time_s);
   }
   return r;
@@ -120,7 +124,8 @@ int main(int argc, char** argv) try {
     else if (a == "--dump" && i + 1 < argc)
       dump = argv[++i];
     else {
-      std::cerr << "usage: bench_song_cut [--corpus DIR] [--split train|heldout] [--json] [--dump FILE]\n";
+      std::cerr << "usage: bench_song_cut [--corpus DIR] [--split train|heldout] [--json] [--dump "
+                   "FILE]\n";
       return 2;
     }
   }
@@ -135,7 +140,8 @@ int main(int argc, char** argv) try {
   for (const auto& it : analysis::load_corpus(fs::path(corpus) / "manifest.json")) {
     if (it.split != split || it.kind != "music" || it.duration_s < 25) continue;
     const audio::AudioBuffer b = audio::decode_file(it.path);
-    clips.push_back({audio::to_mono(b), static_cast<double>(b.sample_rate), it.id, it.category, it.steady});
+    clips.push_back(
+        {audio::to_mono(b), static_cast<double>(b.sample_rate), it.id, it.category, it.steady});
   }
   if (clips.size() < 2) fail("bench_song_cut", "fewer than two music items of 25 s in " + corpus);
   // The tasks: every item alone, then each item cut into another (a fixed stride through the
@@ -199,8 +205,9 @@ int main(int argc, char** argv) try {
   std::printf(
       "song cuts on the %s split: %zu items alone, %zu corpus cuts, %zu charted-song cuts\n\n",
       split.c_str(), clips.size(), corpus_tasks - clips.size(), tasks.size() - corpus_tasks);
-  std::printf("%-36s %6s | %9s %9s %9s | %9s %9s | %10s %10s %10s\n", "score", "thresh", "corpus<1s",
-              "corpus<2s", "median", "songs<1s", "songs<2s", "false/min", "steady/min", "after/min");
+  std::printf("%-36s %6s | %9s %9s %9s | %9s %9s | %10s %10s %10s\n", "score", "thresh",
+              "corpus<1s", "corpus<2s", "median", "songs<1s", "songs<2s", "false/min", "steady/min",
+              "after/min");
   // The novelty's 0.35 is the tempo tracker's boundary; the cut score's 1.0 was Descriptor::cut
   // until 2026-12-25; the evidence's 1.0 is AnalyzerOptions::cut_threshold.
   const std::vector<std::vector<float>> thresholds = {{0.25f, 0.3f, 0.35f, 0.4f, 0.45f},
@@ -249,9 +256,11 @@ int main(int argc, char** argv) try {
       const double median = delays.empty() ? -1 : delays[delays.size() / 2];
       const auto pc = [](int a, int n) { return n > 0 ? 100.0 * a / n : 0.0; };
       const double fpm = minutes > 0 ? static_cast<double>(false_rises) / minutes : 0;
-      const double spm = steady_minutes > 0 ? static_cast<double>(steady_rises) / steady_minutes : 0;
+      const double spm =
+          steady_minutes > 0 ? static_cast<double>(steady_rises) / steady_minutes : 0;
       std::printf("%-36s %6.2f | %8.1f%% %8.1f%% %8.2fs | %8.1f%% %8.1f%% | %10.2f %10.2f\n",
-                  kScoreNames[k], th, pc(c1, cn), pc(c2, cn), median, pc(s1, sn), pc(s2, sn), fpm, spm);
+                  kScoreNames[k], th, pc(c1, cn), pc(c2, cn), median, pc(s1, sn), pc(s2, sn), fpm,
+                  spm);
       out.push_back({{"score", kScoreNames[k]},
                      {"threshold", th},
                      {"corpus_within_1s", pc(c1, cn)},
@@ -263,9 +272,10 @@ int main(int argc, char** argv) try {
                      {"steady_false_per_minute", spm}});
     }
   for (const bool before : {true, false}) {
-    // Descriptor::cut itself, as the dancer sees it (and the rule it followed before). Every flag inside an item after its
-    // first 6 s counts (no 3 s merge); "steady" counts those on steady items only
-    // (CorpusItem::steady: one tempo, one style, one level), where every cut is a false one.
+    // Descriptor::cut itself, as the dancer sees it (and the rule it followed before). Every flag
+    // inside an item after its first 6 s counts (no 3 s merge); "steady" counts those on steady
+    // items only (CorpusItem::steady: one tempo, one style, one level), where every cut is a false
+    // one.
     long flagged = 0, steady_flagged = 0, after_flagged = 0;
     double minutes = 0, steady_minutes = 0, after_minutes = 0;
     std::vector<double> delays;
@@ -302,17 +312,19 @@ int main(int argc, char** argv) try {
     std::sort(delays.begin(), delays.end());
     const double median = delays.empty() ? -1 : delays[delays.size() / 2];
     const double fpm = minutes > 0 ? static_cast<double>(flagged) / minutes : 0;
-    const double spm = steady_minutes > 0 ? static_cast<double>(steady_flagged) / steady_minutes : 0;
+    const double spm =
+        steady_minutes > 0 ? static_cast<double>(steady_flagged) / steady_minutes : 0;
     const auto pc = [](int a, int n) { return n > 0 ? 100.0 * a / n : 0.0; };
     // The new song's own false cuts (more than 3 s after the cut) a minute, last column.
     const double apm = after_minutes > 0 ? static_cast<double>(after_flagged) / after_minutes : 0;
     std::printf("%-36s %6s | %8.1f%% %8.1f%% %8.2fs | %8.1f%% %8.1f%% | %10.2f %10.2f %10.2f\n",
-                before ? "Descriptor::cut before 2026-12-25" : "Descriptor::cut", "", pc(c1, cn), pc(c2, cn),
-                median, pc(s1, sn), pc(s2, sn), fpm, spm, apm);
+                before ? "Descriptor::cut before 2026-12-25" : "Descriptor::cut", "", pc(c1, cn),
+                pc(c2, cn), median, pc(s1, sn), pc(s2, sn), fpm, spm, apm);
     if (!before)
-      std::printf("\n%.1f min inside items after their first 6 s, %.1f min of them steady; %.1f min of the "
-                  "new songs more than 3 s after their cuts (after/min)\n",
-                  minutes, steady_minutes, after_minutes);
+      std::printf(
+          "\n%.1f min inside items after their first 6 s, %.1f min of them steady; %.1f min of the "
+          "new songs more than 3 s after their cuts (after/min)\n",
+          minutes, steady_minutes, after_minutes);
     out.push_back({{"score", before ? "Descriptor::cut before 2026-12-25" : "Descriptor::cut"},
                    {"corpus_within_1s", pc(c1, cn)},
                    {"corpus_within_2s", pc(c2, cn)},
@@ -330,7 +342,8 @@ int main(int argc, char** argv) try {
       const Task& tk = tasks[r];
       d.push_back({{"cut", runs[r].cut},
                    {"id", tk.alone ? tk.alone->id : ""},
-                   {"category", tk.alone ? tk.alone->category : (r < corpus_tasks ? "corpus-cut" : "song-cut")},
+                   {"category",
+                    tk.alone ? tk.alone->category : (r < corpus_tasks ? "corpus-cut" : "song-cut")},
                    {"steady", tk.alone ? tk.alone->steady : false},
                    {"t", runs[r].t},
                    {"flagged", runs[r].flagged},

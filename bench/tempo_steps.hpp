@@ -18,10 +18,12 @@ inline bool near_octave(double est, double truth) {
 
 // (time s, new bpm) of every entry of a (time s, bpm) tempo map more than 8 % from the one
 // before it.
-inline std::vector<std::pair<double, double>> sudden_steps(const std::vector<std::pair<double, double>>& tempo_map) {
+inline std::vector<std::pair<double, double>> sudden_steps(
+    const std::vector<std::pair<double, double>>& tempo_map) {
   std::vector<std::pair<double, double>> out;
   for (std::size_t i = 1; i < tempo_map.size(); ++i)
-    if (std::abs(tempo_map[i].second / tempo_map[i - 1].second - 1.0) > 0.08) out.push_back(tempo_map[i]);
+    if (std::abs(tempo_map[i].second / tempo_map[i - 1].second - 1.0) > 0.08)
+      out.push_back(tempo_map[i]);
   return out;
 }
 

@@ -4,19 +4,19 @@
 //                    [--set name=v1,v2,...]... [--verbose] [--items] [--beatnet-models 1,2,3]
 //                    [--only TEXT]  (items whose id holds TEXT, e.g. speech_over_music)
 //
-// The default configuration is the analyzer's: BeatNet's mean beat activation plus the kick and bass
-// onsets (bass_onsets.hpp; --set kick_weight=0 --set bass_weight=0 for BeatNet alone).
-// Besides ACC1/ACC2 each configuration prints its reaction to the corpus' sudden tempo steps
-// and how often its change detector fires on items of one tempo (--verbose: each step's trace).
+// The default configuration is the analyzer's: BeatNet's mean beat activation plus the kick and
+// bass onsets (bass_onsets.hpp; --set kick_weight=0 --set bass_weight=0 for BeatNet alone). Besides
+// ACC1/ACC2 each configuration prints its reaction to the corpus' sudden tempo steps and how often
+// its change detector fires on items of one tempo (--verbose: each step's trace).
 //
 // Decodes each tempo-labelled music/mix item of the split once, resamples it to 22 050 Hz, runs
 // the BeatNet models of --beatnet-models (default 1,2,3, the analyzer's ensemble) over it and
 // caches each model's (beat, downbeat) activations under build/cache/tempo_tune (one file per
-// item and model); the tracker reads their mean. Each configuration (the cartesian product of the --set values over the
-// default TempoTrackerOptions) is then scored as bench_tempo scores the analyzer: the tracker is fed
-// the frames the streaming front end has emitted by each 0.3 s hop, and its estimate at hop time
-// t = k * 0.3 s is compared with tempo_over(item, t, 3). ACC1: within 4 %; ACC2: also at x2, x1/2,
-// x3, x1/3. Tune on train; look at heldout once.
+// item and model); the tracker reads their mean. Each configuration (the cartesian product of the
+// --set values over the default TempoTrackerOptions) is then scored as bench_tempo scores the
+// analyzer: the tracker is fed the frames the streaming front end has emitted by each 0.3 s hop,
+// and its estimate at hop time t = k * 0.3 s is compared with tempo_over(item, t, 3). ACC1: within
+// 4 %; ACC2: also at x2, x1/2, x3, x1/3. Tune on train; look at heldout once.
 //
 // The metre (meter.hpp) rides along on the tracker's grid as the analyzer runs it: each item with a
 // 2/4, 3/4 or 4/4 label gets the majority of its scored hops' beats per bar (2 and 4 count as
@@ -42,11 +42,11 @@
 
 #include "dancecraft/analysis/bass_onsets.hpp"
 #include "dancecraft/analysis/beatnet.hpp"
-#include "dancecraft/analysis_train/corpus.hpp"
 #include "dancecraft/analysis/meter.hpp"
 #include "dancecraft/analysis/music_type.hpp"
 #include "dancecraft/analysis/tempo_likelihood.hpp"
 #include "dancecraft/analysis/tempo_tracker.hpp"
+#include "dancecraft/analysis_train/corpus.hpp"
 #include "dancecraft/audio/audio_buffer.hpp"
 #include "dancecraft/audio/decode.hpp"
 #include "dancecraft/audio/resample.hpp"
@@ -68,7 +68,8 @@ using analysis::tempo_acc1;
 using analysis::tempo_acc2;
 using bench::near_octave;
 
-double followed_after(const std::vector<std::pair<double, float>>& est, double t0, double t1, double truth) {
+double followed_after(const std::vector<std::pair<double, float>>& est, double t0, double t1,
+                      double truth) {
   return bench::followed_after(est, t0, t1, truth, kHop);
 }
 
@@ -92,7 +93,8 @@ struct HintConfig {
   int dbn = 0;        // 0 none, 1 bar DBN, 2 beat-only DBN
   int median = 1;     // hint = median of the last `median` hops' window tempi (0s skipped)
   int min_beats = 2;  // a window tempo counts only with at least this many inner beats
-  int agree = 0;      // 1: hint only when every counted tempo of the last hops is within 4 % of the median
+  int agree =
+      0;  // 1: hint only when every counted tempo of the last hops is within 4 % of the median
 };
 constexpr std::size_t kBandGroups = 2;
 struct Config {
@@ -132,7 +134,8 @@ bool load_cache(const fs::path& f, Item& it) {
   it.beat.resize(n);
   it.downbeat.resize(n);
   in.read(reinterpret_cast<char*>(it.beat.data()), static_cast<std::streamsize>(n * sizeof(float)));
-  in.read(reinterpret_cast<char*>(it.downbeat.data()), static_cast<std::streamsize>(n * sizeof(float)));
+  in.read(reinterpret_cast<char*>(it.downbeat.data()),
+          static_cast<std::streamsize>(n * sizeof(float)));
   it.samples22 = s;
   return static_cast<bool>(in);
 }
@@ -142,14 +145,17 @@ void save_cache(const fs::path& f, const Item& it) {
   const std::uint64_t n = it.beat.size(), s = it.samples22;
   out.write(reinterpret_cast<const char*>(&n), sizeof n);
   out.write(reinterpret_cast<const char*>(&s), sizeof s);
-  out.write(reinterpret_cast<const char*>(it.beat.data()), static_cast<std::streamsize>(n * sizeof(float)));
-  out.write(reinterpret_cast<const char*>(it.downbeat.data()), static_cast<std::streamsize>(n * sizeof(float)));
+  out.write(reinterpret_cast<const char*>(it.beat.data()),
+            static_cast<std::streamsize>(n * sizeof(float)));
+  out.write(reinterpret_cast<const char*>(it.downbeat.data()),
+            static_cast<std::streamsize>(n * sizeof(float)));
 }
 
 void compute(Item& it, const analysis::BeatNetModel& net) {
   const auto buf = audio::decode_file(it.meta.path);
   const auto mono = audio::to_mono(buf);
-  const std::vector<float> x = audio::resample(mono, buf.sample_rate, analysis::BeatNetFeatures::kSampleRate);
+  const std::vector<float> x =
+      audio::resample(mono, buf.sample_rate, analysis::BeatNetFeatures::kSampleRate);
   analysis::BeatNetFeatures feat;
   std::vector<float> f, sm;
   feat.compute(x, f);
@@ -168,7 +174,8 @@ void compute(Item& it, const analysis::BeatNetModel& net) {
 void compute_bands(Item& it) {
   const auto buf = audio::decode_file(it.meta.path);
   const auto mono = audio::to_mono(buf);
-  const std::vector<float> x = audio::resample(mono, buf.sample_rate, analysis::BeatNetFeatures::kSampleRate);
+  const std::vector<float> x =
+      audio::resample(mono, buf.sample_rate, analysis::BeatNetFeatures::kSampleRate);
   analysis::BeatNetFeatures feat;
   std::vector<float> f;
   feat.compute(x, f);
@@ -177,14 +184,16 @@ void compute_bands(Item& it) {
   it.bands.assign(n * kBandGroups, 0.f);
   for (std::size_t i = 0; i < n; ++i) {
     const auto fl = analysis::low_band_flux(std::span<const float>(f).subspan(i * kF, kF));
-    std::copy(fl.begin(), fl.end(), it.bands.begin() + static_cast<std::ptrdiff_t>(i * kBandGroups));
+    std::copy(fl.begin(), fl.end(),
+              it.bands.begin() + static_cast<std::ptrdiff_t>(i * kBandGroups));
   }
 }
 
 // The flux cache starts with the band ranges it was summed over, so a change of
 // analysis::kKickBands or kBassBands recomputes it instead of reusing stale sums.
 std::array<std::int32_t, 4> band_key() {
-  return {analysis::kKickBands[0], analysis::kKickBands[1], analysis::kBassBands[0], analysis::kBassBands[1]};
+  return {analysis::kKickBands[0], analysis::kKickBands[1], analysis::kBassBands[0],
+          analysis::kBassBands[1]};
 }
 
 bool load_bands(const fs::path& f, Item& it) {
@@ -196,7 +205,8 @@ bool load_bands(const fs::path& f, Item& it) {
   in.read(reinterpret_cast<char*>(&n), sizeof n);
   if (!in || key != band_key() || n != it.beat.size() * kBandGroups) return false;
   it.bands.resize(n);
-  in.read(reinterpret_cast<char*>(it.bands.data()), static_cast<std::streamsize>(n * sizeof(float)));
+  in.read(reinterpret_cast<char*>(it.bands.data()),
+          static_cast<std::streamsize>(n * sizeof(float)));
   return static_cast<bool>(in);
 }
 
@@ -206,7 +216,8 @@ void save_bands(const fs::path& f, const Item& it) {
   out.write(reinterpret_cast<const char*>(key.data()), sizeof key);
   const std::uint64_t n = it.bands.size();
   out.write(reinterpret_cast<const char*>(&n), sizeof n);
-  out.write(reinterpret_cast<const char*>(it.bands.data()), static_cast<std::streamsize>(n * sizeof(float)));
+  out.write(reinterpret_cast<const char*>(it.bands.data()),
+            static_cast<std::streamsize>(n * sizeof(float)));
 }
 
 // The item's beat activation as the analyzer hands it to the tracker: with cfg's kick and
@@ -270,8 +281,10 @@ bool load_dbn(const fs::path& f, Item& it) {
     if (!in || n > 10000000) return false;
     it.dbn_bpm[m].resize(n);
     it.dbn_beats[m].resize(n);
-    in.read(reinterpret_cast<char*>(it.dbn_bpm[m].data()), static_cast<std::streamsize>(n * sizeof(float)));
-    in.read(reinterpret_cast<char*>(it.dbn_beats[m].data()), static_cast<std::streamsize>(n * sizeof(int)));
+    in.read(reinterpret_cast<char*>(it.dbn_bpm[m].data()),
+            static_cast<std::streamsize>(n * sizeof(float)));
+    in.read(reinterpret_cast<char*>(it.dbn_beats[m].data()),
+            static_cast<std::streamsize>(n * sizeof(int)));
   }
   return static_cast<bool>(in);
 }
@@ -281,8 +294,10 @@ void save_dbn(const fs::path& f, const Item& it) {
   for (int m = 0; m < 2; ++m) {
     const std::uint64_t n = it.dbn_bpm[m].size();
     out.write(reinterpret_cast<const char*>(&n), sizeof n);
-    out.write(reinterpret_cast<const char*>(it.dbn_bpm[m].data()), static_cast<std::streamsize>(n * sizeof(float)));
-    out.write(reinterpret_cast<const char*>(it.dbn_beats[m].data()), static_cast<std::streamsize>(n * sizeof(int)));
+    out.write(reinterpret_cast<const char*>(it.dbn_bpm[m].data()),
+              static_cast<std::streamsize>(n * sizeof(float)));
+    out.write(reinterpret_cast<const char*>(it.dbn_beats[m].data()),
+              static_cast<std::streamsize>(n * sizeof(int)));
   }
 }
 
@@ -306,7 +321,8 @@ int meter_truth(const analysis::CorpusItem& m) {
 // tracker (and the metre, where given) has been fed every activation frame the streaming front
 // end has emitted by t.
 template <class F>
-void feed_hops(const Item& it, TempoTracker& tr, F&& on_hop, analysis::MeterTracker* meter = nullptr) {
+void feed_hops(const Item& it, TempoTracker& tr, F&& on_hop,
+               analysis::MeterTracker* meter = nullptr) {
   std::size_t fed = 0;
   std::vector<float> kick, bass;
   walk_hops(it, [&](double t, std::size_t ready) {
@@ -315,7 +331,8 @@ void feed_hops(const Item& it, TempoTracker& tr, F&& on_hop, analysis::MeterTrac
       const auto down = std::span<const float>(it.downbeat).subspan(fed, ready - fed);
       tr.push(beat, down);
       if (meter) {
-        // The kick and bass flux of the same frames, where the item has them (as the analyzer gives them).
+        // The kick and bass flux of the same frames, where the item has them (as the analyzer gives
+        // them).
         kick.clear();
         bass.clear();
         for (std::size_t f = fed; f < ready && (f + 1) * kBandGroups <= it.bands.size(); ++f) {
@@ -343,40 +360,46 @@ Score eval_item(const Item& it, const Config& cfg, std::vector<LogRow>* log) {
   const HintConfig& hc = cfg.hint;
   std::vector<float> recent(static_cast<std::size_t>(std::max(1, hc.median)), 0.f), sorted;
   Score sc;
-  feed_hops(it, tr, [&](int k, double t) {
-    if (hc.dbn > 0) {
-      const auto h = static_cast<std::size_t>(k - 1);
-      const int m = hc.dbn - 1;
-      const float w = it.dbn_beats[m][h] >= hc.min_beats ? it.dbn_bpm[m][h] : 0.f;
-      recent[h % recent.size()] = w;
-      sorted.clear();
-      for (float v : recent)
-        if (v > 0) sorted.push_back(v);
-      if (!sorted.empty()) {
-        std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
-        const float med = sorted[sorted.size() / 2];
-        bool ok = true;
-        if (hc.agree)
-          for (float v : recent) ok = ok && v > 0 && std::abs(v - med) <= 0.04f * med;
-        if (ok) tr.hint(med);
-      }
-    }
-    if (cfg.false_boundary_every_s > 0 && k % std::max(1L, std::lround(cfg.false_boundary_every_s / kHop)) == 0)
-      tr.mark_boundary(t - kPatchSeconds);
-    const auto est = tr.update(t);
-    const analysis::Meter bar = meter.update(t, est.bpm, est.last_beat_s);
-    if (auto truth = analysis::tempo_over(it.meta, t, kWin)) {
-      if (bar.beats_per_bar != 0 && bar.confidence > 0) {
-        ++sc.meter_votes[bar.beats_per_bar == 3 ? 1 : 0];
-        for (std::size_t m = 0; m < 3; ++m) sc.meter_contrast[m] += bar.contrast[m];
-      }
-      ++sc.n;
-      sc.a1 += tempo_acc1(est.bpm, *truth);
-      sc.a2 += tempo_acc2(est.bpm, *truth);
-      sc.pace += est.bpm > 0 && (est.bpm >= analysis::kFastTempoBpm) == (*truth >= analysis::kFastTempoBpm);
-      if (log) log->push_back({t, est.bpm, *truth});
-    }
-  }, &meter);
+  feed_hops(
+      it, tr,
+      [&](int k, double t) {
+        if (hc.dbn > 0) {
+          const auto h = static_cast<std::size_t>(k - 1);
+          const int m = hc.dbn - 1;
+          const float w = it.dbn_beats[m][h] >= hc.min_beats ? it.dbn_bpm[m][h] : 0.f;
+          recent[h % recent.size()] = w;
+          sorted.clear();
+          for (float v : recent)
+            if (v > 0) sorted.push_back(v);
+          if (!sorted.empty()) {
+            std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
+                             sorted.end());
+            const float med = sorted[sorted.size() / 2];
+            bool ok = true;
+            if (hc.agree)
+              for (float v : recent) ok = ok && v > 0 && std::abs(v - med) <= 0.04f * med;
+            if (ok) tr.hint(med);
+          }
+        }
+        if (cfg.false_boundary_every_s > 0 &&
+            k % std::max(1L, std::lround(cfg.false_boundary_every_s / kHop)) == 0)
+          tr.mark_boundary(t - kPatchSeconds);
+        const auto est = tr.update(t);
+        const analysis::Meter bar = meter.update(t, est.bpm, est.last_beat_s);
+        if (auto truth = analysis::tempo_over(it.meta, t, kWin)) {
+          if (bar.beats_per_bar != 0 && bar.confidence > 0) {
+            ++sc.meter_votes[bar.beats_per_bar == 3 ? 1 : 0];
+            for (std::size_t m = 0; m < 3; ++m) sc.meter_contrast[m] += bar.contrast[m];
+          }
+          ++sc.n;
+          sc.a1 += tempo_acc1(est.bpm, *truth);
+          sc.a2 += tempo_acc2(est.bpm, *truth);
+          sc.pace += est.bpm > 0 &&
+                     (est.bpm >= analysis::kFastTempoBpm) == (*truth >= analysis::kFastTempoBpm);
+          if (log) log->push_back({t, est.bpm, *truth});
+        }
+      },
+      &meter);
   return sc;
 }
 
@@ -408,7 +431,8 @@ Item stretched(const Item& it, double r) {
 }
 
 // Appends every `every`-th scored hop's feature matrix and labelled bin to `set`.
-void collect_features(const Item& it, const TempoTrackerOptions& base, int every, analysis::TempoTrainingSet& set) {
+void collect_features(const Item& it, const TempoTrackerOptions& base, int every,
+                      analysis::TempoTrainingSet& set) {
   TempoTrackerOptions o = base;
   o.keep_features = true;
   o.learned = nullptr;
@@ -467,7 +491,8 @@ void add_reactions(const Item& it, const Config& cfg, Reaction& out, bool trace)
     }
     out.delays.push_back(found);
     if (trace) {  // the estimates from 1 s before the step to 6 s after it
-      std::fprintf(stderr, "%s step at %.1f to %.1f: %.2f s |", it.meta.id.c_str(), t0, steps[s].second, found);
+      std::fprintf(stderr, "%s step at %.1f to %.1f: %.2f s |", it.meta.id.c_str(), t0,
+                   steps[s].second, found);
       for (const auto& [t, bpm] : est)
         if (t >= t0 - 1 && t < t0 + 6) std::fprintf(stderr, " %.0f", bpm);
       std::fprintf(stderr, "\n");
@@ -486,7 +511,8 @@ double cut_reaction(const Item& a, const Item& b, const Config& cfg) {
   const auto na = static_cast<std::size_t>(20 * kFps), b0 = static_cast<std::size_t>(5 * kFps);
   cut.beat.assign(a.beat.begin(), a.beat.begin() + static_cast<long>(na));
   cut.downbeat.assign(a.downbeat.begin(), a.downbeat.begin() + static_cast<long>(na));
-  cut.beat.insert(cut.beat.end(), b.beat.begin() + static_cast<long>(b0), b.beat.begin() + static_cast<long>(b0 + na));
+  cut.beat.insert(cut.beat.end(), b.beat.begin() + static_cast<long>(b0),
+                  b.beat.begin() + static_cast<long>(b0 + na));
   cut.downbeat.insert(cut.downbeat.end(), b.downbeat.begin() + static_cast<long>(b0),
                       b.downbeat.begin() + static_cast<long>(b0 + na));
   cut.samples22 = static_cast<std::size_t>(40.0 * analysis::BeatNetFeatures::kSampleRate);
@@ -495,7 +521,8 @@ double cut_reaction(const Item& a, const Item& b, const Config& cfg) {
   if (cfg.has_bands()) {
     const auto flux = [](const Item& it, std::size_t from, std::size_t n) {
       std::vector<float> f(n * kBandGroups, 0.f);
-      for (std::size_t i = 0; i < n * kBandGroups && (from * kBandGroups + i) < it.bands.size(); ++i)
+      for (std::size_t i = 0; i < n * kBandGroups && (from * kBandGroups + i) < it.bands.size();
+           ++i)
         f[i] = it.bands[from * kBandGroups + i];
       return f;
     };
@@ -524,7 +551,8 @@ double cut_reaction(const Item& a, const Item& b, const Config& cfg) {
 std::vector<std::pair<const Item*, const Item*>> cut_pairs(const std::vector<Item>& items) {
   std::vector<const Item*> ok;
   for (const auto& it : items)
-    if (it.meta.tempo_map.size() == 1 && it.beat.size() >= static_cast<std::size_t>(30 * analysis::BeatNetFeatures::kFps))
+    if (it.meta.tempo_map.size() == 1 &&
+        it.beat.size() >= static_cast<std::size_t>(30 * analysis::BeatNetFeatures::kFps))
       ok.push_back(&it);
   std::vector<std::pair<const Item*, const Item*>> pairs;
   for (std::size_t i = 0; i + 1 < ok.size(); ++i) {
@@ -539,9 +567,9 @@ std::vector<std::pair<const Item*, const Item*>> cut_pairs(const std::vector<Ite
 // Where the windows that miss ACC1 went: the ratio estimate / truth, by the nearest simple
 // ratio (within 4 %), so a tuning run shows which metrical error dominates.
 void print_errors(const std::vector<Item>& items, const Config& cfg) {
-  const std::pair<const char*, double> ratios[] = {{"x2", 2.0},     {"x1/2", 0.5}, {"x3/2", 1.5}, {"x2/3", 2.0 / 3},
-                                                   {"x3", 3.0},     {"x1/3", 1.0 / 3}, {"x4/3", 4.0 / 3},
-                                                   {"x3/4", 0.75},  {"x4", 4.0},   {"x1/4", 0.25}};
+  const std::pair<const char*, double> ratios[] = {
+      {"x2", 2.0},       {"x1/2", 0.5},     {"x3/2", 1.5},  {"x2/3", 2.0 / 3}, {"x3", 3.0},
+      {"x1/3", 1.0 / 3}, {"x4/3", 4.0 / 3}, {"x3/4", 0.75}, {"x4", 4.0},       {"x1/4", 0.25}};
   std::map<std::string, long> count;
   long wrong = 0;
   // ACC2 misses by seconds since the item's first scored window, to tell a slow first lock
@@ -571,21 +599,27 @@ void print_errors(const std::vector<Item>& items, const Config& cfg) {
     }
   }
   std::printf("  ACC1 misses: %ld\n", wrong);
-  for (auto& [n, k] : count) std::printf("    %-6s %6ld  %5.1f %%\n", n.c_str(), k, 100.0 * k / std::max(1L, wrong));
+  for (auto& [n, k] : count)
+    std::printf("    %-6s %6ld  %5.1f %%\n", n.c_str(), k, 100.0 * k / std::max(1L, wrong));
   const char* names[] = {"0-3 s", "3-6 s", "6-10 s", ">=10 s"};
   std::printf("  ACC2 misses by time since the first scored window:\n");
   for (int b = 0; b < 4; ++b)
-    std::printf("    %-7s windows %6ld  ACC2 misses %5ld (%5.1f %% of them)\n", names[b], windows[b], misses2[b],
-                100.0 * static_cast<double>(misses2[b]) / static_cast<double>(std::max(1L, windows[b])));
+    std::printf(
+        "    %-7s windows %6ld  ACC2 misses %5ld (%5.1f %% of them)\n", names[b], windows[b],
+        misses2[b],
+        100.0 * static_cast<double>(misses2[b]) / static_cast<double>(std::max(1L, windows[b])));
   std::printf("  the same, items scored for 20 s or more:\n");
   for (int b = 0; b < 4; ++b)
-    std::printf("    %-7s windows %6ld  ACC2 misses %5ld (%5.1f %% of them)\n", names[b], long_windows[b],
-                long_misses2[b], 100.0 * static_cast<double>(long_misses2[b]) / static_cast<double>(std::max(1L, long_windows[b])));
+    std::printf("    %-7s windows %6ld  ACC2 misses %5ld (%5.1f %% of them)\n", names[b],
+                long_windows[b], long_misses2[b],
+                100.0 * static_cast<double>(long_misses2[b]) /
+                    static_cast<double>(std::max(1L, long_windows[b])));
 }
 
 // Every item under one configuration, on two threads: per-item scores in `per`, the total
 // returned.
-Score score_items(const std::vector<const Item*>& items, const Config& cfg, std::vector<Score>& per) {
+Score score_items(const std::vector<const Item*>& items, const Config& cfg,
+                  std::vector<Score>& per) {
   per.assign(items.size(), Score{});
   std::vector<std::thread> th;
   for (unsigned w = 0; w < 2; ++w)
@@ -692,17 +726,28 @@ int main(int argc, char** argv) try {
       if (i + 1 >= argc) throw Error(a + " needs a value");
       return argv[++i];
     };
-    if (a == "--split") split = val();
-    else if (a == "--corpus") corpus = val();
-    else if (a == "--cache") cache = val();
-    else if (a == "--models") models = val();
-    else if (a == "--verbose") verbose = true;
-    else if (a == "--items") items_out = true;
-    else if (a == "--errors") errors_out = true;
-    else if (a == "--meter-items") meter_items = true;
-    else if (a == "--only") only = val();
-    else if (a == "--model") model_file = val();
-    else if (a == "--train-likelihood") train_out = val();
+    if (a == "--split")
+      split = val();
+    else if (a == "--corpus")
+      corpus = val();
+    else if (a == "--cache")
+      cache = val();
+    else if (a == "--models")
+      models = val();
+    else if (a == "--verbose")
+      verbose = true;
+    else if (a == "--items")
+      items_out = true;
+    else if (a == "--errors")
+      errors_out = true;
+    else if (a == "--meter-items")
+      meter_items = true;
+    else if (a == "--only")
+      only = val();
+    else if (a == "--model")
+      model_file = val();
+    else if (a == "--train-likelihood")
+      train_out = val();
     else if (a == "--beatnet-models") {
       beatnet_models.clear();
       std::stringstream ss(val());
@@ -712,10 +757,14 @@ int main(int argc, char** argv) try {
         beatnet_models.push_back(k);
       }
       if (beatnet_models.empty()) throw Error("--beatnet-models: at least one");
-    } else if (a == "--every") every = std::max(1, std::stoi(val()));
-    else if (a == "--iterations") iterations = std::stoi(val());
-    else if (a == "--lr") learning_rate = std::stof(val());
-    else if (a == "--search") search_rounds = std::stoi(val());
+    } else if (a == "--every")
+      every = std::max(1, std::stoi(val()));
+    else if (a == "--iterations")
+      iterations = std::stoi(val());
+    else if (a == "--lr")
+      learning_rate = std::stof(val());
+    else if (a == "--search")
+      search_rounds = std::stoi(val());
     else if (a == "--fold") {
       const std::string f = val();
       const auto sl = f.find('/');
@@ -729,12 +778,12 @@ int main(int argc, char** argv) try {
       std::size_t p = 0;
       while (p <= v.size()) {
         const auto c = v.find(',', p);
-        stretches.push_back(std::stod(v.substr(p, c == std::string::npos ? std::string::npos : c - p)));
+        stretches.push_back(
+            std::stod(v.substr(p, c == std::string::npos ? std::string::npos : c - p)));
         if (c == std::string::npos) break;
         p = c + 1;
       }
-    }
-    else if (a == "--set") {
+    } else if (a == "--set") {
       const std::string s = val();
       const auto eq = s.find('=');
       if (eq == std::string::npos) throw Error("--set name=v1,v2");
@@ -747,7 +796,8 @@ int main(int argc, char** argv) try {
         p = c + 1;
       }
       grid.push_back({s.substr(0, eq), vs});
-    } else throw Error("unknown argument " + a);
+    } else
+      throw Error("unknown argument " + a);
   }
   if (split != "train" && split != "heldout") throw Error("--split must be train or heldout");
 
@@ -798,11 +848,13 @@ int main(int argc, char** argv) try {
       std::optional<analysis::BeatNetModel> net;
       std::vector<std::size_t> todo;
       for (std::size_t i = 0; i < items.size(); ++i)
-        if (!load_cache(act_file(items[i]), items[i]) || (mi > 0 && items[i].beat.size() != sum[i].beat.size()))
+        if (!load_cache(act_file(items[i]), items[i]) ||
+            (mi > 0 && items[i].beat.size() != sum[i].beat.size()))
           todo.push_back(i);
       if (!todo.empty()) {
         net.emplace(analysis::BeatNetModel::file_in(core::resolve_models_dir(models), model));
-        std::cerr << "computing BeatNet model " << model << " activations of " << todo.size() << " items\n";
+        std::cerr << "computing BeatNet model " << model << " activations of " << todo.size()
+                  << " items\n";
         std::vector<std::thread> th;
         for (unsigned w = 0; w < 2; ++w)
           th.emplace_back([&, w] {
@@ -815,13 +867,15 @@ int main(int argc, char** argv) try {
         for (auto& t : th) t.join();
       }
       if (mi == 0)
-        fill(model == 1 ? ".dbn" : (".dbn" + std::to_string(model)).c_str(), "decoding DBN windows", load_dbn,
-             compute_dbn, save_dbn);
+        fill(model == 1 ? ".dbn" : (".dbn" + std::to_string(model)).c_str(), "decoding DBN windows",
+             load_dbn, compute_dbn, save_dbn);
       if (beatnet_models.size() == 1) break;
-      if (mi == 0) sum = items;
+      if (mi == 0)
+        sum = items;
       else
         for (std::size_t i = 0; i < items.size(); ++i) {
-          if (items[i].beat.size() != sum[i].beat.size()) throw Error(items[i].meta.id + ": models' frame counts differ");
+          if (items[i].beat.size() != sum[i].beat.size())
+            throw Error(items[i].meta.id + ": models' frame counts differ");
           for (std::size_t k = 0; k < items[i].beat.size(); ++k) {
             sum[i].beat[k] += items[i].beat[k];
             sum[i].downbeat[k] += items[i].downbeat[k];
@@ -851,25 +905,28 @@ int main(int argc, char** argv) try {
       th.emplace_back([&, w] {
         for (std::size_t j = w; j < fit_items.size(); j += 2)
           for (double r : stretches)
-            collect_features(r == 1.0 ? *fit_items[j] : stretched(*fit_items[j], r), TempoTrackerOptions{}, every,
-                             parts[w]);
+            collect_features(r == 1.0 ? *fit_items[j] : stretched(*fit_items[j], r),
+                             TempoTrackerOptions{}, every, parts[w]);
       });
     for (auto& t : th) t.join();
     analysis::TempoTrainingSet set = std::move(parts[0]);
     set.bins = std::max(set.bins, parts[1].bins);
     set.features.insert(set.features.end(), parts[1].features.begin(), parts[1].features.end());
-    set.target_bin.insert(set.target_bin.end(), parts[1].target_bin.begin(), parts[1].target_bin.end());
-    std::fprintf(stderr, "training on %zu items x %zu stretches: %zu windows\n", fit_items.size(), stretches.size(),
-                 set.windows());
+    set.target_bin.insert(set.target_bin.end(), parts[1].target_bin.begin(),
+                          parts[1].target_bin.end());
+    std::fprintf(stderr, "training on %zu items x %zu stretches: %zu windows\n", fit_items.size(),
+                 stretches.size(), set.windows());
     analysis::TempoFitOptions fo;
     fo.iterations = iterations;
     fo.learning_rate = learning_rate;
     auto model = analysis::fit_tempo_likelihood(set, fo, [](int i, double loss) {
       std::fprintf(stderr, "  iteration %4d  loss %.4f\n", i, loss);
     });
-    model.trained_on = "bench_tempo_tune --split " + split + " (" + std::to_string(fit_items.size()) +
-                       " items, stretches " + std::to_string(stretches.size()) + ", every " + std::to_string(every) +
-                       " hops, fold " + std::to_string(fold) + "/" + std::to_string(folds) + " left out)";
+    model.trained_on = "bench_tempo_tune --split " + split + " (" +
+                       std::to_string(fit_items.size()) + " items, stretches " +
+                       std::to_string(stretches.size()) + ", every " + std::to_string(every) +
+                       " hops, fold " + std::to_string(fold) + "/" + std::to_string(folds) +
+                       " left out)";
     analysis::save_tempo_likelihood(model, train_out);
     std::fprintf(stderr, "wrote %s\n", train_out.c_str());
     for (int k = 0; k < analysis::kTempoFeatures; ++k)
@@ -877,7 +934,8 @@ int main(int argc, char** argv) try {
                    analysis::tempo_feature_names()[static_cast<std::size_t>(k)]);
     learned = std::make_shared<analysis::TempoLikelihoodModel>(model);
   } else if (!model_file.empty()) {
-    learned = std::make_shared<analysis::TempoLikelihoodModel>(analysis::load_tempo_likelihood(model_file));
+    learned = std::make_shared<analysis::TempoLikelihoodModel>(
+        analysis::load_tempo_likelihood(model_file));
   }
   if (search_rounds > 0) {
     // Coordinate search of the learned likelihood's weights on the items outside the fold,
@@ -887,7 +945,8 @@ int main(int argc, char** argv) try {
     for (const auto& it : items)
       if (folds <= 1 || !in_fold(it.meta, fold, folds)) fit_items.push_back(&it);
     analysis::TempoLikelihoodModel m;
-    if (learned) m = *learned;
+    if (learned)
+      m = *learned;
     else {
       m.weight[0] = 10.f;
       m.weight[2] = 10.f;
@@ -903,10 +962,12 @@ int main(int argc, char** argv) try {
       return tot.n ? 50.0 * static_cast<double>(tot.a1 + tot.a2) / static_cast<double>(tot.n) : 0.0;
     };
     double best = score(m);
-    std::fprintf(stderr, "search start: %.2f (mean of ACC1 and ACC2 on %zu items)\n", best, fit_items.size());
+    std::fprintf(stderr, "search start: %.2f (mean of ACC1 and ACC2 on %zu items)\n", best,
+                 fit_items.size());
     std::array<float, analysis::kTempoFeatures> step{};
     for (int k = 0; k < analysis::kTempoFeatures; ++k)
-      step[static_cast<std::size_t>(k)] = std::max(1.f, 0.5f * std::abs(m.weight[static_cast<std::size_t>(k)]));
+      step[static_cast<std::size_t>(k)] =
+          std::max(1.f, 0.5f * std::abs(m.weight[static_cast<std::size_t>(k)]));
     for (int round = 0; round < search_rounds; ++round) {
       for (int k = 0; k < analysis::kTempoFeatures; ++k) {
         const auto kk = static_cast<std::size_t>(k);
@@ -917,16 +978,16 @@ int main(int argc, char** argv) try {
           if (v > best + 0.05) {
             best = v;
             m = t;
-            std::fprintf(stderr, "  round %d  w[%d] = %.3f  -> %.2f  (%s)\n", round, k, m.weight[kk], best,
-                         analysis::tempo_feature_names()[kk]);
+            std::fprintf(stderr, "  round %d  w[%d] = %.3f  -> %.2f  (%s)\n", round, k,
+                         m.weight[kk], best, analysis::tempo_feature_names()[kk]);
             break;
           }
         }
       }
       for (float& st : step) st *= 0.5f;
     }
-    m.trained_on = "bench_tempo_tune --search on split " + split + ", fold " + std::to_string(fold) + "/" +
-                   std::to_string(folds) + " left out";
+    m.trained_on = "bench_tempo_tune --search on split " + split + ", fold " +
+                   std::to_string(fold) + "/" + std::to_string(folds) + " left out";
     if (!train_out.empty()) analysis::save_tempo_likelihood(m, train_out);
     learned = std::make_shared<analysis::TempoLikelihoodModel>(m);
   }
@@ -948,7 +1009,9 @@ int main(int argc, char** argv) try {
         Config o = configs[c];
         if (!set_option(o, name, v)) throw Error("unknown option " + name);
         next.push_back(o);
-        nl.push_back((labels[c] == "default" || labels[c] == "learned" ? std::string() : labels[c] + " ") + name + "=" + std::to_string(v).substr(0, 6));
+        nl.push_back(
+            (labels[c] == "default" || labels[c] == "learned" ? std::string() : labels[c] + " ") +
+            name + "=" + std::to_string(v).substr(0, 6));
       }
     configs = std::move(next);
     labels = std::move(nl);
@@ -985,21 +1048,28 @@ int main(int argc, char** argv) try {
         if (truth < 0) continue;
         const auto& v = per[i].meter_votes;
         const int heard = v[0] + v[1] == 0 ? -1 : (v[1] > v[0] ? 1 : 0);
-        if (heard < 0) ++unknown[static_cast<std::size_t>(truth)];
-        else ++conf[static_cast<std::size_t>(truth)][static_cast<std::size_t>(heard)];
+        if (heard < 0)
+          ++unknown[static_cast<std::size_t>(truth)];
+        else
+          ++conf[static_cast<std::size_t>(truth)][static_cast<std::size_t>(heard)];
         if (meter_items && (truth == 1 || heard != truth))
-          std::printf("  metre %-28s %s  heard duple %4ld triple %4ld hops, mean contrast 2/3/4 %.3f %.3f %.3f\n",
-                      its[i].meta.id.c_str(), its[i].meta.meter.c_str(), v[0], v[1],
-                      per[i].meter_contrast[0] / static_cast<double>(std::max(1L, v[0] + v[1])),
-                      per[i].meter_contrast[1] / static_cast<double>(std::max(1L, v[0] + v[1])),
-                      per[i].meter_contrast[2] / static_cast<double>(std::max(1L, v[0] + v[1])));
+          std::printf(
+              "  metre %-28s %s  heard duple %4ld triple %4ld hops, mean contrast 2/3/4 %.3f %.3f "
+              "%.3f\n",
+              its[i].meta.id.c_str(), its[i].meta.meter.c_str(), v[0], v[1],
+              per[i].meter_contrast[0] / static_cast<double>(std::max(1L, v[0] + v[1])),
+              per[i].meter_contrast[1] / static_cast<double>(std::max(1L, v[0] + v[1])),
+              per[i].meter_contrast[2] / static_cast<double>(std::max(1L, v[0] + v[1])));
       }
-      const long clips = conf[0][0] + conf[0][1] + conf[1][0] + conf[1][1] + unknown[0] + unknown[1];
+      const long clips =
+          conf[0][0] + conf[0][1] + conf[1][0] + conf[1][1] + unknown[0] + unknown[1];
       if (clips > 0)
-        std::printf("  metre per clip %.1f %% of %ld: duple read duple %ld, triple %ld, none %ld; triple read triple "
-                    "%ld, duple %ld, none %ld\n",
-                    100.0 * static_cast<double>(conf[0][0] + conf[1][1]) / static_cast<double>(clips), clips,
-                    conf[0][0], conf[0][1], unknown[0], conf[1][1], conf[1][0], unknown[1]);
+        std::printf(
+            "  metre per clip %.1f %% of %ld: duple read duple %ld, triple %ld, none %ld; triple "
+            "read triple "
+            "%ld, duple %ld, none %ld\n",
+            100.0 * static_cast<double>(conf[0][0] + conf[1][1]) / static_cast<double>(clips),
+            clips, conf[0][0], conf[0][1], unknown[0], conf[1][1], conf[1][0], unknown[1]);
     }
     if (errors_out) print_errors(its, configs[c]);
     {
@@ -1010,8 +1080,10 @@ int main(int argc, char** argv) try {
         std::sort(d.begin(), d.end());
         double mean = 0;
         for (double x : d) mean += x / static_cast<double>(d.size());
-        std::printf("  tempo steps %zu: reaction median %.2f s  mean %.2f s  max %.2f s  (%ld never followed)\n",
-                    d.size(), d[d.size() / 2], mean, d.back(), r.missed);
+        std::printf(
+            "  tempo steps %zu: reaction median %.2f s  mean %.2f s  max %.2f s  (%ld never "
+            "followed)\n",
+            d.size(), d[d.size() / 2], mean, d.back(), r.missed);
       }
       // Raw activations: cut_reaction adds the onsets over the joined stream.
       const auto pairs = cut_pairs(plain_items);
@@ -1020,7 +1092,8 @@ int main(int argc, char** argv) try {
         std::vector<std::thread> th;
         for (unsigned w = 0; w < 2; ++w)
           th.emplace_back([&, w] {
-            for (std::size_t i = w; i < pairs.size(); i += 2) d[i] = cut_reaction(*pairs[i].first, *pairs[i].second, configs[c]);
+            for (std::size_t i = w; i < pairs.size(); i += 2)
+              d[i] = cut_reaction(*pairs[i].first, *pairs[i].second, configs[c]);
           });
         for (auto& t : th) t.join();
         std::sort(d.begin(), d.end());
@@ -1030,12 +1103,15 @@ int main(int argc, char** argv) try {
           mean += x / static_cast<double>(d.size());
           never += x >= 20.0;
         }
-        std::printf("  song cuts %zu: reaction median %.2f s  mean %.2f s  p90 %.2f s  (%ld never followed)\n", d.size(),
-                    d[d.size() / 2], mean, d[d.size() * 9 / 10], never);
+        std::printf(
+            "  song cuts %zu: reaction median %.2f s  mean %.2f s  p90 %.2f s  (%ld never "
+            "followed)\n",
+            d.size(), d[d.size() / 2], mean, d[d.size() * 9 / 10], never);
       }
-      std::printf("  changes detected on items of one tempo: %.2f per minute (%.1f min)\n",
-                  r.steady_minutes > 0 ? static_cast<double>(r.steady_changes) / r.steady_minutes : 0.0,
-                  r.steady_minutes);
+      std::printf(
+          "  changes detected on items of one tempo: %.2f per minute (%.1f min)\n",
+          r.steady_minutes > 0 ? static_cast<double>(r.steady_changes) / r.steady_minutes : 0.0,
+          r.steady_minutes);
     }
     if (items_out || verbose)
       for (std::size_t i = 0; i < its.size(); ++i) {
@@ -1046,8 +1122,9 @@ int main(int argc, char** argv) try {
         std::vector<double> est;
         for (const auto& row : log) est.push_back(row.est);
         std::nth_element(est.begin(), est.begin() + static_cast<long>(est.size() / 2), est.end());
-        std::printf("  %-28s truth %6.1f  median %6.1f  ACC1 %5.1f  ACC2 %5.1f\n", its[i].meta.id.c_str(),
-                    log.front().truth, est[est.size() / 2], 100.0 * per[i].a1 / per[i].n, 100.0 * per[i].a2 / per[i].n);
+        std::printf("  %-28s truth %6.1f  median %6.1f  ACC1 %5.1f  ACC2 %5.1f\n",
+                    its[i].meta.id.c_str(), log.front().truth, est[est.size() / 2],
+                    100.0 * per[i].a1 / per[i].n, 100.0 * per[i].a2 / per[i].n);
       }
     std::fflush(stdout);
   }

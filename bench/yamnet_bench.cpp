@@ -107,7 +107,8 @@ class Baseline {
       if (eigen) {
         using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
         Eigen::Map<const RowMat> a(y_.data(), m, l.cin);
-        Eigen::Map<const Eigen::MatrixXf> wt(l.pw_w.data(), l.cin, l.cout);  // [out][in] = W^T col-major
+        Eigen::Map<const Eigen::MatrixXf> wt(l.pw_w.data(), l.cin,
+                                             l.cout);  // [out][in] = W^T col-major
         Eigen::Map<RowMat> out(x_.data(), m, l.cout);
         out.noalias() = a * wt;
         out.rowwise() += Eigen::Map<const Eigen::RowVectorXf>(l.pw_b.data(), l.cout);
@@ -116,7 +117,8 @@ class Baseline {
         for (int r = 0; r < m; ++r)
           for (int o = 0; o < l.cout; ++o) {
             float s = l.pw_b[o];
-            for (int k = 0; k < l.cin; ++k) s += y_[std::size_t(r) * l.cin + k] * l.pw_w[std::size_t(o) * l.cin + k];
+            for (int k = 0; k < l.cin; ++k)
+              s += y_[std::size_t(r) * l.cin + k] * l.pw_w[std::size_t(o) * l.cin + k];
             x_[std::size_t(r) * l.cout + o] = std::max(s, 0.0f);
           }
       }
@@ -130,7 +132,8 @@ class Baseline {
     if (eigen) {
       using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
       Eigen::Map<Eigen::VectorXf> s(scores.data(), 521);
-      s.noalias() = Eigen::Map<const RowMat>(cls_w_.data(), 521, 1024) * Eigen::Map<const Eigen::VectorXf>(emb.data(), 1024);
+      s.noalias() = Eigen::Map<const RowMat>(cls_w_.data(), 521, 1024) *
+                    Eigen::Map<const Eigen::VectorXf>(emb.data(), 1024);
       s += Eigen::Map<const Eigen::VectorXf>(cls_b_.data(), 521);
     } else {
       for (int j = 0; j < 521; ++j) {
@@ -143,9 +146,10 @@ class Baseline {
   }
 
  private:
-  static constexpr int kSpec[13][3] = {{32, 64, 1},   {64, 128, 2},  {128, 128, 1}, {128, 256, 2}, {256, 256, 1},
-                                       {256, 512, 2}, {512, 512, 1}, {512, 512, 1}, {512, 512, 1}, {512, 512, 1},
-                                       {512, 512, 1}, {512, 1024, 2}, {1024, 1024, 1}};
+  static constexpr int kSpec[13][3] = {{32, 64, 1},    {64, 128, 2},  {128, 128, 1}, {128, 256, 2},
+                                       {256, 256, 1},  {256, 512, 2}, {512, 512, 1}, {512, 512, 1},
+                                       {512, 512, 1},  {512, 512, 1}, {512, 512, 1}, {512, 1024, 2},
+                                       {1024, 1024, 1}};
   struct Layer {
     int cin = 0, cout = 0, stride = 1;
     std::vector<float> dw_w, dw_b, pw_w, pw_b;
@@ -163,10 +167,16 @@ int main(int argc, char** argv) {
   int runs = 200;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--json") json = true;
-    else if (a == "--models" && i + 1 < argc) models_flag = argv[++i];
-    else if (a == "--runs" && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
-    else { std::fprintf(stderr, "usage: bench_yamnet [--models DIR] [--runs N] [--json]\n"); return 2; }
+    if (a == "--json")
+      json = true;
+    else if (a == "--models" && i + 1 < argc)
+      models_flag = argv[++i];
+    else if (a == "--runs" && i + 1 < argc)
+      runs = std::max(1, std::atoi(argv[++i]));
+    else {
+      std::fprintf(stderr, "usage: bench_yamnet [--models DIR] [--runs N] [--json]\n");
+      return 2;
+    }
   }
   try {
     const auto file = core::resolve_models_dir(models_flag) / "yamnet" / "yamnet.safetensors";
@@ -196,26 +206,41 @@ int main(int argc, char** argv) {
     const int base_runs = std::max(1, runs / 10);  // the naive loops are slow
     const Stats naive = time_runs(base_runs, [&] { base.run(patch, false, scores); });
     float naive_diff = 0;
-    for (int j = 0; j < 521; ++j) naive_diff = std::max(naive_diff, std::abs(scores[j] - out.scores[j]));
+    for (int j = 0; j < 521; ++j)
+      naive_diff = std::max(naive_diff, std::abs(scores[j] - out.scores[j]));
     const Stats eig = time_runs(runs, [&] { base.run(patch, true, scores); });
     float eigen_diff = 0;
-    for (int j = 0; j < 521; ++j) eigen_diff = std::max(eigen_diff, std::abs(scores[j] - out.scores[j]));
+    for (int j = 0; j < 521; ++j)
+      eigen_diff = std::max(eigen_diff, std::abs(scores[j] - out.scores[j]));
 
     if (json) {
       nlohmann::json j;
       j["load_ms"] = load_ms;
       j["runs"] = runs;
       j["frontend_us"] = {{"min", fe.min_us}, {"median", fe.median_us}, {"p95", fe.p95_us}};
-      j["network_us"] = {{"port", {{"min", net.min_us}, {"median", net.median_us}, {"p95", net.p95_us}}},
-                         {"eigen", {{"min", eig.min_us}, {"median", eig.median_us}, {"p95", eig.p95_us}, {"max_score_diff", eigen_diff}}},
-                         {"naive", {{"min", naive.min_us}, {"median", naive.median_us}, {"p95", naive.p95_us}, {"max_score_diff", naive_diff}, {"runs", base_runs}}}};
+      j["network_us"] = {
+          {"port", {{"min", net.min_us}, {"median", net.median_us}, {"p95", net.p95_us}}},
+          {"eigen",
+           {{"min", eig.min_us},
+            {"median", eig.median_us},
+            {"p95", eig.p95_us},
+            {"max_score_diff", eigen_diff}}},
+          {"naive",
+           {{"min", naive.min_us},
+            {"median", naive.median_us},
+            {"p95", naive.p95_us},
+            {"max_score_diff", naive_diff},
+            {"runs", base_runs}}}};
       std::cout << j.dump(2) << "\n";
     } else {
-      std::printf("YAMNet, one thread, per 96x64 patch (%d runs; naive %d)  load %.1f ms\n", runs, base_runs, load_ms);
+      std::printf("YAMNet, one thread, per 96x64 patch (%d runs; naive %d)  load %.1f ms\n", runs,
+                  base_runs, load_ms);
       // min is the figure to trust on a loaded machine; median and p95 include other load.
-      std::printf("%-26s %10s %10s %10s %14s\n", "stage", "min us", "median us", "p95 us", "max |d score|");
+      std::printf("%-26s %10s %10s %10s %14s\n", "stage", "min us", "median us", "p95 us",
+                  "max |d score|");
       const auto row = [](const char* name, const Stats& s, const std::string& diff) {
-        std::printf("%-26s %10.1f %10.1f %10.1f %14s\n", name, s.min_us, s.median_us, s.p95_us, diff.c_str());
+        std::printf("%-26s %10.1f %10.1f %10.1f %14s\n", name, s.min_us, s.median_us, s.p95_us,
+                    diff.c_str());
       };
       const auto g = [](float v) {
         char buf[32];
@@ -226,7 +251,8 @@ int main(int argc, char** argv) {
       row("network: port", net, "reference");
       row("network: eigen gemm", eig, g(eigen_diff));
       row("network: naive loops", naive, g(naive_diff));
-      row("frontend + port", {fe.min_us + net.min_us, fe.median_us + net.median_us, fe.p95_us + net.p95_us}, "-");
+      row("frontend + port",
+          {fe.min_us + net.min_us, fe.median_us + net.median_us, fe.p95_us + net.p95_us}, "-");
     }
   } catch (const Error& e) {
     std::fprintf(stderr, "bench_yamnet: %s\n", e.what());

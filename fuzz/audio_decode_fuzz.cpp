@@ -46,7 +46,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (buffer->sample_rate < kMinSampleRate || buffer->sample_rate > kMaxSampleRate) broken("rate");
   if (buffer->channels < 1 || buffer->channels > kMaxChannels) broken("channels");
   if (buffer->samples.empty()) broken("no samples");
-  if (buffer->samples.size() % static_cast<std::size_t>(buffer->channels) != 0) broken("partial frame");
+  if (buffer->samples.size() % static_cast<std::size_t>(buffer->channels) != 0)
+    broken("partial frame");
   if (buffer->samples.size() > kFuzzMaxSamples) broken("over the cap");
   sanitize(buffer->samples);
   for (float x : buffer->samples) {

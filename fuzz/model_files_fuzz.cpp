@@ -20,7 +20,8 @@ namespace {
 // The loaders read files: one per process, rewritten for every input.
 const std::filesystem::path& scratch() {
   static const std::filesystem::path p =
-      std::filesystem::temp_directory_path() / ("dancecraft-model-fuzz-" + std::to_string(getpid()) + ".json");
+      std::filesystem::temp_directory_path() /
+      ("dancecraft-model-fuzz-" + std::to_string(getpid()) + ".json");
   return p;
 }
 

@@ -39,7 +39,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     return 0;
   }
   try {
-    const dancecraft::server::PoseFrame f = dancecraft::server::decode_pose_frame(std::span(bytes, size - 1), "fuzz");
+    const dancecraft::server::PoseFrame f =
+        dancecraft::server::decode_pose_frame(std::span(bytes, size - 1), "fuzz");
     (void)f;
   } catch (const dancecraft::Error&) {
   }

@@ -30,10 +30,12 @@ bench_packages=(
   aubio-tools libaubio-dev libqm-dsp-dev bpm-tools soundstretch vamp-examples vamp-plugin-sdk
   mma fluidsynth fluid-soundfont-gm espeak-ng sox openttd-openmsx wesnoth-1.16-music
 )
-# `setup.sh --fuzz` adds what the libFuzzer build needs (scripts/fuzz.sh).
+# `setup.sh --fuzz` adds what the libFuzzer build needs (scripts/fuzz.sh); `--format` adds
+# clang-format 14, which scripts/check_format.sh pins the style to.
 for arg in "$@"; do
   case "$arg" in
     --fuzz) packages+=(clang libclang-rt-14-dev) ;;
+    --format) packages+=(clang-format-14) ;;
     --bench) packages+=("${bench_packages[@]}") ;;
   esac
 done

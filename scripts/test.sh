@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# The newcomer's second command: install, build and run the whole test suite with ctest, then
-# the ThreadSanitizer build of the concurrency tests and a short fuzz run of every target that
-# reads network input (SECONDS each, 60 by default; DANCECRAFT_FUZZ_SECONDS=0 skips it).
+# The newcomer's second command: install, check the C++ formatting (scripts/check_format.sh
+# --fix mends it), build and run the whole test suite with ctest, then the ThreadSanitizer
+# build of the concurrency tests and a short fuzz run of every target that reads network
+# input (SECONDS each, 60 by default; DANCECRAFT_FUZZ_SECONDS=0 skips it).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-"$root/scripts/setup.sh" --fuzz
+"$root/scripts/setup.sh" --fuzz --format
+"$root/scripts/check_format.sh"
 "$root/scripts/build.sh"
 (cd "$root/build" && ctest --output-on-failure --parallel "$(nproc)" --timeout 900)
 "$root/scripts/tsan.sh"

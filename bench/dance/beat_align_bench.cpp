@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "charted_songs.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
 #include "dancecraft/analysis/envelope_beats.hpp"
 #include "dancecraft/analysis/envelope_tempo.hpp"
@@ -31,7 +32,6 @@
 #include "dancecraft/synth/beat_align.hpp"
 #include "dancecraft/synth/kinematic_beats.hpp"
 #include "dancecraft/synth/synthesizer.hpp"
-#include "charted_songs.hpp"
 
 using namespace dancecraft;
 using bench::Charted;
@@ -61,10 +61,14 @@ int main(int argc, char** argv) {
   int seeds = 3;
   bool json = false;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--library") && i + 1 < argc) library_path = argv[++i];
-    else if (!std::strcmp(argv[i], "--data") && i + 1 < argc) data_flag = argv[++i];
-    else if (!std::strcmp(argv[i], "--seeds") && i + 1 < argc) seeds = std::max(1, std::atoi(argv[++i]));
-    else if (!std::strcmp(argv[i], "--json")) json = true;
+    if (!std::strcmp(argv[i], "--library") && i + 1 < argc)
+      library_path = argv[++i];
+    else if (!std::strcmp(argv[i], "--data") && i + 1 < argc)
+      data_flag = argv[++i];
+    else if (!std::strcmp(argv[i], "--seeds") && i + 1 < argc)
+      seeds = std::max(1, std::atoi(argv[++i]));
+    else if (!std::strcmp(argv[i], "--json"))
+      json = true;
     else {
       std::cerr << "usage: bench_beat_align [--library FILE] [--data DIR] [--seeds N] [--json]\n";
       return 2;
@@ -101,7 +105,8 @@ int main(int argc, char** argv) {
       real.bas += bas;
       real.chance += chance;
       real.items += 1;
-      per_real.push_back({{"sequence", c.name}, {"bpm", tempo.bpm}, {"bas", bas}, {"half_beat_off", chance}});
+      per_real.push_back(
+          {{"sequence", c.name}, {"bpm", tempo.bpm}, {"bas", bas}, {"half_beat_off", chance}});
     }
     if (real.items > 0) real.bas /= real.items, real.chance /= real.items;
     rows.push_back(real);
@@ -113,8 +118,9 @@ int main(int argc, char** argv) {
         std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights());
     nlohmann::json per_song = nlohmann::json::array();
     // Beat sync as shipped, its first version (segments entered with their first frame on a
-    // beat, half the phase error out by the next kinematic beat, no cap), and off. Steadiness: the mean change of the rate from one hop to the next
-    // while one segment plays, and the share of dancing frames at a rate limit (±15 %).
+    // beat, half the phase error out by the next kinematic beat, no cap), and off. Steadiness: the
+    // mean change of the rate from one hop to the next while one segment plays, and the share of
+    // dancing frames at a rate limit (±15 %).
     struct Variant {
       std::string name;
       bool sync;
@@ -125,7 +131,8 @@ int main(int argc, char** argv) {
     };
     const synth::SynthOptions shipped;
     std::vector<Variant> variants{
-        {"ours, beat sync on", true, shipped.phase_horizon_s, shipped.max_phase_correction, shipped.align_entry},
+        {"ours, beat sync on", true, shipped.phase_horizon_s, shipped.max_phase_correction,
+         shipped.align_entry},
         {"ours, beat sync, first version", true, 0.0f, 1.0f, false},
         {"ours, first version's lock, entry aligned", true, 0.0f, 1.0f, true},
         {"ours, beat sync off", false, 0.0f, 1.0f, false}};
@@ -164,7 +171,8 @@ int main(int argc, char** argv) {
             if (dancing[f] && dancing[f - 9] && segment[f] == segment[f - 9])
               steps += std::abs(rate[f] - rate[f - 9]), ++n_steps;
           for (std::size_t f = 0; f < rate.size(); ++f)
-            if (dancing[f]) ++n_dance, limits += std::abs(rate[f] - 1.0f) >= shipped.max_rate_change - 1e-3f;
+            if (dancing[f])
+              ++n_dance, limits += std::abs(rate[f] - 1.0f) >= shipped.max_rate_change - 1e-3f;
           step_sum += n_steps ? steps / n_steps : 0;
           limit_sum += n_dance ? limits / n_dance : 0;
         }
@@ -172,23 +180,32 @@ int main(int argc, char** argv) {
         v.rate_step += step_sum / seeds;
         v.at_limit += limit_sum / seeds;
         v.items += 1;
-        per_song.push_back({{"song", song.file}, {"bpm", song.bpm}, {"variant", v.name}, {"bas", sum / seeds},
-                            {"rate_step", step_sum / seeds}, {"at_rate_limit", limit_sum / seeds}});
+        per_song.push_back({{"song", song.file},
+                            {"bpm", song.bpm},
+                            {"variant", v.name},
+                            {"bas", sum / seeds},
+                            {"rate_step", step_sum / seeds},
+                            {"at_rate_limit", limit_sum / seeds}});
       }
     }
     nlohmann::json steadiness = nlohmann::json::array();
     for (Variant& v : variants) {
       if (v.items > 0) v.bas /= v.items, v.rate_step /= v.items, v.at_limit /= v.items;
       rows.push_back({v.name, v.items, v.bas, -1});
-      steadiness.push_back({{"what", v.name}, {"rate_step_per_hop", v.rate_step}, {"at_rate_limit", v.at_limit}});
+      steadiness.push_back(
+          {{"what", v.name}, {"rate_step_per_hop", v.rate_step}, {"at_rate_limit", v.at_limit}});
     }
 
     if (json) {
-      nlohmann::json out{{"rows", nlohmann::json::array()}, {"real", per_real}, {"songs", per_song},
-                         {"rate_steadiness", steadiness},
-                         {"transition_network", transitions->learned() ? "learned" : "slerp-fallback"}};
+      nlohmann::json out{
+          {"rows", nlohmann::json::array()},
+          {"real", per_real},
+          {"songs", per_song},
+          {"rate_steadiness", steadiness},
+          {"transition_network", transitions->learned() ? "learned" : "slerp-fallback"}};
       for (const Row& r : rows)
-        out["rows"].push_back({{"what", r.what}, {"items", r.items}, {"bas", r.bas}, {"half_beat_off", r.chance}});
+        out["rows"].push_back(
+            {{"what", r.what}, {"items", r.items}, {"bas", r.bas}, {"half_beat_off", r.chance}});
       std::cout << out.dump(2) << "\n";
     } else {
       std::printf("%-46s %6s %8s %14s\n", "BAS (sigma 50 ms)", "items", "BAS", "half beat off");
@@ -199,8 +216,9 @@ int main(int argc, char** argv) {
       for (const Variant& v : variants)
         std::printf("%-46s %14.3f %13.1f%%\n", v.name.c_str(), v.rate_step, 100 * v.at_limit);
       for (const auto& s : per_song)
-        std::printf("  %-44s %6.1f BPM  %-32s BAS %.3f  step %.3f  at limit %4.1f%%\n", s["song"].get<std::string>().c_str(),
-                    s["bpm"].get<double>(), s["variant"].get<std::string>().c_str(), s["bas"].get<double>(),
+        std::printf("  %-44s %6.1f BPM  %-32s BAS %.3f  step %.3f  at limit %4.1f%%\n",
+                    s["song"].get<std::string>().c_str(), s["bpm"].get<double>(),
+                    s["variant"].get<std::string>().c_str(), s["bas"].get<double>(),
                     s["rate_step"].get<double>(), 100 * s["at_rate_limit"].get<double>());
     }
   } catch (const Error& e) {

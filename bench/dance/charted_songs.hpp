@@ -29,9 +29,12 @@ inline std::vector<Charted> charted_songs(const fs::path& csv) {
     std::string cur;
     bool quoted = false;
     for (char c : line) {
-      if (c == '"') quoted = !quoted;
-      else if (c == ',' && !quoted) f.push_back(cur), cur.clear();
-      else cur += c;
+      if (c == '"')
+        quoted = !quoted;
+      else if (c == ',' && !quoted)
+        f.push_back(cur), cur.clear();
+      else
+        cur += c;
     }
     f.push_back(cur);
     // file,genre,tempo_bpm,tempo_source,tempo_est_bpm,tempo_est_alt_bpm,first_beat_s,meter,duration_s

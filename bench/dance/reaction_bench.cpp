@@ -52,7 +52,8 @@ std::vector<float> excerpt(const fs::path& file, double start_s, double seconds)
   std::vector<float> mono = audio::resample(audio::to_mono(b), b.sample_rate, kRate);
   const auto first = std::min(mono.size(), static_cast<std::size_t>(start_s * kRate));
   const auto n = std::min(mono.size() - first, static_cast<std::size_t>(seconds * kRate));
-  return {mono.begin() + static_cast<std::ptrdiff_t>(first), mono.begin() + static_cast<std::ptrdiff_t>(first + n)};
+  return {mono.begin() + static_cast<std::ptrdiff_t>(first),
+          mono.begin() + static_cast<std::ptrdiff_t>(first + n)};
 }
 
 struct Run {
@@ -74,7 +75,8 @@ struct World {
     const int frames = static_cast<int>(static_cast<double>(audio.size()) / kRate * 30.0);
     return dance(analysis::analyze_samples(audio, kRate, models), frames, o);
   }
-  Run dance(std::vector<analysis::Descriptor> hops, int frames, const synth::SynthOptions& o) const {
+  Run dance(std::vector<analysis::Descriptor> hops, int frames,
+            const synth::SynthOptions& o) const {
     Run r;
     r.hops = std::move(hops);
     synth::Synthesizer dancer(library, segments, transitions, o);
@@ -93,7 +95,8 @@ bool near_tempo(double got, double want) {
 // Mean distance (m) between root-relative joint positions of two dances over frames [a, b).
 double pose_distance(const motion::Motion& x, int x0, const motion::Motion& y, int y0, int frames) {
   const auto& sk = motion::canonical::skeleton();
-  std::vector<Transform> wx(static_cast<std::size_t>(sk.size())), wy(static_cast<std::size_t>(sk.size()));
+  std::vector<Transform> wx(static_cast<std::size_t>(sk.size())),
+      wy(static_cast<std::size_t>(sk.size()));
   double sum = 0;
   int n = 0;
   for (int f = 0; f < frames; ++f) {
@@ -103,7 +106,8 @@ double pose_distance(const motion::Motion& x, int x0, const motion::Motion& y, i
     for (std::size_t j = 1; j < wx.size(); ++j) {
       // Root-relative and yaw-free would be stricter; root-relative already ignores where on
       // the floor each dancer stands.
-      const Vec3 a = wx[j].translation - wx[0].translation, b = wy[j].translation - wy[0].translation;
+      const Vec3 a = wx[j].translation - wx[0].translation,
+                 b = wy[j].translation - wy[0].translation;
       sum += (a - b).norm();
       ++n;
     }
@@ -118,9 +122,12 @@ int main(int argc, char** argv) {
   std::optional<std::string> data_flag;
   bool json = false;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--library") && i + 1 < argc) library_path = argv[++i];
-    else if (!std::strcmp(argv[i], "--data") && i + 1 < argc) data_flag = argv[++i];
-    else if (!std::strcmp(argv[i], "--json")) json = true;
+    if (!std::strcmp(argv[i], "--library") && i + 1 < argc)
+      library_path = argv[++i];
+    else if (!std::strcmp(argv[i], "--data") && i + 1 < argc)
+      data_flag = argv[++i];
+    else if (!std::strcmp(argv[i], "--json"))
+      json = true;
     else {
       std::cerr << "usage: bench_reaction [--library FILE] [--data DIR] [--json]\n";
       return 2;
@@ -130,9 +137,10 @@ int main(int argc, char** argv) {
     const fs::path data = core::resolve_data_dir(data_flag);
     const motion::Library library = motion::load_library(library_path);
     const std::vector<synth::Segment> segments = synth::cut_segments(library);
-    const World w{library, segments,
-                  std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights()),
-                  analysis::load_analyzer_models(core::resolve_models_dir(std::nullopt))};
+    const World w{
+        library, segments,
+        std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights()),
+        analysis::load_analyzer_models(core::resolve_models_dir(std::nullopt))};
     std::vector<bench::Charted> songs;
     for (const bench::Charted& s : bench::charted_songs(data / "audio-examples/tempo.csv"))
       if (s.duration >= 45) songs.push_back(s);
@@ -142,8 +150,8 @@ int main(int argc, char** argv) {
     // --- start and stop ---
     nlohmann::json starts = nlohmann::json::array();
     if (!json)
-      std::printf("%-44s %12s %12s %12s %12s\n", "start/stop (delays in s)", "heard start", "danced", "heard stop",
-                  "to idle");
+      std::printf("%-44s %12s %12s %12s %12s\n", "start/stop (delays in s)", "heard start",
+                  "danced", "heard stop", "to idle");
     std::vector<double> danced_all, idle_all;
     for (const bench::Charted& s : songs) {
       std::vector<float> audio(static_cast<std::size_t>(6 * kRate), 0.0f);
@@ -154,28 +162,37 @@ int main(int argc, char** argv) {
       const double t_on = 6, t_off = 6 + static_cast<double>(music.size()) / kRate;
       double heard = -1, heard_stop = -1, danced = -1, idle = -1;
       for (const auto& d : r.hops) {
-        if (heard < 0 && d.time_s >= t_on && d.type != analysis::MusicType::kNone) heard = d.time_s - t_on;
-        if (heard_stop < 0 && d.time_s >= t_off && d.type == analysis::MusicType::kNone) heard_stop = d.time_s - t_off;
+        if (heard < 0 && d.time_s >= t_on && d.type != analysis::MusicType::kNone)
+          heard = d.time_s - t_on;
+        if (heard_stop < 0 && d.time_s >= t_off && d.type == analysis::MusicType::kNone)
+          heard_stop = d.time_s - t_off;
       }
       // The dancer reacts when its transition out of idle (or back to it) starts showing;
       // idle-to-idle transitions at a segment's end are not reactions.
       for (const auto& e : r.events) {
         const double t = static_cast<double>(e.frame) / 30.0;
-        if (danced < 0 && t >= t_on && e.reason == synth::SwitchReason::kMusicStarted) danced = t - t_on;
+        if (danced < 0 && t >= t_on && e.reason == synth::SwitchReason::kMusicStarted)
+          danced = t - t_on;
         if (idle < 0 && t >= t_off && e.reason == synth::SwitchReason::kSilence) idle = t - t_off;
       }
       if (danced >= 0) danced_all.push_back(danced);
       if (idle >= 0) idle_all.push_back(idle);
-      starts.push_back({{"song", s.file}, {"heard_start_s", heard}, {"danced_s", danced}, {"heard_stop_s", heard_stop},
+      starts.push_back({{"song", s.file},
+                        {"heard_start_s", heard},
+                        {"danced_s", danced},
+                        {"heard_stop_s", heard_stop},
                         {"to_idle_s", idle}});
-      if (!json) std::printf("%-44s %12.2f %12.2f %12.2f %12.2f\n", s.file.c_str(), heard, danced, heard_stop, idle);
+      if (!json)
+        std::printf("%-44s %12.2f %12.2f %12.2f %12.2f\n", s.file.c_str(), heard, danced,
+                    heard_stop, idle);
     }
     out["start_stop"] = starts;
     // --- tempo changes ---
     nlohmann::json changes = nlohmann::json::array();
     if (!json)
-      std::printf("%-44s %12s %12s %12s %12s %12s %12s %12s %12s\n", "tempo change (delays in s)", "BPM", "heard",
-                  "cut heard", "reacted", "any jump", "no cut rule", "reacted +0.1", "reacted +0.2");
+      std::printf("%-44s %12s %12s %12s %12s %12s %12s %12s %12s\n", "tempo change (delays in s)",
+                  "BPM", "heard", "cut heard", "reacted", "any jump", "no cut rule", "reacted +0.1",
+                  "reacted +0.2");
     for (std::size_t i = 0; i < songs.size(); ++i) {
       const bench::Charted& a = songs[i];
       const bench::Charted& b = songs[(i + 2) % songs.size()];
@@ -189,7 +206,8 @@ int main(int argc, char** argv) {
       double reacted_without = -1;
       for (const auto& e : w.dance(audio, 1, false).events) {
         const double t = static_cast<double>(e.frame) / 30.0;
-        if (reacted_without < 0 && t >= cut && e.reason == synth::SwitchReason::kTempo) reacted_without = t - cut;
+        if (reacted_without < 0 && t >= cut && e.reason == synth::SwitchReason::kTempo)
+          reacted_without = t - cut;
       }
       // heard: the analyzer's tempo reaches the new song's; cut heard: its Descriptor::cut;
       // reacted: the dancer's first jump for the change itself ("cut" or "tempo"); any jump:
@@ -201,7 +219,8 @@ int main(int argc, char** argv) {
           if (found.first < 0 && d.time_s >= at && d.cut) found.first = d.time_s - at;
         for (const auto& e : run.events) {
           const double t = static_cast<double>(e.frame) / 30.0;
-          const bool answer = e.reason == synth::SwitchReason::kCut || e.reason == synth::SwitchReason::kTempo;
+          const bool answer =
+              e.reason == synth::SwitchReason::kCut || e.reason == synth::SwitchReason::kTempo;
           if (found.second < 0 && t >= at && answer) found.second = t - at;
         }
         return found;
@@ -209,42 +228,56 @@ int main(int argc, char** argv) {
       const auto [cut_heard, reacted] = cut_reaction(r, cut);
       double heard = -1, jumped = -1;
       for (const auto& d : r.hops)
-        if (heard < 0 && d.time_s >= cut && d.tempo_bpm > 0 && near_tempo(d.tempo_bpm, b.bpm)) heard = d.time_s - cut;
+        if (heard < 0 && d.time_s >= cut && d.tempo_bpm > 0 && near_tempo(d.tempo_bpm, b.bpm))
+          heard = d.time_s - cut;
       for (const auto& e : r.events) {
         const double t = static_cast<double>(e.frame) / 30.0;
         if (jumped < 0 && t >= cut) jumped = t - cut;
       }
       // The analyzer hops every 0.3 s, and the cut above falls on a hop's grid point. Live, it
       // falls anywhere: the same cut 0.1 s and 0.2 s later (more of the first song before it).
-      nlohmann::json by_phase = nlohmann::json::array({{{"phase_s", 0.0}, {"cut_heard_s", cut_heard}, {"reacted_s", reacted}}});
+      nlohmann::json by_phase = nlohmann::json::array(
+          {{{"phase_s", 0.0}, {"cut_heard_s", cut_heard}, {"reacted_s", reacted}}});
       std::vector<double> phase_reacted = {reacted};
       for (double phase : {0.1, 0.2}) {
-        std::vector<float> shifted = excerpt(data / "audio-examples" / a.file, 20 - phase, 20 + phase);
+        std::vector<float> shifted =
+            excerpt(data / "audio-examples" / a.file, 20 - phase, 20 + phase);
         const double cut_p = static_cast<double>(shifted.size()) / kRate;
         shifted.insert(shifted.end(), second.begin(), second.end());
         const auto [heard_p, reacted_p] = cut_reaction(w.dance(shifted, 1), cut_p);
-        by_phase.push_back({{"phase_s", phase}, {"cut_heard_s", heard_p}, {"reacted_s", reacted_p}});
+        by_phase.push_back(
+            {{"phase_s", phase}, {"cut_heard_s", heard_p}, {"reacted_s", reacted_p}});
         phase_reacted.push_back(reacted_p);
       }
       const std::string name = a.file.substr(0, 20) + " -> " + b.file.substr(0, 20);
       char bpm[32];
       std::snprintf(bpm, sizeof bpm, "%.0f->%.0f", a.bpm, b.bpm);
-      changes.push_back({{"from", a.file}, {"to", b.file}, {"from_bpm", a.bpm}, {"to_bpm", b.bpm},
-                         {"heard_s", heard}, {"cut_heard_s", cut_heard}, {"reacted_s", reacted}, {"jumped_s", jumped},
-                         {"reacted_without_cuts_s", reacted_without}, {"by_hop_phase", by_phase}});
+      changes.push_back({{"from", a.file},
+                         {"to", b.file},
+                         {"from_bpm", a.bpm},
+                         {"to_bpm", b.bpm},
+                         {"heard_s", heard},
+                         {"cut_heard_s", cut_heard},
+                         {"reacted_s", reacted},
+                         {"jumped_s", jumped},
+                         {"reacted_without_cuts_s", reacted_without},
+                         {"by_hop_phase", by_phase}});
       if (!json)
-        std::printf("%-44s %12s %12.2f %12.2f %12.2f %12.2f %12.2f %12.2f %12.2f\n", name.c_str(), bpm, heard, cut_heard,
-                    reacted, jumped, reacted_without, phase_reacted[1], phase_reacted[2]);
+        std::printf("%-44s %12s %12.2f %12.2f %12.2f %12.2f %12.2f %12.2f %12.2f\n", name.c_str(),
+                    bpm, heard, cut_heard, reacted, jumped, reacted_without, phase_reacted[1],
+                    phase_reacted[2]);
     }
     out["tempo_change"] = changes;
     // --- a pause between two songs ---
     // The same pairs with a short silence between them, as a player leaves between tracks:
     // how long until the analyzer reads the second song's tempo (three hops in a row), and
     // its ACC1 over the second song's first 10 s, against the same song after 26 s of silence
-    // and no first song (a fresh start). The comb looks back 5 s, so a pause shorter than that must not let
-    // the first song's beats into the second's tempo.
+    // and no first song (a fresh start). The comb looks back 5 s, so a pause shorter than that must
+    // not let the first song's beats into the second's tempo.
     nlohmann::json pauses = nlohmann::json::array();
-    if (!json) std::printf("%-44s %12s %12s %12s\n", "pause between songs", "pause s", "tempo after", "ACC1 10 s");
+    if (!json)
+      std::printf("%-44s %12s %12s %12s\n", "pause between songs", "pause s", "tempo after",
+                  "ACC1 10 s");
     for (std::size_t i = 0; i < songs.size(); ++i) {
       const bench::Charted& a = songs[i];
       const bench::Charted& b = songs[(i + 2) % songs.size()];
@@ -253,11 +286,13 @@ int main(int argc, char** argv) {
       const std::vector<float> second = excerpt(data / "audio-examples" / b.file, 20, 20);
       for (double pause : {1.0, 2.0, 3.0, 6.0}) {
         std::vector<float> audio = first;
-        if (pause >= 6.0) audio.assign(static_cast<std::size_t>(20 * kRate), 0.0f);  // fresh: no first song
+        if (pause >= 6.0)
+          audio.assign(static_cast<std::size_t>(20 * kRate), 0.0f);  // fresh: no first song
         audio.resize(audio.size() + static_cast<std::size_t>(pause * kRate), 0.0f);
         const double start = static_cast<double>(audio.size()) / kRate;
         audio.insert(audio.end(), second.begin(), second.end());
-        const std::vector<analysis::Descriptor> hops = analysis::analyze_samples(audio, kRate, w.models);
+        const std::vector<analysis::Descriptor> hops =
+            analysis::analyze_samples(audio, kRate, w.models);
         double followed = -1;
         int run = 0, hits = 0, scored = 0;
         for (const auto& d : hops) {
@@ -270,8 +305,12 @@ int main(int argc, char** argv) {
           }
         }
         const double acc1 = scored > 0 ? 100.0 * hits / scored : 0;
-        const std::string name = (pause >= 6.0 ? std::string("(fresh)") : a.file.substr(0, 20)) + " -> " + b.file.substr(0, 20);
-        pauses.push_back({{"from", pause >= 6.0 ? "" : a.file}, {"to", b.file}, {"pause_s", pause}, {"tempo_after_s", followed},
+        const std::string name = (pause >= 6.0 ? std::string("(fresh)") : a.file.substr(0, 20)) +
+                                 " -> " + b.file.substr(0, 20);
+        pauses.push_back({{"from", pause >= 6.0 ? "" : a.file},
+                          {"to", b.file},
+                          {"pause_s", pause},
+                          {"tempo_after_s", followed},
                           {"acc1_first_10s", acc1}});
         if (!json) std::printf("%-44s %12.1f %12.2f %12.1f\n", name.c_str(), pause, followed, acc1);
       }
@@ -291,12 +330,13 @@ int main(int argc, char** argv) {
       bool interrupt;
     };
     const synth::SynthOptions shipped;
-    const Variant variants[] = {{"shipped", shipped.react_to_cuts, shipped.min_cut_segment_s, shipped.cut_interrupts_jumps},
-                                {"wait 0.5 s after a jump", true, 0.5f, true},
-                                {"wait 1 s after a jump", true, 1.0f, true},
-                                {"no interrupt", true, 0.0f, false},
-                                {"wait 1 s, no interrupt", true, 1.0f, false},
-                                {"cuts ignored", false, 0.0f, false}};
+    const Variant variants[] = {
+        {"shipped", shipped.react_to_cuts, shipped.min_cut_segment_s, shipped.cut_interrupts_jumps},
+        {"wait 0.5 s after a jump", true, 0.5f, true},
+        {"wait 1 s after a jump", true, 1.0f, true},
+        {"no interrupt", true, 0.0f, false},
+        {"wait 1 s, no interrupt", true, 1.0f, false},
+        {"cuts ignored", false, 0.0f, false}};
     std::vector<std::pair<std::vector<analysis::Descriptor>, int>> whole;
     for (const auto& entry : fs::directory_iterator(data / "audio-examples")) {
       const std::string ext = entry.path().extension().string();
@@ -307,8 +347,8 @@ int main(int argc, char** argv) {
     }
     nlohmann::json answers = nlohmann::json::array();
     if (!json)
-      std::printf("%-28s %8s %10s %10s %10s %12s\n", "cuts in songs (first 60 s)", "flags", "<=0.2 s %", "<=1 s %",
-                  "jumps/min", "<1 s apart %");
+      std::printf("%-28s %8s %10s %10s %10s %12s\n", "cuts in songs (first 60 s)", "flags",
+                  "<=0.2 s %", "<=1 s %", "jumps/min", "<1 s apart %");
     for (const Variant& v : variants) {
       int flags = 0, fast = 0, within = 0, jumps = 0, close = 0;
       double minutes = 0;
@@ -320,7 +360,8 @@ int main(int argc, char** argv) {
         const Run r = w.dance(hops, frames, o);
         minutes += frames / 1800.0;
         jumps += static_cast<int>(r.events.size());
-        for (std::size_t i = 1; i < r.events.size(); ++i) close += r.events[i].frame - r.events[i - 1].frame < 30 + 30;
+        for (std::size_t i = 1; i < r.events.size(); ++i)
+          close += r.events[i].frame - r.events[i - 1].frame < 30 + 30;
         for (const auto& d : r.hops) {
           if (!d.cut) continue;
           ++flags;
@@ -335,16 +376,21 @@ int main(int argc, char** argv) {
       }
       const double pf = flags ? 100.0 * fast / flags : 0, pw = flags ? 100.0 * within / flags : 0;
       const double rate = minutes > 0 ? jumps / minutes : 0, pc = jumps ? 100.0 * close / jumps : 0;
-      answers.push_back({{"variant", v.name}, {"flags", flags}, {"answered_0_2s_pct", pf}, {"answered_1s_pct", pw},
-                         {"jumps_per_min", rate}, {"jumps_under_1s_apart_pct", pc}});
-      if (!json) std::printf("%-28s %8d %10.1f %10.1f %10.2f %12.1f\n", v.name, flags, pf, pw, rate, pc);
+      answers.push_back({{"variant", v.name},
+                         {"flags", flags},
+                         {"answered_0_2s_pct", pf},
+                         {"answered_1s_pct", pw},
+                         {"jumps_per_min", rate},
+                         {"jumps_under_1s_apart_pct", pc}});
+      if (!json)
+        std::printf("%-28s %8d %10.1f %10.1f %10.2f %12.1f\n", v.name, flags, pf, pw, rate, pc);
     }
     out["cuts_in_songs"] = answers;
     // --- diversity ---
     nlohmann::json diversity = nlohmann::json::array();
     if (!json)
-      std::printf("%-44s %12s %12s %12s\n", "diversity (mean joint distance, m)", "seed 1 v 2", "seed 1 v 1",
-                  "self +4 s");
+      std::printf("%-44s %12s %12s %12s\n", "diversity (mean joint distance, m)", "seed 1 v 2",
+                  "seed 1 v 1", "self +4 s");
     for (const bench::Charted& s : songs) {
       std::vector<float> audio = excerpt(data / "audio-examples" / s.file, 0, 40);
       const Run r1 = w.dance(audio, 1), r1b = w.dance(audio, 1), r2 = w.dance(audio, 2);
@@ -352,7 +398,10 @@ int main(int argc, char** argv) {
       const double d12 = pose_distance(r1.dance, from, r2.dance, from, frames);
       const double d11 = pose_distance(r1.dance, from, r1b.dance, from, frames);
       const double self = pose_distance(r1.dance, from, r1.dance, from + 120, frames - 120);
-      diversity.push_back({{"song", s.file}, {"seed1_vs_seed2_m", d12}, {"seed1_vs_seed1_m", d11}, {"self_4s_later_m", self}});
+      diversity.push_back({{"song", s.file},
+                           {"seed1_vs_seed2_m", d12},
+                           {"seed1_vs_seed1_m", d11},
+                           {"self_4s_later_m", self}});
       if (!json) std::printf("%-44s %12.3f %12.3f %12.3f\n", s.file.c_str(), d12, d11, self);
     }
     out["diversity"] = diversity;

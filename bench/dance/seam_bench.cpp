@@ -46,13 +46,18 @@ Curves curves(const std::vector<Vec3>& p, int frames, const std::vector<int>& se
   c.jerk.assign(static_cast<std::size_t>(frames), 0.0);
   c.skate.assign(static_cast<std::size_t>(frames), std::nan(""));
   const double fps = 30.0;
-  auto at = [&](int f, int j) -> const Vec3& { return p[static_cast<std::size_t>(f) * J + static_cast<std::size_t>(j)]; };
+  auto at = [&](int f, int j) -> const Vec3& {
+    return p[static_cast<std::size_t>(f) * J + static_cast<std::size_t>(j)];
+  };
   for (int f = 1; f + 1 < frames; ++f) {
     double a = 0;
     for (int j = 0; j < J; ++j) a += (at(f + 1, j) - 2 * at(f, j) + at(f - 1, j)).norm();
     c.accel[static_cast<std::size_t>(f)] = a / J * fps * fps;
   }
-  for (int f = 2; f + 1 < frames; ++f) c.jerk[static_cast<std::size_t>(f)] = std::abs(c.accel[static_cast<std::size_t>(f)] - c.accel[static_cast<std::size_t>(f - 1)]) * fps;
+  for (int f = 2; f + 1 < frames; ++f)
+    c.jerk[static_cast<std::size_t>(f)] =
+        std::abs(c.accel[static_cast<std::size_t>(f)] - c.accel[static_cast<std::size_t>(f - 1)]) *
+        fps;
   // Foot contact: the toe within 3 cm of the floor, where the floor is the lowest toe (either
   // foot) within 1 s of the frame. One floor for a whole clip or a whole dance was used
   // before: toe joints sit 1-7 cm above the sole depending on the source, so a single low
@@ -63,10 +68,12 @@ Curves curves(const std::vector<Vec3>& p, int frames, const std::vector<int>& se
     const auto next = std::upper_bound(seams.begin(), seams.end(), f);
     const int piece_begin = next == seams.begin() ? 0 : *(next - 1);
     const int piece_end = next == seams.end() ? frames : *next;
-    const int lo = std::max({0, f - kFloorHalf, piece_begin}), hi = std::min({frames, f + kFloorHalf + 1, piece_end});
+    const int lo = std::max({0, f - kFloorHalf, piece_begin}),
+              hi = std::min({frames, f + kFloorHalf + 1, piece_end});
     for (int g = lo; g < hi; ++g)
       floor[static_cast<std::size_t>(f)] =
-          std::min({floor[static_cast<std::size_t>(f)], at(g, canon::kLeftToes).y(), at(g, canon::kRightToes).y()});
+          std::min({floor[static_cast<std::size_t>(f)], at(g, canon::kLeftToes).y(),
+                    at(g, canon::kRightToes).y()});
   }
   for (int toe : {canon::kLeftToes, canon::kRightToes}) {
     for (int f = 1; f < frames; ++f) {
@@ -81,7 +88,9 @@ Curves curves(const std::vector<Vec3>& p, int frames, const std::vector<int>& se
   return c;
 }
 
-std::vector<Vec3> positions(const motion::Motion& m) { return motion::joint_positions(canon::skeleton(), m); }
+std::vector<Vec3> positions(const motion::Motion& m) {
+  return motion::joint_positions(canon::skeleton(), m);
+}
 
 double percentile(std::vector<double> v, double q) {
   v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return std::isnan(x); }), v.end());
@@ -105,9 +114,12 @@ int main(int argc, char** argv) {
   double minutes = 10;
   bool json = false;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--library") && i + 1 < argc) library_path = argv[++i];
-    else if (!std::strcmp(argv[i], "--minutes") && i + 1 < argc) minutes = std::max(0.5, std::atof(argv[++i]));
-    else if (!std::strcmp(argv[i], "--json")) json = true;
+    if (!std::strcmp(argv[i], "--library") && i + 1 < argc)
+      library_path = argv[++i];
+    else if (!std::strcmp(argv[i], "--minutes") && i + 1 < argc)
+      minutes = std::max(0.5, std::atof(argv[++i]));
+    else if (!std::strcmp(argv[i], "--json"))
+      json = true;
     else {
       std::cerr << "usage: bench_seams [--library FILE] [--minutes M] [--json]\n";
       return 2;
@@ -134,7 +146,8 @@ int main(int argc, char** argv) {
       bool feet = true;     // SynthOptions::plant_feet
     };
     std::vector<Method> methods;
-    auto net = std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights());
+    auto net =
+        std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights());
     auto slerp = std::make_shared<inbetween::TransitionGenerator>("/nonexistent/slerp");
     if (net->learned()) {
       methods.push_back({"net + blend + feet", net, 10, true});
@@ -143,13 +156,16 @@ int main(int argc, char** argv) {
     }
     methods.push_back({"SLERP + blend + feet", slerp, 10, true});
     methods.push_back({"SLERP, as generated", slerp, 0, false});
-    const double ra = percentile(ref_accel, 0.95), rj = percentile(ref_jerk, 0.95), rs = mean_of(ref_skate);
-    nlohmann::json out{{"mocap", {{"accel_p95", ra}, {"jerk_p95", rj}, {"skate_mean", rs}}}, {"methods", nlohmann::json::array()}};
+    const double ra = percentile(ref_accel, 0.95), rj = percentile(ref_jerk, 0.95),
+                 rs = mean_of(ref_skate);
+    nlohmann::json out{{"mocap", {{"accel_p95", ra}, {"jerk_p95", rj}, {"skate_mean", rs}}},
+                       {"methods", nlohmann::json::array()}};
     if (!json) {
-      std::printf("%-20s %6s %10s %6s %9s %6s %10s %6s %10s %6s %14s %6s %13s\n", "", "seams", "accel p95", "ratio", "jerk p95",
-                  "ratio", "skate m/s", "ratio", "gap skate", "ratio", "in-trans accel", "ratio", "segment skate");
-      std::printf("%-20s %6s %10.2f %6s %9.1f %6s %10.3f %6s %10.3f %6s %14.2f %6s %13.3f\n", "mocap (every frame)", "", ra, "1",
-                  rj, "1", rs, "1", rs, "1", ra, "1", rs);
+      std::printf("%-20s %6s %10s %6s %9s %6s %10s %6s %10s %6s %14s %6s %13s\n", "", "seams",
+                  "accel p95", "ratio", "jerk p95", "ratio", "skate m/s", "ratio", "gap skate",
+                  "ratio", "in-trans accel", "ratio", "segment skate");
+      std::printf("%-20s %6s %10.2f %6s %9.1f %6s %10.3f %6s %10.3f %6s %14.2f %6s %13.3f\n",
+                  "mocap (every frame)", "", ra, "1", rj, "1", rs, "1", rs, "1", ra, "1", rs);
     }
     for (const Method& m : methods) {
       synth::SynthOptions o;
@@ -180,16 +196,20 @@ int main(int argc, char** argv) {
       for (const synth::TransitionEvent& e : s.transitions()) {
         // Every frame of the transition and 3 either side: a seam blend must not just move
         // the jolt off the seam frames into its ease.
-        for (std::int64_t f = e.frame - 3; f < e.frame + inbetween::TransitionGenerator::kGap + 3; ++f)
-          if (f >= 1 && static_cast<std::size_t>(f) + 1 < c.accel.size()) inside.push_back(c.accel[static_cast<std::size_t>(f)]);
+        for (std::int64_t f = e.frame - 3; f < e.frame + inbetween::TransitionGenerator::kGap + 3;
+             ++f)
+          if (f >= 1 && static_cast<std::size_t>(f) + 1 < c.accel.size())
+            inside.push_back(c.accel[static_cast<std::size_t>(f)]);
         for (std::int64_t f = e.frame; f < e.frame + inbetween::TransitionGenerator::kGap; ++f)
-          if (f >= 1 && static_cast<std::size_t>(f) < c.skate.size()) gap_skate.push_back(c.skate[static_cast<std::size_t>(f)]);
+          if (f >= 1 && static_cast<std::size_t>(f) < c.skate.size())
+            gap_skate.push_back(c.skate[static_cast<std::size_t>(f)]);
         for (std::int64_t seam : {e.frame, e.frame + inbetween::TransitionGenerator::kGap}) {
           const auto f = static_cast<std::size_t>(seam);
           if (f < 3 || f + 2 >= c.accel.size()) continue;
           accel.push_back(std::max(c.accel[f - 1], c.accel[f]));
           jerk.push_back(std::max(c.jerk[f - 1], c.jerk[f]));
-          for (std::size_t g = f >= 15 ? f - 15 : 0; g < std::min(c.skate.size(), f + 16); ++g) skate.push_back(c.skate[g]);
+          for (std::size_t g = f >= 15 ? f - 15 : 0; g < std::min(c.skate.size(), f + 16); ++g)
+            skate.push_back(c.skate[g]);
         }
       }
       const double a = percentile(accel, 0.95), j = percentile(jerk, 0.95), k = mean_of(skate);
@@ -197,25 +217,39 @@ int main(int argc, char** argv) {
       // the captured material this run happened to play, a reference with its mix of sources.
       std::vector<char> near(c.skate.size(), 0);
       for (const synth::TransitionEvent& e : s.transitions())
-        for (std::int64_t f = e.frame - 15; f < e.frame + inbetween::TransitionGenerator::kGap + 15; ++f)
-          if (f >= 0 && static_cast<std::size_t>(f) < near.size()) near[static_cast<std::size_t>(f)] = 1;
+        for (std::int64_t f = e.frame - 15; f < e.frame + inbetween::TransitionGenerator::kGap + 15;
+             ++f)
+          if (f >= 0 && static_cast<std::size_t>(f) < near.size())
+            near[static_cast<std::size_t>(f)] = 1;
       std::vector<double> away;
       for (std::size_t f = 0; f < c.skate.size(); ++f)
         if (!near[f]) away.push_back(c.skate[f]);
       const double in = percentile(inside, 0.95), gk = mean_of(gap_skate), ak = mean_of(away);
-      out["methods"].push_back({{"method", m.name}, {"seams", accel.size()}, {"accel_p95", a}, {"accel_ratio", a / ra},
-                                {"jerk_p95", j}, {"jerk_ratio", j / rj}, {"skate_mean", k}, {"skate_ratio", k / rs},
-                                {"transition_accel_p95", in}, {"transition_accel_ratio", in / ra},
-                                {"gap_skate_mean", gk}, {"gap_skate_ratio", gk / rs}, {"segment_skate_mean", ak}});
+      out["methods"].push_back({{"method", m.name},
+                                {"seams", accel.size()},
+                                {"accel_p95", a},
+                                {"accel_ratio", a / ra},
+                                {"jerk_p95", j},
+                                {"jerk_ratio", j / rj},
+                                {"skate_mean", k},
+                                {"skate_ratio", k / rs},
+                                {"transition_accel_p95", in},
+                                {"transition_accel_ratio", in / ra},
+                                {"gap_skate_mean", gk},
+                                {"gap_skate_ratio", gk / rs},
+                                {"segment_skate_mean", ak}});
       if (!json)
-        std::printf("%-20s %6zu %10.2f %6.2f %9.1f %6.2f %10.3f %6.2f %10.3f %6.2f %14.2f %6.2f %13.3f\n", m.name.c_str(),
-                    accel.size(), a, a / ra, j, j / rj, k, k / rs, gk, gk / rs, in, in / ra, ak);
+        std::printf(
+            "%-20s %6zu %10.2f %6.2f %9.1f %6.2f %10.3f %6.2f %10.3f %6.2f %14.2f %6.2f %13.3f\n",
+            m.name.c_str(), accel.size(), a, a / ra, j, j / rj, k, k / rs, gk, gk / rs, in, in / ra,
+            ak);
     }
     // --- idle ---
     out["idle"] = nlohmann::json::array();
     if (!json)
-      std::printf("\n%-30s %6s %16s %16s %6s %16s %16s %6s %9s %6s\n", "idle (silence)", "trans", "segment m/s",
-                  "transition m/s", "ratio", "segment body", "transition body", "ratio", "segments", "clips");
+      std::printf("\n%-30s %6s %16s %16s %6s %16s %16s %6s %9s %6s\n", "idle (silence)", "trans",
+                  "segment m/s", "transition m/s", "ratio", "segment body", "transition body",
+                  "ratio", "segments", "clips");
     // The shipped settings for the network and SLERP, each also with idle segments picked
     // without regard to the pose (idle_pose_sigma 0, as before 2026-12-22).
     struct IdleRun {
@@ -241,21 +275,28 @@ int main(int argc, char** argv) {
       }
       const std::vector<float> world = synth::kinetic_speed(dance, synth::SpeedFrame::kWorld);
       const std::vector<float> body = synth::kinetic_speed(dance, synth::SpeedFrame::kBody);
-      std::vector<char> in_transition(static_cast<std::size_t>(frames), 0), near(static_cast<std::size_t>(frames), 0);
+      std::vector<char> in_transition(static_cast<std::size_t>(frames), 0),
+          near(static_cast<std::size_t>(frames), 0);
       for (const synth::TransitionEvent& e : s.transitions()) {
-        for (std::int64_t f = e.frame; f < e.frame + inbetween::TransitionGenerator::kGap && f < frames; ++f)
+        for (std::int64_t f = e.frame;
+             f < e.frame + inbetween::TransitionGenerator::kGap && f < frames; ++f)
           in_transition[static_cast<std::size_t>(f)] = 1;
         for (std::int64_t f = std::max<std::int64_t>(0, e.frame - 15);
-             f < std::min<std::int64_t>(frames, e.frame + inbetween::TransitionGenerator::kGap + 15); ++f)
+             f <
+             std::min<std::int64_t>(frames, e.frame + inbetween::TransitionGenerator::kGap + 15);
+             ++f)
           near[static_cast<std::size_t>(f)] = 1;
       }
       double seg_w = 0, seg_b = 0, tr_w = 0, tr_b = 0;
       int seg_n = 0, tr_n = 0;
       for (std::size_t f = 1; f < world.size(); ++f) {
-        if (in_transition[f]) tr_w += world[f], tr_b += body[f], ++tr_n;
-        else if (!near[f]) seg_w += world[f], seg_b += body[f], ++seg_n;
+        if (in_transition[f])
+          tr_w += world[f], tr_b += body[f], ++tr_n;
+        else if (!near[f])
+          seg_w += world[f], seg_b += body[f], ++seg_n;
       }
-      seg_w /= std::max(1, seg_n), seg_b /= std::max(1, seg_n), tr_w /= std::max(1, tr_n), tr_b /= std::max(1, tr_n);
+      seg_w /= std::max(1, seg_n), seg_b /= std::max(1, seg_n), tr_w /= std::max(1, tr_n),
+          tr_b /= std::max(1, tr_n);
       // Variety: the distinct idle segments and clips the run played.
       std::vector<int> played, clips;
       for (const synth::TransitionEvent& e : s.transitions()) {
@@ -266,13 +307,18 @@ int main(int argc, char** argv) {
         std::sort(v->begin(), v->end());
         v->erase(std::unique(v->begin(), v->end()), v->end());
       }
-      out["idle"].push_back({{"method", name}, {"transitions", s.transitions().size()}, {"segment_speed", seg_w},
-                             {"transition_speed", tr_w}, {"segment_body_speed", seg_b}, {"transition_body_speed", tr_b},
-                             {"distinct_segments", played.size()}, {"distinct_clips", clips.size()}});
+      out["idle"].push_back({{"method", name},
+                             {"transitions", s.transitions().size()},
+                             {"segment_speed", seg_w},
+                             {"transition_speed", tr_w},
+                             {"segment_body_speed", seg_b},
+                             {"transition_body_speed", tr_b},
+                             {"distinct_segments", played.size()},
+                             {"distinct_clips", clips.size()}});
       if (!json)
-        std::printf("%-30s %6zu %16.3f %16.3f %6.2f %16.3f %16.3f %6.2f %9zu %6zu\n", name.c_str(), s.transitions().size(),
-                    seg_w, tr_w, tr_w / std::max(seg_w, 1e-9), seg_b, tr_b, tr_b / std::max(seg_b, 1e-9), played.size(),
-                    clips.size());
+        std::printf("%-30s %6zu %16.3f %16.3f %6.2f %16.3f %16.3f %6.2f %9zu %6zu\n", name.c_str(),
+                    s.transitions().size(), seg_w, tr_w, tr_w / std::max(seg_w, 1e-9), seg_b, tr_b,
+                    tr_b / std::max(seg_b, 1e-9), played.size(), clips.size());
     }
     if (json) std::cout << out.dump(2) << "\n";
   } catch (const Error& e) {

@@ -19,7 +19,8 @@
 // percentile over the clips.
 //
 //   bench_settle [--corpus DIR] [--split heldout|train|all] [--library FILE] [--limit N]
-//                [--jobs N] [--json] [--sure P] [--start-hops N] [--start-window N] [--dwell-hops N]
+//                [--jobs N] [--json] [--sure P] [--start-hops N] [--start-window N] [--dwell-hops
+//                N]
 // The gate flags change the shipped variant's presence gate, to tune it on the train split.
 // Items are independent and are summed in manifest order, so --jobs changes nothing but time.
 #include <algorithm>
@@ -52,7 +53,8 @@ namespace {
 constexpr int kVariants = 3;
 constexpr const char* kVariantNames[kVariants] = {"shipped", "no metre rule", "before issue 26"};
 
-synth::PresenceGateOptions shipped_gate;  // --sure, --start-hops, --start-window (train-split tuning)
+synth::PresenceGateOptions
+    shipped_gate;  // --sure, --start-hops, --start-window (train-split tuning)
 
 synth::SynthOptions variant_options(int v) {
   synth::SynthOptions o;
@@ -65,8 +67,6 @@ synth::SynthOptions variant_options(int v) {
   }
   return o;
 }
-
-
 
 // One item danced by one variant.
 struct Tally {
@@ -89,7 +89,8 @@ struct ItemResult {
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return -1;
   std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(std::min<double>(static_cast<double>(v.size() - 1), p * static_cast<double>(v.size() - 1) + 0.5))];
+  return v[static_cast<std::size_t>(std::min<double>(static_cast<double>(v.size() - 1),
+                                                     p * static_cast<double>(v.size() - 1) + 0.5))];
 }
 
 struct Context {
@@ -103,21 +104,23 @@ bool dance_side(const synth::Synthesizer& s, const std::vector<synth::Segment>& 
   if (s.activity() == synth::Activity::kDance) return true;
   if (s.activity() == synth::Activity::kIdle || s.transitions().empty()) return false;
   const int to = s.transitions().back().to_segment;
-  return to >= 0 && static_cast<std::size_t>(to) < segments.size() && !segments[static_cast<std::size_t>(to)].idle;
+  return to >= 0 && static_cast<std::size_t>(to) < segments.size() &&
+         !segments[static_cast<std::size_t>(to)].idle;
 }
 
 ItemResult run_item(const Context& c, const analysis::CorpusItem& item) {
   const audio::AudioBuffer b = audio::decode_file(item.path);
   const std::vector<float> mono = audio::to_mono(b);
-  const std::vector<analysis::Descriptor> hops = analysis::analyze_samples(mono, b.sample_rate, c.models);
+  const std::vector<analysis::Descriptor> hops =
+      analysis::analyze_samples(mono, b.sample_rate, c.models);
   const double seconds = static_cast<double>(mono.size()) / b.sample_rate;
   const int frames = static_cast<int>(seconds * 30.0);
   ItemResult r;
   // Songs are split by where they come from: MIDI renders, produced tracks, recordings.
-  r.category = item.category != "song"                ? item.category
-               : item.source == "openmsx"             ? "song (MIDI, openmsx)"
-               : item.source.starts_with("wesnoth")   ? "song (produced, wesnoth)"
-                                                      : "song (recording)";
+  r.category = item.category != "song"              ? item.category
+               : item.source == "openmsx"           ? "song (MIDI, openmsx)"
+               : item.source.starts_with("wesnoth") ? "song (produced, wesnoth)"
+                                                    : "song (recording)";
   r.music = item.is_music;
   r.steady = item.steady;
   // Music time: the labelled span, less the first 0.3 s (one hop: nothing can answer sooner).
@@ -127,24 +130,31 @@ ItemResult run_item(const Context& c, const analysis::CorpusItem& item) {
     Tally& t = r.v[static_cast<std::size_t>(v)];
     synth::Synthesizer dancer(c.library, c.segments, c.transitions, variant_options(v));
     std::vector<char> side(static_cast<std::size_t>(frames), 0);
-    const int label = item.meter.starts_with("3/4") ? 3 : item.meter.starts_with("4/4") || item.meter.starts_with("2/4") ? 4 : 0;
+    const int label = item.meter.starts_with("3/4")                                    ? 3
+                      : item.meter.starts_with("4/4") || item.meter.starts_with("2/4") ? 4
+                                                                                       : 0;
     (void)synth::dance_offline(dancer, hops, frames, [&](int f) {
       side[static_cast<std::size_t>(f)] = dance_side(dancer, c.segments) ? 1 : 0;
       const int seg = dancer.current_segment();
-      if (dancer.activity() != synth::Activity::kDance || seg < 0 || f / 30.0 < on || f / 30.0 >= off) return;
+      if (dancer.activity() != synth::Activity::kDance || seg < 0 || f / 30.0 < on ||
+          f / 30.0 >= off)
+        return;
       const synth::Segment& s = c.segments[static_cast<std::size_t>(seg)];
       t.segment_s += 1.0 / 30.0;
       if (label != 0) {
         t.metred_s += 1.0 / 30.0;
-        if (s.beats_per_bar == 0 || (s.beats_per_bar == 3) == (label == 3)) t.meter_fit_s += 1.0 / 30.0;
+        if (s.beats_per_bar == 0 || (s.beats_per_bar == 3) == (label == 3))
+          t.meter_fit_s += 1.0 / 30.0;
       }
       // The descriptor the dancer last had: hop k ends at (k + 1) * 0.3 s.
-      const auto k = static_cast<std::size_t>(std::clamp(static_cast<int>(f / 9) - 1, 0, static_cast<int>(hops.size()) - 1));
+      const auto k = static_cast<std::size_t>(
+          std::clamp(static_cast<int>(f / 9) - 1, 0, static_cast<int>(hops.size()) - 1));
       bool heard = false, fits = false;
       for (std::size_t g = 0; g < analysis::kGenreNames.size() && !hops.empty(); ++g) {
         if (hops[k].genre[g] < synth::LookupOptions{}.genre_threshold) continue;
         heard = true;
-        for (const synth::StyleWeight& w : synth::styles_for_genre(analysis::kGenreNames[g])) fits = fits || w.style == s.style;
+        for (const synth::StyleWeight& w : synth::styles_for_genre(analysis::kGenreNames[g]))
+          fits = fits || w.style == s.style;
       }
       if (!heard || fits) t.genre_fit_s += 1.0 / 30.0;
     });
@@ -154,11 +164,14 @@ ItemResult run_item(const Context& c, const analysis::CorpusItem& item) {
       if (!in_span(time)) continue;
       t.music_s += 1.0 / 30.0;
       if (side[static_cast<std::size_t>(f)]) t.dancing_s += 1.0 / 30.0;
-      if (f > 0 && side[static_cast<std::size_t>(f)] != side[static_cast<std::size_t>(f - 1)]) ++t.changes;
+      if (f > 0 && side[static_cast<std::size_t>(f)] != side[static_cast<std::size_t>(f - 1)])
+        ++t.changes;
     }
     // The first start of a dance is the one change every music item needs.
     const auto first = std::find(side.begin(), side.end(), 1);
-    if (item.is_music && first != side.end() && in_span((first - side.begin()) / 30.0) && t.changes > 0) --t.changes;
+    if (item.is_music && first != side.end() && in_span((first - side.begin()) / 30.0) &&
+        t.changes > 0)
+      --t.changes;
     const auto& ev = dancer.transitions();
     for (std::size_t i = 0; i < ev.size(); ++i) {
       const double start = static_cast<double>(ev[i].frame) / 30.0;
@@ -166,7 +179,8 @@ ItemResult run_item(const Context& c, const analysis::CorpusItem& item) {
       ++t.transitions;
       if (ev[i].reason == synth::SwitchReason::kCut) ++t.dancer_cuts;
       // The segment this transition led into, while dancing, up to the next transition.
-      const bool into_dance = ev[i].to_segment >= 0 && static_cast<std::size_t>(ev[i].to_segment) < c.segments.size() &&
+      const bool into_dance = ev[i].to_segment >= 0 &&
+                              static_cast<std::size_t>(ev[i].to_segment) < c.segments.size() &&
                               !c.segments[static_cast<std::size_t>(ev[i].to_segment)].idle;
       if (into_dance && i + 1 < ev.size()) {
         const double end = start + 1.0;  // a transition shows 30 frames
@@ -199,7 +213,9 @@ struct Row {
       v[k].transitions += t.transitions;
       v[k].changes += t.changes;
       v[k].segments_s.insert(v[k].segments_s.end(), t.segments_s.begin(), t.segments_s.end());
-      if (r.steady) steady_s[k] += t.music_s, steady_heard[k] += t.heard_cuts, steady_dancer[k] += t.dancer_cuts;
+      if (r.steady)
+        steady_s[k] += t.music_s, steady_heard[k] += t.heard_cuts,
+            steady_dancer[k] += t.dancer_cuts;
     }
   }
   nlohmann::json json(std::size_t k) const {
@@ -223,23 +239,36 @@ struct Row {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string corpus_dir = "build/cache/audio-corpus", split = "heldout", library_path = "build/library.dclib";
+  std::string corpus_dir = "build/cache/audio-corpus", split = "heldout",
+              library_path = "build/library.dclib";
   int limit = 0, jobs = 1;
   bool json = false;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--corpus") && i + 1 < argc) corpus_dir = argv[++i];
-    else if (!std::strcmp(argv[i], "--split") && i + 1 < argc) split = argv[++i];
-    else if (!std::strcmp(argv[i], "--library") && i + 1 < argc) library_path = argv[++i];
-    else if (!std::strcmp(argv[i], "--limit") && i + 1 < argc) limit = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--jobs") && i + 1 < argc) jobs = std::max(1, std::atoi(argv[++i]));
-    else if (!std::strcmp(argv[i], "--json")) json = true;
-    else if (!std::strcmp(argv[i], "--sure") && i + 1 < argc) shipped_gate.sure_music = std::stof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--start-hops") && i + 1 < argc) shipped_gate.start_hops = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--start-window") && i + 1 < argc) shipped_gate.start_window = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--dwell-hops") && i + 1 < argc) shipped_gate.dwell_hops = std::atoi(argv[++i]);
+    if (!std::strcmp(argv[i], "--corpus") && i + 1 < argc)
+      corpus_dir = argv[++i];
+    else if (!std::strcmp(argv[i], "--split") && i + 1 < argc)
+      split = argv[++i];
+    else if (!std::strcmp(argv[i], "--library") && i + 1 < argc)
+      library_path = argv[++i];
+    else if (!std::strcmp(argv[i], "--limit") && i + 1 < argc)
+      limit = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--jobs") && i + 1 < argc)
+      jobs = std::max(1, std::atoi(argv[++i]));
+    else if (!std::strcmp(argv[i], "--json"))
+      json = true;
+    else if (!std::strcmp(argv[i], "--sure") && i + 1 < argc)
+      shipped_gate.sure_music = std::stof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--start-hops") && i + 1 < argc)
+      shipped_gate.start_hops = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--start-window") && i + 1 < argc)
+      shipped_gate.start_window = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--dwell-hops") && i + 1 < argc)
+      shipped_gate.dwell_hops = std::atoi(argv[++i]);
     else {
-      std::cerr << "usage: bench_settle [--corpus DIR] [--split heldout|train|all] [--library FILE] [--limit N] "
-                   "[--jobs N] [--json] [--sure P] [--start-hops N] [--start-window N] [--dwell-hops N]\n";
+      std::cerr << "usage: bench_settle [--corpus DIR] [--split heldout|train|all] [--library "
+                   "FILE] [--limit N] "
+                   "[--jobs N] [--json] [--sure P] [--start-hops N] [--start-window N] "
+                   "[--dwell-hops N]\n";
       return 2;
     }
   }
@@ -247,13 +276,15 @@ int main(int argc, char** argv) {
     std::vector<analysis::CorpusItem> items;
     for (analysis::CorpusItem& it : analysis::load_corpus(fs::path(corpus_dir) / "manifest.json"))
       if (split == "all" || it.split == split) items.push_back(std::move(it));
-    if (limit > 0 && static_cast<int>(items.size()) > limit) items.resize(static_cast<std::size_t>(limit));
+    if (limit > 0 && static_cast<int>(items.size()) > limit)
+      items.resize(static_cast<std::size_t>(limit));
     if (items.empty()) fail("bench_settle", "no items of split " + split + " in " + corpus_dir);
     const motion::Library library = motion::load_library(library_path);
     const std::vector<synth::Segment> segments = synth::cut_segments(library);
-    const Context c{library, segments,
-                    std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights()),
-                    analysis::load_analyzer_models(core::resolve_models_dir(std::nullopt))};
+    const Context c{
+        library, segments,
+        std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights()),
+        analysis::load_analyzer_models(core::resolve_models_dir(std::nullopt))};
 
     std::vector<ItemResult> results(items.size());
     std::atomic<std::size_t> next{0}, done{0};
@@ -286,7 +317,8 @@ int main(int argc, char** argv) {
     std::map<int, std::vector<double>> pulses;  // clip -> segment pulses
     for (const synth::Segment& s : segments) {
       const auto& info = library.clips[static_cast<std::size_t>(s.clip)].info;
-      if (s.dance && s.pulse_bpm > 0 && (info.source == "dance-with-melody" || info.source == "cmu-salsa"))
+      if (s.dance && s.pulse_bpm > 0 &&
+          (info.source == "dance-with-melody" || info.source == "cmu-salsa"))
         pulses[s.clip].push_back(s.pulse_bpm);
     }
     std::vector<double> phrase;
@@ -311,30 +343,40 @@ int main(int argc, char** argv) {
       for (const Row* row : rows) v["rows"][row->name] = row->json(k);
       out["variants"].push_back(v);
     }
-    out["real_phrase"] = {{"clips", phrase.size()}, {"median_s", percentile(phrase, 0.5)}, {"p10_s", percentile(phrase, 0.1)}};
+    out["real_phrase"] = {{"clips", phrase.size()},
+                          {"median_s", percentile(phrase, 0.5)},
+                          {"p10_s", percentile(phrase, 0.1)}};
     if (json) {
       std::cout << out.dump(1) << "\n";
       return 0;
     }
     std::printf("bench_settle, split %s, %zu items\n", split.c_str(), items.size());
-    std::printf("%-28s %-17s %5s %7s %8s %7s %7s %10s %7s %7s %7s %7s %7s\n", "category", "dancer", "items", "music m",
-                "dancing", "jumps/m", "flips/m", "seg median", "seg p10", "cuts/m", "danced", "metre", "genre");
+    std::printf("%-28s %-17s %5s %7s %8s %7s %7s %10s %7s %7s %7s %7s %7s\n", "category", "dancer",
+                "items", "music m", "dancing", "jumps/m", "flips/m", "seg median", "seg p10",
+                "cuts/m", "danced", "metre", "genre");
     for (const Row* row : rows)
       for (std::size_t k = 0; k < kVariants; ++k) {
         const nlohmann::json j = row->json(k);
-        std::printf("%-28s %-17s %5d %7.1f %7.1f%% %7.1f %7.1f %9.2fs %6.2fs %7.2f %7.2f %6.1f%% %6.1f%%\n",
-                    k == 0 ? row->name.c_str() : "",
-                    kVariantNames[k], row->items, j["music_s"].get<double>() / 60, 100 * j["dancing"].get<double>(),
-                    j["transitions_per_min"].get<double>(), j["changes_per_min"].get<double>(),
-                    j["segment_median_s"].get<double>(), j["segment_p10_s"].get<double>(),
-                    j["false_cuts_heard_per_min"].get<double>(), j["false_cuts_danced_per_min"].get<double>(),
-                    100 * j["meter_fit"].get<double>(), 100 * j["genre_fit"].get<double>());
+        std::printf(
+            "%-28s %-17s %5d %7.1f %7.1f%% %7.1f %7.1f %9.2fs %6.2fs %7.2f %7.2f %6.1f%% %6.1f%%\n",
+            k == 0 ? row->name.c_str() : "", kVariantNames[k], row->items,
+            j["music_s"].get<double>() / 60, 100 * j["dancing"].get<double>(),
+            j["transitions_per_min"].get<double>(), j["changes_per_min"].get<double>(),
+            j["segment_median_s"].get<double>(), j["segment_p10_s"].get<double>(),
+            j["false_cuts_heard_per_min"].get<double>(),
+            j["false_cuts_danced_per_min"].get<double>(), 100 * j["meter_fit"].get<double>(),
+            100 * j["genre_fit"].get<double>());
       }
-    std::printf("real dances' phrase (8 counts of the motion pulse at 80-160 BPM, %zu DWM and CMU salsa clips): median %.2f s, p10 %.2f s\n",
-                phrase.size(), percentile(phrase, 0.5), percentile(phrase, 0.1));
-    std::printf("cuts/m: the analyzer's cut flags a minute on steady items; danced: the dancer's \"cut\" jumps a minute there\n"
-                "metre: dance time on items with a metre label whose segment fits it; genre: dance time whose style the\n"
-                "genre table names for a genre heard then (or any style when none is heard)\n");
+    std::printf(
+        "real dances' phrase (8 counts of the motion pulse at 80-160 BPM, %zu DWM and CMU salsa "
+        "clips): median %.2f s, p10 %.2f s\n",
+        phrase.size(), percentile(phrase, 0.5), percentile(phrase, 0.1));
+    std::printf(
+        "cuts/m: the analyzer's cut flags a minute on steady items; danced: the dancer's \"cut\" "
+        "jumps a minute there\n"
+        "metre: dance time on items with a metre label whose segment fits it; genre: dance time "
+        "whose style the\n"
+        "genre table names for a genre heard then (or any style when none is heard)\n");
   } catch (const std::exception& e) {
     std::cerr << "bench_settle: " << e.what() << "\n";
     return 1;

@@ -23,7 +23,8 @@ namespace {
 
 struct Result {
   std::string method;
-  double frame_median_us = 0, frame_p99_us = 0, frame_max_us = 0, update_median_us = 0, update_max_us = 0;
+  double frame_median_us = 0, frame_p99_us = 0, frame_max_us = 0, update_median_us = 0,
+         update_max_us = 0;
   // The calls (update() or next_frame()) that planned a transition: the costly ones.
   double plan_median_us = 0, plan_max_us = 0;
   std::size_t transitions = 0;
@@ -36,7 +37,8 @@ double pct(std::vector<double>& v, double p) {
 }
 
 Result run(const motion::Library& lib, const std::vector<synth::Segment>& segments,
-           std::shared_ptr<const inbetween::TransitionGenerator> g, double seconds, std::string name) {
+           std::shared_ptr<const inbetween::TransitionGenerator> g, double seconds,
+           std::string name) {
   synth::SynthOptions o;
   o.wait_for_worker = false;  // live mode: the frame clock never waits
   synth::Synthesizer s(lib, segments, g, o);
@@ -85,9 +87,12 @@ int main(int argc, char** argv) {
   double seconds = 60;
   bool json = false;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--library") && i + 1 < argc) library = argv[++i];
-    else if (!std::strcmp(argv[i], "--seconds") && i + 1 < argc) seconds = std::max(3.0, std::atof(argv[++i]));
-    else if (!std::strcmp(argv[i], "--json")) json = true;
+    if (!std::strcmp(argv[i], "--library") && i + 1 < argc)
+      library = argv[++i];
+    else if (!std::strcmp(argv[i], "--seconds") && i + 1 < argc)
+      seconds = std::max(3.0, std::atof(argv[++i]));
+    else if (!std::strcmp(argv[i], "--json"))
+      json = true;
     else {
       std::cerr << "usage: bench_synth_cost [--library FILE] [--seconds S] [--json]\n";
       return 2;
@@ -97,25 +102,34 @@ int main(int argc, char** argv) {
     const motion::Library lib = motion::load_library(library);
     const std::vector<synth::Segment> segments = synth::cut_segments(lib);
     std::vector<Result> results;
-    auto net = std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights());
-    if (net->learned()) results.push_back(run(lib, segments, net, seconds, "synthesizer + transition net"));
-    results.push_back(run(lib, segments, std::make_shared<inbetween::TransitionGenerator>("/nonexistent/slerp"),
+    auto net =
+        std::make_shared<inbetween::TransitionGenerator>(inbetween::default_transition_weights());
+    if (net->learned())
+      results.push_back(run(lib, segments, net, seconds, "synthesizer + transition net"));
+    results.push_back(run(lib, segments,
+                          std::make_shared<inbetween::TransitionGenerator>("/nonexistent/slerp"),
                           seconds, "synthesizer + SLERP fallback"));
     nlohmann::json out = nlohmann::json::array();
     if (!json)
-      std::printf("%-32s %12s %12s %12s %13s %13s %12s %12s %6s %5s\n", "method (1 core, live mode)", "frame med us",
-                  "frame p99 us", "frame max us", "update med us", "update max us", "plan med us", "plan max us",
-                  "jumps", "late");
+      std::printf("%-32s %12s %12s %12s %13s %13s %12s %12s %6s %5s\n",
+                  "method (1 core, live mode)", "frame med us", "frame p99 us", "frame max us",
+                  "update med us", "update max us", "plan med us", "plan max us", "jumps", "late");
     for (const Result& r : results) {
-      out.push_back({{"method", r.method}, {"frame_median_us", r.frame_median_us},
-                     {"frame_p99_us", r.frame_p99_us}, {"frame_max_us", r.frame_max_us},
-                     {"update_median_us", r.update_median_us}, {"update_max_us", r.update_max_us},
-                     {"plan_median_us", r.plan_median_us}, {"plan_max_us", r.plan_max_us},
-                     {"transitions", r.transitions}, {"late_switches", r.late}});
+      out.push_back({{"method", r.method},
+                     {"frame_median_us", r.frame_median_us},
+                     {"frame_p99_us", r.frame_p99_us},
+                     {"frame_max_us", r.frame_max_us},
+                     {"update_median_us", r.update_median_us},
+                     {"update_max_us", r.update_max_us},
+                     {"plan_median_us", r.plan_median_us},
+                     {"plan_max_us", r.plan_max_us},
+                     {"transitions", r.transitions},
+                     {"late_switches", r.late}});
       if (!json)
-        std::printf("%-32s %12.2f %12.2f %12.2f %13.2f %13.2f %12.2f %12.2f %6zu %5d\n", r.method.c_str(),
-                    r.frame_median_us, r.frame_p99_us, r.frame_max_us, r.update_median_us, r.update_max_us,
-                    r.plan_median_us, r.plan_max_us, r.transitions, r.late);
+        std::printf("%-32s %12.2f %12.2f %12.2f %13.2f %13.2f %12.2f %12.2f %6zu %5d\n",
+                    r.method.c_str(), r.frame_median_us, r.frame_p99_us, r.frame_max_us,
+                    r.update_median_us, r.update_max_us, r.plan_median_us, r.plan_max_us,
+                    r.transitions, r.late);
     }
     if (json) std::cout << out.dump(2) << "\n";
   } catch (const Error& e) {

@@ -1,8 +1,8 @@
 #include "faults.hpp"
 
 #include <algorithm>
-#include <cstdio>
 #include <atomic>
+#include <cstdio>
 #include <memory>
 #include <optional>
 #include <thread>
@@ -13,7 +13,9 @@ namespace dancecraft::bench {
 
 namespace {
 
-double ms_between(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+double ms_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
 
 double pct(std::vector<double> v, double p) {
   if (v.empty()) return 0;
@@ -30,12 +32,12 @@ struct Watcher : std::enable_shared_from_this<Watcher> {
   beast::flat_buffer buf;
   std::vector<unsigned short> fallback;
   std::optional<std::uint32_t> last_seq;
-  double last_time = 0;  // stream time of the newest frame
+  double last_time = 0;                              // stream time of the newest frame
   std::uint64_t frames = 0, gaps = 0, restarts = 0;  // gaps: frames missed, by sequence
   bool open = false, failed = false;
   int connections = 0;
   Clock::time_point opened_at{}, first_at{}, second_at{}, last_at{}, closed_at{};
-  double longest_silence_ms = 0;  // between two frames, across a reconnect too
+  double longest_silence_ms = 0;                   // between two frames, across a reconnect too
   std::optional<Clock::time_point> resumed_after;  // first frame after a mark (see mark())
   Clock::time_point mark_at{};
   bool marked = false;
@@ -44,7 +46,8 @@ struct Watcher : std::enable_shared_from_this<Watcher> {
     ws = std::make_unique<websocket::stream<beast::tcp_stream>>(ioc);
     const std::string target = last_seq ? "/ws?since=" + std::to_string(*last_seq) : "/ws";
     beast::get_lowest_layer(*ws).async_connect(
-        tcp::endpoint(asio::ip::make_address("127.0.0.1"), port), [self = shared_from_this(), target](beast::error_code ec) {
+        tcp::endpoint(asio::ip::make_address("127.0.0.1"), port),
+        [self = shared_from_this(), target](beast::error_code ec) {
           if (ec) return void(self->failed = true);
           beast::get_lowest_layer(*self->ws).expires_never();
           self->ws->async_handshake("127.0.0.1", target, [self](beast::error_code e) {
@@ -85,9 +88,12 @@ struct Watcher : std::enable_shared_from_this<Watcher> {
           ++self->restarts;
         }
         self->last_time = time;
-        if (!self->last_seq || seq > *self->last_seq) {  // a replay overlapping what it has is skipped
+        if (!self->last_seq ||
+            seq > *self->last_seq) {  // a replay overlapping what it has is skipped
           if (self->last_seq) self->gaps += seq - *self->last_seq - 1;  // frames missed
-          if (self->frames > 0) self->longest_silence_ms = std::max(self->longest_silence_ms, ms_between(self->last_at, now));
+          if (self->frames > 0)
+            self->longest_silence_ms =
+                std::max(self->longest_silence_ms, ms_between(self->last_at, now));
           if (self->frames == 0) self->first_at = now;
           if (self->frames == 1) self->second_at = now;
           if (self->marked && !self->resumed_after) self->resumed_after = now;
@@ -110,7 +116,8 @@ struct Watcher : std::enable_shared_from_this<Watcher> {
 using WatcherPtr = std::shared_ptr<Watcher>;
 
 void run_until(asio::io_context& ioc, double seconds, const std::function<bool()>& done = {}) {
-  const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+  const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                      std::chrono::duration<double>(seconds));
   while (Clock::now() < end) {
     ioc.run_for(std::chrono::milliseconds(20));
     if (done && done()) return;
@@ -127,7 +134,8 @@ nlohmann::json late_joiners(unsigned short port, int count, const std::string& s
     w->connect(port);
     all.push_back(w);
     rng = rng * 6364136223846793005ull + 1442695040888963407ull;
-    run_until(ioc, 0.025 + 0.035 * static_cast<double>(rng >> 40) / static_cast<double>(1ull << 24));
+    run_until(ioc,
+              0.025 + 0.035 * static_cast<double>(rng >> 40) / static_cast<double>(1ull << 24));
   }
   run_until(ioc, 0.5);
   std::vector<double> first, second;
@@ -141,10 +149,14 @@ nlohmann::json late_joiners(unsigned short port, int count, const std::string& s
     w->close();
   }
   run_until(ioc, 0.1);
-  return {{"setup", setup}, {"joiners", count}, {"got_frames", got},
-          {"first_p50_ms", pct(first, 0.5)}, {"first_p99_ms", pct(first, 0.99)},
+  return {{"setup", setup},
+          {"joiners", count},
+          {"got_frames", got},
+          {"first_p50_ms", pct(first, 0.5)},
+          {"first_p99_ms", pct(first, 0.99)},
           {"first_max_ms", first.empty() ? 0.0 : *std::max_element(first.begin(), first.end())},
-          {"second_p50_ms", pct(second, 0.5)}, {"second_p99_ms", pct(second, 0.99)}};
+          {"second_p50_ms", pct(second, 0.5)},
+          {"second_p99_ms", pct(second, 0.99)}};
 }
 
 }  // namespace
@@ -161,12 +173,16 @@ void run_faults(const FaultSetup& s, bool print, nlohmann::json& json, FaultChec
   joins.push_back(late_joiners(s.forgetful, s.joiners, "edge keeping no frames (baseline)"));
   joins.push_back(late_joiners(s.keeping, s.joiners, "edge keeping the last 3 s"));
   if (print) {
-    std::printf("\nlate joiners: handshake to first / second frame\n%-36s %7s %6s %10s %10s %10s %11s %11s\n", "setup", "joiners",
-                "got", "1st p50", "1st p99", "1st max", "2nd p50", "2nd p99");
+    std::printf(
+        "\nlate joiners: handshake to first / second frame\n%-36s %7s %6s %10s %10s %10s %11s "
+        "%11s\n",
+        "setup", "joiners", "got", "1st p50", "1st p99", "1st max", "2nd p50", "2nd p99");
     for (const auto& r : joins)
-      std::printf("%-36s %7d %6d %10.2f %10.2f %10.2f %11.2f %11.2f\n", r["setup"].get<std::string>().c_str(), r["joiners"].get<int>(),
-                  r["got_frames"].get<int>(), r["first_p50_ms"].get<double>(), r["first_p99_ms"].get<double>(),
-                  r["first_max_ms"].get<double>(), r["second_p50_ms"].get<double>(), r["second_p99_ms"].get<double>());
+      std::printf("%-36s %7d %6d %10.2f %10.2f %10.2f %11.2f %11.2f\n",
+                  r["setup"].get<std::string>().c_str(), r["joiners"].get<int>(),
+                  r["got_frames"].get<int>(), r["first_p50_ms"].get<double>(),
+                  r["first_p99_ms"].get<double>(), r["first_max_ms"].get<double>(),
+                  r["second_p50_ms"].get<double>(), r["second_p99_ms"].get<double>());
   }
   json["late_joiners"] = joins;
   if (joins[1]["got_frames"] != s.joiners) fail("late joiners: not every joiner got frames");
@@ -184,7 +200,8 @@ void run_faults(const FaultSetup& s, bool print, nlohmann::json& json, FaultChec
       all.push_back(w);
     }
     run_until(ioc, 3.0);
-    const int before = static_cast<int>(std::count_if(all.begin(), all.end(), [](const auto& w) { return w->frames > 0; }));
+    const int before = static_cast<int>(
+        std::count_if(all.begin(), all.end(), [](const auto& w) { return w->frames > 0; }));
     for (auto& w : all) w->longest_silence_ms = 0;
     s.kill_doomed();
     const auto killed = Clock::now();
@@ -199,19 +216,28 @@ void run_faults(const FaultSetup& s, bool print, nlohmann::json& json, FaultChec
       w->close();
     }
     run_until(ioc, 0.1);
-    const nlohmann::json r = {{"viewers", s.failover_viewers}, {"dancing_before", before}, {"moved", moved},
-                              {"silence_p50_ms", pct(silence, 0.5)}, {"silence_p99_ms", pct(silence, 0.99)},
-                              {"silence_max_ms", silence.empty() ? 0.0 : *std::max_element(silence.begin(), silence.end())},
-                              {"frames_missed", gaps}};
+    const nlohmann::json r = {
+        {"viewers", s.failover_viewers},
+        {"dancing_before", before},
+        {"moved", moved},
+        {"silence_p50_ms", pct(silence, 0.5)},
+        {"silence_p99_ms", pct(silence, 0.99)},
+        {"silence_max_ms",
+         silence.empty() ? 0.0 : *std::max_element(silence.begin(), silence.end())},
+        {"frames_missed", gaps}};
     json["edge_killed"] = r;
     if (print)
-      std::printf("\nan edge killed under its viewers (each reconnects to another edge with ?since=)\n"
-                  "%7s %8s %6s %13s %13s %13s %13s\n%7d %8d %6d %13.1f %13.1f %13.1f %13llu\n",
-                  "viewers", "dancing", "moved", "silence p50", "silence p99", "silence max", "frames missed",
-                  s.failover_viewers, before, moved, r["silence_p50_ms"].get<double>(), r["silence_p99_ms"].get<double>(),
-                  r["silence_max_ms"].get<double>(), static_cast<unsigned long long>(gaps));
-    if (before != s.failover_viewers || moved != s.failover_viewers) fail("edge killed: not every viewer moved to another edge");
-    if (r["silence_max_ms"].get<double>() > 1000.0) fail("edge killed: a viewer saw more than 1 s without frames");
+      std::printf(
+          "\nan edge killed under its viewers (each reconnects to another edge with ?since=)\n"
+          "%7s %8s %6s %13s %13s %13s %13s\n%7d %8d %6d %13.1f %13.1f %13.1f %13llu\n",
+          "viewers", "dancing", "moved", "silence p50", "silence p99", "silence max",
+          "frames missed", s.failover_viewers, before, moved, r["silence_p50_ms"].get<double>(),
+          r["silence_p99_ms"].get<double>(), r["silence_max_ms"].get<double>(),
+          static_cast<unsigned long long>(gaps));
+    if (before != s.failover_viewers || moved != s.failover_viewers)
+      fail("edge killed: not every viewer moved to another edge");
+    if (r["silence_max_ms"].get<double>() > 1000.0)
+      fail("edge killed: a viewer saw more than 1 s without frames");
     if (gaps > 0) fail("edge killed: frames missed across the move");
   }
 
@@ -237,7 +263,10 @@ void run_faults(const FaultSetup& s, bool print, nlohmann::json& json, FaultChec
     for (auto& e : edge_viewers) e->mark();
     s.restart_nats();
     const auto back = Clock::now();
-    run_until(ioc, 10.0, [&] { return std::all_of(edge_viewers.begin(), edge_viewers.end(), [](const auto& e) { return e->resumed_after.has_value(); }); });
+    run_until(ioc, 10.0, [&] {
+      return std::all_of(edge_viewers.begin(), edge_viewers.end(),
+                         [](const auto& e) { return e->resumed_after.has_value(); });
+    });
     run_until(ioc, 0.5);
     std::vector<double> resume;
     int still_connected = 0, resumed = 0;
@@ -257,21 +286,30 @@ void run_faults(const FaultSetup& s, bool print, nlohmann::json& json, FaultChec
       d->close();
     }
     run_until(ioc, 0.1);
-    const nlohmann::json r = {{"outage_s", s.nats_outage_s}, {"edge_viewers", s.nats_viewers}, {"kept_their_socket", still_connected},
-                              {"resumed", resumed}, {"resume_p50_ms", pct(resume, 0.5)},
-                              {"resume_max_ms", resume.empty() ? 0.0 : *std::max_element(resume.begin(), resume.end())},
-                              {"conductor_viewers_longest_silence_ms", direct_silence}, {"conductor_viewers_gaps", direct_gaps}};
+    const nlohmann::json r = {
+        {"outage_s", s.nats_outage_s},
+        {"edge_viewers", s.nats_viewers},
+        {"kept_their_socket", still_connected},
+        {"resumed", resumed},
+        {"resume_p50_ms", pct(resume, 0.5)},
+        {"resume_max_ms", resume.empty() ? 0.0 : *std::max_element(resume.begin(), resume.end())},
+        {"conductor_viewers_longest_silence_ms", direct_silence},
+        {"conductor_viewers_gaps", direct_gaps}};
     json["nats_lost"] = r;
     if (print)
-      std::printf("\nNATS killed for %.1f s and restarted\n%12s %10s %8s %15s %15s %27s %13s\n%12d %10d %8d %15.0f %15.0f %27.1f %13llu\n",
-                  s.nats_outage_s, "edge viewers", "kept sock", "resumed", "resume p50 ms", "resume max ms",
-                  "conductor viewers: max gap", "their gaps", s.nats_viewers, still_connected, resumed,
-                  r["resume_p50_ms"].get<double>(), r["resume_max_ms"].get<double>(), direct_silence,
-                  static_cast<unsigned long long>(direct_gaps));
+      std::printf(
+          "\nNATS killed for %.1f s and restarted\n%12s %10s %8s %15s %15s %27s %13s\n%12d %10d "
+          "%8d %15.0f %15.0f %27.1f %13llu\n",
+          s.nats_outage_s, "edge viewers", "kept sock", "resumed", "resume p50 ms", "resume max ms",
+          "conductor viewers: max gap", "their gaps", s.nats_viewers, still_connected, resumed,
+          r["resume_p50_ms"].get<double>(), r["resume_max_ms"].get<double>(), direct_silence,
+          static_cast<unsigned long long>(direct_gaps));
     if (still_connected != s.nats_viewers) fail("NATS lost: edge viewers lost their sockets");
     if (resumed != s.nats_viewers) fail("NATS lost: not every edge viewer got frames again");
-    if (r["resume_max_ms"].get<double>() > 5000.0) fail("NATS lost: frames took over 5 s to return after NATS did");
-    if (direct_silence > 200.0 || direct_gaps > 0) fail("NATS lost: the conductor's own viewers noticed");
+    if (r["resume_max_ms"].get<double>() > 5000.0)
+      fail("NATS lost: frames took over 5 s to return after NATS did");
+    if (direct_silence > 200.0 || direct_gaps > 0)
+      fail("NATS lost: the conductor's own viewers noticed");
   }
 
   // 4. The conductor killed; a new one started (it loads its library and models first).
@@ -298,7 +336,8 @@ void run_faults(const FaultSetup& s, bool print, nlohmann::json& json, FaultChec
       listening = true;
     });
     run_until(ioc, 60.0, [&] {
-      return listening && std::all_of(edge_viewers.begin(), edge_viewers.end(), [](const auto& e) { return e->resumed_after.has_value(); });
+      return listening && std::all_of(edge_viewers.begin(), edge_viewers.end(),
+                                      [](const auto& e) { return e->resumed_after.has_value(); });
     });
     restart.join();
     std::vector<double> resume, from_launch;
@@ -314,19 +353,29 @@ void run_faults(const FaultSetup& s, bool print, nlohmann::json& json, FaultChec
       e->close();
     }
     run_until(ioc, 0.1);
-    const nlohmann::json r = {{"edge_viewers", s.nats_viewers}, {"kept_their_socket", still_connected}, {"resumed", resumed},
-                              {"followed_the_restart", followed},
-                              {"resume_after_launch_max_ms", from_launch.empty() ? 0.0 : *std::max_element(from_launch.begin(), from_launch.end())},
-                              {"resume_after_its_log_line_p50_ms", pct(resume, 0.5)},
-                              {"resume_after_its_log_line_max_ms", resume.empty() ? 0.0 : *std::max_element(resume.begin(), resume.end())}};
+    const nlohmann::json r = {
+        {"edge_viewers", s.nats_viewers},
+        {"kept_their_socket", still_connected},
+        {"resumed", resumed},
+        {"followed_the_restart", followed},
+        {"resume_after_launch_max_ms",
+         from_launch.empty() ? 0.0 : *std::max_element(from_launch.begin(), from_launch.end())},
+        {"resume_after_its_log_line_p50_ms", pct(resume, 0.5)},
+        {"resume_after_its_log_line_max_ms",
+         resume.empty() ? 0.0 : *std::max_element(resume.begin(), resume.end())}};
     json["conductor_killed"] = r;
     if (print)
-      std::printf("\nthe conductor killed, a new one started\n%12s %10s %8s %9s %22s %26s\n%12d %10d %8d %9d %22.0f %26.0f\n",
-                  "edge viewers", "kept sock", "resumed", "followed", "after launch max ms", "after its log line max ms",
-                  s.nats_viewers, still_connected, resumed, followed, r["resume_after_launch_max_ms"].get<double>(),
-                  r["resume_after_its_log_line_max_ms"].get<double>());
-    if (still_connected != s.nats_viewers) fail("conductor killed: edge viewers lost their sockets");
-    if (resumed != s.nats_viewers || followed != s.nats_viewers) fail("conductor killed: not every edge viewer followed the new conductor");
+      std::printf(
+          "\nthe conductor killed, a new one started\n%12s %10s %8s %9s %22s %26s\n%12d %10d %8d "
+          "%9d %22.0f %26.0f\n",
+          "edge viewers", "kept sock", "resumed", "followed", "after launch max ms",
+          "after its log line max ms", s.nats_viewers, still_connected, resumed, followed,
+          r["resume_after_launch_max_ms"].get<double>(),
+          r["resume_after_its_log_line_max_ms"].get<double>());
+    if (still_connected != s.nats_viewers)
+      fail("conductor killed: edge viewers lost their sockets");
+    if (resumed != s.nats_viewers || followed != s.nats_viewers)
+      fail("conductor killed: not every edge viewer followed the new conductor");
   }
 }
 

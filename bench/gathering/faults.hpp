@@ -17,13 +17,15 @@
 namespace dancecraft::bench {
 
 struct FaultSetup {
-  unsigned short conductor = 0;   // the conductor's port (direct viewers)
-  unsigned short keeping = 0;     // an edge that keeps recent frames (the default)
-  unsigned short forgetful = 0;   // an edge started with --keep-frames 0
-  unsigned short doomed = 0;      // an edge the bench kills
+  unsigned short conductor = 0;  // the conductor's port (direct viewers)
+  unsigned short keeping = 0;    // an edge that keeps recent frames (the default)
+  unsigned short forgetful = 0;  // an edge started with --keep-frames 0
+  unsigned short doomed = 0;     // an edge the bench kills
   std::function<void()> kill_doomed;
-  std::function<void()> kill_nats, restart_nats;  // neither may block: the bench's viewers wait meanwhile
-  std::function<void()> kill_conductor, restart_conductor;  // restart blocks until it listens (run on a thread)
+  std::function<void()> kill_nats,
+      restart_nats;  // neither may block: the bench's viewers wait meanwhile
+  std::function<void()> kill_conductor,
+      restart_conductor;  // restart blocks until it listens (run on a thread)
   int joiners = 50, failover_viewers = 100, nats_viewers = 100;
   double nats_outage_s = 2.0;
 };
@@ -35,6 +37,7 @@ struct FaultChecks {
 
 // Runs the four cases in order; prints a table per case (or adds them to `json`), and says
 // in `checks` which of the bounds a run broke.
-void run_faults(const FaultSetup& setup, bool print_tables, nlohmann::json& json, FaultChecks& checks);
+void run_faults(const FaultSetup& setup, bool print_tables, nlohmann::json& json,
+                FaultChecks& checks);
 
 }  // namespace dancecraft::bench

@@ -18,7 +18,8 @@
 // edges and never the stranger, the stranger's refused announcements do not stop it, and no
 // process printed a password.
 // Usage: bench_gathering [--cli FILE] [--nats-server FILE] [--song FILE] [--library FILE]
-//                        [--edges 3] [--viewers 300] [--seconds 10] [--faults] [--auth] [--check] [--max-loss 0.001]
+//                        [--edges 3] [--viewers 300] [--seconds 10] [--faults] [--auth] [--check]
+//                        [--max-loss 0.001]
 //                        [--json]
 #include <sys/resource.h>
 
@@ -32,8 +33,8 @@
 #include <random>
 
 #include "../common_loopback.hpp"
-#include "faults.hpp"
 #include "dancecraft/core/data_path.hpp"
+#include "faults.hpp"
 
 using namespace dancecraft::bench;
 
@@ -55,8 +56,8 @@ double pct(std::vector<double>& v, double p) {
 
 // Viewers on `ports` (round-robin) plus one reference viewer on `reference`; frames keyed by
 // sequence to compare arrivals.
-Stats measure(const std::string& setup, unsigned short reference, const std::vector<unsigned short>& ports, int viewers,
-              double seconds) {
+Stats measure(const std::string& setup, unsigned short reference,
+              const std::vector<unsigned short>& ports, int viewers, double seconds) {
   Stats st;
   st.setup = setup;
   st.viewers = viewers;
@@ -73,11 +74,14 @@ Stats measure(const std::string& setup, unsigned short reference, const std::vec
   };
   auto ref = make(reference);
   std::vector<std::shared_ptr<Viewer>> all;
-  for (int i = 0; i < viewers; ++i) all.push_back(make(ports[static_cast<std::size_t>(i) % ports.size()]));
+  for (int i = 0; i < viewers; ++i)
+    all.push_back(make(ports[static_cast<std::size_t>(i) % ports.size()]));
   const auto deadline = Clock::now() + std::chrono::seconds(30);
   while (Clock::now() < deadline) {
     ioc.run_for(std::chrono::milliseconds(100));
-    if (std::all_of(all.begin(), all.end(), [](const auto& v) { return v->open || v->failed; }) && (ref->open || ref->failed)) break;
+    if (std::all_of(all.begin(), all.end(), [](const auto& v) { return v->open || v->failed; }) &&
+        (ref->open || ref->failed))
+      break;
   }
   ioc.run_for(std::chrono::seconds(1));
   t0 = Clock::now();
@@ -85,7 +89,8 @@ Stats measure(const std::string& setup, unsigned short reference, const std::vec
   ioc.run_for(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds)));
   measuring = false;
   std::map<std::uint32_t, double> ref_at;
-  for (std::size_t i = 0; i < ref->sequences.size(); ++i) ref_at[ref->sequences[i]] = ref->arrivals[i];
+  for (std::size_t i = 0; i < ref->sequences.size(); ++i)
+    ref_at[ref->sequences[i]] = ref->arrivals[i];
   std::vector<double> intervals, latency;
   for (const auto& v : all) {
     st.connected += v->open ? 1 : 0;
@@ -124,9 +129,11 @@ constexpr const char* kStrangerNKey =
 std::string authorization_config() {
   return std::string(R"(authorization {
   users = [
-    { user: conductor, password: ")") + kConductorPassword + R"(",
+    { user: conductor, password: ")") +
+         kConductorPassword + R"(",
       permissions: { publish: ["dancecraft.gathering.*.frames"], subscribe: ["dancecraft.edges"] } }
-    { user: edge, password: ")" + kEdgePassword + R"(",
+    { user: edge, password: ")" +
+         kEdgePassword + R"(",
       permissions: { publish: ["dancecraft.edges"], subscribe: ["dancecraft.gathering.*.frames", "dancecraft.edges"] } }
     { nkey: UDXU4RCSJNZOIQHZNWXHXORDPRTGNJAHAHFRGZNEEJCPQTT2M7NLCNF4,
       permissions: { publish: { deny: [">"] }, subscribe: [">"] } }
@@ -138,30 +145,46 @@ std::string authorization_config() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string cli = "build/tools/dancecraft/dancecraft", nats_server = "/usr/sbin/nats-server", library = "build/library.dclib";
+  std::string cli = "build/tools/dancecraft/dancecraft", nats_server = "/usr/sbin/nats-server",
+              library = "build/library.dclib";
   std::string song = (dancecraft::core::default_data_dir() / "audio-examples" /
-                      "latin_tango_macleod_tango_de_manzana_first120s.ogg").string();
+                      "latin_tango_macleod_tango_de_manzana_first120s.ogg")
+                         .string();
   int edges = 3, viewers = 300;
   double seconds = 10, max_loss = 0.001;
   bool json = false, check = false, faults = false, auth = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
-    if (a == "--cli") cli = next();
-    else if (a == "--nats-server") nats_server = next();
-    else if (a == "--song") song = next();
-    else if (a == "--library") library = next();
-    else if (a == "--edges") edges = std::clamp(std::atoi(next().c_str()), 1, 16);
-    else if (a == "--viewers") viewers = std::clamp(std::atoi(next().c_str()), 1, 5000);
-    else if (a == "--seconds") seconds = std::clamp(std::atof(next().c_str()), 1.0, 120.0);
-    else if (a == "--max-loss") max_loss = std::atof(next().c_str());
-    else if (a == "--check") check = true;
-    else if (a == "--faults") faults = true;
-    else if (a == "--auth") auth = true;
-    else if (a == "--json") json = true;
+    if (a == "--cli")
+      cli = next();
+    else if (a == "--nats-server")
+      nats_server = next();
+    else if (a == "--song")
+      song = next();
+    else if (a == "--library")
+      library = next();
+    else if (a == "--edges")
+      edges = std::clamp(std::atoi(next().c_str()), 1, 16);
+    else if (a == "--viewers")
+      viewers = std::clamp(std::atoi(next().c_str()), 1, 5000);
+    else if (a == "--seconds")
+      seconds = std::clamp(std::atof(next().c_str()), 1.0, 120.0);
+    else if (a == "--max-loss")
+      max_loss = std::atof(next().c_str());
+    else if (a == "--check")
+      check = true;
+    else if (a == "--faults")
+      faults = true;
+    else if (a == "--auth")
+      auth = true;
+    else if (a == "--json")
+      json = true;
     else {
-      std::cerr << "usage: bench_gathering [--cli FILE] [--nats-server FILE] [--song FILE] [--library FILE] [--edges N] "
-                   "[--viewers N] [--seconds S] [--faults] [--auth] [--check] [--max-loss F] [--json]\n";
+      std::cerr
+          << "usage: bench_gathering [--cli FILE] [--nats-server FILE] [--song FILE] [--library "
+             "FILE] [--edges N] "
+             "[--viewers N] [--seconds S] [--faults] [--auth] [--check] [--max-loss F] [--json]\n";
       return 2;
     }
   }
@@ -172,8 +195,8 @@ int main(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);
   std::vector<Child> children;
   int rc = 0;
-  const std::filesystem::path auth_dir =
-      std::filesystem::temp_directory_path() / ("dancecraft_bench_gathering_" + std::to_string(getpid()));
+  const std::filesystem::path auth_dir = std::filesystem::temp_directory_path() /
+                                         ("dancecraft_bench_gathering_" + std::to_string(getpid()));
   try {
     // Ports for NATS from the process id, so parallel runs on one machine do not collide.
     const int port = 20000 + static_cast<int>(getpid() % 20000), monitor = port + 20000;
@@ -181,17 +204,21 @@ int main(int argc, char** argv) {
     // The conductor's URL and the edges' NATS options: with --auth, each its own user.
     std::string conductor_url = url;
     std::vector<std::string> edge_auth;
-    const std::string conf = (auth_dir / "nats.conf").string(), stranger_nkey = (auth_dir / "stranger.nk").string();
+    const std::string conf = (auth_dir / "nats.conf").string(),
+                      stranger_nkey = (auth_dir / "stranger.nk").string();
     if (auth) {
       std::filesystem::create_directories(auth_dir);
       std::ofstream(conf) << authorization_config();
       std::ofstream(stranger_nkey) << kStrangerNKey;
-      conductor_url = "nats://conductor:" + std::string(kConductorPassword) + "@127.0.0.1:" + std::to_string(port);
+      conductor_url = "nats://conductor:" + std::string(kConductorPassword) +
+                      "@127.0.0.1:" + std::to_string(port);
       edge_auth = {"--nats-user", "edge"};
-      setenv("DANCECRAFT_NATS_PASSWORD", kEdgePassword, 1);  // before any thread: the edges inherit it
+      setenv("DANCECRAFT_NATS_PASSWORD", kEdgePassword,
+             1);  // before any thread: the edges inherit it
     }
     const auto edge_args = [&](std::vector<std::string> extra) {
-      std::vector<std::string> args = {"serve", "--edge", "--port", "0", "--nats", url, "--seconds", "600"};
+      std::vector<std::string> args = {"serve",  "--edge", "--port",    "0",
+                                       "--nats", url,      "--seconds", "600"};
       args.insert(args.end(), edge_auth.begin(), edge_auth.end());
       args.insert(args.end(), extra.begin(), extra.end());
       return args;
@@ -203,11 +230,13 @@ int main(int argc, char** argv) {
       if (pid == 0) {
         // The command line's listen and monitor ports win over the configuration's.
         if (auth)
-          execl(nats_server.c_str(), nats_server.c_str(), "-c", conf.c_str(), "-a", "127.0.0.1", "-p",
-                std::to_string(port).c_str(), "-m", std::to_string(monitor).c_str(), static_cast<char*>(nullptr));
+          execl(nats_server.c_str(), nats_server.c_str(), "-c", conf.c_str(), "-a", "127.0.0.1",
+                "-p", std::to_string(port).c_str(), "-m", std::to_string(monitor).c_str(),
+                static_cast<char*>(nullptr));
         else
-          execl(nats_server.c_str(), nats_server.c_str(), "-a", "127.0.0.1", "-p", std::to_string(port).c_str(), "-m",
-                std::to_string(monitor).c_str(), static_cast<char*>(nullptr));
+          execl(nats_server.c_str(), nats_server.c_str(), "-a", "127.0.0.1", "-p",
+                std::to_string(port).c_str(), "-m", std::to_string(monitor).c_str(),
+                static_cast<char*>(nullptr));
         _exit(127);
       }
       if (settle) std::this_thread::sleep_for(std::chrono::milliseconds(500));
@@ -215,8 +244,9 @@ int main(int argc, char** argv) {
     };
     children.push_back({start_nats(true), 0});
     const std::size_t nats_child = children.size() - 1;
-    const std::vector<std::string> conductor_args = {"serve", "--port", "0", "--audio", song, "--library", library,
-                                                     "--nats", conductor_url, "--seconds", "600"};
+    const std::vector<std::string> conductor_args = {"serve",       "--port",    "0",     "--audio",
+                                                     song,          "--library", library, "--nats",
+                                                     conductor_url, "--seconds", "600"};
     const Child conductor = start_child(cli, conductor_args);
     children.push_back(conductor);
     const std::size_t conductor_child = children.size() - 1;
@@ -230,11 +260,13 @@ int main(int argc, char** argv) {
     const std::string stranger_url = "http://127.0.0.1:9/";
     std::size_t stranger_child = 0;
     if (auth) {
-      children.push_back(start_child(cli, {"serve", "--edge", "--port", "0", "--nats", url, "--nats-nkey", stranger_nkey,
-                                           "--public-url", stranger_url, "--seconds", "600"}));
+      children.push_back(
+          start_child(cli, {"serve", "--edge", "--port", "0", "--nats", url, "--nats-nkey",
+                            stranger_nkey, "--public-url", stranger_url, "--seconds", "600"}));
       stranger_child = children.size() - 1;
     }
-    std::this_thread::sleep_for(std::chrono::seconds(2));  // subscriptions in place, the clock ticking
+    std::this_thread::sleep_for(
+        std::chrono::seconds(2));  // subscriptions in place, the clock ticking
     std::vector<std::string> auth_failures;
     if (auth) {
       const nlohmann::json listed = get_json(conductor.port, "/api/edges");
@@ -243,25 +275,35 @@ int main(int argc, char** argv) {
         for (const auto& e : listed["edges"]) urls.push_back(e.value("url", ""));
       const bool stranger_listed = std::find(urls.begin(), urls.end(), stranger_url) != urls.end();
       const bool stranger_alive = waitpid(children[stranger_child].pid, nullptr, WNOHANG) == 0;
-      const bool stranger_refused = children[stranger_child].log->snapshot().find("Permissions Violation") != std::string::npos;
+      const bool stranger_refused = children[stranger_child].log->snapshot().find(
+                                        "Permissions Violation") != std::string::npos;
       if (!json)
-        std::printf("NATS authorization: the conductor lists %zu edges (of %d), the stranger %s; the stranger %s, %s\n\n",
-                    urls.size() - (stranger_listed ? 1 : 0), edges, stranger_listed ? "LISTED" : "not",
-                    stranger_refused ? "refused" : "NOT refused", stranger_alive ? "still running" : "GONE");
-      if (stranger_listed) auth_failures.push_back("the stranger announced an edge the conductor lists");
-      if (static_cast<int>(urls.size()) != edges) auth_failures.push_back("the conductor does not list every edge");
-      if (!stranger_refused) auth_failures.push_back("the stranger's announcements were not refused (no Permissions Violation)");
+        std::printf(
+            "NATS authorization: the conductor lists %zu edges (of %d), the stranger %s; the "
+            "stranger %s, %s\n\n",
+            urls.size() - (stranger_listed ? 1 : 0), edges, stranger_listed ? "LISTED" : "not",
+            stranger_refused ? "refused" : "NOT refused",
+            stranger_alive ? "still running" : "GONE");
+      if (stranger_listed)
+        auth_failures.push_back("the stranger announced an edge the conductor lists");
+      if (static_cast<int>(urls.size()) != edges)
+        auth_failures.push_back("the conductor does not list every edge");
+      if (!stranger_refused)
+        auth_failures.push_back(
+            "the stranger's announcements were not refused (no Permissions Violation)");
       if (!stranger_alive) auth_failures.push_back("the stranger's edge stopped when refused");
     }
     const auto varz = [&] { return get_json(static_cast<unsigned short>(monitor), "/varz"); };
     const nlohmann::json v0 = varz();
     const auto w0 = Clock::now();
-    Stats through = measure(std::to_string(edges) + " edges via NATS", conductor.port, edge_ports, viewers, seconds);
+    Stats through = measure(std::to_string(edges) + " edges via NATS", conductor.port, edge_ports,
+                            viewers, seconds);
     const nlohmann::json v1 = varz();
     const double dt = std::chrono::duration<double>(Clock::now() - w0).count();
     through.nats_in_bytes_s = (v1.value("in_bytes", 0.0) - v0.value("in_bytes", 0.0)) / dt;
     through.nats_out_bytes_s = (v1.value("out_bytes", 0.0) - v0.value("out_bytes", 0.0)) / dt;
-    const Stats direct = measure("conductor directly", conductor.port, {conductor.port}, viewers, seconds);
+    const Stats direct =
+        measure("conductor directly", conductor.port, {conductor.port}, viewers, seconds);
     const std::vector<Stats> rows = {direct, through};
     nlohmann::json out = nlohmann::json::array();
     nlohmann::json fault_json = nlohmann::json::object();
@@ -291,51 +333,73 @@ int main(int argc, char** argv) {
       run_faults(f, !json, fault_json, fault_checks);
     };
     if (!json)
-      std::printf("%-22s %7s %9s %9s %9s %8s %8s %8s %9s %9s %12s %12s\n", "setup", "viewers", "connected", "frames",
-                  "gaps", "reorder", "p50 ms", "p99 ms", "lat p50", "lat p99", "NATS in B/s", "NATS out B/s");
+      std::printf("%-22s %7s %9s %9s %9s %8s %8s %8s %9s %9s %12s %12s\n", "setup", "viewers",
+                  "connected", "frames", "gaps", "reorder", "p50 ms", "p99 ms", "lat p50",
+                  "lat p99", "NATS in B/s", "NATS out B/s");
     for (const Stats& r : rows) {
-      out.push_back({{"setup", r.setup}, {"viewers", r.viewers}, {"connected", r.connected}, {"got_frames", r.got_frames},
-                     {"frames", r.frames}, {"sequence_gaps", r.gaps}, {"reordered", r.reordered},
-                     {"p50_interval_ms", r.p50_ms}, {"p99_interval_ms", r.p99_ms}, {"max_interval_ms", r.max_ms},
-                     {"latency_p50_ms", r.lat_p50_ms}, {"latency_p99_ms", r.lat_p99_ms},
-                     {"nats_in_bytes_per_s", r.nats_in_bytes_s}, {"nats_out_bytes_per_s", r.nats_out_bytes_s},
+      out.push_back({{"setup", r.setup},
+                     {"viewers", r.viewers},
+                     {"connected", r.connected},
+                     {"got_frames", r.got_frames},
+                     {"frames", r.frames},
+                     {"sequence_gaps", r.gaps},
+                     {"reordered", r.reordered},
+                     {"p50_interval_ms", r.p50_ms},
+                     {"p99_interval_ms", r.p99_ms},
+                     {"max_interval_ms", r.max_ms},
+                     {"latency_p50_ms", r.lat_p50_ms},
+                     {"latency_p99_ms", r.lat_p99_ms},
+                     {"nats_in_bytes_per_s", r.nats_in_bytes_s},
+                     {"nats_out_bytes_per_s", r.nats_out_bytes_s},
                      {"seconds", seconds}});
       if (!json)
-        std::printf("%-22s %7d %9d %9llu %9llu %8llu %8.1f %8.1f %9.2f %9.2f %12.0f %12.0f\n", r.setup.c_str(), r.viewers,
-                    r.connected, static_cast<unsigned long long>(r.frames), static_cast<unsigned long long>(r.gaps),
-                    static_cast<unsigned long long>(r.reordered), r.p50_ms, r.p99_ms, r.lat_p50_ms, r.lat_p99_ms,
-                    r.nats_in_bytes_s, r.nats_out_bytes_s);
+        std::printf(
+            "%-22s %7d %9d %9llu %9llu %8llu %8.1f %8.1f %9.2f %9.2f %12.0f %12.0f\n",
+            r.setup.c_str(), r.viewers, r.connected, static_cast<unsigned long long>(r.frames),
+            static_cast<unsigned long long>(r.gaps), static_cast<unsigned long long>(r.reordered),
+            r.p50_ms, r.p99_ms, r.lat_p50_ms, r.lat_p99_ms, r.nats_in_bytes_s, r.nats_out_bytes_s);
     }
     if (faults) run_fault_cases();
-    if (json) std::cout << (faults ? nlohmann::json{{"load", out}, {"faults", fault_json}} : out).dump(2) << "\n";
+    if (json)
+      std::cout << (faults ? nlohmann::json{{"load", out}, {"faults", fault_json}} : out).dump(2)
+                << "\n";
     if (auth) {
       // No process printed a password: every line that names a NATS URL redacts it.
       for (const Child& c : children) {
         const std::string log = c.log->snapshot();
-        if (log.find(kConductorPassword) != std::string::npos || log.find(kEdgePassword) != std::string::npos)
+        if (log.find(kConductorPassword) != std::string::npos ||
+            log.find(kEdgePassword) != std::string::npos)
           auth_failures.push_back("a password in the log of process " + std::to_string(c.pid));
       }
       if (!json) std::printf("NATS authorization: %zu check(s) failed\n", auth_failures.size());
     }
     if (check && !auth_failures.empty()) {
-      for (const std::string& f : auth_failures) std::fprintf(stderr, "bench_gathering: FAIL — %s\n", f.c_str());
+      for (const std::string& f : auth_failures)
+        std::fprintf(stderr, "bench_gathering: FAIL — %s\n", f.c_str());
       rc = 1;
     }
     if (check && !fault_checks.ok) {
-      for (const std::string& f : fault_checks.failures) std::fprintf(stderr, "bench_gathering: FAIL — %s\n", f.c_str());
+      for (const std::string& f : fault_checks.failures)
+        std::fprintf(stderr, "bench_gathering: FAIL — %s\n", f.c_str());
       rc = 1;
     }
     if (check) {
-      const double loss = through.frames ? static_cast<double>(through.gaps) / static_cast<double>(through.frames) : 1.0;
-      if (through.connected != viewers || through.got_frames != viewers || through.reordered > 0 || loss > max_loss) {
+      const double loss =
+          through.frames ? static_cast<double>(through.gaps) / static_cast<double>(through.frames)
+                         : 1.0;
+      if (through.connected != viewers || through.got_frames != viewers || through.reordered > 0 ||
+          loss > max_loss) {
         std::fprintf(stderr,
-                     "bench_gathering: FAIL — %d/%d connected, %d got frames, %llu reordered, loss %.4f (max %.4f)\n",
-                     through.connected, viewers, through.got_frames, static_cast<unsigned long long>(through.reordered),
-                     loss, max_loss);
+                     "bench_gathering: FAIL — %d/%d connected, %d got frames, %llu reordered, loss "
+                     "%.4f (max %.4f)\n",
+                     through.connected, viewers, through.got_frames,
+                     static_cast<unsigned long long>(through.reordered), loss, max_loss);
         rc = 1;
       } else {
-        std::fprintf(stderr, "bench_gathering: ok — %d viewers on %d edges, every frame in order (loss %.4f)\n", viewers,
-                     edges, loss);
+        std::fprintf(
+            stderr,
+            "bench_gathering: ok — %d viewers on %d edges, every frame in order (loss %.4f)\n",
+            viewers, edges, loss);
       }
     }
   } catch (const std::exception& e) {

@@ -18,9 +18,9 @@
 #include <vector>
 
 #include "dancecraft/core/error.hpp"
-#include "dancecraft/inbetween_train/split.hpp"
 #include "dancecraft/inbetween/transition_net.hpp"
 #include "dancecraft/inbetween/window.hpp"
+#include "dancecraft/inbetween_train/split.hpp"
 #include "dancecraft/motion/library.hpp"
 // The full-decoder baseline needs the model itself (a bench, like the tests, may look inside).
 #include "dancecraft/inbetween/transition_net_impl.hpp"
@@ -56,7 +56,8 @@ std::string loaded_blas() {
     const auto slash = line.find('/');
     if (slash == std::string::npos) continue;
     const std::string path = line.substr(slash);
-    if (path.find("libblas.so") != std::string::npos || path.find("libopenblas") != std::string::npos)
+    if (path.find("libblas.so") != std::string::npos ||
+        path.find("libopenblas") != std::string::npos)
       return std::filesystem::path(path).parent_path().filename().string() + "/" +
              std::filesystem::path(path).filename().string();
   }
@@ -70,9 +71,12 @@ int main(int argc, char** argv) {
   int runs = 300;
   bool json = false;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--library") && i + 1 < argc) library_path = argv[++i];
-    else if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
-    else if (!std::strcmp(argv[i], "--json")) json = true;
+    if (!std::strcmp(argv[i], "--library") && i + 1 < argc)
+      library_path = argv[++i];
+    else if (!std::strcmp(argv[i], "--runs") && i + 1 < argc)
+      runs = std::max(1, std::atoi(argv[++i]));
+    else if (!std::strcmp(argv[i], "--json"))
+      json = true;
     else {
       std::cerr << "usage: bench_transition_cost [--library FILE] [--runs N] [--json]\n";
       return 2;
@@ -97,17 +101,27 @@ int main(int argc, char** argv) {
       std::string name;
       std::filesystem::path weights;
     };
-    const Entry entries[] = {{"transition net", dir / "transition_net.safetensors"},
-                             {"no-transformer ablation", dir / "transition_net_notransformer.safetensors"},
-                             {"SLERP fallback", "/nonexistent/slerp-fallback"}};
+    const Entry entries[] = {
+        {"transition net", dir / "transition_net.safetensors"},
+        {"no-transformer ablation", dir / "transition_net_notransformer.safetensors"},
+        {"SLERP fallback", "/nonexistent/slerp-fallback"}};
     const std::string blas = loaded_blas();
     nlohmann::json out = nlohmann::json::array();
-    if (!json) std::printf("%-34s %10s %10s %10s  %s\n", "method (1 thread)", "median ms", "p95 ms", "max ms", "weights");
-    auto report = [&](const std::string& name, const Stats& s, bool learned, const std::string& weights) {
-      out.push_back({{"method", name}, {"median_ms", s.median_ms}, {"p95_ms", s.p95_ms}, {"max_ms", s.max_ms},
-                     {"runs", runs}, {"learned", learned}, {"blas", blas}});
+    if (!json)
+      std::printf("%-34s %10s %10s %10s  %s\n", "method (1 thread)", "median ms", "p95 ms",
+                  "max ms", "weights");
+    auto report = [&](const std::string& name, const Stats& s, bool learned,
+                      const std::string& weights) {
+      out.push_back({{"method", name},
+                     {"median_ms", s.median_ms},
+                     {"p95_ms", s.p95_ms},
+                     {"max_ms", s.max_ms},
+                     {"runs", runs},
+                     {"learned", learned},
+                     {"blas", blas}});
       if (!json)
-        std::printf("%-34s %10.3f %10.3f %10.3f  %s\n", name.c_str(), s.median_ms, s.p95_ms, s.max_ms, weights.c_str());
+        std::printf("%-34s %10.3f %10.3f %10.3f  %s\n", name.c_str(), s.median_ms, s.p95_ms,
+                    s.max_ms, weights.c_str());
     };
     for (const Entry& e : entries) {
       const TransitionGenerator g(e.weights);
@@ -117,25 +131,30 @@ int main(int argc, char** argv) {
       }
       const Stats s = time_runs(
           [&](std::size_t k) {
-            if (g.generate(past[k], target[k]).num_frames != G) fail("bench", "wrong transition length");
+            if (g.generate(past[k], target[k]).num_frames != G)
+              fail("bench", "wrong transition length");
           },
           past.size(), runs);
       report(e.name, s, g.learned(), g.learned() ? e.weights.filename().string() : "(none)");
       if (e.name != "transition net") continue;
       // Baseline: the same network's forward over every frame, as training runs it, on the
       // same canonical windows (features and placeholders included, pose write-back not).
-      inbetween::detail::TransitionModel model = inbetween::detail::load_weights(e.weights.string());
+      inbetween::detail::TransitionModel model =
+          inbetween::detail::load_weights(e.weights.string());
       model->eval();
       std::vector<motion::Motion> windows;
       for (std::size_t k = 0; k < past.size(); ++k) {
         motion::Motion w = motion::Motion::with_size(P + G + F, past[k].num_joints, past[k].fps);
         for (int f = 0; f < P; ++f) {
           std::copy(past[k].frame(f).begin(), past[k].frame(f).end(), w.frame(f).begin());
-          w.root_translation[static_cast<std::size_t>(f)] = past[k].root_translation[static_cast<std::size_t>(f)];
+          w.root_translation[static_cast<std::size_t>(f)] =
+              past[k].root_translation[static_cast<std::size_t>(f)];
         }
         for (int f = 0; f < F; ++f) {
-          std::copy(target[k].frame(f).begin(), target[k].frame(f).end(), w.frame(P + G + f).begin());
-          w.root_translation[static_cast<std::size_t>(P + G + f)] = target[k].root_translation[static_cast<std::size_t>(f)];
+          std::copy(target[k].frame(f).begin(), target[k].frame(f).end(),
+                    w.frame(P + G + f).begin());
+          w.root_translation[static_cast<std::size_t>(P + G + f)] =
+              target[k].root_translation[static_cast<std::size_t>(f)];
         }
         windows.push_back(canonical_window(w, 0, P + G + F, P - 1));
       }

@@ -13,7 +13,8 @@
 // set to each integrated loudness (EBU R128, libebur128; louder than full scale clips, as a
 // line input into a limiter would; silence stays silence).
 //
-//   bench_musictype [--corpus DIR] [--split heldout|train|all] [--json] [--models DIR] [--head FILE]
+//   bench_musictype [--corpus DIR] [--split heldout|train|all] [--json] [--models DIR] [--head
+//   FILE]
 //                   [--only hybrid|hybrid-raw|head|rule|beats] [--levels -45,-35,-25,-10]
 #include <algorithm>
 #include <array>
@@ -26,8 +27,8 @@
 #include <vector>
 
 #include "dancecraft/analysis/analyzer.hpp"
-#include "dancecraft/analysis_train/corpus.hpp"
 #include "dancecraft/analysis/energy.hpp"
+#include "dancecraft/analysis_train/corpus.hpp"
 #include "dancecraft/audio/decode.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
@@ -41,7 +42,8 @@ namespace {
 constexpr double kMargin = 0.5;  // hops this close to a start/stop are not scored
 
 struct Method {
-  Method(std::string n, std::shared_ptr<const analysis::AnalyzerModels> m, analysis::AnalyzerOptions o)
+  Method(std::string n, std::shared_ptr<const analysis::AnalyzerModels> m,
+         analysis::AnalyzerOptions o)
       : name(std::move(n)), models(std::move(m)), options(o) {}
   std::string name;
   std::shared_ptr<const analysis::AnalyzerModels> models;
@@ -72,9 +74,12 @@ double percentile(std::vector<double> v, double p) {
   return v[static_cast<std::size_t>(std::min<double>(v.size() - 1, p * (v.size() - 1) + 0.5))];
 }
 
-void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<float>& rendered, int rate) {
-  const std::vector<float> mono = m.level_lufs == 0 ? rendered : analysis::at_loudness(rendered, rate, m.level_lufs);
-  const std::vector<analysis::Descriptor> hops = analysis::analyze_samples(mono, rate, m.models, m.options);
+void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<float>& rendered,
+              int rate) {
+  const std::vector<float> mono =
+      m.level_lufs == 0 ? rendered : analysis::at_loudness(rendered, rate, m.level_lufs);
+  const std::vector<analysis::Descriptor> hops =
+      analysis::analyze_samples(mono, rate, m.models, m.options);
   auto& cat = m.by_category[item.category];
   std::array<long, 3> votes{};
   std::array<long, 2> meter_votes{};  // duple, triple
@@ -89,7 +94,8 @@ void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<flo
       cat[4] += *music == (d.type != MusicType::kNone);
       ++cat[5];
     }
-    if (analysis::music_at(item, d.time_s, kMargin).value_or(false) && d.beats_per_bar != 0 && d.meter_confidence > 0)
+    if (analysis::music_at(item, d.time_s, kMargin).value_or(false) && d.beats_per_bar != 0 &&
+        d.meter_confidence > 0)
       ++meter_votes[d.beats_per_bar == 3 ? 1 : 0];
     if (const auto bpm = analysis::tempo_over(item, d.time_s, analysis::kWindowSeconds)) {
       const bool ok = analysis::tempo_acc2(d.tempo_bpm, *bpm);
@@ -111,34 +117,42 @@ void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<flo
       ++i[1];
       if (analysis::votes_for_clip(item, *truth)) ++votes[pred];
     }
-    if (item.is_music && item.onset_s > 0.5 && started < 0 && d.time_s >= item.onset_s && d.type != MusicType::kNone)
+    if (item.is_music && item.onset_s > 0.5 && started < 0 && d.time_s >= item.onset_s &&
+        d.type != MusicType::kNone)
       started = d.time_s;
-    if (item.is_music && item.offset_s < item.duration_s - 1.5 && stopped < 0 && d.time_s >= item.offset_s &&
-        d.type == MusicType::kNone)
+    if (item.is_music && item.offset_s < item.duration_s - 1.5 && stopped < 0 &&
+        d.time_s >= item.offset_s && d.type == MusicType::kNone)
       stopped = d.time_s;
   }
-  if (item.meter.starts_with("3/4") || item.meter.starts_with("4/4") || item.meter.starts_with("2/4")) {
-    if (meter_votes[0] + meter_votes[1] == 0) ++m.meter_unknown;
-    else ++m.meter[item.meter.starts_with("3/4") ? 1 : 0][meter_votes[1] > meter_votes[0] ? 1 : 0];
+  if (item.meter.starts_with("3/4") || item.meter.starts_with("4/4") ||
+      item.meter.starts_with("2/4")) {
+    if (meter_votes[0] + meter_votes[1] == 0)
+      ++m.meter_unknown;
+    else
+      ++m.meter[item.meter.starts_with("3/4") ? 1 : 0][meter_votes[1] > meter_votes[0] ? 1 : 0];
   }
   if (analysis::has_clip_label(item)) {
     const long total = votes[0] + votes[1] + votes[2];
     if (total > 0) {
       ++m.clips;
-      const auto best = static_cast<std::size_t>(std::max_element(votes.begin(), votes.end()) - votes.begin());
+      const auto best =
+          static_cast<std::size_t>(std::max_element(votes.begin(), votes.end()) - votes.begin());
       m.clips_ok += best == static_cast<std::size_t>(item.type);
       cat[0] += best == static_cast<std::size_t>(item.type);
       ++cat[1];
       if (best != static_cast<std::size_t>(item.type)) {
         char line[256];
-        std::snprintf(line, sizeof line, "%-44s %-8s truth %s  votes none/slow/fast %ld/%ld/%ld  tempo %.0f",
-                      item.id.substr(0, 44).c_str(), item.kind.c_str(), std::string(to_string(item.type)).c_str(),
-                      votes[0], votes[1], votes[2], item.tempo_map.empty() ? 0.0 : item.tempo_map.front().second);
+        std::snprintf(line, sizeof line,
+                      "%-44s %-8s truth %s  votes none/slow/fast %ld/%ld/%ld  tempo %.0f",
+                      item.id.substr(0, 44).c_str(), item.kind.c_str(),
+                      std::string(to_string(item.type)).c_str(), votes[0], votes[1], votes[2],
+                      item.tempo_map.empty() ? 0.0 : item.tempo_map.front().second);
         m.wrong_clips.push_back(line);
       }
     }
   }
-  if (item.is_music && item.onset_s > 0.5) started >= 0 ? m.start_delay.push_back(started - item.onset_s) : void(++m.missed_starts);
+  if (item.is_music && item.onset_s > 0.5)
+    started >= 0 ? m.start_delay.push_back(started - item.onset_s) : void(++m.missed_starts);
   if (item.is_music && item.offset_s < item.duration_s - 1.5)
     stopped >= 0 ? m.stop_delay.push_back(stopped - item.offset_s) : void(++m.missed_stops);
 }
@@ -158,25 +172,34 @@ int main(int argc, char** argv) {
         if (i + 1 >= argc) throw Error(a + " needs a value");
         return argv[++i];
       };
-      if (a == "--corpus") corpus = val();
-      else if (a == "--split") split = val();
-      else if (a == "--json") json_out = true;
-      else if (a == "--models") models = val();
-      else if (a == "--head") head = val();
-      else if (a == "--only") only = val();
-      else if (a == "--misses") misses = true;
+      if (a == "--corpus")
+        corpus = val();
+      else if (a == "--split")
+        split = val();
+      else if (a == "--json")
+        json_out = true;
+      else if (a == "--models")
+        models = val();
+      else if (a == "--head")
+        head = val();
+      else if (a == "--only")
+        only = val();
+      else if (a == "--misses")
+        misses = true;
       else if (a == "--levels") {
         std::string v = val();
         for (std::size_t at = 0; at <= v.size();) {
           const std::size_t comma = std::min(v.find(',', at), v.size());
           const float l = std::stof(v.substr(at, comma - at));
-          if (!(l < 0 && l > -70)) throw Error("--levels: " + v.substr(at, comma - at) + " is not a level in LUFS (-70..0)");
+          if (!(l < 0 && l > -70))
+            throw Error("--levels: " + v.substr(at, comma - at) +
+                        " is not a level in LUFS (-70..0)");
           levels.push_back(l);
           at = comma + 1;
         }
-      }
-      else {
-        std::cerr << "usage: bench_musictype [--corpus DIR] [--split heldout|train|all] [--json] [--models DIR] [--head FILE]"
+      } else {
+        std::cerr << "usage: bench_musictype [--corpus DIR] [--split heldout|train|all] [--json] "
+                     "[--models DIR] [--head FILE]"
                      " [--only hybrid|hybrid-raw|head|rule|beats] [--misses] [--levels L,L,...]\n";
         return 2;
       }
@@ -185,31 +208,38 @@ int main(int argc, char** argv) {
     const fs::path mdir = core::resolve_models_dir(models);
     std::vector<Method> methods;
     const auto with_head = analysis::load_analyzer_models(mdir, head);
-    if (!analysis::has_music_type_head(*with_head)) throw Error("no trained head (models/music_type_head.json or --head)");
+    if (!analysis::has_music_type_head(*with_head))
+      throw Error("no trained head (models/music_type_head.json or --head)");
     auto options = [](analysis::MusicTypeMethod m, bool yamnet) {
       analysis::AnalyzerOptions o;
       o.music_type_method = m;
       o.run_yamnet = yamnet;
       return o;
     };
-    methods.emplace_back("hybrid (ours)", with_head, options(analysis::MusicTypeMethod::kHybrid, true));
+    methods.emplace_back("hybrid (ours)", with_head,
+                         options(analysis::MusicTypeMethod::kHybrid, true));
     {
       // The same without the tempo-octave corrector's say in slow/fast (before 2026-12-18).
       analysis::AnalyzerOptions o = options(analysis::MusicTypeMethod::kHybrid, true);
       o.pace_from_octave = false;
       methods.emplace_back("hybrid-raw (no octave)", with_head, o);
     }
-    methods.emplace_back("head (paper's)", with_head, options(analysis::MusicTypeMethod::kHead, true));
-    methods.emplace_back("rule (YAMNet + tempo)", with_head, options(analysis::MusicTypeMethod::kRule, true));
-    methods.emplace_back("beats only (no YAMNet)", with_head, options(analysis::MusicTypeMethod::kRule, false));
+    methods.emplace_back("head (paper's)", with_head,
+                         options(analysis::MusicTypeMethod::kHead, true));
+    methods.emplace_back("rule (YAMNet + tempo)", with_head,
+                         options(analysis::MusicTypeMethod::kRule, true));
+    methods.emplace_back("beats only (no YAMNet)", with_head,
+                         options(analysis::MusicTypeMethod::kRule, false));
     if (!only.empty()) {
       std::erase_if(methods, [&](const Method& m) { return m.name.rfind(only + " ", 0) != 0; });
-      if (methods.empty()) throw Error("--only " + only + ": no such method (hybrid, hybrid-raw, head, rule, beats)");
+      if (methods.empty())
+        throw Error("--only " + only + ": no such method (hybrid, hybrid-raw, head, rule, beats)");
     }
     {
       const Method first = methods.front();
       for (float l : levels) {
-        Method m(first.name.substr(0, first.name.find(' ')) + " @ " + std::to_string(static_cast<int>(l)) + " LUFS",
+        Method m(first.name.substr(0, first.name.find(' ')) + " @ " +
+                     std::to_string(static_cast<int>(l)) + " LUFS",
                  first.models, first.options);
         m.level_lufs = l;
         methods.push_back(std::move(m));
@@ -238,17 +268,19 @@ int main(int argc, char** argv) {
     j["corpus"] = corpus;
     j["split"] = split;
     j["items"] = n;
-    std::printf("music type on the %s split of %s (%zu items)\n\n", split.c_str(), corpus.c_str(), n);
-    std::printf("%-24s %9s %9s %9s %9s %9s %9s %9s %9s %9s\n", "method", "hop acc", "clip acc", "presence", "ACC2",
-                "start p50", "start max", "stop p50", "stop max", "cost p50");
+    std::printf("music type on the %s split of %s (%zu items)\n\n", split.c_str(), corpus.c_str(),
+                n);
+    std::printf("%-24s %9s %9s %9s %9s %9s %9s %9s %9s %9s\n", "method", "hop acc", "clip acc",
+                "presence", "ACC2", "start p50", "start max", "stop p50", "stop max", "cost p50");
     for (auto& m : methods) {
       const double hop_acc = m.hops ? 100.0 * m.hops_ok / m.hops : 0;
       const double clip_acc = m.clips ? 100.0 * m.clips_ok / m.clips : 0;
       const double pres = m.presence_hops ? 100.0 * m.presence_ok / m.presence_hops : 0;
       const double tempo2 = m.tempo_windows ? 100.0 * m.tempo_ok2 / m.tempo_windows : 0;
-      std::printf("%-24s %8.2f%% %8.2f%% %8.2f%% %8.2f%% %8.2fs %8.2fs %8.2fs %8.2fs %7.0fus\n", m.name.c_str(), hop_acc,
-                  clip_acc, pres, tempo2, percentile(m.start_delay, 0.5), percentile(m.start_delay, 1.0),
-                  percentile(m.stop_delay, 0.5), percentile(m.stop_delay, 1.0), percentile(m.cost_us, 0.5));
+      std::printf("%-24s %8.2f%% %8.2f%% %8.2f%% %8.2f%% %8.2fs %8.2fs %8.2fs %8.2fs %7.0fus\n",
+                  m.name.c_str(), hop_acc, clip_acc, pres, tempo2, percentile(m.start_delay, 0.5),
+                  percentile(m.start_delay, 1.0), percentile(m.stop_delay, 0.5),
+                  percentile(m.stop_delay, 1.0), percentile(m.cost_us, 0.5));
       nlohmann::json r;
       r["hop_accuracy"] = hop_acc;
       r["clip_accuracy"] = clip_acc;
@@ -257,46 +289,67 @@ int main(int argc, char** argv) {
       r["level_lufs"] = m.level_lufs;
       const long metered = m.meter[0][0] + m.meter[0][1] + m.meter[1][0] + m.meter[1][1];
       r["meter"] = {{"clips", metered + m.meter_unknown},
-                    {"accuracy", metered + m.meter_unknown ? 100.0 * static_cast<double>(m.meter[0][0] + m.meter[1][1]) /
-                                                                static_cast<double>(metered + m.meter_unknown)
-                                                          : -1.0},
+                    {"accuracy", metered + m.meter_unknown
+                                     ? 100.0 * static_cast<double>(m.meter[0][0] + m.meter[1][1]) /
+                                           static_cast<double>(metered + m.meter_unknown)
+                                     : -1.0},
                     {"truth_by_heard", m.meter},  // [duple, triple][duple, triple]
                     {"unknown", m.meter_unknown}};
       for (const auto& [k, v] : m.by_category) {
-        const auto pc = [](long a, long b) { return b ? 100.0 * static_cast<double>(a) / static_cast<double>(b) : -1.0; };
-        r["by_category"][k] = {{"clips", v[1]},          {"clip_accuracy", pc(v[0], v[1])}, {"hop_accuracy", pc(v[2], v[3])},
-                               {"presence", pc(v[4], v[5])}, {"tempo_acc2", pc(v[6], v[7])}};
+        const auto pc = [](long a, long b) {
+          return b ? 100.0 * static_cast<double>(a) / static_cast<double>(b) : -1.0;
+        };
+        r["by_category"][k] = {{"clips", v[1]},
+                               {"clip_accuracy", pc(v[0], v[1])},
+                               {"hop_accuracy", pc(v[2], v[3])},
+                               {"presence", pc(v[4], v[5])},
+                               {"tempo_acc2", pc(v[6], v[7])}};
       }
       r["hops"] = m.hops;
       r["clips"] = m.clips;
       r["confusion_truth_by_predicted"] = m.confusion;
-      r["start_delay_s"] = {{"p50", percentile(m.start_delay, 0.5)}, {"p90", percentile(m.start_delay, 0.9)},
-                            {"max", percentile(m.start_delay, 1.0)}, {"n", m.start_delay.size()}, {"missed", m.missed_starts}};
-      r["stop_delay_s"] = {{"p50", percentile(m.stop_delay, 0.5)}, {"p90", percentile(m.stop_delay, 0.9)},
-                           {"max", percentile(m.stop_delay, 1.0)}, {"n", m.stop_delay.size()}, {"missed", m.missed_stops}};
-      r["cost_us_per_hop"] = {{"p50", percentile(m.cost_us, 0.5)}, {"p95", percentile(m.cost_us, 0.95)}};
-      for (const auto& [k, v] : m.by_kind) r["hop_accuracy_by_kind"][k] = v[1] ? 100.0 * v[0] / v[1] : 0;
+      r["start_delay_s"] = {{"p50", percentile(m.start_delay, 0.5)},
+                            {"p90", percentile(m.start_delay, 0.9)},
+                            {"max", percentile(m.start_delay, 1.0)},
+                            {"n", m.start_delay.size()},
+                            {"missed", m.missed_starts}};
+      r["stop_delay_s"] = {{"p50", percentile(m.stop_delay, 0.5)},
+                           {"p90", percentile(m.stop_delay, 0.9)},
+                           {"max", percentile(m.stop_delay, 1.0)},
+                           {"n", m.stop_delay.size()},
+                           {"missed", m.missed_stops}};
+      r["cost_us_per_hop"] = {{"p50", percentile(m.cost_us, 0.5)},
+                              {"p95", percentile(m.cost_us, 0.95)}};
+      for (const auto& [k, v] : m.by_kind)
+        r["hop_accuracy_by_kind"][k] = v[1] ? 100.0 * v[0] / v[1] : 0;
       for (const auto& [k, v] : m.by_item) r["hops_by_item"][k] = {v[0], v[1]};  // (right, scored)
       j["methods"][m.name] = r;
     }
     for (auto& m : methods) {
-      std::printf("\n%s: per-hop confusion (rows truth, columns predicted)\n%8s %8s %8s %8s\n", m.name.c_str(), "",
-                  "none", "slow", "fast");
+      std::printf("\n%s: per-hop confusion (rows truth, columns predicted)\n%8s %8s %8s %8s\n",
+                  m.name.c_str(), "", "none", "slow", "fast");
       const char* names[3] = {"none", "slow", "fast"};
       for (int t = 0; t < 3; ++t)
-        std::printf("%8s %8ld %8ld %8ld\n", names[t], m.confusion[t][0], m.confusion[t][1], m.confusion[t][2]);
+        std::printf("%8s %8ld %8ld %8ld\n", names[t], m.confusion[t][0], m.confusion[t][1],
+                    m.confusion[t][2]);
       std::printf("by kind:");
-      for (const auto& [k, v] : m.by_kind) std::printf("  %s %.1f%%", k.c_str(), v[1] ? 100.0 * v[0] / v[1] : 0);
-      std::printf("   starts %zu (missed %ld), stops %zu (missed %ld)\n", m.start_delay.size(), m.missed_starts,
-                  m.stop_delay.size(), m.missed_stops);
-      std::printf("  metre per clip (triple vs duple): duple read duple %ld, triple %ld; triple read triple %ld, duple %ld; "
-                  "never read %ld\n",
-                  m.meter[0][0], m.meter[0][1], m.meter[1][1], m.meter[1][0], m.meter_unknown);
-      std::printf("  %-26s %6s %9s %9s %9s %9s\n", "category", "clips", "clip acc", "hop acc", "presence", "ACC2");
-      const auto pc = [](long a, long b) { return b ? 100.0 * static_cast<double>(a) / static_cast<double>(b) : -1.0; };
+      for (const auto& [k, v] : m.by_kind)
+        std::printf("  %s %.1f%%", k.c_str(), v[1] ? 100.0 * v[0] / v[1] : 0);
+      std::printf("   starts %zu (missed %ld), stops %zu (missed %ld)\n", m.start_delay.size(),
+                  m.missed_starts, m.stop_delay.size(), m.missed_stops);
+      std::printf(
+          "  metre per clip (triple vs duple): duple read duple %ld, triple %ld; triple read "
+          "triple %ld, duple %ld; "
+          "never read %ld\n",
+          m.meter[0][0], m.meter[0][1], m.meter[1][1], m.meter[1][0], m.meter_unknown);
+      std::printf("  %-26s %6s %9s %9s %9s %9s\n", "category", "clips", "clip acc", "hop acc",
+                  "presence", "ACC2");
+      const auto pc = [](long a, long b) {
+        return b ? 100.0 * static_cast<double>(a) / static_cast<double>(b) : -1.0;
+      };
       for (const auto& [k, v] : m.by_category)
-        std::printf("  %-26s %6ld %8.1f%% %8.1f%% %8.1f%% %8.1f%%\n", k.c_str(), v[1], pc(v[0], v[1]), pc(v[2], v[3]),
-                    pc(v[4], v[5]), pc(v[6], v[7]));
+        std::printf("  %-26s %6ld %8.1f%% %8.1f%% %8.1f%% %8.1f%%\n", k.c_str(), v[1],
+                    pc(v[0], v[1]), pc(v[2], v[3]), pc(v[4], v[5]), pc(v[6], v[7]));
       if (misses)
         for (const auto& line : m.wrong_clips) std::printf("  wrong clip: %s\n", line.c_str());
     }

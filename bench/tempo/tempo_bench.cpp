@@ -37,15 +37,15 @@
 #include <thread>
 #include <vector>
 
+#include "../tempo_steps.hpp"
 #include "dancecraft/audio/audio_buffer.hpp"
 #include "dancecraft/audio/decode.hpp"
 #include "dancecraft/audio/resample.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
-#include "../tempo_steps.hpp"
 #ifndef DANCECRAFT_BENCH_NO_OURS
-#include "dancecraft/analysis_train/corpus.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
+#include "dancecraft/analysis_train/corpus.hpp"
 #endif
 
 namespace fs = std::filesystem;
@@ -138,7 +138,8 @@ void step_reactions(const Track& t, Est&& est, std::vector<double>& delays, long
 std::string group_of(const json& e) {
   const std::string src = e.value("source", "");
   if (e.value("kind", "") == "mix") return "mix/" + e.value("mix", "");
-  if (src == "mma") return e.contains("tempo_change") && e["tempo_change"] != "none" ? "mma-change" : "mma";
+  if (src == "mma")
+    return e.contains("tempo_change") && e["tempo_change"] != "none" ? "mma-change" : "mma";
   if (src == "openmsx") return "openmsx";
   if (src.rfind("shared", 0) == 0) return "shared";
   return src;
@@ -146,7 +147,9 @@ std::string group_of(const json& e) {
 
 std::vector<Track> load_corpus(const fs::path& dir, const std::string& split) {
   std::ifstream in(dir / "manifest.json");
-  if (!in) throw dancecraft::Error((dir / "manifest.json").string() + ": cannot open (run scripts/make_audio_corpus.sh)");
+  if (!in)
+    throw dancecraft::Error((dir / "manifest.json").string() +
+                            ": cannot open (run scripts/make_audio_corpus.sh)");
   json m = json::parse(in);
   std::vector<Track> out;
   for (auto& e : m.at("items")) {
@@ -164,7 +167,8 @@ std::vector<Track> load_corpus(const fs::path& dir, const std::string& split) {
     if (e["tempo_bpm"].is_number()) {
       t.tempo_map.push_back({0.0, e["tempo_bpm"].get<double>()});
     } else {
-      for (auto& seg : e["tempo_bpm"]) t.tempo_map.push_back({seg[0].get<double>(), seg[1].get<double>()});
+      for (auto& seg : e["tempo_bpm"])
+        t.tempo_map.push_back({seg[0].get<double>(), seg[1].get<double>()});
     }
     t.onset = e.value("onset_s", 0.0);
     t.offset = e.contains("offset_s") && e["offset_s"].is_number() ? e["offset_s"].get<double>()
@@ -214,7 +218,8 @@ double aubio_track(const float* x, std::size_t n) {
 // aubio as a live beat tracker: one aubio_tempo over the whole signal, hop by hop; at each
 // time in `at_s` (ascending) the next beat it would predict (its last beat advanced by its
 // period past that time), or NaN before it has a beat.
-std::vector<double> aubio_next_beats(const float* x, std::size_t n, const std::vector<double>& at_s) {
+std::vector<double> aubio_next_beats(const float* x, std::size_t n,
+                                     const std::vector<double>& at_s) {
   const uint_t hop = 512, win = 1024;
   aubio_tempo_t* o = new_aubio_tempo("default", win, hop, static_cast<uint_t>(kRate));
   fvec_t* in = new_fvec(hop);
@@ -284,10 +289,12 @@ struct VampTempo {
   std::unique_ptr<Vamp::Plugin> plugin;
   std::size_t block = 0, step = 0;
   VampTempo() {
-    if (!std::getenv("VAMP_PATH")) setenv("VAMP_PATH", "/usr/lib/x86_64-linux-gnu/vamp:/usr/lib/vamp:/usr/local/lib/vamp", 0);
+    if (!std::getenv("VAMP_PATH"))
+      setenv("VAMP_PATH", "/usr/lib/x86_64-linux-gnu/vamp:/usr/lib/vamp:/usr/local/lib/vamp", 0);
     auto* loader = Vamp::HostExt::PluginLoader::getInstance();
     auto key = loader->composePluginKey("vamp-example-plugins", "fixedtempo");
-    plugin.reset(loader->loadPlugin(key, static_cast<float>(kRate), Vamp::HostExt::PluginLoader::ADAPT_ALL_SAFE));
+    plugin.reset(loader->loadPlugin(key, static_cast<float>(kRate),
+                                    Vamp::HostExt::PluginLoader::ADAPT_ALL_SAFE));
     if (!plugin) return;
     block = plugin->getPreferredBlockSize();
     step = plugin->getPreferredStepSize();
@@ -307,7 +314,8 @@ struct VampTempo {
       std::fill(buf.begin(), buf.end(), 0.f);
       std::copy(x + i, x + std::min(n, i + block), buf.begin());
       const float* ch[1] = {buf.data()};
-      collect(plugin->process(ch, Vamp::RealTime::frame2RealTime(static_cast<long>(i), static_cast<unsigned>(kRate))));
+      collect(plugin->process(
+          ch, Vamp::RealTime::frame2RealTime(static_cast<long>(i), static_cast<unsigned>(kRate))));
     }
     collect(plugin->getRemainingFeatures());
     auto it = fs.find(0);
@@ -335,7 +343,8 @@ Proc run_cmd(const std::string& cmd) {
   std::size_t k;
   while ((k = fread(b.data(), 1, b.size(), f)) > 0) p.out.append(b.data(), k);
   p.rc = pclose(f);
-  p.wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  p.wall_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return p;
 }
 
@@ -372,7 +381,8 @@ void write_wav16(const fs::path& p, const float* x, std::size_t n) {
 void write_f32(const fs::path& wav, const float* x, std::size_t n) {
   fs::path raw = wav;
   raw.replace_extension(".f32");
-  std::ofstream(raw, std::ios::binary).write(reinterpret_cast<const char*>(x), static_cast<std::streamsize>(n * sizeof(float)));
+  std::ofstream(raw, std::ios::binary)
+      .write(reinterpret_cast<const char*>(x), static_cast<std::streamsize>(n * sizeof(float)));
 }
 
 double parse_number_after(const std::string& s, const std::string& key) {
@@ -381,7 +391,8 @@ double parse_number_after(const std::string& s, const std::string& key) {
   return std::atof(s.c_str() + pos + key.size());
 }
 
-// bpm reads raw 44.1 kHz float32 on stdin (what `sox in.wav -t raw -r 44100 -e float -c 1 -` gives).
+// bpm reads raw 44.1 kHz float32 on stdin (what `sox in.wav -t raw -r 44100 -e float -c 1 -`
+// gives).
 double bpm_tools(const fs::path& wav, double* ms) {
   fs::path raw = wav;
   raw.replace_extension(".f32");
@@ -444,15 +455,19 @@ struct Options {
   bool json_out = false;
   long limit = -1;
   bool ours = true;
-  std::vector<std::string> peers = {"aubio", "qm", "vamp-fixedtempo", "bpm-tools", "soundstretch", "essentia", "ours-1model", "ours-beatnet"};
-  int cli_stride = 5;       // process peers: every 5th hop (1.5 s)
-  int essentia_stride = 20;  // essentia.js: every 20th hop (6 s); RhythmExtractor2013 costs ~0.5 s per window
+  std::vector<std::string> peers = {"aubio",        "qm",       "vamp-fixedtempo", "bpm-tools",
+                                    "soundstretch", "essentia", "ours-1model",     "ours-beatnet"};
+  int cli_stride = 5;  // process peers: every 5th hop (1.5 s)
+  int essentia_stride =
+      20;  // essentia.js: every 20th hop (6 s); RhythmExtractor2013 costs ~0.5 s per window
   int jobs = 2;
   std::optional<std::string> models;
   std::optional<bool> tempo_octave;  // override AnalyzerOptions::tempo_octave
 };
 
-bool has(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
+bool has(const std::vector<std::string>& v, const std::string& s) {
+  return std::find(v.begin(), v.end(), s) != v.end();
+}
 
 struct Bench {
   Options opt;
@@ -478,8 +493,10 @@ struct Bench {
     std::map<std::string, std::vector<std::pair<double, double>>> win;  // method -> (est, truth)
     std::map<std::string, std::vector<double>> cost;
     std::map<std::string, double> track_est;
-    std::map<std::string, std::vector<double>> next_beat_err;  // method -> signed error per scored hop (nan: none)
-    std::map<std::string, std::pair<std::vector<double>, long>> steps;  // method -> step delays, never followed
+    std::map<std::string, std::vector<double>>
+        next_beat_err;  // method -> signed error per scored hop (nan: none)
+    std::map<std::string, std::pair<std::vector<double>, long>>
+        steps;  // method -> step delays, never followed
   };
 
   void merge(const Track& t, const Local& l) {
@@ -553,21 +570,27 @@ struct Bench {
         const double te = k * kHop;
         const dancecraft::analysis::Descriptor* best = nullptr;
         for (auto& d : ds)
-          if (std::abs(d.time_s - te) < 0.151 && (!best || std::abs(d.time_s - te) < std::abs(best->time_s - te))) best = &d;
+          if (std::abs(d.time_s - te) < 0.151 &&
+              (!best || std::abs(d.time_s - te) < std::abs(best->time_s - te)))
+            best = &d;
         l.win[name].push_back({best ? best->tempo_bpm : 0.0, truth});
       }
       for (auto& d : ds) {
         l.cost[name].push_back(d.cost_us);
-        if (d.time_s >= t.onset + kWin - 1e-6 && d.time_s <= t.offset + 1e-6 && d.tempo_bpm > 0) hop_tempi.push_back(d.tempo_bpm);
+        if (d.time_s >= t.onset + kWin - 1e-6 && d.time_s <= t.offset + 1e-6 && d.tempo_bpm > 0)
+          hop_tempi.push_back(d.tempo_bpm);
       }
       l.track_est[name] = median(hop_tempi);
       if (!dancecraft::bench::sudden_steps(t.tempo_map).empty()) {
         auto& [delays, never] = l.steps[name];
-        step_reactions(t, [&](double te) {
-          for (auto& d : ds)
-            if (std::abs(d.time_s - te) < 0.151) return static_cast<double>(d.tempo_bpm);
-          return 0.0;
-        }, delays, never);
+        step_reactions(
+            t,
+            [&](double te) {
+              for (auto& d : ds)
+                if (std::abs(d.time_s - te) < 0.151) return static_cast<double>(d.tempo_bpm);
+              return 0.0;
+            },
+            delays, never);
       }
       // Beats: mma grooves of one tempo start on a beat at their onset.
       if (t.group == "mma" && single) {
@@ -595,12 +618,16 @@ struct Bench {
         l.win[name].push_back({est, truth});
       }
       if (single) l.track_est[name] = whole(x.data() + seg0, seg1 - seg0);
-      if (!dancecraft::bench::sudden_steps(t.tempo_map).empty()) {  // each hop's window from scratch, as above
+      if (!dancecraft::bench::sudden_steps(t.tempo_map)
+               .empty()) {  // each hop's window from scratch, as above
         auto& [delays, never] = l.steps[name];
-        step_reactions(t, [&](double te) {
-          auto [s, e] = range(te - kWin, te);
-          return fn(x.data() + s, e - s);
-        }, delays, never);
+        step_reactions(
+            t,
+            [&](double te) {
+              auto [s, e] = range(te - kWin, te);
+              return fn(x.data() + s, e - s);
+            },
+            delays, never);
       }
     };
     inproc("aubio", aubio_window, aubio_track);
@@ -609,7 +636,8 @@ struct Bench {
       const double period = 60.0 / t.tempo_map.front().second;
       std::vector<double> at;
       for (int k = 1; k * kHop <= dur + 1e-9; ++k)
-        if (k * kHop >= t.onset + kWin - 1e-6 && k * kHop <= t.offset - period) at.push_back(k * kHop);
+        if (k * kHop >= t.onset + kWin - 1e-6 && k * kHop <= t.offset - period)
+          at.push_back(k * kHop);
       auto& errs = l.next_beat_err["aubio"];
       for (double nb : aubio_next_beats(x.data(), x.size(), at)) errs.push_back(grid_error(t, nb));
     }
@@ -645,7 +673,8 @@ struct Bench {
       const fs::path sig = tmp / "signal.f32";
       {
         std::ofstream o(sig, std::ios::binary);
-        o.write(reinterpret_cast<const char*>(x.data()), static_cast<std::streamsize>(x.size() * sizeof(float)));
+        o.write(reinterpret_cast<const char*>(x.data()),
+                static_cast<std::streamsize>(x.size() * sizeof(float)));
       }
       std::ostringstream req;
       std::vector<double> truths;
@@ -658,8 +687,9 @@ struct Bench {
       if (single) req << seg0 << ':' << seg1 << '\n';
       const fs::path rq = tmp / "requests.txt";
       std::ofstream(rq) << req.str();
-      auto p = run_cmd("NODE_PATH=" + sh_quote(node_modules.string()) + " node " + sh_quote(essentia_script.string()) + " " +
-                       sh_quote(sig.string()) + " 44100 - < " + sh_quote(rq.string()));
+      auto p = run_cmd("NODE_PATH=" + sh_quote(node_modules.string()) + " node " +
+                       sh_quote(essentia_script.string()) + " " + sh_quote(sig.string()) +
+                       " 44100 - < " + sh_quote(rq.string()));
       std::istringstream lines(p.out);
       std::string line;
       std::size_t i = 0;
@@ -681,7 +711,8 @@ struct Bench {
       }
       if (i == 0) {
         std::lock_guard lk(mu);
-        std::cerr << "bench_tempo: essentia.js gave no output for " << t.id << ": " << p.out.substr(0, 300) << "\n";
+        std::cerr << "bench_tempo: essentia.js gave no output for " << t.id << ": "
+                  << p.out.substr(0, 300) << "\n";
       }
     }
     merge(t, l);
@@ -689,10 +720,14 @@ struct Bench {
 };
 
 void usage() {
-  std::cerr << "usage: bench_tempo [--corpus DIR] [--split heldout|train|all] [--json] [--limit N] [--no-ours]\n"
-               "                   [--peers aubio,qm,vamp-fixedtempo,bpm-tools,soundstretch,essentia,ours-1model,ours-beatnet|none]\n"
-               "                   [--cli-stride N] [--essentia-stride N] [--jobs N] [--models DIR]\n"
-               "                   [--tempo-octave | --no-tempo-octave]  (the tempo-octave corrector on/off)\n";
+  std::cerr
+      << "usage: bench_tempo [--corpus DIR] [--split heldout|train|all] [--json] [--limit N] "
+         "[--no-ours]\n"
+         "                   [--peers "
+         "aubio,qm,vamp-fixedtempo,bpm-tools,soundstretch,essentia,ours-1model,ours-beatnet|none]\n"
+         "                   [--cli-stride N] [--essentia-stride N] [--jobs N] [--models DIR]\n"
+         "                   [--tempo-octave | --no-tempo-octave]  (the tempo-octave corrector "
+         "on/off)\n";
 }
 
 }  // namespace
@@ -708,22 +743,34 @@ int main(int argc, char** argv) {
         if (i + 1 >= argc) throw dancecraft::Error(a + " needs a value");
         return argv[++i];
       };
-      if (a == "--corpus") o.corpus = val();
-      else if (a == "--split") o.split = val();
-      else if (a == "--json") o.json_out = true;
-      else if (a == "--limit") o.limit = std::stol(val());
-      else if (a == "--no-ours") o.ours = false;
-      else if (a == "--cli-stride") o.cli_stride = std::max(1, std::stoi(val()));
-      else if (a == "--essentia-stride") o.essentia_stride = std::max(1, std::stoi(val()));
-      else if (a == "--jobs") o.jobs = std::max(1, std::stoi(val()));
-      else if (a == "--models") o.models = val();
-      else if (a == "--tempo-octave") o.tempo_octave = true;
-      else if (a == "--no-tempo-octave") o.tempo_octave = false;
+      if (a == "--corpus")
+        o.corpus = val();
+      else if (a == "--split")
+        o.split = val();
+      else if (a == "--json")
+        o.json_out = true;
+      else if (a == "--limit")
+        o.limit = std::stol(val());
+      else if (a == "--no-ours")
+        o.ours = false;
+      else if (a == "--cli-stride")
+        o.cli_stride = std::max(1, std::stoi(val()));
+      else if (a == "--essentia-stride")
+        o.essentia_stride = std::max(1, std::stoi(val()));
+      else if (a == "--jobs")
+        o.jobs = std::max(1, std::stoi(val()));
+      else if (a == "--models")
+        o.models = val();
+      else if (a == "--tempo-octave")
+        o.tempo_octave = true;
+      else if (a == "--no-tempo-octave")
+        o.tempo_octave = false;
       else if (a == "--peers") {
         o.peers.clear();
         std::stringstream ss(val());
         std::string p;
-        while (std::getline(ss, p, ',')) if (p != "none") o.peers.push_back(p);
+        while (std::getline(ss, p, ','))
+          if (p != "none") o.peers.push_back(p);
       } else if (a == "-h" || a == "--help") {
         usage();
         return 0;
@@ -732,17 +779,22 @@ int main(int argc, char** argv) {
         return 2;
       }
     }
-    if (o.split != "heldout" && o.split != "train" && o.split != "all") throw dancecraft::Error("--split must be heldout, train or all");
+    if (o.split != "heldout" && o.split != "train" && o.split != "all")
+      throw dancecraft::Error("--split must be heldout, train or all");
 #ifdef DANCECRAFT_BENCH_NO_OURS
     o.ours = false;
 #endif
     auto tracks = load_corpus(o.corpus, o.split);
-    if (o.limit >= 0 && static_cast<long>(tracks.size()) > o.limit) tracks.resize(static_cast<std::size_t>(o.limit));
-    if (tracks.empty()) throw dancecraft::Error("no tempo-labelled items in " + o.corpus.string() + " for split " + o.split);
+    if (o.limit >= 0 && static_cast<long>(tracks.size()) > o.limit)
+      tracks.resize(static_cast<std::size_t>(o.limit));
+    if (tracks.empty())
+      throw dancecraft::Error("no tempo-labelled items in " + o.corpus.string() + " for split " +
+                              o.split);
 
     if (o.ours) {
 #ifndef DANCECRAFT_BENCH_NO_OURS
-      b.models = dancecraft::analysis::load_analyzer_models(dancecraft::core::resolve_models_dir(o.models));
+      b.models = dancecraft::analysis::load_analyzer_models(
+          dancecraft::core::resolve_models_dir(o.models));
 #endif
       b.add_method("ours", false, 1);
       if (has(o.peers, "ours-1model")) b.add_method("ours-1model", false, 1);
@@ -756,7 +808,8 @@ int main(int argc, char** argv) {
     if (has(o.peers, "essentia")) {
       b.essentia_script = DANCECRAFT_BENCH_ESSENTIA_SCRIPT;
       b.node_modules = DANCECRAFT_BENCH_NODE_MODULES;
-      b.essentia_ok = fs::exists(b.node_modules / "essentia.js") && run_cmd("node --version").rc == 0;
+      b.essentia_ok =
+          fs::exists(b.node_modules / "essentia.js") && run_cmd("node --version").rc == 0;
       if (!b.essentia_ok)
         std::cerr << "bench_tempo: essentia.js not installed in " << b.node_modules.string()
                   << " (run bench/tempo/setup_essentia.sh): skipped\n";
@@ -771,10 +824,12 @@ int main(int argc, char** argv) {
     std::mutex err_mu;
     std::vector<std::string> failed;
     const auto t0 = std::chrono::steady_clock::now();
-    std::cerr << "bench_tempo: " << tracks.size() << " tempo-labelled items (" << o.split << ") in " << o.corpus.string()
-              << ", " << o.jobs << " jobs\n";
+    std::cerr << "bench_tempo: " << tracks.size() << " tempo-labelled items (" << o.split << ") in "
+              << o.corpus.string() << ", " << o.jobs << " jobs\n";
     auto worker = [&](int id) {
-      const fs::path tmp = fs::temp_directory_path() / ("dancecraft_bench_tempo_" + std::to_string(getpid()) + "_" + std::to_string(id));
+      const fs::path tmp =
+          fs::temp_directory_path() /
+          ("dancecraft_bench_tempo_" + std::to_string(getpid()) + "_" + std::to_string(id));
       fs::create_directories(tmp);
       for (std::size_t i; (i = next++) < tracks.size();) {
         try {
@@ -784,9 +839,11 @@ int main(int argc, char** argv) {
           failed.push_back(tracks[i].id + ": " + e.what());
         }
         const std::size_t d = ++done;
-        const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const double el =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         std::lock_guard lk(err_mu);
-        std::cerr << "[" << d << "/" << tracks.size() << "] " << tracks[i].id << "  (" << static_cast<int>(el) << " s)\n";
+        std::cerr << "[" << d << "/" << tracks.size() << "] " << tracks[i].id << "  ("
+                  << static_cast<int>(el) << " s)\n";
       }
       fs::remove_all(tmp);
     };
@@ -796,7 +853,8 @@ int main(int argc, char** argv) {
     for (auto& t : tracks) audio_s += t.offset - t.onset;
     for (auto& f : failed) std::cerr << "bench_tempo: FAILED " << f << "\n";
 
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::set<std::string> groups;
     for (auto& t : tracks) groups.insert(t.group);
     if (o.json_out) {
@@ -812,23 +870,34 @@ int main(int argc, char** argv) {
       j["failed"] = failed;
       for (auto& n : b.names) {
         auto& r = b.res[n];
-        json m = {{"name", n}, {"process", r.process}, {"window_stride", r.stride}, {"window", r.win.to_json()},
-                  {"track", r.track.to_json()}, {"no_estimate_windows", r.no_estimate}};
+        json m = {{"name", n},
+                  {"process", r.process},
+                  {"window_stride", r.stride},
+                  {"window", r.win.to_json()},
+                  {"track", r.track.to_json()},
+                  {"no_estimate_windows", r.no_estimate}};
         if (r.beat_n > 0) {
           std::vector<double> e = r.beat_err;
-          m["next_beat"] = {{"hops", r.beat_n}, {"on_beat", static_cast<double>(r.beat_hit) / r.beat_n},
-                            {"off_beat", static_cast<double>(r.beat_off) / r.beat_n}, {"median_error_s", median(e)}};
+          m["next_beat"] = {{"hops", r.beat_n},
+                            {"on_beat", static_cast<double>(r.beat_hit) / r.beat_n},
+                            {"off_beat", static_cast<double>(r.beat_off) / r.beat_n},
+                            {"median_error_s", median(e)}};
         }
         const double c = r.cost_n ? r.cost_sum / r.cost_n : 0.0;
-        if (r.process && n.rfind("essentia", 0) != 0) m["wall_ms_per_window"] = c;
-        else m["cpu_us_per_hop"] = c;
+        if (r.process && n.rfind("essentia", 0) != 0)
+          m["wall_ms_per_window"] = c;
+        else
+          m["cpu_us_per_hop"] = c;
         for (auto& [g, s] : r.win_by_group) m["window_by_group"][g] = s.to_json();
         if (!r.step_delays.empty()) {
           std::vector<double> d = r.step_delays;
           double sum = 0;
           for (double x : d) sum += x;
-          m["tempo_steps"] = {{"steps", d.size()}, {"median_s", median(d)}, {"mean_s", sum / static_cast<double>(d.size())},
-                              {"max_s", *std::max_element(d.begin(), d.end())}, {"never_followed", r.steps_never}};
+          m["tempo_steps"] = {{"steps", d.size()},
+                              {"median_s", median(d)},
+                              {"mean_s", sum / static_cast<double>(d.size())},
+                              {"max_s", *std::max_element(d.begin(), d.end())},
+                              {"never_followed", r.steps_never}};
         }
         j["methods"].push_back(m);
       }
@@ -837,22 +906,29 @@ int main(int argc, char** argv) {
     // the table: stdout, or stderr beside --json
     {
       std::FILE* tout = o.json_out ? stderr : stdout;
-      std::fprintf(tout, "tempo on %zu items (%s split, %.1f min of music), windows of %.0f s every %.1f s, tolerance %.0f %%\n",
-                  tracks.size(), o.split.c_str(), audio_s / 60, kWin, kHop, kTol * 100);
-      std::fprintf(tout, "%-20s %7s %6s %6s | %6s %6s %6s | %s\n", "method", "windows", "ACC1", "ACC2", "tracks", "ACC1", "ACC2", "cost");
+      std::fprintf(tout,
+                   "tempo on %zu items (%s split, %.1f min of music), windows of %.0f s every %.1f "
+                   "s, tolerance %.0f %%\n",
+                   tracks.size(), o.split.c_str(), audio_s / 60, kWin, kHop, kTol * 100);
+      std::fprintf(tout, "%-20s %7s %6s %6s | %6s %6s %6s | %s\n", "method", "windows", "ACC1",
+                   "ACC2", "tracks", "ACC1", "ACC2", "cost");
       for (auto& n : b.names) {
         auto& r = b.res[n];
         const double c = r.cost_n ? r.cost_sum / r.cost_n : 0.0;
         char cost[96];
         if (n.rfind("essentia", 0) == 0)
-          std::snprintf(cost, sizeof cost, "%.0f us CPU/hop (node process, every %d. window)", c, r.stride);
+          std::snprintf(cost, sizeof cost, "%.0f us CPU/hop (node process, every %d. window)", c,
+                        r.stride);
         else if (r.process)
-          std::snprintf(cost, sizeof cost, "%.1f ms wall/window (process, every %d. window)", c, r.stride);
+          std::snprintf(cost, sizeof cost, "%.1f ms wall/window (process, every %d. window)", c,
+                        r.stride);
         else
           std::snprintf(cost, sizeof cost, "%.0f us CPU/hop", c);
-        std::fprintf(tout, "%-20s %7ld %5.1f%% %5.1f%% | %6ld %5.1f%% %5.1f%% | %s\n", n.c_str(), r.win.n,
-                    r.win.n ? 100.0 * r.win.a1 / r.win.n : 0.0, r.win.n ? 100.0 * r.win.a2 / r.win.n : 0.0, r.track.n,
-                    r.track.n ? 100.0 * r.track.a1 / r.track.n : 0.0, r.track.n ? 100.0 * r.track.a2 / r.track.n : 0.0, cost);
+        std::fprintf(tout, "%-20s %7ld %5.1f%% %5.1f%% | %6ld %5.1f%% %5.1f%% | %s\n", n.c_str(),
+                     r.win.n, r.win.n ? 100.0 * r.win.a1 / r.win.n : 0.0,
+                     r.win.n ? 100.0 * r.win.a2 / r.win.n : 0.0, r.track.n,
+                     r.track.n ? 100.0 * r.track.a1 / r.track.n : 0.0,
+                     r.track.n ? 100.0 * r.track.a2 / r.track.n : 0.0, cost);
       }
       std::fprintf(tout, "\nwindow ACC1 / ACC2 by group (windows)\n%-20s", "method");
       for (auto& g : groups) std::fprintf(tout, " %20s", g.c_str());
@@ -866,42 +942,54 @@ int main(int argc, char** argv) {
             continue;
           }
           char cell[48];
-          std::snprintf(cell, sizeof cell, "%.0f/%.0f%% (%ld)", 100.0 * it->second.a1 / it->second.n,
-                        100.0 * it->second.a2 / it->second.n, it->second.n);
+          std::snprintf(cell, sizeof cell, "%.0f/%.0f%% (%ld)",
+                        100.0 * it->second.a1 / it->second.n, 100.0 * it->second.a2 / it->second.n,
+                        it->second.n);
           std::fprintf(tout, " %20s", cell);
         }
         std::fprintf(tout, "\n");
       }
-      std::fprintf(tout, "\npredicted next beat on mma grooves of one tempo (hops after 3 s; within %.0f ms of a beat)\n",
+      std::fprintf(tout,
+                   "\npredicted next beat on mma grooves of one tempo (hops after 3 s; within %.0f "
+                   "ms of a beat)\n",
                    kBeatTol * 1000);
-      std::fprintf(tout, "%-20s %7s %7s %9s %12s %12s\n", "method", "hops", "on beat", "off-beat", "median err", "median |err|");
+      std::fprintf(tout, "%-20s %7s %7s %9s %12s %12s\n", "method", "hops", "on beat", "off-beat",
+                   "median err", "median |err|");
       for (auto& n : b.names) {
         auto& r = b.res[n];
         if (r.beat_n == 0) continue;
         std::vector<double> e = r.beat_err, a;
         for (double x : e) a.push_back(std::abs(x));
         std::fprintf(tout, "%-20s %7ld %6.1f%% %8.1f%% %9.1f ms %9.1f ms\n", n.c_str(), r.beat_n,
-                     100.0 * r.beat_hit / r.beat_n, 100.0 * r.beat_off / r.beat_n, 1000 * median(e), 1000 * median(a));
+                     100.0 * r.beat_hit / r.beat_n, 100.0 * r.beat_off / r.beat_n, 1000 * median(e),
+                     1000 * median(a));
       }
       bool any_steps = false;
       for (auto& n : b.names) any_steps = any_steps || !b.res[n].step_delays.empty();
       if (any_steps) {
-        std::fprintf(tout, "\nsudden tempo steps (> 8 %%): seconds until within 8 %% of the new tempo (x1, x2, x1/2) for 3 hops in a row\n");
-        std::fprintf(tout, "%-20s %6s %8s %8s %8s %6s\n", "method", "steps", "median", "mean", "max", "never");
+        std::fprintf(tout,
+                     "\nsudden tempo steps (> 8 %%): seconds until within 8 %% of the new tempo "
+                     "(x1, x2, x1/2) for 3 hops in a row\n");
+        std::fprintf(tout, "%-20s %6s %8s %8s %8s %6s\n", "method", "steps", "median", "mean",
+                     "max", "never");
         for (auto& n : b.names) {
           auto& r = b.res[n];
           if (r.step_delays.empty()) continue;
           double sum = 0;
           for (double x : r.step_delays) sum += x;
-          std::fprintf(tout, "%-20s %6zu %7.2fs %7.2fs %7.2fs %6ld\n", n.c_str(), r.step_delays.size(), median(r.step_delays),
-                       sum / static_cast<double>(r.step_delays.size()),
-                       *std::max_element(r.step_delays.begin(), r.step_delays.end()), r.steps_never);
+          std::fprintf(
+              tout, "%-20s %6zu %7.2fs %7.2fs %7.2fs %6ld\n", n.c_str(), r.step_delays.size(),
+              median(r.step_delays), sum / static_cast<double>(r.step_delays.size()),
+              *std::max_element(r.step_delays.begin(), r.step_delays.end()), r.steps_never);
         }
       }
-      std::fprintf(tout, "\nper track: ours = median of its hop tempos after the first 3 s; peers run once on the whole music\n"
-                  "(tempo-change items excluded). Wall time %.0f s.\n", wall);
+      std::fprintf(tout,
+                   "\nper track: ours = median of its hop tempos after the first 3 s; peers run "
+                   "once on the whole music\n"
+                   "(tempo-change items excluded). Wall time %.0f s.\n",
+                   wall);
       if (!failed.empty()) std::fprintf(tout, "%zu items failed (see stderr)\n", failed.size());
-        }
+    }
     return failed.empty() ? 0 : 1;
   } catch (const std::exception& e) {
     std::cerr << "bench_tempo: " << e.what() << "\n";

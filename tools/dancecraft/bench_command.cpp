@@ -13,9 +13,9 @@
 #include "commands.hpp"
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/inbetween/baselines.hpp"
+#include "dancecraft/inbetween/transition_net.hpp"
 #include "dancecraft/inbetween_train/benchmark.hpp"
 #include "dancecraft/inbetween_train/split.hpp"
-#include "dancecraft/inbetween/transition_net.hpp"
 #include "dancecraft/motion/canonical.hpp"
 #include "dancecraft/motion/library.hpp"
 #include "dancecraft/preview/contact_sheet.hpp"
@@ -34,8 +34,8 @@ struct InbetweenOptions {
   std::string ablation;  // the same for the no-transformer weights
   unsigned threads = std::max(1u, std::thread::hardware_concurrency());
   bool json = false;
-  std::string picture;     // PNG comparing the methods on one held-out dance window
-  int picture_window = -1; // which window; -1: the one Interpolation gets most wrong (L2P)
+  std::string picture;      // PNG comparing the methods on one held-out dance window
+  int picture_window = -1;  // which window; -1: the one Interpolation gets most wrong (L2P)
 };
 
 void progress_line(const std::string& what, std::size_t done, std::size_t total) {
@@ -79,7 +79,8 @@ void draw_picture(const BenchmarkData& data, std::span<const Inbetweener* const>
     }
   }
   if (window >= static_cast<int>(data.test_windows.size()))
-    fail("--picture-window", "there are only " + std::to_string(data.test_windows.size()) + " windows");
+    fail("--picture-window",
+         "there are only " + std::to_string(data.test_windows.size()) + " windows");
   const motion::Motion& truth = data.test_windows[static_cast<std::size_t>(window)];
   preview::ContactSheetOptions opt;
   opt.first_frame = s.past - 1;
@@ -96,7 +97,8 @@ void draw_picture(const BenchmarkData& data, std::span<const Inbetweener* const>
     motion::Motion filled = truth;
     m->fill(filled, s.past, s.gaps.front());
     opt.title = m->name();
-    sheets.push_back(preview::render_contact_sheet_image(motion::canonical::skeleton(), filled, opt));
+    sheets.push_back(
+        preview::render_contact_sheet_image(motion::canonical::skeleton(), filled, opt));
   }
   preview::write_png(preview::stack_vertically(sheets), path);
   std::cerr << "bench: wrote " << path << " (window " << window << ")\n";
@@ -121,7 +123,8 @@ void run(const InbetweenOptions& o) {
   };
   std::vector<Run> runs;
   if (o.setting == "all" || o.setting == "lafan")
-    runs.push_back({lafan_setting(), bandai_split, "bandai-2, test = takes with ((id-1)/3) % 4 == 3"});
+    runs.push_back(
+        {lafan_setting(), bandai_split, "bandai-2, test = takes with ((id-1)/3) % 4 == 3"});
   if (o.setting == "all" || o.setting == "dance")
     runs.push_back({dance_setting(), dance_split, "dance clips, test = crc32(name) % 4 == 0"});
   if (runs.empty()) fail("--setting", "must be lafan, dance or all, not " + o.setting);
@@ -129,30 +132,26 @@ void run(const InbetweenOptions& o) {
   nlohmann::json out = nlohmann::json::array();
   for (const Run& r : runs) {
     const BenchmarkData data = prepare_benchmark(library, r.setting, r.split);
-    const std::vector<BenchmarkRow> rows =
-        run_benchmark(data, methods, o.threads, [&](std::size_t done, std::size_t total) {
-          progress_line(r.setting.name, done, total);
-        });
+    const std::vector<BenchmarkRow> rows = run_benchmark(
+        data, methods, o.threads,
+        [&](std::size_t done, std::size_t total) { progress_line(r.setting.name, done, total); });
     // Ratios to Interpolation in the same run, per gap (the targets are ratios).
     std::map<int, Metrics> base;
     for (const BenchmarkRow& row : rows)
       if (row.method == interp.name()) base[row.gap] = row.metrics;
-    nlohmann::json j{{"setting", r.setting.name},
-                     {"corpus", r.corpus},
-                     {"train_clips", data.train_clips},
-                     {"stats_windows", data.stats_windows},
-                     {"test_clips", data.test_clips},
-                     {"test_windows", data.test_windows.size()},
-                     {"past", r.setting.past},
-                     {"future", r.setting.future},
+    nlohmann::json j{{"setting", r.setting.name},       {"corpus", r.corpus},
+                     {"train_clips", data.train_clips}, {"stats_windows", data.stats_windows},
+                     {"test_clips", data.test_clips},   {"test_windows", data.test_windows.size()},
+                     {"past", r.setting.past},          {"future", r.setting.future},
                      {"rows", nlohmann::json::array()}};
     if (!o.json) {
       std::printf("\n%s — %s\n", r.setting.name.c_str(), r.corpus.c_str());
-      std::printf("train: %zu clips, %zu statistics windows of %d frames every %d; "
-                  "test: %zu clips, %zu windows of %d frames every %d; %d past + n + %d future\n",
-                  data.train_clips, data.stats_windows, r.setting.stats_length,
-                  r.setting.stats_stride, data.test_clips, data.test_windows.size(),
-                  r.setting.test_length, r.setting.test_stride, r.setting.past, r.setting.future);
+      std::printf(
+          "train: %zu clips, %zu statistics windows of %d frames every %d; "
+          "test: %zu clips, %zu windows of %d frames every %d; %d past + n + %d future\n",
+          data.train_clips, data.stats_windows, r.setting.stats_length, r.setting.stats_stride,
+          data.test_clips, data.test_windows.size(), r.setting.test_length, r.setting.test_stride,
+          r.setting.past, r.setting.future);
       std::printf("%-30s %4s %8s %8s %8s %7s %7s %7s %9s\n", "method", "n", "L2Q", "L2P", "NPSS",
                   "L2Q/i", "L2P/i", "NPSS/i", "ms/window");
     }

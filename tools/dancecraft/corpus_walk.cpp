@@ -16,9 +16,11 @@
 
 namespace dancecraft::cli {
 
-void walk_item(const analysis::CorpusItem& item, const std::shared_ptr<const analysis::AnalyzerModels>& models,
-               double block_s, const std::function<void(const analysis::Analyzer&, const analysis::Descriptor&)>& on_hop,
-               float level_lufs) {
+void walk_item(
+    const analysis::CorpusItem& item, const std::shared_ptr<const analysis::AnalyzerModels>& models,
+    double block_s,
+    const std::function<void(const analysis::Analyzer&, const analysis::Descriptor&)>& on_hop,
+    float level_lufs) {
   audio::AudioBuffer b;
   try {
     b = audio::decode_file(item.path);
@@ -26,14 +28,19 @@ void walk_item(const analysis::CorpusItem& item, const std::shared_ptr<const ana
     std::fprintf(stderr, "skipping %s\n", e.what());
     return;
   }
-  const auto mono = level_lufs == 0 ? audio::to_mono(b) : analysis::at_loudness(audio::to_mono(b), b.sample_rate, level_lufs);
+  const auto mono = level_lufs == 0
+                        ? audio::to_mono(b)
+                        : analysis::at_loudness(audio::to_mono(b), b.sample_rate, level_lufs);
   analysis::Analyzer a(models, b.sample_rate);
   std::vector<analysis::Descriptor> hops;
   // floor, with a margin for 0.3 not being exact in binary: 44.1 kHz gives 13 230 samples.
-  const auto block = std::max<std::size_t>(1, static_cast<std::size_t>(std::floor(b.sample_rate * block_s + 1e-9)));
+  const auto block = std::max<std::size_t>(
+      1, static_cast<std::size_t>(std::floor(b.sample_rate * block_s + 1e-9)));
   for (std::size_t i = 0; i < mono.size(); i += block) {
     hops.clear();
-    if (a.push(std::span<const float>(mono).subspan(i, std::min(block, mono.size() - i)), hops) == 0) continue;
+    if (a.push(std::span<const float>(mono).subspan(i, std::min(block, mono.size() - i)), hops) ==
+        0)
+      continue;
     on_hop(a, hops.back());
   }
 }
@@ -53,7 +60,8 @@ void for_each_item(std::size_t n, int jobs, const std::function<void(std::size_t
     for (std::size_t k; (k = next++) < n;) {
       work(k);
       const std::lock_guard<std::mutex> lock(io);
-      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double el =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       std::fprintf(stderr, "\r[%zu/%zu] %.0f s", ++done, n, el);
     }
   };

@@ -15,9 +15,11 @@ namespace dancecraft::cli {
 // calls on_hop after every block that completed a hop. An item that cannot be decoded gets a
 // line on stderr naming the file and no hops, so the caller's tally skips it. `level_lufs`
 // other than 0 first sets the item to that integrated loudness (analysis::at_loudness).
-void walk_item(const analysis::CorpusItem& item, const std::shared_ptr<const analysis::AnalyzerModels>& models,
-               double block_s, const std::function<void(const analysis::Analyzer&, const analysis::Descriptor&)>& on_hop,
-               float level_lufs = 0);
+void walk_item(
+    const analysis::CorpusItem& item, const std::shared_ptr<const analysis::AnalyzerModels>& models,
+    double block_s,
+    const std::function<void(const analysis::Analyzer&, const analysis::Descriptor&)>& on_hop,
+    float level_lufs = 0);
 
 // The one extra level (LUFS) an item is also gathered at by the trainers' --levels: picked by
 // the FNV-1a of its id alone, so a style's two tempi get different levels. 0 when `levels` is

@@ -49,14 +49,16 @@ struct Located {
   double seconds = 0;  // time spent in push() and locate()
 };
 
-Located locate_hops(const std::vector<analysis::ReferenceTrack>& tracks, std::span<const float> mono,
-                    int rate, std::span<const analysis::Descriptor> hops) {
+Located locate_hops(const std::vector<analysis::ReferenceTrack>& tracks,
+                    std::span<const float> mono, int rate,
+                    std::span<const analysis::Descriptor> hops) {
   Located out;
   analysis::SongLocator locator(tracks);
   std::size_t pushed = 0;
   const auto t0 = std::chrono::steady_clock::now();
   for (const analysis::Descriptor& d : hops) {
-    const auto until = std::min(mono.size(), static_cast<std::size_t>(std::max(0.0, d.time_s) * rate));
+    const auto until =
+        std::min(mono.size(), static_cast<std::size_t>(std::max(0.0, d.time_s) * rate));
     if (until > pushed) locator.push(mono.subspan(pushed, until - pushed), rate);
     pushed = std::max(pushed, until);
     out.songs.push_back(locator.locate());
@@ -115,15 +117,19 @@ void run(const DanceOptions& o) {
   const std::vector<synth::Segment> segments = synth::cut_segments(library);
   synth::RoutineSet routines;
   if (!o.routines.empty())
-    routines = synth::bind_routines(synth::load_routines(o.routines, core::resolve_data_dir(o.data)), library);
+    routines = synth::bind_routines(
+        synth::load_routines(o.routines, core::resolve_data_dir(o.data)), library);
   const auto transitions = std::make_shared<inbetween::TransitionGenerator>(
-      o.weights.empty() ? inbetween::default_transition_weights() : std::filesystem::path(o.weights));
+      o.weights.empty() ? inbetween::default_transition_weights()
+                        : std::filesystem::path(o.weights));
   const auto models = analysis::load_analyzer_models(core::resolve_models_dir(o.models));
   const audio::AudioBuffer buffer = audio::decode_file(o.song);
   const std::vector<float> mono = audio::to_mono(buffer);
-  const std::vector<analysis::Descriptor> hops = analysis::analyze_samples(mono, buffer.sample_rate, models);
+  const std::vector<analysis::Descriptor> hops =
+      analysis::analyze_samples(mono, buffer.sample_rate, models);
   Located located;
-  if (!routines.routines.empty()) located = locate_hops(routines.tracks, mono, buffer.sample_rate, hops);
+  if (!routines.routines.empty())
+    located = locate_hops(routines.tracks, mono, buffer.sample_rate, hops);
 
   synth::SynthOptions options;
   options.seed = o.seed;
@@ -146,54 +152,64 @@ void run(const DanceOptions& o) {
   std::size_t next_hop = 0;
   std::optional<analysis::SongMatch> song;
   std::vector<synth::FaceWeights> faces;
-  const motion::Motion out = synth::dance_offline(dancer, hops, frames, [&](int f) {
-    // The routine from its entry transition's first frame on (routine() is >= 0 from the
-    // planning, while the old segment still plays its lead frames).
-    const int r = dancer.current_segment() < 0 ? dancer.routine() : -1;
-    if (dancer.activity() != last || dancer.current_segment() != last_segment || r != last_routine) {
-      last = dancer.activity();
-      last_segment = dancer.current_segment();
-      last_routine = r;
-      nlohmann::json e = {{"frame", f}, {"time_s", f / fps}, {"activity", synth::to_string(last)},
-                          {"rate", dancer.rate()}};
-      if (r >= 0 && last != synth::Activity::kTransition) {
-        const synth::BoundRoutine& b = routines.routines[static_cast<std::size_t>(r)];
-        e["activity"] = "routine:" + b.name;
-        e["clip"] = library.clips[static_cast<std::size_t>(b.clip)].info.name;
-      } else if (last_segment >= 0) {
-        const synth::Segment& s = segments[static_cast<std::size_t>(last_segment)];
-        e["clip"] = library.clips[static_cast<std::size_t>(s.clip)].info.name;
-        e["clip_frames"] = {s.begin, s.end};
-        e["style"] = s.style;
-        e["pulse_bpm"] = s.pulse_bpm;
-      }
-      timeline.push_back(std::move(e));
-    }
-    while (next_hop < located.songs.size() && hops[next_hop].time_s <= f / fps) song = located.songs[next_hop++];
-    if (r >= 0 && song && dancer.shown_clip() == routines.routines[static_cast<std::size_t>(r)].clip) {
-      const synth::BoundRoutine& b = routines.routines[static_cast<std::size_t>(r)];
-      Played& p = played[static_cast<std::size_t>(r)];
-      const double at = song->position_s + (f / fps - song->time_s);  // song time of frame f
-      if (p.first < 0) p.first = f, p.first_song_s = at;
-      p.last = f, p.last_song_s = at;
-      const double want = (b.clip_start_s + at - b.start_s) * fps;
-      const double err = std::abs(dancer.shown_frame() - want) / fps;
-      p.error_sum += err, p.error_max = std::max(p.error_max, err), ++p.frames;
-    }
-  }, located.songs, &faces);
+  const motion::Motion out = synth::dance_offline(
+      dancer, hops, frames,
+      [&](int f) {
+        // The routine from its entry transition's first frame on (routine() is >= 0 from the
+        // planning, while the old segment still plays its lead frames).
+        const int r = dancer.current_segment() < 0 ? dancer.routine() : -1;
+        if (dancer.activity() != last || dancer.current_segment() != last_segment ||
+            r != last_routine) {
+          last = dancer.activity();
+          last_segment = dancer.current_segment();
+          last_routine = r;
+          nlohmann::json e = {{"frame", f},
+                              {"time_s", f / fps},
+                              {"activity", synth::to_string(last)},
+                              {"rate", dancer.rate()}};
+          if (r >= 0 && last != synth::Activity::kTransition) {
+            const synth::BoundRoutine& b = routines.routines[static_cast<std::size_t>(r)];
+            e["activity"] = "routine:" + b.name;
+            e["clip"] = library.clips[static_cast<std::size_t>(b.clip)].info.name;
+          } else if (last_segment >= 0) {
+            const synth::Segment& s = segments[static_cast<std::size_t>(last_segment)];
+            e["clip"] = library.clips[static_cast<std::size_t>(s.clip)].info.name;
+            e["clip_frames"] = {s.begin, s.end};
+            e["style"] = s.style;
+            e["pulse_bpm"] = s.pulse_bpm;
+          }
+          timeline.push_back(std::move(e));
+        }
+        while (next_hop < located.songs.size() && hops[next_hop].time_s <= f / fps)
+          song = located.songs[next_hop++];
+        if (r >= 0 && song &&
+            dancer.shown_clip() == routines.routines[static_cast<std::size_t>(r)].clip) {
+          const synth::BoundRoutine& b = routines.routines[static_cast<std::size_t>(r)];
+          Played& p = played[static_cast<std::size_t>(r)];
+          const double at = song->position_s + (f / fps - song->time_s);  // song time of frame f
+          if (p.first < 0) p.first = f, p.first_song_s = at;
+          p.last = f, p.last_song_s = at;
+          const double want = (b.clip_start_s + at - b.start_s) * fps;
+          const double err = std::abs(dancer.shown_frame() - want) / fps;
+          p.error_sum += err, p.error_max = std::max(p.error_max, err), ++p.frames;
+        }
+      },
+      located.songs, &faces);
   std::string written;
   const motion::GlbExportOptions glb_options = {.face = face_track(faces)};
   std::optional<motion::GlbExport> glb;  // one export for every .glb output
   for (const std::string& path : o.out) {
     if (is_glb(path)) {
       if (!glb)
-        glb = avatar.empty() ? motion::export_glb(out, glb_options)
-                             : motion::export_glb(out, std::as_bytes(std::span(avatar.data(), avatar.size())), o.avatar,
-                                                  glb_options);
+        glb = avatar.empty()
+                  ? motion::export_glb(out, glb_options)
+                  : motion::export_glb(out, std::as_bytes(std::span(avatar.data(), avatar.size())),
+                                       o.avatar, glb_options);
       core::write_file_atomic(path, glb->bytes);
       const motion::GlbExport& e = *glb;
-      written += " " + path + " (" + (o.avatar.empty() ? std::string("mannequin") : o.avatar) + ", " +
-                 std::to_string(e.animated_bones) + " bones, " + std::to_string(e.face_targets) + " face morphs)";
+      written += " " + path + " (" + (o.avatar.empty() ? std::string("mannequin") : o.avatar) +
+                 ", " + std::to_string(e.animated_bones) + " bones, " +
+                 std::to_string(e.face_targets) + " face morphs)";
     } else {
       motion::export_bvh(path, motion::canonical::skeleton(), out);
       written += " " + path;
@@ -206,8 +222,10 @@ void run(const DanceOptions& o) {
   for (std::size_t i = 0; i < played.size(); ++i) {
     const synth::BoundRoutine& b = routines.routines[i];
     const Played& p = played[i];
-    nlohmann::json j = {{"name", b.name}, {"audio", routines.tracks[static_cast<std::size_t>(b.track)].path.string()},
-                        {"start_s", b.start_s}, {"end_s", b.end_s},
+    nlohmann::json j = {{"name", b.name},
+                        {"audio", routines.tracks[static_cast<std::size_t>(b.track)].path.string()},
+                        {"start_s", b.start_s},
+                        {"end_s", b.end_s},
                         {"clip", library.clips[static_cast<std::size_t>(b.clip)].info.name},
                         {"played", p.first >= 0}};
     if (p.first >= 0) {
@@ -219,9 +237,10 @@ void run(const DanceOptions& o) {
       j["exit_delay_s"] = p.last_song_s + 1 / fps - b.end_s;
       j["sync_error_mean_s"] = p.error_sum / p.frames;
       j["sync_error_max_s"] = p.error_max;
-      std::cerr << "dance: routine " << b.name << " played " << p.first / fps << " .. " << (p.last + 1) / fps
-                << " s, song time " << p.first_song_s << " .. " << p.last_song_s + 1 / fps << " s (range "
-                << b.start_s << " .. " << b.end_s << " s)\n";
+      std::cerr << "dance: routine " << b.name << " played " << p.first / fps << " .. "
+                << (p.last + 1) / fps << " s, song time " << p.first_song_s << " .. "
+                << p.last_song_s + 1 / fps << " s (range " << b.start_s << " .. " << b.end_s
+                << " s)\n";
     } else {
       std::cerr << "dance: routine " << b.name << " did not play\n";
     }
@@ -237,25 +256,34 @@ void run(const DanceOptions& o) {
   j["timeline"] = timeline;
   j["transitions"] = nlohmann::json::array();
   for (const synth::TransitionEvent& e : dancer.transitions())
-    j["transitions"].push_back({{"frame", e.frame}, {"time_s", e.frame / fps}, {"reason", synth::reason_text(e)},
-                                {"from_segment", e.from_segment}, {"to_segment", e.to_segment},
+    j["transitions"].push_back({{"frame", e.frame},
+                                {"time_s", e.frame / fps},
+                                {"reason", synth::reason_text(e)},
+                                {"from_segment", e.from_segment},
+                                {"to_segment", e.to_segment},
                                 {"learned", e.learned}});
   j["music"] = nlohmann::json::array();
   for (std::size_t i = 0; i < hops.size(); ++i) {
     const analysis::Descriptor& d = hops[i];
-    nlohmann::json h = {{"time_s", d.time_s}, {"type", analysis::to_string(d.type)},
-                        {"tempo_bpm", d.tempo_bpm}, {"energy", d.energy}, {"cut", d.cut}};
+    nlohmann::json h = {{"time_s", d.time_s},
+                        {"type", analysis::to_string(d.type)},
+                        {"tempo_bpm", d.tempo_bpm},
+                        {"energy", d.energy},
+                        {"cut", d.cut}};
     if (i < located.songs.size() && located.songs[i]) {
       const analysis::SongMatch& m = *located.songs[i];
       h["song"] = {{"track", routines.tracks[static_cast<std::size_t>(m.track)].name},
-                   {"position_s", m.position_s + (d.time_s - m.time_s)}, {"bit_error_rate", m.bit_error_rate}};
+                   {"position_s", m.position_s + (d.time_s - m.time_s)},
+                   {"bit_error_rate", m.bit_error_rate}};
     }
     j["music"].push_back(std::move(h));
   }
   if (!o.routines.empty()) {
     j["routines"] = routine_report;
-    j["locator"] = {{"hops", hops.size()}, {"matches", located.matches},
-                    {"ms_per_match", located.matches ? 1000 * located.seconds / located.matches : 0.0}};
+    j["locator"] = {
+        {"hops", hops.size()},
+        {"matches", located.matches},
+        {"ms_per_match", located.matches ? 1000 * located.seconds / located.matches : 0.0}};
   }
   const std::string text = j.dump(1);
   core::write_file_atomic(o.report, std::as_bytes(std::span<const char>(text)));
@@ -265,20 +293,26 @@ void run(const DanceOptions& o) {
 
 void add_dance_command(CLI::App& app) {
   auto o = std::make_shared<DanceOptions>();
-  auto* cmd = app.add_subcommand("dance", "Dance a whole audio file offline and export it as BVH or GLB");
+  auto* cmd =
+      app.add_subcommand("dance", "Dance a whole audio file offline and export it as BVH or GLB");
   cmd->add_option("song", o->song, "Audio file (WAV, FLAC, OGG, MP3)")->required();
   cmd->add_option("-o,--out", o->out,
-                  "File to write: .bvh (canonical skeleton) or .glb (the --avatar, or a mannequin); may repeat")
+                  "File to write: .bvh (canonical skeleton) or .glb (the --avatar, or a "
+                  "mannequin); may repeat")
       ->required()
       ->allow_extra_args(false);  // one file per -o, so the song may follow it
-  cmd->add_option("--avatar", o->avatar, "GLB or VRM avatar the .glb output dances on (default: a mannequin)");
+  cmd->add_option("--avatar", o->avatar,
+                  "GLB or VRM avatar the .glb output dances on (default: a mannequin)");
   cmd->add_option("--report", o->report, "JSON timeline of segments, transitions and music");
   cmd->add_option("--seed", o->seed, "Random seed: the same seed dances the same dance");
   cmd->add_option("--library", o->library, "Library file (dancecraft library build)");
-  cmd->add_option("--transition-weights", o->weights, "Transition network weights (default: the repository's)");
-  cmd->add_option("--models", o->models, "Pretrained analyzer weights folder (default: ../shared/models)");
-  cmd->add_option("--routines", o->routines,
-                  "Folder of authored routines (*.json, e.g. the repository's routines/); default: none");
+  cmd->add_option("--transition-weights", o->weights,
+                  "Transition network weights (default: the repository's)");
+  cmd->add_option("--models", o->models,
+                  "Pretrained analyzer weights folder (default: ../shared/models)");
+  cmd->add_option(
+      "--routines", o->routines,
+      "Folder of authored routines (*.json, e.g. the repository's routines/); default: none");
   cmd->add_option("--data", o->data, "Shared data folder the routines' paths may be relative to");
   cmd->callback([o] { run(*o); });
 }

@@ -28,7 +28,8 @@ struct StyleRange {
   const char* style;
   float lo, hi;
 };
-constexpr StyleRange kRanges[] = {{"waltz", 84, 90}, {"tango", 124, 132}, {"cha-cha", 120, 128}, {"rumba", 100, 108}};
+constexpr StyleRange kRanges[] = {
+    {"waltz", 84, 90}, {"tango", 124, 132}, {"cha-cha", 120, 128}, {"rumba", 100, 108}};
 
 // Log distance from x to [lo, hi] (0 inside).
 float range_distance(float x, const StyleRange& r) {
@@ -60,8 +61,9 @@ float fold_to_style(const analysis::EnvelopeTempo& t, const std::string& style) 
 }  // namespace
 
 void add_label_command(CLI::App& app) {
-  auto* cmd = app.add_subcommand("label-dwm-tempo",
-                                 "Tempo labels for the Dance-with-Melody sequences from their onset envelopes");
+  auto* cmd = app.add_subcommand(
+      "label-dwm-tempo",
+      "Tempo labels for the Dance-with-Melody sequences from their onset envelopes");
   static std::optional<std::string> data;
   static bool json = false;
   cmd->add_option("--data", data, "Shared data folder");
@@ -75,15 +77,20 @@ void add_label_command(CLI::App& app) {
       const auto env = analysis::read_onset_csv(folder / clip.name / "music_onset_25fps.csv");
       const auto a = static_cast<std::size_t>(std::max(0, clip.start_position));
       const auto b = std::min(env.size(), static_cast<std::size_t>(std::max(clip.end_position, 0)));
-      const analysis::EnvelopeTempo t =
-          analysis::envelope_tempo(std::span<const float>(env).subspan(std::min(a, b), b - std::min(a, b)), 25.0);
+      const analysis::EnvelopeTempo t = analysis::envelope_tempo(
+          std::span<const float>(env).subspan(std::min(a, b), b - std::min(a, b)), 25.0);
       const float label = fold_to_style(t, clip.style);
       if (json) {
-        j.push_back({{"sequence", clip.name}, {"style", clip.style}, {"tempo_bpm", label}, {"raw_bpm", t.bpm},
-                     {"stability", t.stability}, {"second_bpm", t.second_bpm}, {"hops", t.hops}});
+        j.push_back({{"sequence", clip.name},
+                     {"style", clip.style},
+                     {"tempo_bpm", label},
+                     {"raw_bpm", t.bpm},
+                     {"stability", t.stability},
+                     {"second_bpm", t.second_bpm},
+                     {"hops", t.hops}});
       } else {
-        std::printf("%s,%s,%.1f,%.1f,%.2f,%.1f,%zu\n", clip.name.c_str(), clip.style.c_str(), label, t.bpm,
-                    t.stability, t.second_bpm, t.hops);
+        std::printf("%s,%s,%.1f,%.1f,%.2f,%.1f,%zu\n", clip.name.c_str(), clip.style.c_str(), label,
+                    t.bpm, t.stability, t.second_bpm, t.hops);
       }
     }
     if (json) std::cout << j.dump(1) << "\n";

@@ -74,13 +74,22 @@ nlohmann::json info_json(const Library& lib) {
   double total_min = 0;
   for (const auto& c : lib.clips) {
     const auto& i = c.info;
-    clips.push_back({{"name", i.name}, {"source", i.source}, {"licence", i.licence},
-                     {"style", i.style}, {"content", i.content}, {"kind", motion::clip_kind_name(i.kind)},
-                     {"frames", c.motion.num_frames}, {"fps", c.motion.fps},
-                     {"duration_s", c.duration_s()}, {"music", i.music}, {"partner", i.partner},
-                     {"robot_derived", i.robot_derived}, {"original", i.original},
+    clips.push_back({{"name", i.name},
+                     {"source", i.source},
+                     {"licence", i.licence},
+                     {"style", i.style},
+                     {"content", i.content},
+                     {"kind", motion::clip_kind_name(i.kind)},
+                     {"frames", c.motion.num_frames},
+                     {"fps", c.motion.fps},
+                     {"duration_s", c.duration_s()},
+                     {"music", i.music},
+                     {"partner", i.partner},
+                     {"robot_derived", i.robot_derived},
+                     {"original", i.original},
                      {"bone_direction_error_deg", i.bone_direction_error_deg},
-                     {"source_skate_cm", i.source_skate_cm}, {"skate_unlocked_cm", i.skate_unlocked_cm},
+                     {"source_skate_cm", i.source_skate_cm},
+                     {"skate_unlocked_cm", i.skate_unlocked_cm},
                      {"skate_cm", i.skate_cm},
                      {"fit_error_cm", i.fit_error_cm}});
     const double m = c.duration_s() / 60.0;
@@ -90,13 +99,20 @@ nlohmann::json info_json(const Library& lib) {
   }
   nlohmann::json sources = nlohmann::json::object();
   for (const auto& [k, s] : figures_by_source(lib))
-    sources[k] = {{"clips", s.clips}, {"minutes", s.minutes},
-                  {"bone_direction_error_deg", s.bone_err}, {"source_skate_cm", s.src_skate},
+    sources[k] = {{"clips", s.clips},
+                  {"minutes", s.minutes},
+                  {"bone_direction_error_deg", s.bone_err},
+                  {"source_skate_cm", s.src_skate},
                   {"skate_unlocked_cm", s.unlocked},
-                  {"skate_cm", s.skate}, {"fit_error_cm", s.fit_err}};
-  return {{"version", Library::kVersion}, {"clips", clips},
-          {"totals", {{"clips", lib.clips.size()}, {"minutes", total_min},
-                      {"minutes_by_kind", minutes_by_kind}, {"dance_minutes_by_style", minutes_by_style}}},
+                  {"skate_cm", s.skate},
+                  {"fit_error_cm", s.fit_err}};
+  return {{"version", Library::kVersion},
+          {"clips", clips},
+          {"totals",
+           {{"clips", lib.clips.size()},
+            {"minutes", total_min},
+            {"minutes_by_kind", minutes_by_kind},
+            {"dance_minutes_by_style", minutes_by_style}}},
           {"sources", sources}};
 }
 
@@ -109,15 +125,16 @@ void print_summary(const Library& lib) {
   std::printf("dance by style:\n");
   for (const auto& [style, m] : t["dance_minutes_by_style"].items())
     std::printf("  %-18s %7.1f min\n", style.c_str(), m.get<double>());
-  std::printf("\nretarget onto the canonical skeleton, per source (frame-weighted means;\n"
-              "skating in cm of sliding per contact frame at 30 fps):\n");
+  std::printf(
+      "\nretarget onto the canonical skeleton, per source (frame-weighted means;\n"
+      "skating in cm of sliding per contact frame at 30 fps):\n");
   std::printf("  %-20s %6s %8s %12s %10s %10s %10s %9s\n", "source", "clips", "minutes",
               "bone dir °", "skate src", "retarget", "+lock", "fit cm");
   for (const auto& [k, s] : figures_by_source(lib)) {
     char fit[32] = "-";
     if (s.fit_err >= 0) std::snprintf(fit, sizeof fit, "%.2f", s.fit_err);
-    std::printf("  %-20s %6d %8.1f %12.2f %10.3f %10.3f %10.3f %9s\n", k.c_str(), s.clips, s.minutes,
-                s.bone_err, s.src_skate, s.unlocked, s.skate, fit);
+    std::printf("  %-20s %6d %8.1f %12.2f %10.3f %10.3f %10.3f %9s\n", k.c_str(), s.clips,
+                s.minutes, s.bone_err, s.src_skate, s.unlocked, s.skate, fit);
   }
 }
 
@@ -127,12 +144,14 @@ void add_library_commands(CLI::App& app) {
   auto* lib = app.add_subcommand("library", "Build, inspect and extend the dance library");
   lib->require_subcommand(1);
 
-  auto* build = lib->add_subcommand("build", "Import every clip in the data folder onto the canonical skeleton");
+  auto* build = lib->add_subcommand(
+      "build", "Import every clip in the data folder onto the canonical skeleton");
   static std::optional<std::string> data;
   static std::string out = "build/library.dclib";
   static unsigned threads = std::max(1u, std::thread::hardware_concurrency());
   static bool json = false;
-  build->add_option("--data", data, "Shared data folder (default: $DANCECRAFT_DATA or ../shared/data)");
+  build->add_option("--data", data,
+                    "Shared data folder (default: $DANCECRAFT_DATA or ../shared/data)");
   build->add_option("--out,-o", out, "Library file to write");
   build->add_option("--threads,-j", threads, "Import threads");
   build->add_flag("--json", json, "Print the summary as JSON");
@@ -145,13 +164,15 @@ void add_library_commands(CLI::App& app) {
       auto j = info_json(result.library);
       j["build_seconds"] = result.seconds;
       j["rejected"] = nlohmann::json::array();
-      for (const auto& [p, why] : result.rejected) j["rejected"].push_back({{"file", p.string()}, {"reason", why}});
+      for (const auto& [p, why] : result.rejected)
+        j["rejected"].push_back({{"file", p.string()}, {"reason", why}});
       std::cout << j.dump(2) << "\n";
       return;
     }
     std::printf("wrote %s in %.1f s\n", out.c_str(), result.seconds);
     print_summary(result.library);
-    std::printf("\n%zu files rejected%s\n", result.rejected.size(), result.rejected.empty() ? "" : ":");
+    std::printf("\n%zu files rejected%s\n", result.rejected.size(),
+                result.rejected.empty() ? "" : ":");
     for (const auto& [p, why] : result.rejected) std::printf("  %s\n", why.c_str());
   });
 
@@ -163,18 +184,21 @@ void add_library_commands(CLI::App& app) {
   info->callback([] {
     const auto t0 = std::chrono::steady_clock::now();
     const Library l = motion::load_library(info_file);
-    const double load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double load_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (info_json_flag) {
       auto j = info_json(l);
       j["load_seconds"] = load_s;
       std::cout << j.dump(2) << "\n";
       return;
     }
-    std::printf("%s (version %u, loaded in %.3f s)\n", info_file.c_str(), Library::kVersion, load_s);
+    std::printf("%s (version %u, loaded in %.3f s)\n", info_file.c_str(), Library::kVersion,
+                load_s);
     print_summary(l);
   });
 
-  auto* add = lib->add_subcommand("add", "Add a routine (BVH, GLB) to an existing library without rebuilding it");
+  auto* add = lib->add_subcommand(
+      "add", "Add a routine (BVH, GLB) to an existing library without rebuilding it");
   static std::string add_lib = "build/library.dclib", add_file;
   static motion::AddOptions add_opt;
   static std::string add_name;

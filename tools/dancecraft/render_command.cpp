@@ -27,7 +27,8 @@ void parse_frames(const std::string& s, preview::ContactSheetOptions& o) {
 }  // namespace
 
 void add_render_command(CLI::App& app) {
-  auto* cmd = app.add_subcommand("render", "Draw a library clip as a stick-figure contact sheet (PNG)");
+  auto* cmd =
+      app.add_subcommand("render", "Draw a library clip as a stick-figure contact sheet (PNG)");
   static std::string file, clip, frames = "0:", out = "contact-sheet.png";
   static preview::ContactSheetOptions opt;
   static bool side = false;

@@ -15,11 +15,11 @@
 #include "commands.hpp"
 #include "corpus_walk.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
-#include "dancecraft/analysis_train/corpus.hpp"
 #include "dancecraft/analysis/music_type.hpp"
+#include "dancecraft/analysis_train/corpus.hpp"
+#include "dancecraft/analysis_train/training.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
-#include "dancecraft/analysis_train/training.hpp"
 
 namespace dancecraft::cli {
 
@@ -34,20 +34,24 @@ struct ItemHops {
 // `onsets`: also the first second's hops where they are labelled none. The stream's first hops
 // read a patch that is mostly the silence before the sound, as after any pause; without them
 // the head calls a crowd's, a voice's or a noise's onset music, sure of it (docs/synth.md).
-ItemHops gather(const analysis::CorpusItem& it, const std::shared_ptr<const analysis::AnalyzerModels>& m, double margin,
-               bool onsets, float level_lufs = 0) {
+ItemHops gather(const analysis::CorpusItem& it,
+                const std::shared_ptr<const analysis::AnalyzerModels>& m, double margin,
+                bool onsets, float level_lufs = 0) {
   ItemHops r;
-  walk_item(it, m, 0.3, [&](const analysis::Analyzer& a, const analysis::Descriptor& d) {
-    // The first second has too little audio behind it to be a fair example of music.
-    if (d.time_s < 1.0 && !onsets) return;
-    const auto label = analysis::type_at(it, d.time_s, margin);
-    if (!label || (d.time_s < 1.0 && *label != analysis::MusicType::kNone)) return;
-    const auto f = a.head_features();
-    r.features.insert(r.features.end(), f.begin(), f.end());
-    r.labels.push_back(static_cast<int>(*label));
-    const float music = d.type_probability[1] + d.type_probability[2];
-    r.p_fast.push_back(music > 0 ? d.type_probability[2] / music : 0.5f);
-  }, level_lufs);
+  walk_item(
+      it, m, 0.3,
+      [&](const analysis::Analyzer& a, const analysis::Descriptor& d) {
+        // The first second has too little audio behind it to be a fair example of music.
+        if (d.time_s < 1.0 && !onsets) return;
+        const auto label = analysis::type_at(it, d.time_s, margin);
+        if (!label || (d.time_s < 1.0 && *label != analysis::MusicType::kNone)) return;
+        const auto f = a.head_features();
+        r.features.insert(r.features.end(), f.begin(), f.end());
+        r.labels.push_back(static_cast<int>(*label));
+        const float music = d.type_probability[1] + d.type_probability[2];
+        r.p_fast.push_back(music > 0 ? d.type_probability[2] / music : 0.5f);
+      },
+      level_lufs);
   return r;
 }
 
@@ -63,16 +67,19 @@ struct Tally {
   std::size_t hops = 0, hops_ok = 0, clips = 0, clips_ok = 0;
 };
 
-void add_item(Tally& t, const analysis::CorpusItem& it, const ItemHops& g, const std::vector<int>& pred) {
+void add_item(Tally& t, const analysis::CorpusItem& it, const ItemHops& g,
+              const std::vector<int>& pred) {
   std::array<long, 3> votes{};
   for (std::size_t i = 0; i < pred.size(); ++i) {
     ++t.hops;
     t.hops_ok += pred[i] == g.labels[i];
-    if (analysis::votes_for_clip(it, static_cast<analysis::MusicType>(g.labels[i]))) ++votes[static_cast<std::size_t>(pred[i])];
+    if (analysis::votes_for_clip(it, static_cast<analysis::MusicType>(g.labels[i])))
+      ++votes[static_cast<std::size_t>(pred[i])];
   }
   if (votes[0] + votes[1] + votes[2] == 0 || !analysis::has_clip_label(it)) return;
   ++t.clips;
-  t.clips_ok += std::max_element(votes.begin(), votes.end()) - votes.begin() == static_cast<long>(it.type);
+  t.clips_ok +=
+      std::max_element(votes.begin(), votes.end()) - votes.begin() == static_cast<long>(it.type);
 }
 
 // Family 4-fold cross-validation: each quarter of the style families is scored by a head fitted
@@ -99,7 +106,9 @@ void cross_validate(const std::vector<analysis::CorpusItem>& items, const std::v
       for (std::size_t i = 0; i < g[k].labels.size(); ++i) {
         const auto p = h.predict(std::span<const float>(g[k].features).subspan(i * kF, kF));
         const float music = 1 - p[0], pf = g[k].p_fast[i];
-        const auto arg = [](const std::array<float, 3>& v) { return static_cast<int>(std::max_element(v.begin(), v.end()) - v.begin()); };
+        const auto arg = [](const std::array<float, 3>& v) {
+          return static_cast<int>(std::max_element(v.begin(), v.end()) - v.begin());
+        };
         ph.push_back(arg(p));
         py.push_back(arg({p[0], music * (1 - pf), music * pf}));
         // The truth's presence with the tempo's pace: what pace alone costs.
@@ -110,37 +119,43 @@ void cross_validate(const std::vector<analysis::CorpusItem>& items, const std::v
       add_item(tempo_only, items[k], g[k], pt);
     }
   }
-  const auto pc = [](std::size_t a, std::size_t b) { return 100.0 * static_cast<double>(a) / static_cast<double>(std::max<std::size_t>(1, b)); };
+  const auto pc = [](std::size_t a, std::size_t b) {
+    return 100.0 * static_cast<double>(a) / static_cast<double>(std::max<std::size_t>(1, b));
+  };
   std::printf("family 4-fold cross-validation on the training split (%zu clips):\n", head.clips);
   for (const auto& [name, t] : {std::pair<const char*, const Tally&>{"head (the paper's)", head},
                                 {"hybrid (head presence, tempo pace)", hybrid},
                                 {"true presence, tempo pace", tempo_only}})
-    std::printf("  %-36s hop %6.2f %%  clip %6.2f %% (%zu wrong)\n", name, pc(t.hops_ok, t.hops), pc(t.clips_ok, t.clips),
-                t.clips - t.clips_ok);
+    std::printf("  %-36s hop %6.2f %%  clip %6.2f %% (%zu wrong)\n", name, pc(t.hops_ok, t.hops),
+                pc(t.clips_ok, t.clips), t.clips - t.clips_ok);
 }
 
 }  // namespace
 
 void add_train_music_type_command(CLI::App& app) {
-  auto* cmd = app.add_subcommand("train-music-type", "Train the music-type head on the corpus' training split");
+  auto* cmd = app.add_subcommand("train-music-type",
+                                 "Train the music-type head on the corpus' training split");
   static std::string corpus = "build/cache/audio-corpus", out = "models/music_type_head.json";
   static std::optional<std::string> models;
   static analysis::TrainOptions topt;
   static double margin = 1.0;
-  cmd->add_option("--corpus", corpus, "Corpus folder holding manifest.json (scripts/make_audio_corpus.sh)");
+  cmd->add_option("--corpus", corpus,
+                  "Corpus folder holding manifest.json (scripts/make_audio_corpus.sh)");
   cmd->add_option("-o,--out", out, "Head weights to write (JSON)");
   cmd->add_option("--models", models, "Pretrained weights folder (YAMNet, BeatNet)");
   cmd->add_option("--iterations", topt.iterations, "Gradient steps");
   cmd->add_option("--l2", topt.l2, "L2 weight");
   cmd->add_option("--margin", margin, "Seconds around a music start/stop left unlabelled");
   static std::vector<float> levels{-45, -35, -25, -15};
-  cmd->add_option("--levels", levels, "Integrated loudnesses (LUFS) to gather each item at once more, one per item; "
-                                      "none: as rendered only")
+  cmd->add_option("--levels", levels,
+                  "Integrated loudnesses (LUFS) to gather each item at once more, one per item; "
+                  "none: as rendered only")
       ->delimiter(',');
   static int jobs = 2;
   static bool cv = false, onsets = false;
   cmd->add_option("--jobs", jobs, "Items analysed in parallel");
-  cmd->add_flag("--onsets", onsets, "Also train on the first second of sound without music (labelled none)");
+  cmd->add_flag("--onsets", onsets,
+                "Also train on the first second of sound without music (labelled none)");
   cmd->add_flag("--cv", cv, "Also score the head and the hybrid by family 4-fold cross-validation");
   cmd->callback([] {
     const auto all = analysis::load_corpus(std::filesystem::path(corpus) / "manifest.json");
@@ -152,7 +167,8 @@ void add_train_music_type_command(CLI::App& app) {
     std::vector<ItemHops> gathered(items.size());
     for_each_item(items.size(), jobs, [&](std::size_t k) {
       gathered[k] = gather(items[k], m, margin, onsets);
-      if (!levels.empty()) append(gathered[k], gather(items[k], m, margin, onsets, extra_level(items[k], levels)));
+      if (!levels.empty())
+        append(gathered[k], gather(items[k], m, margin, onsets, extra_level(items[k], levels)));
     });
     const std::size_t train_items = items.size();
     std::vector<float> features;
@@ -171,16 +187,21 @@ void add_train_music_type_command(CLI::App& app) {
     analysis::MusicTypeHead head = analysis::train_music_type_head(features, labels, topt);
     int correct = 0;
     for (std::size_t r = 0; r < labels.size(); ++r) {
-      const auto p = head.predict(std::span<const float>(features).subspan(r * analysis::kHeadFeatures, analysis::kHeadFeatures));
+      const auto p = head.predict(std::span<const float>(features).subspan(
+          r * analysis::kHeadFeatures, analysis::kHeadFeatures));
       correct += (std::max_element(p.begin(), p.end()) - p.begin()) == labels[r];
     }
-    head.trained_on = "dancecraft train-music-type on " + std::to_string(train_items) + " training items (" +
-                      std::to_string(labels.size()) + " hops) of the corpus made by scripts/make_audio_corpus.sh; " +
-                      std::to_string(topt.iterations) + " iterations, l2 " + std::to_string(topt.l2) +
-                      (levels.empty() ? "" : ", each item also at one of " + std::to_string(levels.size()) + " levels (LUFS)");
+    head.trained_on =
+        "dancecraft train-music-type on " + std::to_string(train_items) + " training items (" +
+        std::to_string(labels.size()) +
+        " hops) of the corpus made by scripts/make_audio_corpus.sh; " +
+        std::to_string(topt.iterations) + " iterations, l2 " + std::to_string(topt.l2) +
+        (levels.empty()
+             ? ""
+             : ", each item also at one of " + std::to_string(levels.size()) + " levels (LUFS)");
     analysis::save_music_type_head(head, out);
-    std::printf("training accuracy %.2f %% over %zu hops; wrote %s\n", 100.0 * correct / static_cast<double>(labels.size()),
-                labels.size(), out.c_str());
+    std::printf("training accuracy %.2f %% over %zu hops; wrote %s\n",
+                100.0 * correct / static_cast<double>(labels.size()), labels.size(), out.c_str());
   });
 }
 

@@ -13,11 +13,11 @@
 #include "commands.hpp"
 #include "corpus_walk.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
-#include "dancecraft/analysis_train/corpus.hpp"
 #include "dancecraft/analysis/tempo_octave.hpp"
+#include "dancecraft/analysis_train/corpus.hpp"
+#include "dancecraft/analysis_train/training.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
-#include "dancecraft/analysis_train/training.hpp"
 
 namespace dancecraft::cli {
 namespace {
@@ -30,17 +30,20 @@ struct ItemHops {
 
 constexpr std::size_t kF = static_cast<std::size_t>(analysis::kOctaveFeatures);
 
-ItemHops collect(const analysis::CorpusItem& it, const std::shared_ptr<const analysis::AnalyzerModels>& m,
-                 float level_lufs = 0) {
+ItemHops collect(const analysis::CorpusItem& it,
+                 const std::shared_ptr<const analysis::AnalyzerModels>& m, float level_lufs = 0) {
   ItemHops r;
-  walk_item(it, m, 0.02, [&](const analysis::Analyzer& a, const analysis::Descriptor& d) {
-    const double t = d.time_s;
-    const auto f = a.tempo_octave_features();
-    r.features.insert(r.features.end(), f.begin(), f.end());
-    r.bpm.push_back(a.tracker_bpm());
-    const auto truth = analysis::tempo_over(it, t, 3.0);
-    r.truth.push_back(truth && t >= 1.0 ? static_cast<float>(*truth) : 0.f);
-  }, level_lufs);
+  walk_item(
+      it, m, 0.02,
+      [&](const analysis::Analyzer& a, const analysis::Descriptor& d) {
+        const double t = d.time_s;
+        const auto f = a.tempo_octave_features();
+        r.features.insert(r.features.end(), f.begin(), f.end());
+        r.bpm.push_back(a.tracker_bpm());
+        const auto truth = analysis::tempo_over(it, t, 3.0);
+        r.truth.push_back(truth && t >= 1.0 ? static_cast<float>(*truth) : 0.f);
+      },
+      level_lufs);
   return r;
 }
 
@@ -85,7 +88,8 @@ Score evaluate(const std::vector<ItemHops>& items, const std::vector<std::size_t
       s.tri1 += near(tri, h.truth[i]);
       s.tri2 += near2(tri, h.truth[i]);
       const bool fast = h.truth[i] >= 100;
-      const bool raw_ok = h.bpm[i] > 0 && (h.bpm[i] >= 100) == fast, cor_ok = bpm > 0 && (bpm >= 100) == fast;
+      const bool raw_ok = h.bpm[i] > 0 && (h.bpm[i] >= 100) == fast,
+                 cor_ok = bpm > 0 && (bpm >= 100) == fast;
       s.raw_pace += raw_ok;
       s.cor_pace += cor_ok;
       raw_votes += raw_ok ? 1 : -1;
@@ -101,8 +105,9 @@ Score evaluate(const std::vector<ItemHops>& items, const std::vector<std::size_t
   return s;
 }
 
-analysis::TempoOctaveCorrector fit(const std::vector<ItemHops>& items, const std::vector<std::size_t>& which,
-                                   int stride, const analysis::SoftmaxTrainOptions& o, std::size_t* rows_out) {
+analysis::TempoOctaveCorrector fit(const std::vector<ItemHops>& items,
+                                   const std::vector<std::size_t>& which, int stride,
+                                   const analysis::SoftmaxTrainOptions& o, std::size_t* rows_out) {
   std::vector<float> x;
   std::vector<int> y;
   for (std::size_t k : which) {
@@ -118,17 +123,24 @@ analysis::TempoOctaveCorrector fit(const std::vector<ItemHops>& items, const std
   if (y.empty()) fail("train-tempo-octave", "no labelled hops");
   if (rows_out) *rows_out = y.size();
   analysis::TempoOctaveCorrector c;
-  c.model = analysis::train_softmax_regression(x, y, kF, static_cast<std::size_t>(analysis::kOctaveClasses), o);
+  c.model = analysis::train_softmax_regression(
+      x, y, kF, static_cast<std::size_t>(analysis::kOctaveClasses), o);
   return c;
 }
 
 void print(const char* what, const Score& s) {
-  const auto pc = [&](std::size_t v) { return 100.0 * static_cast<double>(v) / static_cast<double>(std::max<std::size_t>(1, s.n)); };
-  std::printf("%s: %zu hops; tracker ACC1 %.1f ACC2 %.1f; corrected ACC1 %.1f ACC2 %.1f; 3:2 only ACC1 %.1f ACC2 %.1f\n",
-              what, s.n, pc(s.raw1), pc(s.raw2), pc(s.cor1), pc(s.cor2), pc(s.tri1), pc(s.tri2));
-  std::printf("  pace (slow < 100 BPM) per hop: tracker %.1f %%, corrected %.1f %%; by item majority (%zu): tracker %zu, "
-              "corrected %zu\n",
-              pc(s.raw_pace), pc(s.cor_pace), s.items, s.raw_items, s.cor_items);
+  const auto pc = [&](std::size_t v) {
+    return 100.0 * static_cast<double>(v) / static_cast<double>(std::max<std::size_t>(1, s.n));
+  };
+  std::printf(
+      "%s: %zu hops; tracker ACC1 %.1f ACC2 %.1f; corrected ACC1 %.1f ACC2 %.1f; 3:2 only ACC1 "
+      "%.1f ACC2 %.1f\n",
+      what, s.n, pc(s.raw1), pc(s.raw2), pc(s.cor1), pc(s.cor2), pc(s.tri1), pc(s.tri2));
+  std::printf(
+      "  pace (slow < 100 BPM) per hop: tracker %.1f %%, corrected %.1f %%; by item majority "
+      "(%zu): tracker %zu, "
+      "corrected %zu\n",
+      pc(s.raw_pace), pc(s.cor_pace), s.items, s.raw_items, s.cor_items);
 }
 
 // What the gathered hops depend on besides the corpus: the analyzer's tempo front end. A cache
@@ -138,9 +150,11 @@ int levels_in_key = 0;  // how many --levels the cached hops were gathered at
 std::string cache_key() {
   const analysis::AnalyzerOptions o;
   char key[160];
-  std::snprintf(key, sizeof key, "tempo-octave hops v3: features %d, ensemble %d, model %d, kick %.3f, bass %.3f, levels %d",
-                analysis::kOctaveFeatures, o.beatnet_ensemble ? 1 : 0, o.beatnet_model, o.bass_onsets.kick_weight,
-                o.bass_onsets.bass_weight, levels_in_key);
+  std::snprintf(
+      key, sizeof key,
+      "tempo-octave hops v3: features %d, ensemble %d, model %d, kick %.3f, bass %.3f, levels %d",
+      analysis::kOctaveFeatures, o.beatnet_ensemble ? 1 : 0, o.beatnet_model,
+      o.bass_onsets.kick_weight, o.bass_onsets.bass_weight, levels_in_key);
   return key;
 }
 
@@ -153,7 +167,8 @@ void save_cache(const std::vector<ItemHops>& items, const std::string& file) {
   const auto put = [&](const auto& v) {
     const std::uint64_t n = v.size();
     o.write(reinterpret_cast<const char*>(&n), sizeof n);
-    o.write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(n * sizeof(v[0])));
+    o.write(reinterpret_cast<const char*>(v.data()),
+            static_cast<std::streamsize>(n * sizeof(v[0])));
   };
   const std::uint64_t n = items.size();
   o.write(reinterpret_cast<const char*>(&n), sizeof n);
@@ -196,7 +211,8 @@ std::optional<std::vector<ItemHops>> load_cache(const std::string& file, std::si
 }  // namespace
 
 void add_train_tempo_octave_command(CLI::App& app) {
-  auto* cmd = app.add_subcommand("train-tempo-octave", "Train the tempo-octave corrector on the corpus' training split");
+  auto* cmd = app.add_subcommand("train-tempo-octave",
+                                 "Train the tempo-octave corrector on the corpus' training split");
   static std::string corpus = "build/cache/audio-corpus", out = "models/tempo_octave.json", cache;
   static std::optional<std::string> models;
   static analysis::SoftmaxTrainOptions topt{1e-2f, 300, 0.5f, false};
@@ -204,10 +220,12 @@ void add_train_tempo_octave_command(CLI::App& app) {
   static bool use_embedding = true;
   static float smoothing = 0.3f;
   static std::vector<float> levels{-45, -35, -25, -15};
-  cmd->add_option("--levels", levels, "Integrated loudnesses (LUFS) to gather each item at once more, one per item "
-                                      "(as train-music-type); none: as rendered only")
+  cmd->add_option("--levels", levels,
+                  "Integrated loudnesses (LUFS) to gather each item at once more, one per item "
+                  "(as train-music-type); none: as rendered only")
       ->delimiter(',');
-  cmd->add_option("--corpus", corpus, "Corpus folder holding manifest.json (scripts/make_audio_corpus.sh)");
+  cmd->add_option("--corpus", corpus,
+                  "Corpus folder holding manifest.json (scripts/make_audio_corpus.sh)");
   cmd->add_option("-o,--out", out, "Corrector weights to write (JSON)");
   cmd->add_option("--models", models, "Pretrained weights folder (YAMNet, BeatNet)");
   cmd->add_option("--iterations", topt.iterations, "Gradient steps");
@@ -215,7 +233,8 @@ void add_train_tempo_octave_command(CLI::App& app) {
   cmd->add_option("--stride", stride, "Train on every n-th hop (neighbours are near copies)");
   cmd->add_option("--smoothing", smoothing, "EMA weight of the newest hop's probabilities");
   cmd->add_option("--jobs", jobs, "Items analysed in parallel");
-  cmd->add_option("--embedding", use_embedding, "Use the YAMNet embedding (off: its weights stay 0)");
+  cmd->add_option("--embedding", use_embedding,
+                  "Use the YAMNet embedding (off: its weights stay 0)");
   cmd->add_option("--cache", cache, "Keep the gathered hops in this file and reuse them");
   cmd->callback([] {
     const auto all = analysis::load_corpus(std::filesystem::path(corpus) / "manifest.json");
@@ -233,7 +252,8 @@ void add_train_tempo_octave_command(CLI::App& app) {
         items[k] = collect(train[k], m);
         if (levels.empty()) return;
         const ItemHops more = collect(train[k], m, extra_level(train[k], levels));
-        items[k].features.insert(items[k].features.end(), more.features.begin(), more.features.end());
+        items[k].features.insert(items[k].features.end(), more.features.begin(),
+                                 more.features.end());
         items[k].bpm.insert(items[k].bpm.end(), more.bpm.begin(), more.bpm.end());
         items[k].truth.insert(items[k].truth.end(), more.truth.begin(), more.truth.end());
       });
@@ -242,7 +262,8 @@ void add_train_tempo_octave_command(CLI::App& app) {
     if (!use_embedding)
       for (auto& h : items)
         for (std::size_t i = 0; i < h.bpm.size(); ++i)
-          std::fill_n(h.features.begin() + static_cast<std::ptrdiff_t>(i * kF + analysis::kOctaveExtraFeatures),
+          std::fill_n(h.features.begin() +
+                          static_cast<std::ptrdiff_t>(i * kF + analysis::kOctaveExtraFeatures),
                       kF - analysis::kOctaveExtraFeatures, 0.f);
     std::vector<std::size_t> fit_part, check_part, every;
     // The check part is a quarter of the style families, so a style's other tempo never sits
@@ -260,13 +281,22 @@ void add_train_tempo_octave_command(CLI::App& app) {
     Score cv;
     for (std::uint32_t q = 0; q < 4; ++q) {
       std::vector<std::size_t> in, out_part;
-      for (std::size_t k = 0; k < items.size(); ++k) (analysis::family_hash(train[k]) % 4 == q ? out_part : in).push_back(k);
+      for (std::size_t k = 0; k < items.size(); ++k)
+        (analysis::family_hash(train[k]) % 4 == q ? out_part : in).push_back(k);
       auto cq = fit(items, in, stride, topt, nullptr);
       cq.smoothing = smoothing;
       const Score sq = evaluate(items, out_part, cq);
-      for (auto [a, b] : {std::pair{&cv.n, sq.n}, {&cv.raw1, sq.raw1}, {&cv.raw2, sq.raw2}, {&cv.cor1, sq.cor1},
-                          {&cv.cor2, sq.cor2}, {&cv.tri1, sq.tri1}, {&cv.tri2, sq.tri2}, {&cv.raw_pace, sq.raw_pace},
-                          {&cv.cor_pace, sq.cor_pace}, {&cv.items, sq.items}, {&cv.raw_items, sq.raw_items},
+      for (auto [a, b] : {std::pair{&cv.n, sq.n},
+                          {&cv.raw1, sq.raw1},
+                          {&cv.raw2, sq.raw2},
+                          {&cv.cor1, sq.cor1},
+                          {&cv.cor2, sq.cor2},
+                          {&cv.tri1, sq.tri1},
+                          {&cv.tri2, sq.tri2},
+                          {&cv.raw_pace, sq.raw_pace},
+                          {&cv.cor_pace, sq.cor_pace},
+                          {&cv.items, sq.items},
+                          {&cv.raw_items, sq.raw_items},
                           {&cv.cor_items, sq.cor_items}})
         *a += b;
     }
@@ -275,10 +305,11 @@ void add_train_tempo_octave_command(CLI::App& app) {
     c.smoothing = smoothing;
     const Score s = evaluate(items, every, c);
     print("all train items (fit on them)", s);
-    c.trained_on = "dancecraft train-tempo-octave on " + std::to_string(items.size()) + " training music items (" +
-                   std::to_string(rows) + " labelled hops, stride " + std::to_string(stride) +
-                   ") of the corpus made by scripts/make_audio_corpus.sh; " + std::to_string(topt.iterations) +
-                   " iterations, l2 " + std::to_string(topt.l2) +
+    c.trained_on = "dancecraft train-tempo-octave on " + std::to_string(items.size()) +
+                   " training music items (" + std::to_string(rows) + " labelled hops, stride " +
+                   std::to_string(stride) +
+                   ") of the corpus made by scripts/make_audio_corpus.sh; " +
+                   std::to_string(topt.iterations) + " iterations, l2 " + std::to_string(topt.l2) +
                    (use_embedding ? "" : "; the YAMNet embedding not used (its weights are 0)");
     analysis::save_tempo_octave(c, out);
     std::printf("wrote %s\n", out.c_str());

@@ -8,13 +8,13 @@
 #include <iostream>
 #include <optional>
 
+#include "dancecraft/analysis/bass_onsets.hpp"
 #include "dancecraft/analysis/beat_dbn.hpp"
 #include "dancecraft/analysis/beatnet.hpp"
 #include "dancecraft/analysis/energy.hpp"
 #include "dancecraft/analysis/meter.hpp"
 #include "dancecraft/analysis/music_type.hpp"
 #include "dancecraft/analysis/tempo_octave.hpp"
-#include "dancecraft/analysis/bass_onsets.hpp"
 #include "dancecraft/analysis/tempo_tracker.hpp"
 #include "dancecraft/analysis/yamnet.hpp"
 #include "dancecraft/audio/decode.hpp"
@@ -31,15 +31,20 @@ struct AnalyzerModels {
   std::optional<TempoOctaveCorrector> octave;
 };
 
-std::filesystem::path default_tempo_octave() { return std::filesystem::path(DANCECRAFT_REPO_MODELS) / "tempo_octave.json"; }
+std::filesystem::path default_tempo_octave() {
+  return std::filesystem::path(DANCECRAFT_REPO_MODELS) / "tempo_octave.json";
+}
 
-std::filesystem::path default_music_type_head() { return std::filesystem::path(DANCECRAFT_REPO_MODELS) / "music_type_head.json"; }
+std::filesystem::path default_music_type_head() {
+  return std::filesystem::path(DANCECRAFT_REPO_MODELS) / "music_type_head.json";
+}
 
 std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem::path& models_dir,
                                                            const std::filesystem::path& head_file) {
   auto m = std::make_shared<AnalyzerModels>();
   m->yamnet.emplace(models_dir / "yamnet" / "yamnet.safetensors");
-  for (int i = 0; i < 3; ++i) m->beatnet[static_cast<std::size_t>(i)].emplace(BeatNetModel::file_in(models_dir, i + 1));
+  for (int i = 0; i < 3; ++i)
+    m->beatnet[static_cast<std::size_t>(i)].emplace(BeatNetModel::file_in(models_dir, i + 1));
   // The repository's tempo-octave corrector: missing = no correction; damaged = a warning and
   // no correction.
   if (const auto oct = default_tempo_octave(); std::filesystem::exists(oct)) {
@@ -66,7 +71,8 @@ std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem
   return m;
 }
 
-std::shared_ptr<const AnalyzerModels> load_analyzer_models(const std::filesystem::path& models_dir) {
+std::shared_ptr<const AnalyzerModels> load_analyzer_models(
+    const std::filesystem::path& models_dir) {
   return load_analyzer_models(models_dir, {});
 }
 
@@ -127,13 +133,13 @@ struct Analyzer::State {
   AnalyzerOptions options;
   double rate;
   std::size_t hop_samples;
-  std::size_t in_hop = 0;       // input samples of the current hop so far
+  std::size_t in_hop = 0;  // input samples of the current hop so far
   std::size_t total_in = 0;
   std::size_t hops = 0;
   double hop_square_sum = 0;
   audio::SampleHealth health;
 
-  std::vector<float> chunk;     // sanitised copy of the pushed block
+  std::vector<float> chunk;  // sanitised copy of the pushed block
   EnergyMeter energy;
   audio::StreamResampler to16, to22;
   std::vector<float> out16, out22;
@@ -187,11 +193,11 @@ struct Analyzer::State {
   std::array<BeatNetState, 3> lstm;  // one per BeatNet model
   BeatNetOutput bout;
   std::vector<float> frames;
-  std::vector<float> activation;      // beat + downbeat, per frame
+  std::vector<float> activation;  // beat + downbeat, per frame
   std::vector<float> act_beat, act_down, act_kick, act_bass;
   TempoTracker tempo;
   MeterTracker meter;  // beats to the bar, on the tracker's grid
-  BassOnsets bass;  // kick and bass onsets added to the beat activation the tracker combs
+  BassOnsets bass;     // kick and bass onsets added to the beat activation the tracker combs
   std::array<float, 10> hop_peaks{};  // per-hop activation peaks over the last 3 s
 
   // The paper's method: the last 3 s of (beat, downbeat) activations for the DBN.
@@ -206,17 +212,24 @@ struct Analyzer::State {
 
   double cpu_since_hop = 0;
   std::vector<float> last_features;
-  std::vector<float> octave_features = std::vector<float>(static_cast<std::size_t>(kOctaveFeatures), 0.f);
+  std::vector<float> octave_features =
+      std::vector<float>(static_cast<std::size_t>(kOctaveFeatures), 0.f);
   std::array<float, kOctaveMultipliers.size()> octave_p{};
   TempoOctaveSmoother octave_smoother;
   float raw_bpm = 0;
 
   State(std::shared_ptr<const AnalyzerModels> m, double r, AnalyzerOptions o)
-      : models(std::move(m)), options(o), rate(r),
+      : models(std::move(m)),
+        options(o),
+        rate(r),
         hop_samples(static_cast<std::size_t>(std::lround(r * kHopSeconds))),
-        energy(r, kWindowSeconds), to16(r, YamnetFrontend::kSampleRate), to22(r, BeatNetFeatures::kSampleRate),
-        ring16(YamnetFrontend::kPatchSamples, 0.f), patch_wave(YamnetFrontend::kPatchSamples, 0.f),
-        embedding_mean(YamnetOutput::kEmbedding, 0.f), bass(o.bass_onsets) {
+        energy(r, kWindowSeconds),
+        to16(r, YamnetFrontend::kSampleRate),
+        to22(r, BeatNetFeatures::kSampleRate),
+        ring16(YamnetFrontend::kPatchSamples, 0.f),
+        patch_wave(YamnetFrontend::kPatchSamples, 0.f),
+        embedding_mean(YamnetOutput::kEmbedding, 0.f),
+        bass(o.bass_onsets) {
     for (auto& e : past_embeddings) e.assign(YamnetOutput::kEmbedding, 0.f);
     for (auto& e : unheard_embeddings) e.assign(YamnetOutput::kEmbedding, 0.f);
     act_ring.assign(2 * 150, 0.f);
@@ -258,8 +271,8 @@ struct Analyzer::State {
     const std::size_t n = frames.size() / BeatNetFeatures::kFeatures;
     const auto primary = static_cast<std::size_t>(std::clamp(options.beatnet_model, 1, 3) - 1);
     for (std::size_t f = 0; f < n; ++f) {
-      const std::span<const float, BeatNetModel::kInput> in(frames.data() + f * BeatNetFeatures::kFeatures,
-                                                            BeatNetModel::kInput);
+      const std::span<const float, BeatNetModel::kInput> in(
+          frames.data() + f * BeatNetFeatures::kFeatures, BeatNetModel::kInput);
       models->beatnet[primary]->step(in, lstm[primary], bout);
       const float beat = bout.softmax[0], down = bout.softmax[1];
       activation.push_back(beat + down);
@@ -268,7 +281,8 @@ struct Analyzer::State {
       act_ring[2 * slot + 1] = down;
       // The tracker's input: the ensemble's mean, plus the kick and bass onsets.
       float mean_beat = beat, mean_down = down;
-      if (options.beatnet_ensemble && options.tempo_method == TempoMethod::kComb) {  // the DBN reads model 1
+      if (options.beatnet_ensemble &&
+          options.tempo_method == TempoMethod::kComb) {  // the DBN reads model 1
         for (std::size_t k = 0; k < lstm.size(); ++k) {
           if (k == primary) continue;
           models->beatnet[k]->step(in, lstm[k], bout);
@@ -313,7 +327,8 @@ struct Analyzer::State {
       fast_scores[c] += kFastAlpha * (yout.scores[c] - fast_scores[c]);
       slow_scores[c] += kSlowAlpha * (yout.scores[c] - slow_scores[c]);
     }
-    std::copy(yout.embedding.begin(), yout.embedding.end(), past_embeddings[yamnet_runs % kNoveltyRing].begin());
+    std::copy(yout.embedding.begin(), yout.embedding.end(),
+              past_embeddings[yamnet_runs % kNoveltyRing].begin());
     {
       auto& u = unheard_embeddings[yamnet_runs % kUnheardRing];
       std::copy(yout.embedding.begin(), yout.embedding.end(), u.begin());
@@ -324,11 +339,14 @@ struct Analyzer::State {
     ++yamnet_runs;
     // The head sees the mean of the newest two patches (1.3 s of audio; the first one twice).
     const std::vector<float>& e0 = past_embeddings[(yamnet_runs - 1) % kNoveltyRing];
-    const std::vector<float>& e1 = past_embeddings[(yamnet_runs - (yamnet_runs >= 2 ? 2 : 1)) % kNoveltyRing];
-    for (std::size_t i = 0; i < embedding_mean.size(); ++i) embedding_mean[i] = 0.5f * (e0[i] + e1[i]);
+    const std::vector<float>& e1 =
+        past_embeddings[(yamnet_runs - (yamnet_runs >= 2 ? 2 : 1)) % kNoveltyRing];
+    for (std::size_t i = 0; i < embedding_mean.size(); ++i)
+      embedding_mean[i] = 0.5f * (e0[i] + e1[i]);
     // Novelty: that mean against the mean of ten patches that ended before those two began
     // (6 to 15 hops back: 4.5 s to 1.5 s ago).
-    if (yamnet_runs >= kNoveltyRing) novelty = static_cast<float>(distance_to_past(embedding_mean, 6, kNoveltyRing));
+    if (yamnet_runs >= kNoveltyRing)
+      novelty = static_cast<float>(distance_to_past(embedding_mean, 6, kNoveltyRing));
     cut_score = song_cut_score();
   }
 
@@ -338,7 +356,8 @@ struct Analyzer::State {
     double dot = 0, a = 0, b = 0;
     for (std::size_t i = 0; i < now.size(); ++i) {
       float ref = 0;
-      for (std::size_t k = first; k <= last; ++k) ref += past_embeddings[(yamnet_runs - k) % kNoveltyRing][i];
+      for (std::size_t k = first; k <= last; ++k)
+        ref += past_embeddings[(yamnet_runs - k) % kNoveltyRing][i];
       dot += static_cast<double>(now[i]) * ref;
       a += static_cast<double>(now[i]) * now[i];
       b += static_cast<double>(ref) * ref;
@@ -371,11 +390,12 @@ struct Analyzer::State {
     }
     for (float& v : slot) v /= static_cast<float>(std::max<std::size_t>(1, frames_in_patch - from));
     if (yamnet_runs < 14) return -1.f;
-    const double embedding_distance = distance_to_past(past_embeddings[(yamnet_runs - 1) % kNoveltyRing], 5, 14);
+    const double embedding_distance =
+        distance_to_past(past_embeddings[(yamnet_runs - 1) % kNoveltyRing], 5, 14);
     double z = 0;
     for (std::size_t band = 0; band < YamnetFrontend::kBands; ++band) {
-      const double newest =
-          0.5 * (past_mel[(yamnet_runs - 1) % kNoveltyRing][band] + past_mel[(yamnet_runs - 2) % kNoveltyRing][band]);
+      const double newest = 0.5 * (past_mel[(yamnet_runs - 1) % kNoveltyRing][band] +
+                                   past_mel[(yamnet_runs - 2) % kNoveltyRing][band]);
       double m = 0, q = 0;
       for (std::size_t k = 4; k <= 13; ++k) {
         const double v = past_mel[(yamnet_runs - k) % kNoveltyRing][band];
@@ -424,16 +444,19 @@ struct Analyzer::State {
     const float bpm = grid_bpm[then];
     const double last_beat = grid_last_beat[then];
     const long lo = static_cast<long>(grid_frames[then]), hi = static_cast<long>(comb_frames);
-    if (bpm <= 0 || last_beat <= 0 || hi - lo < 5 || hi - lo >= static_cast<long>(kCombRing)) return 0;
+    if (bpm <= 0 || last_beat <= 0 || hi - lo < 5 || hi - lo >= static_cast<long>(kCombRing))
+      return 0;
     const double period = 60.0 / bpm * BeatNetFeatures::kFps;
     const double anchor = last_beat * BeatNetFeatures::kFps;
     const auto comb = [&](double a) {
       double sum = 0;
       int n = 0;
-      for (double g = a + std::ceil((static_cast<double>(lo) - a) / period) * period; g < static_cast<double>(hi); g += period) {
+      for (double g = a + std::ceil((static_cast<double>(lo) - a) / period) * period;
+           g < static_cast<double>(hi); g += period) {
         const long c = std::lround(g);
         float peak = 0;
-        for (long f = std::max(lo, c - kCutBeatTolerance); f < std::min(hi, c + kCutBeatTolerance + 1); ++f)
+        for (long f = std::max(lo, c - kCutBeatTolerance);
+             f < std::min(hi, c + kCutBeatTolerance + 1); ++f)
           peak = std::max(peak, comb_ring[static_cast<std::size_t>(f) % kCombRing]);
         sum += peak;
         ++n;
@@ -462,7 +485,8 @@ struct Analyzer::State {
       act_window[2 * i + 1] = act_ring[2 * slot + 1];
     }
     const double t0 = static_cast<double>(act_frames - have) / BeatNetFeatures::kFps;
-    const DbnWindowTempo w = dbn_window_tempo(act_window, t0, /*bars=*/true, dbn_options, dbn, dbn_scratch);
+    const DbnWindowTempo w =
+        dbn_window_tempo(act_window, t0, /*bars=*/true, dbn_options, dbn, dbn_scratch);
     const float window_bpm = w.bpm;
     if (w.bpm > 0) est.last_beat_s = w.last_beat_s;
     dbn_tempi[dbn_count++ % dbn_tempi.size()] = window_bpm;
@@ -470,7 +494,8 @@ struct Analyzer::State {
     for (std::size_t i = 0; i < std::min(dbn_count, dbn_tempi.size()); ++i)
       if (dbn_tempi[i] > 0) recent.push_back(dbn_tempi[i]);
     if (recent.empty()) return est;
-    std::nth_element(recent.begin(), recent.begin() + static_cast<std::ptrdiff_t>(recent.size() / 2), recent.end());
+    std::nth_element(recent.begin(),
+                     recent.begin() + static_cast<std::ptrdiff_t>(recent.size() / 2), recent.end());
     est.bpm = recent[recent.size() / 2];
     est.raw_bpm = window_bpm;
     est.confidence = static_cast<float>(recent.size()) / static_cast<float>(dbn_tempi.size());
@@ -487,7 +512,11 @@ struct Analyzer::State {
     d.bad_samples = health.non_finite;
     d.clipped_fraction = static_cast<float>(health.clipped_fraction());
 
-    const float hop_db = 10.f * std::log10(static_cast<float>(2.0 * hop_square_sum / static_cast<double>(std::max<std::size_t>(1, in_hop))) + 1e-12f);
+    const float hop_db =
+        10.f *
+        std::log10(static_cast<float>(2.0 * hop_square_sum /
+                                      static_cast<double>(std::max<std::size_t>(1, in_hop))) +
+                   1e-12f);
     TempoEstimate t = tempo.update(d.time_s);
     if (options.tempo_method == TempoMethod::kDbnWindow) t = dbn_tempo(d.time_s);
     // BeatNet finds faint "beats" in room tone; silence has no tempo, and the next song must
@@ -526,7 +555,8 @@ struct Analyzer::State {
       run_yamnet();
       // The newest patch began 0.975 s ago and is wholly new: the boundary is placed there.
       if (novelty >= kNoveltyBoundary && before < kNoveltyBoundary && before >= 0)
-        tempo.mark_boundary(d.time_s - static_cast<double>(YamnetFrontend::kPatchSamples) / YamnetFrontend::kSampleRate);
+        tempo.mark_boundary(d.time_s - static_cast<double>(YamnetFrontend::kPatchSamples) /
+                                           YamnetFrontend::kSampleRate);
     }
 
     // The tempo-octave corrector (tempo_octave.hpp) on the comb tracker's tempo: the tracker
@@ -544,7 +574,8 @@ struct Analyzer::State {
       analysis::tempo_octave_features(tempo, oi, octave_features);
       if (t.bpm <= 0) {
         octave_smoother.reset();
-      } else if ((options.tempo_octave || (options.pace_from_octave && have_scores)) && models->octave) {
+      } else if ((options.tempo_octave || (options.pace_from_octave && have_scores)) &&
+                 models->octave) {
         // Pace from the corrector only while YAMNet runs, as bench_musictype measured it (the
         // shipped corrector no longer reads the embedding, but was chosen in that setting).
         models->octave->model.predict(octave_features, octave_p);
@@ -585,7 +616,8 @@ struct Analyzer::State {
     } else if (hop_db < kSilentHopDb) {
       m.reason = NoneReason::kSilence;
     } else if (have_scores) {
-      m = decide_music_type(fast_scores, in, models->head ? &*models->head : nullptr, options.music_type_method);
+      m = decide_music_type(fast_scores, in, models->head ? &*models->head : nullptr,
+                            options.music_type_method);
     } else {
       // Without YAMNet: music when there is a clear beat, slow/fast by tempo.
       std::array<float, 521> s{};
@@ -595,7 +627,8 @@ struct Analyzer::State {
     d.type = m.type;
     d.reason = m.reason;
     d.type_probability = m.probability;
-    if (d.type == MusicType::kNone) d.tempo_confidence *= d.type_probability[1] + d.type_probability[2];
+    if (d.type == MusicType::kNone)
+      d.tempo_confidence *= d.type_probability[1] + d.type_probability[2];
     d.novelty = novelty;
     d.cut_score = cut_score;
     // The song-cut evidence (docs/analysis.md "Song cuts"): undefined until cut_score is.
@@ -603,8 +636,8 @@ struct Analyzer::State {
     cut_evidences[0] = kNoEvidence;
     if (cut_score >= 0) {
       cut_evidences[0] = kCutWeightEmbedding * embedding_view + kCutWeightMel * mel_view +
-                         kCutWeightUnheard * unheard_view + kCutWeightBeats2 * beats2 + kCutWeightBeats3 * beats3 -
-                         kCutOffset;
+                         kCutWeightUnheard * unheard_view + kCutWeightBeats2 * beats2 +
+                         kCutWeightBeats3 * beats3 - kCutOffset;
       cut_terms = {cut_evidences[0], embedding_view, mel_view, unheard_view, beats2, beats3};
     } else {
       cut_terms = {};
@@ -627,8 +660,10 @@ struct Analyzer::State {
     if (have_scores) {
       d.music_score = fast_scores[kYamnetMusic];
       d.speech_score = fast_scores[kYamnetSpeech];
-      for (std::size_t g = 0; g < kGenreClasses.size(); ++g) d.genre[g] = slow_scores[static_cast<std::size_t>(kGenreClasses[g])];
-      for (std::size_t g = 0; g < kMoodClasses.size(); ++g) d.mood[g] = slow_scores[static_cast<std::size_t>(kMoodClasses[g])];
+      for (std::size_t g = 0; g < kGenreClasses.size(); ++g)
+        d.genre[g] = slow_scores[static_cast<std::size_t>(kGenreClasses[g])];
+      for (std::size_t g = 0; g < kMoodClasses.size(); ++g)
+        d.mood[g] = slow_scores[static_cast<std::size_t>(kMoodClasses[g])];
     }
 
     ++hops;
@@ -640,10 +675,12 @@ struct Analyzer::State {
   }
 };
 
-Analyzer::Analyzer(std::shared_ptr<const AnalyzerModels> models, double input_rate, AnalyzerOptions options) {
+Analyzer::Analyzer(std::shared_ptr<const AnalyzerModels> models, double input_rate,
+                   AnalyzerOptions options) {
   if (!models) fail("Analyzer", "no models loaded");
   if (!(input_rate >= 8000 && input_rate <= 192000))
-    fail("Analyzer", "input sample rate " + std::to_string(input_rate) + " Hz is outside 8000..192000");
+    fail("Analyzer",
+         "input sample rate " + std::to_string(input_rate) + " Hz is outside 8000..192000");
   state_ = std::make_unique<State>(std::move(models), input_rate, options);
 }
 
@@ -681,7 +718,8 @@ std::size_t Analyzer::push(std::span<const float> samples, std::vector<Descripto
 }
 
 std::vector<Descriptor> analyze_samples(std::span<const float> mono, double rate,
-                                        std::shared_ptr<const AnalyzerModels> models, AnalyzerOptions options) {
+                                        std::shared_ptr<const AnalyzerModels> models,
+                                        AnalyzerOptions options) {
   Analyzer analyzer(std::move(models), rate, options);
   std::vector<Descriptor> out;
   out.reserve(static_cast<std::size_t>(static_cast<double>(mono.size()) / rate / kHopSeconds) + 1);
@@ -692,7 +730,8 @@ std::vector<Descriptor> analyze_samples(std::span<const float> mono, double rate
   return out;
 }
 
-std::vector<Descriptor> analyze_file(const std::filesystem::path& path, std::shared_ptr<const AnalyzerModels> models,
+std::vector<Descriptor> analyze_file(const std::filesystem::path& path,
+                                     std::shared_ptr<const AnalyzerModels> models,
                                      AnalyzerOptions options) {
   const audio::AudioBuffer buffer = audio::decode_file(path);
   return analyze_samples(audio::to_mono(buffer), buffer.sample_rate, std::move(models), options);

@@ -8,8 +8,8 @@
 // madmom's generic sparse Viterbi walks ~13k + ~6k edges per frame and stores a back-pointer for
 // every state; here the fixed s - 1 edges are one vectorised shifted add, only the first states
 // of the blocks (42 per beat) take a max (vectorised over the tempo band), and no back-pointers
-// are stored: s - 1 is implied, and the tempo steps are redone when back-tracking. The arithmetic is
-// madmom's: double log-probabilities, densities computed in float as numpy does on BeatNet's
+// are stored: s - 1 is implied, and the tempo steps are redone when back-tracking. The arithmetic
+// is madmom's: double log-probabilities, densities computed in float as numpy does on BeatNet's
 // float32 activations, ties to the lowest predecessor (its CSR rows are sorted).
 #include "dancecraft/analysis/beat_dbn.hpp"
 
@@ -53,12 +53,12 @@ std::vector<int> beat_intervals(double min_interval, double max_interval, int nu
 // One bar-pointer HMM (num_beats = 1 with `downbeat_category` false is madmom's beat-only model).
 struct BarHmm {
   int num_beats = 0;
-  int num_intervals = 0;            // K
-  std::vector<int> iv;              // K periods
-  std::vector<int> off;             // K + 1 block offsets inside one beat
-  int per_beat = 0;                 // S = sum of periods
-  int num_states = 0;               // B * S
-  std::vector<std::uint8_t> cat;    // observation pointer per state: 0 none, 1 beat, 2 downbeat
+  int num_intervals = 0;               // K
+  std::vector<int> iv;                 // K periods
+  std::vector<int> off;                // K + 1 block offsets inside one beat
+  int per_beat = 0;                    // S = sum of periods
+  int num_states = 0;                  // B * S
+  std::vector<std::uint8_t> cat;       // observation pointer per state: 0 none, 1 beat, 2 downbeat
   std::vector<std::int32_t> first_id;  // b * K + k for the first state of block (b, k), else -1
   std::vector<std::int32_t> beat_rest, downbeat_rest;  // non-first states with cat 1 / cat 2
   // Tempo transitions last(b - 1, p) -> first(b, q): log prob in tlog[p * K + q] (-inf where
@@ -103,9 +103,12 @@ BarHmm build_hmm(int num_beats, const DbnOptions& o, bool downbeat_category) {
           c = 1;
         }
         h.cat[static_cast<std::size_t>(s)] = c;
-        if (j == 0) h.first_id[static_cast<std::size_t>(s)] = b * h.num_intervals + k;
-        else if (c == 1) h.beat_rest.push_back(s);
-        else if (c == 2) h.downbeat_rest.push_back(s);
+        if (j == 0)
+          h.first_id[static_cast<std::size_t>(s)] = b * h.num_intervals + k;
+        else if (c == 1)
+          h.beat_rest.push_back(s);
+        else if (c == 2)
+          h.downbeat_rest.push_back(s);
       }
     }
   }
@@ -154,19 +157,22 @@ struct DbnWorkspace::Impl {
   std::vector<float> beat_acts;  // beat + downbeat, T
   std::vector<double> dens;      // T x 3 log densities
   std::vector<double> prev, cur;
-  std::vector<double> last_vals;  // T x B x K: prev[last(b - 1, p)] at each frame (for back-tracking)
+  std::vector<double>
+      last_vals;  // T x B x K: prev[last(b - 1, p)] at each frame (for back-tracking)
   std::vector<double> first_max;  // K
   std::vector<int> path, best_path;
 
   void ensure(const DbnOptions& o) {
     if (built && o == options) return;
-    if (!(o.fps > 0) || !(o.min_bpm > 0) || !(o.max_bpm >= o.min_bpm) || !(o.observation_lambda > 1) ||
-        !(o.transition_lambda > 0) || !std::isfinite(o.threshold))
-      fail("beat dbn", "invalid options (need fps, min_bpm > 0, max_bpm >= min_bpm, lambdas > 0 / > 1)");
+    if (!(o.fps > 0) || !(o.min_bpm > 0) || !(o.max_bpm >= o.min_bpm) ||
+        !(o.observation_lambda > 1) || !(o.transition_lambda > 0) || !std::isfinite(o.threshold))
+      fail("beat dbn",
+           "invalid options (need fps, min_bpm > 0, max_bpm >= min_bpm, lambdas > 0 / > 1)");
     built = false;
     bar.clear();
     for (int b : o.beats_per_bar) {
-      if (b < 1 || b > 64) fail("beat dbn", "beats_per_bar must be 1..64, got " + std::to_string(b));
+      if (b < 1 || b > 64)
+        fail("beat dbn", "beats_per_bar must be 1..64, got " + std::to_string(b));
       bar.push_back(build_hmm(b, o, true));
     }
     beat = build_hmm(1, o, false);
@@ -183,7 +189,8 @@ struct DbnWorkspace::Impl {
     using Arr = Eigen::Array<double, Eigen::Dynamic, 1>;
     const auto n = static_cast<std::size_t>(h.num_states);
     const int k_count = h.num_intervals;
-    const std::size_t firsts = static_cast<std::size_t>(h.num_beats) * static_cast<std::size_t>(k_count);
+    const std::size_t firsts =
+        static_cast<std::size_t>(h.num_beats) * static_cast<std::size_t>(k_count);
     prev.assign(n, std::log(1.0 / static_cast<double>(n)));  // uniform initial distribution
     cur.resize(n);
     first_max.resize(static_cast<std::size_t>(k_count));
@@ -194,8 +201,10 @@ struct DbnWorkspace::Impl {
       // Same-tempo moves s - 1 -> s (log 1 = 0); the first states are overwritten below.
       Eigen::Map<Arr>(cur.data() + 1, static_cast<Eigen::Index>(n - 1)) =
           Eigen::Map<const Arr>(prev.data(), static_cast<Eigen::Index>(n - 1)) + d[0];
-      for (std::int32_t s : h.beat_rest) cur[static_cast<std::size_t>(s)] = prev[static_cast<std::size_t>(s) - 1] + d[1];
-      for (std::int32_t s : h.downbeat_rest) cur[static_cast<std::size_t>(s)] = prev[static_cast<std::size_t>(s) - 1] + d[2];
+      for (std::int32_t s : h.beat_rest)
+        cur[static_cast<std::size_t>(s)] = prev[static_cast<std::size_t>(s) - 1] + d[1];
+      for (std::int32_t s : h.downbeat_rest)
+        cur[static_cast<std::size_t>(s)] = prev[static_cast<std::size_t>(s) - 1] + d[2];
       double* lv_t = last_vals.data() + static_cast<std::size_t>(t) * firsts;
       for (int b = 0; b < h.num_beats; ++b) {
         const int pb = (b + h.num_beats - 1) % h.num_beats;
@@ -203,8 +212,10 @@ struct DbnWorkspace::Impl {
         fm.setConstant(kNegInf);
         for (int p = 0; p < k_count; ++p) {
           const double v = lv[p] = prev[static_cast<std::size_t>(h.last_state(pb, p))];
-          const int lo = h.tlo[static_cast<std::size_t>(p)], len = h.thi[static_cast<std::size_t>(p)] - lo;
-          const double* tl = h.tlog.data() + static_cast<std::size_t>(p) * static_cast<std::size_t>(k_count) + lo;
+          const int lo = h.tlo[static_cast<std::size_t>(p)],
+                    len = h.thi[static_cast<std::size_t>(p)] - lo;
+          const double* tl =
+              h.tlog.data() + static_cast<std::size_t>(p) * static_cast<std::size_t>(k_count) + lo;
           fm.segment(lo, len) = fm.segment(lo, len).max(Eigen::Map<const Arr>(tl, len) + v);
         }
         for (int q = 0; q < k_count; ++q) {
@@ -237,7 +248,9 @@ struct DbnWorkspace::Impl {
       double best = kNegInf;
       int arg = 0;
       for (int p = 0; p < k_count; ++p) {
-        const double v = lv[p] + h.tlog[static_cast<std::size_t>(p) * static_cast<std::size_t>(k_count) + static_cast<std::size_t>(q)];
+        const double v =
+            lv[p] + h.tlog[static_cast<std::size_t>(p) * static_cast<std::size_t>(k_count) +
+                           static_cast<std::size_t>(q)];
         if (v > best) {
           best = v;
           arg = p;
@@ -251,7 +264,8 @@ struct DbnWorkspace::Impl {
   // Clamps and validates T x 2 activations into `acts`; returns T.
   int load(std::span<const float> activations) {
     if (activations.size() % 2 != 0)
-      fail("beat dbn", "activations must be T x 2 (beat, downbeat), got " + std::to_string(activations.size()) + " values");
+      fail("beat dbn", "activations must be T x 2 (beat, downbeat), got " +
+                           std::to_string(activations.size()) + " values");
     if (activations.size() / 2 > static_cast<std::size_t>(std::numeric_limits<int>::max() / 4))
       fail("beat dbn", "too many frames");
     const int t_count = static_cast<int>(activations.size() / 2);
@@ -280,7 +294,8 @@ namespace {
 // madmom's threshold step: decode only rows first..last with a value >= threshold. madmom tests
 // `idx.any()` on the row indices, so when row 0 is the only one above the threshold it decodes
 // nothing; copied. Returns false if nothing is left (or all of it is zero).
-bool threshold_range(const float* v, int t_count, int cols, double threshold, int& first, int& count) {
+bool threshold_range(const float* v, int t_count, int cols, double threshold, int& first,
+                     int& count) {
   first = 0;
   count = t_count;
   if (threshold != 0) {
@@ -316,14 +331,16 @@ void corrected_beats(const BarHmm& h, const std::vector<int>& path, PeakOf peak_
       continue;
     }
     const int left = t;
-    while (t < t_count && h.cat[static_cast<std::size_t>(path[static_cast<std::size_t>(t)])] != 0) ++t;
+    while (t < t_count && h.cat[static_cast<std::size_t>(path[static_cast<std::size_t>(t)])] != 0)
+      ++t;
     emit(peak_of(left, t));
   }
 }
 
 }  // namespace
 
-DbnResult decode_downbeats(std::span<const float> activations, const DbnOptions& options, DbnWorkspace& workspace) {
+DbnResult decode_downbeats(std::span<const float> activations, const DbnOptions& options,
+                           DbnWorkspace& workspace) {
   DbnWorkspace::Impl& w = workspace.impl();
   w.ensure(options);
   const int t_all = w.load(activations);
@@ -380,13 +397,16 @@ DbnResult decode_downbeats(std::span<const float> activations, const DbnOptions&
   return r;
 }
 
-DbnResult decode_beats(std::span<const float> activations, const DbnOptions& options, DbnWorkspace& workspace) {
+DbnResult decode_beats(std::span<const float> activations, const DbnOptions& options,
+                       DbnWorkspace& workspace) {
   DbnWorkspace::Impl& w = workspace.impl();
   w.ensure(options);
   const int t_all = w.load(activations);
   w.beat_acts.resize(static_cast<std::size_t>(t_all));
   for (int t = 0; t < t_all; ++t)
-    w.beat_acts[static_cast<std::size_t>(t)] = std::min(1.0f, w.acts[2 * static_cast<std::size_t>(t)] + w.acts[2 * static_cast<std::size_t>(t) + 1]);
+    w.beat_acts[static_cast<std::size_t>(t)] =
+        std::min(1.0f, w.acts[2 * static_cast<std::size_t>(t)] +
+                           w.acts[2 * static_cast<std::size_t>(t) + 1]);
   DbnResult r;
   int first = 0, count = 0;
   if (!threshold_range(w.beat_acts.data(), t_all, 1, options.threshold, first, count)) return r;
@@ -418,7 +438,8 @@ DbnResult decode_beats(std::span<const float> activations, const DbnOptions& opt
       const int s = path[static_cast<std::size_t>(t)];
       for (int k = 0; k < h.num_intervals; ++k)
         if (s < h.off[static_cast<std::size_t>(k) + 1])
-          return (s - h.off[static_cast<std::size_t>(k)]) * (1.0 / h.iv[static_cast<std::size_t>(k)]);
+          return (s - h.off[static_cast<std::size_t>(k)]) *
+                 (1.0 / h.iv[static_cast<std::size_t>(k)]);
       return 0.0;
     };
     for (int t = 0; t < count; ++t) {

@@ -69,7 +69,8 @@ Filterbank build_filterbank() {
     const int s = fb.bins[b], c = fb.bins[b + 1], e = fb.bins[b + 2];
     std::vector<float> data(static_cast<std::size_t>(e - s));
     const double rise = 1.0 / (c - s), fall = -1.0 / (e - c);
-    for (int n = 0; n < c - s; ++n) data[static_cast<std::size_t>(n)] = static_cast<float>(n * rise);
+    for (int n = 0; n < c - s; ++n)
+      data[static_cast<std::size_t>(n)] = static_cast<float>(n * rise);
     for (int m = 0; m < e - c; ++m)
       data[static_cast<std::size_t>(c - s + m)] = static_cast<float>(m * fall + 1.0);
     float sum = 0.0f;
@@ -164,13 +165,15 @@ std::vector<float> BeatNetFeatures::filterbank_column_sums() {
   std::vector<float> sums;
   for (std::size_t b = 0; b + 1 < fb.offset.size(); ++b) {
     float s = 0.0f;
-    for (int i = fb.offset[b]; i < fb.offset[b + 1]; ++i) s += fb.weights[static_cast<std::size_t>(i)];
+    for (int i = fb.offset[b]; i < fb.offset[b + 1]; ++i)
+      s += fb.weights[static_cast<std::size_t>(i)];
     sums.push_back(s);
   }
   return sums;
 }
 
-void BeatNetFeatures::frame_features(const float* frame, float* prev_log, bool have_prev, float* out) {
+void BeatNetFeatures::frame_features(const float* frame, float* prev_log, bool have_prev,
+                                     float* out) {
   const auto& win = hann_window();
   for (int n = 0; n < kFrameLength; ++n) fft_->in[n] = frame[n] * win[static_cast<std::size_t>(n)];
   fftwf_execute_dft_r2c(fft_->plan, fft_->in, fft_->out);
@@ -182,7 +185,8 @@ void BeatNetFeatures::frame_features(const float* frame, float* prev_log, bool h
   for (int b = 0; b < kBands; ++b) {
     const float* w = fb.weights.data() + fb.offset[static_cast<std::size_t>(b)];
     const float* m = fft_->mag.data() + fb.start[static_cast<std::size_t>(b)];
-    const int width = fb.offset[static_cast<std::size_t>(b) + 1] - fb.offset[static_cast<std::size_t>(b)];
+    const int width =
+        fb.offset[static_cast<std::size_t>(b) + 1] - fb.offset[static_cast<std::size_t>(b)];
     float acc = 0.0f;
     for (int i = 0; i < width; ++i) acc += w[i] * m[i];
     const float l = std::log10(1.0f + acc);
@@ -205,7 +209,8 @@ void BeatNetFeatures::compute(std::span<const float> wave, std::vector<float>& o
     } else {
       for (int k = 0; k < kFrameLength; ++k) {
         const std::int64_t s = s0 + k;
-        frame[static_cast<std::size_t>(k)] = (s >= 0 && s < n) ? wave[static_cast<std::size_t>(s)] : 0.0f;
+        frame[static_cast<std::size_t>(k)] =
+            (s >= 0 && s < n) ? wave[static_cast<std::size_t>(s)] : 0.0f;
       }
       src = frame.data();
     }
@@ -237,7 +242,8 @@ void BeatNetFeatures::emit_ready(std::vector<float>& out_frames) {
   // Drop what no later frame needs, keeping the buffer's start at the next frame's start.
   const std::int64_t drop = next_frame_ * kHop - kHalf - buf_origin_;
   if (drop > 0) {
-    const auto d = static_cast<std::size_t>(std::min<std::int64_t>(drop, static_cast<std::int64_t>(buf_len_)));
+    const auto d =
+        static_cast<std::size_t>(std::min<std::int64_t>(drop, static_cast<std::int64_t>(buf_len_)));
     std::memmove(buf_.data(), buf_.data() + d, (buf_len_ - d) * sizeof(float));
     buf_len_ -= d;
     buf_origin_ += static_cast<std::int64_t>(d);
@@ -261,9 +267,11 @@ void BeatNetFeatures::flush(std::vector<float>& out_frames) {
   while (next_frame_ < frames) {
     // Pad with zeros up to the end of the next frame's window, as compute() does.
     const std::int64_t need = next_frame_ * kHop - kHalf + kFrameLength - buf_origin_;
-    const auto upto = static_cast<std::size_t>(std::min<std::int64_t>(need, static_cast<std::int64_t>(buf_.size())));
+    const auto upto = static_cast<std::size_t>(
+        std::min<std::int64_t>(need, static_cast<std::int64_t>(buf_.size())));
     if (upto > buf_len_) {
-      std::fill(buf_.begin() + static_cast<std::ptrdiff_t>(buf_len_), buf_.begin() + static_cast<std::ptrdiff_t>(upto), 0.0f);
+      std::fill(buf_.begin() + static_cast<std::ptrdiff_t>(buf_len_),
+                buf_.begin() + static_cast<std::ptrdiff_t>(upto), 0.0f);
       buf_len_ = upto;
     }
     const std::int64_t before = next_frame_;
@@ -271,7 +279,8 @@ void BeatNetFeatures::flush(std::vector<float>& out_frames) {
     if (next_frame_ == before) break;  // cannot happen: the window fits in the buffer
     // emit_ready may emit frames past the end when zero padding covers them; stop at `frames`.
     if (next_frame_ > frames) {
-      out_frames.resize(out_frames.size() - static_cast<std::size_t>((next_frame_ - frames) * kFeatures));
+      out_frames.resize(out_frames.size() -
+                        static_cast<std::size_t>((next_frame_ - frames) * kFeatures));
       next_frame_ = frames;
     }
   }

@@ -83,7 +83,8 @@ BeatNetModel::BeatNetModel(const std::filesystem::path& safetensors) {
     const std::string s = std::to_string(l);
     w->w_ih[l] = load_matrix(st, "lstm.weight_ih_l" + s, kG, kH);
     w->w_hh[l] = load_matrix(st, "lstm.weight_hh_l" + s, kG, kH);
-    w->bias[l] = load_vector(st, "lstm.bias_ih_l" + s, kG) + load_vector(st, "lstm.bias_hh_l" + s, kG);
+    w->bias[l] =
+        load_vector(st, "lstm.bias_ih_l" + s, kG) + load_vector(st, "lstm.bias_hh_l" + s, kG);
   }
   w->out_w = load_matrix(st, "linear.weight", kC, kH);
   w->out_b = load_vector(st, "linear.bias", kC);
@@ -101,7 +102,8 @@ BeatNetModel::BeatNetModel(BeatNetModel&&) noexcept = default;
 BeatNetModel& BeatNetModel::operator=(BeatNetModel&&) noexcept = default;
 
 std::filesystem::path BeatNetModel::file_in(const std::filesystem::path& models_dir, int model) {
-  if (model < 1 || model > 3) fail("beatnet", "model must be 1, 2 or 3, got " + std::to_string(model));
+  if (model < 1 || model > 3)
+    fail("beatnet", "model must be 1, 2 or 3, got " + std::to_string(model));
   return models_dir / "beatnet" / ("beatnet_model_" + std::to_string(model) + ".safetensors");
 }
 
@@ -123,7 +125,8 @@ void conv_pool(const std::array<float, 2 * kKernel>& w, const std::array<float, 
     for (int j = 0; j < kConvOut; ++j) acc[j] = std::max(acc[j], 0.0f);
     if (conv_relu) std::copy(acc, acc + kConvOut, conv_relu + o * kConvOut);
     // The odd tail value j = 262 has no partner and is dropped by the pool.
-    for (int j = 0; j < kPooled; ++j) pooled[o * kPooled + j] = std::max(acc[2 * j], acc[2 * j + 1]);
+    for (int j = 0; j < kPooled; ++j)
+      pooled[o * kPooled + j] = std::max(acc[2 * j], acc[2 * j + 1]);
   }
 }
 
@@ -150,8 +153,8 @@ void softmax3(const float* logits, float* out) {
 
 }  // namespace
 
-void BeatNetModel::step(std::span<const float, kInput> feature, BeatNetState& state, BeatNetOutput& out,
-                        BeatNetTrace* trace) const {
+void BeatNetModel::step(std::span<const float, kInput> feature, BeatNetState& state,
+                        BeatNetOutput& out, BeatNetTrace* trace) const {
   const Weights& w = *w_;
   alignas(32) float pooled[kFlat];
   alignas(32) float lin0[kH];
@@ -165,7 +168,8 @@ void BeatNetModel::step(std::span<const float, kInput> feature, BeatNetState& st
   for (int l = 0; l < 2; ++l) {
     g.noalias() = w.w_ih[l] * Eigen::Map<const Eigen::VectorXf>(in, kH);
     g += w.bias[l];
-    lstm_cell(g, w.w_hh[l], state.h[static_cast<std::size_t>(l)].data(), state.c[static_cast<std::size_t>(l)].data());
+    lstm_cell(g, w.w_hh[l], state.h[static_cast<std::size_t>(l)].data(),
+              state.c[static_cast<std::size_t>(l)].data());
     in = state.h[static_cast<std::size_t>(l)].data();
   }
   Eigen::Map<Eigen::Vector3f> lg(out.logits.data());
@@ -179,16 +183,18 @@ void BeatNetModel::step(std::span<const float, kInput> feature, BeatNetState& st
   }
 }
 
-void BeatNetModel::run(std::span<const float> features, BeatNetState& state, std::vector<float>& softmax_out,
-                       std::vector<float>* logits_out) const {
+void BeatNetModel::run(std::span<const float> features, BeatNetState& state,
+                       std::vector<float>& softmax_out, std::vector<float>* logits_out) const {
   BeatNetRunScratch scratch;
   run(features, state, softmax_out, logits_out, scratch);
 }
 
-void BeatNetModel::run(std::span<const float> features, BeatNetState& state, std::vector<float>& softmax_out,
-                       std::vector<float>* logits_out, BeatNetRunScratch& scratch) const {
+void BeatNetModel::run(std::span<const float> features, BeatNetState& state,
+                       std::vector<float>& softmax_out, std::vector<float>* logits_out,
+                       BeatNetRunScratch& scratch) const {
   if (features.size() % kIn != 0)
-    fail("beatnet", "feature count " + std::to_string(features.size()) + " is not a multiple of 272");
+    fail("beatnet",
+         "feature count " + std::to_string(features.size()) + " is not a multiple of 272");
   const auto t_count = static_cast<Eigen::Index>(features.size() / kIn);
   softmax_out.resize(static_cast<std::size_t>(t_count * kC));
   if (logits_out) logits_out->resize(static_cast<std::size_t>(t_count * kC));

@@ -13,11 +13,11 @@ namespace dancecraft::analysis {
 // so pushing costs O(samples) and reading O(1) with no drift from adding and subtracting floats.
 struct EnergyMeter::Impl {
   ebur128_state* r128 = nullptr;
-  std::size_t block = 0;            // samples per ring block
-  std::vector<double> ring;         // sums of squares of complete blocks
-  std::size_t head = 0;             // next ring slot to overwrite
-  std::size_t filled = 0;           // complete blocks in the ring
-  double current = 0;               // sum of squares of the block being filled
+  std::size_t block = 0;     // samples per ring block
+  std::vector<double> ring;  // sums of squares of complete blocks
+  std::size_t head = 0;      // next ring slot to overwrite
+  std::size_t filled = 0;    // complete blocks in the ring
+  double current = 0;        // sum of squares of the block being filled
   std::size_t current_n = 0;
   double ring_sum = 0;
 
@@ -31,7 +31,8 @@ EnergyMeter::EnergyMeter(double rate, double window_s) : impl_(std::make_unique<
   impl_->r128 = ebur128_init(1, static_cast<unsigned long>(std::lround(rate)), EBUR128_MODE_S);
   if (impl_->r128 == nullptr) fail("libebur128", "cannot create a loudness meter");
   // 30 blocks of 0.1 s make the 3 s window; the reading lags a block at most.
-  impl_->block = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(rate * window_s / 30)));
+  impl_->block =
+      std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(rate * window_s / 30)));
   impl_->ring.assign(30, 0.0);
 }
 
@@ -77,8 +78,10 @@ float EnergyMeter::loudness_lufs() const {
 }
 
 float integrated_loudness_lufs(std::span<const float> mono, double rate) {
-  if (!(rate >= 1000 && rate <= 768000)) fail("integrated_loudness_lufs", "sample rate out of range");
-  ebur128_state* r128 = ebur128_init(1, static_cast<unsigned long>(std::lround(rate)), EBUR128_MODE_I);
+  if (!(rate >= 1000 && rate <= 768000))
+    fail("integrated_loudness_lufs", "sample rate out of range");
+  ebur128_state* r128 =
+      ebur128_init(1, static_cast<unsigned long>(std::lround(rate)), EBUR128_MODE_I);
   if (r128 == nullptr) fail("libebur128", "cannot create a loudness meter");
   if (!mono.empty()) ebur128_add_frames_float(r128, mono.data(), mono.size());
   double lufs = -HUGE_VAL;

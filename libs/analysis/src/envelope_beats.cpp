@@ -34,7 +34,8 @@ std::vector<int> envelope_beats(std::span<const float> envelope, double fps, dou
       const int j = i + k;
       if (j < 0 || j >= n) continue;
       const double z = k * 32.0 / period;
-      local[static_cast<std::size_t>(i)] += std::exp(-0.5 * z * z) * onset[static_cast<std::size_t>(j)];
+      local[static_cast<std::size_t>(i)] +=
+          std::exp(-0.5 * z * z) * onset[static_cast<std::size_t>(j)];
     }
   // Forward pass: the best chain of beats ending at each frame.
   std::vector<double> cumulative(static_cast<std::size_t>(n), 0.0);
@@ -48,11 +49,13 @@ std::vector<int> envelope_beats(std::span<const float> envelope, double fps, dou
     const int hi = i - static_cast<int>(std::round(period / 2));
     for (int t = lo; t <= hi; ++t) {
       const double ratio = (i - t) / period;
-      const double score = cumulative[static_cast<std::size_t>(t)] - options.tightness * std::log(ratio) * std::log(ratio);
+      const double score = cumulative[static_cast<std::size_t>(t)] -
+                           options.tightness * std::log(ratio) * std::log(ratio);
       if (score > best) best = score, arg = t;
     }
     // Until the first real onset, a frame starts a chain of its own (librosa's first beat).
-    cumulative[static_cast<std::size_t>(i)] = local[static_cast<std::size_t>(i)] + (started && arg >= 0 ? best : 0.0);
+    cumulative[static_cast<std::size_t>(i)] =
+        local[static_cast<std::size_t>(i)] + (started && arg >= 0 ? best : 0.0);
     back[static_cast<std::size_t>(i)] = started ? arg : -1;
     if (!started && local[static_cast<std::size_t>(i)] > 0.01 * max_local) started = true;
   }
@@ -65,7 +68,8 @@ std::vector<int> envelope_beats(std::span<const float> envelope, double fps, dou
       maxima.push_back(cumulative[static_cast<std::size_t>(i)]);
   if (maxima.empty()) return beats;
   std::vector<double> sorted = maxima;
-  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
+                   sorted.end());
   const double threshold = 0.5 * sorted[sorted.size() / 2];
   int last = -1;
   for (int i = n - 2; i >= 1 && last < 0; --i)

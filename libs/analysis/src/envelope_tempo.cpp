@@ -45,7 +45,8 @@ EnvelopeTempo envelope_tempo(std::span<const float> envelope, double fps) {
 
   const TempoTrackerOptions options;
   const double out_fps = options.fps;
-  const auto frames = static_cast<std::size_t>(static_cast<double>(env.size() - 1) / fps * out_fps) + 1;
+  const auto frames =
+      static_cast<std::size_t>(static_cast<double>(env.size() - 1) / fps * out_fps) + 1;
   std::vector<float> act(frames);
   for (std::size_t i = 0; i < frames; ++i) {
     const double x = static_cast<double>(i) / out_fps * fps;
@@ -72,8 +73,10 @@ EnvelopeTempo envelope_tempo(std::span<const float> envelope, double fps) {
   std::size_t near = 0;
   std::vector<float> far;
   for (float b : votes) {
-    if (std::abs(b / out.bpm - 1) <= 0.04f) ++near;
-    else far.push_back(b);
+    if (std::abs(b / out.bpm - 1) <= 0.04f)
+      ++near;
+    else
+      far.push_back(b);
   }
   out.stability = static_cast<float>(near) / static_cast<float>(votes.size());
   // The second reading: the far vote with the most far votes within 4 % of it.

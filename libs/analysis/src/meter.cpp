@@ -8,16 +8,20 @@
 namespace dancecraft::analysis {
 
 MeterTracker::MeterTracker(MeterOptions options) : options_(options) {
-  if (!(options_.fps > 0) || !(options_.window_s > 0)) fail("MeterTracker", "fps and window_s must be positive");
+  if (!(options_.fps > 0) || !(options_.window_s > 0))
+    fail("MeterTracker", "fps and window_s must be positive");
   for (float w : options_.weights)
-    if (!(w >= 0) || !std::isfinite(w)) fail("MeterTracker", "view weights must be finite and >= 0");
-  for (auto& r : rings_) r.assign(static_cast<std::size_t>(std::lround(options_.fps * options_.window_s)), 0.0f);
+    if (!(w >= 0) || !std::isfinite(w))
+      fail("MeterTracker", "view weights must be finite and >= 0");
+  for (auto& r : rings_)
+    r.assign(static_cast<std::size_t>(std::lround(options_.fps * options_.window_s)), 0.0f);
   for (auto& a : at_beat_) a.reserve(64);
 }
 
-void MeterTracker::push(std::span<const float> beat, std::span<const float> downbeat, std::span<const float> kick,
-                        std::span<const float> bass) {
-  if (beat.size() != downbeat.size()) fail("MeterTracker", "beat and downbeat spans differ in size");
+void MeterTracker::push(std::span<const float> beat, std::span<const float> downbeat,
+                        std::span<const float> kick, std::span<const float> bass) {
+  if (beat.size() != downbeat.size())
+    fail("MeterTracker", "beat and downbeat spans differ in size");
   const bool flux = !kick.empty() || !bass.empty();
   if (flux && (kick.size() != beat.size() || bass.size() != beat.size()))
     fail("MeterTracker", "kick and bass spans must be empty or the size of the beat span");
@@ -71,17 +75,20 @@ Meter MeterTracker::update(double now_s, float tempo_bpm, double last_beat_s) {
       std::array<float, 3> now{};
       float weight_sum = 0;
       for (std::size_t v = 0; v < kMeterViews; ++v) {
-        const bool is_flux = v == static_cast<std::size_t>(MeterView::kKick) || v == static_cast<std::size_t>(MeterView::kBass);
+        const bool is_flux = v == static_cast<std::size_t>(MeterView::kKick) ||
+                             v == static_cast<std::size_t>(MeterView::kBass);
         const float w = options_.weights[v];
         if (w <= 0 || (is_flux && !flux)) continue;
         weight_sum += w;
         for (int m = 2; m <= 4; ++m) {
           // Whole bars only, so each phase has as many beats as the others.
-          const std::size_t used = beats / static_cast<std::size_t>(m) * static_cast<std::size_t>(m);
+          const std::size_t used =
+              beats / static_cast<std::size_t>(m) * static_cast<std::size_t>(m);
           float total = 0, best = 0;
           for (int phase = 0; phase < m; ++phase) {
             float s = 0;
-            for (std::size_t k = static_cast<std::size_t>(phase); k < used; k += static_cast<std::size_t>(m))
+            for (std::size_t k = static_cast<std::size_t>(phase); k < used;
+                 k += static_cast<std::size_t>(m))
               s += at_beat_[v][k];
             total += s;
             best = std::max(best, s);
@@ -96,14 +103,16 @@ Meter MeterTracker::update(double now_s, float tempo_bpm, double last_beat_s) {
       if (weight_sum > 0) {
         for (float& c : now) c /= weight_sum;
         if (!have_) smoothed_ = now, have_ = true;
-        for (std::size_t i = 0; i < 3; ++i) smoothed_[i] += options_.smoothing * (now[i] - smoothed_[i]);
+        for (std::size_t i = 0; i < 3; ++i)
+          smoothed_[i] += options_.smoothing * (now[i] - smoothed_[i]);
       }
     }
   }
   Meter out;
   out.contrast = smoothed_;
   if (!have_) return out;
-  const float duple = std::max(smoothed_[0], options_.four_scale * smoothed_[2]), triple = smoothed_[1];
+  const float duple = std::max(smoothed_[0], options_.four_scale * smoothed_[2]),
+              triple = smoothed_[1];
   const float best = std::max(duple, triple);
   if (best < options_.min_contrast) return out;
   const bool is_triple = triple > duple + options_.margin;

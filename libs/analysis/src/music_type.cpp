@@ -70,7 +70,8 @@ MusicTypeHead load_music_type_head(const std::filesystem::path& file) {
   }
   const auto n = static_cast<std::size_t>(kHeadFeatures);
   if (h.mean.size() != n || h.inv_std.size() != n || h.weight.size() != 3 * n)
-    fail(file.string(), "music-type head sizes do not match " + std::to_string(kHeadFeatures) + " features");
+    fail(file.string(),
+         "music-type head sizes do not match " + std::to_string(kHeadFeatures) + " features");
   for (const auto* values : {&h.mean, &h.inv_std, &h.weight})
     for (float v : *values)
       if (!std::isfinite(v)) fail(file.string(), "music-type head has non-finite values");
@@ -82,8 +83,10 @@ MusicTypeHead load_music_type_head(const std::filesystem::path& file) {
 void save_music_type_head(const MusicTypeHead& head, const std::filesystem::path& file) {
   nlohmann::json j;
   j["format"] = "dancecraft music-type head v1: p = softmax(W (x - mean) * inv_std + b)";
-  j["features"] = "YAMNet embedding (1024), log2(tempo/100), tempo confidence, energy, loudness/70, beat strength, "
-                  "YAMNet music, YAMNet speech, rule p(fast)";
+  j["features"] =
+      "YAMNet embedding (1024), log2(tempo/100), tempo confidence, energy, loudness/70, beat "
+      "strength, "
+      "YAMNet music, YAMNet speech, rule p(fast)";
   j["classes"] = {"none", "slow", "fast"};
   j["trained_on"] = head.trained_on;
   j["mean"] = head.mean;
@@ -96,7 +99,8 @@ void save_music_type_head(const MusicTypeHead& head, const std::filesystem::path
 }
 
 MusicTypeDecision decide_music_type(const std::array<float, 521>& s, const MusicTypeInput& input,
-                                    const MusicTypeHead* head, MusicTypeMethod method, const MusicTypeRule& rule) {
+                                    const MusicTypeHead* head, MusicTypeMethod method,
+                                    const MusicTypeRule& rule) {
   MusicTypeDecision d;
   if (input.loudness_lufs < rule.silence_lufs) {
     d.reason = NoneReason::kSilence;

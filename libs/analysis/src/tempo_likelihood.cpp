@@ -37,12 +37,14 @@ constexpr std::array<const char*, kTempoFeatures> kNames = {
 };
 
 // Softmax over bins of w . f(b); writes p and returns the log-sum-exp.
-double window_softmax(std::span<const float> w, const float* f, std::size_t bins, std::vector<double>& p) {
+double window_softmax(std::span<const float> w, const float* f, std::size_t bins,
+                      std::vector<double>& p) {
   p.resize(bins);
   double mx = -1e300;
   for (std::size_t b = 0; b < bins; ++b) {
     double s = 0;
-    for (int k = 0; k < kTempoFeatures; ++k) s += static_cast<double>(w[static_cast<std::size_t>(k)]) * f[b * kTempoFeatures + k];
+    for (int k = 0; k < kTempoFeatures; ++k)
+      s += static_cast<double>(w[static_cast<std::size_t>(k)]) * f[b * kTempoFeatures + k];
     p[b] = s;
     mx = std::max(mx, s);
   }
@@ -57,7 +59,8 @@ void target_distribution(float target, std::size_t bins, float sigma, std::vecto
   q.assign(bins, 0.0);
   double z = 0;
   const int lo = std::max(0, static_cast<int>(std::floor(target - 3 * sigma)));
-  const int hi = std::min(static_cast<int>(bins) - 1, static_cast<int>(std::ceil(target + 3 * sigma)));
+  const int hi =
+      std::min(static_cast<int>(bins) - 1, static_cast<int>(std::ceil(target + 3 * sigma)));
   for (int b = lo; b <= hi; ++b) {
     const double d = (b - target) / sigma;
     z += q[static_cast<std::size_t>(b)] = std::exp(-0.5 * d * d);
@@ -67,8 +70,8 @@ void target_distribution(float target, std::size_t bins, float sigma, std::vecto
 }
 
 // Loss and gradient over windows [begin, end).
-double loss_grad(std::span<const float> w, const TempoTrainingSet& data, std::size_t begin, std::size_t end,
-                 float sigma, std::array<double, kTempoFeatures>* grad) {
+double loss_grad(std::span<const float> w, const TempoTrainingSet& data, std::size_t begin,
+                 std::size_t end, float sigma, std::array<double, kTempoFeatures>* grad) {
   std::vector<double> p, q;
   double loss = 0;
   const std::size_t bins = data.bins;
@@ -79,21 +82,23 @@ double loss_grad(std::span<const float> w, const TempoTrainingSet& data, std::si
     for (std::size_t b = 0; b < bins; ++b) {
       if (q[b] > 0) {
         double s = 0;
-        for (int k = 0; k < kTempoFeatures; ++k) s += static_cast<double>(w[static_cast<std::size_t>(k)]) * f[b * kTempoFeatures + k];
+        for (int k = 0; k < kTempoFeatures; ++k)
+          s += static_cast<double>(w[static_cast<std::size_t>(k)]) * f[b * kTempoFeatures + k];
         loss -= q[b] * (s - lse);
       }
       if (grad) {
         const double g = p[b] - q[b];
         if (g != 0)
-          for (int k = 0; k < kTempoFeatures; ++k) (*grad)[static_cast<std::size_t>(k)] += g * f[b * kTempoFeatures + k];
+          for (int k = 0; k < kTempoFeatures; ++k)
+            (*grad)[static_cast<std::size_t>(k)] += g * f[b * kTempoFeatures + k];
       }
     }
   }
   return loss;
 }
 
-double parallel_loss(std::span<const float> w, const TempoTrainingSet& data, float sigma, int threads,
-                     std::array<double, kTempoFeatures>* grad) {
+double parallel_loss(std::span<const float> w, const TempoTrainingSet& data, float sigma,
+                     int threads, std::array<double, kTempoFeatures>* grad) {
   const auto t = static_cast<std::size_t>(std::max(1, threads));
   std::vector<double> losses(t, 0.0);
   std::vector<std::array<double, kTempoFeatures>> grads(t);
@@ -101,14 +106,17 @@ double parallel_loss(std::span<const float> w, const TempoTrainingSet& data, flo
   std::vector<std::thread> pool;
   const std::size_t n = data.windows();
   for (std::size_t j = 0; j < t; ++j)
-    pool.emplace_back([&, j] { losses[j] = loss_grad(w, data, n * j / t, n * (j + 1) / t, sigma, grad ? &grads[j] : nullptr); });
+    pool.emplace_back([&, j] {
+      losses[j] = loss_grad(w, data, n * j / t, n * (j + 1) / t, sigma, grad ? &grads[j] : nullptr);
+    });
   for (auto& th : pool) th.join();
   double loss = 0;
   if (grad) grad->fill(0.0);
   for (std::size_t j = 0; j < t; ++j) {
     loss += losses[j];
     if (grad)
-      for (int k = 0; k < kTempoFeatures; ++k) (*grad)[static_cast<std::size_t>(k)] += grads[j][static_cast<std::size_t>(k)];
+      for (int k = 0; k < kTempoFeatures; ++k)
+        (*grad)[static_cast<std::size_t>(k)] += grads[j][static_cast<std::size_t>(k)];
   }
   return n ? loss / static_cast<double>(n) : 0.0;
 }
@@ -118,7 +126,8 @@ std::span<const char* const> tempo_feature_names() { return kNames; }
 
 float TempoLikelihoodModel::log_likelihood(std::span<const float> f) const {
   float s = 0;
-  for (int k = 0; k < kTempoFeatures; ++k) s += weight[static_cast<std::size_t>(k)] * f[static_cast<std::size_t>(k)];
+  for (int k = 0; k < kTempoFeatures; ++k)
+    s += weight[static_cast<std::size_t>(k)] * f[static_cast<std::size_t>(k)];
   return s;
 }
 
@@ -155,7 +164,8 @@ void save_tempo_likelihood(const TempoLikelihoodModel& m, const std::filesystem:
   core::write_file_atomic(file, std::as_bytes(std::span<const char>(text.data(), text.size())));
 }
 
-double tempo_likelihood_loss(const TempoLikelihoodModel& model, const TempoTrainingSet& data, float sigma) {
+double tempo_likelihood_loss(const TempoLikelihoodModel& model, const TempoTrainingSet& data,
+                             float sigma) {
   return parallel_loss(model.weight, data, sigma, 2, nullptr);
 }
 

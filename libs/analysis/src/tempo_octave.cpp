@@ -35,8 +35,10 @@ Near near(const TempoTracker& t, float bpm) {
 
 }  // namespace
 
-void tempo_octave_features(const TempoTracker& tracker, const TempoOctaveInput& in, std::span<float> out) {
-  if (out.size() != static_cast<std::size_t>(kOctaveFeatures) || (!in.embedding.empty() && in.embedding.size() != 1024))
+void tempo_octave_features(const TempoTracker& tracker, const TempoOctaveInput& in,
+                           std::span<float> out) {
+  if (out.size() != static_cast<std::size_t>(kOctaveFeatures) ||
+      (!in.embedding.empty() && in.embedding.size() != 1024))
     fail("tempo-octave corrector", "feature sizes do not match");
   std::fill(out.begin(), out.end(), 0.f);
   out[0] = in.bpm > 0 ? std::log2(in.bpm / 100.f) : 0.f;
@@ -52,14 +54,16 @@ void tempo_octave_features(const TempoTracker& tracker, const TempoOctaveInput& 
     out[k++] = o.mass;
     out[k++] = o.inside ? 1.f : 0.f;
   }
-  if (!in.embedding.empty()) std::copy(in.embedding.begin(), in.embedding.end(), out.begin() + kOctaveExtraFeatures);
+  if (!in.embedding.empty())
+    std::copy(in.embedding.begin(), in.embedding.end(), out.begin() + kOctaveExtraFeatures);
 }
 
 int octave_label(float bpm, double truth, double tolerance) {
   if (bpm <= 0 || truth <= 0) return -1;
   if (std::abs(bpm - truth) <= tolerance * truth) return kOctaveIdentity;
   for (std::size_t c = 0; c < kOctaveMultipliers.size(); ++c)
-    if (std::abs(bpm * kOctaveMultipliers[c] - truth) <= tolerance * truth) return static_cast<int>(c);
+    if (std::abs(bpm * kOctaveMultipliers[c] - truth) <= tolerance * truth)
+      return static_cast<int>(c);
   return -1;
 }
 
@@ -94,8 +98,8 @@ TempoOctaveCorrector load_tempo_octave(const std::filesystem::path& file) {
   const auto k = static_cast<std::size_t>(kOctaveClasses);
   if (c.model.mean.size() != n || c.model.inv_std.size() != n || c.model.weight.size() != k * n ||
       c.model.bias.size() != k)
-    fail(file.string(), "tempo-octave corrector sizes do not match " + std::to_string(n) + " features, " +
-                            std::to_string(k) + " classes");
+    fail(file.string(), "tempo-octave corrector sizes do not match " + std::to_string(n) +
+                            " features, " + std::to_string(k) + " classes");
   for (const auto* v : {&c.model.mean, &c.model.inv_std, &c.model.weight, &c.model.bias})
     for (float x : *v)
       if (!std::isfinite(x)) fail(file.string(), "tempo-octave corrector has non-finite values");
@@ -105,9 +109,13 @@ TempoOctaveCorrector load_tempo_octave(const std::filesystem::path& file) {
 
 void save_tempo_octave(const TempoOctaveCorrector& c, const std::filesystem::path& file) {
   nlohmann::json j;
-  j["format"] = "dancecraft tempo-octave corrector v1: p = softmax(W (x - mean) * inv_std + b), EMA over hops";
-  j["features"] = "log2(T/100), confidence, beat strength, energy, for m in 1/3, 1/2, 2, 3: log likelihood(T m)/"
-                  "likelihood(T), posterior mass near T m, T m in range; YAMNet embedding (1024)";
+  j["format"] =
+      "dancecraft tempo-octave corrector v1: p = softmax(W (x - mean) * inv_std + b), EMA over "
+      "hops";
+  j["features"] =
+      "log2(T/100), confidence, beat strength, energy, for m in 1/3, 1/2, 2, 3: log likelihood(T "
+      "m)/"
+      "likelihood(T), posterior mass near T m, T m in range; YAMNet embedding (1024)";
   j["classes"] = {"x1/3", "x1/2", "x1", "x2", "x3"};
   j["trained_on"] = c.trained_on;
   j["smoothing"] = c.smoothing;

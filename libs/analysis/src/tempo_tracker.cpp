@@ -35,19 +35,22 @@ TempoTracker::TempoTracker(TempoTrackerOptions options) : options_(options) {
   score_.assign(n, 0.f);
   short_score_.assign(n, 0.f);
   best_phase_.assign(n, 0);
-  const auto window_frames = static_cast<std::size_t>(std::lround(options_.window_s * options_.fps));
+  const auto window_frames =
+      static_cast<std::size_t>(std::lround(options_.window_s * options_.fps));
   history_.assign(window_frames, 0.f);
   // A short window holds at least the slowest tempo's period and two frames.
-  min_test_frames_ = static_cast<std::size_t>(std::ceil(60.0 * options_.fps / options_.min_bpm)) + 2;
+  min_test_frames_ =
+      static_cast<std::size_t>(std::ceil(60.0 * options_.fps / options_.min_bpm)) + 2;
   const std::size_t shortest = std::max(min_test_frames_, static_cast<std::size_t>(options_.fps));
   change_frames_ = std::clamp<std::size_t>(
-      static_cast<std::size_t>(std::lround(std::max(0.0, options_.change_window_s) * options_.fps)), shortest,
-      std::max(window_frames, shortest));
-  fast_frames_ = options_.fast_window_s > 0
-                     ? std::clamp<std::size_t>(
-                           static_cast<std::size_t>(std::lround(options_.fast_window_s * options_.fps)), shortest,
-                           std::max(window_frames, shortest))
-                     : 0;
+      static_cast<std::size_t>(std::lround(std::max(0.0, options_.change_window_s) * options_.fps)),
+      shortest, std::max(window_frames, shortest));
+  fast_frames_ =
+      options_.fast_window_s > 0
+          ? std::clamp<std::size_t>(
+                static_cast<std::size_t>(std::lround(options_.fast_window_s * options_.fps)),
+                shortest, std::max(window_frames, shortest))
+          : 0;
   fast_posterior_.assign(n, 0.f);
   fast_score_.assign(n, 0.f);
   window_.assign(window_frames, 0.f);
@@ -64,7 +67,8 @@ TempoTracker::TempoTracker(TempoTrackerOptions options) : options_(options) {
   count_norm_.resize(window_frames + 2);
   for (std::size_t c = 0; c < count_norm_.size(); ++c)
     count_norm_[c] = c == 0 ? 0.f
-                            : std::pow(static_cast<float>(c), -(options_.comb_exponent - 1) / options_.comb_exponent);
+                            : std::pow(static_cast<float>(c),
+                                       -(options_.comb_exponent - 1) / options_.comb_exponent);
   reset();
 }
 
@@ -90,24 +94,28 @@ float clean(float a) { return std::isfinite(a) ? std::clamp(a, 0.f, 1.f) : 0.f; 
 
 void TempoTracker::push(std::span<const float> activation) {
   for (float a : activation) {
-    history_[total_frames_ % history_.size()] = long_history_[total_frames_ % long_history_.size()] = clean(a);
+    history_[total_frames_ % history_.size()] =
+        long_history_[total_frames_ % long_history_.size()] = clean(a);
     down_history_[total_frames_ % down_history_.size()] = 0.f;
     ++total_frames_;
   }
 }
 
 void TempoTracker::push(std::span<const float> beat, std::span<const float> downbeat) {
-  if (beat.size() != downbeat.size()) fail("TempoTracker", "beat and downbeat spans differ in size");
+  if (beat.size() != downbeat.size())
+    fail("TempoTracker", "beat and downbeat spans differ in size");
   for (std::size_t i = 0; i < beat.size(); ++i) {
     const float d = clean(downbeat[i]);
-    history_[total_frames_ % history_.size()] = long_history_[total_frames_ % long_history_.size()] =
-        std::min(1.f, clean(beat[i]) + options_.downbeat_weight * d);
+    history_[total_frames_ % history_.size()] =
+        long_history_[total_frames_ % long_history_.size()] =
+            std::min(1.f, clean(beat[i]) + options_.downbeat_weight * d);
     down_history_[total_frames_ % down_history_.size()] = d;
     ++total_frames_;
   }
 }
 
-void TempoTracker::score_window(std::span<const float> w, std::vector<float>& score, std::vector<int>* phase) {
+void TempoTracker::score_window(std::span<const float> w, std::vector<float>& score,
+                                std::vector<int>* phase) {
   const std::size_t n = w.size();
   // A beat may fall a frame off the grid of a fractional period: dilate by one frame.
   for (std::size_t t = 0; t < n; ++t) {
@@ -146,7 +154,8 @@ namespace {
 // The best comb score of the tracked tempo's family (its bin, x2 and x1/2, `radius` bins either
 // side) over the best of all, 1 without a score: an octave a short window prefers is the usual
 // ambiguity of a few beats, not a change.
-float family_share(std::span<const float> score, std::size_t map_bin, float bins_per_octave, long radius) {
+float family_share(std::span<const float> score, std::size_t map_bin, float bins_per_octave,
+                   long radius) {
   const float best = *std::max_element(score.begin(), score.end());
   if (!(best > 0)) return 1.f;
   const auto nb = static_cast<long>(score.size());
@@ -155,7 +164,8 @@ float family_share(std::span<const float> score, std::size_t map_bin, float bins
   for (const long centre : {static_cast<long>(map_bin), static_cast<long>(map_bin) + octave,
                             static_cast<long>(map_bin) - octave})
     for (long d = -radius; d <= radius; ++d)
-      if (centre + d >= 0 && centre + d < nb) family = std::max(family, score[static_cast<std::size_t>(centre + d)]);
+      if (centre + d >= 0 && centre + d < nb)
+        family = std::max(family, score[static_cast<std::size_t>(centre + d)]);
   return family / best;
 }
 
@@ -170,10 +180,12 @@ long family_distance(long bin, std::size_t map_bin, float bins_per_octave) {
 bool TempoTracker::family_fits(std::span<const float> w) {
   score_window(w, short_score_, nullptr);
   // Two bins either side absorb the short window's coarser resolution.
-  return family_share(short_score_, map_bin_, options_.bins_per_octave, 2) >= options_.change_threshold;
+  return family_share(short_score_, map_bin_, options_.bins_per_octave, 2) >=
+         options_.change_threshold;
 }
 
-void TempoTracker::predict(const std::vector<float>& from, bool have_belief, float jump_probability) {
+void TempoTracker::predict(const std::vector<float>& from, bool have_belief,
+                           float jump_probability) {
   // Drift, plus the jump floor spread by the prior.
   const float prior_sum = std::accumulate(prior_.begin(), prior_.end(), 0.f);
   const int half = static_cast<int>(kernel_.size() / 2);
@@ -187,7 +199,8 @@ void TempoTracker::predict(const std::vector<float>& from, bool have_belief, flo
       }
     const float floor = have_belief ? jump_probability : 1.f;
     predicted_[static_cast<std::size_t>(b)] =
-        (have_belief ? (1.f - floor) * v : 0.f) + floor * prior_[static_cast<std::size_t>(b)] / prior_sum;
+        (have_belief ? (1.f - floor) * v : 0.f) +
+        floor * prior_[static_cast<std::size_t>(b)] / prior_sum;
   }
 }
 
@@ -213,21 +226,26 @@ bool TempoTracker::fast_holds(std::span<const float> w) {
     return false;
   }
   predict(fast_posterior_, fast_have_, options_.fast_jump_probability);
-  fast_have_ = correct(fast_posterior_, [&](std::size_t b) { return comb_likelihood(fast_score_, b, best); });
+  fast_have_ = correct(fast_posterior_,
+                       [&](std::size_t b) { return comb_likelihood(fast_score_, b, best); });
   if (!fast_have_) {
     fast_still_ = 0;
     return false;
   }
-  const auto bin = static_cast<long>(std::max_element(fast_posterior_.begin(), fast_posterior_.end()) - fast_posterior_.begin());
+  const auto bin = static_cast<long>(
+      std::max_element(fast_posterior_.begin(), fast_posterior_.end()) - fast_posterior_.begin());
   const long distance = family_distance(bin, map_bin_, options_.bins_per_octave);
-  const bool outside = have_posterior_ && distance > options_.fast_family_bins && distance <= options_.fast_max_family_bins;
+  const bool outside = have_posterior_ && distance > options_.fast_family_bins &&
+                       distance <= options_.fast_max_family_bins;
   const bool still = fast_bin_ >= 0 && std::abs(bin - fast_bin_) <= 2;
   fast_still_ = outside ? (still ? fast_still_ + 1 : 1) : 0;
   fast_bin_ = bin;
   // Only once the main filter has read a change window of its own (at a piece's start both
   // hypotheses are young, and the main one reads more beats), and only while the main comb
   // still reads frames older than the fast window.
-  if (fast_still_ < std::max(1, options_.fast_hops) || w.size() <= std::max(seg.size(), change_frames_)) return false;
+  if (fast_still_ < std::max(1, options_.fast_hops) ||
+      w.size() <= std::max(seg.size(), change_frames_))
+    return false;
   return family_share(fast_score_, map_bin_, options_.bins_per_octave, 2) < options_.fast_threshold;
 }
 
@@ -262,7 +280,8 @@ std::size_t TempoTracker::drift_keep(std::span<const float> w) {
   if (peaks.size() < m + 1) return 0;
   // The chain: from the first peak, the strongest peak within the period's tolerance after
   // each; it must run to the window's end. Its newest drift_min_iois intervals decide.
-  const float lo = period * (1 - options_.drift_max_ratio), hi = period * (1 + options_.drift_max_ratio);
+  const float lo = period * (1 - options_.drift_max_ratio),
+              hi = period * (1 + options_.drift_max_ratio);
   std::vector<std::size_t>& chain = drift_chain_;
   chain.assign(1, peaks.front());
   std::size_t at = 0;
@@ -278,7 +297,8 @@ std::size_t TempoTracker::drift_keep(std::span<const float> w) {
     at = next;
   }
   if (chain.size() < m + 1) return 0;
-  if (static_cast<float>(seg.size() - 1 - chain.back()) > hi) return 0;  // the chain broke off early
+  if (static_cast<float>(seg.size() - 1 - chain.back()) > hi)
+    return 0;  // the chain broke off early
   int side = 0;
   for (std::size_t k = chain.size() - m; k < chain.size(); ++k) {
     const float r = static_cast<float>(chain[k] - chain[k - 1]) / period;
@@ -377,13 +397,20 @@ void TempoTracker::compute_features(float best, bool have_bars) {
   const std::size_t nb = bpm_.size();
   features_.resize(nb * kTempoFeatures);
   const std::span<const float> lwin(long_window_.data(), long_frames_);
-  const auto rel = [&](long b) { return best > 0 ? score_[static_cast<std::size_t>(b)] / best : 0.f; };
+  const auto rel = [&](long b) {
+    return best > 0 ? score_[static_cast<std::size_t>(b)] / best : 0.f;
+  };
   // Bin offsets of the context tempi: 2x, 1/2x, 3/2x, 2/3x, 3x, 1/3x.
   const float bpo = options_.bins_per_octave;
-  const std::array<long, 6> offsets = {std::lround(bpo),  -std::lround(bpo),  std::lround(bpo * std::log2(1.5f)),
-                                       -std::lround(bpo * std::log2(1.5f)), std::lround(bpo * std::log2(3.f)),
+  const std::array<long, 6> offsets = {std::lround(bpo),
+                                       -std::lround(bpo),
+                                       std::lround(bpo * std::log2(1.5f)),
+                                       -std::lround(bpo * std::log2(1.5f)),
+                                       std::lround(bpo * std::log2(3.f)),
                                        -std::lround(bpo * std::log2(3.f))};
-  const auto ratio = [](float other, float own) { return own > 0 && other >= 0 ? other / own : 0.f; };
+  const auto ratio = [](float other, float own) {
+    return own > 0 && other >= 0 ? other / own : 0.f;
+  };
   for (std::size_t b = 0; b < nb; ++b) {
     float* f = features_.data() + b * kTempoFeatures;
     const float r = rel(static_cast<long>(b));
@@ -421,7 +448,8 @@ TempoEstimate TempoTracker::update(double now_s) {
   for (std::size_t i = 0; i < have; ++i) w[i] = history_[(total_frames_ - have + i) % wn];
   // Beats present: judged on the newest 3 s whatever the comb's history, so a longer window
   // does not delay the silence reset.
-  const std::size_t recent = std::min(have, static_cast<std::size_t>(std::lround(3.0 * options_.fps)));
+  const std::size_t recent =
+      std::min(have, static_cast<std::size_t>(std::lround(3.0 * options_.fps)));
   const float peak = *std::max_element(w.end() - static_cast<std::ptrdiff_t>(recent), w.end());
   const double newest_frame_s = static_cast<double>(total_frames_ - 1) / options_.fps;
 
@@ -438,9 +466,11 @@ TempoEstimate TempoTracker::update(double now_s) {
       const long since = static_cast<long>(total_frames_) - boundary_frame_;
       if (since > static_cast<long>(change_frames_) || since > static_cast<long>(have)) {
         boundary_frame_ = -1;
-      } else if (have_posterior_ && static_cast<double>(since) >= options_.boundary_min_s * options_.fps &&
+      } else if (have_posterior_ &&
+                 static_cast<double>(since) >= options_.boundary_min_s * options_.fps &&
                  static_cast<std::size_t>(since) >= min_test_frames_) {
-        if (!family_fits(w.last(static_cast<std::size_t>(since)))) keep = static_cast<std::size_t>(since);
+        if (!family_fits(w.last(static_cast<std::size_t>(since))))
+          keep = static_cast<std::size_t>(since);
         boundary_frame_ = -1;
       }
     }
@@ -475,9 +505,11 @@ TempoEstimate TempoTracker::update(double now_s) {
     }
     score_window(w, score_, &best_phase_);
     const float best = *std::max_element(score_.begin(), score_.end());
-    const bool penalties = options_.triplet_penalty > 0 || options_.double_penalty > 0 || options_.triple_penalty > 0;
+    const bool penalties =
+        options_.triplet_penalty > 0 || options_.double_penalty > 0 || options_.triple_penalty > 0;
     const bool want_features = options_.learned || options_.keep_features;
-    const bool bars = (options_.bar_weight > 0 || want_features) && score_bars(total_frames_ - history_start_);
+    const bool bars =
+        (options_.bar_weight > 0 || want_features) && score_bars(total_frames_ - history_start_);
     if (penalties || want_features) fill_long_window();
     if (want_features) compute_features(best, bars);
     if (options_.learned) {
@@ -519,7 +551,8 @@ TempoEstimate TempoTracker::update(double now_s) {
         const float d = (static_cast<float>(b) - h) * inv;
         float bump = options_.hint_weight * std::exp(-0.5f * d * d);
         if (options_.hint_octave_weight > 0)
-          bump += options_.hint_octave_weight * (std::exp(-0.5f * (d - o) * (d - o)) + std::exp(-0.5f * (d + o) * (d + o)));
+          bump += options_.hint_octave_weight *
+                  (std::exp(-0.5f * (d - o) * (d - o)) + std::exp(-0.5f * (d + o) * (d + o)));
         likelihood_[b] *= 1.f + bump;
       }
     }
@@ -547,7 +580,8 @@ TempoEstimate TempoTracker::update(double now_s) {
     const float d = l - 2 * c + r;
     if (d < 0) offset = std::clamp(0.5f * (l - r) / d, -0.5f, 0.5f);
   }
-  est.bpm = options_.min_bpm * std::exp2((static_cast<float>(map) + offset) / options_.bins_per_octave);
+  est.bpm =
+      options_.min_bpm * std::exp2((static_cast<float>(map) + offset) / options_.bins_per_octave);
   float mass = 0;
   const float tol = std::log2(1.04f) * options_.bins_per_octave;
   for (std::size_t b = 0; b < bpm_.size(); ++b)
@@ -587,7 +621,9 @@ DbnWindowTempo dbn_window_tempo(std::span<const float> activations, double t0_s,
   }
   if (out.beats < 2) return out;
   out.last_beat_s = previous;
-  std::nth_element(scratch.begin(), scratch.begin() + static_cast<std::ptrdiff_t>(scratch.size() / 2), scratch.end());
+  std::nth_element(scratch.begin(),
+                   scratch.begin() + static_cast<std::ptrdiff_t>(scratch.size() / 2),
+                   scratch.end());
   out.bpm = static_cast<float>(60.0 / scratch[scratch.size() / 2]);
   return out;
 }

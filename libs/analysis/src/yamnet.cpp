@@ -31,7 +31,8 @@ using AlignedVec = detail::AlignedFloats;
 // max(x, 0) as a compare-and-mask: GCC 12 warns (-Wmaybe-uninitialized, a false positive in
 // its own avx512fintrin.h) wherever _mm512_max_ps is inlined, and the build has no warnings.
 inline Packet relu(const Packet& x) {
-  return Eigen::internal::pand(Eigen::internal::pcmp_lt(Eigen::internal::pset1<Packet>(0.0f), x), x);
+  return Eigen::internal::pand(Eigen::internal::pcmp_lt(Eigen::internal::pset1<Packet>(0.0f), x),
+                               x);
 }
 
 int round_up(int n, int m) { return (n + m - 1) / m * m; }
@@ -39,8 +40,8 @@ int round_up(int n, int m) { return (n + m - 1) / m * m; }
 // C[M, ldc] = relu(A[M, K] * B + bias) for the first `n_pad` columns, where B is packed as
 // n_pad / kNr panels of [K][kNr] and bias is padded to n_pad.
 template <int R>
-void gemm_tile(const float* a, int lda, const float* panel, int k_len, const float* bias,
-               float* c, int ldc, bool apply_relu) {
+void gemm_tile(const float* a, int lda, const float* panel, int k_len, const float* bias, float* c,
+               int ldc, bool apply_relu) {
   Packet acc0[R], acc1[R];
   const Packet bias0 = Eigen::internal::pload<Packet>(bias);
   const Packet bias1 = Eigen::internal::pload<Packet>(bias + kLanes);
@@ -72,7 +73,8 @@ void gemm_tile(const float* a, int lda, const float* panel, int k_len, const flo
 
 // One row (the classifier): a tile of one row has only two FMA chains and stalls on their
 // latency, so four panels are done side by side (eight chains).
-void gemv_packed(const float* a, int k_len, const float* packed, int n_pad, const float* bias, float* c) {
+void gemv_packed(const float* a, int k_len, const float* packed, int n_pad, const float* bias,
+                 float* c) {
   constexpr int kG = 4;
   const int panels = n_pad / kNr;
   int p = 0;
@@ -89,17 +91,18 @@ void gemv_packed(const float* a, int k_len, const float* packed, int n_pad, cons
       const Packet x = Eigen::internal::pset1<Packet>(a[k]);
 #pragma GCC unroll 8
       for (int g = 0; g < kG; ++g) {
-        acc[2 * g] = Eigen::internal::pmadd(x, Eigen::internal::pload<Packet>(pan[g] + k * kNr), acc[2 * g]);
-        acc[2 * g + 1] =
-            Eigen::internal::pmadd(x, Eigen::internal::pload<Packet>(pan[g] + k * kNr + kLanes), acc[2 * g + 1]);
+        acc[2 * g] =
+            Eigen::internal::pmadd(x, Eigen::internal::pload<Packet>(pan[g] + k * kNr), acc[2 * g]);
+        acc[2 * g + 1] = Eigen::internal::pmadd(
+            x, Eigen::internal::pload<Packet>(pan[g] + k * kNr + kLanes), acc[2 * g + 1]);
       }
     }
 #pragma GCC unroll 8
     for (int g = 0; g < 2 * kG; ++g) Eigen::internal::pstoreu(c + p * kNr + g * kLanes, acc[g]);
   }
   for (; p < panels; ++p)
-    gemm_tile<1>(a, k_len, packed + std::size_t(p) * k_len * kNr, k_len, bias + p * kNr, c + p * kNr, n_pad,
-                 false);
+    gemm_tile<1>(a, k_len, packed + std::size_t(p) * k_len * kNr, k_len, bias + p * kNr,
+                 c + p * kNr, n_pad, false);
 }
 
 void gemm_packed(const float* a, int m, int k_len, const float* packed, int n_pad,
@@ -117,12 +120,23 @@ void gemm_packed(const float* a, int m, int k_len, const float* packed, int n_pa
     const float* ar = a + std::size_t(r) * k_len;
     float* cr = cp + std::size_t(r) * ldc;
     switch (m - r) {
-      case 0: break;
-      case 1: gemm_tile<1>(ar, k_len, panel, k_len, bp, cr, ldc, apply_relu); break;
-      case 2: gemm_tile<2>(ar, k_len, panel, k_len, bp, cr, ldc, apply_relu); break;
-      case 3: gemm_tile<3>(ar, k_len, panel, k_len, bp, cr, ldc, apply_relu); break;
-      case 4: gemm_tile<4>(ar, k_len, panel, k_len, bp, cr, ldc, apply_relu); break;
-      default: gemm_tile<5>(ar, k_len, panel, k_len, bp, cr, ldc, apply_relu); break;
+      case 0:
+        break;
+      case 1:
+        gemm_tile<1>(ar, k_len, panel, k_len, bp, cr, ldc, apply_relu);
+        break;
+      case 2:
+        gemm_tile<2>(ar, k_len, panel, k_len, bp, cr, ldc, apply_relu);
+        break;
+      case 3:
+        gemm_tile<3>(ar, k_len, panel, k_len, bp, cr, ldc, apply_relu);
+        break;
+      case 4:
+        gemm_tile<4>(ar, k_len, panel, k_len, bp, cr, ldc, apply_relu);
+        break;
+      default:
+        gemm_tile<5>(ar, k_len, panel, k_len, bp, cr, ldc, apply_relu);
+        break;
     }
   }
 }
@@ -174,8 +188,7 @@ void depthwise_block(const float* in, int h, int w, int ch, int stride, const fl
       }
       float* o = out + (std::size_t(oh) * wo + ow) * ch + c0;
 #pragma GCC unroll 4
-      for (int q = 0; q < P; ++q)
-        Eigen::internal::pstore(o + q * kLanes, relu(acc[q]));
+      for (int q = 0; q < P; ++q) Eigen::internal::pstore(o + q * kLanes, relu(acc[q]));
     }
   }
 }
@@ -185,9 +198,12 @@ void depthwise(const float* in, int h, int w, int ch, int stride, const float* w
   // Four packets per pass where the channels allow, so four independent FMA chains hide
   // the FMA latency; channel counts here are all multiples of 32, so every block is whole.
   int c0 = 0;
-  for (; c0 + 4 * kLanes <= ch; c0 += 4 * kLanes) depthwise_block<4>(in, h, w, ch, stride, wt, bias, out, c0);
-  for (; c0 + 2 * kLanes <= ch; c0 += 2 * kLanes) depthwise_block<2>(in, h, w, ch, stride, wt, bias, out, c0);
-  for (; c0 + kLanes <= ch; c0 += kLanes) depthwise_block<1>(in, h, w, ch, stride, wt, bias, out, c0);
+  for (; c0 + 4 * kLanes <= ch; c0 += 4 * kLanes)
+    depthwise_block<4>(in, h, w, ch, stride, wt, bias, out, c0);
+  for (; c0 + 2 * kLanes <= ch; c0 += 2 * kLanes)
+    depthwise_block<2>(in, h, w, ch, stride, wt, bias, out, c0);
+  for (; c0 + kLanes <= ch; c0 += kLanes)
+    depthwise_block<1>(in, h, w, ch, stride, wt, bias, out, c0);
 }
 
 struct LayerSpec {
@@ -283,7 +299,8 @@ YamnetWorkspace::YamnetWorkspace()
 
 void YamnetModel::run(std::span<const float> patch, YamnetOutput& out, YamnetWorkspace& ws) const {
   if (patch.size() != std::size_t{kPatchValues})
-    fail("YamnetModel::run", "patch has " + std::to_string(patch.size()) + " values, expected 96 x 64 = 6144");
+    fail("YamnetModel::run",
+         "patch has " + std::to_string(patch.size()) + " values, expected 96 x 64 = 6144");
   const Weights& w = *w_;
 
   // layer1: full 3x3 conv, 1 -> 32 channels, stride 2 (pad 0 before, 1 after) on 96 x 64.
@@ -295,7 +312,8 @@ void YamnetModel::run(std::span<const float> patch, YamnetOutput& out, YamnetWor
       for (int ow = 0; ow < kL1W; ++ow) {
         Packet acc[kP];
 #pragma GCC unroll 8
-        for (int q = 0; q < kP; ++q) acc[q] = Eigen::internal::pload<Packet>(w.l1_b.data() + q * kLanes);
+        for (int q = 0; q < kP; ++q)
+          acc[q] = Eigen::internal::pload<Packet>(w.l1_b.data() + q * kLanes);
         for (int kh = 0; kh < 3; ++kh) {
           const int ih = 2 * oh + kh;
           if (ih >= kInputFrames) continue;
@@ -306,7 +324,8 @@ void YamnetModel::run(std::span<const float> patch, YamnetOutput& out, YamnetWor
             const float* k = w.l1_w.data() + (kh * 3 + kw) * kL1Channels;
 #pragma GCC unroll 8
             for (int q = 0; q < kP; ++q)
-              acc[q] = Eigen::internal::pmadd(v, Eigen::internal::pload<Packet>(k + q * kLanes), acc[q]);
+              acc[q] =
+                  Eigen::internal::pmadd(v, Eigen::internal::pload<Packet>(k + q * kLanes), acc[q]);
           }
         }
         float* o = ws.layer1_.data() + (std::size_t(oh) * kL1W + ow) * kL1Channels;
@@ -338,8 +357,8 @@ void YamnetModel::run(std::span<const float> patch, YamnetOutput& out, YamnetWor
     for (int p = 0; p < positions; ++p) sum += cur[std::size_t(p) * YamnetOutput::kEmbedding + c];
     out.embedding[c] = sum / static_cast<float>(positions);
   }
-  gemv_packed(out.embedding.data(), YamnetOutput::kEmbedding, w.cls_w.data(), kClassesPadded, w.cls_b.data(),
-              ws.logits_.data());
+  gemv_packed(out.embedding.data(), YamnetOutput::kEmbedding, w.cls_w.data(), kClassesPadded,
+              w.cls_b.data(), ws.logits_.data());
   for (int j = 0; j < YamnetOutput::kClasses; ++j) {
     out.logits[j] = ws.logits_[j];
     out.scores[j] = 1.0f / (1.0f + std::exp(-ws.logits_[j]));
@@ -391,7 +410,8 @@ std::vector<std::string> load_yamnet_class_names(const std::filesystem::path& cs
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();  // the shipped file is CRLF
     if (line_no == 1) {
-      if (line != "index,mid,display_name") fail(src, 1, "expected the header index,mid,display_name");
+      if (line != "index,mid,display_name")
+        fail(src, 1, "expected the header index,mid,display_name");
       continue;
     }
     if (line.empty()) {
@@ -399,7 +419,8 @@ std::vector<std::string> load_yamnet_class_names(const std::filesystem::path& cs
       fail(src, line_no, "empty line");
     }
     if (!split_csv(line, fields)) fail(src, line_no, "unterminated quote");
-    if (fields.size() != 3) fail(src, line_no, "expected 3 fields, got " + std::to_string(fields.size()));
+    if (fields.size() != 3)
+      fail(src, line_no, "expected 3 fields, got " + std::to_string(fields.size()));
     if (fields[0] != std::to_string(names.size()))
       fail(src, line_no, "index '" + fields[0] + "', expected " + std::to_string(names.size()));
     if (fields[2].empty()) fail(src, line_no, "empty display name");
@@ -412,7 +433,8 @@ std::vector<std::string> load_yamnet_class_names(const std::filesystem::path& cs
 
 YamnetClip yamnet_clip(const YamnetModel& model, std::span<const float> wave16k) {
   constexpr std::size_t kMin = YamnetFrontend::kPatchSamples;
-  constexpr std::size_t kPatchHop = std::size_t{YamnetFrontend::kPatchHopFrames} * YamnetFrontend::kHop;
+  constexpr std::size_t kPatchHop =
+      std::size_t{YamnetFrontend::kPatchHopFrames} * YamnetFrontend::kHop;
   std::size_t n = std::max(wave16k.size(), kMin);
   n += (kPatchHop - (n - kMin) % kPatchHop) % kPatchHop;
   std::vector<float> wave(n, 0.0f);

@@ -86,7 +86,8 @@ YamnetFrontend::YamnetFrontend()
       magnitude_(kBins),
       fft_(std::make_unique<Fft>()) {
   constexpr double kTwoPi = 6.283185307179586476925286766559;
-  for (int n = 0; n < kFrameLength; ++n) window_[n] = 0.5 - 0.5 * std::cos(kTwoPi * n / kFrameLength);
+  for (int n = 0; n < kFrameLength; ++n)
+    window_[n] = 0.5 - 0.5 * std::cos(kTwoPi * n / kFrameLength);
 
   // 66 edges evenly spaced in HTK mel between 125 and 7500 Hz; band b is the triangle on
   // edges b, b+1, b+2 peaking at 1. Computed in double like the reference.

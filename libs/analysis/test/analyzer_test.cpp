@@ -60,13 +60,14 @@ double share_at(const std::vector<Descriptor>& hops, double bpm) {
   return n ? static_cast<double>(hits) / n : 0.0;
 }
 
-#define NEED_MODELS_AND(file)                                                  \
-  if (!models() || !std::filesystem::exists(file)) {                           \
-    GTEST_SKIP() << "shared models or " << (file) << " not available";         \
+#define NEED_MODELS_AND(file)                                          \
+  if (!models() || !std::filesystem::exists(file)) {                   \
+    GTEST_SKIP() << "shared models or " << (file) << " not available"; \
   }
 
 TEST(Analyzer, DancesToAKnownTempoAndCallsItFastMusic) {
-  const auto file = kData / "audio-examples" / "electronic_nekodex_welcome_to_osu.ogg";  // 120 BPM chart
+  const auto file =
+      kData / "audio-examples" / "electronic_nekodex_welcome_to_osu.ogg";  // 120 BPM chart
   NEED_MODELS_AND(file);
   const Mono m = load(file, 20);
   const auto hops = run(m.samples, m.rate, 441);
@@ -113,7 +114,8 @@ TEST(Analyzer, ReportsMusicStartAndStopQuickly) {
   // 6 s of room tone, 15 s of music (from 10 s into the track), 6 s of room tone.
   const auto r = static_cast<std::size_t>(music.rate);
   std::vector<float> x(6 * r, 0.f);
-  for (std::size_t i = 0; i < x.size(); ++i) x[i] = 1e-4f * static_cast<float>((i * 2654435761u) % 1000) / 1000.f;
+  for (std::size_t i = 0; i < x.size(); ++i)
+    x[i] = 1e-4f * static_cast<float>((i * 2654435761u) % 1000) / 1000.f;
   const std::vector<float> room = x;
   x.insert(x.end(), music.samples.begin() + 10 * r, music.samples.begin() + 25 * r);
   x.insert(x.end(), room.begin(), room.end());
@@ -133,17 +135,22 @@ TEST(Analyzer, ReportsMusicStartAndStopQuickly) {
   EXPECT_EQ(hops.back().reason, NoneReason::kSilence);
 }
 
-const std::filesystem::path kTango = kData / "audio-examples" / "latin_tango_macleod_tango_de_manzana_first120s.ogg";
+const std::filesystem::path kTango =
+    kData / "audio-examples" / "latin_tango_macleod_tango_de_manzana_first120s.ogg";
 const std::filesystem::path kCircles = kData / "audio-examples" / "electronic_nekodex_circles.ogg";
 
 // `first` from `first_from_s` for `seconds`, `pause_s` of digital silence, then `second` from
 // `second_from_s` for `seconds`, analysed in blocks of 1024; empty if the two files differ in
 // rate or are too short.
-std::vector<Descriptor> joined(const std::filesystem::path& first, double first_from_s, double pause_s,
-                               const std::filesystem::path& second, double second_from_s, double seconds) {
+std::vector<Descriptor> joined(const std::filesystem::path& first, double first_from_s,
+                               double pause_s, const std::filesystem::path& second,
+                               double second_from_s, double seconds) {
   const Mono a = load(first, first_from_s + seconds), b = load(second, second_from_s + seconds);
-  const auto at = [&](const Mono& m, double t) { return m.samples.begin() + static_cast<std::ptrdiff_t>(t * m.rate); };
-  if (a.rate != b.rate || a.samples.size() < static_cast<std::size_t>((first_from_s + seconds) * a.rate) ||
+  const auto at = [&](const Mono& m, double t) {
+    return m.samples.begin() + static_cast<std::ptrdiff_t>(t * m.rate);
+  };
+  if (a.rate != b.rate ||
+      a.samples.size() < static_cast<std::size_t>((first_from_s + seconds) * a.rate) ||
       b.samples.size() < static_cast<std::size_t>((second_from_s + seconds) * b.rate))
     return {};
   std::vector<float> x(at(a, first_from_s), at(a, first_from_s + seconds));
@@ -153,7 +160,9 @@ std::vector<Descriptor> joined(const std::filesystem::path& first, double first_
 }
 
 // 12 s of the 127 BPM tango (from its 10 s), `pause_s` of silence, 12 s of the 184 BPM circles.
-std::vector<Descriptor> tango_then_circles(double pause_s) { return joined(kTango, 10, pause_s, kCircles, 20, 12); }
+std::vector<Descriptor> tango_then_circles(double pause_s) {
+  return joined(kTango, 10, pause_s, kCircles, 20, 12);
+}
 
 TEST(Analyzer, NoveltyRisesAtASongCutAndTheTempoFollowsTheNewSong) {
   // The tango cut straight into circles.
@@ -168,7 +177,8 @@ TEST(Analyzer, NoveltyRisesAtASongCutAndTheTempoFollowsTheNewSong) {
     if (d.time_s > 6 && d.time_s < 11.5) before = std::max(before, d.novelty);
     if (d.time_s > 12 && d.time_s < 14) at_cut = std::max(at_cut, d.novelty);
     // 184 BPM or its half, as ACC2 would count it.
-    const bool near = std::abs(d.tempo_bpm / 184.0 - 1) <= 0.04 || std::abs(d.tempo_bpm / 92.0 - 1) <= 0.04;
+    const bool near =
+        std::abs(d.tempo_bpm / 184.0 - 1) <= 0.04 || std::abs(d.tempo_bpm / 92.0 - 1) <= 0.04;
     // Three hops in a row, the first of them counted, as bench_tempo_tune counts a reaction.
     run = near && d.time_s > 12 ? run + 1 : 0;
     if (followed < 0 && run == 3) followed = d.time_s - 0.6 - 12;
@@ -177,7 +187,8 @@ TEST(Analyzer, NoveltyRisesAtASongCutAndTheTempoFollowsTheNewSong) {
   EXPECT_GT(at_cut, before + 0.1f) << "the cut stands out from the tango itself";
   ASSERT_GE(followed, 0) << "never read the new 184 BPM";
   EXPECT_LE(followed, 6.0);
-  std::cout << "novelty before the cut " << before << ", at it " << at_cut << "; 184 BPM after " << followed << " s\n";
+  std::cout << "novelty before the cut " << before << ", at it " << at_cut << "; 184 BPM after "
+            << followed << " s\n";
 }
 
 TEST(Analyzer, ReportsASongCutWithinASecond) {
@@ -204,13 +215,17 @@ TEST(Analyzer, ReportsASongCutWithinASecond) {
   int cuts_after = 0;
   for (const auto& d : hops) cuts_after += d.cut && d.time_s >= 12 && d.time_s < 15;
   EXPECT_EQ(cuts_after, 1);
-  std::cout << "cut reported " << first_cut << " s after it; highest score in the tango " << score_before << "\n";
+  std::cout << "cut reported " << first_cut << " s after it; highest score in the tango "
+            << score_before << "\n";
 }
 
 // Every Descriptor::cut in the file's [from_s, from_s + seconds), analysed from from_s.
 std::vector<double> cuts_in(const std::filesystem::path& file, double from_s, double seconds) {
   const Mono m = load(file, from_s + seconds);
-  const auto at = [&](double t) { return m.samples.begin() + static_cast<std::ptrdiff_t>(std::min<double>(t * m.rate, static_cast<double>(m.samples.size()))); };
+  const auto at = [&](double t) {
+    return m.samples.begin() + static_cast<std::ptrdiff_t>(std::min<double>(
+                                   t * m.rate, static_cast<double>(m.samples.size())));
+  };
   const std::vector<float> x(at(from_s), at(from_s + seconds));
   std::vector<double> cuts;
   for (const auto& d : run(x, m.rate, 1024))
@@ -299,11 +314,12 @@ TEST(Analyzer, KickAndBassOnsetsSettleTheTempoOctave) {
   const Mono m = load(kCircles, 60);
   AnalyzerOptions beatnet_only;
   beatnet_only.bass_onsets.kick_weight = beatnet_only.bass_onsets.bass_weight = 0;
-  const auto with = run(m.samples, m.rate, 1024), without = run(m.samples, m.rate, 1024, beatnet_only);
+  const auto with = run(m.samples, m.rate, 1024),
+             without = run(m.samples, m.rate, 1024, beatnet_only);
   const double acc1_with = share_at(with, 184), acc1_without = share_at(without, 184);
   const double half_with = share_at(with, 92), half_without = share_at(without, 92);
-  std::cout << "circles, first 60 s: at 184 BPM " << acc1_with << " with the onsets, " << acc1_without
-            << " without; at 92 " << half_with << " / " << half_without << "\n";
+  std::cout << "circles, first 60 s: at 184 BPM " << acc1_with << " with the onsets, "
+            << acc1_without << " without; at 92 " << half_with << " / " << half_without << "\n";
   EXPECT_GT(acc1_with, acc1_without + 0.1);
   EXPECT_LT(half_with, half_without);
 }
@@ -318,8 +334,8 @@ TEST(Analyzer, TheBeatNetEnsembleFollowsASyncopatedTrack) {
   one_model.beatnet_ensemble = false;
   const double ensemble = share_at(run(m.samples, m.rate, 1024), 116);
   const double single = share_at(run(m.samples, m.rate, 1024, one_model), 116);
-  std::cout << "the comeback, first 60 s, at 116 BPM: " << ensemble << " with the ensemble, " << single
-            << " with model 1 alone\n";
+  std::cout << "the comeback, first 60 s, at 116 BPM: " << ensemble << " with the ensemble, "
+            << single << " with model 1 alone\n";
   EXPECT_GT(ensemble, single + 0.15);
   EXPECT_GT(ensemble, 0.6);
 }
@@ -357,7 +373,8 @@ TEST(Analyzer, BadSamplesAndSilenceGiveADefinedDescriptor) {
     EXPECT_TRUE(std::isfinite(d.energy));
   }
   std::vector<float> loud(48000 * 2);
-  for (std::size_t i = 0; i < loud.size(); ++i) loud[i] = (i / 20) % 2 ? 3.f : -std::numeric_limits<float>::infinity();
+  for (std::size_t i = 0; i < loud.size(); ++i)
+    loud[i] = (i / 20) % 2 ? 3.f : -std::numeric_limits<float>::infinity();
   hops = run(loud, 48000, 4800);
   EXPECT_GT(hops.back().clipped_fraction, 0.4f);
   hops = run(std::vector<float>(48000 * 4, 0.25f), 48000, 4800);  // pure DC offset
@@ -367,7 +384,8 @@ TEST(Analyzer, BadSamplesAndSilenceGiveADefinedDescriptor) {
 }
 
 TEST(Analyzer, MissingOrCorruptWeightsNameTheFile) {
-  const auto dir = std::filesystem::temp_directory_path() / ("dc_models_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("dc_models_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir / "yamnet");
   try {
     load_analyzer_models(dir);

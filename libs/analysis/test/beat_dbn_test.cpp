@@ -21,7 +21,8 @@ int frame_of(const Beat& b) { return static_cast<int>(std::lround(b.time_s * kFp
 
 // Synthetic BeatNet-like activations: T x 2, a peak (0.1, 0.8, 0.1 over three frames) at every
 // beat, in the downbeat column every `meter`-th beat, uniform noise below 0.04 elsewhere.
-std::vector<float> synthetic(const std::vector<double>& beat_frames, int t_count, int meter, unsigned seed) {
+std::vector<float> synthetic(const std::vector<double>& beat_frames, int t_count, int meter,
+                             unsigned seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> noise(0.0f, 0.04f);
   std::vector<float> a(2 * static_cast<std::size_t>(t_count));
@@ -31,7 +32,8 @@ std::vector<float> synthetic(const std::vector<double>& beat_frames, int t_count
     const int col = (meter > 0 && k % static_cast<std::size_t>(meter) == 0) ? 1 : 0;
     const float shape[3] = {0.1f, 0.8f, 0.1f};
     for (int d = -1; d <= 1; ++d)
-      if (f + d >= 0 && f + d < t_count) a[2 * static_cast<std::size_t>(f + d) + static_cast<std::size_t>(col)] = shape[d + 1];
+      if (f + d >= 0 && f + d < t_count)
+        a[2 * static_cast<std::size_t>(f + d) + static_cast<std::size_t>(col)] = shape[d + 1];
   }
   return a;
 }
@@ -45,7 +47,8 @@ std::vector<double> regular(double period, double start, int t_count) {
 double median_interval(const std::vector<Beat>& beats, double from_s, double to_s) {
   std::vector<double> d;
   for (std::size_t i = 1; i < beats.size(); ++i)
-    if (beats[i - 1].time_s >= from_s && beats[i].time_s <= to_s) d.push_back((beats[i].time_s - beats[i - 1].time_s) * kFps);
+    if (beats[i - 1].time_s >= from_s && beats[i].time_s <= to_s)
+      d.push_back((beats[i].time_s - beats[i - 1].time_s) * kFps);
   if (d.empty()) return 0;
   std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
   return d[d.size() / 2];
@@ -69,7 +72,8 @@ RefHmm ref_build(int beats, bool downbeat_model) {
   std::vector<int> iv;
   for (int i = 14; i <= 55; ++i) iv.push_back(i);
   std::vector<int> st_iv;
-  std::vector<std::vector<int>> first(static_cast<std::size_t>(beats)), last(static_cast<std::size_t>(beats));
+  std::vector<std::vector<int>> first(static_cast<std::size_t>(beats)),
+      last(static_cast<std::size_t>(beats));
   for (int b = 0; b < beats; ++b)
     for (int p : iv) {
       first[static_cast<std::size_t>(b)].push_back(static_cast<int>(h.pos.size()));
@@ -80,13 +84,17 @@ RefHmm ref_build(int beats, bool downbeat_model) {
       last[static_cast<std::size_t>(b)].push_back(static_cast<int>(h.pos.size()) - 1);
     }
   const auto n = h.pos.size();
-  struct Edge { std::uint32_t to, from; double p; };
+  struct Edge {
+    std::uint32_t to, from;
+    double p;
+  };
   std::vector<Edge> e;
   std::vector<bool> is_first(n, false);
   for (const auto& f : first)
     for (int s : f) is_first[static_cast<std::size_t>(s)] = true;
   for (std::size_t s = 0; s < n; ++s)
-    if (!is_first[s]) e.push_back({static_cast<std::uint32_t>(s), static_cast<std::uint32_t>(s - 1), 1.0});
+    if (!is_first[s])
+      e.push_back({static_cast<std::uint32_t>(s), static_cast<std::uint32_t>(s - 1), 1.0});
   for (int b = 0; b < beats; ++b) {
     const auto& to = first[static_cast<std::size_t>(b)];
     const auto& from = last[static_cast<std::size_t>((b + beats - 1) % beats)];
@@ -94,17 +102,22 @@ RefHmm ref_build(int beats, bool downbeat_model) {
       std::vector<double> row(to.size());
       double sum = 0;
       for (std::size_t j = 0; j < to.size(); ++j) {
-        const double ratio = static_cast<double>(st_iv[static_cast<std::size_t>(to[j])]) / st_iv[static_cast<std::size_t>(from[i])];
+        const double ratio = static_cast<double>(st_iv[static_cast<std::size_t>(to[j])]) /
+                             st_iv[static_cast<std::size_t>(from[i])];
         double v = std::exp(-100.0 * std::abs(ratio - 1.0));
         if (v <= std::numeric_limits<double>::epsilon()) v = 0;
         row[j] = v;
         sum += v;
       }
       for (std::size_t j = 0; j < to.size(); ++j)
-        if (row[j] != 0) e.push_back({static_cast<std::uint32_t>(to[j]), static_cast<std::uint32_t>(from[i]), row[j] / sum});
+        if (row[j] != 0)
+          e.push_back({static_cast<std::uint32_t>(to[j]), static_cast<std::uint32_t>(from[i]),
+                       row[j] / sum});
     }
   }
-  std::sort(e.begin(), e.end(), [](const Edge& a, const Edge& b) { return a.to != b.to ? a.to < b.to : a.from < b.from; });
+  std::sort(e.begin(), e.end(), [](const Edge& a, const Edge& b) {
+    return a.to != b.to ? a.to < b.to : a.from < b.from;
+  });
   h.ptr.assign(n + 1, 0);
   for (const Edge& x : e) {
     ++h.ptr[x.to + 1];
@@ -124,7 +137,8 @@ RefHmm ref_build(int beats, bool downbeat_model) {
   return h;
 }
 
-double ref_viterbi(const RefHmm& h, const std::vector<double>& dens, std::vector<std::uint32_t>& path) {
+double ref_viterbi(const RefHmm& h, const std::vector<double>& dens,
+                   std::vector<std::uint32_t>& path) {
   const std::size_t n = h.pos.size(), t_count = dens.size() / 3;
   std::vector<double> prev(n, std::log(1.0 / static_cast<double>(n))), cur(n);
   std::vector<std::uint32_t> bt(t_count * n, 0);
@@ -159,7 +173,8 @@ DbnResult ref_downbeats(const std::vector<float>& act, const std::vector<RefHmm>
   std::vector<int> idx;
   for (int t = 0; t < t_all; ++t)
     for (int c = 0; c < 2; ++c)
-      if (act[2 * static_cast<std::size_t>(t) + static_cast<std::size_t>(c)] >= 0.05f) idx.push_back(t);
+      if (act[2 * static_cast<std::size_t>(t) + static_cast<std::size_t>(c)] >= 0.05f)
+        idx.push_back(t);
   bool any = false;
   for (int i : idx) any = any || i != 0;
   if (any) {
@@ -172,7 +187,8 @@ DbnResult ref_downbeats(const std::vector<float>& act, const std::vector<RefHmm>
   if (count <= 0) return r;
   std::vector<double> dens(3 * static_cast<std::size_t>(count));
   for (int t = 0; t < count; ++t) {
-    const float b = act[2 * static_cast<std::size_t>(t + first)], d = act[2 * static_cast<std::size_t>(t + first) + 1];
+    const float b = act[2 * static_cast<std::size_t>(t + first)],
+                d = act[2 * static_cast<std::size_t>(t + first) + 1];
     dens[3 * static_cast<std::size_t>(t)] = std::log((1.0f - (b + d)) / 15.0f);
     dens[3 * static_cast<std::size_t>(t) + 1] = std::log(b);
     dens[3 * static_cast<std::size_t>(t) + 2] = std::log(d);
@@ -206,7 +222,8 @@ DbnResult ref_downbeats(const std::vector<float>& act, const std::vector<RefHmm>
           m = act[2 * static_cast<std::size_t>(f + first) + static_cast<std::size_t>(c)];
           peak = f;
         }
-    r.beats.push_back({(peak + first) / kFps, static_cast<int>(h.pos[best_path[static_cast<std::size_t>(peak)]]) + 1});
+    r.beats.push_back({(peak + first) / kFps,
+                       static_cast<int>(h.pos[best_path[static_cast<std::size_t>(peak)]]) + 1});
   }
   return r;
 }
@@ -228,7 +245,8 @@ TEST(BeatDbn, SameAsMadmomsGenericViterbi) {
   inputs.push_back(synthetic(change, 200, 2, 4));
   const auto golden = core::resolve_models_dir(std::nullopt) / "beatnet" / "golden.safetensors";
   if (std::filesystem::exists(golden)) {
-    const std::vector<float> soft = core::SafeTensors(golden).floats("model3.click.softmax", {300, 3});
+    const std::vector<float> soft =
+        core::SafeTensors(golden).floats("model3.click.softmax", {300, 3});
     std::vector<float> a(600);
     for (std::size_t t = 0; t < 300; ++t) {
       a[2 * t] = soft[3 * t];
@@ -241,13 +259,15 @@ TEST(BeatDbn, SameAsMadmomsGenericViterbi) {
     const DbnResult want = ref_downbeats(inputs[i], hmms);
     const DbnResult got = decode_downbeats(inputs[i], DbnOptions{}, ws);
     EXPECT_EQ(got.beats_per_bar, want.beats_per_bar) << "input " << i;
-    EXPECT_NEAR(got.log_probability, want.log_probability, 1e-9 * std::abs(want.log_probability)) << "input " << i;
+    EXPECT_NEAR(got.log_probability, want.log_probability, 1e-9 * std::abs(want.log_probability))
+        << "input " << i;
     EXPECT_EQ(got.first_frame, want.first_frame);
     EXPECT_EQ(got.num_frames, want.num_frames);
     ASSERT_EQ(got.beats.size(), want.beats.size()) << "input " << i;
     for (std::size_t k = 0; k < want.beats.size(); ++k) {
       EXPECT_EQ(got.beats[k].time_s, want.beats[k].time_s) << "input " << i << " beat " << k;
-      EXPECT_EQ(got.beats[k].number_in_bar, want.beats[k].number_in_bar) << "input " << i << " beat " << k;
+      EXPECT_EQ(got.beats[k].number_in_bar, want.beats[k].number_in_bar)
+          << "input " << i << " beat " << k;
     }
   }
 }
@@ -271,7 +291,8 @@ TEST(BeatDbn, ClickTrackModel1BeatsAtTheActivationPeaks) {
     int best = onset - 5;
     for (int f = onset - 5; f <= onset + 5; ++f)
       if (std::max(act[2 * static_cast<std::size_t>(f)], act[2 * static_cast<std::size_t>(f) + 1]) >
-          std::max(act[2 * static_cast<std::size_t>(best)], act[2 * static_cast<std::size_t>(best) + 1]))
+          std::max(act[2 * static_cast<std::size_t>(best)],
+                   act[2 * static_cast<std::size_t>(best) + 1]))
         best = f;
     peaks.push_back(best);
     // GOLDEN.md: each peak is one frame (20 ms) before the onset.
@@ -279,9 +300,11 @@ TEST(BeatDbn, ClickTrackModel1BeatsAtTheActivationPeaks) {
   }
   DbnWorkspace ws;
   for (int variant = 0; variant < 2; ++variant) {
-    const DbnResult r = variant == 0 ? decode_downbeats(act, DbnOptions{}, ws) : decode_beats(act, DbnOptions{}, ws);
-    std::printf("%s: meter %d, log p %.3f, decoded frames %d..%d, beats:", variant == 0 ? "downbeat" : "beat",
-                r.beats_per_bar, r.log_probability, r.first_frame, r.first_frame + r.num_frames - 1);
+    const DbnResult r = variant == 0 ? decode_downbeats(act, DbnOptions{}, ws)
+                                     : decode_beats(act, DbnOptions{}, ws);
+    std::printf("%s: meter %d, log p %.3f, decoded frames %d..%d, beats:",
+                variant == 0 ? "downbeat" : "beat", r.beats_per_bar, r.log_probability,
+                r.first_frame, r.first_frame + r.num_frames - 1);
     for (const Beat& b : r.beats) std::printf(" %.2f(%d)", b.time_s, b.number_in_bar);
     std::printf("\n");
     // What madmom outputs for this input: `correct` puts each beat on its activation peak,
@@ -322,11 +345,12 @@ TEST(BeatDbn, RecoversThePeriodAcrossTempi) {
         // path's beat-state run (2 frames at 160 BPM), which can end just before the peak.
         if (r->beats.size() == frames.size()) {
           for (std::size_t k = 0; k < frames.size(); ++k) {
-            EXPECT_LE(std::abs(frame_of(r->beats[k]) - std::lround(frames[k])), 1) << bpm << " BPM beat " << k;
+            EXPECT_LE(std::abs(frame_of(r->beats[k]) - std::lround(frames[k])), 1)
+                << bpm << " BPM beat " << k;
           }
         } else {
-          ADD_FAILURE() << bpm << " BPM, " << t_count << " frames: " << r->beats.size() << " beats, want "
-                        << frames.size();
+          ADD_FAILURE() << bpm << " BPM, " << t_count << " frames: " << r->beats.size()
+                        << " beats, want " << frames.size();
         }
       }
     }
@@ -342,7 +366,8 @@ TEST(BeatDbn, FindsTheMeterAndTheDownbeats) {
     EXPECT_EQ(r.beats_per_bar, meter);
     ASSERT_EQ(r.beats.size(), frames.size());
     for (std::size_t k = 0; k < frames.size(); ++k) {
-      EXPECT_EQ(r.beats[k].number_in_bar, static_cast<int>(k % static_cast<std::size_t>(meter)) + 1) << k;
+      EXPECT_EQ(r.beats[k].number_in_bar, static_cast<int>(k % static_cast<std::size_t>(meter)) + 1)
+          << k;
     }
   }
 }
@@ -355,7 +380,8 @@ TEST(BeatDbn, FollowsATempoChange) {
   for (double x = start2; x < 1199.5; x += 3000.0 / 140.0) frames.push_back(x);
   const std::vector<float> act = synthetic(frames, 1200, 4, 11);
   for (int variant = 0; variant < 2; ++variant) {
-    const DbnResult r = variant == 0 ? decode_downbeats(act, DbnOptions{}, ws) : decode_beats(act, DbnOptions{}, ws);
+    const DbnResult r = variant == 0 ? decode_downbeats(act, DbnOptions{}, ws)
+                                     : decode_beats(act, DbnOptions{}, ws);
     EXPECT_NEAR(median_interval(r.beats, 0, 11.5), 30.0, 0.6) << variant;
     EXPECT_NEAR(median_interval(r.beats, 13.5, 24), 3000.0 / 140.0, 1.0) << variant;
   }
@@ -365,7 +391,8 @@ TEST(BeatDbn, NoActivationNoBeats) {
   DbnWorkspace ws;
   const std::vector<float> zeros(2 * 150, 0.0f);
   for (int variant = 0; variant < 2; ++variant) {
-    const DbnResult r = variant == 0 ? decode_downbeats(zeros, DbnOptions{}, ws) : decode_beats(zeros, DbnOptions{}, ws);
+    const DbnResult r = variant == 0 ? decode_downbeats(zeros, DbnOptions{}, ws)
+                                     : decode_beats(zeros, DbnOptions{}, ws);
     EXPECT_TRUE(r.beats.empty());
     EXPECT_EQ(r.num_frames, 0);
     EXPECT_EQ(r.log_probability, -std::numeric_limits<double>::infinity());

@@ -16,14 +16,15 @@ namespace {
 
 std::filesystem::path beatnet_dir() { return core::resolve_models_dir(std::nullopt) / "beatnet"; }
 
-#define SKIP_WITHOUT_MODELS()                                                      \
-  if (!std::filesystem::exists(beatnet_dir() / "golden.safetensors")) {           \
-    GTEST_SKIP() << "no " << (beatnet_dir() / "golden.safetensors").string();     \
+#define SKIP_WITHOUT_MODELS()                                                 \
+  if (!std::filesystem::exists(beatnet_dir() / "golden.safetensors")) {       \
+    GTEST_SKIP() << "no " << (beatnet_dir() / "golden.safetensors").string(); \
   }
 
 float max_abs_diff(std::span<const float> a, std::span<const float> b) {
   float m = 0.0f;
-  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i) m = std::max(m, std::abs(a[i] - b[i]));
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i)
+    m = std::max(m, std::abs(a[i] - b[i]));
   return m;
 }
 
@@ -59,7 +60,8 @@ TEST(BeatNetFeatures, ClickFeaturesMatchGolden) {
 TEST(BeatNetFeatures, FrameCountIsCeilOfHops) {
   BeatNetFeatures fe;
   std::vector<float> out;
-  for (std::size_t n : {std::size_t{0}, std::size_t{1}, std::size_t{441}, std::size_t{442}, std::size_t{5000}}) {
+  for (std::size_t n :
+       {std::size_t{0}, std::size_t{1}, std::size_t{441}, std::size_t{442}, std::size_t{5000}}) {
     fe.compute(std::vector<float>(n, 0.1f), out);
     EXPECT_EQ(out.size(), (n + 440) / 441 * 272) << n;
   }
@@ -83,11 +85,13 @@ TEST(BeatNetFeatures, StreamingEqualsOffline) {
     pos += n;
     // A frame is out as soon as its window is complete: 705 samples after its centre.
     const auto pushed = static_cast<std::int64_t>(pos);
-    const std::int64_t ready = pushed < BeatNetFeatures::kLookahead + 1
-                                   ? 0
-                                   : (pushed - BeatNetFeatures::kLookahead - 1) / BeatNetFeatures::kHop + 1;
+    const std::int64_t ready =
+        pushed < BeatNetFeatures::kLookahead + 1
+            ? 0
+            : (pushed - BeatNetFeatures::kLookahead - 1) / BeatNetFeatures::kHop + 1;
     if (fe.frames_emitted() != ready) {
-      ADD_FAILURE() << "after " << pos << " samples: " << fe.frames_emitted() << " frames, want " << ready;
+      ADD_FAILURE() << "after " << pos << " samples: " << fe.frames_emitted() << " frames, want "
+                    << ready;
       break;
     }
   }
@@ -126,8 +130,10 @@ TEST_P(BeatNetGolden, LogitsAndSoftmaxMatch) {
   const BeatNetModel model(BeatNetModel::file_in(core::resolve_models_dir(std::nullopt), n));
   for (const std::string set : {"click", "random"}) {
     const std::vector<float> feats = g.floats(set + ".features");
-    const std::vector<float> want_logits = g.floats("model" + std::to_string(n) + "." + set + ".logits");
-    const std::vector<float> want_soft = g.floats("model" + std::to_string(n) + "." + set + ".softmax");
+    const std::vector<float> want_logits =
+        g.floats("model" + std::to_string(n) + "." + set + ".logits");
+    const std::vector<float> want_soft =
+        g.floats("model" + std::to_string(n) + "." + set + ".softmax");
     BeatNetState st;
     std::vector<float> soft, logits;
     model.run(feats, st, soft, &logits);
@@ -151,8 +157,8 @@ TEST_P(BeatNetGolden, LogitsAndSoftmaxMatch) {
       }
     }
     std::printf("model %d %s: step max abs error logits %.3g softmax %.3g; step vs run %.3g\n", n,
-                set.c_str(), static_cast<double>(step_logit_err), static_cast<double>(step_soft_err),
-                static_cast<double>(step_vs_run));
+                set.c_str(), static_cast<double>(step_logit_err),
+                static_cast<double>(step_soft_err), static_cast<double>(step_vs_run));
     EXPECT_LT(step_logit_err, 1e-4f);
     EXPECT_LT(step_soft_err, 1e-5f);
     EXPECT_LT(step_vs_run, 1e-5f);
@@ -185,19 +191,25 @@ TEST(BeatNetModel, Model1IntermediatesAndFinalStateMatch) {
   float e_conv = 0, e_pool = 0, e_lin0 = 0, e_lstm = 0;
   for (std::size_t t = 0; t < 300; ++t) {
     model.step(std::span<const float, 272>(feats.data() + t * 272, 272), st, out, &tr);
-    e_conv = std::max(e_conv, max_abs_diff(tr.conv_relu, std::span<const float>(conv).subspan(t * 526, 526)));
-    e_pool = std::max(e_pool, max_abs_diff(tr.pool, std::span<const float>(pool).subspan(t * 262, 262)));
-    e_lin0 = std::max(e_lin0, max_abs_diff(tr.linear0, std::span<const float>(lin0).subspan(t * 150, 150)));
-    e_lstm = std::max(e_lstm, max_abs_diff(tr.lstm, std::span<const float>(lstm).subspan(t * 150, 150)));
+    e_conv = std::max(
+        e_conv, max_abs_diff(tr.conv_relu, std::span<const float>(conv).subspan(t * 526, 526)));
+    e_pool =
+        std::max(e_pool, max_abs_diff(tr.pool, std::span<const float>(pool).subspan(t * 262, 262)));
+    e_lin0 = std::max(e_lin0,
+                      max_abs_diff(tr.linear0, std::span<const float>(lin0).subspan(t * 150, 150)));
+    e_lstm =
+        std::max(e_lstm, max_abs_diff(tr.lstm, std::span<const float>(lstm).subspan(t * 150, 150)));
   }
   float e_h = 0, e_c = 0;
   for (std::size_t l = 0; l < 2; ++l) {
     e_h = std::max(e_h, max_abs_diff(st.h[l], std::span<const float>(h_n).subspan(l * 150, 150)));
     e_c = std::max(e_c, max_abs_diff(st.c[l], std::span<const float>(c_n).subspan(l * 150, 150)));
   }
-  std::printf("model 1 click max abs error: conv_relu %.3g pool %.3g linear0 %.3g lstm %.3g h_n %.3g c_n %.3g\n",
-              static_cast<double>(e_conv), static_cast<double>(e_pool), static_cast<double>(e_lin0),
-              static_cast<double>(e_lstm), static_cast<double>(e_h), static_cast<double>(e_c));
+  std::printf(
+      "model 1 click max abs error: conv_relu %.3g pool %.3g linear0 %.3g lstm %.3g h_n %.3g c_n "
+      "%.3g\n",
+      static_cast<double>(e_conv), static_cast<double>(e_pool), static_cast<double>(e_lin0),
+      static_cast<double>(e_lstm), static_cast<double>(e_h), static_cast<double>(e_c));
   EXPECT_LT(e_conv, 1e-5f);
   EXPECT_LT(e_pool, 1e-5f);
   EXPECT_LT(e_lin0, 1e-4f);

@@ -14,7 +14,8 @@ std::vector<float> clicks(int frames, double period, double phase, float noise, 
   std::uniform_real_distribution<float> u(0.0f, noise);
   std::vector<float> env(static_cast<std::size_t>(frames));
   for (auto& v : env) v = u(rng);
-  for (double t = phase; t < frames; t += period) env[static_cast<std::size_t>(std::lround(t))] += 1.0f;
+  for (double t = phase; t < frames; t += period)
+    env[static_cast<std::size_t>(std::lround(t))] += 1.0f;
   return env;
 }
 

@@ -13,7 +13,8 @@ namespace {
 // downbeat on every `per_bar`-th of them (0: none), with noise. Pushed to t in 0.3 s hops;
 // returns the metre after the last hop.
 // Stream time starts at start_s (a second song after a first; seconds a whole number of hops).
-Meter run(MeterTracker& t, double bpm, int per_bar, double seconds, double start_s = 0, unsigned seed = 1) {
+Meter run(MeterTracker& t, double bpm, int per_bar, double seconds, double start_s = 0,
+          unsigned seed = 1) {
   const double first_s = start_s + 0.13;
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> noise(0.0f, 0.08f);
@@ -76,7 +77,8 @@ TEST(Meter, TooFewBeatsIsUnknownAndARestartForgets) {
 // As BeatNet hears many waltzes: beat and downbeat activation alike on every beat, so only the
 // accompaniment marks the bar. The bass note comes on every `bass_every`-th beat (the kick
 // flux is noise); with_flux false leaves the flux out, as a caller without it would.
-Meter run_bass(MeterTracker& t, double bpm, int bass_every, double seconds, bool with_flux, unsigned seed = 2) {
+Meter run_bass(MeterTracker& t, double bpm, int bass_every, double seconds, bool with_flux,
+               unsigned seed = 2) {
   const double first_s = 0.21;
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> noise(0.0f, 0.08f);
@@ -95,8 +97,10 @@ Meter run_bass(MeterTracker& t, double bpm, int bass_every, double seconds, bool
     kick.push_back(noise(rng));
     bass.push_back(on && static_cast<long>(k) % bass_every == 0 ? 2.0f : 0.1f * noise(rng));
     if ((f + 1) % 15 == 0) {
-      if (with_flux) t.push(beat, down, kick, bass);
-      else t.push(beat, down);
+      if (with_flux)
+        t.push(beat, down, kick, bass);
+      else
+        t.push(beat, down);
       beat.clear(), down.clear(), kick.clear(), bass.clear();
       m = t.update((f + 1) / 50.0, static_cast<float>(bpm), last_beat);
     }
@@ -113,7 +117,8 @@ TEST(Meter, TheBassLineMarksTheBarWhereTheDownbeatActivationDoesNot) {
     // A bass note on one and three of a 4/4 bar is duple.
     MeterTracker four;
     const Meter f = run_bass(four, bpm, 2, 20, true);
-    EXPECT_TRUE(f.beats_per_bar == 2 || f.beats_per_bar == 4) << bpm << " BPM: " << int(f.beats_per_bar);
+    EXPECT_TRUE(f.beats_per_bar == 2 || f.beats_per_bar == 4)
+        << bpm << " BPM: " << int(f.beats_per_bar);
     // Without the flux, the flat activations say nothing sure about the bar.
     MeterTracker blind;
     const Meter b = run_bass(blind, bpm, 3, 20, false);
@@ -124,8 +129,10 @@ TEST(Meter, TheBassLineMarksTheBarWhereTheDownbeatActivationDoesNot) {
 TEST(Meter, RefusesMismatchedSpans) {
   MeterTracker t;
   EXPECT_ANY_THROW(t.push(std::vector<float>(3), std::vector<float>(4)));
-  EXPECT_ANY_THROW(t.push(std::vector<float>(3), std::vector<float>(3), std::vector<float>(3), std::vector<float>(2)));
-  EXPECT_NO_THROW(t.push(std::vector<float>(3), std::vector<float>(3), std::vector<float>(3), std::vector<float>(3)));
+  EXPECT_ANY_THROW(t.push(std::vector<float>(3), std::vector<float>(3), std::vector<float>(3),
+                          std::vector<float>(2)));
+  EXPECT_NO_THROW(t.push(std::vector<float>(3), std::vector<float>(3), std::vector<float>(3),
+                         std::vector<float>(3)));
   MeterOptions bad;
   bad.weights[2] = -1;
   EXPECT_ANY_THROW(MeterTracker{bad});

@@ -2,14 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <random>
-#include <unistd.h>
 
-#include "dancecraft/core/error.hpp"
 #include "dancecraft/analysis_train/training.hpp"
+#include "dancecraft/core/error.hpp"
 
 namespace dancecraft::analysis {
 namespace {
@@ -61,7 +61,8 @@ TEST(MusicType, HybridTakesPresenceFromTheHeadAndPaceFromTheTempo) {
   EXPECT_NEAR(hybrid.probability[0], 0.1, 1e-5);
   EXPECT_NEAR(hybrid.probability[1] + hybrid.probability[2], 0.9, 1e-5);
   // The rule ignores the head: YAMNet hears no music here.
-  EXPECT_EQ(decide_music_type(s, input_with(emb, 140), &head, MusicTypeMethod::kRule).type, MusicType::kNone);
+  EXPECT_EQ(decide_music_type(s, input_with(emb, 140), &head, MusicTypeMethod::kRule).type,
+            MusicType::kNone);
   // The pace comes from pace_bpm when it is set (the octave-corrected tempo): a tracker at
   // 80 BPM that the corrector doubles is fast, and the head's own tempo feature is untouched.
   MusicTypeInput doubled = input_with(emb, 80);
@@ -91,12 +92,15 @@ TEST(MusicType, TrainedHeadLearnsSeparableClassesAndRoundTrips) {
   head.trained_on = "test clusters";
   int correct = 0;
   for (int r = 0; r < 300; ++r) {
-    const auto p = head.predict(std::span<const float>(feats).subspan(static_cast<std::size_t>(r) * kHeadFeatures, kHeadFeatures));
-    correct += (std::max_element(p.begin(), p.end()) - p.begin()) == labels[static_cast<std::size_t>(r)];
+    const auto p = head.predict(std::span<const float>(feats).subspan(
+        static_cast<std::size_t>(r) * kHeadFeatures, kHeadFeatures));
+    correct +=
+        (std::max_element(p.begin(), p.end()) - p.begin()) == labels[static_cast<std::size_t>(r)];
   }
   EXPECT_GE(correct, 297);
 
-  const auto dir = std::filesystem::temp_directory_path() / ("dc_head_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("dc_head_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   save_music_type_head(head, dir / "head.json");
   const MusicTypeHead back = load_music_type_head(dir / "head.json");

@@ -47,7 +47,8 @@ TEST(TempoLikelihood, TheHandSetWeightsTrackLikeTheHandSetRule) {
   learned.learned = std::make_shared<TempoLikelihoodModel>(hand_set());
   TempoTracker a, b(learned);
   for (int hop = 1; hop <= 40; ++hop) {
-    const std::size_t from = static_cast<std::size_t>((hop - 1) * 15), to = static_cast<std::size_t>(hop * 15);
+    const std::size_t from = static_cast<std::size_t>((hop - 1) * 15),
+                      to = static_cast<std::size_t>(hop * 15);
     a.push(std::span(beat).subspan(from, to - from), std::span(down).subspan(from, to - from));
     b.push(std::span(beat).subspan(from, to - from), std::span(down).subspan(from, to - from));
     const TempoEstimate ea = a.update(hop * 0.3), eb = b.update(hop * 0.3);
@@ -70,13 +71,16 @@ TEST(TempoLikelihood, FitLearnsWhichFeatureMarksTheTrueBin) {
     const int truth = static_cast<int>(u(rng) * 39.99f);
     for (std::size_t b = 0; b < set.bins; ++b)
       for (int k = 0; k < kTempoFeatures; ++k)
-        set.features.push_back(k == 6 ? (static_cast<int>(b) == truth ? 1.f : 0.3f * u(rng)) : k == 7 ? u(rng) : 0.f);
+        set.features.push_back(k == 6   ? (static_cast<int>(b) == truth ? 1.f : 0.3f * u(rng))
+                               : k == 7 ? u(rng)
+                                        : 0.f);
     set.target_bin.push_back(static_cast<float>(truth));
   }
   TempoFitOptions o;
   o.iterations = 200;
   o.learning_rate = 0.2f;
-  const TempoLikelihoodModel before = fit_tempo_likelihood(set, TempoFitOptions{0, 0.05f, 1e-4f, 1.f, 2});
+  const TempoLikelihoodModel before =
+      fit_tempo_likelihood(set, TempoFitOptions{0, 0.05f, 1e-4f, 1.f, 2});
   const TempoLikelihoodModel m = fit_tempo_likelihood(set, o);
   // The target spreads over neighbouring bins (sigma 1), so the loss cannot fall below ~1.4.
   EXPECT_LT(tempo_likelihood_loss(m, set), tempo_likelihood_loss(before, set) - 0.5);
@@ -86,7 +90,8 @@ TEST(TempoLikelihood, FitLearnsWhichFeatureMarksTheTrueBin) {
     std::size_t best = 0;
     float top = -1e30f;
     for (std::size_t b = 0; b < set.bins; ++b) {
-      const float l = m.log_likelihood(std::span(set.features).subspan((w * set.bins + b) * kTempoFeatures, kTempoFeatures));
+      const float l = m.log_likelihood(
+          std::span(set.features).subspan((w * set.bins + b) * kTempoFeatures, kTempoFeatures));
       if (l > top) top = l, best = b;
     }
     right += static_cast<int>(best) == static_cast<int>(set.target_bin[w]);

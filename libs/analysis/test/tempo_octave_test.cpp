@@ -2,14 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <filesystem>
 #include <fstream>
 #include <random>
-#include <unistd.h>
 
 #include "dancecraft/analysis/tempo_tracker.hpp"
-#include "dancecraft/core/error.hpp"
 #include "dancecraft/analysis_train/training.hpp"
+#include "dancecraft/core/error.hpp"
 
 namespace dancecraft::analysis {
 namespace {
@@ -58,8 +58,9 @@ TEST(TempoOctave, TrainedCorrectorPicksTheRightMultiplierAndRoundTrips) {
     y.push_back(e.label);
   }
   TempoOctaveCorrector c;
-  c.model = train_softmax_regression(x, y, static_cast<std::size_t>(kOctaveFeatures),
-                                     static_cast<std::size_t>(kOctaveClasses), {1e-4f, 300, 0.5f, false});
+  c.model =
+      train_softmax_regression(x, y, static_cast<std::size_t>(kOctaveFeatures),
+                               static_cast<std::size_t>(kOctaveClasses), {1e-4f, 300, 0.5f, false});
   std::vector<float> p(static_cast<std::size_t>(kOctaveClasses));
   int correct = 0;
   for (const auto& e : test) {
@@ -68,7 +69,8 @@ TEST(TempoOctave, TrainedCorrectorPicksTheRightMultiplierAndRoundTrips) {
   }
   EXPECT_GT(correct, static_cast<int>(test.size()) * 9 / 10);
 
-  const auto file = std::filesystem::temp_directory_path() / ("tempo_octave_" + std::to_string(getpid()) + ".json");
+  const auto file = std::filesystem::temp_directory_path() /
+                    ("tempo_octave_" + std::to_string(getpid()) + ".json");
   c.smoothing = 0.25f;
   c.trained_on = "test";
   save_tempo_octave(c, file);

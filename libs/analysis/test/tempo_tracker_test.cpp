@@ -39,8 +39,8 @@ std::vector<float> render(const std::vector<std::pair<double, PulseTrain>>& part
         for (long k = -1; k <= 1; ++k) {
           const long g = f + k;
           if (g >= 0 && static_cast<std::size_t>(g) < a.size())
-            a[static_cast<std::size_t>(g)] = std::max(a[static_cast<std::size_t>(g)],
-                                                      static_cast<float>(k == 0 ? h : h * 0.3));
+            a[static_cast<std::size_t>(g)] =
+                std::max(a[static_cast<std::size_t>(g)], static_cast<float>(k == 0 ? h : h * 0.3));
         }
       };
       put(t, 0.9);
@@ -63,7 +63,9 @@ std::vector<TempoEstimate> track(const std::vector<float>& act, TempoTracker& tr
   return out;
 }
 
-bool within(double est, double truth, double tol = 0.04) { return std::abs(est / truth - 1) <= tol; }
+bool within(double est, double truth, double tol = 0.04) {
+  return std::abs(est / truth - 1) <= tol;
+}
 
 TEST(TempoTracker, FindsTheTempoOfPulseTrainsFrom60To200Bpm) {
   for (double bpm = 60; bpm <= 200; bpm += 10) {
@@ -115,8 +117,8 @@ TEST(TempoTracker, ChangeDetectionFollowsASongSwitchFasterThanTheFilterAlone) {
   const auto fast = track(act, a), slow = track(act, b);
   // Hop 39 ends at 12.0 s, the first with new beats is hop 40.
   ASSERT_TRUE(within(fast[39].bpm, 184));
-  std::cout << "184 -> 120 BPM followed after " << seconds_to(fast, 40, 120) << " s (without detection "
-            << seconds_to(slow, 40, 120) << " s)\n";
+  std::cout << "184 -> 120 BPM followed after " << seconds_to(fast, 40, 120)
+            << " s (without detection " << seconds_to(slow, 40, 120) << " s)\n";
   const double t_fast = seconds_to(fast, 40, 120), t_slow = seconds_to(slow, 40, 120);
   ASSERT_GE(t_fast, 0);
   EXPECT_LE(t_fast, 3.0) << "without detection: " << t_slow << " s";
@@ -158,7 +160,8 @@ TEST(TempoTracker, AMarkedBoundaryIsTakenOnceItsBeatsDisagree) {
   }
   EXPECT_EQ(steady.changes(), 0u);
   // Times outside the stream are ignored, not undefined behaviour.
-  for (double t : {std::nan(""), -5.0, 1e300, std::numeric_limits<double>::infinity()}) steady.mark_boundary(t);
+  for (double t : {std::nan(""), -5.0, 1e300, std::numeric_limits<double>::infinity()})
+    steady.mark_boundary(t);
   EXPECT_TRUE(within(steady.update(20.1).bpm, 120));
   EXPECT_EQ(steady.changes(), 0u);
 }
@@ -189,7 +192,8 @@ TEST(TempoTracker, BeatDriftCatchesATempoStepSoonerAndLeavesASteadyGrooveAlone) 
   const auto a = track(act, with), b = track(act, without);
   ASSERT_TRUE(within(a[39].bpm, 110));
   const double t_with = seconds_to(a, 40, 123), t_without = seconds_to(b, 40, 123);
-  std::cout << "110 -> 123 BPM followed after " << t_with << " s with beat drift, " << t_without << " s without\n";
+  std::cout << "110 -> 123 BPM followed after " << t_with << " s with beat drift, " << t_without
+            << " s without\n";
   ASSERT_GE(t_with, 0);
   EXPECT_GE(with.drift_changes(), 1u);
   if (t_without >= 0) {
@@ -212,8 +216,8 @@ TEST(TempoTracker, TheFastHypothesisReportsATempoStepSoonerAndOnlyThen) {
   const auto a = track(act, with), b = track(act, without);
   ASSERT_TRUE(within(a[39].bpm, 110));
   const double t_with = seconds_to(a, 40, 123), t_without = seconds_to(b, 40, 123);
-  std::cout << "110 -> 123 BPM followed after " << t_with << " s with the fast hypothesis, " << t_without
-            << " s without\n";
+  std::cout << "110 -> 123 BPM followed after " << t_with << " s with the fast hypothesis, "
+            << t_without << " s without\n";
   ASSERT_GE(t_with, 0);
   ASSERT_GE(t_without, 0);
   EXPECT_LT(t_with, t_without);
@@ -237,7 +241,8 @@ TEST(TempoTracker, DoesNotFlickerOnNoisyBeats) {
   TempoTracker tracker;
   const auto est = track(render({{30, {120, 0.25, 0.15, 0.7}}}, 50, 11), tracker);
   int changes = 0;
-  for (std::size_t h = 12; h < est.size(); ++h) changes += std::abs(est[h].bpm / est[h - 1].bpm - 1) > 0.04;
+  for (std::size_t h = 12; h < est.size(); ++h)
+    changes += std::abs(est[h].bpm / est[h - 1].bpm - 1) > 0.04;
   EXPECT_EQ(changes, 0);
   EXPECT_TRUE(within(est.back().bpm, 120));
   EXPECT_GT(est.back().confidence, 0.5);
@@ -284,8 +289,10 @@ TEST(TempoTracker, RestartKeepsTheLastPiecesBeatsOutOfTheNextOnesTempo) {
   // Under 1 s of the new piece gives no tempo at all, not the old one.
   EXPECT_EQ(a[1].bpm, 0.f);
   EXPECT_GT(b[1].bpm, 0.f);
-  EXPECT_TRUE(within(a.back().bpm, 120) || within(a.back().bpm, 60) || within(a.back().bpm, 240)) << a.back().bpm;
-  EXPECT_FALSE(within(b.back().bpm, 120)) << "the comb did not hold the old beats: the test shows nothing";
+  EXPECT_TRUE(within(a.back().bpm, 120) || within(a.back().bpm, 60) || within(a.back().bpm, 240))
+      << a.back().bpm;
+  EXPECT_FALSE(within(b.back().bpm, 120))
+      << "the comb did not hold the old beats: the test shows nothing";
 }
 
 }  // namespace

@@ -28,11 +28,11 @@ fs::path yamnet_dir() { return core::resolve_models_dir(std::nullopt) / "yamnet"
 
 bool have_models() { return fs::exists(yamnet_dir() / "yamnet.safetensors"); }
 
-#define SKIP_WITHOUT_MODELS()                                                  \
-  do {                                                                         \
-    if (!have_models()) {                                                      \
-      GTEST_SKIP() << "no shared models at " << yamnet_dir();                  \
-    }                                                                          \
+#define SKIP_WITHOUT_MODELS()                                 \
+  do {                                                        \
+    if (!have_models()) {                                     \
+      GTEST_SKIP() << "no shared models at " << yamnet_dir(); \
+    }                                                         \
   } while (0)
 
 // Loaded once: the weights take ~50 ms to dequantize and pack, the golden file is read-only.
@@ -150,9 +150,9 @@ TEST(YamnetModel, LayersEmbeddingAndScoresMatchGolden) {
     const float ee = max_abs_diff(out.embedding, golden().floats(name + ".embedding", {1024}));
     const float el = max_abs_diff(out.logits, golden().floats(name + ".logits", {521}));
     const float es = max_abs_diff(out.scores, golden().floats(name + ".scores", {521}));
-    RecordProperty(name + "_errors", "l1 " + g3(e1) + " l6 " + g3(e6) +
-                                          " l14 " + g3(e14) + " emb " + g3(ee) +
-                                          " logits " + g3(el) + " scores " + g3(es));
+    RecordProperty(name + "_errors", "l1 " + g3(e1) + " l6 " + g3(e6) + " l14 " + g3(e14) +
+                                         " emb " + g3(ee) + " logits " + g3(el) + " scores " +
+                                         g3(es));
     EXPECT_LT(e1, 1e-4f) << name;
     EXPECT_LT(e6, 1e-4f) << name;
     EXPECT_LT(e14, 1e-4f) << name;
@@ -194,8 +194,12 @@ TEST(YamnetModel, ClipPatchesMatchGolden) {
     float net_scores = 0, net_emb = 0;
     for (int p = 0; p < 6; ++p) {
       model().run(std::span<const float>(ref_mel).subspan(p * 48 * 64, 96 * 64), out, ws);
-      net_scores = std::max(net_scores, max_abs_diff(out.scores, std::span<const float>(ref_scores).subspan(p * 521, 521)));
-      net_emb = std::max(net_emb, max_abs_diff(out.embedding, std::span<const float>(ref_emb).subspan(p * 1024, 1024)));
+      net_scores = std::max(
+          net_scores,
+          max_abs_diff(out.scores, std::span<const float>(ref_scores).subspan(p * 521, 521)));
+      net_emb = std::max(
+          net_emb,
+          max_abs_diff(out.embedding, std::span<const float>(ref_emb).subspan(p * 1024, 1024)));
     }
     EXPECT_LT(net_scores, 1e-4f) << name;
     EXPECT_LT(net_emb, 1e-4f) << name;
@@ -207,11 +211,12 @@ TEST(YamnetModel, ClipPatchesMatchGolden) {
     const float mel_err = max_abs_diff(clip.log_mel, ref_mel);
     float e2e_scores = 0;
     for (int p = 0; p < 6; ++p)
-      e2e_scores = std::max(e2e_scores, max_abs_diff(clip.patches[p].scores,
-                                                     std::span<const float>(ref_scores).subspan(p * 521, 521)));
-    RecordProperty(name + "_errors", "net scores " + g3(net_scores) + " net emb " +
-                                         g3(net_emb) + " log_mel " + g3(mel_err) +
-                                         " e2e scores " + g3(e2e_scores));
+      e2e_scores = std::max(e2e_scores,
+                            max_abs_diff(clip.patches[p].scores,
+                                         std::span<const float>(ref_scores).subspan(p * 521, 521)));
+    RecordProperty(name + "_errors", "net scores " + g3(net_scores) + " net emb " + g3(net_emb) +
+                                         " log_mel " + g3(mel_err) + " e2e scores " +
+                                         g3(e2e_scores));
     EXPECT_LT(mel_err, 1e-3f) << name;
     // The double-precision FFT keeps the front end within ~3e-7 of the reference, so end to
     // end needs no more slack than the network alone.
@@ -223,13 +228,15 @@ TEST(YamnetModel, ClipPatchesMatchGolden) {
 // expected class must be in the top 10 of the clip's mean score.
 TEST(YamnetModel, PassesTheOfficialSelfTest) {
   SKIP_WITHOUT_MODELS();
-  const std::vector<std::string> names = load_yamnet_class_names(yamnet_dir() / "yamnet_class_map.csv");
+  const std::vector<std::string> names =
+      load_yamnet_class_names(yamnet_dir() / "yamnet_class_map.csv");
   const auto index_of = [&](const std::string& n) {
     return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin());
   };
   const std::vector<float> zeros = clip_mean_scores(yamnet_clip(model(), clip_wave("clip_zeros")));
   EXPECT_EQ(rank_of(zeros, index_of("Silence")), 0);
-  const std::vector<float> noise = clip_mean_scores(yamnet_clip(model(), clip_wave("clip_random51773")));
+  const std::vector<float> noise =
+      clip_mean_scores(yamnet_clip(model(), clip_wave("clip_random51773")));
   EXPECT_EQ(rank_of(noise, index_of("White noise")), 0);
   const std::vector<float> sine = clip_mean_scores(yamnet_clip(model(), clip_wave("clip_sine440")));
   EXPECT_LT(rank_of(sine, index_of("Sine wave")), 10);
@@ -237,7 +244,8 @@ TEST(YamnetModel, PassesTheOfficialSelfTest) {
 
 TEST(YamnetClassNames, HasTheAudioSetClasses) {
   SKIP_WITHOUT_MODELS();
-  const std::vector<std::string> names = load_yamnet_class_names(yamnet_dir() / "yamnet_class_map.csv");
+  const std::vector<std::string> names =
+      load_yamnet_class_names(yamnet_dir() / "yamnet_class_map.csv");
   ASSERT_EQ(names.size(), 521u);
   EXPECT_EQ(names[0], "Speech");
   EXPECT_EQ(names[1], "Child speech, kid speaking");  // quoted, holds a comma
@@ -254,7 +262,8 @@ TEST(YamnetClassNames, RefusesMalformedFiles) {
     return dir / name;
   };
   std::string good = "index,mid,display_name\n";
-  for (int i = 0; i < 521; ++i) good += std::to_string(i) + ",/m/x,\"Class, " + std::to_string(i) + "\"\n";
+  for (int i = 0; i < 521; ++i)
+    good += std::to_string(i) + ",/m/x,\"Class, " + std::to_string(i) + "\"\n";
   EXPECT_EQ(load_yamnet_class_names(write("good.csv", good)).size(), 521u);
   const fs::path short_file = write("short.csv", "index,mid,display_name\n0,/m/x,Speech\n");
   try {
@@ -263,8 +272,12 @@ TEST(YamnetClassNames, RefusesMalformedFiles) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find(short_file.string()), std::string::npos) << e.what();
   }
-  EXPECT_THROW(load_yamnet_class_names(write("quote.csv", "index,mid,display_name\n0,/m/x,\"Speech\n")), Error);
-  EXPECT_THROW(load_yamnet_class_names(write("index.csv", "index,mid,display_name\n1,/m/x,Speech\n")), Error);
+  EXPECT_THROW(
+      load_yamnet_class_names(write("quote.csv", "index,mid,display_name\n0,/m/x,\"Speech\n")),
+      Error);
+  EXPECT_THROW(
+      load_yamnet_class_names(write("index.csv", "index,mid,display_name\n1,/m/x,Speech\n")),
+      Error);
   EXPECT_THROW(load_yamnet_class_names(write("header.csv", "0,/m/x,Speech\n")), Error);
   EXPECT_THROW(load_yamnet_class_names(dir / "missing.csv"), Error);
   fs::remove_all(dir);

@@ -31,24 +31,31 @@ std::vector<CorpusItem> load_corpus(const std::filesystem::path& manifest) {
       c.pace_known = c.type != MusicType::kNone;
       c.is_music = c.pace_known || t == "music";
       if (i.contains("tempo_map") && i["tempo_map"].is_array())
-        for (const auto& seg : i["tempo_map"]) c.tempo_map.emplace_back(seg.at(0).get<double>(), seg.at(1).get<double>());
+        for (const auto& seg : i["tempo_map"])
+          c.tempo_map.emplace_back(seg.at(0).get<double>(), seg.at(1).get<double>());
       std::sort(c.tempo_map.begin(), c.tempo_map.end());
-      if (i.contains("duration_s") && i["duration_s"].is_number()) c.duration_s = i["duration_s"].get<double>();
+      if (i.contains("duration_s") && i["duration_s"].is_number())
+        c.duration_s = i["duration_s"].get<double>();
       if (c.is_music) {
-        c.onset_s = i.contains("onset_s") && i["onset_s"].is_number() ? i["onset_s"].get<double>() : 0.0;
-        c.offset_s = i.contains("offset_s") && i["offset_s"].is_number() ? i["offset_s"].get<double>() : 1e12;
+        c.onset_s =
+            i.contains("onset_s") && i["onset_s"].is_number() ? i["onset_s"].get<double>() : 0.0;
+        c.offset_s = i.contains("offset_s") && i["offset_s"].is_number()
+                         ? i["offset_s"].get<double>()
+                         : 1e12;
       }
       c.meter = i.contains("meter") && i["meter"].is_string() ? i["meter"].get<std::string>() : "";
       if (i.contains("category") && i["category"].is_string()) {
         c.category = i["category"].get<std::string>();
       } else if (c.kind == "mix") {
-        c.category = "mix:" + (i.contains("mix") && i["mix"].is_string() ? i["mix"].get<std::string>() : "other");
+        c.category =
+            "mix:" +
+            (i.contains("mix") && i["mix"].is_string() ? i["mix"].get<std::string>() : "other");
       } else if (c.kind == "music") {
-        c.category = c.source == "mma"                                  ? "groove"
-                     : c.source == "openmsx"                            ? "song"
-                     : c.source.starts_with("wesnoth")                  ? "produced"
+        c.category = c.source == "mma"                               ? "groove"
+                     : c.source == "openmsx"                         ? "song"
+                     : c.source.starts_with("wesnoth")               ? "produced"
                      : c.source.starts_with("shared/audio-examples") ? "recording"
-                                                                        : c.source;
+                                                                     : c.source;
       } else {
         c.category = c.kind;
       }
@@ -66,7 +73,8 @@ std::vector<CorpusItem> load_corpus(const std::filesystem::path& manifest) {
 
 std::optional<bool> music_at(const CorpusItem& item, double t, double margin_s) {
   if (!item.is_music || item.onset_s < 0) return false;
-  if (std::abs(t - item.onset_s) < margin_s || std::abs(t - item.offset_s) < margin_s) return std::nullopt;
+  if (std::abs(t - item.onset_s) < margin_s || std::abs(t - item.offset_s) < margin_s)
+    return std::nullopt;
   return t >= item.onset_s && t < item.offset_s;
 }
 
@@ -97,7 +105,8 @@ std::optional<double> tempo_over(const CorpusItem& item, double t, double window
 
 std::uint32_t family_hash(const CorpusItem& item) {
   std::uint32_t h = 2166136261u;
-  for (char c : (item.family.empty() ? item.id : item.family)) h = (h ^ static_cast<unsigned char>(c)) * 16777619u;
+  for (char c : (item.family.empty() ? item.id : item.family))
+    h = (h ^ static_cast<unsigned char>(c)) * 16777619u;
   return h;
 }
 

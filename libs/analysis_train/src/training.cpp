@@ -8,8 +8,9 @@
 
 namespace dancecraft::analysis {
 
-SoftmaxRegression train_softmax_regression(std::span<const float> features, std::span<const int> labels,
-                                           std::size_t n, std::size_t k, const SoftmaxTrainOptions& options) {
+SoftmaxRegression train_softmax_regression(std::span<const float> features,
+                                           std::span<const int> labels, std::size_t n,
+                                           std::size_t k, const SoftmaxTrainOptions& options) {
   const std::size_t rows = labels.size();
   if (rows == 0 || n == 0 || k < 2 || features.size() != rows * n)
     fail("softmax regression", "features and labels disagree");
@@ -38,11 +39,13 @@ SoftmaxRegression train_softmax_regression(std::span<const float> features, std:
   std::vector<double> class_w(k, 1.0);
   if (options.balance_classes)
     for (std::size_t c = 0; c < k; ++c)
-      class_w[c] = count[c] > 0 ? static_cast<double>(rows) / (static_cast<double>(k) * count[c]) : 0.0;
+      class_w[c] =
+          count[c] > 0 ? static_cast<double>(rows) / (static_cast<double>(k) * count[c]) : 0.0;
 
   std::vector<float> x(rows * n);
   for (std::size_t r = 0; r < rows; ++r)
-    for (std::size_t i = 0; i < n; ++i) x[r * n + i] = (features[r * n + i] - h.mean[i]) * h.inv_std[i];
+    for (std::size_t i = 0; i < n; ++i)
+      x[r * n + i] = (features[r * n + i] - h.mean[i]) * h.inv_std[i];
   std::vector<double> w(k * n, 0.0), grad(k * n), b(k, 0.0), gb(k), z(k);
   double wsum = 0;
   for (int l : labels) wsum += class_w[static_cast<std::size_t>(l)];
@@ -64,7 +67,8 @@ SoftmaxRegression train_softmax_regression(std::span<const float> features, std:
         for (std::size_t i = 0; i < n; ++i) grad[c * n + i] += g * xr[i];
       }
     }
-    for (std::size_t q = 0; q < w.size(); ++q) w[q] -= options.learning_rate * (grad[q] + options.l2 * w[q]);
+    for (std::size_t q = 0; q < w.size(); ++q)
+      w[q] -= options.learning_rate * (grad[q] + options.l2 * w[q]);
     for (std::size_t c = 0; c < k; ++c) b[c] -= options.learning_rate * gb[c];
   }
   h.weight.assign(w.begin(), w.end());
@@ -74,7 +78,8 @@ SoftmaxRegression train_softmax_regression(std::span<const float> features, std:
 
 MusicTypeHead train_music_type_head(std::span<const float> features, std::span<const int> labels,
                                     const TrainOptions& options) {
-  const SoftmaxRegression r = train_softmax_regression(features, labels, static_cast<std::size_t>(kHeadFeatures), 3, options);
+  const SoftmaxRegression r = train_softmax_regression(
+      features, labels, static_cast<std::size_t>(kHeadFeatures), 3, options);
   MusicTypeHead h;
   h.mean = r.mean;
   h.inv_std = r.inv_std;

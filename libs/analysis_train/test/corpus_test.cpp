@@ -2,8 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include <cstdio>
 #include <unistd.h>
+#include <cstdio>
 
 #include "dancecraft/core/error.hpp"
 
@@ -11,7 +11,8 @@ namespace dancecraft::analysis {
 namespace {
 
 std::filesystem::path write_manifest(const std::string& name, const std::string& text) {
-  const auto dir = std::filesystem::temp_directory_path() / ("dc_corpus_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("dc_corpus_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const auto p = dir / name;
   std::FILE* f = std::fopen(p.c_str(), "w");
@@ -41,11 +42,11 @@ TEST(Corpus, ReadsItemsAndLabelsTimes) {
   EXPECT_EQ(type_at(items[0], 24, 0.5), MusicType::kNone);
   EXPECT_EQ(type_at(items[1], 3, 0.5), MusicType::kNone);
   // Tempo only for windows inside the music and inside one tempo segment.
-  EXPECT_EQ(tempo_over(items[0], 8, 3), std::nullopt);    // starts before the onset
+  EXPECT_EQ(tempo_over(items[0], 8, 3), std::nullopt);  // starts before the onset
   EXPECT_EQ(tempo_over(items[0], 9.5, 3), 120.0);
-  EXPECT_EQ(tempo_over(items[0], 11, 3), std::nullopt);   // straddles the change at 10 s
+  EXPECT_EQ(tempo_over(items[0], 11, 3), std::nullopt);  // straddles the change at 10 s
   EXPECT_EQ(tempo_over(items[0], 14, 3), 90.0);
-  EXPECT_EQ(tempo_over(items[0], 22, 3), std::nullopt);   // past the offset
+  EXPECT_EQ(tempo_over(items[0], 22, 3), std::nullopt);  // past the offset
   EXPECT_EQ(tempo_over(items[1], 5, 3), std::nullopt);
 }
 
@@ -65,7 +66,7 @@ TEST(Corpus, ReadsCategoryMeterAndWhetherAnItemIsSteady) {
   EXPECT_EQ(items[1].category, "groove");  // from the source where the manifest has none
   EXPECT_FALSE(items[1].steady);           // a tempo step
   EXPECT_EQ(items[2].category, "mix:start_stop");
-  EXPECT_FALSE(items[2].steady);           // mixtures are not steady songs
+  EXPECT_FALSE(items[2].steady);  // mixtures are not steady songs
   EXPECT_EQ(items[3].category, "noise");
   EXPECT_FALSE(items[3].steady);
 }
@@ -76,7 +77,7 @@ TEST(Corpus, FamilyHashIsFnv1aOfTheFamilyOrTheId) {
   a.family = "a";
   b.id = "mma/waltz_110";
   b.family = "a";
-  c.id = "a";  // no family: the id is hashed
+  c.id = "a";                              // no family: the id is hashed
   EXPECT_EQ(family_hash(a), 0xe40c292cu);  // the published FNV-1a 32 value of "a"
   EXPECT_EQ(family_hash(b), family_hash(a)) << "a style's tempi stay together";
   EXPECT_EQ(family_hash(c), family_hash(a));

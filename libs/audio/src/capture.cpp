@@ -55,8 +55,7 @@ DeviceCapture::DeviceCapture(int rate, std::string device)
                                 device_ == kDefaultSource ? nullptr : device_.c_str(),
                                 "dance analysis", &spec, nullptr, &attr, &error);
   if (!impl_->stream) {
-    fail(source, std::string("cannot open for capture through PulseAudio: ") +
-                     pa_strerror(error));
+    fail(source, std::string("cannot open for capture through PulseAudio: ") + pa_strerror(error));
   }
 }
 

@@ -36,10 +36,17 @@ sf_count_t mem_seek(sf_count_t offset, int whence, void* user) {
   auto* m = static_cast<MemoryReader*>(user);
   sf_count_t base = 0;
   switch (whence) {
-    case SEEK_SET: base = 0; break;
-    case SEEK_CUR: base = m->pos; break;
-    case SEEK_END: base = m->size; break;
-    default: return -1;
+    case SEEK_SET:
+      base = 0;
+      break;
+    case SEEK_CUR:
+      base = m->pos;
+      break;
+    case SEEK_END:
+      base = m->size;
+      break;
+    default:
+      return -1;
   }
   // Offsets come from the file's own fields: guard the addition against overflow.
   if ((offset > 0 && base > SF_COUNT_MAX - offset) || base + offset < 0) return -1;
@@ -104,8 +111,8 @@ AudioBuffer decode(SF_VIRTUAL_IO& io, void* user, std::string_view source,
                      " Hz");
   }
   if (info.channels < 1 || info.channels > kMaxChannels) {
-    fail(source, std::to_string(info.channels) + " channels; 1.." +
-                     std::to_string(kMaxChannels) + " are supported");
+    fail(source, std::to_string(info.channels) + " channels; 1.." + std::to_string(kMaxChannels) +
+                     " are supported");
   }
   const auto channels = static_cast<std::size_t>(info.channels);
 
@@ -115,8 +122,8 @@ AudioBuffer decode(SF_VIRTUAL_IO& io, void* user, std::string_view source,
   // The header's frame count is a hint only: MP3's is an estimate (a few percent high in the
   // shared examples), and a corrupt header's can be anything.
   if (info.frames > 0) {
-    const auto hinted = static_cast<std::size_t>(std::min<sf_count_t>(
-        info.frames, static_cast<sf_count_t>(kMaxReserve / channels)));
+    const auto hinted = static_cast<std::size_t>(
+        std::min<sf_count_t>(info.frames, static_cast<sf_count_t>(kMaxReserve / channels)));
     // One chunk more, because the last read asks for a whole chunk past the end.
     out.samples.reserve(std::min(hinted * channels, max_samples) +
                         static_cast<std::size_t>(kChunkFrames) * channels);
@@ -125,8 +132,8 @@ AudioBuffer decode(SF_VIRTUAL_IO& io, void* user, std::string_view source,
     const std::size_t have = out.samples.size();
     // Ask for at most one frame more than the cap allows, so going over is detected without
     // decoding (or allocating) far past it.
-    const auto room = static_cast<sf_count_t>((max_samples - std::min(have, max_samples)) /
-                                              channels) + 1;
+    const auto room =
+        static_cast<sf_count_t>((max_samples - std::min(have, max_samples)) / channels) + 1;
     const sf_count_t want = std::min(kChunkFrames, room);
     out.samples.resize(have + static_cast<std::size_t>(want) * channels);
     const sf_count_t got = sf_readf_float(sf.get(), out.samples.data() + have, want);
@@ -167,7 +174,8 @@ AudioBuffer decode_file(const std::filesystem::path& path, std::size_t max_sampl
   // The length from the open handle, not from the path, so both describe the same file.
   if (fseeko(file.get(), 0, SEEK_END) != 0) fail(source, "cannot seek: not a regular file");
   const off_t size = ftello(file.get());
-  if (size < 0 || fseeko(file.get(), 0, SEEK_SET) != 0) fail(source, "cannot seek: not a regular file");
+  if (size < 0 || fseeko(file.get(), 0, SEEK_SET) != 0)
+    fail(source, "cannot seek: not a regular file");
   if (size == 0) fail(source, "empty file, not a sound file");
   FileReader reader{file.get(), static_cast<sf_count_t>(size)};
   SF_VIRTUAL_IO io{file_length, file_seek, file_read, no_write, file_tell};

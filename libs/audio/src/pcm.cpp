@@ -41,8 +41,7 @@ std::string_view pcm_format_name(PcmFormat format) {
 
 int pcm_sample_bytes(PcmFormat format) { return format == PcmFormat::kS16LE ? 2 : 4; }
 
-void pcm_to_mono(std::string_view bytes, PcmFormat format, int channels,
-                 std::vector<float>& out) {
+void pcm_to_mono(std::string_view bytes, PcmFormat format, int channels, std::vector<float>& out) {
   if (channels < 1 || channels > kMaxChannels) {
     fail("pcm", std::to_string(channels) + " channels; 1.." + std::to_string(kMaxChannels) +
                     " are supported");

@@ -12,8 +12,8 @@ namespace {
 
 void check_rate(double rate, const char* which) {
   if (!std::isfinite(rate) || rate <= 0) {
-    fail("resample", std::string(which) + " rate " + std::to_string(rate) +
-                         " Hz is not a positive number");
+    fail("resample",
+         std::string(which) + " rate " + std::to_string(rate) + " Hz is not a positive number");
   }
 }
 

@@ -53,8 +53,7 @@ TEST(DeviceCapture, WithoutAServerFailsFastNamingTheDevice) {
   EXPECT_EQ(named.rfind("sound device 'alsa_input.test_mic': ", 0), 0u) << named;
   EXPECT_EQ(fallback.rfind("sound device 'default source': ", 0), 0u) << fallback;
   if (device_capture_available()) {
-    EXPECT_NE(named.find("cannot open for capture through PulseAudio"), std::string::npos)
-        << named;
+    EXPECT_NE(named.find("cannot open for capture through PulseAudio"), std::string::npos) << named;
   } else {
     EXPECT_NE(named.find("built without PulseAudio"), std::string::npos) << named;
   }

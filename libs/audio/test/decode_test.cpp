@@ -2,8 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include "dancecraft/testing/error_of.hpp"
 #include <sndfile.h>
+#include "dancecraft/testing/error_of.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -58,7 +58,8 @@ std::string wav16(const TempDir& dir, int rate, int channels, std::span<const fl
 }
 
 void put_u32le(std::string& bytes, std::size_t at, std::uint32_t v) {
-  for (int i = 0; i < 4; ++i) bytes[at + static_cast<std::size_t>(i)] = static_cast<char>((v >> (8 * i)) & 0xff);
+  for (int i = 0; i < 4; ++i)
+    bytes[at + static_cast<std::size_t>(i)] = static_cast<char>((v >> (8 * i)) & 0xff);
 }
 
 TEST(Decode, Pcm16WavKeepsRateChannelsAndValues) {
@@ -213,7 +214,8 @@ TEST(Decode, CorruptAndTruncatedInputs) {
   // A FLAC with its frames garbled: refused or shorter, never a crash.
   ASSERT_TRUE(write_sound(dir / "x.flac", 16000, 1, SF_FORMAT_FLAC | SF_FORMAT_PCM_16, s));
   std::string flac = slurp(dir / "x.flac");
-  for (std::size_t i = flac.size() / 2; i < flac.size(); i += 7) flac[i] = static_cast<char>(flac[i] ^ 0x5a);
+  for (std::size_t i = flac.size() / 2; i < flac.size(); i += 7)
+    flac[i] = static_cast<char>(flac[i] ^ 0x5a);
   try {
     const AudioBuffer b = decode_memory(flac, "garbled.flac");
     EXPECT_LE(b.frames(), s.size());

@@ -28,10 +28,12 @@ TEST(WriteWav, RoundTripsThroughTheDecoderAndCleansBadSamples) {
   EXPECT_EQ(back.channels, 2);
   ASSERT_EQ(back.samples.size(), b.samples.size());
   EXPECT_NEAR(back.samples[200], b.samples[200], 1.0 / 16384);
-  EXPECT_EQ(back.samples[21], 0.0f);            // NaN written as silence
-  EXPECT_NEAR(back.samples[23], 1.0f, 1e-3f);   // 3.0 clipped
+  EXPECT_EQ(back.samples[21], 0.0f);           // NaN written as silence
+  EXPECT_NEAR(back.samples[23], 1.0f, 1e-3f);  // 3.0 clipped
   fs::remove(p);
-  EXPECT_NE(testing_support::error_of([&] { write_wav("/nonexistent/dir/x.wav", b); }).find("/nonexistent/dir/x.wav"),
+  EXPECT_NE(testing_support::error_of([&] {
+              write_wav("/nonexistent/dir/x.wav", b);
+            }).find("/nonexistent/dir/x.wav"),
             std::string::npos);
   EXPECT_NE(testing_support::error_of([&] { write_wav(p, AudioBuffer{}); }), "");
 }

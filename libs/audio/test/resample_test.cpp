@@ -18,7 +18,8 @@ namespace {
 std::vector<float> sine(double rate, std::size_t n, double hz, double amp) {
   std::vector<float> s(n);
   for (std::size_t i = 0; i < n; ++i) {
-    s[i] = static_cast<float>(amp * std::sin(2 * std::numbers::pi * hz * static_cast<double>(i) / rate));
+    s[i] = static_cast<float>(amp *
+                              std::sin(2 * std::numbers::pi * hz * static_cast<double>(i) / rate));
   }
   return s;
 }
@@ -38,7 +39,8 @@ double max_error_vs_ideal(const std::vector<float>& out, double rate, double hz,
 double rms_middle(const std::vector<float>& x, std::size_t margin) {
   double s = 0;
   std::size_t n = 0;
-  for (std::size_t i = margin; i + margin < x.size(); ++i, ++n) s += static_cast<double>(x[i]) * x[i];
+  for (std::size_t i = margin; i + margin < x.size(); ++i, ++n)
+    s += static_cast<double>(x[i]) * x[i];
   return n ? std::sqrt(s / static_cast<double>(n)) : 0.0;
 }
 
@@ -104,7 +106,8 @@ TEST(Resample, StreamingInRandomBlocksEqualsOneShot) {
     r.flush(streamed);
     ASSERT_EQ(streamed.size(), whole.size()) << from << " -> " << to;
     double worst = 0;
-    for (std::size_t i = 0; i < whole.size(); ++i) worst = std::max(worst, double(std::fabs(streamed[i] - whole[i])));
+    for (std::size_t i = 0; i < whole.size(); ++i)
+      worst = std::max(worst, double(std::fabs(streamed[i] - whole[i])));
     EXPECT_LT(worst, 1e-5) << from << " -> " << to;
     EXPECT_NEAR(static_cast<double>(whole.size()), in.size() * to / from, 1.0);
   }

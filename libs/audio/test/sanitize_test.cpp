@@ -15,8 +15,8 @@ TEST(Sanitize, ZeroesNonFiniteClampsAndCounts) {
   const float* before = x.data();
   const SampleHealth h = sanitize(x);
   EXPECT_EQ(x.data(), before);  // in place
-  EXPECT_EQ(x, (std::vector<float>{0.5f, 0.0f, 0.0f, 0.0f, 1.0f, -1.0f, 0.9995f, -0.999f,
-                                   0.998f, 1.0f}));
+  EXPECT_EQ(
+      x, (std::vector<float>{0.5f, 0.0f, 0.0f, 0.0f, 1.0f, -1.0f, 0.9995f, -0.999f, 0.998f, 1.0f}));
   EXPECT_EQ(h.non_finite, 3u);
   EXPECT_EQ(h.clipped, 5u);  // 1.5, -3, 0.9995, -0.999, 1.0; not 0.998
   EXPECT_EQ(h.samples, 10u);

@@ -14,7 +14,8 @@ std::filesystem::path resolve_data_dir(const std::optional<std::string>& flag) {
 
 std::filesystem::path resolve_models_dir(const std::optional<std::string>& flag) {
   if (flag && !flag->empty()) return *flag;
-  if (const char* env = std::getenv("DANCECRAFT_MODELS"); env != nullptr && *env != '\0') return env;
+  if (const char* env = std::getenv("DANCECRAFT_MODELS"); env != nullptr && *env != '\0')
+    return env;
   return resolve_data_dir(std::nullopt).parent_path() / "models";
 }
 

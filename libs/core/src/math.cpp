@@ -15,8 +15,7 @@ std::array<float, 3> euler_deg_from_quat(const EulerOrder& order, const Quat& q)
   const Eigen::Matrix3d m = q.cast<double>().normalized().toRotationMatrix();
   const Eigen::Vector3d a = m.eulerAngles(order[0], order[1], order[2]);
   constexpr double k = 180.0 / 3.14159265358979323846;
-  return {static_cast<float>(a[0] * k), static_cast<float>(a[1] * k),
-          static_cast<float>(a[2] * k)};
+  return {static_cast<float>(a[0] * k), static_cast<float>(a[1] * k), static_cast<float>(a[2] * k)};
 }
 
 Quat shortest_arc(const Vec3& from, const Vec3& to) {

@@ -14,9 +14,12 @@ constexpr std::uint64_t kMaxHeaderBytes = 64ull << 20;
 
 std::size_t dtype_size(DType t) {
   switch (t) {
-    case DType::kF32: return 4;
-    case DType::kI8: return 1;
-    case DType::kI32: return 4;
+    case DType::kF32:
+      return 4;
+    case DType::kI8:
+      return 1;
+    case DType::kI32:
+      return 4;
   }
   return 1;
 }
@@ -49,9 +52,11 @@ SafeTensors::SafeTensors(SafeTensors&&) noexcept = default;
 SafeTensors& SafeTensors::operator=(SafeTensors&&) noexcept = default;
 
 void SafeTensors::parse(std::string_view bytes) {
-  if (bytes.size() < 8) fail(source_, "not a safetensors file (shorter than its 8-byte header length)");
+  if (bytes.size() < 8)
+    fail(source_, "not a safetensors file (shorter than its 8-byte header length)");
   std::uint64_t header_len = 0;
-  for (int i = 7; i >= 0; --i) header_len = (header_len << 8) | static_cast<unsigned char>(bytes[i]);
+  for (int i = 7; i >= 0; --i)
+    header_len = (header_len << 8) | static_cast<unsigned char>(bytes[i]);
   if (header_len > kMaxHeaderBytes || header_len > bytes.size() - 8)
     fail(source_, "safetensors header length " + std::to_string(header_len) + " exceeds the file");
   const std::string_view header = bytes.substr(8, header_len);
@@ -78,10 +83,14 @@ void SafeTensors::parse(std::string_view bytes) {
       fail(where, "malformed dtype, shape or data_offsets");
     TensorView t;
     const std::string dts = dt.get<std::string>();
-    if (dts == "F32") t.dtype = DType::kF32;
-    else if (dts == "I8") t.dtype = DType::kI8;
-    else if (dts == "I32") t.dtype = DType::kI32;
-    else fail(where, "unsupported dtype " + dts);
+    if (dts == "F32")
+      t.dtype = DType::kF32;
+    else if (dts == "I8")
+      t.dtype = DType::kI8;
+    else if (dts == "I32")
+      t.dtype = DType::kI32;
+    else
+      fail(where, "unsupported dtype " + dts);
     std::uint64_t count = 1;
     for (const auto& d : shape) {
       if (!d.is_number_unsigned() || d.get<std::uint64_t>() > (1ull << 40))
@@ -125,9 +134,12 @@ std::vector<float> SafeTensors::floats(const std::string& name,
   const auto n = static_cast<std::size_t>(t.elements());
   std::vector<float> out(n);
   switch (t.dtype) {
-    case DType::kF32: std::memcpy(out.data(), t.data, n * 4); break;
+    case DType::kF32:
+      std::memcpy(out.data(), t.data, n * 4);
+      break;
     case DType::kI8:
-      for (std::size_t i = 0; i < n; ++i) out[i] = static_cast<float>(static_cast<std::int8_t>(t.data[i]));
+      for (std::size_t i = 0; i < n; ++i)
+        out[i] = static_cast<float>(static_cast<std::int8_t>(t.data[i]));
       break;
     case DType::kI32:
       for (std::size_t i = 0; i < n; ++i) {
@@ -140,8 +152,8 @@ std::vector<float> SafeTensors::floats(const std::string& name,
   return out;
 }
 
-std::vector<float> SafeTensors::dequantized_weight(const std::string& name,
-                                                   const std::vector<std::int64_t>& expect_shape) const {
+std::vector<float> SafeTensors::dequantized_weight(
+    const std::string& name, const std::vector<std::int64_t>& expect_shape) const {
   if (contains(name + ".weight")) return floats(name + ".weight", expect_shape);
   std::vector<float> w = floats(name + ".weight_q", expect_shape);
   const std::vector<float> scale = floats(name + ".weight_scale");

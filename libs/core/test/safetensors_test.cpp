@@ -25,8 +25,8 @@ std::string floats_bytes(std::initializer_list<float> v) {
 
 TEST(SafeTensors, ReadsFloatAndQuantizedTensors) {
   std::string data = floats_bytes({1.5f, -2.f, 3.f, 0.25f});  // w (2x2) at 0..16
-  data += floats_bytes({0.5f});                                 // q scale at 16..20
-  data += std::string{'\x02', '\xfe', '\x7f'};                  // q int8 at 20..23
+  data += floats_bytes({0.5f});                               // q scale at 16..20
+  data += std::string{'\x02', '\xfe', '\x7f'};                // q int8 at 20..23
   const std::string header =
       R"({"w":{"dtype":"F32","shape":[2,2],"data_offsets":[0,16]},)"
       R"("q.weight_scale":{"dtype":"F32","shape":[1],"data_offsets":[16,20]},)"
@@ -45,14 +45,20 @@ TEST(SafeTensors, RefusesMalformedFiles) {
   // header length pointing past the end
   EXPECT_THROW(SafeTensors(make_file("{}", "").substr(0, 9), "cut"), Error);
   EXPECT_THROW(SafeTensors(make_file("[1,2]", ""), "array"), Error);
-  EXPECT_THROW(SafeTensors(make_file(R"({"a":{"dtype":"F16","shape":[1],"data_offsets":[0,2]}})",
-                                     "xx"), "f16"), Error);
+  EXPECT_THROW(
+      SafeTensors(make_file(R"({"a":{"dtype":"F16","shape":[1],"data_offsets":[0,2]}})", "xx"),
+                  "f16"),
+      Error);
   // byte range does not match the shape
-  EXPECT_THROW(SafeTensors(make_file(R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,4]}})",
-                                     "abcd"), "size"), Error);
+  EXPECT_THROW(
+      SafeTensors(make_file(R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,4]}})", "abcd"),
+                  "size"),
+      Error);
   // range outside the data
-  EXPECT_THROW(SafeTensors(make_file(R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})",
-                                     "abcd"), "range"), Error);
+  EXPECT_THROW(
+      SafeTensors(make_file(R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})", "abcd"),
+                  "range"),
+      Error);
   try {
     SafeTensors(make_file("{not json", ""), "named.safetensors");
     FAIL();

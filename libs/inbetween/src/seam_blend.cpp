@@ -54,15 +54,18 @@ void blend_seams(const motion::Motion& past, motion::Motion& gap, const motion::
     const Quat vt = (target.rotation(1, j) * target.rotation(0, j).inverse()).normalized();
     const Quat ge = gap.rotation(last, j), gp = gap.rotation(last - 1, j);
     const Vec3 xe = log_map(vt.inverse() * target.rotation(0, j) * ge.inverse());
-    const Vec3 ve = xe - log_map(vt.inverse() * vt.inverse() * target.rotation(0, j) * gp.inverse());
+    const Vec3 ve =
+        xe - log_map(vt.inverse() * vt.inverse() * target.rotation(0, j) * gp.inverse());
     for (int i = 0; i < n; ++i) {
       Vec3 offset = Vec3::Zero();
-      if (i < k) offset += h00(static_cast<float>(i) / k) * x0 + h10(static_cast<float>(i) / k) * k * v0;
+      if (i < k)
+        offset += h00(static_cast<float>(i) / k) * x0 + h10(static_cast<float>(i) / k) * k * v0;
       if (last - i < k) {
         const float u = static_cast<float>(last - i) / k;
         offset += h00(u) * xe - h10(u) * k * ve;
       }
-      if (offset.squaredNorm() > 0) gap.rotation(i, j) = (exp_map(offset) * gap.rotation(i, j)).normalized();
+      if (offset.squaredNorm() > 0)
+        gap.rotation(i, j) = (exp_map(offset) * gap.rotation(i, j)).normalized();
     }
   }
   // The root's position, the same way.
@@ -71,8 +74,10 @@ void blend_seams(const motion::Motion& past, motion::Motion& gap, const motion::
   const Vec3 x0 = pb + vp - gap.root_translation[0];
   const Vec3 v0 = vp - (gap.root_translation[1] - gap.root_translation[0]);
   const Vec3 vt = target.root_translation[1] - target.root_translation[0];
-  const Vec3 xe = target.root_translation[0] - vt - gap.root_translation[static_cast<std::size_t>(last)];
-  const Vec3 ve = vt - (gap.root_translation[static_cast<std::size_t>(last)] - gap.root_translation[static_cast<std::size_t>(last - 1)]);
+  const Vec3 xe =
+      target.root_translation[0] - vt - gap.root_translation[static_cast<std::size_t>(last)];
+  const Vec3 ve = vt - (gap.root_translation[static_cast<std::size_t>(last)] -
+                        gap.root_translation[static_cast<std::size_t>(last - 1)]);
   for (int i = 0; i < n; ++i) {
     Vec3& p = gap.root_translation[static_cast<std::size_t>(i)];
     if (i < k) p += h00(static_cast<float>(i) / k) * x0 + h10(static_cast<float>(i) / k) * k * v0;

@@ -16,9 +16,9 @@
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/core/safetensors.hpp"
 #include "dancecraft/inbetween/baselines.hpp"
+#include "dancecraft/inbetween/transition_net_impl.hpp"
 #include "dancecraft/inbetween/window.hpp"
 #include "dancecraft/motion/canonical.hpp"
-#include "dancecraft/inbetween/transition_net_impl.hpp"
 
 namespace dancecraft::inbetween {
 namespace detail {
@@ -48,10 +48,12 @@ NetConfig NetConfig::from_metadata(const std::map<std::string, std::string>& met
                                    const std::string& source) {
   auto get = [&](const std::string& key) -> const std::string& {
     auto it = meta.find(key);
-    if (it == meta.end()) fail(source, "not transition-network weights: metadata lacks '" + key + "'");
+    if (it == meta.end())
+      fail(source, "not transition-network weights: metadata lacks '" + key + "'");
     return it->second;
   };
-  if (get("format") != kFormat) fail(source, "not transition-network weights (format '" + get("format") + "')");
+  if (get("format") != kFormat)
+    fail(source, "not transition-network weights (format '" + get("format") + "')");
   if (get("format_version") != kFormatVersion)
     fail(source, "transition-network weights of format version " + get("format_version") +
                      ", this build reads " + kFormatVersion);
@@ -151,7 +153,8 @@ Topology build_topology() {
 torch::Tensor pool_matrix(const std::vector<std::vector<int>>& groups, int fine) {
   auto m = torch::zeros({static_cast<long>(groups.size()), fine});
   for (std::size_t g = 0; g < groups.size(); ++g)
-    for (int j : groups[g]) m[static_cast<long>(g)][j] = 1.0f / static_cast<float>(groups[g].size());
+    for (int j : groups[g])
+      m[static_cast<long>(g)][j] = 1.0f / static_cast<float>(groups[g].size());
   return m;
 }
 
@@ -179,8 +182,9 @@ torch::Tensor positional_encoding(int64_t frames, int64_t d) {
   auto pe = torch::zeros({frames, d});
   pe.index_put_({torch::indexing::Slice(), torch::indexing::Slice(0, torch::indexing::None, 2)},
                 torch::sin(pos * freq));
-  pe.index_put_({torch::indexing::Slice(), torch::indexing::Slice(1, torch::indexing::None, 2)},
-                torch::cos(pos * freq).index({torch::indexing::Slice(), torch::indexing::Slice(0, d / 2)}));
+  pe.index_put_(
+      {torch::indexing::Slice(), torch::indexing::Slice(1, torch::indexing::None, 2)},
+      torch::cos(pos * freq).index({torch::indexing::Slice(), torch::indexing::Slice(0, d / 2)}));
   return pe;
 }
 
@@ -193,9 +197,8 @@ const Topology& topology() {
 
 // --- modules -----------------------------------------------------------------------------
 
-SkeletalConvImpl::SkeletalConvImpl(const std::vector<std::vector<int>>& adjacency,
-                                   int in_channels, int out_channels, int kernel, int stride_,
-                                   int radius)
+SkeletalConvImpl::SkeletalConvImpl(const std::vector<std::vector<int>>& adjacency, int in_channels,
+                                   int out_channels, int kernel, int stride_, int radius)
     : stride(stride_), padding(kernel / 2) {
   const int n = static_cast<int>(adjacency.size());
   const auto dist = graph_distances(adjacency);
@@ -257,7 +260,8 @@ torch::Tensor cat_nodes(const torch::Tensor& a, const torch::Tensor& b, int node
 
 AttentionBlockImpl::AttentionBlockImpl(int d, int heads, int ff) {
   norm = register_module("norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
-  attention = register_module("attention", torch::nn::MultiheadAttention(torch::nn::MultiheadAttentionOptions(d, heads)));
+  attention = register_module(
+      "attention", torch::nn::MultiheadAttention(torch::nn::MultiheadAttentionOptions(d, heads)));
   ffn = register_module("ffn", ConvBlock(d, ff));
 }
 
@@ -268,7 +272,8 @@ torch::Tensor AttentionBlockImpl::forward(const torch::Tensor& x) {
 
 ConvBlockImpl::ConvBlockImpl(int d, int ff) {
   norm = register_module("norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
-  conv1 = register_module("conv1", torch::nn::Conv1d(torch::nn::Conv1dOptions(d, ff, 3).padding(1)));
+  conv1 =
+      register_module("conv1", torch::nn::Conv1d(torch::nn::Conv1dOptions(d, ff, 3).padding(1)));
   conv2 = register_module("conv2", torch::nn::Conv1d(torch::nn::Conv1dOptions(ff, d, 1)));
 }
 
@@ -289,7 +294,8 @@ TransitionModelImpl::TransitionModelImpl(const NetConfig& c) : config(c) {
     dec2->weight.zero_();
   }
   const int d = c.d_model();
-  latent_norm = register_module("latent_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
+  latent_norm =
+      register_module("latent_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
   blocks = register_module("blocks", torch::nn::ModuleList());
   for (int i = 0; i < c.layers; ++i) {
     if (c.use_transformer)
@@ -305,9 +311,9 @@ TransitionModelImpl::TransitionModelImpl(const NetConfig& c) : config(c) {
 
 TransitionModelImpl::Encoded TransitionModelImpl::encode(const torch::Tensor& x) {
   const auto& c = config;
-  auto p1 = skeletal_pool(leaky(enc1(x)), pool01, c.c1);    // [B, 12*c1, T/2]
-  auto p2 = skeletal_pool(leaky(enc2(p1)), pool12, c.c2);   // [B, 6*c2, T/4]
-  auto z = latent_norm(p2.permute({2, 0, 1}));              // [T/4, B, d]
+  auto p1 = skeletal_pool(leaky(enc1(x)), pool01, c.c1);   // [B, 12*c1, T/2]
+  auto p2 = skeletal_pool(leaky(enc2(p1)), pool12, c.c2);  // [B, 6*c2, T/4]
+  auto z = latent_norm(p2.permute({2, 0, 1}));             // [T/4, B, d]
   if (c.use_transformer) z = z + positional_encoding(z.size(0), z.size(2)).unsqueeze(1);
   for (const auto& m : *blocks) {
     if (c.use_transformer)
@@ -315,7 +321,7 @@ TransitionModelImpl::Encoded TransitionModelImpl::encode(const torch::Tensor& x)
     else
       z = m->as<ConvBlock>()->forward(z);
   }
-  z = z.permute({1, 2, 0}).contiguous();                      // [B, d, T/4]
+  z = z.permute({1, 2, 0}).contiguous();  // [B, d, T/4]
   return {std::move(p1), upsample2(skeletal_unpool(z, unpool21, c.c2))};
 }
 
@@ -323,8 +329,8 @@ torch::Tensor TransitionModelImpl::forward(const torch::Tensor& x) {
   const auto& c = config;
   const auto [p1, u1] = encode(x);
   auto d1 = leaky(dec1(cat_nodes(u1, p1, topology().nodes(1))));  // [B, 12*c1, T/2]
-  auto u2 = upsample2(skeletal_unpool(d1, unpool10, c.c1));         // [B, 23*c1, T]
-  return dec2(cat_nodes(u2, x, kNodes));                            // [B, 23*6, T]
+  auto u2 = upsample2(skeletal_unpool(d1, unpool10, c.c1));       // [B, 23*c1, T]
+  return dec2(cat_nodes(u2, x, kNodes));                          // [B, 23*6, T]
 }
 
 torch::Tensor TransitionModelImpl::forward_range(const torch::Tensor& x, int64_t lo, int64_t hi) {
@@ -337,7 +343,8 @@ torch::Tensor TransitionModelImpl::forward_range(const torch::Tensor& x, int64_t
   // false) makes full frame i from half frames floor(i/2 - 1/4) and the next, so d1 is
   // needed on [(lo - 1) / 2 - 1, (hi + 1) / 2 + 1), clamped; the rest of d1 stays zero and
   // is never read by the frames kept.
-  const int64_t a = std::max<int64_t>((lo - 1) / 2 - 1, 0), b = std::min<int64_t>((hi + 2) / 2 + 1, t2);
+  const int64_t a = std::max<int64_t>((lo - 1) / 2 - 1, 0),
+                b = std::min<int64_t>((hi + 2) / 2 + 1, t2);
   auto d1 = torch::zeros({x.size(0), p1.size(1), t2}, x.options());
   d1.index_put_({Slice(), Slice(), Slice(a, b)},
                 leaky(dec1->forward_range(cat_nodes(u1, p1, topology().nodes(1)), a, b)));
@@ -393,12 +400,14 @@ Batch make_batch(const std::vector<const motion::Motion*>& windows, int past, in
         for (int k = 0; k < 6; ++k) at(s, j, k, f) = six[k];
         at(s, j, 6, f) = known ? 1.0f : 0.0f;
         if (f < t)
-          std::copy(six, six + 6, r6.begin() + ((static_cast<std::ptrdiff_t>(s) * t + f) * kJoints + j) * 6);
+          std::copy(six, six + 6,
+                    r6.begin() + ((static_cast<std::ptrdiff_t>(s) * t + f) * kJoints + j) * 6);
       }
       const Vec3& p = m.root_translation[static_cast<std::size_t>(src)];
       const int a = src > 0 ? src - 1 : 0, c = src > 0 ? src : std::min(1, t - 1);
       const Vec3 v = (m.root_translation[static_cast<std::size_t>(c)] -
-                      m.root_translation[static_cast<std::size_t>(a)]) * 10.0f;
+                      m.root_translation[static_cast<std::size_t>(a)]) *
+                     10.0f;
       for (int k = 0; k < 3; ++k) {
         at(s, kJoints, k, f) = p[k];
         at(s, kJoints, 3 + k, f) = v[k];
@@ -487,7 +496,8 @@ torch::Tensor torch_fk(const torch::Tensor& rot, const torch::Tensor& root) {
 Truth make_truth(const std::vector<const motion::Motion*>& windows) {
   const long n = static_cast<long>(windows.size());
   const int t = windows.front()->num_frames;
-  std::vector<float> rot(static_cast<std::size_t>(n) * t * kJoints * 9), root(static_cast<std::size_t>(n) * t * 3);
+  std::vector<float> rot(static_cast<std::size_t>(n) * t * kJoints * 9),
+      root(static_cast<std::size_t>(n) * t * 3);
   for (long s = 0; s < n; ++s) {
     const motion::Motion& m = *windows[static_cast<std::size_t>(s)];
     for (int f = 0; f < t; ++f) {
@@ -498,7 +508,8 @@ Truth make_truth(const std::vector<const motion::Motion*>& windows) {
           for (int c = 0; c < 3; ++c) o[a * 3 + c] = r(a, c);
       }
       for (int k = 0; k < 3; ++k)
-        root[(static_cast<std::size_t>(s) * t + f) * 3 + k] = m.root_translation[static_cast<std::size_t>(f)][k];
+        root[(static_cast<std::size_t>(s) * t + f) * 3 + k] =
+            m.root_translation[static_cast<std::size_t>(f)][k];
     }
   }
   Truth tr;
@@ -559,7 +570,8 @@ void save_weights(TransitionModel& model, const std::string& path,
     // Skeletal convolutions store only the weights their mask keeps.
     if (auto m = masks.find(p.key()); m != masks.end()) t = t.masked_select(m->second).contiguous();
     const std::size_t bytes = static_cast<std::size_t>(t.numel()) * sizeof(float);
-    header[p.key()] = {{"dtype", "F32"}, {"shape", t.sizes().vec()}, {"data_offsets", {offset, offset + bytes}}};
+    header[p.key()] = {
+        {"dtype", "F32"}, {"shape", t.sizes().vec()}, {"data_offsets", {offset, offset + bytes}}};
     offset += bytes;
     data.push_back(t);
   }
@@ -665,9 +677,11 @@ std::string TransitionNet::name() const {
 void TransitionNet::fill(motion::Motion& window, int past, int count) const {
   if (count <= 0) return;
   if (window.num_joints != detail::kJoints)
-    fail("transition network", "needs the canonical skeleton's 22 joints, got " + std::to_string(window.num_joints));
+    fail("transition network",
+         "needs the canonical skeleton's 22 joints, got " + std::to_string(window.num_joints));
   if (past < 1 || past + count >= window.num_frames)
-    fail("transition network", "gap [" + std::to_string(past) + ", " + std::to_string(past + count) +
+    fail("transition network", "gap [" + std::to_string(past) + ", " +
+                                   std::to_string(past + count) +
                                    ") needs a known frame on each side in a window of " +
                                    std::to_string(window.num_frames));
   detail::fill_placeholders(window, past, count);
@@ -682,18 +696,23 @@ void TransitionNet::fill(motion::Motion& window, int past, int count) const {
   }
   res = res.reshape({detail::kNodes, 6, count}).permute({2, 0, 1});  // [n, 23, 6]
   const auto gap = Slice(past, past + count);
-  auto rot = detail::matrix_from_rot6(batch.place_rot6.index({0, gap}) + res.index({Slice(), Slice(0, detail::kJoints)}))
+  auto rot = detail::matrix_from_rot6(batch.place_rot6.index({0, gap}) +
+                                      res.index({Slice(), Slice(0, detail::kJoints)}))
                  .contiguous();
-  auto root = (batch.place_root.index({0, gap}) + res.index({Slice(), detail::kJoints, Slice(0, 3)})).contiguous();
+  auto root =
+      (batch.place_root.index({0, gap}) + res.index({Slice(), detail::kJoints, Slice(0, 3)}))
+          .contiguous();
   const float* r = rot.data_ptr<float>();
   const float* p = root.data_ptr<float>();
   for (int i = 0; i < count; ++i) {
     const int f = past + i;
     for (int j = 0; j < detail::kJoints; ++j) {
-      const Quat q = detail::quat_from_matrix(r + (static_cast<std::size_t>(i) * detail::kJoints + j) * 9);
+      const Quat q =
+          detail::quat_from_matrix(r + (static_cast<std::size_t>(i) * detail::kJoints + j) * 9);
       window.rotation(f, j) = same_hemisphere(window.rotation(f - 1, j), q);
     }
-    window.root_translation[static_cast<std::size_t>(f)] = Vec3(p[i * 3], p[i * 3 + 1], p[i * 3 + 2]);
+    window.root_translation[static_cast<std::size_t>(f)] =
+        Vec3(p[i * 3], p[i * 3 + 1], p[i * 3 + 2]);
   }
 }
 
@@ -701,7 +720,8 @@ TransitionGenerator::TransitionGenerator(const std::filesystem::path& weights) {
   try {
     net_ = TransitionNet::load(weights);
   } catch (const Error& e) {
-    warning_ = std::string("transition network unavailable, transitions fall back to SLERP: ") + e.what();
+    warning_ =
+        std::string("transition network unavailable, transitions fall back to SLERP: ") + e.what();
     std::fprintf(stderr, "dancecraft: warning: %s\n", warning_.c_str());
   }
 }
@@ -709,10 +729,12 @@ TransitionGenerator::~TransitionGenerator() = default;
 TransitionGenerator::TransitionGenerator(TransitionGenerator&&) noexcept = default;
 TransitionGenerator& TransitionGenerator::operator=(TransitionGenerator&&) noexcept = default;
 
-motion::Motion TransitionGenerator::generate(const motion::Motion& past, const motion::Motion& target) const {
+motion::Motion TransitionGenerator::generate(const motion::Motion& past,
+                                             const motion::Motion& target) const {
   if (past.num_frames != kPast || target.num_frames != kFuture)
-    fail("transition generator", "needs " + std::to_string(kPast) + " past and " + std::to_string(kFuture) +
-                                     " target frames, got " + std::to_string(past.num_frames) + " and " +
+    fail("transition generator", "needs " + std::to_string(kPast) + " past and " +
+                                     std::to_string(kFuture) + " target frames, got " +
+                                     std::to_string(past.num_frames) + " and " +
                                      std::to_string(target.num_frames));
   if (past.num_joints != detail::kJoints || target.num_joints != detail::kJoints)
     fail("transition generator", "needs the canonical skeleton's 22 joints");
@@ -720,12 +742,14 @@ motion::Motion TransitionGenerator::generate(const motion::Motion& past, const m
   motion::Motion w = motion::Motion::with_size(kTotal, detail::kJoints, past.fps);
   for (int f = 0; f < kPast; ++f) {
     std::copy(past.frame(f).begin(), past.frame(f).end(), w.frame(f).begin());
-    w.root_translation[static_cast<std::size_t>(f)] = past.root_translation[static_cast<std::size_t>(f)];
+    w.root_translation[static_cast<std::size_t>(f)] =
+        past.root_translation[static_cast<std::size_t>(f)];
   }
   for (int f = 0; f < kFuture; ++f) {
     const int g = kPast + kGap + f;
     std::copy(target.frame(f).begin(), target.frame(f).end(), w.frame(g).begin());
-    w.root_translation[static_cast<std::size_t>(g)] = target.root_translation[static_cast<std::size_t>(f)];
+    w.root_translation[static_cast<std::size_t>(g)] =
+        target.root_translation[static_cast<std::size_t>(f)];
   }
   Interpolation{}.fill(w, kPast, kGap);  // also the fallback's answer
   if (net_) {

@@ -42,7 +42,8 @@ motion::Motion canonical_window(const motion::Motion& clip, int begin, int lengt
   // hemisphere of the frame before, so that the sign-sensitive L2Q and NPSS and any
   // interpolation see one continuous curve per joint.
   for (int f = 1; f < length; ++f)
-    for (int j = 0; j < w.num_joints; ++j) w.rotation(f, j) = same_hemisphere(w.rotation(f - 1, j), w.rotation(f, j));
+    for (int j = 0; j < w.num_joints; ++j)
+      w.rotation(f, j) = same_hemisphere(w.rotation(f - 1, j), w.rotation(f, j));
   // Centre: the mean root XZ over the whole window (height is kept).
   Vec3 centre = Vec3::Zero();
   for (const Vec3& p : w.root_translation) centre += p;

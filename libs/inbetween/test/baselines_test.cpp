@@ -12,7 +12,8 @@ TEST(ZeroVelocity, HoldsTheLastPastFrame) {
   const motion::Motion original = m;
   ZeroVelocity{}.fill(m, 10, 5);
   for (int f = 10; f < 15; ++f) {
-    EXPECT_TRUE(m.root_translation[static_cast<std::size_t>(f)].isApprox(original.root_translation[9]));
+    EXPECT_TRUE(
+        m.root_translation[static_cast<std::size_t>(f)].isApprox(original.root_translation[9]));
     for (int j = 0; j < m.num_joints; ++j)
       EXPECT_TRUE(m.rotation(f, j).isApprox(original.rotation(9, j)));
   }
@@ -38,8 +39,8 @@ TEST(Interpolation, LerpsTheRootAndSlerpsEveryJointAtEvenSteps) {
     const float t = (i + 1) / 4.0f;
     EXPECT_NEAR(m.rotation(1 + i, 3).angularDistance(Quat::Identity()), t * kPi / 2, 1e-5f);
     EXPECT_NEAR(m.rotation(1 + i, 5).angularDistance(q), 0.0f, 1e-4f);
-    EXPECT_TRUE(m.root_translation[static_cast<std::size_t>(1 + i)].isApprox(
-        Vec3(4 * t, 1, 8 * t)));
+    EXPECT_TRUE(
+        m.root_translation[static_cast<std::size_t>(1 + i)].isApprox(Vec3(4 * t, 1, 8 * t)));
   }
 }
 

@@ -17,9 +17,9 @@
 #include <vector>
 
 #include "dancecraft/inbetween/baselines.hpp"
-#include "dancecraft/inbetween_train/benchmark.hpp"
 #include "dancecraft/inbetween/transition_net.hpp"
 #include "dancecraft/inbetween/window.hpp"
+#include "dancecraft/inbetween_train/benchmark.hpp"
 #include "test_clips.hpp"
 
 // libtorch's GEMMs go to the system BLAS, Debian's libopenblas0-serial, which gives wrong

@@ -16,11 +16,13 @@ constexpr int kJoints = 3;
 
 // A motion whose joint j turns about its own axis at `speed` rad/frame from `start`, and whose
 // root moves at `velocity` per frame from `origin`.
-motion::Motion turning(int frames, float start, float speed, const Vec3& origin, const Vec3& velocity) {
+motion::Motion turning(int frames, float start, float speed, const Vec3& origin,
+                       const Vec3& velocity) {
   motion::Motion m = motion::Motion::with_size(frames, kJoints, 30.0f);
   const Vec3 axes[kJoints] = {Vec3::UnitY(), Vec3::UnitX(), Vec3(1, 1, 0).normalized()};
   for (int f = 0; f < frames; ++f) {
-    for (int j = 0; j < kJoints; ++j) m.rotation(f, j) = Quat(Eigen::AngleAxisf(start + speed * f, axes[j]));
+    for (int j = 0; j < kJoints; ++j)
+      m.rotation(f, j) = Quat(Eigen::AngleAxisf(start + speed * f, axes[j]));
     m.root_translation[static_cast<std::size_t>(f)] = origin + velocity * static_cast<float>(f);
   }
   return m;
@@ -56,10 +58,12 @@ TEST(SeamBlend, MatchesPoseAndVelocityAtBothSeamsAndLeavesTheMiddleAlone) {
     const float after_out = kink(gap.rotation(28, j), gap.rotation(29, j), target.rotation(0, j));
     EXPECT_LT(after_out, 0.2f * before_out);
     // Away from both seams the generated frames are kept.
-    for (int f = 10; f <= 19; ++f) EXPECT_LT(gap.rotation(f, j).angularDistance(raw.rotation(f, j)), 1e-6f) << f;
+    for (int f = 10; f <= 19; ++f)
+      EXPECT_LT(gap.rotation(f, j).angularDistance(raw.rotation(f, j)), 1e-6f) << f;
   }
   EXPECT_LT((gap.root_translation[0] - Vec3(0.1f, 1, 0)).norm(), 1e-5f);  // past's 9th + velocity
-  EXPECT_LT((gap.root_translation[29] - Vec3(0.6f, 1, 0.18f)).norm(), 1e-5f);  // target's 0th - velocity
+  EXPECT_LT((gap.root_translation[29] - Vec3(0.6f, 1, 0.18f)).norm(),
+            1e-5f);  // target's 0th - velocity
   EXPECT_LT((gap.root_translation[15] - raw.root_translation[15]).norm(), 1e-6f);
 }
 
@@ -70,8 +74,12 @@ TEST(SeamBlend, AGapThatAlreadyFitsIsLeftAsItIs) {
   motion::Motion gap = whole.slice(10, 40);
   blend_seams(past, gap, target);
   for (int f = 0; f < 30; ++f) {
-    for (int j = 0; j < kJoints; ++j) EXPECT_LT(gap.rotation(f, j).angularDistance(whole.rotation(10 + f, j)), 1e-4f);
-    EXPECT_LT((gap.root_translation[static_cast<std::size_t>(f)] - whole.root_translation[static_cast<std::size_t>(10 + f)]).norm(), 1e-5f);
+    for (int j = 0; j < kJoints; ++j)
+      EXPECT_LT(gap.rotation(f, j).angularDistance(whole.rotation(10 + f, j)), 1e-4f);
+    EXPECT_LT((gap.root_translation[static_cast<std::size_t>(f)] -
+               whole.root_translation[static_cast<std::size_t>(10 + f)])
+                  .norm(),
+              1e-5f);
   }
 }
 
@@ -82,8 +90,10 @@ TEST(SeamBlend, ContinuesMotionAboutChangingAxes) {
     motion::Motion m = motion::Motion::with_size(frames, 1, 30.0f);
     for (int f = 0; f < frames; ++f) {
       const float t = start + speed * static_cast<float>(f);
-      m.rotation(f, 0) = (Quat(Eigen::AngleAxisf(t, Vec3::UnitY())) * Quat(Eigen::AngleAxisf(0.7f * t, Vec3::UnitX())) *
-                          Quat(Eigen::AngleAxisf(0.3f, Vec3::UnitZ()))).normalized();
+      m.rotation(f, 0) = (Quat(Eigen::AngleAxisf(t, Vec3::UnitY())) *
+                          Quat(Eigen::AngleAxisf(0.7f * t, Vec3::UnitX())) *
+                          Quat(Eigen::AngleAxisf(0.3f, Vec3::UnitZ())))
+                             .normalized();
       m.root_translation[static_cast<std::size_t>(f)] = Vec3::Zero();
     }
     return m;
@@ -96,7 +106,8 @@ TEST(SeamBlend, ContinuesMotionAboutChangingAxes) {
   EXPECT_LT(kink(a, b, gap.rotation(0, 0)), 1e-3f);  // frame 0 continues the past exactly
   EXPECT_LT(kink(gap.rotation(29, 0), target.rotation(0, 0), target.rotation(1, 0)), 1e-3f);
   // One frame further in, the kink is a small part of the raw gap's.
-  EXPECT_LT(kink(b, gap.rotation(0, 0), gap.rotation(1, 0)), 0.1f * kink(b, raw.rotation(0, 0), raw.rotation(1, 0)));
+  EXPECT_LT(kink(b, gap.rotation(0, 0), gap.rotation(1, 0)),
+            0.1f * kink(b, raw.rotation(0, 0), raw.rotation(1, 0)));
   EXPECT_LT(kink(gap.rotation(28, 0), gap.rotation(29, 0), target.rotation(0, 0)),
             0.1f * kink(raw.rotation(28, 0), raw.rotation(29, 0), target.rotation(0, 0)));
 }

@@ -19,8 +19,7 @@ inline motion::Motion walking_clip(int frames, float yaw_deg, const Vec3& start)
     for (int j = 0; j < m.num_joints; ++j) m.rotation(f, j) = Quat::Identity();
     m.rotation(f, 0) = yaw;
     const float swing = 0.6f * std::sin(2.0f * kPi * t);
-    m.rotation(f, motion::canonical::kLeftUpperArm) =
-        Quat(Eigen::AngleAxisf(swing, Vec3::UnitX()));
+    m.rotation(f, motion::canonical::kLeftUpperArm) = Quat(Eigen::AngleAxisf(swing, Vec3::UnitX()));
     m.rotation(f, motion::canonical::kRightUpperLeg) =
         Quat(Eigen::AngleAxisf(-swing, Vec3::UnitX()));
     m.root_translation[static_cast<std::size_t>(f)] =

@@ -13,9 +13,9 @@
 #include <limits>
 #include <random>
 
-#include "dancecraft/inbetween/transition_net_impl.hpp"
 #include "dancecraft/core/safetensors.hpp"
 #include "dancecraft/inbetween/baselines.hpp"
+#include "dancecraft/inbetween/transition_net_impl.hpp"
 #include "dancecraft/motion/canonical.hpp"
 #include "dancecraft/motion/forward_kinematics.hpp"
 #include "dancecraft/testing/error_of.hpp"
@@ -113,7 +113,8 @@ TEST(SkeletalConv, OutputOfAJointSeesOnlyItsNeighbourhood) {
       EXPECT_GT(gj, 0.0f) << "joint " << j << " is within distance 2";
       ++near;
     } else {
-      EXPECT_EQ(gj, 0.0f) << "joint " << j << " is " << d[probe][static_cast<std::size_t>(j)] << " away";
+      EXPECT_EQ(gj, 0.0f) << "joint " << j << " is " << d[probe][static_cast<std::size_t>(j)]
+                          << " away";
     }
   }
   EXPECT_EQ(near, 4);  // shoulder, upper arm, itself, hand (the upper chest is 3 away)
@@ -133,7 +134,8 @@ TEST(SkeletalConv, StrideHalvesTimeAndPoolingAverages) {
   EXPECT_FLOAT_EQ(p[0][0].item<float>(), (0.0f + 44.0f) / 2.0f);
   auto u = detail::skeletal_unpool(p.reshape({1, 24, 1}), model->unpool10, 2).reshape({23, 2});
   EXPECT_FLOAT_EQ(u[22][0].item<float>(), 22.0f);
-  EXPECT_FLOAT_EQ(u[cn::kUpperChest][1].item<float>(), x[0][cn::kUpperChest * 2 + 1][0].item<float>());
+  EXPECT_FLOAT_EQ(u[cn::kUpperChest][1].item<float>(),
+                  x[0][cn::kUpperChest * 2 + 1][0].item<float>());
 }
 
 TEST(TransitionRepresentation, SixDRoundTripsQuaternions) {
@@ -144,7 +146,8 @@ TEST(TransitionRepresentation, SixDRoundTripsQuaternions) {
     in.push_back(random_quat(rng));
     q.insert(q.end(), {in.back().w(), in.back().x(), in.back().y(), in.back().z()});
   }
-  auto m = detail::matrix_from_rot6(detail::rot6_from_quat_tensor(torch::from_blob(q.data(), {200, 4})));
+  auto m =
+      detail::matrix_from_rot6(detail::rot6_from_quat_tensor(torch::from_blob(q.data(), {200, 4})));
   m = m.contiguous();
   for (int i = 0; i < 200; ++i) {
     const Quat back = detail::quat_from_matrix(m.data_ptr<float>() + i * 9);
@@ -221,7 +224,8 @@ TEST(TransitionNet, KnownFramesPassThroughAndGapIsFilled) {
       }
     }
     if (!gap) {
-      EXPECT_EQ(w.root_translation[static_cast<std::size_t>(f)], truth.root_translation[static_cast<std::size_t>(f)]);
+      EXPECT_EQ(w.root_translation[static_cast<std::size_t>(f)],
+                truth.root_translation[static_cast<std::size_t>(f)]);
     } else {
       EXPECT_TRUE(w.root_translation[static_cast<std::size_t>(f)].allFinite());
     }
@@ -242,8 +246,12 @@ TEST(TransitionNet, UntrainedNetworkReturnsThePlaceholders) {
   TransitionNet::load(path)->fill(w, 20, 15);
   Interpolation{}.fill(interp, 20, 15);
   for (int f = 20; f < 35; ++f) {
-    for (int j = 0; j < 22; ++j) EXPECT_LT(quat_distance(w.rotation(f, j), interp.rotation(f, j)), 1e-6f);
-    EXPECT_LT((w.root_translation[static_cast<std::size_t>(f)] - interp.root_translation[static_cast<std::size_t>(f)]).norm(), 1e-6f);
+    for (int j = 0; j < 22; ++j)
+      EXPECT_LT(quat_distance(w.rotation(f, j), interp.rotation(f, j)), 1e-6f);
+    EXPECT_LT((w.root_translation[static_cast<std::size_t>(f)] -
+               interp.root_translation[static_cast<std::size_t>(f)])
+                  .norm(),
+              1e-6f);
   }
 }
 
@@ -262,10 +270,12 @@ TEST(TransitionNet, SaveLoadReproducesOutputsExactly) {
     core::SafeTensors st(path);
     EXPECT_EQ(st.metadata().at("note"), "test");
     // Skeletal convolutions keep only their unmasked weights.
-    EXPECT_EQ(st.at("enc1.weight").shape, std::vector<std::int64_t>{model->enc1->mask.sum().item<std::int64_t>()});
+    EXPECT_EQ(st.at("enc1.weight").shape,
+              std::vector<std::int64_t>{model->enc1->mask.sum().item<std::int64_t>()});
     EXPECT_LT(st.at("enc1.weight").elements(), model->enc1->weight.numel() / 2);
     EXPECT_EQ(st.metadata().at("use_transformer"), transformer ? "true" : "false");
-    EXPECT_EQ(TransitionNet::load(path)->name(), transformer ? "transition-net" : "transition-net-no-transformer");
+    EXPECT_EQ(TransitionNet::load(path)->name(),
+              transformer ? "transition-net" : "transition-net-no-transformer");
   }
 }
 
@@ -280,12 +290,22 @@ TEST(TransitionNet, ForwardOnARangeEqualsTheFullForward) {
     for (auto& p : model->parameters()) p.normal_(0.0, 0.3);
     const auto x = torch::randn({1, 23 * 7, 160});
     const auto full = model->forward(x);
-    for (auto [lo, hi] : {std::pair<int64_t, int64_t>{65, 95}, {0, 7}, {1, 2}, {150, 160}, {64, 96}, {0, 160}, {33, 34}}) {
+    for (auto [lo, hi] : {std::pair<int64_t, int64_t>{65, 95},
+                          {0, 7},
+                          {1, 2},
+                          {150, 160},
+                          {64, 96},
+                          {0, 160},
+                          {33, 34}}) {
       const auto part = model->forward_range(x, lo, hi);
       ASSERT_EQ(part.size(2), hi - lo);
       const float err = (part - full.index({torch::indexing::Slice(), torch::indexing::Slice(),
-                                            torch::indexing::Slice(lo, hi)})).abs().max().item<float>();
-      EXPECT_LT(err, 1e-4f * std::max(1.0f, full.abs().max().item<float>())) << transformer << " [" << lo << ", " << hi << ")";
+                                            torch::indexing::Slice(lo, hi)}))
+                            .abs()
+                            .max()
+                            .item<float>();
+      EXPECT_LT(err, 1e-4f * std::max(1.0f, full.abs().max().item<float>()))
+          << transformer << " [" << lo << ", " << hi << ")";
     }
     EXPECT_NE(error_of([&] { (void)model->forward_range(x, 10, 5); }), "");
   }
@@ -299,7 +319,8 @@ TEST(TransitionNet, BadWeightsAreErrorsNamingTheFile) {
     bytes.assign(std::istreambuf_iterator<char>(in), {});
   }
   const auto truncated = temp_path("truncated.safetensors");
-  std::ofstream(truncated, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size() / 2));
+  std::ofstream(truncated, std::ios::binary)
+      .write(bytes.data(), static_cast<std::streamsize>(bytes.size() / 2));
   const auto garbage = temp_path("garbage.safetensors");
   std::ofstream(garbage, std::ios::binary) << "this is not a safetensors file at all";
   const auto missing = temp_path("missing.safetensors");
@@ -329,7 +350,8 @@ TEST(TransitionNet, BadWeightsAreErrorsNamingTheFile) {
     ASSERT_NE(at, std::string::npos);
     s.replace(at, 10, "\"c1\":\"10\"");
     const auto mismatched = temp_path("mismatched.safetensors");
-    std::ofstream(mismatched, std::ios::binary).write(s.data(), static_cast<std::streamsize>(s.size()));
+    std::ofstream(mismatched, std::ios::binary)
+        .write(s.data(), static_cast<std::streamsize>(s.size()));
     const std::string e = error_of([&] { TransitionNet::load(mismatched); });
     EXPECT_NE(e.find(mismatched.string()), std::string::npos) << e;
   }
@@ -339,9 +361,11 @@ motion::Motion concat_window(const motion::Motion& past, const motion::Motion& t
   motion::Motion w = motion::Motion::with_size(160, 22, 30.0f);
   for (int f = 0; f < 65; ++f) {
     std::copy(past.frame(f).begin(), past.frame(f).end(), w.frame(f).begin());
-    w.root_translation[static_cast<std::size_t>(f)] = past.root_translation[static_cast<std::size_t>(f)];
+    w.root_translation[static_cast<std::size_t>(f)] =
+        past.root_translation[static_cast<std::size_t>(f)];
     std::copy(target.frame(f).begin(), target.frame(f).end(), w.frame(95 + f).begin());
-    w.root_translation[static_cast<std::size_t>(95 + f)] = target.root_translation[static_cast<std::size_t>(f)];
+    w.root_translation[static_cast<std::size_t>(95 + f)] =
+        target.root_translation[static_cast<std::size_t>(f)];
   }
   return w;
 }
@@ -360,8 +384,10 @@ TEST(TransitionGenerator, CorruptWeightsFallBackToSlerpWithAWarning) {
   motion::Motion w = concat_window(past, target);
   Interpolation{}.fill(w, 65, 30);
   for (int f = 0; f < 30; ++f) {
-    for (int j = 0; j < 22; ++j) EXPECT_EQ(out.rotation(f, j).coeffs(), w.rotation(65 + f, j).coeffs());
-    EXPECT_EQ(out.root_translation[static_cast<std::size_t>(f)], w.root_translation[static_cast<std::size_t>(65 + f)]);
+    for (int j = 0; j < 22; ++j)
+      EXPECT_EQ(out.rotation(f, j).coeffs(), w.rotation(65 + f, j).coeffs());
+    EXPECT_EQ(out.root_translation[static_cast<std::size_t>(f)],
+              w.root_translation[static_cast<std::size_t>(65 + f)]);
   }
   EXPECT_NE(error_of([&] { gen.generate(clip.slice(0, 64), target); }), "");
   TransitionGenerator missing(temp_path("nowhere.safetensors"));
@@ -381,7 +407,8 @@ TEST(TransitionGenerator, WorksInTheCallersWorldFrame) {
   motion::Motion moved = clip;
   for (int f = 0; f < moved.num_frames; ++f) {
     moved.rotation(f, 0) = yaw * moved.rotation(f, 0);
-    moved.root_translation[static_cast<std::size_t>(f)] = yaw * moved.root_translation[static_cast<std::size_t>(f)] + shift;
+    moved.root_translation[static_cast<std::size_t>(f)] =
+        yaw * moved.root_translation[static_cast<std::size_t>(f)] + shift;
   }
   const motion::Motion out2 = gen.generate(moved.slice(0, 65), moved.slice(95, 160));
   motion::Motion interp = concat_window(clip.slice(0, 65), clip.slice(95, 160));
@@ -389,10 +416,13 @@ TEST(TransitionGenerator, WorksInTheCallersWorldFrame) {
   float differs = 0;
   for (int f = 0; f < 30; ++f) {
     const auto u = static_cast<std::size_t>(f);
-    EXPECT_LT((out2.root_translation[u] - (yaw * out.root_translation[u] + shift)).norm(), 1e-4f) << f;
+    EXPECT_LT((out2.root_translation[u] - (yaw * out.root_translation[u] + shift)).norm(), 1e-4f)
+        << f;
     EXPECT_LT(quat_distance(out2.rotation(f, 0), yaw * out.rotation(f, 0)), 1e-5f) << f;
-    for (int j = 1; j < 22; ++j) EXPECT_LT(quat_distance(out2.rotation(f, j), out.rotation(f, j)), 1e-5f);
-    for (int j = 0; j < 22; ++j) differs = std::max(differs, quat_distance(out.rotation(f, j), interp.rotation(65 + f, j)));
+    for (int j = 1; j < 22; ++j)
+      EXPECT_LT(quat_distance(out2.rotation(f, j), out.rotation(f, j)), 1e-5f);
+    for (int j = 0; j < 22; ++j)
+      differs = std::max(differs, quat_distance(out.rotation(f, j), interp.rotation(65 + f, j)));
   }
   EXPECT_GT(differs, 1e-4f);
 }
@@ -411,11 +441,12 @@ TEST(TransitionNet, OneTransitionFitsTheFrameBudget) {
     motion::Motion w = clip;
     const auto t0 = std::chrono::steady_clock::now();
     net->fill(w, 65, 30);
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   std::sort(ms.begin(), ms.end());
-  std::printf("one 160-frame transition (%s): median %.2f ms, min %.2f ms on one thread\n", weights.filename().c_str(),
-              ms[ms.size() / 2], ms.front());
+  std::printf("one 160-frame transition (%s): median %.2f ms, min %.2f ms on one thread\n",
+              weights.filename().c_str(), ms[ms.size() / 2], ms.front());
   EXPECT_LT(ms[ms.size() / 2], 50.0);
 }
 

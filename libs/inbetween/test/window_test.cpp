@@ -78,8 +78,9 @@ TEST(CanonicalWindow, MakesEveryJointsQuaternionsContinuousInSign) {
 
 TEST(CanonicalWindow, RefusesRangesOutsideTheClip) {
   const motion::Motion clip = test::walking_clip(40, 0.0f, Vec3::Zero());
-  EXPECT_NE(testing_support::error_of([&] { canonical_window(clip, 0, 41, 9); })
-                .find("do not fit a clip of 40 frames"),
+  EXPECT_NE(testing_support::error_of([&] {
+              canonical_window(clip, 0, 41, 9);
+            }).find("do not fit a clip of 40 frames"),
             std::string::npos);
   EXPECT_NE(testing_support::error_of([&] { canonical_window(clip, 0, 20, 20); }), "");
   EXPECT_NE(testing_support::error_of([&] { canonical_window(clip, -1, 20, 9); }), "");

@@ -33,8 +33,8 @@ BenchmarkData prepare_benchmark(const motion::Library& library, const Setting& s
     const Split side = split(clip.info);
     if (side == Split::kTrain) {
       data.train_clips += 1;
-      for (int begin : window_starts(clip.motion.num_frames, setting.stats_length,
-                                     setting.stats_stride)) {
+      for (int begin :
+           window_starts(clip.motion.num_frames, setting.stats_length, setting.stats_stride)) {
         const motion::Motion w =
             canonical_window(clip.motion, begin, setting.stats_length, setting.past - 1);
         stats.add(global_poses(w, 0, w.num_frames));
@@ -86,8 +86,8 @@ std::vector<BenchmarkRow> run_benchmark(
           }
           const auto start = std::chrono::steady_clock::now();
           method->fill(input, s.past, gap);
-          seconds[t] += std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-                            .count();
+          seconds[t] +=
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
           accumulators[i].add(global_poses(input, s.past, gap), global_poses(truth, s.past, gap));
           done.fetch_add(1);
         }
@@ -105,7 +105,11 @@ std::vector<BenchmarkRow> run_benchmark(
         std::this_thread::sleep_for(std::chrono::milliseconds(200));
       }
       for (std::thread& t : pool) t.join();
-      BenchmarkRow row{.setting = s.name, .method = method->name(), .gap = gap, .metrics = {}, .ms_per_window = 0};
+      BenchmarkRow row{.setting = s.name,
+                       .method = method->name(),
+                       .gap = gap,
+                       .metrics = {},
+                       .ms_per_window = 0};
       MetricAccumulator all(data.stats);
       double secs = 0;
       for (const MetricAccumulator& a : accumulators) all.merge(a);

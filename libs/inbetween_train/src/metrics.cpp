@@ -40,8 +40,8 @@ void PositionStatsBuilder::add(const GlobalPoses& poses) {
   assert(sum_.size() == coords);
   for (int f = 0; f < poses.num_frames; ++f)
     for (std::size_t c = 0; c < coords; ++c) {
-      const double v = poses.positions[f * static_cast<std::size_t>(poses.num_joints) + c / 3][
-          static_cast<Eigen::Index>(c % 3)];
+      const double v = poses.positions[f * static_cast<std::size_t>(poses.num_joints) + c / 3]
+                                      [static_cast<Eigen::Index>(c % 3)];
       sum_[c] += v;
       sum_sq_[c] += v * v;
     }
@@ -99,8 +99,7 @@ struct RealPartDft {
     // r2c gives bins 0..n/2; a real signal's spectrum is conjugate-symmetric, so the real
     // part of bin k equals that of bin n - k.
     for (int k = 0; k <= n / 2; ++k) re[static_cast<std::size_t>(k)] = out[k][0];
-    for (int k = n / 2 + 1; k < n; ++k)
-      re[static_cast<std::size_t>(k)] = out[n - k][0];
+    for (int k = n / 2 + 1; k < n; ++k) re[static_cast<std::size_t>(k)] = out[n - k][0];
   }
 };
 

@@ -9,9 +9,12 @@ namespace dancecraft::inbetween {
 
 std::string_view split_name(Split split) {
   switch (split) {
-    case Split::kTrain: return "train";
-    case Split::kTest: return "test";
-    case Split::kUnused: return "unused";
+    case Split::kTrain:
+      return "train";
+    case Split::kTest:
+      return "test";
+    case Split::kUnused:
+      return "unused";
   }
   return "?";
 }
@@ -37,8 +40,8 @@ Split dance_split(const motion::ClipInfo& info) {
   if (info.kind != motion::ClipKind::kDance) return Split::kUnused;
   const std::string& key =
       !info.partner.empty() && info.partner < info.name ? info.partner : info.name;
-  const auto crc = crc32(0L, reinterpret_cast<const Bytef*>(key.data()),
-                         static_cast<uInt>(key.size()));
+  const auto crc =
+      crc32(0L, reinterpret_cast<const Bytef*>(key.data()), static_cast<uInt>(key.size()));
   return crc % 4 == 0 ? Split::kTest : Split::kTrain;
 }
 

@@ -10,10 +10,10 @@
 #include <sstream>
 
 #include "dancecraft/core/error.hpp"
-#include "dancecraft/inbetween_train/split.hpp"
-#include "dancecraft/inbetween/window.hpp"
-#include "dancecraft/motion/mirror.hpp"
 #include "dancecraft/inbetween/transition_net_impl.hpp"
+#include "dancecraft/inbetween/window.hpp"
+#include "dancecraft/inbetween_train/split.hpp"
+#include "dancecraft/motion/mirror.hpp"
 
 namespace dancecraft::inbetween {
 namespace {
@@ -67,8 +67,12 @@ struct Checkpoint {
 };
 
 nlohmann::json config_json(const detail::NetConfig& c) {
-  return {{"use_transformer", c.use_transformer}, {"c1", c.c1}, {"c2", c.c2},
-          {"layers", c.layers}, {"heads", c.heads}, {"ff", c.ff}};
+  return {{"use_transformer", c.use_transformer},
+          {"c1", c.c1},
+          {"c2", c.c2},
+          {"layers", c.layers},
+          {"heads", c.heads},
+          {"ff", c.ff}};
 }
 
 }  // namespace
@@ -90,7 +94,8 @@ TrainResult train_transition_net(const motion::Library& library, const TrainOpti
   result.clips = static_cast<int>(clips.size());
   if (clips.empty()) fail("train-transition", "the library holds no trainable clip long enough");
   mirrored.reserve(clips.size());
-  for (std::size_t i = 0, n = clips.size(); i < n; ++i) mirrored.push_back(motion::mirror_canonical(*clips[i]));
+  for (std::size_t i = 0, n = clips.size(); i < n; ++i)
+    mirrored.push_back(motion::mirror_canonical(*clips[i]));
   for (const auto& m : mirrored) clips.push_back(&m);
 
   detail::NetConfig config;
@@ -102,8 +107,9 @@ TrainResult train_transition_net(const motion::Library& library, const TrainOpti
   config.ff = opt.ff;
   detail::TransitionModel model(config);
   model->train();
-  torch::optim::AdamW optimizer(model->parameters(),
-                                torch::optim::AdamWOptions(opt.learning_rate).weight_decay(opt.weight_decay));
+  torch::optim::AdamW optimizer(
+      model->parameters(),
+      torch::optim::AdamWOptions(opt.learning_rate).weight_decay(opt.weight_decay));
 
   long step = 0;
   double elapsed_before = 0;
@@ -118,7 +124,8 @@ TrainResult train_transition_net(const motion::Library& library, const TrainOpti
       fail(ck.state().string(), std::string("unreadable checkpoint state: ") + e.what());
     }
     if (st.value("config", nlohmann::json()) != config_json(config))
-      fail(ck.state().string(), "checkpoint of another network configuration: " + st.value("config", nlohmann::json()).dump());
+      fail(ck.state().string(), "checkpoint of another network configuration: " +
+                                    st.value("config", nlohmann::json()).dump());
     try {
       torch::load(model, ck.model().string());
       torch::load(optimizer, ck.optimizer().string());
@@ -143,8 +150,13 @@ TrainResult train_transition_net(const motion::Library& library, const TrainOpti
     std::filesystem::rename(ck.model().string() + ".tmp", ck.model());
     torch::save(optimizer, ck.optimizer().string() + ".tmp");
     std::filesystem::rename(ck.optimizer().string() + ".tmp", ck.optimizer());
-    nlohmann::json st = {{"step", step}, {"elapsed_s", elapsed}, {"loss", ema}, {"baseline_loss", ema_base},
-                         {"rng", rng_state(rng)}, {"seed", opt.seed}, {"config", config_json(config)}};
+    nlohmann::json st = {{"step", step},
+                         {"elapsed_s", elapsed},
+                         {"loss", ema},
+                         {"baseline_loss", ema_base},
+                         {"rng", rng_state(rng)},
+                         {"seed", opt.seed},
+                         {"config", config_json(config)}};
     write_text_atomically(ck.state(), st.dump(1));
   };
 
@@ -155,10 +167,13 @@ TrainResult train_transition_net(const motion::Library& library, const TrainOpti
   std::vector<motion::Motion> truth_windows(static_cast<std::size_t>(opt.batch_size));
   std::vector<motion::Motion> input_windows(static_cast<std::size_t>(opt.batch_size));
   std::vector<double> cumulative(clips.size());
-  auto elapsed_now = [&] { return elapsed_before + std::chrono::duration<double>(Clock::now() - t0).count(); };
+  auto elapsed_now = [&] {
+    return elapsed_before + std::chrono::duration<double>(Clock::now() - t0).count();
+  };
   auto fraction_done = [&](double elapsed) {
-    const double f = opt.max_steps > 0 ? static_cast<double>(step) / static_cast<double>(opt.max_steps)
-                                       : (budget_s > 0 ? elapsed / budget_s : 1.0);
+    const double f = opt.max_steps > 0
+                         ? static_cast<double>(step) / static_cast<double>(opt.max_steps)
+                         : (budget_s > 0 ? elapsed / budget_s : 1.0);
     return std::min(1.0, std::max(0.0, f));
   };
 
@@ -169,8 +184,10 @@ TrainResult train_transition_net(const motion::Library& library, const TrainOpti
     // Learning rate: linear warmup, then cosine to 5 % of the peak over the schedule.
     const double frac = fraction_done(elapsed);
     double lr = opt.learning_rate * (0.05 + 0.95 * 0.5 * (1.0 + std::cos(kPi * frac)));
-    if (step < opt.warmup_steps) lr *= static_cast<double>(step + 1) / static_cast<double>(opt.warmup_steps);
-    for (auto& g : optimizer.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
+    if (step < opt.warmup_steps)
+      lr *= static_cast<double>(step + 1) / static_cast<double>(opt.warmup_steps);
+    for (auto& g : optimizer.param_groups())
+      static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
 
     // A batch of one shape, windows drawn in proportion to how many each clip holds.
     Shape shape = sample_shape(rng);
@@ -192,8 +209,9 @@ TrainResult train_transition_net(const motion::Library& library, const TrainOpti
     for (int b = 0; b < opt.batch_size; ++b) {
       const double x = pick(rng);
       const std::size_t ci = std::min<std::size_t>(
-          clips.size() - 1, static_cast<std::size_t>(std::upper_bound(cumulative.begin(), cumulative.end(), x) -
-                                                     cumulative.begin()));
+          clips.size() - 1,
+          static_cast<std::size_t>(std::upper_bound(cumulative.begin(), cumulative.end(), x) -
+                                   cumulative.begin()));
       const motion::Motion& clip = *clips[ci];
       std::uniform_int_distribution<int> start(0, clip.num_frames - shape.frames());
       const auto u = static_cast<std::size_t>(b);
@@ -219,7 +237,8 @@ TrainResult train_transition_net(const motion::Library& library, const TrainOpti
       base = detail::transition_loss(p, truth, batch).total.item<float>();
     }
     const float l = loss.total.item<float>();
-    if (!std::isfinite(l)) fail("train-transition", "the loss diverged at step " + std::to_string(step));
+    if (!std::isfinite(l))
+      fail("train-transition", "the loss diverged at step " + std::to_string(step));
     ema = step == 0 ? l : 0.98f * ema + 0.02f * l;
     ema_base = step == 0 ? base : 0.98f * ema_base + 0.02f * base;
     ++step;
@@ -234,7 +253,8 @@ TrainResult train_transition_net(const motion::Library& library, const TrainOpti
     p.baseline_loss = ema_base;
     p.learning_rate = static_cast<float>(lr);
     if (!opt.checkpoint_dir.empty() &&
-        std::chrono::duration<double>(Clock::now() - last_checkpoint).count() >= opt.checkpoint_minutes * 60.0) {
+        std::chrono::duration<double>(Clock::now() - last_checkpoint).count() >=
+            opt.checkpoint_minutes * 60.0) {
       save_checkpoint(p.elapsed_s);
       last_checkpoint = Clock::now();
       p.checkpointed = true;
@@ -251,14 +271,15 @@ TrainResult train_transition_net(const motion::Library& library, const TrainOpti
     model->eval();
     std::ostringstream lossv;
     lossv << ema << " (placeholders " << ema_base << ")";
-    detail::save_weights(model, opt.output.string(),
-                         {{"trained_steps", std::to_string(step)},
-                          {"trained_minutes", std::to_string(result.elapsed_s / 60.0)},
-                          {"seed", std::to_string(opt.seed)},
-                          {"batch_size", std::to_string(opt.batch_size)},
-                          {"final_loss", lossv.str()},
-                          {"trained_on", std::to_string(result.clips) +
-                                             " trainable library clips (split.hpp) and their mirror images"}});
+    detail::save_weights(
+        model, opt.output.string(),
+        {{"trained_steps", std::to_string(step)},
+         {"trained_minutes", std::to_string(result.elapsed_s / 60.0)},
+         {"seed", std::to_string(opt.seed)},
+         {"batch_size", std::to_string(opt.batch_size)},
+         {"final_loss", lossv.str()},
+         {"trained_on", std::to_string(result.clips) +
+                            " trainable library clips (split.hpp) and their mirror images"}});
   }
   return result;
 }

@@ -5,8 +5,8 @@
 #include <cmath>
 
 #include "dancecraft/inbetween/baselines.hpp"
-#include "dancecraft/inbetween_train/split.hpp"
 #include "dancecraft/inbetween/window.hpp"
+#include "dancecraft/inbetween_train/split.hpp"
 #include "test_clips.hpp"
 
 namespace dancecraft::inbetween {

@@ -140,7 +140,7 @@ TEST(PositionStats, ArePerCoordinatePopulationMeanAndStd) {
   const PositionStats s = builder.finish();
   EXPECT_NEAR(s.mean[0], 3.0, 1e-6);
   EXPECT_NEAR(s.std[0], std::sqrt(3.5), 1e-5);  // population: sum of squares 14 over 4
-  EXPECT_EQ(s.std[1], 1.0);                      // the root's height never varies
+  EXPECT_EQ(s.std[1], 1.0);                     // the root's height never varies
   EXPECT_EQ(builder.frames(), 4u);
 }
 

@@ -71,8 +71,8 @@ TEST(DanceSplit, KeepsBothDancersOfACoupleOnOneSide) {
   }
   EXPECT_GT(test, 2);
   EXPECT_LT(test, 20);
-  EXPECT_EQ(dance_split(clip("bandai-2/walk_normal_001", "bandai-2",
-                             motion::ClipKind::kTransitionCorpus)),
+  EXPECT_EQ(dance_split(
+                clip("bandai-2/walk_normal_001", "bandai-2", motion::ClipKind::kTransitionCorpus)),
             Split::kUnused);
 }
 

@@ -7,9 +7,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "dancecraft/inbetween/transition_net_impl.hpp"
 #include "dancecraft/core/safetensors.hpp"
 #include "dancecraft/inbetween/transition_net.hpp"
+#include "dancecraft/inbetween/transition_net_impl.hpp"
 #include "dancecraft/inbetween/window.hpp"
 #include "dancecraft/testing/error_of.hpp"
 #include "test_clips.hpp"
@@ -34,7 +34,8 @@ motion::Library walking_library() {
     c.info.name = "bandai-1/walk_" + std::to_string(i);
     c.info.source = "bandai-1";
     c.info.kind = motion::ClipKind::kTransitionCorpus;
-    c.motion = test::walking_clip(240, 30.0f * static_cast<float>(i), Vec3(static_cast<float>(i), 0, 0));
+    c.motion =
+        test::walking_clip(240, 30.0f * static_cast<float>(i), Vec3(static_cast<float>(i), 0, 0));
     lib.clips.push_back(std::move(c));
   }
   return lib;
@@ -178,4 +179,3 @@ TEST(TransitionTraining, NeedsTrainableClips) {
 
 }  // namespace
 }  // namespace dancecraft::inbetween
-

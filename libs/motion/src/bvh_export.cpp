@@ -30,16 +30,24 @@ std::string write_bvh(const Skeleton& sk, const Motion& m, const BvhExportOption
   const int J = sk.size();
   const bool per_joint = !m.joint_translation.empty();
   std::vector<std::vector<int>> children(static_cast<std::size_t>(J));
-  for (int j = 1; j < J; ++j) children[static_cast<std::size_t>(sk.parents[static_cast<std::size_t>(j)])].push_back(j);
+  for (int j = 1; j < J; ++j)
+    children[static_cast<std::size_t>(sk.parents[static_cast<std::size_t>(j)])].push_back(j);
   std::vector<std::vector<int>> sites(static_cast<std::size_t>(J));
-  for (std::size_t s = 0; s < sk.sites.size(); ++s) sites[static_cast<std::size_t>(sk.sites[s].parent)].push_back(static_cast<int>(s));
+  for (std::size_t s = 0; s < sk.sites.size(); ++s)
+    sites[static_cast<std::size_t>(sk.sites[s].parent)].push_back(static_cast<int>(s));
 
   std::string out = "HIERARCHY\n";
   std::vector<int> order;  // joints in the order their channels appear
   std::string rot_channels;
-  for (int i = 0; i < 3; ++i) rot_channels += std::string(" ") + axis_name(opt.order[static_cast<std::size_t>(i)]) + "rotation";
+  for (int i = 0; i < 3; ++i)
+    rot_channels +=
+        std::string(" ") + axis_name(opt.order[static_cast<std::size_t>(i)]) + "rotation";
   // Depth-first, written iteratively: (joint, depth, state) where state 0 opens, 1 closes.
-  struct Item { int joint; int depth; bool close; };
+  struct Item {
+    int joint;
+    int depth;
+    bool close;
+  };
   std::vector<Item> todo{{0, 0, false}};
   while (!todo.empty()) {
     const Item it = todo.back();
@@ -55,15 +63,22 @@ std::string write_bvh(const Skeleton& sk, const Motion& m, const BvhExportOption
     // reader has to guess whether they add to it.
     const Vec3 off = it.joint == 0 ? Vec3::Zero() : sk.offsets[u];
     out += pad + "\tOFFSET";
-    for (int i = 0; i < 3; ++i) { out += ' '; append_number(out, off[i], opt.precision); }
+    for (int i = 0; i < 3; ++i) {
+      out += ' ';
+      append_number(out, off[i], opt.precision);
+    }
     out += "\n";
     const bool positions = it.joint == 0 || per_joint;
-    out += pad + (positions ? "\tCHANNELS 6 Xposition Yposition Zposition" : "\tCHANNELS 3") + rot_channels + "\n";
+    out += pad + (positions ? "\tCHANNELS 6 Xposition Yposition Zposition" : "\tCHANNELS 3") +
+           rot_channels + "\n";
     order.push_back(it.joint);
     for (int s : sites[u]) {
       const Vec3& so = sk.sites[static_cast<std::size_t>(s)].offset;
       out += pad + "\tEnd Site\n" + pad + "\t{\n" + pad + "\t\tOFFSET";
-      for (int i = 0; i < 3; ++i) { out += ' '; append_number(out, so[i], opt.precision); }
+      for (int i = 0; i < 3; ++i) {
+        out += ' ';
+        append_number(out, so[i], opt.precision);
+      }
       out += "\n" + pad + "\t}\n";
     }
     todo.push_back({it.joint, it.depth, true});
@@ -78,7 +93,8 @@ std::string write_bvh(const Skeleton& sk, const Motion& m, const BvhExportOption
     for (int j : order) {
       const auto base = static_cast<std::size_t>(f) * J + j;
       if (j == 0 || per_joint) {
-        const Vec3 t = per_joint ? m.joint_translation[base] : m.root_translation[static_cast<std::size_t>(f)];
+        const Vec3 t =
+            per_joint ? m.joint_translation[base] : m.root_translation[static_cast<std::size_t>(f)];
         for (int i = 0; i < 3; ++i) {
           if (!first) out += ' ';
           first = false;

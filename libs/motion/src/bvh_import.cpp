@@ -33,15 +33,17 @@ class Tokens {
   void expect(std::string_view word) {
     const std::size_t at = line_;
     const auto t = next(word);
-    if (t != word) error_at(at, "expected '" + std::string(word) + "', found '" + std::string(t) + "'");
+    if (t != word)
+      error_at(at, "expected '" + std::string(word) + "', found '" + std::string(t) + "'");
   }
   float number(std::string_view what) {
     const auto t = next(what);
     float v = 0.0f;
     const auto* end = t.data() + t.size();
     auto [p, ec] = std::from_chars(t.data(), end, v);
-    if (ec != std::errc() || p != end) error("expected a number for " + std::string(what) +
-                                             ", found '" + std::string(t.substr(0, 40)) + "'");
+    if (ec != std::errc() || p != end)
+      error("expected a number for " + std::string(what) + ", found '" +
+            std::string(t.substr(0, 40)) + "'");
     if (!std::isfinite(v)) error("non-finite value for " + std::string(what));
     return v;
   }
@@ -94,7 +96,10 @@ void parse_channels(Tokens& tok, JointChannels& ch, int first_value, const std::
     if (name.size() != 9 || (name.substr(1) != "position" && name.substr(1) != "rotation"))
       tok.error("unknown channel '" + std::string(name.substr(0, 40)) + "' on joint " + joint);
     const char a = name[0];
-    const int axis = (a == 'X' || a == 'x') ? 0 : (a == 'Y' || a == 'y') ? 1 : (a == 'Z' || a == 'z') ? 2 : -1;
+    const int axis = (a == 'X' || a == 'x')   ? 0
+                     : (a == 'Y' || a == 'y') ? 1
+                     : (a == 'Z' || a == 'z') ? 2
+                                              : -1;
     if (axis < 0) tok.error("unknown channel axis in '" + std::string(name) + "'");
     if (name.substr(1) == "position") {
       if (ch.position_index[axis] >= 0) tok.error("position channel repeats on joint " + joint);
@@ -109,8 +114,8 @@ void parse_channels(Tokens& tok, JointChannels& ch, int first_value, const std::
     }
   }
   if (rotations != 3) tok.error_at(line, "joint " + joint + " needs 3 rotation channels");
-  const int positions = (ch.position_index[0] >= 0) + (ch.position_index[1] >= 0) +
-                        (ch.position_index[2] >= 0);
+  const int positions =
+      (ch.position_index[0] >= 0) + (ch.position_index[1] >= 0) + (ch.position_index[2] >= 0);
   if (positions != 0 && positions != 3)
     tok.error_at(line, "joint " + joint + " has a partial set of position channels");
 }
@@ -168,7 +173,8 @@ BvhClip parse_bvh(std::string_view text, std::string_view source, const BvhImpor
       if (sk.find_site(site) >= 0) site += std::to_string(sk.sites.size());
       sk.sites.push_back({site, parent, off});
     } else {
-      tok.error_at(line, "expected JOINT, End Site or }, found '" + std::string(t.substr(0, 40)) + "'");
+      tok.error_at(line,
+                   "expected JOINT, End Site or }, found '" + std::string(t.substr(0, 40)) + "'");
     }
   }
   tok.expect("MOTION");
@@ -188,7 +194,8 @@ BvhClip parse_bvh(std::string_view text, std::string_view source, const BvhImpor
 
   // Every value needs at least two bytes ("0 "): refuse counts the file cannot hold before
   // allocating for them.
-  const auto values_needed = static_cast<std::size_t>(frames) * static_cast<std::size_t>(total_values);
+  const auto values_needed =
+      static_cast<std::size_t>(frames) * static_cast<std::size_t>(total_values);
   if (values_needed * 2 > tok.remaining_bytes() + 1)
     tok.error_at(frames_line, "truncated: Frames says " + std::to_string(frames) + " frames of " +
                                   std::to_string(total_values) + " values, the file is too short");
@@ -213,10 +220,12 @@ BvhClip parse_bvh(std::string_view text, std::string_view source, const BvhImpor
       const JointChannels& ch = channels[static_cast<std::size_t>(j)];
       const float* vals = row.data() + ch.first;
       m.rotation(static_cast<int>(f), j) = quat_from_euler_deg(
-          ch.order, {vals[ch.rotation_index[0]], vals[ch.rotation_index[1]], vals[ch.rotation_index[2]]});
+          ch.order,
+          {vals[ch.rotation_index[0]], vals[ch.rotation_index[1]], vals[ch.rotation_index[2]]});
       if (ch.position_index[0] >= 0)
         raw_positions[static_cast<std::size_t>(f) * J + j] =
-            Vec3(vals[ch.position_index[0]], vals[ch.position_index[1]], vals[ch.position_index[2]]) *
+            Vec3(vals[ch.position_index[0]], vals[ch.position_index[1]],
+                 vals[ch.position_index[2]]) *
             opt.scale;
     }
   }
@@ -251,9 +260,11 @@ BvhClip parse_bvh(std::string_view text, std::string_view source, const BvhImpor
   if (any_joint_positions) {
     m.joint_translation.resize(static_cast<std::size_t>(frames) * J);
     for (long f = 0; f < frames; ++f)
-      for (int j = 0; j < J; ++j) m.joint_translation[static_cast<std::size_t>(f) * J + j] = local_t(f, j);
+      for (int j = 0; j < J; ++j)
+        m.joint_translation[static_cast<std::size_t>(f) * J + j] = local_t(f, j);
   }
-  for (int j = 0; j < J; ++j) clip.rotation_orders.push_back(channels[static_cast<std::size_t>(j)].order);
+  for (int j = 0; j < J; ++j)
+    clip.rotation_orders.push_back(channels[static_cast<std::size_t>(j)].order);
   clip.motion = std::move(m);
   // Values are checked one by one as read, but sums (channels added to an OFFSET) and the
   // scale can still overflow: check the result as a whole.

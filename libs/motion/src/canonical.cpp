@@ -4,11 +4,11 @@ namespace dancecraft::motion::canonical {
 namespace {
 
 constexpr std::array<std::string_view, kJointCount> kJointNames = {
-    "hips", "spine", "chest", "upperChest", "neck", "head",
-    "leftShoulder", "leftUpperArm", "leftLowerArm", "leftHand",
-    "rightShoulder", "rightUpperArm", "rightLowerArm", "rightHand",
-    "leftUpperLeg", "leftLowerLeg", "leftFoot", "leftToes",
-    "rightUpperLeg", "rightLowerLeg", "rightFoot", "rightToes"};
+    "hips",          "spine",         "chest",         "upperChest",    "neck",
+    "head",          "leftShoulder",  "leftUpperArm",  "leftLowerArm",  "leftHand",
+    "rightShoulder", "rightUpperArm", "rightLowerArm", "rightHand",     "leftUpperLeg",
+    "leftLowerLeg",  "leftFoot",      "leftToes",      "rightUpperLeg", "rightLowerLeg",
+    "rightFoot",     "rightToes"};
 constexpr std::array<std::string_view, kSiteCount> kSiteNames = {
     "headTop", "leftHandTip", "rightHandTip", "leftToesTip", "rightToesTip"};
 
@@ -25,17 +25,16 @@ Skeleton build() {
   for (float side : {1.0f, -1.0f}) {
     const int sh = s.add_joint(side > 0 ? "leftShoulder" : "rightShoulder", kUpperChest,
                                Vec3(side * 0.03f, 0.09f, 0));
-    const int ua = s.add_joint(side > 0 ? "leftUpperArm" : "rightUpperArm", sh,
-                               Vec3(side * 0.15f, 0, 0));
-    const int la = s.add_joint(side > 0 ? "leftLowerArm" : "rightLowerArm", ua,
-                               Vec3(side * 0.28f, 0, 0));
+    const int ua =
+        s.add_joint(side > 0 ? "leftUpperArm" : "rightUpperArm", sh, Vec3(side * 0.15f, 0, 0));
+    const int la =
+        s.add_joint(side > 0 ? "leftLowerArm" : "rightLowerArm", ua, Vec3(side * 0.28f, 0, 0));
     s.add_joint(side > 0 ? "leftHand" : "rightHand", la, Vec3(side * 0.25f, 0, 0));
   }
   for (float side : {1.0f, -1.0f}) {
     const int ul = s.add_joint(side > 0 ? "leftUpperLeg" : "rightUpperLeg", kHips,
                                Vec3(side * 0.09f, -0.05f, 0));
-    const int ll = s.add_joint(side > 0 ? "leftLowerLeg" : "rightLowerLeg", ul,
-                               Vec3(0, -0.42f, 0));
+    const int ll = s.add_joint(side > 0 ? "leftLowerLeg" : "rightLowerLeg", ul, Vec3(0, -0.42f, 0));
     const int ft = s.add_joint(side > 0 ? "leftFoot" : "rightFoot", ll, Vec3(0, -0.41f, 0));
     s.add_joint(side > 0 ? "leftToes" : "rightToes", ft, Vec3(0, -0.05f, 0.13f));
   }
@@ -72,27 +71,43 @@ int mirror_joint(int j) {
 
 int mirror_site(int s) {
   switch (s) {
-    case kLeftHandTip: return kRightHandTip;
-    case kRightHandTip: return kLeftHandTip;
-    case kLeftToesTip: return kRightToesTip;
-    case kRightToesTip: return kLeftToesTip;
-    default: return s;
+    case kLeftHandTip:
+      return kRightHandTip;
+    case kRightHandTip:
+      return kLeftHandTip;
+    case kLeftToesTip:
+      return kRightToesTip;
+    case kRightToesTip:
+      return kLeftToesTip;
+    default:
+      return s;
   }
 }
 
 int primary_child_target(int j) {
   switch (j) {
-    case kHips: return kSpine;
-    case kSpine: return kChest;
-    case kChest: return kUpperChest;
-    case kUpperChest: return kNeck;
-    case kNeck: return kHead;
-    case kHead: return kSiteBase + kHeadTop;
-    case kLeftHand: return kSiteBase + kLeftHandTip;
-    case kRightHand: return kSiteBase + kRightHandTip;
-    case kLeftToes: return kSiteBase + kLeftToesTip;
-    case kRightToes: return kSiteBase + kRightToesTip;
-    default: return j + 1;  // limbs are stored as chains
+    case kHips:
+      return kSpine;
+    case kSpine:
+      return kChest;
+    case kChest:
+      return kUpperChest;
+    case kUpperChest:
+      return kNeck;
+    case kNeck:
+      return kHead;
+    case kHead:
+      return kSiteBase + kHeadTop;
+    case kLeftHand:
+      return kSiteBase + kLeftHandTip;
+    case kRightHand:
+      return kSiteBase + kRightHandTip;
+    case kLeftToes:
+      return kSiteBase + kLeftToesTip;
+    case kRightToes:
+      return kSiteBase + kRightToesTip;
+    default:
+      return j + 1;  // limbs are stored as chains
   }
 }
 

@@ -13,7 +13,8 @@ using namespace canonical;
 
 namespace {
 
-std::vector<bool> contacts_of(const PoseTargets& pt, int toes, float floor, const ContactOptions& o) {
+std::vector<bool> contacts_of(const PoseTargets& pt, int toes, float floor,
+                              const ContactOptions& o) {
   const int n = pt.num_frames;
   std::vector<bool> c(static_cast<std::size_t>(n), false);
   for (int f = 0; f < n; ++f) {
@@ -25,7 +26,10 @@ std::vector<bool> contacts_of(const PoseTargets& pt, int toes, float floor, cons
   }
   // Drop runs that are too short to be a plant.
   for (int f = 0; f < n;) {
-    if (!c[static_cast<std::size_t>(f)]) { ++f; continue; }
+    if (!c[static_cast<std::size_t>(f)]) {
+      ++f;
+      continue;
+    }
     int e = f;
     while (e < n && c[static_cast<std::size_t>(e)]) ++e;
     if (e - f < o.min_frames) std::fill(c.begin() + f, c.begin() + e, false);
@@ -87,13 +91,17 @@ void lock_feet(const Skeleton& sk, Motion& m, const FootContacts& c, const FootL
   auto at = [&](int f, int j) { return free_pos[static_cast<std::size_t>(f) * kJointCount + j]; };
   // Per foot and frame: where the toes should be, and how strongly (0 free .. 1 locked).
   using Goal = FootGoal;
-  std::vector<Goal> goals[2] = {std::vector<Goal>(static_cast<std::size_t>(n)), std::vector<Goal>(static_cast<std::size_t>(n))};
+  std::vector<Goal> goals[2] = {std::vector<Goal>(static_cast<std::size_t>(n)),
+                                std::vector<Goal>(static_cast<std::size_t>(n))};
   for (int side = 0; side < 2; ++side) {
     const auto& con = side == 0 ? c.left : c.right;
     const int toes = side == 0 ? kLeftToes : kRightToes;
     auto& g = goals[side];
     for (int f = 0; f < n;) {
-      if (!con[static_cast<std::size_t>(f)]) { ++f; continue; }
+      if (!con[static_cast<std::size_t>(f)]) {
+        ++f;
+        continue;
+      }
       int e = f;
       while (e < n && con[static_cast<std::size_t>(e)]) ++e;
       // Pin at the run's mean ball position on the floor plane.
@@ -112,7 +120,8 @@ void lock_feet(const Skeleton& sk, Motion& m, const FootContacts& c, const FootL
   pin_feet(sk, m, goals[0], goals[1]);
 }
 
-void pin_feet(const Skeleton& sk, Motion& m, std::span<const FootGoal> left, std::span<const FootGoal> right) {
+void pin_feet(const Skeleton& sk, Motion& m, std::span<const FootGoal> left,
+              std::span<const FootGoal> right) {
   if (m.num_joints != kJointCount) fail("foot pin", "motion is not on the canonical skeleton");
   const int n = m.num_frames;
   if (left.size() != static_cast<std::size_t>(n) || right.size() != left.size())
@@ -129,7 +138,8 @@ void pin_feet(const Skeleton& sk, Motion& m, std::span<const FootGoal> left, std
       const Vec3 free_toes = world[toes].translation;
       const Vec3 goal_toes = free_toes + g.weight * (g.toes - free_toes);
       // Move the ankle by what the ball must move; the foot keeps its orientation.
-      solve_leg(sk, m.frame(f), world, upper, world[upper + 2].translation + (goal_toes - free_toes));
+      solve_leg(sk, m.frame(f), world, upper,
+                world[upper + 2].translation + (goal_toes - free_toes));
     }
   }
 }

@@ -11,11 +11,10 @@ void forward_kinematics(const Skeleton& skeleton, const Motion& motion, int f,
   const std::size_t base = static_cast<std::size_t>(f) * static_cast<std::size_t>(J);
   const bool per_joint = !motion.joint_translation.empty();
   for (int j = 0; j < J; ++j) {
-    const Transform local{
-        motion.rotations[base + j],
-        per_joint ? motion.joint_translation[base + j]
-                  : (j == 0 ? motion.root_translation[static_cast<std::size_t>(f)]
-                            : skeleton.offsets[static_cast<std::size_t>(j)])};
+    const Transform local{motion.rotations[base + j],
+                          per_joint ? motion.joint_translation[base + j]
+                                    : (j == 0 ? motion.root_translation[static_cast<std::size_t>(f)]
+                                              : skeleton.offsets[static_cast<std::size_t>(j)])};
     const int p = skeleton.parents[static_cast<std::size_t>(j)];
     world[static_cast<std::size_t>(j)] = p < 0 ? local : world[static_cast<std::size_t>(p)] * local;
   }

@@ -96,24 +96,27 @@ class Reader {
 };
 
 void write_info(Writer& w, const ClipInfo& i) {
-  for (const std::string* s : {&i.name, &i.source, &i.licence, &i.style, &i.content, &i.music,
-                               &i.original, &i.partner})
+  for (const std::string* s :
+       {&i.name, &i.source, &i.licence, &i.style, &i.content, &i.music, &i.original, &i.partner})
     w.str(*s);
   w.pod(static_cast<std::uint8_t>(i.kind));
   w.pod(static_cast<std::uint8_t>(i.robot_derived));
-  for (float v : {i.bone_direction_error_deg, i.source_skate_cm, i.skate_unlocked_cm, i.skate_cm, i.fit_error_cm}) w.pod(v);
+  for (float v : {i.bone_direction_error_deg, i.source_skate_cm, i.skate_unlocked_cm, i.skate_cm,
+                  i.fit_error_cm})
+    w.pod(v);
 }
 
 ClipInfo read_info(Reader& r) {
   ClipInfo i;
-  for (std::string* s : {&i.name, &i.source, &i.licence, &i.style, &i.content, &i.music,
-                         &i.original, &i.partner})
+  for (std::string* s :
+       {&i.name, &i.source, &i.licence, &i.style, &i.content, &i.music, &i.original, &i.partner})
     *s = r.str("clip metadata");
   const auto kind = r.pod<std::uint8_t>("clip kind");
   if (kind > 2) r.error("unknown clip kind " + std::to_string(kind));
   i.kind = static_cast<ClipKind>(kind);
   i.robot_derived = r.pod<std::uint8_t>("clip flags") != 0;
-  for (float* v : {&i.bone_direction_error_deg, &i.source_skate_cm, &i.skate_unlocked_cm, &i.skate_cm, &i.fit_error_cm})
+  for (float* v : {&i.bone_direction_error_deg, &i.source_skate_cm, &i.skate_unlocked_cm,
+                   &i.skate_cm, &i.fit_error_cm})
     *v = r.pod<float>("clip quality");
   return i;
 }
@@ -122,9 +125,12 @@ ClipInfo read_info(Reader& r) {
 
 std::string_view clip_kind_name(ClipKind kind) {
   switch (kind) {
-    case ClipKind::kDance: return "dance";
-    case ClipKind::kTransitionCorpus: return "transition-corpus";
-    case ClipKind::kIdle: return "idle";
+    case ClipKind::kDance:
+      return "dance";
+    case ClipKind::kTransitionCorpus:
+      return "transition-corpus";
+    case ClipKind::kIdle:
+      return "idle";
   }
   return "unknown";
 }
@@ -148,11 +154,13 @@ std::string serialize_library(const Library& lib) {
     w.pod(c.motion.fps);
     w.pod(static_cast<std::uint32_t>(c.motion.num_frames));
     // Quat and Vec3 are plain float arrays (x y z w; x y z), so a clip is two block copies.
-    w.floats(reinterpret_cast<const float*>(c.motion.rotations.data()), c.motion.rotations.size() * 4);
-    w.floats(reinterpret_cast<const float*>(c.motion.root_translation.data()), c.motion.root_translation.size() * 3);
+    w.floats(reinterpret_cast<const float*>(c.motion.rotations.data()),
+             c.motion.rotations.size() * 4);
+    w.floats(reinterpret_cast<const float*>(c.motion.root_translation.data()),
+             c.motion.root_translation.size() * 3);
   }
-  const auto crc = static_cast<std::uint32_t>(
-      crc32(0L, reinterpret_cast<const Bytef*>(w.bytes().data()), static_cast<uInt>(w.bytes().size())));
+  const auto crc = static_cast<std::uint32_t>(crc32(
+      0L, reinterpret_cast<const Bytef*>(w.bytes().data()), static_cast<uInt>(w.bytes().size())));
   w.pod(crc);
   return std::move(w.bytes());
 }
@@ -188,10 +196,13 @@ Library parse_library(std::string_view bytes, std::string_view source) {
     if (frames == 0) r.error("clip " + clip.info.name + " has no frames");
     const std::size_t floats_needed = static_cast<std::size_t>(frames) * (joints * 4 + 3);
     if (frames > kMaxFrames || floats_needed * sizeof(float) > r.remaining())
-      r.error("clip " + clip.info.name + " claims " + std::to_string(frames) + " frames, more than the file holds");
+      r.error("clip " + clip.info.name + " claims " + std::to_string(frames) +
+              " frames, more than the file holds");
     clip.motion = Motion::with_size(static_cast<int>(frames), static_cast<int>(joints), fps);
-    r.floats(reinterpret_cast<float*>(clip.motion.rotations.data()), clip.motion.rotations.size() * 4, "rotations");
-    r.floats(reinterpret_cast<float*>(clip.motion.root_translation.data()), clip.motion.root_translation.size() * 3, "root path");
+    r.floats(reinterpret_cast<float*>(clip.motion.rotations.data()),
+             clip.motion.rotations.size() * 4, "rotations");
+    r.floats(reinterpret_cast<float*>(clip.motion.root_translation.data()),
+             clip.motion.root_translation.size() * 3, "root path");
     for (const Quat& q : clip.motion.rotations)
       if (!q.coeffs().allFinite() || std::abs(q.squaredNorm() - 1.0f) > 1e-3f)
         r.error("clip " + clip.info.name + " has a rotation that is not a unit quaternion");

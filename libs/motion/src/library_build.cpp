@@ -1,8 +1,8 @@
 #include "dancecraft/motion/library_build.hpp"
 
 #include <algorithm>
-#include <cctype>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <mutex>
 #include <thread>
@@ -10,9 +10,9 @@
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/core/file_io.hpp"
 #include "dancecraft/motion/bvh.hpp"
+#include "dancecraft/motion/dance_with_melody.hpp"
 #include "dancecraft/motion/foot_lock.hpp"
 #include "dancecraft/motion/forward_kinematics.hpp"
-#include "dancecraft/motion/dance_with_melody.hpp"
 #include "dancecraft/motion/g1_robot.hpp"
 #include "dancecraft/motion/gltf.hpp"
 #include "dancecraft/motion/resample.hpp"
@@ -31,7 +31,7 @@ constexpr float kLibraryFps = 30.0f;
 struct SourceSpec {
   std::string_view id;
   std::string_view licence;
-  std::optional<float> fps;        // overrides the header where it is wrong
+  std::optional<float> fps;  // overrides the header where it is wrong
   float to_metres;
   PositionChannels positions;
   std::string_view rig;
@@ -196,11 +196,13 @@ LibraryClip retarget_targets(const PoseTargets& targets, ClipInfo info) {
   LibraryClip clip;
   clip.motion = fit_to_targets(t);
   info.source_skate_cm = static_cast<float>(foot_skate(t).mean_slide_cm);
-  info.skate_unlocked_cm = static_cast<float>(foot_skate(canonical::skeleton(), clip.motion).mean_slide_cm);
+  info.skate_unlocked_cm =
+      static_cast<float>(foot_skate(canonical::skeleton(), clip.motion).mean_slide_cm);
   lock_feet(canonical::skeleton(), clip.motion, detect_contacts(t));
   info.skate_cm = static_cast<float>(foot_skate(canonical::skeleton(), clip.motion).mean_slide_cm);
   // Judged on what the library stores, after the legs were bent to keep the feet planted.
-  info.bone_direction_error_deg = static_cast<float>(bone_direction_error_deg(t, canonical::skeleton(), clip.motion));
+  info.bone_direction_error_deg =
+      static_cast<float>(bone_direction_error_deg(t, canonical::skeleton(), clip.motion));
   clip.info = std::move(info);
   return clip;
 }
@@ -214,12 +216,12 @@ PoseTargets bvh_targets(const fs::path& path, const SourceSpec& sp) {
   BvhClip bvh = import_bvh(path, opt);
   const RigMap* map = find_rig_map(sp.rig);
   const BoundRig rig = bind_rig(bvh.skeleton, *map);
-  if (rig.matched == 0) fail(path.string(), "skeleton does not match the " + std::string(sp.rig) + " bone map");
+  if (rig.matched == 0)
+    fail(path.string(), "skeleton does not match the " + std::string(sp.rig) + " bone map");
   // SLERP the source to the library rate first, so both sides of every figure are at 30 fps.
   const Motion m = resample(bvh.motion, kLibraryFps);
   return targets_from_skeleton(bvh.skeleton, m, rig, path.string(), sp.to_metres);
 }
-
 
 // Every animation of a glTF rig, as (animation name, targets). Static poses (T-Pose, Rest
 // Pose: two keys, no motion) are not clips.
@@ -231,13 +233,16 @@ std::vector<std::pair<std::string, PoseTargets>> gltf_targets(const fs::path& pa
   for (const GltfAnimation& a : rig.animations) {
     if (a.name == "T-Pose" || a.name == "Rest Pose" || a.motion.num_frames < 3) continue;
     const Motion m = resample(a.motion, kLibraryFps);
-    out.emplace_back(a.name, targets_from_skeleton(rig.skeleton, m, bound, path.string() + ": " + a.name));
+    out.emplace_back(a.name,
+                     targets_from_skeleton(rig.skeleton, m, bound, path.string() + ": " + a.name));
   }
   return out;
 }
 
 std::string slug(std::string s) {
-  for (char& c : s) c = (c == ' ' || c == '_') ? '-' : static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (char& c : s)
+    c = (c == ' ' || c == '_') ? '-'
+                               : static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
 }
 
@@ -283,7 +288,9 @@ std::vector<LibraryClip> import_source(const SourceFile& file) {
     // shared/README: Mesh2Motion's dances are dance; its idles and gestures are idle material.
     const bool dance = anim.starts_with("Dance");
     info.kind = dance ? ClipKind::kDance : ClipKind::kIdle;
-    info.style = !dance ? "idle" : (anim.find("Charleston") != std::string::npos ? "charleston" : "freestyle");
+    info.style = !dance
+                     ? "idle"
+                     : (anim.find("Charleston") != std::string::npos ? "charleston" : "freestyle");
     out.push_back(retarget_targets(targets, std::move(info)));
   }
   return out;
@@ -338,15 +345,21 @@ std::vector<LibraryClip> import_user_file(const fs::path& path, const AddOptions
     BvhClip bvh = import_bvh(path);
     const BoundRig rig = detect_rig(bvh.skeleton);
     if (rig.map == nullptr)
-      fail(path.string(), "unknown skeleton: no bone map (cmu-daz, cc3, bandai, rigify, ue-mannequin, mixamo, vrm) matches its joint names");
+      fail(path.string(),
+           "unknown skeleton: no bone map (cmu-daz, cc3, bandai, rigify, ue-mannequin, mixamo, "
+           "vrm) matches its joint names");
     // Guess units from the hips' height: a standing human's hips are about 0.9 m up.
     const auto p = joint_positions(bvh.skeleton, bvh.motion.slice(0, 1));
     float lo = 1e30f, hi = -1e30f;
-    for (const Vec3& v : p) { lo = std::min(lo, v.y()); hi = std::max(hi, v.y()); }
+    for (const Vec3& v : p) {
+      lo = std::min(lo, v.y());
+      hi = std::max(hi, v.y());
+    }
     const float height = hi - lo;
     const float to_metres = height > 20.0f ? 0.01f : 1.0f;
     const Motion m = resample(bvh.motion, kLibraryFps);
-    return {retarget_targets(targets_from_skeleton(bvh.skeleton, m, rig, path.string(), to_metres), info)};
+    return {retarget_targets(targets_from_skeleton(bvh.skeleton, m, rig, path.string(), to_metres),
+                             info)};
   }
   if (ext == ".glb" || ext == ".gltf" || ext == ".vrm") {
     std::vector<LibraryClip> out;

@@ -6,7 +6,8 @@
 namespace dancecraft::motion {
 
 Motion mirror_canonical(const Motion& in) {
-  if (in.num_joints != canonical::kJointCount) fail("mirror", "motion is not on the canonical skeleton");
+  if (in.num_joints != canonical::kJointCount)
+    fail("mirror", "motion is not on the canonical skeleton");
   Motion out = in;
   out.joint_translation.clear();
   // Reflection across x = 0 maps a rotation (w, x, y, z) to (w, x, -y, -z); the canonical

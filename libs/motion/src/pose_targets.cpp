@@ -26,15 +26,15 @@ void PoseTargets::validate(std::string_view source) const {
   if (positions.size() != static_cast<std::size_t>(num_frames) * kTargetCount)
     fail(source, "target array does not match the frame count");
   for (int t : {kHips, kNeck, kLeftUpperArm, kLeftLowerArm, kLeftHand, kRightUpperArm,
-                kRightLowerArm, kRightHand, kLeftUpperLeg, kLeftLowerLeg, kLeftFoot,
-                kRightUpperLeg, kRightLowerLeg, kRightFoot})
+                kRightLowerArm, kRightHand, kLeftUpperLeg, kLeftLowerLeg, kLeftFoot, kRightUpperLeg,
+                kRightLowerLeg, kRightFoot})
     if (!measured[static_cast<std::size_t>(t)])
       fail(source, "the source has no " + std::string(target_name(t)));
   for (std::size_t i = 0; i < positions.size(); ++i)
     if (!positions[i].allFinite())
       fail(source, "non-finite position of " +
-                       std::string(target_name(static_cast<int>(i % kTargetCount))) +
-                       " at frame " + std::to_string(i / kTargetCount));
+                       std::string(target_name(static_cast<int>(i % kTargetCount))) + " at frame " +
+                       std::to_string(i / kTargetCount));
   if (!twist.empty() && twist.size() != static_cast<std::size_t>(num_frames) * kTwistCount)
     fail(source, "twist array does not match the frame count");
   for (std::size_t i = 0; i < twist.size(); ++i)
@@ -76,15 +76,20 @@ Vec3 twist_reference(const PoseTargets& pt, int f, int b, float& weight) {
     weight = smooth01(ref.norm() / std::max(a.norm() * c.norm(), 1e-12f) / kBendFull);
   }
   const float n = ref.norm();
-  if (n < 1e-9f) { weight = 0.0f; return Vec3::UnitX(); }
+  if (n < 1e-9f) {
+    weight = 0.0f;
+    return Vec3::UnitX();
+  }
   const Vec3 r = across(ref / n, d);
   weight *= smooth01(r.norm() / kBendFull);  // a reference along the bone says nothing
   return r.norm() > 1e-9f ? Vec3(r.normalized()) : Vec3(d.unitOrthogonal());
 }
 
 void calibrate_twist(PoseTargets& pt, int b, const std::vector<Quat>& rot) {
-  if (rot.size() != static_cast<std::size_t>(pt.num_frames)) fail("twist", "one rotation per frame is needed");
-  if (pt.twist.empty()) pt.twist.assign(static_cast<std::size_t>(pt.num_frames) * kTwistCount, Vec3::UnitX());
+  if (rot.size() != static_cast<std::size_t>(pt.num_frames))
+    fail("twist", "one rotation per frame is needed");
+  if (pt.twist.empty())
+    pt.twist.assign(static_cast<std::size_t>(pt.num_frames) * kTwistCount, Vec3::UnitX());
   const int j = kTwistJoints[b];
   // The bone and the neutral roll in the source joint's own frame, averaged over the clip.
   Vec3 bone_local = Vec3::Zero(), ref_local = Vec3::Zero();
@@ -160,12 +165,13 @@ void complete_targets(PoseTargets& pt) {
     }
   };
   if (!pt.measured[kHead]) continue_bone(kNeck, kUpperChest, kHead, sk.offsets[kHead].norm());
-  const struct { int site, joint, parent; } tips[] = {
-      {kHeadTop, kHead, kNeck},
-      {kLeftHandTip, kLeftHand, kLeftLowerArm},
-      {kRightHandTip, kRightHand, kRightLowerArm},
-      {kLeftToesTip, kLeftToes, kLeftFoot},
-      {kRightToesTip, kRightToes, kRightFoot}};
+  const struct {
+    int site, joint, parent;
+  } tips[] = {{kHeadTop, kHead, kNeck},
+              {kLeftHandTip, kLeftHand, kLeftLowerArm},
+              {kRightHandTip, kRightHand, kRightLowerArm},
+              {kLeftToesTip, kLeftToes, kLeftFoot},
+              {kRightToesTip, kRightToes, kRightFoot}};
   if (!pt.measured[kLeftToes] || !pt.measured[kRightToes]) {
     // Without toes, place the ball of the foot ahead of the ankle along the foot's forward
     // direction, taken as the body's forward projected on the floor.
@@ -196,7 +202,8 @@ float left_side_agreement(const PoseTargets& pt) {
   int agree = 0;
   for (int f = 0; f < pt.num_frames; ++f) {
     // Forward from the feet (ankle -> toes), which does not depend on sides being right.
-    Vec3 fwd = (pt.at(f, kLeftToes) - pt.at(f, kLeftFoot)) + (pt.at(f, kRightToes) - pt.at(f, kRightFoot));
+    Vec3 fwd =
+        (pt.at(f, kLeftToes) - pt.at(f, kLeftFoot)) + (pt.at(f, kRightToes) - pt.at(f, kRightFoot));
     // The torso's own up, so that a cartwheel or a dip does not read as swapped sides.
     const Vec3 up = pt.at(f, kNeck) - pt.at(f, kHips);
     const Vec3 left = up.cross(fwd);
@@ -221,7 +228,8 @@ PoseTargets resample_targets(const PoseTargets& in, float fps) {
     const int a = std::min(static_cast<int>(std::floor(u)), in.num_frames - 1);
     const int b = std::min(a + 1, in.num_frames - 1);
     const float t = static_cast<float>(u - a);
-    for (int i = 0; i < canonical::kTargetCount; ++i) out.at(k, i) = (1 - t) * in.at(a, i) + t * in.at(b, i);
+    for (int i = 0; i < canonical::kTargetCount; ++i)
+      out.at(k, i) = (1 - t) * in.at(a, i) + t * in.at(b, i);
   }
   if (!in.twist.empty()) {
     out.twist_measured = in.twist_measured;

@@ -47,7 +47,10 @@ RestFrames rest_frames(const Skeleton& sk) {
   return r;
 }
 
-struct Limb { int upper, lower, end, toes; bool leg; };
+struct Limb {
+  int upper, lower, end, toes;
+  bool leg;
+};
 constexpr Limb kLimbs[] = {{kLeftUpperArm, kLeftLowerArm, kLeftHand, -1, false},
                            {kRightUpperArm, kRightLowerArm, kRightHand, -1, false},
                            {kLeftUpperLeg, kLeftLowerLeg, kLeftFoot, kLeftToes, true},
@@ -62,14 +65,16 @@ void solve_frame(const PoseTargets& pt, int f, const RestFrames& rest,
   auto dir = [&](int j) { return Vec3(p(primary_child_target(j)) - p(j)); };
   auto swing = [&](int j, int parent) {
     const Vec3 from = world[parent] * rest.primary[j];
-    world[j] = (shortest_arc(from.normalized(), normalized_or(dir(j), from)) * world[parent]).normalized();
+    world[j] =
+        (shortest_arc(from.normalized(), normalized_or(dir(j), from)) * world[parent]).normalized();
   };
   // A twist bone points at its tip and, where the source gives its roll, rolls as the source's.
   auto twist_or_swing = [&](int b, int parent) {
     const int j = kTwistJoints[b];
     if (!carry_twist || !pt.has_twist(b)) return swing(j, parent);
     const Vec3 from = world[parent] * rest.primary[j];
-    world[j] = align_two_axes(rest.primary[j], rest.secondary[j], normalized_or(dir(j), from), pt.twist_at(f, b));
+    world[j] = align_two_axes(rest.primary[j], rest.secondary[j], normalized_or(dir(j), from),
+                              pt.twist_at(f, b));
   };
   const Vec3 hip_line = p(kLeftUpperLeg) - p(kRightUpperLeg);
   // The shoulder joints hang off upperChest by fixed offsets, so their line is its twist.
@@ -98,8 +103,10 @@ void solve_frame(const PoseTargets& pt, int f, const RestFrames& rest,
       // axis points sideways: knee axis ~ -(shin x foot).
       const Vec3 foot = p(l.toes) - p(l.end);
       const Vec3 from_foot = -b.cross(foot);
-      const float w_foot = smooth01(from_foot.norm() / std::max(b.norm() * foot.norm(), 1e-12f) / kBendFull);
-      fallback = normalized_or(w_foot * normalized_or(from_foot, fallback) + (1 - w_foot) * fallback, fallback);
+      const float w_foot =
+          smooth01(from_foot.norm() / std::max(b.norm() * foot.norm(), 1e-12f) / kBendFull);
+      fallback = normalized_or(
+          w_foot * normalized_or(from_foot, fallback) + (1 - w_foot) * fallback, fallback);
     }
     const float w = smooth01(bend / kBendFull);
     const Vec3 s = normalized_or(w * normalized_or(n, fallback) + (1 - w) * fallback, fallback);
@@ -107,8 +114,10 @@ void solve_frame(const PoseTargets& pt, int f, const RestFrames& rest,
     const Vec3 hinge = world[l.upper] * rest.secondary[l.upper];
     world[l.lower] = align_two_axes(rest.primary[l.lower], rest.secondary[l.lower], b, hinge);
     limb_secondary[i] = hinge;
-    if (l.leg) swing(l.end, l.lower);
-    else twist_or_swing(i == 0 ? kTwistLeftHand : kTwistRightHand, l.lower);
+    if (l.leg)
+      swing(l.end, l.lower);
+    else
+      twist_or_swing(i == 0 ? kTwistLeftHand : kTwistRightHand, l.lower);
     if (l.toes >= 0) swing(l.toes, l.end);
   }
 }
@@ -131,7 +140,8 @@ float target_leg_length(const PoseTargets& pt) {
   len.reserve(static_cast<std::size_t>(pt.num_frames) * 2);
   for (int f = 0; f < pt.num_frames; ++f)
     for (int up : {kLeftUpperLeg, kRightUpperLeg})
-      len.push_back((pt.at(f, up + 1) - pt.at(f, up)).norm() + (pt.at(f, up + 2) - pt.at(f, up + 1)).norm());
+      len.push_back((pt.at(f, up + 1) - pt.at(f, up)).norm() +
+                    (pt.at(f, up + 2) - pt.at(f, up + 1)).norm());
   return median(std::move(len));
 }
 
@@ -205,7 +215,8 @@ void fitted_targets(const Skeleton& sk, const Motion& m, int f, std::vector<Tran
                     std::vector<Vec3>& out) {
   forward_kinematics(sk, m, f, world);
   for (int j = 0; j < kJointCount; ++j) out[j] = world[j].translation;
-  for (int s = 0; s < kSiteCount; ++s) out[kSiteBase + s] = world[sk.sites[s].parent] * sk.sites[s].offset;
+  for (int s = 0; s < kSiteCount; ++s)
+    out[kSiteBase + s] = world[sk.sites[s].parent] * sk.sites[s].offset;
 }
 
 // Mean of term(f, t, fitted) over every frame and measured target t > 0 for which it gives a
@@ -234,22 +245,25 @@ double mean_over_measured(const PoseTargets& pt, const Skeleton& sk, const Motio
 }  // namespace
 
 double bone_direction_error_deg(const PoseTargets& pt, const Skeleton& sk, const Motion& m) {
-  return mean_over_measured(pt, sk, m, "bone direction error", 1,
-                            [&](int f, int t, const std::vector<Vec3>& fit) -> std::optional<double> {
-                              const int a = measured_ancestor(pt, t);
-                              if (a < 0) return std::nullopt;
-                              return angle_deg(pt.at(f, t) - pt.at(f, a), fit[t] - fit[a]);
-                            });
+  return mean_over_measured(
+      pt, sk, m, "bone direction error", 1,
+      [&](int f, int t, const std::vector<Vec3>& fit) -> std::optional<double> {
+        const int a = measured_ancestor(pt, t);
+        if (a < 0) return std::nullopt;
+        return angle_deg(pt.at(f, t) - pt.at(f, a), fit[t] - fit[a]);
+      });
 }
 
 double joint_position_error_m(const PoseTargets& pt, const Skeleton& sk, const Motion& m) {
-  return mean_over_measured(pt, sk, m, "joint position error", 0,
-                            [&](int f, int t, const std::vector<Vec3>& fit) -> std::optional<double> {
-                              return (pt.at(f, t) - fit[t]).norm();
-                            });
+  return mean_over_measured(
+      pt, sk, m, "joint position error", 0,
+      [&](int f, int t, const std::vector<Vec3>& fit) -> std::optional<double> {
+        return (pt.at(f, t) - fit[t]).norm();
+      });
 }
 
-std::array<double, kTwistCount> twist_error_deg(const PoseTargets& pt, const Skeleton& sk, const Motion& m) {
+std::array<double, kTwistCount> twist_error_deg(const PoseTargets& pt, const Skeleton& sk,
+                                                const Motion& m) {
   if (m.num_frames != pt.num_frames) fail("twist error", "frame counts differ");
   const RestFrames rest = rest_frames(sk);
   std::array<double, kTwistCount> sum{};

@@ -19,57 +19,124 @@ namespace {
 // rightToesTip. "" = the rig has no such joint; the solver fills it in.
 const RigMap kMaps[] = {
     {"cmu-daz",  // CMU salsa (cgspeed DAZ/Poser-friendly BVH)
-     {"hip", "abdomen", "chest", "", "neck", "head",
-      "lCollar", "lShldr", "lForeArm", "lHand", "rCollar", "rShldr", "rForeArm", "rHand",
-      "lThigh", "lShin", "lFoot", "lFoot_end", "rThigh", "rShin", "rFoot", "rFoot_end",
-      "", "lMid1", "rMid1", "", ""}},
+     {"hip",       "abdomen",  "chest", "",          "neck",   "head",     "lCollar",
+      "lShldr",    "lForeArm", "lHand", "rCollar",   "rShldr", "rForeArm", "rHand",
+      "lThigh",    "lShin",    "lFoot", "lFoot_end", "rThigh", "rShin",    "rFoot",
+      "rFoot_end", "",         "lMid1", "rMid1",     "",       ""}},
     {"cc3",  // Character Creator 3 (CMU subject 05 re-export)
-     {"CC_Base_Hip", "CC_Base_Waist", "CC_Base_Spine01", "CC_Base_Spine02",
-      "CC_Base_NeckTwist01", "CC_Base_Head",
-      "CC_Base_L_Clavicle", "CC_Base_L_Upperarm", "CC_Base_L_Forearm", "CC_Base_L_Hand",
-      "CC_Base_R_Clavicle", "CC_Base_R_Upperarm", "CC_Base_R_Forearm", "CC_Base_R_Hand",
-      "CC_Base_L_Thigh", "CC_Base_L_Calf", "CC_Base_L_Foot", "CC_Base_L_ToeBase",
-      "CC_Base_R_Thigh", "CC_Base_R_Calf", "CC_Base_R_Foot", "CC_Base_R_ToeBase",
-      "", "CC_Base_L_Mid1", "CC_Base_R_Mid1", "CC_Base_L_MidToe1", "CC_Base_R_MidToe1"}},
+     {"CC_Base_Hip",
+      "CC_Base_Waist",
+      "CC_Base_Spine01",
+      "CC_Base_Spine02",
+      "CC_Base_NeckTwist01",
+      "CC_Base_Head",
+      "CC_Base_L_Clavicle",
+      "CC_Base_L_Upperarm",
+      "CC_Base_L_Forearm",
+      "CC_Base_L_Hand",
+      "CC_Base_R_Clavicle",
+      "CC_Base_R_Upperarm",
+      "CC_Base_R_Forearm",
+      "CC_Base_R_Hand",
+      "CC_Base_L_Thigh",
+      "CC_Base_L_Calf",
+      "CC_Base_L_Foot",
+      "CC_Base_L_ToeBase",
+      "CC_Base_R_Thigh",
+      "CC_Base_R_Calf",
+      "CC_Base_R_Foot",
+      "CC_Base_R_ToeBase",
+      "",
+      "CC_Base_L_Mid1",
+      "CC_Base_R_Mid1",
+      "CC_Base_L_MidToe1",
+      "CC_Base_R_MidToe1"}},
     {"bandai",  // Bandai Namco Research Motiondataset 1 and 2
-     {"Hips", "Spine", "Chest", "", "Neck", "Head",
-      "Shoulder_L", "UpperArm_L", "LowerArm_L", "Hand_L",
-      "Shoulder_R", "UpperArm_R", "LowerArm_R", "Hand_R",
-      "UpperLeg_L", "LowerLeg_L", "Foot_L", "Toes_L", "UpperLeg_R", "LowerLeg_R", "Foot_R", "Toes_R",
-      "", "", "", "", ""}},
+     {"Hips",       "Spine",      "Chest",
+      "",           "Neck",       "Head",
+      "Shoulder_L", "UpperArm_L", "LowerArm_L",
+      "Hand_L",     "Shoulder_R", "UpperArm_R",
+      "LowerArm_R", "Hand_R",     "UpperLeg_L",
+      "LowerLeg_L", "Foot_L",     "Toes_L",
+      "UpperLeg_R", "LowerLeg_R", "Foot_R",
+      "Toes_R",     "",           "",
+      "",           "",           ""}},
     {"rigify",  // Mesh2Motion base (Blender Rigify DEF bones)
-     {"DEF-hips", "DEF-spine.001", "DEF-spine.002", "DEF-spine.003", "DEF-neck", "DEF-head",
-      "DEF-shoulder.L", "DEF-upper_arm.L", "DEF-forearm.L", "DEF-hand.L",
-      "DEF-shoulder.R", "DEF-upper_arm.R", "DEF-forearm.R", "DEF-hand.R",
-      "DEF-thigh.L", "DEF-shin.L", "DEF-foot.L", "DEF-toe.L",
-      "DEF-thigh.R", "DEF-shin.R", "DEF-foot.R", "DEF-toe.R",
-      "", "DEF-f_middle.01.L", "DEF-f_middle.01.R", "", ""}},
+     {"DEF-hips",
+      "DEF-spine.001",
+      "DEF-spine.002",
+      "DEF-spine.003",
+      "DEF-neck",
+      "DEF-head",
+      "DEF-shoulder.L",
+      "DEF-upper_arm.L",
+      "DEF-forearm.L",
+      "DEF-hand.L",
+      "DEF-shoulder.R",
+      "DEF-upper_arm.R",
+      "DEF-forearm.R",
+      "DEF-hand.R",
+      "DEF-thigh.L",
+      "DEF-shin.L",
+      "DEF-foot.L",
+      "DEF-toe.L",
+      "DEF-thigh.R",
+      "DEF-shin.R",
+      "DEF-foot.R",
+      "DEF-toe.R",
+      "",
+      "DEF-f_middle.01.L",
+      "DEF-f_middle.01.R",
+      "",
+      ""}},
     {"ue-mannequin",  // Unreal mannequin, Mesh2Motion addon and rig-human
-     {"pelvis", "spine_01", "spine_02", "spine_03", "neck_01", "head",
-      "clavicle_l", "upperarm_l", "lowerarm_l", "hand_l",
-      "clavicle_r", "upperarm_r", "lowerarm_r", "hand_r",
-      "thigh_l", "calf_l", "foot_l", "ball_l", "thigh_r", "calf_r", "foot_r", "ball_r",
-      "head_leaf", "middle_01_l", "middle_01_r", "ball_leaf_l", "ball_leaf_r"}},
+     {"pelvis",      "spine_01",    "spine_02",   "spine_03", "neck_01",    "head",
+      "clavicle_l",  "upperarm_l",  "lowerarm_l", "hand_l",   "clavicle_r", "upperarm_r",
+      "lowerarm_r",  "hand_r",      "thigh_l",    "calf_l",   "foot_l",     "ball_l",
+      "thigh_r",     "calf_r",      "foot_r",     "ball_r",   "head_leaf",  "middle_01_l",
+      "middle_01_r", "ball_leaf_l", "ball_leaf_r"}},
     {"mixamo",  // Mixamo, with or without the "mixamorig:" prefix
-     {"Hips", "Spine", "Spine1", "Spine2", "Neck", "Head",
-      "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand",
-      "RightShoulder", "RightArm", "RightForeArm", "RightHand",
-      "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase",
-      "RightUpLeg", "RightLeg", "RightFoot", "RightToeBase",
-      "HeadTop_End", "LeftHandMiddle1", "RightHandMiddle1", "LeftToe_End", "RightToe_End"}},
+     {"Hips",          "Spine",        "Spine1",       "Spine2",          "Neck",
+      "Head",          "LeftShoulder", "LeftArm",      "LeftForeArm",     "LeftHand",
+      "RightShoulder", "RightArm",     "RightForeArm", "RightHand",       "LeftUpLeg",
+      "LeftLeg",       "LeftFoot",     "LeftToeBase",  "RightUpLeg",      "RightLeg",
+      "RightFoot",     "RightToeBase", "HeadTop_End",  "LeftHandMiddle1", "RightHandMiddle1",
+      "LeftToe_End",   "RightToe_End"}},
     {"vrm",  // VRM humanoid bone names (also the canonical names)
-     {"hips", "spine", "chest", "upperChest", "neck", "head",
-      "leftShoulder", "leftUpperArm", "leftLowerArm", "leftHand",
-      "rightShoulder", "rightUpperArm", "rightLowerArm", "rightHand",
-      "leftUpperLeg", "leftLowerLeg", "leftFoot", "leftToes",
-      "rightUpperLeg", "rightLowerLeg", "rightFoot", "rightToes",
-      "", "leftMiddleProximal", "rightMiddleProximal", "", ""}},
+     {"hips",
+      "spine",
+      "chest",
+      "upperChest",
+      "neck",
+      "head",
+      "leftShoulder",
+      "leftUpperArm",
+      "leftLowerArm",
+      "leftHand",
+      "rightShoulder",
+      "rightUpperArm",
+      "rightLowerArm",
+      "rightHand",
+      "leftUpperLeg",
+      "leftLowerLeg",
+      "leftFoot",
+      "leftToes",
+      "rightUpperLeg",
+      "rightLowerLeg",
+      "rightFoot",
+      "rightToes",
+      "",
+      "leftMiddleProximal",
+      "rightMiddleProximal",
+      "",
+      ""}},
 };
 
 // Joints a rig must have for a fit: the pelvis, the neck and all four limbs.
-constexpr int kRequired[] = {kHips, kNeck, kLeftUpperArm, kLeftLowerArm, kLeftHand,
-                             kRightUpperArm, kRightLowerArm, kRightHand, kLeftUpperLeg,
-                             kLeftLowerLeg, kLeftFoot, kRightUpperLeg, kRightLowerLeg, kRightFoot};
+constexpr int kRequired[] = {kHips,          kNeck,          kLeftUpperArm,  kLeftLowerArm,
+                             kLeftHand,      kRightUpperArm, kRightLowerArm, kRightHand,
+                             kLeftUpperLeg,  kLeftLowerLeg,  kLeftFoot,      kRightUpperLeg,
+                             kRightLowerLeg, kRightFoot};
 
 // Matches "Hips" to "Hips", "mixamorig:Hips" or "mixamorig1:Hips".
 bool name_matches(std::string_view have, std::string_view want) {
@@ -127,7 +194,11 @@ PoseTargets targets_from_skeleton(const Skeleton& sk, const Motion& m, const Bou
   for (int t = 0; t < kTargetCount; ++t) pt.measured[t] = rig.source[t] != -1;
   // A tip the rig lacks continues its leaf joint's incoming bone in the leaf's own frame: at
   // the rest pose that is straight on, and it turns with the leaf (head nods, wrist bends).
-  struct Tip { int target; int joint; Vec3 local; };
+  struct Tip {
+    int target;
+    int joint;
+    Vec3 local;
+  };
   std::vector<Tip> tips;
   for (int s = 0; s < kSiteCount; ++s) {
     const int t = kSiteBase + s;
@@ -143,16 +214,20 @@ PoseTargets targets_from_skeleton(const Skeleton& sk, const Motion& m, const Bou
   // The twist bones' world rotations, for their roll (calibrate_twist).
   std::array<std::vector<Quat>, kTwistCount> twist_rot;
   for (int b = 0; b < kTwistCount; ++b)
-    if (rig.source[kTwistJoints[b]] >= 0) twist_rot[b].resize(static_cast<std::size_t>(m.num_frames));
+    if (rig.source[kTwistJoints[b]] >= 0)
+      twist_rot[b].resize(static_cast<std::size_t>(m.num_frames));
   for (int f = 0; f < m.num_frames; ++f) {
     forward_kinematics(sk, m, f, world);
     site_positions(sk, world, sites);
     for (int b = 0; b < kTwistCount; ++b)
-      if (!twist_rot[b].empty()) twist_rot[b][static_cast<std::size_t>(f)] = world[rig.source[kTwistJoints[b]]].rotation;
+      if (!twist_rot[b].empty())
+        twist_rot[b][static_cast<std::size_t>(f)] = world[rig.source[kTwistJoints[b]]].rotation;
     for (int t = 0; t < kTargetCount; ++t) {
       const int s = rig.source[t];
-      if (s >= 0) pt.at(f, t) = world[s].translation * to_metres;
-      else if (s <= -2) pt.at(f, t) = sites[-2 - s] * to_metres;
+      if (s >= 0)
+        pt.at(f, t) = world[s].translation * to_metres;
+      else if (s <= -2)
+        pt.at(f, t) = sites[-2 - s] * to_metres;
     }
     for (const Tip& tip : tips) {
       // Give the tip the canonical tip's length, so the target's proportions stay human.

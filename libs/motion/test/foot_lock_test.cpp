@@ -55,7 +55,8 @@ TEST(FootLock, LeavesSwingingFeetAlone) {
 TEST(FootLock, PinsWhereTheFeetAlreadyAreChangeNothing) {
   Motion m = gliding_clip();
   for (int f = 0; f < 31; ++f)  // a twisted thigh
-    m.rotation(f, kLeftUpperLeg) = (m.rotation(f, kLeftUpperLeg) * Quat(Eigen::AngleAxisf(0.5f, Vec3::UnitY()))).normalized();
+    m.rotation(f, kLeftUpperLeg) =
+        (m.rotation(f, kLeftUpperLeg) * Quat(Eigen::AngleAxisf(0.5f, Vec3::UnitY()))).normalized();
   const Motion original = m;
   const auto p = joint_positions(skeleton(), m);
   std::vector<FootGoal> left(31), right(31);
@@ -73,8 +74,8 @@ TEST(FootLock, DetectsContactsFromLowSlowFeet) {
   PoseTargets pt = PoseTargets::with_size(20, 30);
   pt.measured.fill(true);
   for (int f = 0; f < 20; ++f) {
-    pt.at(f, kLeftToes) = Vec3(0, 0.01f, 0);                                      // planted
-    pt.at(f, kRightToes) = Vec3(0.1f * f, 0.01f, 0);                              // sliding fast
+    pt.at(f, kLeftToes) = Vec3(0, 0.01f, 0);          // planted
+    pt.at(f, kRightToes) = Vec3(0.1f * f, 0.01f, 0);  // sliding fast
   }
   pt.at(10, kLeftToes).y() = 0.3f;  // one frame lifted
   const FootContacts c = detect_contacts(pt);

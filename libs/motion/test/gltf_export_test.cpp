@@ -103,17 +103,26 @@ TEST(GltfExport, TheForearmTakesHalfTheHandsRollAsThePageDoes) {
   std::vector<Transform> w(static_cast<std::size_t>(back.skeleton.size())), rest(w.size());
   forward_kinematics(back.skeleton, back.animations[0].motion, 0, w);
   Motion still = back.animations[0].motion;
-  for (int j = 0; j < still.num_joints; ++j) still.rotation(0, j) = back.skeleton.rest_rotations[static_cast<std::size_t>(j)];
+  for (int j = 0; j < still.num_joints; ++j)
+    still.rotation(0, j) = back.skeleton.rest_rotations[static_cast<std::size_t>(j)];
   forward_kinematics(back.skeleton, still, 0, rest);
-  const auto at = [&](int j) { return static_cast<std::size_t>(back.skeleton.find(std::string(joint_name(j)))); };
+  const auto at = [&](int j) {
+    return static_cast<std::size_t>(back.skeleton.find(std::string(joint_name(j))));
+  };
   const Quat forearm = w[at(kLeftLowerArm)].rotation * rest[at(kLeftLowerArm)].rotation.conjugate();
   EXPECT_NEAR(2 * std::atan2(forearm.x(), forearm.w()), roll / 2, 1e-3f);
   EXPECT_NEAR(std::hypot(forearm.y(), forearm.z()), 0.0f, 1e-4f);  // about the arm only
   const Quat want_hand = m.rotation(0, kLeftHand);
-  EXPECT_LT(want_hand.angularDistance(w[at(kLeftHand)].rotation * rest[at(kLeftHand)].rotation.conjugate()), 1e-3f);
+  EXPECT_LT(want_hand.angularDistance(w[at(kLeftHand)].rotation *
+                                      rest[at(kLeftHand)].rotation.conjugate()),
+            1e-3f);
   for (int j = 0; j < kJointCount; ++j)  // every joint where the dance puts it
-    EXPECT_LT((w[at(j)].translation - positions(skeleton(), m, 0)[static_cast<std::size_t>(j)]).norm(), 1e-4f) << joint_name(j);
-  EXPECT_LT(w[at(kRightLowerArm)].rotation.angularDistance(rest[at(kRightLowerArm)].rotation), 1e-4f);
+    EXPECT_LT(
+        (w[at(j)].translation - positions(skeleton(), m, 0)[static_cast<std::size_t>(j)]).norm(),
+        1e-4f)
+        << joint_name(j);
+  EXPECT_LT(w[at(kRightLowerArm)].rotation.angularDistance(rest[at(kRightLowerArm)].rotation),
+            1e-4f);
 }
 
 TEST(GltfExport, TheMannequinAtRestIsASkinnedFigure) {
@@ -147,16 +156,12 @@ struct AvatarCase {
 // limb points, the figure facing where the dancer faces, the hips at the scaled height, and
 // the avatar's own data kept byte for byte.
 TEST(GltfExport, AvatarsDanceTheCanonicalPoses) {
-  const AvatarCase cases[] = {{"m2m-quaternius-male.glb", false},
-                              {"rpm-brunette-tpose.glb", false},
-                              {"orangejuice-male-base.glb", false},
-                              {"quaternius-rpg-monk.glb", false},
-                              {"valid-black-m1-casual.glb", false},
-                              {"quaternius-orc.glb", false},
-                              {"khronos-cesiumman.glb", false},
-                              {"godette.vrm", true},
-                              {"cryptovoxels.vrm", true},
-                              {"vrm1-debug-robot.vrm", true}};
+  const AvatarCase cases[] = {
+      {"m2m-quaternius-male.glb", false},   {"rpm-brunette-tpose.glb", false},
+      {"orangejuice-male-base.glb", false}, {"quaternius-rpg-monk.glb", false},
+      {"valid-black-m1-casual.glb", false}, {"quaternius-orc.glb", false},
+      {"khronos-cesiumman.glb", false},     {"godette.vrm", true},
+      {"cryptovoxels.vrm", true},           {"vrm1-debug-robot.vrm", true}};
   const Motion dance = swinging_dance();
   int tested = 0;
   for (const AvatarCase& c : cases) {

@@ -62,7 +62,8 @@ TEST(Library, RoundTripKeepsEverything) {
     EXPECT_EQ(b.clips[c].info.kind, a.clips[c].info.kind);
     EXPECT_EQ(b.clips[c].info.music, a.clips[c].info.music);
     EXPECT_EQ(b.clips[c].info.robot_derived, a.clips[c].info.robot_derived);
-    EXPECT_FLOAT_EQ(b.clips[c].info.bone_direction_error_deg, a.clips[c].info.bone_direction_error_deg);
+    EXPECT_FLOAT_EQ(b.clips[c].info.bone_direction_error_deg,
+                    a.clips[c].info.bone_direction_error_deg);
     ASSERT_EQ(b.clips[c].motion.num_frames, a.clips[c].motion.num_frames);
     for (std::size_t i = 0; i < a.clips[c].motion.rotations.size(); ++i)
       EXPECT_EQ(b.clips[c].motion.rotations[i].coeffs(), a.clips[c].motion.rotations[i].coeffs());
@@ -78,7 +79,8 @@ TEST(Library, CorruptionIsCaught) {
   flipped[good.size() / 2] ^= 0x40;
   EXPECT_NE(error_of(flipped).find("checksum"), std::string::npos);
   EXPECT_NE(error_of(good.substr(0, good.size() - 100)).find("lib.dclib"), std::string::npos);
-  EXPECT_NE(error_of("not a library at all, just text").find("not a DanceCraft library"), std::string::npos);
+  EXPECT_NE(error_of("not a library at all, just text").find("not a DanceCraft library"),
+            std::string::npos);
   std::string other_version = good;
   other_version[8] = 9;
   EXPECT_NE(error_of(other_version).find("version 9"), std::string::npos);

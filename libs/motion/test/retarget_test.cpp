@@ -30,12 +30,16 @@ Motion random_canonical_clip(int frames, unsigned seed) {
   for (int f = 0; f < frames; ++f) {
     const float t = f / 30.0f;
     for (int j = 0; j < kJointCount; ++j) {
-      const Vec3 a(amp[j].x() * std::sin(2 * t + phase[j].x()), amp[j].y() * std::sin(3 * t + phase[j].y()),
+      const Vec3 a(amp[j].x() * std::sin(2 * t + phase[j].x()),
+                   amp[j].y() * std::sin(3 * t + phase[j].y()),
                    amp[j].z() * std::sin(1.5f * t + phase[j].z()));
       Quat q(Eigen::AngleAxisf(a.norm(), a.norm() > 0 ? Vec3(a.normalized()) : Vec3::UnitX()));
-      if (j == kLeftLowerArm) q = Quat(Eigen::AngleAxisf(0.3f + 0.8f * (1 + std::sin(t)), Vec3::UnitY()));
-      if (j == kRightLowerArm) q = Quat(Eigen::AngleAxisf(-0.3f - 0.8f * (1 + std::sin(t)), Vec3::UnitY()));
-      if (j == kLeftLowerLeg || j == kRightLowerLeg) q = Quat(Eigen::AngleAxisf(0.3f + 0.5f * (1 + std::cos(t)), Vec3::UnitX()));
+      if (j == kLeftLowerArm)
+        q = Quat(Eigen::AngleAxisf(0.3f + 0.8f * (1 + std::sin(t)), Vec3::UnitY()));
+      if (j == kRightLowerArm)
+        q = Quat(Eigen::AngleAxisf(-0.3f - 0.8f * (1 + std::sin(t)), Vec3::UnitY()));
+      if (j == kLeftLowerLeg || j == kRightLowerLeg)
+        q = Quat(Eigen::AngleAxisf(0.3f + 0.5f * (1 + std::cos(t)), Vec3::UnitX()));
       m.rotation(f, j) = q;
     }
     m.root_translation[f] = Vec3(0.3f * std::sin(t), 0.95f, 0.2f * t);
@@ -51,7 +55,8 @@ PoseTargets targets_of(const Motion& m) {
   for (int f = 0; f < m.num_frames; ++f) {
     forward_kinematics(sk, m, f, w);
     for (int j = 0; j < kJointCount; ++j) pt.at(f, j) = w[j].translation;
-    for (int s = 0; s < kSiteCount; ++s) pt.at(f, kSiteBase + s) = w[sk.sites[s].parent] * sk.sites[s].offset;
+    for (int s = 0; s < kSiteCount; ++s)
+      pt.at(f, kSiteBase + s) = w[sk.sites[s].parent] * sk.sites[s].offset;
   }
   return pt;
 }
@@ -80,7 +85,9 @@ TEST(Retarget, ElbowTwistFollowsTheLimbPlane) {
   }();
   const Motion fit_late = fit_to_targets(late);
   for (int f = 0; f < 30; ++f)
-    EXPECT_GT(std::abs(fit.rotation(30 + f, kLeftUpperArm).dot(fit_late.rotation(f, kLeftUpperArm))), 0.9999f);
+    EXPECT_GT(
+        std::abs(fit.rotation(30 + f, kLeftUpperArm).dot(fit_late.rotation(f, kLeftUpperArm))),
+        0.9999f);
 }
 
 // The canonical clip with each hand rolling about its forearm and the head turning about
@@ -131,7 +138,8 @@ TEST(Retarget, HeadAndHandRollCarriedFromASourceWithOrientations) {
   }
   // Positions are the same either way: the roll turns the bone about itself.
   EXPECT_LT(joint_position_error_m(pt, skeleton(), with), 1e-4);
-  EXPECT_NEAR(bone_direction_error_deg(pt, skeleton(), with), bone_direction_error_deg(pt, skeleton(), without), 1e-3);
+  EXPECT_NEAR(bone_direction_error_deg(pt, skeleton(), with),
+              bone_direction_error_deg(pt, skeleton(), without), 1e-3);
   const auto err_with = twist_error_deg(pt, skeleton(), with);
   const auto err_without = twist_error_deg(pt, skeleton(), without);
   for (int b = 0; b < kTwistCount; ++b) {
@@ -147,7 +155,8 @@ TEST(Retarget, PositionsAloneGiveNoTwistAndTheSameFit) {
   dropped.carry_twist = false;
   const Motion a = fit_to_targets(pt), b = fit_to_targets(pt, dropped);
   for (int f = 0; f < a.num_frames; ++f)
-    for (int j = 0; j < kJointCount; ++j) EXPECT_GT(std::abs(a.rotation(f, j).dot(b.rotation(f, j))), 0.99999f);
+    for (int j = 0; j < kJointCount; ++j)
+      EXPECT_GT(std::abs(a.rotation(f, j).dot(b.rotation(f, j))), 0.99999f);
   for (double e : twist_error_deg(pt, skeleton(), a)) EXPECT_EQ(e, -1.0);
 }
 
@@ -156,7 +165,8 @@ TEST(Retarget, StraightArmsThroughoutLeaveTheHandsRollUnmeasured) {
   Motion m = rolling_clip(60, 4);
   for (int f = 0; f < m.num_frames; ++f)
     m.rotation(f, kLeftLowerArm) = m.rotation(f, kRightLowerArm) = Quat::Identity();
-  const PoseTargets pt = targets_from_skeleton(skeleton(), m, bind_rig(skeleton(), *find_rig_map("vrm")), "straight");
+  const PoseTargets pt =
+      targets_from_skeleton(skeleton(), m, bind_rig(skeleton(), *find_rig_map("vrm")), "straight");
   EXPECT_TRUE(pt.has_twist(kTwistHead));
   EXPECT_FALSE(pt.has_twist(kTwistLeftHand));
   EXPECT_FALSE(pt.has_twist(kTwistRightHand));
@@ -165,7 +175,8 @@ TEST(Retarget, StraightArmsThroughoutLeaveTheHandsRollUnmeasured) {
 
 TEST(Retarget, TwistSurvivesResamplingAndIsChecked) {
   const Motion source = rolling_clip(90, 6);
-  PoseTargets pt = targets_from_skeleton(skeleton(), source, bind_rig(skeleton(), *find_rig_map("vrm")), "rolling");
+  PoseTargets pt = targets_from_skeleton(skeleton(), source,
+                                         bind_rig(skeleton(), *find_rig_map("vrm")), "rolling");
   const PoseTargets half = resample_targets(pt, 15.0f);
   ASSERT_EQ(half.twist.size(), static_cast<std::size_t>(half.num_frames) * kTwistCount);
   EXPECT_EQ(half.twist_measured, pt.twist_measured);

@@ -14,7 +14,8 @@ const std::filesystem::path kData = DANCECRAFT_TEST_DATA;
 Skeleton named(std::span<const std::string_view> names, std::string_view prefix) {
   Skeleton s;
   for (std::size_t i = 0; i < names.size(); ++i)
-    if (!names[i].empty()) s.add_joint(std::string(prefix) + std::string(names[i]), s.size() - 1, Vec3(0, 0.1f, 0));
+    if (!names[i].empty())
+      s.add_joint(std::string(prefix) + std::string(names[i]), s.size() - 1, Vec3(0, 0.1f, 0));
   return s;
 }
 
@@ -39,13 +40,21 @@ TEST(RigMap, UnknownSkeletonIsRefused) {
 
 // Each BVH source binds its map, and its figure stands the right way round.
 TEST(RigMapData, BvhSourcesBindAndAreCorrectlySided) {
-  struct Case { const char* file; const char* map; float fps; float scale; PositionChannels pos; };
+  struct Case {
+    const char* file;
+    const char* map;
+    float fps;
+    float scale;
+    PositionChannels pos;
+  };
   const Case cases[] = {
       {"motion/cmu/60/60_01_scaled.bvh.gz", "cmu-daz", 60, 1.28f, PositionChannels::kAuto},
       {"motion/cmu/61/61_05_scaled.bvh.gz", "cmu-daz", 60, 1.28f, PositionChannels::kAuto},
       {"motion/cmu-05-cc3/005_06.bvh.gz", "cc3", 60, 0.01f, PositionChannels::kAddToOffset},
-      {"motion/bandai-1/data/dataset-1_dance-short_normal_001.bvh.gz", "bandai", 30, 0.01f, PositionChannels::kReplaceOffset},
-      {"motion/bandai-2/data/dataset-2_walk_normal_001.bvh.gz", "bandai", 30, 0.01f, PositionChannels::kReplaceOffset},
+      {"motion/bandai-1/data/dataset-1_dance-short_normal_001.bvh.gz", "bandai", 30, 0.01f,
+       PositionChannels::kReplaceOffset},
+      {"motion/bandai-2/data/dataset-2_walk_normal_001.bvh.gz", "bandai", 30, 0.01f,
+       PositionChannels::kReplaceOffset},
   };
   for (const Case& c : cases) {
     BvhImportOptions o;
@@ -81,12 +90,19 @@ namespace {
 
 // The avatar rigs users bring: each binds a bone map, straight or through its VRM humanoid.
 TEST(RigMapData, AvatarRigsBind) {
-  struct Case { const char* file; const char* map; };
+  struct Case {
+    const char* file;
+    const char* map;
+  };
   const Case cases[] = {
-      {"rpm-brunette-tpose.glb", "mixamo"},       {"m2m-quaternius-male.glb", "ue-mannequin"},
-      {"m2m-sintel.glb", "ue-mannequin"},         {"m2m-rig-human-skeleton-only.glb", "ue-mannequin"},
-      {"godette.vrm", "vrm"},                     {"cryptovoxels.vrm", "vrm"},
-      {"vrm1-debug-robot.vrm", "vrm"},            {"vrm1-isbinary-test-skeleton.vrm", "vrm"},
+      {"rpm-brunette-tpose.glb", "mixamo"},
+      {"m2m-quaternius-male.glb", "ue-mannequin"},
+      {"m2m-sintel.glb", "ue-mannequin"},
+      {"m2m-rig-human-skeleton-only.glb", "ue-mannequin"},
+      {"godette.vrm", "vrm"},
+      {"cryptovoxels.vrm", "vrm"},
+      {"vrm1-debug-robot.vrm", "vrm"},
+      {"vrm1-isbinary-test-skeleton.vrm", "vrm"},
   };
   for (const Case& c : cases) {
     GltfImportOptions o;
@@ -99,7 +115,8 @@ TEST(RigMapData, AvatarRigsBind) {
     EXPECT_EQ(b.map->name, c.map) << c.file;
     // The rest pose of the rig gives targets a fit can use: no missing required joint.
     Motion rest = Motion::with_size(1, rig.skeleton.size(), 30);
-    for (int j = 0; j < rig.skeleton.size(); ++j) rest.rotation(0, j) = rig.skeleton.rest_rotations[j];
+    for (int j = 0; j < rig.skeleton.size(); ++j)
+      rest.rotation(0, j) = rig.skeleton.rest_rotations[j];
     rest.root_translation[0] = rig.skeleton.offsets[0];
     EXPECT_NO_THROW(targets_from_skeleton(rig.skeleton, rest, b, c.file)) << c.file;
   }

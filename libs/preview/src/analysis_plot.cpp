@@ -35,15 +35,19 @@ void frame(cairo_t* cr, const Panel& p, double w, const std::string& label) {
 
 }  // namespace
 
-void render_analysis_plot(std::span<const float> mono, double rate, std::span<const analysis::Descriptor> hops,
+void render_analysis_plot(std::span<const float> mono, double rate,
+                          std::span<const analysis::Descriptor> hops,
                           const AnalysisPlotOptions& options, const std::filesystem::path& out) {
   const double w = std::max(400, options.width_px);
   const Panel wave{kTitle, 90}, energy{wave.top + wave.height + kPanelGap, 90},
-      tempo{energy.top + energy.height + kPanelGap, 140}, type{tempo.top + tempo.height + kPanelGap, 70};
+      tempo{energy.top + energy.height + kPanelGap, 140},
+      type{tempo.top + tempo.height + kPanelGap, 70};
   const double h = type.top + type.height + 40;
   std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface(
-      cairo_image_surface_create(CAIRO_FORMAT_RGB24, static_cast<int>(w), static_cast<int>(h)), cairo_surface_destroy);
-  std::unique_ptr<cairo_t, decltype(&cairo_destroy)> ctx(cairo_create(surface.get()), cairo_destroy);
+      cairo_image_surface_create(CAIRO_FORMAT_RGB24, static_cast<int>(w), static_cast<int>(h)),
+      cairo_surface_destroy);
+  std::unique_ptr<cairo_t, decltype(&cairo_destroy)> ctx(cairo_create(surface.get()),
+                                                         cairo_destroy);
   cairo_t* cr = ctx.get();
   cairo_set_source_rgb(cr, 1, 1, 1);
   cairo_paint(cr);
@@ -63,13 +67,19 @@ void render_analysis_plot(std::span<const float> mono, double rate, std::span<co
   cairo_set_line_width(cr, 1);
   const auto cols = static_cast<std::size_t>(plot_w);
   for (std::size_t c = 0; c < cols && !mono.empty(); ++c) {
-    const std::size_t a = static_cast<std::size_t>(static_cast<double>(c) / static_cast<double>(cols) * span_s * rate);
-    const std::size_t b = std::min(mono.size(), static_cast<std::size_t>(static_cast<double>(c + 1) / static_cast<double>(cols) * span_s * rate));
+    const std::size_t a = static_cast<std::size_t>(static_cast<double>(c) /
+                                                   static_cast<double>(cols) * span_s * rate);
+    const std::size_t b =
+        std::min(mono.size(), static_cast<std::size_t>(static_cast<double>(c + 1) /
+                                                       static_cast<double>(cols) * span_s * rate));
     if (a >= b) continue;
-    const auto [lo, hi] = std::minmax_element(mono.begin() + static_cast<std::ptrdiff_t>(a), mono.begin() + static_cast<std::ptrdiff_t>(b));
+    const auto [lo, hi] = std::minmax_element(mono.begin() + static_cast<std::ptrdiff_t>(a),
+                                              mono.begin() + static_cast<std::ptrdiff_t>(b));
     const double mid = wave.top + wave.height / 2;
-    cairo_move_to(cr, kLeft + static_cast<double>(c) + 0.5, mid - std::clamp(*hi, -1.f, 1.f) * wave.height / 2);
-    cairo_line_to(cr, kLeft + static_cast<double>(c) + 0.5, mid - std::clamp(*lo, -1.f, 1.f) * wave.height / 2);
+    cairo_move_to(cr, kLeft + static_cast<double>(c) + 0.5,
+                  mid - std::clamp(*hi, -1.f, 1.f) * wave.height / 2);
+    cairo_line_to(cr, kLeft + static_cast<double>(c) + 0.5,
+                  mid - std::clamp(*lo, -1.f, 1.f) * wave.height / 2);
   }
   cairo_stroke(cr);
 
@@ -90,8 +100,12 @@ void render_analysis_plot(std::span<const float> mono, double rate, std::span<co
     }
     cairo_stroke(cr);
   };
-  series(energy, [](const analysis::Descriptor& d) { return static_cast<double>(d.energy); }, 0.9, 0.5, 0.1);
-  series(energy, [](const analysis::Descriptor& d) { return (d.loudness_lufs + 70.0) / 70.0; }, 0.2, 0.6, 0.3);
+  series(
+      energy, [](const analysis::Descriptor& d) { return static_cast<double>(d.energy); }, 0.9, 0.5,
+      0.1);
+  series(
+      energy, [](const analysis::Descriptor& d) { return (d.loudness_lufs + 70.0) / 70.0; }, 0.2,
+      0.6, 0.3);
 
   // Tempo 40..220 BPM; dot darkness = confidence; beats as ticks along the bottom.
   frame(cr, tempo, w, "tempo");
@@ -108,7 +122,8 @@ void render_analysis_plot(std::span<const float> mono, double rate, std::span<co
     if (d.tempo_bpm <= 0) continue;
     const double c = std::clamp(static_cast<double>(d.tempo_confidence), 0.0, 1.0);
     cairo_set_source_rgb(cr, 0.8 - 0.7 * c, 0.1, 0.9 - 0.5 * c);
-    cairo_arc(cr, x_of(d.time_s), tempo.top + tempo.height * (1 - (d.tempo_bpm - 40) / 180.0), 2.2, 0, 2 * M_PI);
+    cairo_arc(cr, x_of(d.time_s), tempo.top + tempo.height * (1 - (d.tempo_bpm - 40) / 180.0), 2.2,
+              0, 2 * M_PI);
     cairo_fill(cr);
   }
   std::set<long> beats;  // the same beat is reported by several hops: draw it once (10 ms grid)
@@ -135,7 +150,10 @@ void render_analysis_plot(std::span<const float> mono, double rate, std::span<co
     double y = type.top + type.height;
     const double colours[3][3] = {{0.7, 0.7, 0.7}, {0.2, 0.4, 0.85}, {0.85, 0.2, 0.2}};
     for (int k = 0; k < 3; ++k) {
-      const double hk = type.height * std::clamp(static_cast<double>(d.type_probability[static_cast<std::size_t>(k)]), 0.0, 1.0);
+      const double hk =
+          type.height *
+          std::clamp(static_cast<double>(d.type_probability[static_cast<std::size_t>(k)]), 0.0,
+                     1.0);
       cairo_set_source_rgb(cr, colours[k][0], colours[k][1], colours[k][2]);
       cairo_rectangle(cr, x, y - hk, step + 0.5, hk);
       cairo_fill(cr);
@@ -147,7 +165,8 @@ void render_analysis_plot(std::span<const float> mono, double rate, std::span<co
   cairo_set_source_rgb(cr, 0.3, 0.3, 0.3);
   const double tick = span_s > 120 ? 20 : span_s > 40 ? 5 : span_s > 10 ? 2 : 0.5;
   for (double t = 0; t <= span_s + 1e-9; t += tick)
-    text(cr, x_of(t) - 8, h - 16, 10, (tick < 1 ? std::to_string(t).substr(0, 3) : std::to_string(static_cast<int>(t))) + "s");
+    text(cr, x_of(t) - 8, h - 16, 10,
+         (tick < 1 ? std::to_string(t).substr(0, 3) : std::to_string(static_cast<int>(t))) + "s");
 
   cairo_surface_flush(surface.get());
   if (cairo_surface_write_to_png(surface.get(), out.c_str()) != CAIRO_STATUS_SUCCESS)

@@ -104,15 +104,13 @@ std::vector<Segment> figure_segments(const motion::Skeleton& skeleton, int root)
   return out;
 }
 
-Pose pose_at(const motion::Skeleton& skeleton, const motion::Motion& motion, int frame,
-             int root) {
+Pose pose_at(const motion::Skeleton& skeleton, const motion::Motion& motion, int frame, int root) {
   std::vector<Transform> world(static_cast<std::size_t>(skeleton.size()));
   motion::forward_kinematics(skeleton, motion, frame, world);
   Pose pose;
   pose.points.resize(world.size() + skeleton.sites.size());
   for (std::size_t j = 0; j < world.size(); ++j) pose.points[j] = world[j].translation;
-  motion::site_positions(skeleton, world,
-                         std::span<Vec3>(pose.points).subspan(world.size()));
+  motion::site_positions(skeleton, world, std::span<Vec3>(pose.points).subspan(world.size()));
   pose.root = pose.points[static_cast<std::size_t>(root)];
   return pose;
 }
@@ -130,8 +128,8 @@ void grow_extent(Extent& e, const Pose& pose, const std::vector<Segment>& segmen
   for (const Segment& seg : segments) {
     for (const int i : {seg.from, seg.to}) {
       const Vec3& p = pose.points[static_cast<std::size_t>(i)];
-      e.half_width = std::max(e.half_width, std::abs(p[view.horizontal_axis] -
-                                                     pose.root[view.horizontal_axis]));
+      e.half_width = std::max(e.half_width,
+                              std::abs(p[view.horizontal_axis] - pose.root[view.horizontal_axis]));
       e.low = std::min(e.low, p.y());
       e.high = std::max(e.high, p.y());
     }
@@ -145,7 +143,7 @@ struct Layout {
   int columns = 0;
   int rows_per_view = 0;
   int views = 1;
-  float label_px = 0.0f;   // room for the frame label at the top of each cell
+  float label_px = 0.0f;  // room for the frame label at the top of each cell
   float margin_px = 0.0f;
   float scale = 1.0f;      // pixels per world unit, the same in every cell
   float floor_row = 0.0f;  // cell-relative row of y = 0
@@ -202,8 +200,8 @@ void check_inputs(const motion::Skeleton& skeleton, const motion::Motion& motion
 
 void check_size(const Layout& l) {
   if (l.width() > kMaxSidePx || l.height() > kMaxSidePx)
-    fail(kSource, "sheet would be " + std::to_string(l.width()) + "x" +
-                      std::to_string(l.height()) + " pixels; use fewer frames or smaller cells");
+    fail(kSource, "sheet would be " + std::to_string(l.width()) + "x" + std::to_string(l.height()) +
+                      " pixels; use fewer frames or smaller cells");
 }
 
 // ---- drawing --------------------------------------------------------------------------
@@ -396,9 +394,8 @@ std::vector<int> sheet_frames(const motion::Motion& motion, const ContactSheetOp
   if (motion.num_frames < 1) fail(kSource, "the clip has no frames");
   const int last = opt.last_frame < 0 ? motion.num_frames - 1 : opt.last_frame;
   if (opt.first_frame < 0 || opt.first_frame > last || last >= motion.num_frames)
-    fail(kSource, "frame range " + std::to_string(opt.first_frame) + ".." +
-                      std::to_string(last) + " does not fit a clip of " +
-                      std::to_string(motion.num_frames) + " frames");
+    fail(kSource, "frame range " + std::to_string(opt.first_frame) + ".." + std::to_string(last) +
+                      " does not fit a clip of " + std::to_string(motion.num_frames) + " frames");
   std::vector<int> frames;
   if (opt.stride > 0) {
     for (int f = opt.first_frame; f <= last; f += opt.stride) frames.push_back(f);
@@ -421,24 +418,28 @@ Image render_contact_sheet_image(const motion::Skeleton& skeleton, const motion:
   Image image;
   image.width = cairo_image_surface_get_width(surface.get());
   image.height = cairo_image_surface_get_height(surface.get());
-  image.pixels.resize(static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height));
+  image.pixels.resize(static_cast<std::size_t>(image.width) *
+                      static_cast<std::size_t>(image.height));
   // Cairo rows may be padded (stride); Image rows are not. The background is opaque, so
   // cairo's premultiplied ARGB equals plain ARGB here.
   const int stride = cairo_image_surface_get_stride(surface.get());
   const unsigned char* data = cairo_image_surface_get_data(surface.get());
   for (int y = 0; y < image.height; ++y)
-    std::memcpy(image.pixels.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width),
-                data + static_cast<std::size_t>(y) * static_cast<std::size_t>(stride),
-                static_cast<std::size_t>(image.width) * sizeof(std::uint32_t));
+    std::memcpy(
+        image.pixels.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width),
+        data + static_cast<std::size_t>(y) * static_cast<std::size_t>(stride),
+        static_cast<std::size_t>(image.width) * sizeof(std::uint32_t));
   return image;
 }
 
 void render_contact_sheet(const motion::Skeleton& skeleton, const motion::Motion& motion,
-                          const ContactSheetOptions& options, const std::filesystem::path& png_out) {
+                          const ContactSheetOptions& options,
+                          const std::filesystem::path& png_out) {
   const Sheet sheet = plan_sheet(skeleton, motion, options);
   const SurfacePtr surface = draw_sheet(sheet, options, motion.fps);
   std::string png;
-  const cairo_status_t status = cairo_surface_write_to_png_stream(surface.get(), append_png_bytes, &png);
+  const cairo_status_t status =
+      cairo_surface_write_to_png_stream(surface.get(), append_png_bytes, &png);
   if (status != CAIRO_STATUS_SUCCESS)
     fail(png_out.string(), std::string("cannot encode PNG: ") + cairo_status_to_string(status));
   core::write_file_atomic(png_out, std::as_bytes(std::span<const char>(png)));
@@ -458,7 +459,8 @@ Image stack_vertically(const std::vector<Image>& images) {
   int y0 = 0;
   for (const Image& i : images) {
     for (int y = 0; y < i.height; ++y)
-      std::memcpy(out.pixels.data() + static_cast<std::size_t>(y0 + y) * static_cast<std::size_t>(out.width),
+      std::memcpy(out.pixels.data() +
+                      static_cast<std::size_t>(y0 + y) * static_cast<std::size_t>(out.width),
                   i.pixels.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(i.width),
                   static_cast<std::size_t>(i.width) * sizeof(std::uint32_t));
     y0 += i.height;
@@ -468,7 +470,8 @@ Image stack_vertically(const std::vector<Image>& images) {
 
 void write_png(const Image& image, const std::filesystem::path& png_out) {
   if (image.width <= 0 || image.height <= 0 ||
-      image.pixels.size() != static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height))
+      image.pixels.size() !=
+          static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height))
     fail(png_out.string(), "the image has no pixels or the wrong size");
   SurfacePtr surface(cairo_image_surface_create(CAIRO_FORMAT_ARGB32, image.width, image.height),
                      &cairo_surface_destroy);
@@ -478,12 +481,14 @@ void write_png(const Image& image, const std::filesystem::path& png_out) {
   const int stride = cairo_image_surface_get_stride(surface.get());
   unsigned char* data = cairo_image_surface_get_data(surface.get());
   for (int y = 0; y < image.height; ++y)
-    std::memcpy(data + static_cast<std::size_t>(y) * static_cast<std::size_t>(stride),
-                image.pixels.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width),
-                static_cast<std::size_t>(image.width) * sizeof(std::uint32_t));
+    std::memcpy(
+        data + static_cast<std::size_t>(y) * static_cast<std::size_t>(stride),
+        image.pixels.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width),
+        static_cast<std::size_t>(image.width) * sizeof(std::uint32_t));
   cairo_surface_mark_dirty(surface.get());
   std::string png;
-  const cairo_status_t status = cairo_surface_write_to_png_stream(surface.get(), append_png_bytes, &png);
+  const cairo_status_t status =
+      cairo_surface_write_to_png_stream(surface.get(), append_png_bytes, &png);
   if (status != CAIRO_STATUS_SUCCESS)
     fail(png_out.string(), std::string("cannot encode PNG: ") + cairo_status_to_string(status));
   core::write_file_atomic(png_out, std::as_bytes(std::span<const char>(png)));

@@ -95,9 +95,9 @@ int floor_row(const Image& img, const Box& b) {
 // ---- names and frames -------------------------------------------------------------------
 
 TEST(SideOf, ReadsTheCommonNamingConventions) {
-  for (const char* n : {"LeftArm", "mixamorig:LeftHand", "left_hip", "UpperArm_L", "Toes_L",
-                        "DEF-upper_arm.L", "thigh.L.001", "CC_Base_L_Thigh", "upperarm_l",
-                        "L_Hip", "lShldr", "lThigh", "leftEye"})
+  for (const char* n :
+       {"LeftArm", "mixamorig:LeftHand", "left_hip", "UpperArm_L", "Toes_L", "DEF-upper_arm.L",
+        "thigh.L.001", "CC_Base_L_Thigh", "upperarm_l", "L_Hip", "lShldr", "lThigh", "leftEye"})
     EXPECT_EQ(side_of(n), Side::kLeft) << n;
   for (const char* n : {"RightUpLeg", "RIGHT_FOOT", "LowerLeg_R", "calf_r", "DEF-shin.R",
                         "CC_Base_R_Hand", "rButtock", "rForeArm"})
@@ -300,8 +300,8 @@ TEST(ContactSheet, TitleIsDrawnInTheHeader) {
   const Image without = render_contact_sheet_image(s, standing(s, 2), o);
   ASSERT_EQ(with.width, without.width);
   const auto header_end = static_cast<std::ptrdiff_t>(with.width) * kHeaderPx;
-  EXPECT_FALSE(std::equal(with.pixels.begin(), with.pixels.begin() + header_end,
-                          without.pixels.begin()));
+  EXPECT_FALSE(
+      std::equal(with.pixels.begin(), with.pixels.begin() + header_end, without.pixels.begin()));
   // Only the header changes.
   EXPECT_TRUE(std::equal(with.pixels.begin() + header_end, with.pixels.end(),
                          without.pixels.begin() + header_end));
@@ -357,7 +357,8 @@ TEST(StackVertically, KeepsEachImageBelowTheLastAndPadsTheNarrowerOnes) {
   const std::string png = read_bytes(out);
   ASSERT_GT(png.size(), 24u);
   const auto be32 = [&](std::size_t i) {
-    return (static_cast<unsigned char>(png[i]) << 24) | (static_cast<unsigned char>(png[i + 1]) << 16) |
+    return (static_cast<unsigned char>(png[i]) << 24) |
+           (static_cast<unsigned char>(png[i + 1]) << 16) |
            (static_cast<unsigned char>(png[i + 2]) << 8) | static_cast<unsigned char>(png[i + 3]);
   };
   EXPECT_EQ(be32(16), both.width);

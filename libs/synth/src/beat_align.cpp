@@ -7,7 +7,8 @@
 
 namespace dancecraft::synth {
 
-double beat_align_score(std::span<const double> music, std::span<const double> motion, double sigma) {
+double beat_align_score(std::span<const double> music, std::span<const double> motion,
+                        double sigma) {
   if (music.empty() || motion.empty() || !(sigma > 0)) return 0.0;
   std::vector<double> sorted(motion.begin(), motion.end());
   std::sort(sorted.begin(), sorted.end());

@@ -8,10 +8,11 @@ namespace dancecraft::synth {
 std::array<float, kArkitNames.size()> to_arkit(const FaceWeights& w) {
   const float smile = w[kHappy];
   const float frown = std::max(w[kSad], 0.5f * w[kAngry]);
-  return {smile, smile, 0.6f * smile, 0.6f * smile,
-          w[kAngry], w[kAngry], frown, frown,
-          std::max(w[kSad], w[kSurprised]), w[kSurprised], w[kSurprised],
-          w[kBlink], w[kBlink]};
+  return {smile,         smile,         0.6f * smile,
+          0.6f * smile,  w[kAngry],     w[kAngry],
+          frown,         frown,         std::max(w[kSad], w[kSurprised]),
+          w[kSurprised], w[kSurprised], w[kBlink],
+          w[kBlink]};
 }
 
 FaceAnimator::FaceAnimator(FaceOptions options) : options_(options), rng_(options.seed) {
@@ -21,7 +22,8 @@ FaceAnimator::FaceAnimator(FaceOptions options) : options_(options), rng_(option
 }
 
 double FaceAnimator::next_blink_interval() {
-  std::exponential_distribution<double> gap(1.0 / std::max(0.1, options_.blink_mean_interval_s - options_.blink_min_interval_s));
+  std::exponential_distribution<double> gap(
+      1.0 / std::max(0.1, options_.blink_mean_interval_s - options_.blink_min_interval_s));
   return options_.blink_min_interval_s + gap(rng_);
 }
 
@@ -48,7 +50,9 @@ void FaceAnimator::update(const analysis::Descriptor& d, bool dancing) {
       t[kRelaxed] = 0.3f * (1.0f - fast);
     }
     const float intensity = 0.5f + 0.5f * e;
-    for (int i = 0; i < kBlink; ++i) t[static_cast<std::size_t>(i)] = std::clamp(t[static_cast<std::size_t>(i)] * intensity, 0.0f, 1.0f);
+    for (int i = 0; i < kBlink; ++i)
+      t[static_cast<std::size_t>(i)] =
+          std::clamp(t[static_cast<std::size_t>(i)] * intensity, 0.0f, 1.0f);
   }
   target_ = t;
 }
@@ -58,15 +62,19 @@ FaceWeights FaceAnimator::next_frame() {
   t_ += dt;
   const float a = static_cast<float>(1.0 - std::exp(-dt / options_.expression_time_constant_s));
   for (int i = 0; i < kBlink; ++i)
-    current_[static_cast<std::size_t>(i)] += a * (target_[static_cast<std::size_t>(i)] - current_[static_cast<std::size_t>(i)]);
+    current_[static_cast<std::size_t>(i)] +=
+        a * (target_[static_cast<std::size_t>(i)] - current_[static_cast<std::size_t>(i)]);
   // A blink: the lid closes in 60 ms, stays 30 ms, opens in 120 ms.
   if (blink_start_ < 0 && t_ >= next_blink_) blink_start_ = t_;
   float blink = 0;
   if (blink_start_ >= 0) {
     const double u = t_ - blink_start_;
-    if (u < 0.06) blink = static_cast<float>(u / 0.06);
-    else if (u < 0.09) blink = 1.0f;
-    else if (u < 0.21) blink = static_cast<float>(1.0 - (u - 0.09) / 0.12);
+    if (u < 0.06)
+      blink = static_cast<float>(u / 0.06);
+    else if (u < 0.09)
+      blink = 1.0f;
+    else if (u < 0.21)
+      blink = static_cast<float>(1.0 - (u - 0.09) / 0.12);
     else {
       blink_start_ = -1;
       std::uniform_real_distribution<double> coin(0.0, 1.0);

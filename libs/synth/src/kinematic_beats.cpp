@@ -19,8 +19,8 @@ std::vector<float> kinetic_speed(const motion::Motion& m, SpeedFrame frame) {
     motion::forward_kinematics(skeleton, m, f, b);
     double sum = 0;
     // Body frame: positions relative to the hips' position (travel across the floor removed).
-    const Vec3 shift = frame == SpeedFrame::kBody ? Vec3(b[0].translation - a[0].translation)
-                                                  : Vec3(Vec3::Zero());
+    const Vec3 shift =
+        frame == SpeedFrame::kBody ? Vec3(b[0].translation - a[0].translation) : Vec3(Vec3::Zero());
     for (std::size_t j = 0; j < J; ++j) sum += (b[j].translation - a[j].translation - shift).norm();
     speed[static_cast<std::size_t>(f)] = static_cast<float>(sum / static_cast<double>(J)) * m.fps;
     std::swap(a, b);
@@ -51,7 +51,8 @@ std::vector<float> gaussian_smooth(std::span<const float> x, float sigma) {
   for (int i = 0; i < n; ++i) {
     double acc = 0;
     for (int k = -radius; k <= radius; ++k)
-      acc += kernel[static_cast<std::size_t>(k + radius)] * x[static_cast<std::size_t>(reflect(i + k))];
+      acc += kernel[static_cast<std::size_t>(k + radius)] *
+             x[static_cast<std::size_t>(reflect(i + k))];
     out[static_cast<std::size_t>(i)] = static_cast<float>(acc / total);
   }
   return out;
@@ -81,14 +82,16 @@ MotionTempo motion_tempo(std::span<const float> speed, float fps, float min_bpm,
   std::vector<double> c(static_cast<std::size_t>(n));
   double var = 0;
   for (int i = 0; i < n; ++i) {
-    c[static_cast<std::size_t>(i)] = speed[static_cast<std::size_t>(i)] - drift[static_cast<std::size_t>(i)];
+    c[static_cast<std::size_t>(i)] =
+        speed[static_cast<std::size_t>(i)] - drift[static_cast<std::size_t>(i)];
     var += c[static_cast<std::size_t>(i)] * c[static_cast<std::size_t>(i)];
   }
   if (var <= 1e-12) return best;
   std::vector<double> r(static_cast<std::size_t>(lag_hi + 2), 0.0);
   for (int lag = std::max(1, lag_lo - 1); lag <= lag_hi + 1; ++lag) {
     double acc = 0;
-    for (int i = 0; i + lag < n; ++i) acc += c[static_cast<std::size_t>(i)] * c[static_cast<std::size_t>(i + lag)];
+    for (int i = 0; i + lag < n; ++i)
+      acc += c[static_cast<std::size_t>(i)] * c[static_cast<std::size_t>(i + lag)];
     // Unbiased by the overlap so long lags are not penalised, then normalised by the variance.
     r[static_cast<std::size_t>(lag)] = (acc / (n - lag)) / (var / n);
   }
@@ -112,10 +115,12 @@ MotionTempo motion_tempo(std::span<const float> speed, float fps, float min_bpm,
     }
   if (best_lag < 0) return best;
   // Parabolic interpolation of the peak for a period finer than one frame.
-  const double y0 = r[static_cast<std::size_t>(best_lag - 1)], y1 = r[static_cast<std::size_t>(best_lag)],
+  const double y0 = r[static_cast<std::size_t>(best_lag - 1)],
+               y1 = r[static_cast<std::size_t>(best_lag)],
                y2 = r[static_cast<std::size_t>(best_lag + 1)];
   const double denom = y0 - 2 * y1 + y2;
-  const double shift = std::abs(denom) > 1e-12 ? std::clamp(0.5 * (y0 - y2) / denom, -0.5, 0.5) : 0.0;
+  const double shift =
+      std::abs(denom) > 1e-12 ? std::clamp(0.5 * (y0 - y2) / denom, -0.5, 0.5) : 0.0;
   best.bpm = static_cast<float>(60.0 * fps / (best_lag + shift));
   best.strength = static_cast<float>(y1);
   return best;

@@ -19,18 +19,35 @@ struct GenreStyles {
 };
 constexpr StyleWeight kNone{"", 0.0f};
 constexpr std::array<GenreStyles, 16> kTable{{
-    {"pop", {{{"freestyle", 3}, {"party", 3}, {"tik-tok", 3}, {"single-ladies", 3}, {"step-touch", 2}, {"sassy", 2}}}},
-    {"hip-hop", {{{"hype", 3}, {"gnarly", 3}, {"blunt", 3}, {"woah", 2}, {"freestyle", 2}, {"lets-g-o", 2}}}},
+    {"pop",
+     {{{"freestyle", 3},
+       {"party", 3},
+       {"tik-tok", 3},
+       {"single-ladies", 3},
+       {"step-touch", 2},
+       {"sassy", 2}}}},
+    {"hip-hop",
+     {{{"hype", 3}, {"gnarly", 3}, {"blunt", 3}, {"woah", 2}, {"freestyle", 2}, {"lets-g-o", 2}}}},
     {"rock", {{{"freestyle", 2}, {"hype", 2}, {"thrilling", 2}, {"nineties", 2}, kNone, kNone}}},
-    {"rhythm-and-blues", {{{"sassy", 3}, {"wiggle-dance", 2}, {"lush-life", 2}, {"rumba", 1}, kNone, kNone}}},
+    {"rhythm-and-blues",
+     {{{"sassy", 3}, {"wiggle-dance", 2}, {"lush-life", 2}, {"rumba", 1}, kNone, kNone}}},
     {"reggae", {{{"step-touch", 3}, {"wiggle-dance", 2}, {"shuffle", 2}, kNone, kNone, kNone}}},
     {"country", {{{"step-touch", 3}, {"shuffle", 2}, {"dad-dance", 2}, kNone, kNone, kNone}}},
-    {"swing", {{{"charleston", 4}, {"jazz-walk", 3}, {"west-coast", 3}, {"broadway", 2}, kNone, kNone}}},
+    {"swing",
+     {{{"charleston", 4}, {"jazz-walk", 3}, {"west-coast", 3}, {"broadway", 2}, kNone, kNone}}},
     {"funk", {{{"disco", 3}, {"nineties", 2}, {"hype", 2}, {"wiggle-dance", 2}, kNone, kNone}}},
-    {"jazz", {{{"jazz-walk", 4}, {"broadway", 3}, {"west-coast", 2}, {"charleston", 2}, kNone, kNone}}},
+    {"jazz",
+     {{{"jazz-walk", 4}, {"broadway", 3}, {"west-coast", 2}, {"charleston", 2}, kNone, kNone}}},
     {"disco", {{{"disco", 4}, {"party", 3}, {"freestyle", 2}, kNone, kNone, kNone}}},
-    {"classical", {{{"waltz", 4}, {"modern", 3}, {"spiral-dance", 2}, {"stretch-dance", 2}, {"midnight-sun", 2}, kNone}}},
-    {"electronic", {{{"freestyle", 3}, {"hype", 2}, {"long-dance", 2}, {"peace-maker", 2}, {"party", 2}, kNone}}},
+    {"classical",
+     {{{"waltz", 4},
+       {"modern", 3},
+       {"spiral-dance", 2},
+       {"stretch-dance", 2},
+       {"midnight-sun", 2},
+       kNone}}},
+    {"electronic",
+     {{{"freestyle", 3}, {"hype", 2}, {"long-dance", 2}, {"peace-maker", 2}, {"party", 2}, kNone}}},
     {"latin", {{{"salsa", 3}, {"cha-cha", 3}, {"rumba", 3}, {"tango", 2}, kNone, kNone}}},
     {"salsa", {{{"salsa", 5}, {"cha-cha", 2}, kNone, kNone, kNone, kNone}}},
     {"flamenco", {{{"tango", 3}, {"modern", 2}, {"rumba", 2}, kNone, kNone, kNone}}},
@@ -73,7 +90,8 @@ SegmentLookup::SegmentLookup(const std::vector<Segment>& segments, LookupOptions
 
 float SegmentLookup::energy_rank(float e) const {
   if (dance_energies_.empty()) return 0.5f;
-  const auto below = std::lower_bound(dance_energies_.begin(), dance_energies_.end(), e) - dance_energies_.begin();
+  const auto below =
+      std::lower_bound(dance_energies_.begin(), dance_energies_.end(), e) - dance_energies_.begin();
   return static_cast<float>(below) / static_cast<float>(dance_energies_.size());
 }
 
@@ -125,7 +143,8 @@ void SegmentLookup::style_weights(const analysis::Descriptor& d, std::vector<flo
     heard += score;
     for (const StyleWeight& w : styles_for_genre(analysis::kGenreNames[g])) {
       const auto at = std::find(styles_.begin(), styles_.end(), w.style);
-      if (at != styles_.end()) weight[static_cast<std::size_t>(at - styles_.begin())] += score * w.weight;
+      if (at != styles_.end())
+        weight[static_cast<std::size_t>(at - styles_.begin())] += score * w.weight;
     }
   }
   for (float& w : weight) w = heard > 0 ? w + heard : 1.0f;
@@ -137,7 +156,8 @@ std::vector<int> SegmentLookup::candidates(const analysis::Descriptor& d) const 
   return out;
 }
 
-void SegmentLookup::candidates(const analysis::Descriptor& d, std::vector<int>& out, std::vector<int>& kept) const {
+void SegmentLookup::candidates(const analysis::Descriptor& d, std::vector<int>& out,
+                               std::vector<int>& kept) const {
   const std::vector<Segment>& all = *segments_;
   if (d.type == analysis::MusicType::kNone) {
     out.assign(idle_.begin(), idle_.end());
@@ -160,11 +180,14 @@ void SegmentLookup::candidates(const analysis::Descriptor& d, std::vector<int>& 
   } else if (heard != 0) {
     narrow([&](int i) { return all[static_cast<std::size_t>(i)].beats_per_bar != 3; });
   }
-  if (d.tempo_bpm > 0) narrow([&](int i) { return tempo_fits(all[static_cast<std::size_t>(i)], d.tempo_bpm); });
+  if (d.tempo_bpm > 0)
+    narrow([&](int i) { return tempo_fits(all[static_cast<std::size_t>(i)], d.tempo_bpm); });
   // Music energy is about 0..1 (Stevens); its place in that range picks the segments at the
   // same place among the library's dance energies.
   const float target = std::clamp(d.energy, 0.0f, 1.0f);
-  narrow([&](int i) { return std::abs(rank_[static_cast<std::size_t>(i)] - target) <= options_.energy_window; });
+  narrow([&](int i) {
+    return std::abs(rank_[static_cast<std::size_t>(i)] - target) <= options_.energy_window;
+  });
 }
 
 std::size_t discrete_draw(std::span<double> weights, std::mt19937_64& rng) {
@@ -177,7 +200,8 @@ std::size_t discrete_draw(std::span<double> weights, std::mt19937_64& rng) {
   std::partial_sum(weights.begin(), weights.end(), weights.begin());
   weights.back() = 1.0;
   const double p = std::generate_canonical<double, std::numeric_limits<double>::digits>(rng);
-  return static_cast<std::size_t>(std::lower_bound(weights.begin(), weights.end(), p) - weights.begin());
+  return static_cast<std::size_t>(std::lower_bound(weights.begin(), weights.end(), p) -
+                                  weights.begin());
 }
 
 SegmentLookup::PickScratch SegmentLookup::pick_scratch() const {
@@ -190,8 +214,9 @@ SegmentLookup::PickScratch SegmentLookup::pick_scratch() const {
   return s;
 }
 
-int SegmentLookup::pick(const analysis::Descriptor& d, std::mt19937_64& rng, std::span<const int> play_counts,
-                        std::span<const float> unseen, std::span<const float> affinity) const {
+int SegmentLookup::pick(const analysis::Descriptor& d, std::mt19937_64& rng,
+                        std::span<const int> play_counts, std::span<const float> unseen,
+                        std::span<const float> affinity) const {
   PickScratch scratch;
   return pick(d, rng, scratch, play_counts, unseen, affinity);
 }
@@ -209,8 +234,10 @@ int SegmentLookup::pick(const analysis::Descriptor& d, std::mt19937_64& rng, Pic
   for (int i : c) {
     double w = by_style ? scratch.style_weights[style_of_[static_cast<std::size_t>(i)]] : 1.0;
     // (1 + 0)^p is 1: most segments have not played, and pow costs.
-    if (static_cast<std::size_t>(i) < play_counts.size() && play_counts[static_cast<std::size_t>(i)] != 0)
-      w /= std::pow(1.0 + play_counts[static_cast<std::size_t>(i)], static_cast<double>(options_.repeat_penalty));
+    if (static_cast<std::size_t>(i) < play_counts.size() &&
+        play_counts[static_cast<std::size_t>(i)] != 0)
+      w /= std::pow(1.0 + play_counts[static_cast<std::size_t>(i)],
+                    static_cast<double>(options_.repeat_penalty));
     if (static_cast<std::size_t>(i) < unseen.size())
       w *= options_.novelty_floor + std::clamp(unseen[static_cast<std::size_t>(i)], 0.0f, 1.0f);
     if (static_cast<std::size_t>(i) < affinity.size()) w *= affinity[static_cast<std::size_t>(i)];

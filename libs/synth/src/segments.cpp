@@ -19,10 +19,12 @@ float mean_of(const std::vector<float>& v, int begin, int end) {
 }  // namespace
 
 int beats_per_bar_of_style(std::string_view style) {
-  if (style.find("waltz") != std::string_view::npos || style == "mazurka" || style == "minuet") return 3;
+  if (style.find("waltz") != std::string_view::npos || style == "mazurka" || style == "minuet")
+    return 3;
   // CMU's modern dance and ballet (docs/motion.md), the free-form robot and Bandai pieces
   // named after their movement rather than a count.
-  for (std::string_view free : {"modern", "ballet", "spiral-dance", "stretch-dance", "midnight-sun", "long-dance"})
+  for (std::string_view free :
+       {"modern", "ballet", "spiral-dance", "stretch-dance", "midnight-sun", "long-dance"})
     if (style == free) return 0;
   return 4;
 }
@@ -37,21 +39,25 @@ std::vector<Segment> cut_segments(const motion::Library& library, const SegmentO
     const bool dance = clip.info.kind == motion::ClipKind::kDance;
     const bool idle_clip = clip.info.kind == motion::ClipKind::kIdle;
     const std::vector<float> body = kinetic_speed(m, SpeedFrame::kBody);
-    const std::vector<float> smoothed = gaussian_smooth(kinetic_speed(m), kBeatSmoothingSeconds * m.fps);
+    const std::vector<float> smoothed =
+        gaussian_smooth(kinetic_speed(m), kBeatSmoothingSeconds * m.fps);
     const std::vector<int> beats = local_minima(smoothed);
     std::vector<float> travel(static_cast<std::size_t>(m.num_frames), 0.0f);
     for (int f = 1; f < m.num_frames; ++f) {
-      Vec3 d = m.root_translation[static_cast<std::size_t>(f)] - m.root_translation[static_cast<std::size_t>(f - 1)];
+      Vec3 d = m.root_translation[static_cast<std::size_t>(f)] -
+               m.root_translation[static_cast<std::size_t>(f - 1)];
       d.y() = 0;
       travel[static_cast<std::size_t>(f)] = d.norm() * m.fps;
     }
     travel[0] = travel[1];
-    const int length = std::min(m.num_frames, std::max(2, static_cast<int>(std::lround(o.length_s * m.fps))));
+    const int length =
+        std::min(m.num_frames, std::max(2, static_cast<int>(std::lround(o.length_s * m.fps))));
     const int hop = std::max(1, static_cast<int>(std::lround(o.hop_s * m.fps)));
     // Starts every hop, and one more ending at the clip's last frame so no tail is left out.
     std::vector<int> starts;
     for (int b = 0; b + length <= m.num_frames; b += hop) starts.push_back(b);
-    if (starts.empty() || starts.back() + length < m.num_frames) starts.push_back(m.num_frames - length);
+    if (starts.empty() || starts.back() + length < m.num_frames)
+      starts.push_back(m.num_frames - length);
     const std::size_t first = out.size();
     for (int b : starts) {
       Segment s;

@@ -21,14 +21,15 @@ constexpr int kFuture = inbetween::TransitionGenerator::kFuture;
 
 // Reactions (music started, silence, a cut) are planned at once, without waiting for a beat.
 bool is_reaction(SwitchReason reason) {
-  return reason == SwitchReason::kMusicStarted || reason == SwitchReason::kSilence || reason == SwitchReason::kCut;
+  return reason == SwitchReason::kMusicStarted || reason == SwitchReason::kSilence ||
+         reason == SwitchReason::kCut;
 }
 
 // Jumps picked for the music as it was, which a cut in the music makes stale: the random
 // ones, a segment's end, a tempo change.
 bool picked_for_old_music(SwitchReason reason) {
-  return reason == SwitchReason::kRandom || reason == SwitchReason::kSegmentEnd || reason == SwitchReason::kTempo ||
-         reason == SwitchReason::kMeter;
+  return reason == SwitchReason::kRandom || reason == SwitchReason::kSegmentEnd ||
+         reason == SwitchReason::kTempo || reason == SwitchReason::kMeter;
 }
 
 // The rotation about +Y that turns floor direction `from` onto `to`.
@@ -52,8 +53,10 @@ Pose sample_clip(const motion::Motion& m, int begin, double position, const Plac
   const int b = std::min(a + 1, m.num_frames - 1);
   const float t = static_cast<float>(f - a);
   Pose p;
-  for (int j = 0; j < kJoints; ++j) p.rotations[static_cast<std::size_t>(j)] = m.rotation(a, j).slerp(t, m.rotation(b, j));
-  const Vec3 root = m.root_translation[static_cast<std::size_t>(a)] * (1 - t) + m.root_translation[static_cast<std::size_t>(b)] * t;
+  for (int j = 0; j < kJoints; ++j)
+    p.rotations[static_cast<std::size_t>(j)] = m.rotation(a, j).slerp(t, m.rotation(b, j));
+  const Vec3 root = m.root_translation[static_cast<std::size_t>(a)] * (1 - t) +
+                    m.root_translation[static_cast<std::size_t>(b)] * t;
   p.rotations[0] = (at.yaw * p.rotations[0]).normalized();
   p.root = at.yaw * (root - at.anchor) + at.offset;
   return p;
@@ -127,25 +130,38 @@ struct TransitionJob {
 
 std::string_view to_string(Activity a) {
   switch (a) {
-    case Activity::kIdle: return "idle";
-    case Activity::kDance: return "dance";
-    case Activity::kTransition: return "transition";
+    case Activity::kIdle:
+      return "idle";
+    case Activity::kDance:
+      return "dance";
+    case Activity::kTransition:
+      return "transition";
   }
   return "?";
 }
 
 std::string_view to_string(SwitchReason r) {
   switch (r) {
-    case SwitchReason::kMusicStarted: return "music started";
-    case SwitchReason::kSilence: return "silence";
-    case SwitchReason::kCut: return "cut";
-    case SwitchReason::kTempo: return "tempo";
-    case SwitchReason::kMeter: return "meter";
-    case SwitchReason::kRandom: return "random";
-    case SwitchReason::kSegmentEnd: return "segment end";
-    case SwitchReason::kRoutine: return "routine";
-    case SwitchReason::kRoutineEnd: return "routine end";
-    case SwitchReason::kRoutineLost: return "routine lost";
+    case SwitchReason::kMusicStarted:
+      return "music started";
+    case SwitchReason::kSilence:
+      return "silence";
+    case SwitchReason::kCut:
+      return "cut";
+    case SwitchReason::kTempo:
+      return "tempo";
+    case SwitchReason::kMeter:
+      return "meter";
+    case SwitchReason::kRandom:
+      return "random";
+    case SwitchReason::kSegmentEnd:
+      return "segment end";
+    case SwitchReason::kRoutine:
+      return "routine";
+    case SwitchReason::kRoutineEnd:
+      return "routine end";
+    case SwitchReason::kRoutineLost:
+      return "routine lost";
   }
   return "?";
 }
@@ -188,8 +204,10 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
   if (segments.empty()) fail("synthesizer", "the library has no segments to dance");
   if (!transitions_) fail("synthesizer", "no transition generator");
   const auto bad = [](float x) { return !std::isfinite(x) || x < 0; };
-  if (bad(options_.max_rate_change) || bad(options_.max_phase_correction) || bad(options_.phase_horizon_s))
-    fail("synthesizer", "max_rate_change, max_phase_correction and phase_horizon_s must be finite and >= 0");
+  if (bad(options_.max_rate_change) || bad(options_.max_phase_correction) ||
+      bad(options_.phase_horizon_s))
+    fail("synthesizer",
+         "max_rate_change, max_phase_correction and phase_horizon_s must be finite and >= 0");
   for (const Segment& s : segments)
     if (s.clip < 0 || static_cast<std::size_t>(s.clip) >= library.clips.size() ||
         library.clips[static_cast<std::size_t>(s.clip)].motion.num_joints != kJoints)
@@ -220,7 +238,8 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
     for (int j = 1; j < kJoints; ++j) {
       const Quat q = m.rotation(s.begin, j);
       float* at = idle_first_.data() + static_cast<std::size_t>(j - 1) * 4 * idle_count;
-      at[k] = q.w(), at[idle_count + k] = q.x(), at[2 * idle_count + k] = q.y(), at[3 * idle_count + k] = q.z();
+      at[k] = q.w(), at[idle_count + k] = q.x(), at[2 * idle_count + k] = q.y(),
+      at[3 * idle_count + k] = q.z();
     }
   }
   unseen_.assign(segments.size(), 1.0f);
@@ -228,7 +247,8 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
   clip_segments_.resize(library.clips.size());
   for (std::size_t i = 0; i < segments.size(); ++i) {
     const std::size_t c = static_cast<std::size_t>(segments[i].clip);
-    if (shown_[c].empty()) shown_[c].assign(static_cast<std::size_t>(library.clips[c].motion.num_frames), 0);
+    if (shown_[c].empty())
+      shown_[c].assign(static_cast<std::size_t>(library.clips[c].motion.num_frames), 0);
     clip_segments_[c].push_back(static_cast<int>(i));
   }
   int first = pick(music_);  // music_ says "no music": an idle segment
@@ -236,7 +256,8 @@ Synthesizer::Synthesizer(const motion::Library& library, const std::vector<Segme
   Pose origin;
   origin.rotations.fill(Quat::Identity());
   start_segment(first, origin, true);
-  activity_ = (*segments_)[static_cast<std::size_t>(first)].idle ? Activity::kIdle : Activity::kDance;
+  activity_ =
+      (*segments_)[static_cast<std::size_t>(first)].idle ? Activity::kIdle : Activity::kDance;
 }
 
 // Jobs hold pointers into the library, and a shared worker (SynthOptions::worker) may outlive
@@ -249,12 +270,14 @@ Synthesizer::~Synthesizer() {
 
 bool Synthesizer::plan_contradicts_music() const {
   if (!planned_) return false;
-  const bool to_idle = planned_->to_segment != routine_index() && segment_at(planned_->to_segment).idle;
+  const bool to_idle =
+      planned_->to_segment != routine_index() && segment_at(planned_->to_segment).idle;
   return to_idle == heard_music_;
 }
 
 void Synthesizer::cancel_planned() {
-  if (planned_->to_segment != routine_index()) --play_counts_[static_cast<std::size_t>(planned_->to_segment)];
+  if (planned_->to_segment != routine_index())
+    --play_counts_[static_cast<std::size_t>(planned_->to_segment)];
   // The worker cannot be stopped; its answer is dropped when it comes. It is kept to count
   // the dropped jobs still computing (update() allows one).
   abandoned_.push_back(std::move(planned_->frames));
@@ -271,7 +294,8 @@ std::span<const float> Synthesizer::idle_pose_affinity() {
     const Quat& c = now.rotations[static_cast<std::size_t>(j)];
     const float* q = idle_first_.data() + static_cast<std::size_t>(j - 1) * 4 * n;
     for (std::size_t k = 0; k < n; ++k) {
-      const float dot = std::abs(q[k] * c.w() + q[n + k] * c.x() + q[2 * n + k] * c.y() + q[3 * n + k] * c.z());
+      const float dot =
+          std::abs(q[k] * c.w() + q[n + k] * c.x() + q[2 * n + k] * c.y() + q[3 * n + k] * c.z());
       // 2 sqrt(2 (1 - |dot|)): the angle between the two rotations for small angles (within
       // 2 % up to 0.7 rad), without an acos per joint.
       idle_distance_[k] += 2.0f * std::sqrt(std::max(0.0f, 2.0f * (1.0f - dot)));
@@ -290,7 +314,8 @@ std::span<const float> Synthesizer::idle_pose_affinity() {
 int Synthesizer::pick(const analysis::Descriptor& d) {
   const bool match_pose = d.type == analysis::MusicType::kNone && options_.idle_pose_sigma > 0 &&
                           !history_.empty() && !idle_ids_.empty();
-  const std::span<const float> affinity = match_pose ? idle_pose_affinity() : std::span<const float>{};
+  const std::span<const float> affinity =
+      match_pose ? idle_pose_affinity() : std::span<const float>{};
   const int i = lookup_.pick(d, rng_, pick_scratch_, play_counts_, unseen_, affinity);
   if (i >= 0) ++play_counts_[static_cast<std::size_t>(i)];
   return i;
@@ -350,7 +375,8 @@ void Synthesizer::choose_rate() {
   const double period = 60.0 / music_.tempo_bpm;
   double to_music = music_.next_beat_s - now;
   if (to_music < 0) to_music += period * std::ceil(-to_music / period);
-  const auto next = std::upper_bound(s.beats.begin(), s.beats.end(), static_cast<int>(std::floor(position_)));
+  const auto next =
+      std::upper_bound(s.beats.begin(), s.beats.end(), static_cast<int>(std::floor(position_)));
   if (next == s.beats.end()) return;
   const double to_kin = (*next - position_) / (30.0 * base);
   if (to_kin < 0.1) return;  // too close to steer
@@ -370,27 +396,31 @@ void Synthesizer::plan_transition(int to_segment, SwitchReason reason, int exact
   const bool interrupt = !gap_.empty();
   if (to_segment < 0 || planned_ || (interrupt && !is_reaction(reason))) return;
   int lead = exact_lead >= 0 ? std::clamp(exact_lead, 1, kPast) : options_.lead_frames;
-  if (interrupt && gap_.size() - gap_index_ <= static_cast<std::size_t>(lead)) return;  // it ends first anyway
+  if (interrupt && gap_.size() - gap_index_ <= static_cast<std::size_t>(lead))
+    return;           // it ends first anyway
   cut_heard_s_ = -1;  // any jump from here on answers a cut heard before it
   // Reactions (music started, silence, a cut) go at once; other jumps wait for a beat to land
   // on. After a cut the beat grid is the old song's, so there is none to wait for yet.
-  if (exact_lead < 0 && !is_reaction(reason) && options_.beat_sync && music_.tempo_bpm > 0 && music_.next_beat_s >= 0 &&
-      music_.type != analysis::MusicType::kNone) {
+  if (exact_lead < 0 && !is_reaction(reason) && options_.beat_sync && music_.tempo_bpm > 0 &&
+      music_.next_beat_s >= 0 && music_.type != analysis::MusicType::kNone) {
     // Land the new segment's first kinematic beat on a music beat (its first frame, if it has
     // none): wait up to one beat more than the worker needs. The phase lock then has only
     // drift to take out, not a whole entry's misalignment.
     const double period = 60.0 / music_.tempo_bpm;
     const Segment& next = segment_at(to_segment);
-    const double first_beat_s =
-        options_.align_entry && !next.beats.empty() ? next.beats.front() / (30.0 * tempo_rate(next)) : 0.0;
+    const double first_beat_s = options_.align_entry && !next.beats.empty()
+                                    ? next.beats.front() / (30.0 * tempo_rate(next))
+                                    : 0.0;
     const double end = (frame_ + lead + kGap) / 30.0 + options_.stream_offset_s + first_beat_s;
     double wait = std::fmod(music_.next_beat_s - end, period);
     if (wait < 0) wait += period;
     // ... but never past the end of the clip the current segment is cut from.
     const Segment& seg = segment_at(segment_);
     const int clip_frames = library_->clips[static_cast<std::size_t>(seg.clip)].motion.num_frames;
-    const int room = static_cast<int>((clip_frames - 1 - seg.begin - position_) / std::max(rate_, 0.01f));
-    const int extra = std::min(static_cast<int>(std::lround(wait * 30.0)), std::max(0, room - lead));
+    const int room =
+        static_cast<int>((clip_frames - 1 - seg.begin - position_) / std::max(rate_, 0.01f));
+    const int extra =
+        std::min(static_cast<int>(std::lround(wait * 30.0)), std::max(0, room - lead));
     lead = std::min(kPast, lead + extra);
   }
   // Past: what has been shown, then the `lead` frames the current segment will still show
@@ -404,13 +434,15 @@ void Synthesizer::plan_transition(int to_segment, SwitchReason reason, int exact
   for (int i = 0; i < from_history; ++i) {
     const int h = have - from_history + i;
     job.past[static_cast<std::size_t>(job.past_frames++)] =
-        h >= 0 ? history_[static_cast<std::size_t>(h)] : (have > 0 ? history_.front() : sample(segment_, position_));
+        h >= 0 ? history_[static_cast<std::size_t>(h)]
+               : (have > 0 ? history_.front() : sample(segment_, position_));
   }
   const std::int64_t now = frame_;
   Pose last_lead;
   if (interrupt) {  // the transition's own next frames, as they will show
     std::copy(gap_.begin() + static_cast<std::ptrdiff_t>(gap_index_),
-              gap_.begin() + static_cast<std::ptrdiff_t>(gap_index_) + lead, job.past.begin() + job.past_frames);
+              gap_.begin() + static_cast<std::ptrdiff_t>(gap_index_) + lead,
+              job.past.begin() + job.past_frames);
     job.past_frames += lead;
     last_lead = job.past[static_cast<std::size_t>(job.past_frames - 1)];
   } else {
@@ -430,13 +462,15 @@ void Synthesizer::plan_transition(int to_segment, SwitchReason reason, int exact
   }
   // Target: the new segment's first frames, placed where and as the dancer faces at the end
   // of the past, at the rate it will play.
-  std::unique_ptr<Planned> plan = spare_plan_ ? std::move(spare_plan_) : std::make_unique<Planned>();
+  std::unique_ptr<Planned> plan =
+      spare_plan_ ? std::move(spare_plan_) : std::make_unique<Planned>();
   *plan = Planned{};
   plan->to_segment = to_segment;
   plan->switch_frame = now + lead;
   plan->reason = reason;
   // (Routines are entered from update(), off the frame clock: the name may allocate.)
-  if (reason == SwitchReason::kRoutine) plan->routine = routines_[static_cast<std::size_t>(routine_)].name;
+  if (reason == SwitchReason::kRoutine)
+    plan->routine = routines_[static_cast<std::size_t>(routine_)].name;
   plan->tempo = music_.tempo_bpm;
   plan->interrupts = interrupt;
   const Quat keep_yaw = yaw_;
@@ -480,12 +514,15 @@ void Synthesizer::set_routines(std::vector<BoundRoutine> routines) {
   for (const BoundRoutine& r : routines)
     if (r.clip < 0 || static_cast<std::size_t>(r.clip) >= library_->clips.size() ||
         library_->clips[static_cast<std::size_t>(r.clip)].motion.num_joints != kJoints)
-      fail("synthesizer", "routine \"" + r.name + "\" does not name a canonical clip of the library");
+      fail("synthesizer",
+           "routine \"" + r.name + "\" does not name a canonical clip of the library");
   routines_ = std::move(routines);
   shown_.resize(library_->clips.size());
 }
 
-void Synthesizer::set_song_position(const std::optional<analysis::SongMatch>& song) { song_ = song; }
+void Synthesizer::set_song_position(const std::optional<analysis::SongMatch>& song) {
+  song_ = song;
+}
 
 int Synthesizer::routine() const {
   const bool entering = planned_ && planned_->to_segment == routine_index();
@@ -520,7 +557,8 @@ bool Synthesizer::update_routine() {
     const double error = (r.clip_start_s + at - r.start_s - clip_s) * 30.0;  // frames behind
     // A jump (the song was sought) or a song lost for long: leave, and enter again if the
     // range still plays.
-    const bool after_cut = last_cut_s_ >= 0 && music_.time_s - last_cut_s_ <= options_.routine_cut_window_s;
+    const bool after_cut =
+        last_cut_s_ >= 0 && music_.time_s - last_cut_s_ <= options_.routine_cut_window_s;
     const double grace = after_cut ? options_.routine_cut_grace_s : options_.routine_grace_s;
     if (now - song_seen_s_ > grace || std::abs(error) > 30.0) {
       plan_transition(pick(music_), SwitchReason::kRoutineLost);
@@ -531,7 +569,9 @@ bool Synthesizer::update_routine() {
     rate_ = std::clamp(static_cast<float>(1.0 + 0.5 * error / 9.0), 1.0f - m, 1.0f + m);
     // Leave so that the exit transition's first frame is the range's end.
     const int left = static_cast<int>(std::lround((r.end_s - at) * 30.0));
-    if (left <= kPast) plan_transition(pick(music_), SwitchReason::kRoutineEnd, std::max(left, options_.lead_frames));
+    if (left <= kPast)
+      plan_transition(pick(music_), SwitchReason::kRoutineEnd,
+                      std::max(left, options_.lead_frames));
     return true;
   }
   // No entry in silence either, though the locator may still place the song's last seconds.
@@ -551,12 +591,13 @@ bool Synthesizer::update_routine() {
     }
     const int lead = std::max(until, options_.lead_frames);
     const double first_s = *song + (lead + kGap) / 30.0;  // song time of its first frame
-    if (first_s > r.end_s - 1.0) continue;  // too little of the range left
+    if (first_s > r.end_s - 1.0) continue;                // too little of the range left
     const motion::Motion& m = library_->clips[static_cast<std::size_t>(r.clip)].motion;
     Segment s;
     s.clip = r.clip;
-    s.begin = std::clamp(static_cast<int>(std::lround((r.clip_start_s + first_s - r.start_s) * 30.0)), 0,
-                         m.num_frames - 2);
+    s.begin =
+        std::clamp(static_cast<int>(std::lround((r.clip_start_s + first_s - r.start_s) * 30.0)), 0,
+                   m.num_frames - 2);
     s.end = m.num_frames;
     s.dance = true;
     s.style = library_->clips[static_cast<std::size_t>(r.clip)].info.style;
@@ -582,7 +623,9 @@ void Synthesizer::update(const analysis::Descriptor& heard) {
   // dropped one is waited for, so whether a plan is dropped never depends on thread timing.
   if (options_.wait_for_worker)
     for (auto& f : abandoned_) f.wait();
-  std::erase_if(abandoned_, [](const auto& f) { return f.wait_for(std::chrono::seconds(0)) == std::future_status::ready; });
+  std::erase_if(abandoned_, [](const auto& f) {
+    return f.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
+  });
   if (gap_.empty() && abandoned_.empty() && plan_contradicts_music()) cancel_planned();
   if (d.cut) cut_heard_s_ = last_cut_s_ = d.time_s;
   // A new analyzer (the input rate changed) restarted time.
@@ -594,17 +637,19 @@ void Synthesizer::update(const analysis::Descriptor& heard) {
   // now, rather than wait up to a second for its end.
   // Not a transition that was itself such an interrupt: music that flickers every hop would
   // then keep the dancer in transitions without end.
-  if (!planned_ && !gap_.empty() && !gap_interrupted_ && abandoned_.empty() && segment_ != routine_index() &&
-      segment_at(segment_).idle == heard_music_ &&
+  if (!planned_ && !gap_.empty() && !gap_interrupted_ && abandoned_.empty() &&
+      segment_ != routine_index() && segment_at(segment_).idle == heard_music_ &&
       gap_.size() - gap_index_ > static_cast<std::size_t>(options_.lead_frames))
     plan_transition(pick(d), heard_music_ ? SwitchReason::kMusicStarted : SwitchReason::kSilence);
   // A cut while a jump picked for the old music waits for its beat, or shows: that jump is
   // left and the cut answered at the lead. Waiting for its end and then for the new segment's
   // min_cut_segment_s took up to 2.3 s (bench_reaction).
-  if (d.cut && options_.react_to_cuts && options_.cut_interrupts_jumps && heard_music_ && abandoned_.empty()) {
+  if (d.cut && options_.react_to_cuts && options_.cut_interrupts_jumps && heard_music_ &&
+      abandoned_.empty()) {
     if (planned_ && gap_.empty() && picked_for_old_music(planned_->reason)) cancel_planned();
     // (segment_seconds_ is 0 while a transition shows: a wait after a jump rules this out.)
-    if (!planned_ && !gap_.empty() && !events_.empty() && picked_for_old_music(events_.back().reason) &&
+    if (!planned_ && !gap_.empty() && !events_.empty() &&
+        picked_for_old_music(events_.back().reason) &&
         segment_seconds_ >= options_.min_cut_segment_s &&
         gap_.size() - gap_index_ > static_cast<std::size_t>(options_.lead_frames))
       plan_transition(pick(d), SwitchReason::kCut);
@@ -617,13 +662,15 @@ void Synthesizer::update(const analysis::Descriptor& heard) {
     plan_transition(pick(d), SwitchReason::kSilence);
   } else if (activity_ == Activity::kDance && heard_music_) {
     const float bars = static_cast<float>(segment_seconds_) * std::max(d.tempo_bpm, 60.0f) / 240.0f;
-    const bool tempo_moved = d.tempo_bpm > 0 && segment_tempo_ > 0 &&
-                             std::abs(d.tempo_bpm - segment_tempo_) > options_.tempo_change * segment_tempo_;
+    const bool tempo_moved =
+        d.tempo_bpm > 0 && segment_tempo_ > 0 &&
+        std::abs(d.tempo_bpm - segment_tempo_) > options_.tempo_change * segment_tempo_;
     std::uniform_real_distribution<float> coin(0.0f, 1.0f);
     // A cut heard while a transition showed, or early in a segment, is answered when it can
     // be, within kCutPatience_s.
     if (cut_heard_s_ >= 0 && d.time_s - cut_heard_s_ > kCutPatience_s) cut_heard_s_ = -1;
-    if (cut_heard_s_ >= 0 && options_.react_to_cuts && segment_seconds_ >= options_.min_cut_segment_s) {
+    if (cut_heard_s_ >= 0 && options_.react_to_cuts &&
+        segment_seconds_ >= options_.min_cut_segment_s) {
       // The music changed (a song cut, or a section inside one): move on at once. The target
       // is picked for the tempo heard so far; a "tempo" jump follows if the new song's differs.
       plan_transition(pick(d), SwitchReason::kCut);
@@ -634,7 +681,8 @@ void Synthesizer::update(const analysis::Descriptor& heard) {
                !lookup_.meter_fits((*segments_)[static_cast<std::size_t>(segment_)], d)) {
       // Triple time heard while a 4/4 dance plays, or the other way round.
       plan_transition(pick(d), SwitchReason::kMeter);
-    } else if (bars >= options_.min_bars && !(*segments_)[static_cast<std::size_t>(segment_)].plays_to_end &&
+    } else if (bars >= options_.min_bars &&
+               !(*segments_)[static_cast<std::size_t>(segment_)].plays_to_end &&
                coin(rng_) < options_.jump_probability) {
       plan_transition(pick(d), SwitchReason::kRandom);
     } else {
@@ -680,7 +728,8 @@ void Synthesizer::rejoin_late(motion::Motion& gap) {
     gap.rotations.erase(gap.rotations.begin(), gap.rotations.begin() + skip * joints);
     gap.root_translation.erase(gap.root_translation.begin(), gap.root_translation.begin() + skip);
     if (!gap.joint_translation.empty())
-      gap.joint_translation.erase(gap.joint_translation.begin(), gap.joint_translation.begin() + skip * joints);
+      gap.joint_translation.erase(gap.joint_translation.begin(),
+                                  gap.joint_translation.begin() + skip * joints);
     gap.num_frames -= skip;
   }
   // The last two frames shown, and the target's first two (into motions made once).
@@ -707,15 +756,17 @@ void Synthesizer::mark_shown(int clip, int frame) {
   for (int i : clip_segments_[static_cast<std::size_t>(clip)]) {
     const Segment& s = (*segments_)[static_cast<std::size_t>(i)];
     if (frame >= s.begin && frame < s.end)
-      unseen_[static_cast<std::size_t>(i)] = std::max(0.0f, unseen_[static_cast<std::size_t>(i)] - 1.0f / static_cast<float>(s.frames()));
+      unseen_[static_cast<std::size_t>(i)] = std::max(
+          0.0f, unseen_[static_cast<std::size_t>(i)] - 1.0f / static_cast<float>(s.frames()));
   }
 }
 
 Pose Synthesizer::next_frame() {
   Pose out;
-  const bool switch_due = planned_ && frame_ >= planned_->switch_frame &&
-                          (options_.wait_for_worker ||
-                           planned_->frames.wait_for(std::chrono::seconds(0)) == std::future_status::ready);
+  const bool switch_due =
+      planned_ && frame_ >= planned_->switch_frame &&
+      (options_.wait_for_worker ||
+       planned_->frames.wait_for(std::chrono::seconds(0)) == std::future_status::ready);
   if (planned_ && planned_->interrupts && !switch_due && frame_ >= planned_->switch_frame) {
     // Live, its worker late: starting it later would jump back to the frame it was planned
     // from. The showing transition plays out instead, and its end answers the silence; a cut
@@ -723,7 +774,8 @@ Pose Synthesizer::next_frame() {
     if (planned_->reason == SwitchReason::kCut) cut_heard_s_ = music_.time_s;
     cancel_planned();
   }
-  if (planned_ && !planned_->interrupts && !switch_due && frame_ >= planned_->switch_frame) ++planned_->late_frames;
+  if (planned_ && !planned_->interrupts && !switch_due && frame_ >= planned_->switch_frame)
+    ++planned_->late_frames;
   if (!gap_.empty() && !switch_due) {
     shown_clip_ = shown_frame_ = -1;
     out = gap_[gap_index_++];
@@ -736,20 +788,22 @@ Pose Synthesizer::next_frame() {
       gap_ended_ = true;
     }
   } else if (switch_due) {
-    // A transition cut short by silence or a cut ends here; the new one starts from where it was. The
-    // segment it was heading for showed nothing, so it gives its play count back.
-    if (planned_->interrupts && segment_ != routine_index() && play_counts_[static_cast<std::size_t>(segment_)] > 0)
+    // A transition cut short by silence or a cut ends here; the new one starts from where it was.
+    // The segment it was heading for showed nothing, so it gives its play count back.
+    if (planned_->interrupts && segment_ != routine_index() &&
+        play_counts_[static_cast<std::size_t>(segment_)] > 0)
       --play_counts_[static_cast<std::size_t>(segment_)];
     motion::Motion m = planned_->frames.get();
     if (planned_->late_frames > 0) rejoin_late(m);
     gap_index_ = 0;
     gap_.resize(static_cast<std::size_t>(m.num_frames));
     for (int f = 0; f < m.num_frames; ++f) {
-      std::copy(m.frame(f).begin(), m.frame(f).end(), gap_[static_cast<std::size_t>(f)].rotations.begin());
+      std::copy(m.frame(f).begin(), m.frame(f).end(),
+                gap_[static_cast<std::size_t>(f)].rotations.begin());
       gap_[static_cast<std::size_t>(f)].root = m.root_translation[static_cast<std::size_t>(f)];
     }
-    events_.push_back({frame_, segment_, planned_->to_segment, planned_->reason, transitions_->learned(),
-                       std::move(planned_->routine)});
+    events_.push_back({frame_, segment_, planned_->to_segment, planned_->reason,
+                       transitions_->learned(), std::move(planned_->routine)});
     gap_interrupted_ = planned_->interrupts;
     // The new segment starts right after the gap, placed as planned.
     segment_ = planned_->to_segment;
@@ -799,11 +853,12 @@ motion::Motion to_motion(std::span<const Pose> poses) {
   return m;
 }
 
-motion::Motion dance_offline(Synthesizer& dancer, std::span<const analysis::Descriptor> hops, int frames,
-                             const std::function<void(int)>& after_frame,
+motion::Motion dance_offline(Synthesizer& dancer, std::span<const analysis::Descriptor> hops,
+                             int frames, const std::function<void(int)>& after_frame,
                              std::span<const std::optional<analysis::SongMatch>> songs,
                              std::vector<FaceWeights>* faces) {
-  if (!songs.empty() && songs.size() != hops.size()) fail("dance", "one song position per hop expected");
+  if (!songs.empty() && songs.size() != hops.size())
+    fail("dance", "one song position per hop expected");
   motion::Motion m = motion::Motion::with_size(std::max(0, frames), kJoints, 30.0f);
   if (faces) faces->assign(static_cast<std::size_t>(std::max(0, frames)), FaceWeights{});
   std::size_t next = 0;

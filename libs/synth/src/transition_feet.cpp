@@ -19,39 +19,47 @@ float horizontal(const Vec3& a, const Vec3& b) { return std::hypot(a.x() - b.x()
 
 // Sets goal k to `pin` at weight w unless a stronger goal is there already; y stays the gap's.
 void offer(std::vector<motion::FootGoal>& goals, int k, const Vec3& pin, float w, float free_y) {
-  if (k < 0 || k >= static_cast<int>(goals.size()) || w <= goals[static_cast<std::size_t>(k)].weight) return;
+  if (k < 0 || k >= static_cast<int>(goals.size()) ||
+      w <= goals[static_cast<std::size_t>(k)].weight)
+    return;
   goals[static_cast<std::size_t>(k)] = {Vec3(pin.x(), free_y, pin.z()), w};
 }
 
 }  // namespace
 
-void plant_transition_feet(const motion::Motion& past, motion::Motion& gap, const motion::Motion& target,
-                           const TransitionFeetOptions& o) {
+void plant_transition_feet(const motion::Motion& past, motion::Motion& gap,
+                           const motion::Motion& target, const TransitionFeetOptions& o) {
   constexpr int J = canon::kJointCount;
-  if (past.num_joints != J || gap.num_joints != J || target.num_joints != J || past.num_frames < 2 ||
-      target.num_frames < 2 || gap.num_frames < 1)
+  if (past.num_joints != J || gap.num_joints != J || target.num_joints != J ||
+      past.num_frames < 2 || target.num_frames < 2 || gap.num_frames < 1)
     fail("transition feet", "needs canonical past, gap and target (2+ frames around the gap)");
   const auto& sk = canon::skeleton();
   const int n = gap.num_frames;
   const motion::Motion before = past.slice(past.num_frames - 2, past.num_frames);
   const motion::Motion after = target.slice(0, 2);
-  const std::vector<Vec3> pb = motion::joint_positions(sk, before), pa = motion::joint_positions(sk, after);
+  const std::vector<Vec3> pb = motion::joint_positions(sk, before),
+                          pa = motion::joint_positions(sk, after);
   const std::vector<Vec3> pg = motion::joint_positions(sk, gap);
-  const auto at = [](const std::vector<Vec3>& p, int f, int j) { return p[static_cast<std::size_t>(f) * J + j]; };
+  const auto at = [](const std::vector<Vec3>& p, int f, int j) {
+    return p[static_cast<std::size_t>(f) * J + j];
+  };
   // The floor: the lowest toe in the two frames either side of the gap. (The lowest over all
   // 130 frames around it was tried: far fewer feet counted as down, and skating near seams
   // rose from 6.1x to 15.4x the mocap's. A jump into a jump can put this floor in the air.)
   float floor = 1e9f;
   for (int toes : {canon::kLeftToes, canon::kRightToes})
     for (int f = 0; f < 2; ++f) floor = std::min({floor, at(pb, f, toes).y(), at(pa, f, toes).y()});
-  std::vector<motion::FootGoal> goals[2] = {std::vector<motion::FootGoal>(static_cast<std::size_t>(n)),
-                                            std::vector<motion::FootGoal>(static_cast<std::size_t>(n))};
+  std::vector<motion::FootGoal> goals[2] = {
+      std::vector<motion::FootGoal>(static_cast<std::size_t>(n)),
+      std::vector<motion::FootGoal>(static_cast<std::size_t>(n))};
   const int fade = std::max(1, o.blend_frames);
   for (int side = 0; side < 2; ++side) {
     const int toes = side == 0 ? canon::kLeftToes : canon::kRightToes;
     const Vec3 left_at = at(pb, 1, toes), joins_at = at(pa, 0, toes);
-    const bool past_planted = left_at.y() < floor + o.height_m && horizontal(left_at, at(pb, 0, toes)) < o.planted_speed_m;
-    const bool target_planted = joins_at.y() < floor + o.height_m && horizontal(joins_at, at(pa, 1, toes)) < o.planted_speed_m;
+    const bool past_planted = left_at.y() < floor + o.height_m &&
+                              horizontal(left_at, at(pb, 0, toes)) < o.planted_speed_m;
+    const bool target_planted = joins_at.y() < floor + o.height_m &&
+                                horizontal(joins_at, at(pa, 1, toes)) < o.planted_speed_m;
     auto& g = goals[side];
     const auto y = [&](int k) { return at(pg, std::clamp(k, 0, n - 1), toes).y(); };
     // Holds a pin over [f, e) at full weight, fading over `fade` frames on either side within
@@ -60,7 +68,8 @@ void plant_transition_feet(const motion::Motion& past, motion::Motion& gap, cons
     // starts (ends) fade + 1 frames in, so the seams stay as blended onto the past and target.
     // `pin(b)`: the pin, given the first frame held.
     const auto place = [&](int f, int e, bool keep_start, bool keep_end, const auto& pin) {
-      const int b = f == 0 && !keep_start ? fade + 1 : f, c = e == n && !keep_end ? n - fade - 1 : e;
+      const int b = f == 0 && !keep_start ? fade + 1 : f,
+                c = e == n && !keep_end ? n - fade - 1 : e;
       if (c - b < 1) return;
       const Vec3 p = pin(b);
       for (int k = b; k < c; ++k) offer(g, k, p, 1.0f, y(k));
@@ -73,7 +82,10 @@ void plant_transition_feet(const motion::Motion& past, motion::Motion& gap, cons
     const auto past_pin = [&](int) { return left_at; };
     const auto target_pin = [&](int) { return joins_at; };
     for (int f = 0; f < n;) {
-      if (!(at(pg, f, toes).y() < floor + o.height_m)) { ++f; continue; }
+      if (!(at(pg, f, toes).y() < floor + o.height_m)) {
+        ++f;
+        continue;
+      }
       int e = f;
       while (e < n && at(pg, e, toes).y() < floor + o.height_m) ++e;
       const bool from_past = f == 0 && past_planted, to_target = e == n && target_planted;

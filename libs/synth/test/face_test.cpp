@@ -14,7 +14,8 @@ analysis::Descriptor music(float energy) {
   return d;
 }
 
-std::vector<FaceWeights> run(FaceAnimator& face, const analysis::Descriptor& d, bool dancing, double seconds) {
+std::vector<FaceWeights> run(FaceAnimator& face, const analysis::Descriptor& d, bool dancing,
+                             double seconds) {
   std::vector<FaceWeights> out;
   for (int f = 0; f < static_cast<int>(seconds * 30); ++f) {
     if (f % 9 == 0) face.update(d, dancing);
@@ -35,7 +36,7 @@ TEST(FaceAnimator, BlinksLikeAPersonAndEachBlinkIsShort) {
   }
   EXPECT_GE(blinks, 2 * 10);  // 10-30 a minute over two minutes
   EXPECT_LE(blinks, 2 * 30);
-  EXPECT_LE(longest, 4);      // more than half closed for at most ~130 ms
+  EXPECT_LE(longest, 4);  // more than half closed for at most ~130 ms
 }
 
 TEST(FaceAnimator, DancingToMusicSmilesAndSilenceRelaxes) {

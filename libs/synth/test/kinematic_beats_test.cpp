@@ -82,7 +82,8 @@ TEST(MotionTempo, OfARealWaltzIsItsBarRate) {
   for (motion::SourceFile& f : motion::list_sources(DANCECRAFT_TEST_DATA)) {
     if (f.info.name != "dance-with-melody/DANCE_W_1") continue;
     const motion::LibraryClip clip = motion::import_source(f).at(0);
-    const MotionTempo t = motion_tempo(kinetic_speed(clip.motion, SpeedFrame::kBody), clip.motion.fps);
+    const MotionTempo t =
+        motion_tempo(kinetic_speed(clip.motion, SpeedFrame::kBody), clip.motion.fps);
     EXPECT_NEAR(3.0f * t.bpm, 87.1f, 0.06f * 87.1f);
     // Its kinematic beats (world frame, as AIST++ defines them) come at least once a bar.
     const std::vector<int> beats = kinematic_beats(clip.motion);

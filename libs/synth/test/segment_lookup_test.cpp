@@ -19,9 +19,12 @@ struct Fixture {
   std::vector<Segment> segments;
   Fixture() {
     // 120 and 75 BPM pulses, two energies, two styles, and an idle clip.
-    lib.clips.push_back(test::clip("a", ClipKind::kDance, "salsa", test::flapping(1.0f, 30.0f, 1.4f)));
-    lib.clips.push_back(test::clip("b", ClipKind::kDance, "waltz", test::flapping(1.6f, 30.0f, 1.2f)));
-    lib.clips.push_back(test::clip("c", ClipKind::kDance, "freestyle", test::flapping(1.0f, 30.0f, 0.8f)));
+    lib.clips.push_back(
+        test::clip("a", ClipKind::kDance, "salsa", test::flapping(1.0f, 30.0f, 1.4f)));
+    lib.clips.push_back(
+        test::clip("b", ClipKind::kDance, "waltz", test::flapping(1.6f, 30.0f, 1.2f)));
+    lib.clips.push_back(
+        test::clip("c", ClipKind::kDance, "freestyle", test::flapping(1.0f, 30.0f, 0.8f)));
     lib.clips.push_back(test::clip("i", ClipKind::kIdle, "idle", test::flapping(0.0f, 10.0f)));
     segments = cut_segments(lib);
   }
@@ -90,7 +93,8 @@ TEST(SegmentLookup, TripleTimeIsDancedWithWaltzesAndDupleTimeWithAnythingElse) {
     ASSERT_EQ(triple.size(), 1u) << bpm;
     EXPECT_EQ(triple.begin()->first, 1) << bpm;
     // Heard in 4/4 or 2/4: never the waltz, even at its own tempo.
-    for (int duple : {4, 2}) EXPECT_EQ(f.clips_of(lookup.candidates(in_meter(75, duple, 0.8f))).count(1), 0u) << duple;
+    for (int duple : {4, 2})
+      EXPECT_EQ(f.clips_of(lookup.candidates(in_meter(75, duple, 0.8f))).count(1), 0u) << duple;
   }
   // Unsure or unknown metre: the tempo alone decides, as before (75 BPM: the waltz only).
   EXPECT_EQ(f.clips_of(lookup.candidates(in_meter(75, 4, 0.1f))).count(1), 1u);
@@ -122,7 +126,8 @@ TEST(SegmentLookup, HeardGenreFavoursItsStylesAndASeedRepeatsARun) {
   d.energy = 0.5f;
   std::mt19937_64 rng(7);
   std::map<int, int> plain;
-  for (int i = 0; i < 2000; ++i) plain[f.segments[static_cast<std::size_t>(lookup.pick(d, rng))].clip]++;
+  for (int i = 0; i < 2000; ++i)
+    plain[f.segments[static_cast<std::size_t>(lookup.pick(d, rng))].clip]++;
   d.genre[13] = 0.8f;  // salsa
   std::map<int, int> salsa;
   rng.seed(7);
@@ -140,14 +145,14 @@ TEST(SegmentLookup, HeardGenreFavoursItsStylesAndASeedRepeatsARun) {
   EXPECT_TRUE(styles_for_genre("polka").empty());
 }
 
-
 TEST(SegmentLookup, RepeatsWeighLessAndUnseenFramesWeighMore) {
   const Fixture f;
   const SegmentLookup lookup(f.segments);
   const analysis::Descriptor d = music(120, 0.5f);
   const std::vector<int> c = lookup.candidates(d);
   ASSERT_GE(c.size(), 4u);
-  const auto share = [&](const std::vector<int>& plays, const std::vector<float>& unseen, int which) {
+  const auto share = [&](const std::vector<int>& plays, const std::vector<float>& unseen,
+                         int which) {
     std::mt19937_64 rng(3);
     int hits = 0;
     for (int i = 0; i < 4000; ++i) hits += lookup.pick(d, rng, plays, unseen) == which;
@@ -180,7 +185,9 @@ TEST(SegmentLookup, DiscreteDrawIsTheStandardDistributionsDraw) {
     std::vector<double> w(n);
     for (double& x : w) {
       const auto r = make() % 8;
-      x = r == 0 ? 0.0 : std::ldexp(static_cast<double>(make() % 1000 + 1), -static_cast<int>(make() % 30));
+      x = r == 0
+              ? 0.0
+              : std::ldexp(static_cast<double>(make() % 1000 + 1), -static_cast<int>(make() % 30));
     }
     if (std::accumulate(w.begin(), w.end(), 0.0) <= 0) w[0] = 1;
     std::mt19937_64 a(static_cast<std::uint64_t>(trial)), b = a;

@@ -59,7 +59,8 @@ TEST(CutSegments, OnlyTheLastSegmentOfEachKindInAClipPlaysToItsEnd) {
       EXPECT_EQ(s.begin, (last_begin[{s.clip, s.idle}])) << s.clip;
     }
   }
-  for (const auto& [key, begin] : last_begin) EXPECT_EQ(flagged[key], 1) << key.first << " " << key.second;
+  for (const auto& [key, begin] : last_begin)
+    EXPECT_EQ(flagged[key], 1) << key.first << " " << key.second;
   // The 20 s dance's last segment ends at the clip's end; the ones before it do not play on.
   for (const Segment& s : segments)
     if (s.clip == 0) {

@@ -177,7 +177,9 @@ TEST(SynthesizerAllocations, CountsOnlyWhereAsked) {
   long other = -1;
   const long idle_thread = allocations_in([] { std::thread([] {}).join(); });
   const long busy_thread = allocations_in([&other] {
-    std::thread([&other] { other = allocations_in([] { auto p = std::make_unique<int>(1); }); }).join();
+    std::thread([&other] {
+      other = allocations_in([] { auto p = std::make_unique<int>(1); });
+    }).join();
   });
   EXPECT_EQ(busy_thread, idle_thread);
   EXPECT_EQ(other, 1);
@@ -280,7 +282,8 @@ TEST(SynthesizerAllocations, ALateWorkerIsRejoinedWithoutAllocating) {
   gate.wait();
   for (int i = 0; i < 5000 && s.activity() != Activity::kTransition; ++i) {
     frames.push_back(counted_frame(s));
-    if (s.activity() != Activity::kTransition) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    if (s.activity() != Activity::kTransition)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   ASSERT_EQ(s.activity(), Activity::kTransition);
   EXPECT_EQ(s.late_switches(), late_before + 1);

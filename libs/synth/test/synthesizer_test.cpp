@@ -77,10 +77,15 @@ void expect_cut_short(Synthesizer& s, const analysis::Descriptor& d, SwitchReaso
 // The words the reports (dance --report, the benches) print for each reason.
 TEST(Synthesizer, SwitchReasonsReadAsTheReportsPrintThem) {
   const std::pair<SwitchReason, std::string_view> words[] = {
-      {SwitchReason::kMusicStarted, "music started"}, {SwitchReason::kSilence, "silence"},
-      {SwitchReason::kCut, "cut"}, {SwitchReason::kTempo, "tempo"}, {SwitchReason::kMeter, "meter"},
-      {SwitchReason::kRandom, "random"}, {SwitchReason::kSegmentEnd, "segment end"},
-      {SwitchReason::kRoutine, "routine"}, {SwitchReason::kRoutineEnd, "routine end"},
+      {SwitchReason::kMusicStarted, "music started"},
+      {SwitchReason::kSilence, "silence"},
+      {SwitchReason::kCut, "cut"},
+      {SwitchReason::kTempo, "tempo"},
+      {SwitchReason::kMeter, "meter"},
+      {SwitchReason::kRandom, "random"},
+      {SwitchReason::kSegmentEnd, "segment end"},
+      {SwitchReason::kRoutine, "routine"},
+      {SwitchReason::kRoutineEnd, "routine end"},
       {SwitchReason::kRoutineLost, "routine lost"}};
   TransitionEvent e;
   for (const auto& [reason, word] : words) {
@@ -109,7 +114,8 @@ TEST(Synthesizer, IdlesWithoutMusicAndTheIdleBreathes) {
   // The idle clip stands still; the breathing layer still moves the chest.
   float chest = 0;
   for (const Pose& p : poses)
-    chest = std::max(chest, p.rotations[motion::canonical::kChest].angularDistance(Quat::Identity()));
+    chest =
+        std::max(chest, p.rotations[motion::canonical::kChest].angularDistance(Quat::Identity()));
   EXPECT_GT(chest, 0.01f);
   EXPECT_LT(chest, 0.05f);
   // Every frame carries the face channel: a calm face that blinks.
@@ -128,7 +134,8 @@ TEST(Synthesizer, IdlePrefersSegmentsThatStartInThePoseItIsIn) {
   World w;
   motion::Motion raised = test::flapping(0.0f, 10.0f);
   for (int f = 0; f < raised.num_frames; ++f)
-    for (int j = 1; j < raised.num_joints; ++j) raised.rotation(f, j) = Quat(Eigen::AngleAxisf(0.5f, Vec3::UnitX()));
+    for (int j = 1; j < raised.num_joints; ++j)
+      raised.rotation(f, j) = Quat(Eigen::AngleAxisf(0.5f, Vec3::UnitX()));
   w.lib.clips.push_back(test::clip("i/raised", ClipKind::kIdle, "idle", raised));
   w.segments = cut_segments(w.lib);
   int idle_segments[2] = {0, 0};
@@ -143,7 +150,8 @@ TEST(Synthesizer, IdlePrefersSegmentsThatStartInThePoseItIsIn) {
     run(s, analysis::Descriptor{}, 90.0);
     int n = 0;
     for (const TransitionEvent& e : s.transitions())
-      n += w.segments[static_cast<std::size_t>(e.from_segment)].clip != w.segments[static_cast<std::size_t>(e.to_segment)].clip;
+      n += w.segments[static_cast<std::size_t>(e.from_segment)].clip !=
+           w.segments[static_cast<std::size_t>(e.to_segment)].clip;
     EXPECT_GE(s.transitions().size(), 10u);
     return n;
   };
@@ -175,7 +183,8 @@ TEST(Synthesizer, DancesWithinAHopOfMusicAndReturnsToIdleInSilence) {
   const std::vector<Activity> quiet = run(s, analysis::Descriptor{}, 3.0);
   EXPECT_EQ(quiet.back(), Activity::kIdle);
   bool saw_silence = false;
-  for (const TransitionEvent& e : s.transitions()) saw_silence |= e.reason == SwitchReason::kSilence;
+  for (const TransitionEvent& e : s.transitions())
+    saw_silence |= e.reason == SwitchReason::kSilence;
   EXPECT_TRUE(saw_silence);
 }
 
@@ -279,7 +288,10 @@ TEST(Presence, TripleTimeIsDancedAsAWaltzAndAChangeOfMetreJumpsOnceASegmentHasSh
     d.time_s = t;
     return d;
   };
-  const auto clip_now = [&] { return s.current_segment() < 0 ? -1 : w.segments[static_cast<std::size_t>(s.current_segment())].clip; };
+  const auto clip_now = [&] {
+    return s.current_segment() < 0 ? -1
+                                   : w.segments[static_cast<std::size_t>(s.current_segment())].clip;
+  };
   int hop = 0;
   int waltz_frames = 0, dance_frames = 0;
   for (; hop < 60; ++hop) {  // 18 s in 3/4
@@ -297,7 +309,8 @@ TEST(Presence, TripleTimeIsDancedAsAWaltzAndAChangeOfMetreJumpsOnceASegmentHasSh
     s.update(metre(4, (hop + 1) * 0.3));
     for (int f = 0; f < 9; ++f) {
       (void)s.next_frame();
-      if (salsa_from < 0 && s.activity() == Activity::kDance && clip_now() == 0) salsa_from = (hop - 60) * 9 + f;
+      if (salsa_from < 0 && s.activity() == Activity::kDance && clip_now() == 0)
+        salsa_from = (hop - 60) * 9 + f;
     }
   }
   ASSERT_GT(s.transitions().size(), before);
@@ -305,7 +318,8 @@ TEST(Presence, TripleTimeIsDancedAsAWaltzAndAChangeOfMetreJumpsOnceASegmentHasSh
   // Within the 2 s the waltz segment may still need, the transition's second and a hop.
   EXPECT_LE(salsa_from, 30 * 2 + 30 + 9 + 3);
   for (std::size_t i = before; i < s.transitions().size(); ++i)
-    EXPECT_NE(w.segments[static_cast<std::size_t>(s.transitions()[i].to_segment)].clip, 1) << "a waltz in 4/4";
+    EXPECT_NE(w.segments[static_cast<std::size_t>(s.transitions()[i].to_segment)].clip, 1)
+        << "a waltz in 4/4";
 }
 
 TEST(Synthesizer, SilenceDuringATransitionLeavesItForIdleAtOnce) {
@@ -318,7 +332,8 @@ TEST(Synthesizer, SilenceDuringATransitionLeavesItForIdleAtOnce) {
   std::vector<Pose> shown;
   while (s.activity() != Activity::kTransition) shown.push_back(s.next_frame());
   EXPECT_LE(s.transitions().back().frame, 1 + 3 + 45);  // lead 3 frames, not a beat's wait
-  expect_cut_short(s, analysis::Descriptor{}, SwitchReason::kSilence, shown);  // 6 frames into the transition
+  expect_cut_short(s, analysis::Descriptor{}, SwitchReason::kSilence,
+                   shown);  // 6 frames into the transition
   for (int f = 0; f < 60; ++f) (void)s.next_frame();
   EXPECT_EQ(s.activity(), Activity::kIdle);
 }
@@ -331,7 +346,8 @@ TEST(Synthesizer, MusicDuringAnIdleTransitionLeavesItForADanceAtOnce) {
   std::vector<Pose> shown;
   for (int hop = 0; hop < 200 && s.activity() != Activity::kTransition; ++hop) {
     s.update(analysis::Descriptor{});
-    for (int f = 0; f < 9 && s.activity() != Activity::kTransition; ++f) shown.push_back(s.next_frame());
+    for (int f = 0; f < 9 && s.activity() != Activity::kTransition; ++f)
+      shown.push_back(s.next_frame());
   }
   ASSERT_EQ(s.activity(), Activity::kTransition);
   ASSERT_EQ(s.transitions().back().reason, SwitchReason::kSegmentEnd);  // idle to idle
@@ -490,7 +506,8 @@ TEST(Synthesizer, ACutLeavesAJumpPickedForTheOldMusic) {
     s.update(d);
     for (int f = 0; f < 9 && !showing; ++f) {
       shown.push_back(s.next_frame());
-      showing = s.activity() == Activity::kTransition && s.transitions().back().reason == SwitchReason::kRandom;
+      showing = s.activity() == Activity::kTransition &&
+                s.transitions().back().reason == SwitchReason::kRandom;
     }
   }
   ASSERT_TRUE(showing);
@@ -589,13 +606,15 @@ TEST(Synthesizer, ALateWorkerIsRejoinedWhereTheDanceHasGot) {
   float segment_step = 0;
   for (std::size_t f = 1; f < shown.size(); ++f)
     for (std::size_t j = 0; j < shown[f].rotations.size(); ++j)
-      segment_step = std::max(segment_step, shown[f].rotations[j].angularDistance(shown[f - 1].rotations[j]));
+      segment_step =
+          std::max(segment_step, shown[f].rotations[j].angularDistance(shown[f - 1].rotations[j]));
   ASSERT_GT(segment_step, 0.05f);  // the arms are moving
   released = true;
   gate.wait();
   for (int i = 0; i < 5000 && s.activity() != Activity::kTransition; ++i) {
     shown.push_back(s.next_frame());
-    if (s.activity() != Activity::kTransition) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    if (s.activity() != Activity::kTransition)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   ASSERT_EQ(s.activity(), Activity::kTransition);
   EXPECT_EQ(s.late_switches(), late_before + 1);
@@ -606,7 +625,8 @@ TEST(Synthesizer, ALateWorkerIsRejoinedWhereTheDanceHasGot) {
   for (int f = 0; f < 12; ++f) shown.push_back(s.next_frame());
   for (std::size_t f = into; f < shown.size(); ++f)
     for (std::size_t j = 0; j < shown[f].rotations.size(); ++j)
-      EXPECT_LT(shown[f - 1].rotations[j].angularDistance(shown[f].rotations[j]), 1.5f * segment_step)
+      EXPECT_LT(shown[f - 1].rotations[j].angularDistance(shown[f].rotations[j]),
+                1.5f * segment_step)
           << "frame " << f - into << " joint " << j;
 }
 
@@ -625,7 +645,9 @@ TEST(Synthesizer, NeverJumpsBetweenFrames) {
     ASSERT_TRUE(b.root.allFinite());
     EXPECT_LT((b.root - a.root).norm(), 0.1f) << f;  // 3 m/s at most
     for (int j = 0; j < motion::canonical::kJointCount; ++j)
-      EXPECT_LT(b.rotations[static_cast<std::size_t>(j)].angularDistance(a.rotations[static_cast<std::size_t>(j)]), 0.35f)
+      EXPECT_LT(b.rotations[static_cast<std::size_t>(j)].angularDistance(
+                    a.rotations[static_cast<std::size_t>(j)]),
+                0.35f)
           << f << " " << j;
   }
 }
@@ -638,7 +660,7 @@ TEST(Synthesizer, ShowsEveryFrameOfAFittingClipAndPlaysItsLastSegmentOut) {
   Synthesizer s(w.lib, w.segments, w.slerp);
   std::vector<char> seen(600, 0);
   analysis::Descriptor d = music(120);  // only clip d/a fits 120 BPM
-  d.energy = 0.75f;                      // and this energy admits all of its segments
+  d.energy = 0.75f;                     // and this energy admits all of its segments
   ASSERT_EQ(SegmentLookup(w.segments).candidates(d).size(), 8u);
   for (int hop = 0; hop < 200; ++hop) {  // one minute
     s.update(d);
@@ -649,7 +671,8 @@ TEST(Synthesizer, ShowsEveryFrameOfAFittingClipAndPlaysItsLastSegmentOut) {
   }
   int missing = 0;
   for (char c : seen) missing += !c;
-  EXPECT_LE(missing, 6) << "frames of the fitting clip never shown";  // a rate > 1 may step over a few
+  EXPECT_LE(missing, 6)
+      << "frames of the fitting clip never shown";  // a rate > 1 may step over a few
   EXPECT_TRUE(seen.front());
   EXPECT_TRUE(seen[590]);
   int random = 0;
@@ -669,7 +692,8 @@ TEST(Synthesizer, FollowsTheMusicTempoWithinFifteenPercent) {
   ASSERT_EQ(s.activity(), Activity::kDance);
   const Segment& seg = w.segments[static_cast<std::size_t>(s.current_segment())];
   // 132 BPM on a 120 pulse plays 10 % fast; on a 75 pulse (x2 = 150) 12 % slow.
-  const float expected = seg.pulse_bpm > 100 ? 132.0f / seg.pulse_bpm : 132.0f / (2 * seg.pulse_bpm);
+  const float expected =
+      seg.pulse_bpm > 100 ? 132.0f / seg.pulse_bpm : 132.0f / (2 * seg.pulse_bpm);
   EXPECT_NEAR(s.rate(), expected, 0.02f);
 }
 
@@ -714,7 +738,8 @@ GridRun grid_run(SynthOptions o) {
     s.update(d);
     for (int f = 0; f < 9; ++f) poses.push_back(s.next_frame());
     const bool dancing = s.activity() == Activity::kDance;
-    if (dancing && s.current_segment() == last_segment) steps += std::abs(s.rate() - last_rate), ++n;
+    if (dancing && s.current_segment() == last_segment)
+      steps += std::abs(s.rate() - last_rate), ++n;
     last_segment = dancing ? s.current_segment() : -1;
     last_rate = s.rate();
   }
@@ -749,7 +774,8 @@ TEST(Synthesizer, RefusesRateLimitsThatCannotBeMet) {
     a.max_phase_correction = bad;
     b.max_rate_change = bad;
     c.phase_horizon_s = bad;
-    for (const SynthOptions& o : {a, b, c}) EXPECT_THROW(Synthesizer(w.lib, w.segments, w.slerp, o), Error);
+    for (const SynthOptions& o : {a, b, c})
+      EXPECT_THROW(Synthesizer(w.lib, w.segments, w.slerp, o), Error);
   }
 }
 
@@ -761,8 +787,8 @@ TEST(Synthesizer, BeatSyncKeepsTheRateSteady) {
   first.max_phase_correction = 1;
   first.align_entry = false;
   const GridRun now = grid_run({}), before = grid_run(first);
-  std::cout << "rate step per hop: " << now.rate_step << " (first version " << before.rate_step << "); BAS "
-            << now.bas << " (" << before.bas << ")\n";
+  std::cout << "rate step per hop: " << now.rate_step << " (first version " << before.rate_step
+            << "); BAS " << now.bas << " (" << before.bas << ")\n";
   EXPECT_LT(now.rate_step, 0.02);
   EXPECT_LT(now.rate_step, 0.5 * before.rate_step);
   EXPECT_GT(now.bas, before.bas);
@@ -771,9 +797,11 @@ TEST(Synthesizer, BeatSyncKeepsTheRateSteady) {
 // Routines: a world whose song is at `song_at(t)` seconds at stream time t, with a routine
 // bound to its 40 .. 55 s on a clip of its own (not among the segments).
 struct RoutineWorld : World {
-  BoundRoutine routine{.name = "steps", .track = 0, .start_s = 40, .end_s = 55, .clip = 3, .clip_start_s = 2};
+  BoundRoutine routine{
+      .name = "steps", .track = 0, .start_s = 40, .end_s = 55, .clip = 3, .clip_start_s = 2};
   RoutineWorld() {
-    lib.clips.push_back(test::clip("r/steps", ClipKind::kDance, "tango", test::flapping(0.7f, 30.0f, 1.0f)));
+    lib.clips.push_back(
+        test::clip("r/steps", ClipKind::kDance, "tango", test::flapping(0.7f, 30.0f, 1.0f)));
   }
 };
 
@@ -790,9 +818,10 @@ Trace run_song(Synthesizer& s, double seconds, F song_at) {
   for (int hop = 0; hop < static_cast<int>(seconds / 0.3); ++hop) {
     const double now = s.frames_out() / 30.0;
     const double at = song_at(now);
-    s.set_song_position(at < 0 ? std::nullopt
-                               : std::optional<analysis::SongMatch>({.track = 0, .position_s = at, .time_s = now,
-                                                                     .bit_error_rate = 0.2f}));
+    s.set_song_position(
+        at < 0 ? std::nullopt
+               : std::optional<analysis::SongMatch>(
+                     {.track = 0, .position_s = at, .time_s = now, .bit_error_rate = 0.2f}));
     s.update(music(120));
     for (int f = 0; f < 9; ++f) {
       (void)s.next_frame();
@@ -893,8 +922,8 @@ TEST(Synthesizer, SilenceLeavesARoutineAtOnce) {
   EXPECT_LE(s.transitions().back().frame - stop, 4);
   // Nor is the routine entered again while the locator goes on placing the song in silence.
   for (int hop = 0; hop < 20; ++hop) {
-    s.set_song_position(analysis::SongMatch{.track = 0, .position_s = 44.3 + 0.3 * hop,
-                                            .time_s = s.frames_out() / 30.0});
+    s.set_song_position(analysis::SongMatch{
+        .track = 0, .position_s = 44.3 + 0.3 * hop, .time_s = s.frames_out() / 30.0});
     s.update(analysis::Descriptor{});
     for (int f = 0; f < 9; ++f) (void)s.next_frame();
     EXPECT_EQ(s.routine(), -1);

@@ -19,7 +19,8 @@ constexpr int J = canon::kJointCount;
 template <class X>
 motion::Motion standing(int frames, float height, X x) {
   motion::Motion m = motion::Motion::with_size(frames, J, 30.0f);
-  const Quat bend(Eigen::AngleAxisf(-0.35f, Vec3::UnitX())), unbend(Eigen::AngleAxisf(0.7f, Vec3::UnitX()));
+  const Quat bend(Eigen::AngleAxisf(-0.35f, Vec3::UnitX())),
+      unbend(Eigen::AngleAxisf(0.7f, Vec3::UnitX()));
   for (int f = 0; f < frames; ++f) {
     for (int j = 0; j < J; ++j) m.rotation(f, j) = Quat::Identity();
     for (int upper : {canon::kLeftUpperLeg, canon::kRightUpperLeg}) {
@@ -44,14 +45,17 @@ TEST(TransitionFeet, PinsSlidingFeetWhereThePastLeftThemAndWhereTheTargetNeedsTh
   const motion::Motion past = standing(10, h, [](int) { return 0.0f; });
   const motion::Motion target = standing(10, h, [](int) { return 0.12f; });
   // The gap slides the body 12 cm along the floor, feet and all.
-  motion::Motion gap = standing(30, h, [](int f) { return 0.12f * static_cast<float>(f + 1) / 31.0f; });
+  motion::Motion gap =
+      standing(30, h, [](int f) { return 0.12f * static_cast<float>(f + 1) / 31.0f; });
   const motion::Motion raw = gap;
   plant_transition_feet(past, gap, target);
   for (int side = 0; side < 2; ++side) {
     const Vec3 left = toes(past, 9, side), joins = toes(target, 0, side);
     // The first frames keep the foot where the past left it, the last where the target has it.
-    for (int f = 0; f < 8; ++f) EXPECT_LT(horizontal(toes(gap, f, side), left), 0.01f) << side << " " << f;
-    for (int f = 22; f < 30; ++f) EXPECT_LT(horizontal(toes(gap, f, side), joins), 0.01f) << side << " " << f;
+    for (int f = 0; f < 8; ++f)
+      EXPECT_LT(horizontal(toes(gap, f, side), left), 0.01f) << side << " " << f;
+    for (int f = 22; f < 30; ++f)
+      EXPECT_LT(horizontal(toes(gap, f, side), joins), 0.01f) << side << " " << f;
     // Sliding in total: far less than the raw gap's 12 cm spread over every frame.
     float slid = 0, raw_slid = 0;
     for (int f = 1; f < 30; ++f) {
@@ -59,14 +63,17 @@ TEST(TransitionFeet, PinsSlidingFeetWhereThePastLeftThemAndWhereTheTargetNeedsTh
       raw_slid += horizontal(toes(raw, f, side), toes(raw, f - 1, side));
     }
     EXPECT_NEAR(raw_slid, 0.12f * 29 / 31, 0.005f);
-    EXPECT_LE(slid, horizontal(left, joins) + 0.002f);  // the foot moves once, from one plant to the other
+    EXPECT_LE(slid, horizontal(left, joins) +
+                        0.002f);  // the foot moves once, from one plant to the other
     int still = 0;
-    for (int f = 1; f < 30; ++f) still += horizontal(toes(gap, f, side), toes(gap, f - 1, side)) < 0.0005f;
+    for (int f = 1; f < 30; ++f)
+      still += horizontal(toes(gap, f, side), toes(gap, f - 1, side)) < 0.0005f;
     EXPECT_GE(still, 18) << side;
   }
   // The body itself still travels as generated: only the legs change.
   for (int f = 0; f < 30; ++f) {
-    EXPECT_EQ(gap.root_translation[static_cast<std::size_t>(f)], raw.root_translation[static_cast<std::size_t>(f)]);
+    EXPECT_EQ(gap.root_translation[static_cast<std::size_t>(f)],
+              raw.root_translation[static_cast<std::size_t>(f)]);
     EXPECT_TRUE(gap.rotation(f, canon::kChest).isApprox(raw.rotation(f, canon::kChest)));
   }
 }
@@ -76,10 +83,12 @@ TEST(TransitionFeet, LeavesAGapInTheAirAlone) {
   const motion::Motion past = standing(10, h, [](int) { return 0.0f; });
   const motion::Motion target = standing(10, h, [](int) { return 0.1f; });
   // A jump: the whole gap 20 cm up.
-  motion::Motion gap = standing(30, h + 0.2f, [](int f) { return 0.1f * static_cast<float>(f) / 29.0f; });
+  motion::Motion gap =
+      standing(30, h + 0.2f, [](int f) { return 0.1f * static_cast<float>(f) / 29.0f; });
   const motion::Motion raw = gap;
   plant_transition_feet(past, gap, target);
-  for (std::size_t i = 0; i < gap.rotations.size(); ++i) EXPECT_TRUE(gap.rotations[i].isApprox(raw.rotations[i]));
+  for (std::size_t i = 0; i < gap.rotations.size(); ++i)
+    EXPECT_TRUE(gap.rotations[i].isApprox(raw.rotations[i]));
 }
 
 TEST(TransitionFeet, RefusesOtherSkeletons) {

@@ -1,6 +1,7 @@
 // The dancecraft CLI end to end on the shared data: build, info --json, add, and bad input.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <array>
 #include <cstdint>
 #include <cstdio>
@@ -12,7 +13,6 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
-#include <unistd.h>
 
 namespace {
 
@@ -20,7 +20,8 @@ namespace fs = std::filesystem;
 const fs::path kData = DANCECRAFT_TEST_DATA;
 const fs::path kCli = DANCECRAFT_CLI;
 // ctest runs each test in its own process, in parallel: each process gets its own folder.
-const fs::path kTmp = fs::temp_directory_path() / ("dancecraft_cli_test_" + std::to_string(getpid()));
+const fs::path kTmp =
+    fs::temp_directory_path() / ("dancecraft_cli_test_" + std::to_string(getpid()));
 
 struct RunResult {
   int code;
@@ -42,7 +43,8 @@ class Cli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     fs::create_directories(kTmp);
-    build_ = run("library build --data " + kData.string() + " --out " + (kTmp / "lib.dclib").string() + " --json");
+    build_ = run("library build --data " + kData.string() + " --out " +
+                 (kTmp / "lib.dclib").string() + " --json");
   }
   static void TearDownTestSuite() {
     std::error_code ec;
@@ -59,12 +61,13 @@ TEST_F(Cli, BuildImportsEveryClipAndReportsFigures) {
   EXPECT_TRUE(j["rejected"].empty()) << j["rejected"].dump();
   EXPECT_GE(j["totals"]["clips"].get<int>(), 1367);
   const auto& sources = j["sources"];
-  for (const char* s : {"cmu-salsa", "cmu-05-cc3", "bandai-1", "bandai-2", "mesh2motion", "g1-moves",
-                        "dance-with-melody"}) {
+  for (const char* s : {"cmu-salsa", "cmu-05-cc3", "bandai-1", "bandai-2", "mesh2motion",
+                        "g1-moves", "dance-with-melody"}) {
     ASSERT_TRUE(sources.contains(s)) << s;
     EXPECT_LT(sources[s]["bone_direction_error_deg"].get<double>(), 8.0) << s;
     // Foot locking must leave the feet sliding less than the plain retarget does.
-    EXPECT_LT(sources[s]["skate_cm"].get<double>(), sources[s]["skate_unlocked_cm"].get<double>()) << s;
+    EXPECT_LT(sources[s]["skate_cm"].get<double>(), sources[s]["skate_unlocked_cm"].get<double>())
+        << s;
   }
   EXPECT_NEAR(sources["cmu-salsa"]["minutes"].get<double>(), 15.3, 0.2);
   EXPECT_NEAR(sources["g1-moves"]["minutes"].get<double>(), 16.5, 0.2);
@@ -111,25 +114,33 @@ TEST_F(Cli, AddAppendsWithoutRebuilding) {
   const fs::path lib = kTmp / "lib_add.dclib";
   fs::copy_file(kTmp / "lib.dclib", lib, fs::copy_options::overwrite_existing);
   const std::string bvh = (kData / "motion/cmu-05-cc3/005_03.bvh.gz").string();
-  RunResult r = run("library add " + bvh + " --library " + lib.string() + " --style ballet --name user/arabesque");
+  RunResult r = run("library add " + bvh + " --library " + lib.string() +
+                    " --style ballet --name user/arabesque");
   ASSERT_EQ(r.code, 0) << r.out;
-  const int before = nlohmann::json::parse(run("library info " + (kTmp / "lib.dclib").string() + " --json").out)["totals"]["clips"];
+  const int before = nlohmann::json::parse(
+      run("library info " + (kTmp / "lib.dclib").string() + " --json").out)["totals"]["clips"];
   const auto j = nlohmann::json::parse(run("library info " + lib.string() + " --json").out);
   EXPECT_EQ(j["totals"]["clips"].get<int>(), before + 1);
   // The same name twice is refused, and the library is left as it was.
-  r = run("library add " + bvh + " --library " + lib.string() + " --style ballet --name user/arabesque");
+  r = run("library add " + bvh + " --library " + lib.string() +
+          " --style ballet --name user/arabesque");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("already has a clip named user/arabesque"), std::string::npos) << r.out;
-  EXPECT_EQ(nlohmann::json::parse(run("library info " + lib.string() + " --json").out)["totals"]["clips"], before + 1);
+  EXPECT_EQ(
+      nlohmann::json::parse(run("library info " + lib.string() + " --json").out)["totals"]["clips"],
+      before + 1);
   // A GLB routine: every animation in it comes in, named after the file and the animation.
   const std::string glb = (kData / "motion/mesh2motion/human-addon-animations.glb").string();
   r = run("library add " + glb + " -l " + lib.string() + " --style mixed");
   ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("added user/human-addon-animations/dance-body-roll"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("added user/human-addon-animations/dance-body-roll"), std::string::npos)
+      << r.out;
   // Two adds at once: each holds the library's lock across its read, check and save, so
   // neither overwrites the other's clip.
-  const std::string add = kCli.string() + " library add " + bvh + " -l " + lib.string() + " --style ballet --name user/together";
-  ASSERT_EQ(std::system((add + "1 >/dev/null 2>&1 & " + add + "2 >/dev/null 2>&1; wait").c_str()), 0);
+  const std::string add = kCli.string() + " library add " + bvh + " -l " + lib.string() +
+                          " --style ballet --name user/together";
+  ASSERT_EQ(std::system((add + "1 >/dev/null 2>&1 & " + add + "2 >/dev/null 2>&1; wait").c_str()),
+            0);
   const auto both = nlohmann::json::parse(run("library info " + lib.string() + " --json").out);
   std::set<std::string> names;
   for (const auto& c : both["clips"]) names.insert(c["name"].get<std::string>());
@@ -201,7 +212,9 @@ TEST_F(Cli, DanceWritesABvhThatReimportsAndAReportOfItsTimeline) {
   // The same seed dances the same dance.
   const fs::path again = kTmp / "again.bvh";
   ASSERT_EQ(run("dance " + song + " -o " + again.string() + " --seed 3 --library " +
-                (kTmp / "lib.dclib").string()).code, 0);
+                (kTmp / "lib.dclib").string())
+                .code,
+            0);
   std::ifstream a(bvh), b(again);
   const std::string sa((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
   const std::string sb((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
@@ -239,33 +252,39 @@ TEST_F(Cli, DanceWritesAGlbOnTheAvatarOrAMannequin) {
   EXPECT_GE(j["animations"][0]["channels"].size(), 20u);
   // No avatar: the mannequin.
   const fs::path plain = kTmp / "mannequin_dance.glb";
-  r = run("dance " + song + " -o " + plain.string() + " --seed 3 --library " + (kTmp / "lib.dclib").string());
+  r = run("dance " + song + " -o " + plain.string() + " --seed 3 --library " +
+          (kTmp / "lib.dclib").string());
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(glb_json(plain)["asset"]["generator"], "dancecraft mannequin");
   // An avatar it cannot use, or an output it cannot write, stops before the song is danced.
-  r = run("dance " + song + " -o " + (kTmp / "x.glb").string() + " --avatar /nonexistent/me.vrm --library " +
-          (kTmp / "lib.dclib").string());
+  r = run("dance " + song + " -o " + (kTmp / "x.glb").string() +
+          " --avatar /nonexistent/me.vrm --library " + (kTmp / "lib.dclib").string());
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("/nonexistent/me.vrm"), std::string::npos) << r.out;
   r = run("dance " + song + " -o " + (kTmp / "x.bvh").string() + " --avatar " + avatar.string() +
           " --library " + (kTmp / "lib.dclib").string());
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("needs a .glb output"), std::string::npos) << r.out;
-  r = run("dance " + song + " -o " + (kTmp / "x.fbx").string() + " --library " + (kTmp / "lib.dclib").string());
+  r = run("dance " + song + " -o " + (kTmp / "x.fbx").string() + " --library " +
+          (kTmp / "lib.dclib").string());
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.out.find("x.fbx: an output must end in .bvh, .glb or .vrm"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("x.fbx: an output must end in .bvh, .glb or .vrm"), std::string::npos)
+      << r.out;
   // -o takes one file each time, so the song may come after it.
-  r = run("dance -o " + (kTmp / "after.bvh").string() + " " + song + " --library " + (kTmp / "lib.dclib").string());
+  r = run("dance -o " + (kTmp / "after.bvh").string() + " " + song + " --library " +
+          (kTmp / "lib.dclib").string());
   EXPECT_EQ(r.code, 0) << r.out;
   // CesiumMan's bone names match no rule: it dances by its skeleton's shape.
   r = run("dance " + song + " -o " + (kTmp / "y.glb").string() + " --avatar " +
-          (kData / "avatars/khronos-cesiumman.glb").string() + " --library " + (kTmp / "lib.dclib").string());
+          (kData / "avatars/khronos-cesiumman.glb").string() + " --library " +
+          (kTmp / "lib.dclib").string());
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(glb_json(kTmp / "y.glb")["animations"][0]["name"], "dancecraft");
   // A GLB with no skin has no rig to dance.
   const fs::path cube = kTmp / "cube.glb";
   {
-    std::string text = R"({"asset":{"version":"2.0"},"nodes":[{"name":"Cube"}],"scenes":[{"nodes":[0]}]})";
+    std::string text =
+        R"({"asset":{"version":"2.0"},"nodes":[{"name":"Cube"}],"scenes":[{"nodes":[0]}]})";
     text.resize((text.size() + 3) / 4 * 4, ' ');
     const std::uint32_t header[5] = {0x46546C67u, 2, static_cast<std::uint32_t>(20 + text.size()),
                                      static_cast<std::uint32_t>(text.size()), 0x4E4F534Au};
@@ -299,8 +318,9 @@ TEST_F(Cli, DanceWithRoutinesPlaysTheTangoRoutineInItsRange) {
   for (const auto& t : j["timeline"]) marked |= t["activity"] == "routine:tango-de-manzana";
   EXPECT_TRUE(marked);
   // Bad routines stop the dance with the file's name.
-  RunResult bad = run("dance " + song + " -o " + (kTmp / "x.bvh").string() +
-                      " --routines /nonexistent/routines --library " + (kTmp / "lib.dclib").string());
+  RunResult bad =
+      run("dance " + song + " -o " + (kTmp / "x.bvh").string() +
+          " --routines /nonexistent/routines --library " + (kTmp / "lib.dclib").string());
   EXPECT_EQ(bad.code, 1);
   EXPECT_NE(bad.out.find("/nonexistent/routines"), std::string::npos) << bad.out;
   fs::create_directories(kTmp / "routines");
@@ -315,8 +335,10 @@ TEST_F(Cli, DanceWithRoutinesPlaysTheTangoRoutineInItsRange) {
 
 TEST_F(Cli, BadInputGetsAClearError) {
   const fs::path bad = kTmp / "broken.bvh";
-  std::ofstream(bad) << "HIERARCHY\nROOT hip\n{\n OFFSET 0 0 0\n CHANNELS 2 Xrotation Yrotation\n}\n";
-  RunResult r = run("library add " + bad.string() + " --library " + (kTmp / "lib.dclib").string() + " --style x");
+  std::ofstream(bad)
+      << "HIERARCHY\nROOT hip\n{\n OFFSET 0 0 0\n CHANNELS 2 Xrotation Yrotation\n}\n";
+  RunResult r = run("library add " + bad.string() + " --library " + (kTmp / "lib.dclib").string() +
+                    " --style x");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("broken.bvh:5:"), std::string::npos) << r.out;
   const fs::path junk = kTmp / "junk.dclib";
@@ -337,7 +359,8 @@ namespace {
 RunResult run_stdout(const std::string& args) { return run(args, false); }
 
 TEST(AnalyzeCli, PrintsTheTimelineAsJsonAndCsvAndDrawsIt) {
-  const fs::path song = kData / "audio-examples" / "latin_samba_brid_M4-01-SA.flac";  // 80 BPM, 5.7 s
+  const fs::path song =
+      kData / "audio-examples" / "latin_samba_brid_M4-01-SA.flac";  // 80 BPM, 5.7 s
   if (!fs::exists(song)) GTEST_SKIP() << song;
   fs::create_directories(kTmp);
   const fs::path png = kTmp / "samba.png";
@@ -350,7 +373,8 @@ TEST(AnalyzeCli, PrintsTheTimelineAsJsonAndCsvAndDrawsIt) {
   EXPECT_NEAR(hops.back()["tempo_bpm"].get<double>(), 80, 3.2);
   EXPECT_NE(hops.back()["type"].get<std::string>(), "none");
   for (const auto& h : hops) {
-    const double p = h["type_probability"]["none"].get<double>() + h["type_probability"]["slow"].get<double>() +
+    const double p = h["type_probability"]["none"].get<double>() +
+                     h["type_probability"]["slow"].get<double>() +
                      h["type_probability"]["fast"].get<double>();
     EXPECT_NEAR(p, 1.0, 1e-3);
   }
@@ -389,35 +413,56 @@ fs::path write_small_corpus(const fs::path& dir) {
   const fs::path a = kData / "audio-examples", sp = kData / "speech", no = kData / "noise";
   nlohmann::json items = nlohmann::json::array();
   const auto music = [&](const std::string& name, double bpm, const char* type, double len) {
-    items.push_back({{"id", "shared/" + name}, {"kind", "music"}, {"split", "train"}, {"family", name},
-                     {"path", (a / name).string()}, {"tempo_map", {{0.0, bpm}}}, {"onset_s", 0.0},
-                     {"offset_s", len}, {"duration_s", len}, {"music_type", type}});
+    items.push_back({{"id", "shared/" + name},
+                     {"kind", "music"},
+                     {"split", "train"},
+                     {"family", name},
+                     {"path", (a / name).string()},
+                     {"tempo_map", {{0.0, bpm}}},
+                     {"onset_s", 0.0},
+                     {"offset_s", len},
+                     {"duration_s", len},
+                     {"music_type", type}});
   };
   music("latin_samba_brid_M4-01-SA.flac", 80, "slow", 5.7);
   music("latin_tango_macleod_tango_de_manzana_first120s.ogg", 127, "fast", 120.01);
-  items.push_back({{"id", "speech"}, {"kind", "speech"}, {"split", "train"}, {"family", "speech"},
-                   {"path", (sp / "en_librispeech_198-209-0000.ogg").string()}, {"music_type", "none"}});
-  items.push_back({{"id", "noise"}, {"kind", "noise"}, {"split", "train"}, {"family", "noise"},
-                   {"path", (no / "applause_osu.mp3").string()}, {"music_type", "none"}});
-  items.push_back({{"id", "held"}, {"kind", "music"}, {"split", "heldout"}, {"family", "held"},
-                   {"path", (dir / "held_out_never_read.wav").string()}, {"music_type", "fast"}});
+  items.push_back({{"id", "speech"},
+                   {"kind", "speech"},
+                   {"split", "train"},
+                   {"family", "speech"},
+                   {"path", (sp / "en_librispeech_198-209-0000.ogg").string()},
+                   {"music_type", "none"}});
+  items.push_back({{"id", "noise"},
+                   {"kind", "noise"},
+                   {"split", "train"},
+                   {"family", "noise"},
+                   {"path", (no / "applause_osu.mp3").string()},
+                   {"music_type", "none"}});
+  items.push_back({{"id", "held"},
+                   {"kind", "music"},
+                   {"split", "heldout"},
+                   {"family", "held"},
+                   {"path", (dir / "held_out_never_read.wav").string()},
+                   {"music_type", "fast"}});
   std::ofstream(dir / "manifest.json") << nlohmann::json{{"items", items}}.dump();
   return dir;
 }
 
 TEST(TrainMusicTypeCli, TrainsAHeadOnTheTrainingSplitAndCrossValidatesByFamily) {
-  if (!fs::exists(kData / "audio-examples") || !fs::exists(kData / "speech") || !fs::exists(kData / "noise"))
+  if (!fs::exists(kData / "audio-examples") || !fs::exists(kData / "speech") ||
+      !fs::exists(kData / "noise"))
     GTEST_SKIP();
   const fs::path corpus = write_small_corpus(kTmp / "corpus");
   const fs::path head = kTmp / "head.json";
-  const RunResult r = run("train-music-type --corpus " + corpus.string() + " -o " + head.string() + " --cv");
+  const RunResult r =
+      run("train-music-type --corpus " + corpus.string() + " -o " + head.string() + " --cv");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(r.out.find("held_out_never_read"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("[4/4]"), std::string::npos) << r.out;
   // Every class is present: slow from the samba, fast from the tango, none from the rest.
   unsigned none = 0, slow = 0, fast = 0;
-  ASSERT_EQ(std::sscanf(r.out.substr(r.out.find("examples: ")).c_str(), "examples: none %u, slow %u, fast %u", &none,
-                        &slow, &fast),
+  ASSERT_EQ(std::sscanf(r.out.substr(r.out.find("examples: ")).c_str(),
+                        "examples: none %u, slow %u, fast %u", &none, &slow, &fast),
             3)
       << r.out;
   EXPECT_GT(none, 10u);
@@ -427,9 +472,11 @@ TEST(TrainMusicTypeCli, TrainsAHeadOnTheTrainingSplitAndCrossValidatesByFamily) 
   const auto cv = r.out.find("family 4-fold cross-validation on the training split (");
   ASSERT_NE(cv, std::string::npos) << r.out;
   unsigned clips = 99;
-  std::sscanf(r.out.c_str() + cv, "family 4-fold cross-validation on the training split (%u clips)", &clips);
+  std::sscanf(r.out.c_str() + cv, "family 4-fold cross-validation on the training split (%u clips)",
+              &clips);
   EXPECT_LE(clips, 4u);
-  for (const char* row : {"head (the paper's)", "hybrid (head presence, tempo pace)", "true presence, tempo pace"})
+  for (const char* row :
+       {"head (the paper's)", "hybrid (head presence, tempo pace)", "true presence, tempo pace"})
     EXPECT_NE(r.out.find(row, cv), std::string::npos) << row;
   // The head written is complete: 3 classes over 1024 embedding values and 8 features.
   const auto j = nlohmann::json::parse(std::ifstream(head));
@@ -437,7 +484,8 @@ TEST(TrainMusicTypeCli, TrainsAHeadOnTheTrainingSplitAndCrossValidatesByFamily) 
   EXPECT_EQ(j["weight"].size(), 3u * 1032u);
   EXPECT_NE(j["trained_on"].get<std::string>().find("4 training items"), std::string::npos);
   // A missing corpus is an error naming its manifest.
-  const RunResult bad = run("train-music-type --corpus " + (kTmp / "nowhere").string() + " -o " + head.string());
+  const RunResult bad =
+      run("train-music-type --corpus " + (kTmp / "nowhere").string() + " -o " + head.string());
   EXPECT_EQ(bad.code, 1);
   EXPECT_NE(bad.out.find("nowhere"), std::string::npos) << bad.out;
   fs::remove_all(kTmp);

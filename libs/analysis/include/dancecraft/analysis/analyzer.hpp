@@ -69,7 +69,8 @@ struct AnalyzerOptions {
 class Analyzer {
  public:
   // `input_rate`: sample rate of the mono blocks that will be pushed (8 000 .. 192 000 Hz).
-  Analyzer(std::shared_ptr<const AnalyzerModels> models, double input_rate, AnalyzerOptions options = {});
+  Analyzer(std::shared_ptr<const AnalyzerModels> models, double input_rate,
+           AnalyzerOptions options = {});
   ~Analyzer();
   Analyzer(const Analyzer&) = delete;
   Analyzer& operator=(const Analyzer&) = delete;

@@ -93,7 +93,7 @@ struct BeatNetTrace {
   std::array<float, 2 * 263> conv_relu{};  // [channel][263]
   std::array<float, 2 * 131> pool{};       // [channel][131], flattened channel-major
   std::array<float, 150> linear0{};
-  std::array<float, 150> lstm{};           // top-layer h_t
+  std::array<float, 150> lstm{};  // top-layer h_t
 };
 
 // Reusable buffers for BeatNetModel::run (they grow to the longest sequence seen).

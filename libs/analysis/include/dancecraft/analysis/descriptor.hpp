@@ -14,15 +14,23 @@ inline constexpr double kWindowSeconds = 3.0;
 // The paper's three classes: no music (idle), slow-paced music, fast-paced music.
 enum class MusicType : std::uint8_t { kNone = 0, kSlow = 1, kFast = 2 };
 // Why the type is kNone (kMusic when it is not).
-enum class NoneReason : std::uint8_t { kMusic = 0, kSilence, kSpeech, kNoise, kNoInput, kBadInput, kNoModel };
+enum class NoneReason : std::uint8_t {
+  kMusic = 0,
+  kSilence,
+  kSpeech,
+  kNoise,
+  kNoInput,
+  kBadInput,
+  kNoModel
+};
 
 // Genres and moods read off YAMNet's AudioSet music classes (indices in yamnet_class_map.csv).
 inline constexpr std::array<std::string_view, 16> kGenreNames = {
-    "pop", "hip-hop", "rock", "rhythm-and-blues", "reggae", "country", "swing", "funk", "jazz",
-    "disco", "classical", "electronic", "latin", "salsa", "flamenco", "blues"};
-inline constexpr std::array<int, 16> kGenreClasses = {211, 212, 214, 221, 223, 224, 225, 227, 230,
-                                                      231, 232, 234, 243, 244, 245, 246};
-inline constexpr std::array<std::string_view, 6> kMoodNames = {"happy", "sad",   "tender",
+    "pop",  "hip-hop", "rock",      "rhythm-and-blues", "reggae", "country", "swing",    "funk",
+    "jazz", "disco",   "classical", "electronic",       "latin",  "salsa",   "flamenco", "blues"};
+inline constexpr std::array<int, 16> kGenreClasses = {211, 212, 214, 221, 223, 224, 225, 227,
+                                                      230, 231, 232, 234, 243, 244, 245, 246};
+inline constexpr std::array<std::string_view, 6> kMoodNames = {"happy",    "sad",   "tender",
                                                                "exciting", "angry", "scary"};
 inline constexpr std::array<int, 6> kMoodClasses = {271, 272, 273, 274, 275, 276};
 
@@ -43,7 +51,8 @@ struct Descriptor {
   double next_beat_s = -1;     // predicted time of the next beat (stream time), -1 if unknown
   double last_beat_s = -1;     // the last beat detected in the window, -1 if none
   // The metre (meter.hpp): beats to the bar, 2, 3 or 4, from the downbeats, beats, kick and
-  // bass of the last 12 s; 0 while unknown. meter_confidence (0..1) is how far triple and duple time lie apart.
+  // bass of the last 12 s; 0 while unknown. meter_confidence (0..1) is how far triple and duple
+  // time lie apart.
   std::uint8_t beats_per_bar = 0;
   float meter_confidence = 0;
 

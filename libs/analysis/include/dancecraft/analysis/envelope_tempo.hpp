@@ -13,10 +13,10 @@
 namespace dancecraft::analysis {
 
 struct EnvelopeTempo {
-  float bpm = 0;          // 0 when the envelope holds no beat
-  float stability = 0;    // 0..1
-  float second_bpm = 0;   // the most common hop tempo more than 4 % away from bpm, 0 if none
-  std::size_t hops = 0;   // hops that voted
+  float bpm = 0;         // 0 when the envelope holds no beat
+  float stability = 0;   // 0..1
+  float second_bpm = 0;  // the most common hop tempo more than 4 % away from bpm, 0 if none
+  std::size_t hops = 0;  // hops that voted
 };
 
 // A Dance-with-Melody music_onset_25fps.csv: a header, then "frame,onset" rows. Throws Error

@@ -27,8 +27,8 @@ namespace dancecraft::analysis {
 
 struct MeterOptions {
   double fps = 50;
-  double window_s = 12.0;  // 4 bars of 3 at 60 BPM, 8 bars of 4 at 160
-  int min_beats = 9;       // beats in the window before the metre is read at all
+  double window_s = 12.0;   // 4 bars of 3 at 60 BPM, 8 bars of 4 at 160
+  int min_beats = 9;        // beats in the window before the metre is read at all
   float smoothing = 0.25f;  // EMA weight of the newest hop's contrasts
   float margin = 0.02f;     // triple must lead duple by this much contrast
   // Duple's contrast is the larger of 2's and four_scale times 4's. A bar of 4 has more phases
@@ -42,8 +42,8 @@ struct MeterOptions {
 };
 
 struct Meter {
-  std::uint8_t beats_per_bar = 0;  // 2, 3 or 4; 0 while unknown
-  float confidence = 0;            // 0..1: how far the winner's contrast leads the runner-up's
+  std::uint8_t beats_per_bar = 0;   // 2, 3 or 4; 0 while unknown
+  float confidence = 0;             // 0..1: how far the winner's contrast leads the runner-up's
   std::array<float, 3> contrast{};  // smoothed contrast of bars of 2, 3 and 4 beats
 };
 
@@ -57,8 +57,8 @@ class MeterTracker {
 
   // Frames of beat and downbeat activation (equal sizes), at options.fps, and optionally the
   // kick and bass flux of the same frames (both empty, or the same size).
-  void push(std::span<const float> beat, std::span<const float> downbeat, std::span<const float> kick = {},
-            std::span<const float> bass = {});
+  void push(std::span<const float> beat, std::span<const float> downbeat,
+            std::span<const float> kick = {}, std::span<const float> bass = {});
   // The metre at stream time now_s, given the tracker's tempo and last beat (either <= 0 /
   // < 0: unknown; the evidence then holds).
   Meter update(double now_s, float tempo_bpm, double last_beat_s);
@@ -74,7 +74,8 @@ class MeterTracker {
   std::size_t total_ = 0;
   std::array<float, 3> smoothed_{};
   bool have_ = false;
-  std::array<std::vector<float>, kMeterViews> at_beat_;  // scratch: each view at each beat, newest first
+  std::array<std::vector<float>, kMeterViews>
+      at_beat_;  // scratch: each view at each beat, newest first
 };
 
 }  // namespace dancecraft::analysis

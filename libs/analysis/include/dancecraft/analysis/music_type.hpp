@@ -58,7 +58,7 @@ struct MusicTypeHead {
   std::vector<float> mean, inv_std;  // kHeadFeatures each
   std::vector<float> weight;         // [3][kHeadFeatures]
   std::array<float, 3> bias{};
-  std::string trained_on;            // provenance note stored with the weights
+  std::string trained_on;  // provenance note stored with the weights
 
   std::array<float, 3> predict(std::span<const float> features) const;
 };

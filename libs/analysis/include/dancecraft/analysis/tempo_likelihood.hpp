@@ -41,8 +41,8 @@ void save_tempo_likelihood(const TempoLikelihoodModel& model, const std::filesys
 // the labelled tempo as a fractional bin index.
 struct TempoTrainingSet {
   std::size_t bins = 0;
-  std::vector<float> features;     // windows x bins x kTempoFeatures
-  std::vector<float> target_bin;   // windows
+  std::vector<float> features;    // windows x bins x kTempoFeatures
+  std::vector<float> target_bin;  // windows
   std::size_t windows() const { return target_bin.size(); }
 };
 
@@ -55,7 +55,8 @@ struct TempoFitOptions {
 };
 
 // Deterministic. `progress(iteration, loss)` is called every 25 iterations when set.
-TempoLikelihoodModel fit_tempo_likelihood(const TempoTrainingSet& data, const TempoFitOptions& options = {},
+TempoLikelihoodModel fit_tempo_likelihood(const TempoTrainingSet& data,
+                                          const TempoFitOptions& options = {},
                                           const std::function<void(int, double)>& progress = {});
 
 // Mean cross-entropy of `model` on `data` (the fit's objective without the L2 term).

@@ -33,7 +33,8 @@ struct TempoOctaveInput {
 };
 
 // Writes kOctaveFeatures values, reading the tracker's last observation and posterior.
-void tempo_octave_features(const TempoTracker& tracker, const TempoOctaveInput& in, std::span<float> out);
+void tempo_octave_features(const TempoTracker& tracker, const TempoOctaveInput& in,
+                           std::span<float> out);
 
 // The class whose multiplier puts bpm within `tolerance` of truth (m = 1 first), or -1.
 int octave_label(float bpm, double truth, double tolerance = 0.04);

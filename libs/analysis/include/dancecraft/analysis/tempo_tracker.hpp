@@ -23,12 +23,12 @@
 namespace dancecraft::analysis {
 
 struct TempoEstimate {
-  float bpm = 0;          // 0 when unknown
-  float confidence = 0;   // 0..1: posterior mass within ±4 % of bpm, times beat strength
+  float bpm = 0;         // 0 when unknown
+  float confidence = 0;  // 0..1: posterior mass within ±4 % of bpm, times beat strength
   double last_beat_s = -1;
   double next_beat_s = -1;
-  float beat_phase = 0;   // 0..1 at the update time
-  float raw_bpm = 0;      // this window's best comb score alone, without the filter
+  float beat_phase = 0;  // 0..1 at the update time
+  float raw_bpm = 0;     // this window's best comb score alone, without the filter
 };
 
 // Fills next_beat_s (the first beat after now_s on the grid of last_beat_s and bpm) and
@@ -37,21 +37,21 @@ void predict_next_beat(TempoEstimate& est, double now_s);
 
 struct TempoTrackerOptions {
   double fps = 50;
-  double window_s = 5.0;          // comb history (nothing looks ahead; 5 s beat 3 s on train)
+  double window_s = 5.0;  // comb history (nothing looks ahead; 5 s beat 3 s on train)
   float min_bpm = 55;
   float max_bpm = 215;
-  float bins_per_octave = 72;     // about 1 % per bin
-  float drift_bins = 1.0f;        // std of the per-hop drift, in bins
-  float jump_probability = 0.005f; // floor for a change of tempo at any hop
-  float sharpness = 10;           // likelihood = exp(sharpness * (score/best - 1))
-  float prior_bpm = 100;          // a broad log-normal preference (listeners' preferred tempo)
+  float bins_per_octave = 72;       // about 1 % per bin
+  float drift_bins = 1.0f;          // std of the per-hop drift, in bins
+  float jump_probability = 0.005f;  // floor for a change of tempo at any hop
+  float sharpness = 10;             // likelihood = exp(sharpness * (score/best - 1))
+  float prior_bpm = 100;            // a broad log-normal preference (listeners' preferred tempo)
   float prior_octaves = 1.0f;
-  float min_activation = 0.15f;   // below this peak activation the window has no beats
-  double reset_after_s = 3.0;     // forget the tempo after this long without beats
+  float min_activation = 0.15f;  // below this peak activation the window has no beats
+  double reset_after_s = 3.0;    // forget the tempo after this long without beats
   // Comb score S^a / n^(a-1): a = 2 is the classic S^2/n; a lower exponent weakens the pull
   // of dense subdivisions (S grows with the number of grid points that land on activity).
   float comb_exponent = 3.0f;
-  float downbeat_weight = 1.0f;   // the comb's activation = beat + downbeat_weight * downbeat
+  float downbeat_weight = 1.0f;  // the comb's activation = beat + downbeat_weight * downbeat
   // Metrical support from the downbeat column (push with two spans): for each tempo, the best
   // mean downbeat activation on a grid of 2, 3 or 4 beats over the last bar_window_s, relative
   // to the best tempo's; the likelihood is multiplied by exp(bar_weight * (support - 1)).
@@ -132,8 +132,8 @@ struct TempoTrackerOptions {
 // first or last decoded frame (artefacts of the cut window). bpm = 0 with under two such beats.
 struct DbnWindowTempo {
   float bpm = 0;
-  int beats = 0;             // beats left after dropping the edge ones
-  double last_beat_s = -1;   // the newest of them, window start = t0_s
+  int beats = 0;            // beats left after dropping the edge ones
+  double last_beat_s = -1;  // the newest of them, window start = t0_s
 };
 // `activations`: T x 2 row-major (beat, downbeat); `t0_s`: the time of its first frame.
 // `scratch` is reused (no allocation once grown).
@@ -182,12 +182,14 @@ class TempoTracker {
 
  private:
   // Comb scores of `window` into score (and, when given, the best phase of each bin).
-  void score_window(std::span<const float> window, std::vector<float>& score, std::vector<int>* phase);
+  void score_window(std::span<const float> window, std::vector<float>& score,
+                    std::vector<int>* phase);
   // True when the newest change_window_s no longer support the filter's tempo (see options).
   bool tempo_unsupported(std::span<const float> window);
   // The family test alone on `window` (short_score_ is overwritten).
   bool family_fits(std::span<const float> window);
-  // The frames since the first peak of a drifting beat chain in `window`, or 0 (see drift_window_s).
+  // The frames since the first peak of a drifting beat chain in `window`, or 0 (see
+  // drift_window_s).
   std::size_t drift_keep(std::span<const float> window);
   // One step of the fast hypothesis on the newest frames of `window`; true when its tempo is
   // the one to report (see fast_window_s).
@@ -208,14 +210,14 @@ class TempoTracker {
   void compute_features(float best_score, bool have_bars);
 
   TempoTrackerOptions options_;
-  std::vector<float> bpm_;        // bin centres
-  std::vector<float> period_;     // frames per beat of each bin
-  std::vector<float> prior_;      // log-normal tempo preference
-  std::vector<float> kernel_;     // drift kernel
+  std::vector<float> bpm_;     // bin centres
+  std::vector<float> period_;  // frames per beat of each bin
+  std::vector<float> prior_;   // log-normal tempo preference
+  std::vector<float> kernel_;  // drift kernel
   std::vector<float> posterior_, predicted_, likelihood_, score_, short_score_;
   std::vector<int> best_phase_;
-  std::vector<float> count_norm_;  // n^(-(a-1)/a) by grid-point count
-  std::vector<float> history_;    // ring of the last window's activation
+  std::vector<float> count_norm_;                  // n^(-(a-1)/a) by grid-point count
+  std::vector<float> history_;                     // ring of the last window's activation
   std::vector<float> long_history_, long_window_;  // combined activation over bar_window_s
   std::vector<float> down_history_;  // ring of the last bar window's downbeat activation
   std::vector<float> window_, dilated_, down_window_, bar_support_, bar_relative_;
@@ -223,22 +225,22 @@ class TempoTracker {
   std::size_t long_frames_ = 0;  // valid frames in long_window_
   std::size_t total_frames_ = 0;
   double last_beat_seen_s_ = -1e9;
-  std::size_t history_start_ = 0;  // frames before this one belong to the tempo before a change
-  std::size_t change_frames_ = 0;  // change_window_s in frames
+  std::size_t history_start_ = 0;    // frames before this one belong to the tempo before a change
+  std::size_t change_frames_ = 0;    // change_window_s in frames
   std::size_t min_test_frames_ = 0;  // the shortest window a change test reads
   int unsupported_hops_ = 0;
   std::size_t changes_ = 0;
   std::size_t drift_changes_ = 0;
   std::size_t fast_reports_ = 0;
-  std::size_t fast_frames_ = 0;                // fast_window_s in frames
+  std::size_t fast_frames_ = 0;  // fast_window_s in frames
   std::vector<float> fast_posterior_, fast_score_;
   bool fast_have_ = false;
-  long fast_bin_ = -1;                         // its tempo bin at the last hop
-  int fast_still_ = 0;                         // hops in a row it held still outside the family
+  long fast_bin_ = -1;  // its tempo bin at the last hop
+  int fast_still_ = 0;  // hops in a row it held still outside the family
   int drift_seen_ = 0;  // hops in a row with a drifting chain
   std::vector<std::size_t> drift_peaks_, drift_chain_;  // drift_keep()'s scratch, kept between hops
-  long boundary_frame_ = -1;       // a pending mark_boundary(), or -1
-  std::size_t map_bin_ = 0;        // the filter's tempo bin at the last update
+  long boundary_frame_ = -1;                            // a pending mark_boundary(), or -1
+  std::size_t map_bin_ = 0;                             // the filter's tempo bin at the last update
   bool have_posterior_ = false;
   float hint_bpm_ = 0;
 };

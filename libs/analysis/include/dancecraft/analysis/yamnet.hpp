@@ -31,7 +31,9 @@ struct CacheAligned {
   T* allocate(std::size_t n) { return static_cast<T*>(::operator new(n * sizeof(T), kAlign)); }
   void deallocate(T* p, std::size_t) noexcept { ::operator delete(p, kAlign); }
   template <class U>
-  bool operator==(const CacheAligned<U>&) const noexcept { return true; }
+  bool operator==(const CacheAligned<U>&) const noexcept {
+    return true;
+  }
 };
 using AlignedFloats = std::vector<float, CacheAligned<float>>;
 }  // namespace detail
@@ -49,7 +51,7 @@ class YamnetFrontend {
   static constexpr int kBins = kFftLength / 2 + 1;  // 257
   static constexpr int kBands = 64;
   static constexpr int kPatchFrames = 96;
-  static constexpr int kPatchHopFrames = 48;                                 // 0.48 s
+  static constexpr int kPatchHopFrames = 48;                                      // 0.48 s
   static constexpr int kPatchSamples = kFrameLength + (kPatchFrames - 1) * kHop;  // 15600
 
   YamnetFrontend();
@@ -131,8 +133,8 @@ std::vector<std::string> load_yamnet_class_names(const std::filesystem::path& cs
 // 15600 samples with (n - 15600) a multiple of 7680, then one patch every 48 frames.
 struct YamnetClip {
   std::size_t frames = 0;
-  std::vector<float> log_mel;          // [frames][64]
-  std::vector<YamnetOutput> patches;   // patch p covers frames 48p .. 48p + 95
+  std::vector<float> log_mel;         // [frames][64]
+  std::vector<YamnetOutput> patches;  // patch p covers frames 48p .. 48p + 95
 };
 YamnetClip yamnet_clip(const YamnetModel& model, std::span<const float> wave16k);
 

@@ -10,8 +10,12 @@ struct AudioBuffer {
   int channels = 0;
   std::vector<float> samples;  // interleaved, frames * channels
 
-  std::size_t frames() const { return channels > 0 ? samples.size() / static_cast<std::size_t>(channels) : 0; }
-  double duration_s() const { return sample_rate > 0 ? static_cast<double>(frames()) / sample_rate : 0.0; }
+  std::size_t frames() const {
+    return channels > 0 ? samples.size() / static_cast<std::size_t>(channels) : 0;
+  }
+  double duration_s() const {
+    return sample_rate > 0 ? static_cast<double>(frames()) / sample_rate : 0.0;
+  }
 };
 
 // Mean of the channels, frame by frame.

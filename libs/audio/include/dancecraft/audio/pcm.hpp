@@ -20,7 +20,6 @@ int pcm_sample_bytes(PcmFormat format);
 
 // Appends one mono sample per frame (the mean of its channels) to `out`. Throws Error,
 // leaving `out` unchanged, unless channels is in 1..64 and `bytes` holds whole frames.
-void pcm_to_mono(std::string_view bytes, PcmFormat format, int channels,
-                 std::vector<float>& out);
+void pcm_to_mono(std::string_view bytes, PcmFormat format, int channels, std::vector<float>& out);
 
 }  // namespace dancecraft::audio

@@ -23,6 +23,7 @@ class TransitionNet final : public Inbetweener {
   void fill(motion::Motion& window, int past, int count) const override;
 
   struct Impl;
+
  private:
   explicit TransitionNet(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;

@@ -28,17 +28,17 @@
 namespace dancecraft::inbetween::detail {
 
 inline constexpr int kJoints = 22;
-inline constexpr int kNodes = 23;       // 22 joints + the root-position node
-inline constexpr int kNodeChannels = 7;  // 6D (or position + velocity) + known flag
+inline constexpr int kNodes = 23;          // 22 joints + the root-position node
+inline constexpr int kNodeChannels = 7;    // 6D (or position + velocity) + known flag
 inline constexpr int kTemporalFactor = 4;  // two stride-2 blocks
 
 struct NetConfig {
   bool use_transformer = true;
-  int c1 = 16;      // channels per node after encoder block 1 (12 nodes)
-  int c2 = 24;      // channels per node after encoder block 2 (6 nodes); d_model = 6 * c2
-  int layers = 3;   // transformer layers (or conv blocks in the ablation)
+  int c1 = 16;     // channels per node after encoder block 1 (12 nodes)
+  int c2 = 24;     // channels per node after encoder block 2 (6 nodes); d_model = 6 * c2
+  int layers = 3;  // transformer layers (or conv blocks in the ablation)
   int heads = 4;
-  int ff = 288;     // feed-forward width
+  int ff = 288;  // feed-forward width
   int d_model() const;
 
   std::map<std::string, std::string> to_metadata() const;
@@ -127,7 +127,7 @@ class TransitionModelImpl : public torch::nn::Module {
   NetConfig config;
   SkeletalConv enc1{nullptr}, enc2{nullptr}, dec1{nullptr}, dec2{nullptr};
   torch::nn::LayerNorm latent_norm{nullptr};  // on the pooled latent, before the middle
-  torch::nn::ModuleList blocks{nullptr};  // AttentionBlock, or ConvBlock for the ablation
+  torch::nn::ModuleList blocks{nullptr};      // AttentionBlock, or ConvBlock for the ablation
   torch::Tensor pool01, pool12, unpool10, unpool21;  // buffers
 };
 TORCH_MODULE(TransitionModel);
@@ -142,10 +142,10 @@ void fill_placeholders(motion::Motion& window, int past, int count);
 // A batch of windows of one length T that share (past, count).
 struct Batch {
   int past = 0, count = 0, frames = 0;  // frames = T (unpadded)
-  torch::Tensor input;       // [B, 23*7, Tpad]
-  torch::Tensor place_rot6;  // [B, T, 22, 6] placeholder 6D
-  torch::Tensor place_root;  // [B, T, 3]
-  torch::Tensor gap;         // [B, T] 1 on gap frames
+  torch::Tensor input;                  // [B, 23*7, Tpad]
+  torch::Tensor place_rot6;             // [B, T, 22, 6] placeholder 6D
+  torch::Tensor place_root;             // [B, T, 3]
+  torch::Tensor gap;                    // [B, T] 1 on gap frames
 };
 // `windows` hold placeholders in their gap already (fill_placeholders).
 Batch make_batch(const std::vector<const motion::Motion*>& windows, int past, int count);

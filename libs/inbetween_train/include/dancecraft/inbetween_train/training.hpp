@@ -16,23 +16,23 @@
 namespace dancecraft::inbetween {
 
 struct TrainProgress {
-  long step = 0;              // steps done
-  long max_steps = 0;         // 0 when the time limit rules
-  double elapsed_s = 0;       // training time so far, earlier runs of a resumed job included
-  double budget_s = 0;        // the time limit
-  double fraction = 0;        // of the schedule done, 0..1
-  float loss = 0;             // running mean of the training loss
-  float baseline_loss = 0;    // the same loss of the placeholders (Interpolation) on the same windows
+  long step = 0;            // steps done
+  long max_steps = 0;       // 0 when the time limit rules
+  double elapsed_s = 0;     // training time so far, earlier runs of a resumed job included
+  double budget_s = 0;      // the time limit
+  double fraction = 0;      // of the schedule done, 0..1
+  float loss = 0;           // running mean of the training loss
+  float baseline_loss = 0;  // the same loss of the placeholders (Interpolation) on the same windows
   float learning_rate = 0;
   bool checkpointed = false;  // a checkpoint was written after this step
 };
 
 struct TrainOptions {
   std::uint64_t seed = 1;
-  double minutes = 55;        // stop once this much training time has passed (resume included)
-  long max_steps = 0;         // > 0: stop after this many steps; the schedule then runs on steps
-  long pause_after_steps = 0; // > 0: end this run after so many steps of it (checkpoint kept,
-                              // schedule unchanged), for --resume to continue later
+  double minutes = 55;         // stop once this much training time has passed (resume included)
+  long max_steps = 0;          // > 0: stop after this many steps; the schedule then runs on steps
+  long pause_after_steps = 0;  // > 0: end this run after so many steps of it (checkpoint kept,
+                               // schedule unchanged), for --resume to continue later
   int threads = 1;
   int batch_size = 16;
   float learning_rate = 1e-3f;
@@ -43,8 +43,8 @@ struct TrainOptions {
   int c1 = 16, c2 = 24, layers = 3, heads = 4, ff = 288;
   std::filesystem::path checkpoint_dir;  // empty: no checkpoints
   double checkpoint_minutes = 5;
-  bool resume = false;                   // continue from checkpoint_dir if it holds one
-  std::filesystem::path output;          // final weights (safetensors); empty: none
+  bool resume = false;           // continue from checkpoint_dir if it holds one
+  std::filesystem::path output;  // final weights (safetensors); empty: none
   std::function<void(const TrainProgress&)> progress;  // after every step
 };
 

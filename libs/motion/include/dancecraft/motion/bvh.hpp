@@ -18,8 +18,8 @@ namespace dancecraft::motion {
 enum class PositionChannels { kAuto, kReplaceOffset, kAddToOffset };
 
 struct BvhImportOptions {
-  std::optional<float> fps;   // overrides the header's Frame Time (CMU salsa is 60, not 120)
-  float scale = 1.0f;         // multiplies every length (to bring a source to metres)
+  std::optional<float> fps;  // overrides the header's Frame Time (CMU salsa is 60, not 120)
+  float scale = 1.0f;        // multiplies every length (to bring a source to metres)
   PositionChannels positions = PositionChannels::kAuto;
   int max_frames = 10'000'000;
 };
@@ -28,7 +28,7 @@ struct BvhClip {
   Skeleton skeleton;
   Motion motion;
   std::vector<EulerOrder> rotation_orders;  // as each joint's CHANNELS listed them
-  float header_fps = 0.0f;                   // what Frame Time said
+  float header_fps = 0.0f;                  // what Frame Time said
 };
 
 // Parses BVH text. `source` names the input in errors ("file.bvh:12: ...").
@@ -40,8 +40,7 @@ struct BvhExportOptions {
   EulerOrder order = {2, 0, 1};  // ZXY, the most common order
   int precision = 6;             // digits after the point
 };
-std::string write_bvh(const Skeleton& skeleton, const Motion& motion,
-                      const BvhExportOptions& = {});
+std::string write_bvh(const Skeleton& skeleton, const Motion& motion, const BvhExportOptions& = {});
 void export_bvh(const std::filesystem::path& path, const Skeleton& skeleton, const Motion& motion,
                 const BvhExportOptions& = {});
 

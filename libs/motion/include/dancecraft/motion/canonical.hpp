@@ -10,11 +10,28 @@
 namespace dancecraft::motion::canonical {
 
 enum Joint : int {
-  kHips, kSpine, kChest, kUpperChest, kNeck, kHead,
-  kLeftShoulder, kLeftUpperArm, kLeftLowerArm, kLeftHand,
-  kRightShoulder, kRightUpperArm, kRightLowerArm, kRightHand,
-  kLeftUpperLeg, kLeftLowerLeg, kLeftFoot, kLeftToes,
-  kRightUpperLeg, kRightLowerLeg, kRightFoot, kRightToes,
+  kHips,
+  kSpine,
+  kChest,
+  kUpperChest,
+  kNeck,
+  kHead,
+  kLeftShoulder,
+  kLeftUpperArm,
+  kLeftLowerArm,
+  kLeftHand,
+  kRightShoulder,
+  kRightUpperArm,
+  kRightLowerArm,
+  kRightHand,
+  kLeftUpperLeg,
+  kLeftLowerLeg,
+  kLeftFoot,
+  kLeftToes,
+  kRightUpperLeg,
+  kRightLowerLeg,
+  kRightFoot,
+  kRightToes,
   kJointCount
 };
 enum Site : int { kHeadTop, kLeftHandTip, kRightHandTip, kLeftToesTip, kRightToesTip, kSiteCount };

@@ -17,9 +17,9 @@ struct FootContacts {
 };
 
 struct ContactOptions {
-  float height_m = 0.04f;          // toes within this of the clip's floor
+  float height_m = 0.04f;            // toes within this of the clip's floor
   float speed_m_per_frame = 0.015f;  // and moving less than this (0.45 m/s at 30 fps)
-  int min_frames = 3;              // shorter runs are footsteps in passing, not plants
+  int min_frames = 3;                // shorter runs are footsteps in passing, not plants
 };
 FootContacts detect_contacts(const PoseTargets& targets, const ContactOptions& options = {});
 
@@ -39,6 +39,7 @@ struct FootGoal {
 // the frames around it put the feet): per frame, each leg reaches for its goal with two-bone
 // IK, the foot keeping its world orientation and the knee its hinge axis (so a goal where
 // the foot already is changes nothing). One goal per frame and foot.
-void pin_feet(const Skeleton& skeleton, Motion& motion, std::span<const FootGoal> left, std::span<const FootGoal> right);
+void pin_feet(const Skeleton& skeleton, Motion& motion, std::span<const FootGoal> left,
+              std::span<const FootGoal> right);
 
 }  // namespace dancecraft::motion

@@ -16,22 +16,22 @@ enum class ClipKind : std::uint8_t { kDance = 0, kTransitionCorpus = 1, kIdle = 
 std::string_view clip_kind_name(ClipKind kind);
 
 struct ClipInfo {
-  std::string name;       // unique in the library, e.g. "cmu/60_01"
-  std::string source;     // dataset: "cmu-salsa", "bandai-2", "dance-with-melody", "user", ...
+  std::string name;    // unique in the library, e.g. "cmu/60_01"
+  std::string source;  // dataset: "cmu-salsa", "bandai-2", "dance-with-melody", "user", ...
   std::string licence;
-  std::string style;      // dance style ("salsa", "waltz") or the source's style label
-  std::string content;    // what is done ("dance", "walk", "bow"), where the source says
-  std::string music;      // paired audio file (relative to the data folder or absolute), or ""
-  std::string original;   // the file it came from (relative to the data folder)
-  std::string partner;    // the other dancer's clip for partnered dances, or ""
+  std::string style;     // dance style ("salsa", "waltz") or the source's style label
+  std::string content;   // what is done ("dance", "walk", "bow"), where the source says
+  std::string music;     // paired audio file (relative to the data folder or absolute), or ""
+  std::string original;  // the file it came from (relative to the data folder)
+  std::string partner;   // the other dancer's clip for partnered dances, or ""
   ClipKind kind = ClipKind::kDance;
   bool robot_derived = false;
   // Retarget quality, measured at import (negative: not measured).
   float bone_direction_error_deg = -1;
-  float source_skate_cm = -1;  // foot sliding per contact frame, source at 30 fps
+  float source_skate_cm = -1;    // foot sliding per contact frame, source at 30 fps
   float skate_unlocked_cm = -1;  // the same on the canonical skeleton, before foot locking
   float skate_cm = -1;           // ... and after (what the library stores)
-  float fit_error_cm = -1;     // position sources: mean joint-position error of the fit
+  float fit_error_cm = -1;       // position sources: mean joint-position error of the fit
 };
 
 struct LibraryClip {

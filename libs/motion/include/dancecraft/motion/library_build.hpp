@@ -54,6 +54,7 @@ struct AddOptions {
   std::optional<std::string> name;
   std::string licence = "user-supplied";
 };
-std::vector<LibraryClip> import_user_file(const std::filesystem::path& path, const AddOptions& options);
+std::vector<LibraryClip> import_user_file(const std::filesystem::path& path,
+                                          const AddOptions& options);
 
 }  // namespace dancecraft::motion

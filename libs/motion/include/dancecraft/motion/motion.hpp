@@ -13,8 +13,8 @@ struct Motion {
   float fps = 30.0f;
   int num_frames = 0;
   int num_joints = 0;
-  std::vector<Quat> rotations;          // local rotation of each joint, frames x joints
-  std::vector<Vec3> root_translation;   // local translation of joint 0, one per frame
+  std::vector<Quat> rotations;         // local rotation of each joint, frames x joints
+  std::vector<Vec3> root_translation;  // local translation of joint 0, one per frame
   // Optional per-joint local translations (frames x joints), for sources whose every joint
   // has position channels (Bandai). Empty: joints other than the root use rest offsets.
   std::vector<Vec3> joint_translation;

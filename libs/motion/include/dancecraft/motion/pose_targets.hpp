@@ -30,7 +30,9 @@ struct PoseTargets {
   std::vector<Vec3> twist;
   std::array<bool, kTwistCount> twist_measured{};
 
-  bool has_twist(int b) const { return !twist.empty() && twist_measured[static_cast<std::size_t>(b)]; }
+  bool has_twist(int b) const {
+    return !twist.empty() && twist_measured[static_cast<std::size_t>(b)];
+  }
   Vec3& twist_at(int f, int b) { return twist[static_cast<std::size_t>(f) * kTwistCount + b]; }
   const Vec3& twist_at(int f, int b) const {
     return twist[static_cast<std::size_t>(f) * kTwistCount + b];

@@ -36,8 +36,8 @@ double joint_position_error_m(const PoseTargets& targets, const Skeleton& skelet
 
 // Mean angle (degrees) per twist bone between the fitted bone's roll and the source's, both
 // taken across the fitted bone; -1 for a bone the targets carry no twist for.
-std::array<double, kTwistCount> twist_error_deg(const PoseTargets& targets, const Skeleton& skeleton,
-                                                const Motion& motion);
+std::array<double, kTwistCount> twist_error_deg(const PoseTargets& targets,
+                                                const Skeleton& skeleton, const Motion& motion);
 
 // Foot sliding: for each foot (toes joint), frames where it is within `contact_height_m` of
 // the clip's floor are contacts; the horizontal distance it moves between two successive

@@ -18,9 +18,9 @@ struct Site {
 
 struct Skeleton {
   std::vector<std::string> names;
-  std::vector<int> parents;           // -1 for the root
-  std::vector<Vec3> offsets;          // rest translation of each joint in its parent
-  std::vector<Quat> rest_rotations;   // rest local rotation (identity for BVH rigs)
+  std::vector<int> parents;          // -1 for the root
+  std::vector<Vec3> offsets;         // rest translation of each joint in its parent
+  std::vector<Quat> rest_rotations;  // rest local rotation (identity for BVH rigs)
   std::vector<Site> sites;
 
   int size() const { return static_cast<int>(names.size()); }

@@ -17,7 +17,7 @@ struct AnalysisPlotOptions {
 // `mono` at `rate` is the analysed audio (for the waveform panel). Writes a PNG; throws Error
 // naming `out` if it cannot be written.
 void render_analysis_plot(std::span<const float> mono, double rate,
-                          std::span<const analysis::Descriptor> hops, const AnalysisPlotOptions& options,
-                          const std::filesystem::path& out);
+                          std::span<const analysis::Descriptor> hops,
+                          const AnalysisPlotOptions& options, const std::filesystem::path& out);
 
 }  // namespace dancecraft::preview

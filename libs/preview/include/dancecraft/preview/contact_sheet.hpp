@@ -25,13 +25,13 @@
 namespace dancecraft::preview {
 
 struct ContactSheetOptions {
-  int columns = 6;         // cells per row (fewer when there are fewer frames)
-  int cell_px = 220;       // each cell is cell_px x cell_px pixels
-  int first_frame = 0;     // first frame considered
-  int last_frame = -1;     // last frame considered, inclusive; -1 means the clip's last frame
-  int count = 12;          // number of evenly spaced frames from first to last, both included
-  int stride = 0;          // > 0: every stride-th frame from first_frame instead of `count`
-  std::string title;       // printed in the header band with the view legend
+  int columns = 6;              // cells per row (fewer when there are fewer frames)
+  int cell_px = 220;            // each cell is cell_px x cell_px pixels
+  int first_frame = 0;          // first frame considered
+  int last_frame = -1;          // last frame considered, inclusive; -1 means the clip's last frame
+  int count = 12;               // number of evenly spaced frames from first to last, both included
+  int stride = 0;               // > 0: every stride-th frame from first_frame instead of `count`
+  std::string title;            // printed in the header band with the view legend
   bool front_and_side = false;  // add a second set of rows showing the same frames from the side
 };
 

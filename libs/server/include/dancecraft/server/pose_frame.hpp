@@ -45,6 +45,7 @@ struct PoseFrame {
 void encode_pose_frame(const PoseFrame& frame, std::span<std::byte, kPoseFrameBytes> out);
 // Reads a frame; throws Error naming `source` for a wrong size, magic, version, joint or face
 // count, an out-of-range enum, or a non-finite number.
-PoseFrame decode_pose_frame(std::span<const std::byte> bytes, std::string_view source = "pose frame");
+PoseFrame decode_pose_frame(std::span<const std::byte> bytes,
+                            std::string_view source = "pose frame");
 
 }  // namespace dancecraft::server

@@ -46,14 +46,14 @@ struct StageStatus {
   std::uint32_t frames = 0;
   double time_s = 0;
   synth::Activity activity = synth::Activity::kIdle;
-  std::string clip;   // the library clip shown ("" during a transition)
-  std::string style;  // its style
+  std::string clip;            // the library clip shown ("" during a transition)
+  std::string style;           // its style
   analysis::Descriptor music;  // the last hop's descriptor
   double input_rate = 0;
   std::uint64_t samples_in = 0, samples_dropped = 0;
   std::size_t transitions = 0;
   int late_switches = 0;  // transitions whose worker was late (synth::Synthesizer::late_switches)
-  std::string routine;  // the routine playing or being entered, or ""
+  std::string routine;    // the routine playing or being entered, or ""
 };
 
 class Stage {
@@ -61,7 +61,8 @@ class Stage {
   // `library` and `segments` must outlive the stage.
   Stage(const motion::Library& library, const std::vector<synth::Segment>& segments,
         std::shared_ptr<const inbetween::TransitionGenerator> transitions,
-        std::shared_ptr<const analysis::AnalyzerModels> models, double input_rate, StageOptions options = {});
+        std::shared_ptr<const analysis::AnalyzerModels> models, double input_rate,
+        StageOptions options = {});
 
   // Mono samples in [-1, 1] at the current input rate (thread-safe).
   void push_audio(std::span<const float> mono);

@@ -10,7 +10,8 @@ namespace dancecraft::synth {
 inline constexpr double kBeatAlignSigmaSeconds = 3.0 / 60.0;
 
 // Beat times in seconds, each list in any order. 0 when either list is empty.
-double beat_align_score(std::span<const double> music_beats_s, std::span<const double> motion_beats_s,
+double beat_align_score(std::span<const double> music_beats_s,
+                        std::span<const double> motion_beats_s,
                         double sigma_s = kBeatAlignSigmaSeconds);
 
 }  // namespace dancecraft::synth

@@ -21,8 +21,8 @@ using FaceWeights = std::array<float, kExpressionCount>;
 // ARKit blend shapes driven by the VRM presets.
 inline constexpr std::array<std::string_view, 13> kArkitNames = {
     "mouthSmileLeft", "mouthSmileRight", "cheekSquintLeft", "cheekSquintRight", "browDownLeft",
-    "browDownRight", "mouthFrownLeft", "mouthFrownRight", "browInnerUp", "eyeWideLeft",
-    "eyeWideRight", "eyeBlinkLeft", "eyeBlinkRight"};
+    "browDownRight",  "mouthFrownLeft",  "mouthFrownRight", "browInnerUp",      "eyeWideLeft",
+    "eyeWideRight",   "eyeBlinkLeft",    "eyeBlinkRight"};
 std::array<float, kArkitNames.size()> to_arkit(const FaceWeights& w);
 
 struct FaceOptions {

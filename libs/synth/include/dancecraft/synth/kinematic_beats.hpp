@@ -32,8 +32,8 @@ std::vector<int> local_minima(std::span<const float> x);
 std::vector<int> kinematic_beats(const motion::Motion& m);
 
 struct MotionTempo {
-  float bpm = 0;         // 0: no periodicity found
-  float strength = 0;    // normalised autocorrelation at the period, in [-1, 1]
+  float bpm = 0;       // 0: no periodicity found
+  float strength = 0;  // normalised autocorrelation at the period, in [-1, 1]
 };
 
 // The tempo of a speed curve: among the peaks of its normalised autocorrelation at periods

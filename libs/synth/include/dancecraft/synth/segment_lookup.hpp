@@ -59,15 +59,16 @@ class SegmentLookup {
   // matching kind.
   std::vector<int> candidates(const analysis::Descriptor& d) const;
   // One candidate, weighted by how well its style suits the heard genres and, when
-  // `play_counts` (one per segment) is given, by 1 / (1 + times played)^repeat_penalty: the dancer prefers
-  // what it has not shown yet, which spreads it over the whole library. -1 if none.
-  // When `unseen` (one per segment: the fraction of its frames not shown yet) is given, the
-  // weight is also multiplied by novelty_floor + unseen, so a segment holding frames nothing
-  // else shows (a clip's first and last seconds) wins over ones whose frames all played.
-  // When `affinity` (one per segment) is given, the weight is also multiplied by it (the
-  // synthesizer's preference for idle segments that start in the pose it is in).
-  int pick(const analysis::Descriptor& d, std::mt19937_64& rng, std::span<const int> play_counts = {},
-           std::span<const float> unseen = {}, std::span<const float> affinity = {}) const;
+  // `play_counts` (one per segment) is given, by 1 / (1 + times played)^repeat_penalty: the dancer
+  // prefers what it has not shown yet, which spreads it over the whole library. -1 if none. When
+  // `unseen` (one per segment: the fraction of its frames not shown yet) is given, the weight is
+  // also multiplied by novelty_floor + unseen, so a segment holding frames nothing else shows (a
+  // clip's first and last seconds) wins over ones whose frames all played. When `affinity` (one per
+  // segment) is given, the weight is also multiplied by it (the synthesizer's preference for idle
+  // segments that start in the pose it is in).
+  int pick(const analysis::Descriptor& d, std::mt19937_64& rng,
+           std::span<const int> play_counts = {}, std::span<const float> unseen = {},
+           std::span<const float> affinity = {}) const;
   // Working memory of a pick. Kept from one pick to the next (pick_scratch() sizes it for this
   // index), a pick allocates nothing: the synthesizer picks on the frame clock's thread.
   struct PickScratch {
@@ -98,18 +99,19 @@ class SegmentLookup {
   // style_weight() for each of styles_, for one descriptor, into `weight`.
   void style_weights(const analysis::Descriptor& d, std::vector<float>& weight) const;
   // candidates(), into `out` (`kept`: working memory).
-  void candidates(const analysis::Descriptor& d, std::vector<int>& out, std::vector<int>& kept) const;
+  void candidates(const analysis::Descriptor& d, std::vector<int>& out,
+                  std::vector<int>& kept) const;
 
   const std::vector<Segment>* segments_;
   LookupOptions options_;
   std::vector<float> dance_energies_;  // sorted
   // Fixed per segment, worked out once: a pick runs on the frame clock's thread, where the
   // binary search per segment and the style comparisons cost it 0.15 ms (bench_synth_cost).
-  std::vector<int> idle_, dance_;             // idle segments; dance segments that are not idle
-  std::vector<float> rank_;                   // energy_rank() of each segment
-  std::vector<std::string_view> styles_;      // the distinct styles
+  std::vector<int> idle_, dance_;                // idle segments; dance segments that are not idle
+  std::vector<float> rank_;                      // energy_rank() of each segment
+  std::vector<std::string_view> styles_;         // the distinct styles
   bool has_triple_ = false, has_duple_ = false;  // dance segments of 3 / of 4 beats to the bar
-  std::vector<std::uint16_t> style_of_;       // each segment's index in styles_
+  std::vector<std::uint16_t> style_of_;          // each segment's index in styles_
 };
 
 }  // namespace dancecraft::synth

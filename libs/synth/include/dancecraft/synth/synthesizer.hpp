@@ -128,7 +128,16 @@ struct SynthOptions {
 // at once; the others wait for a beat. kRoutine enters a routine (TransitionEvent::routine
 // names it); kRoutineEnd and kRoutineLost leave one.
 enum class SwitchReason : std::uint8_t {
-  kMusicStarted, kSilence, kCut, kTempo, kMeter, kRandom, kSegmentEnd, kRoutine, kRoutineEnd, kRoutineLost
+  kMusicStarted,
+  kSilence,
+  kCut,
+  kTempo,
+  kMeter,
+  kRandom,
+  kSegmentEnd,
+  kRoutine,
+  kRoutineEnd,
+  kRoutineLost
 };
 // "music started", "silence", "cut", "tempo", "meter", "random", "segment end", "routine",
 // "routine end", "routine lost" (the report's words; reason_text() adds a routine's name).
@@ -138,10 +147,10 @@ std::string_view to_string(SwitchReason r);
 struct TransitionEvent {
   std::int64_t frame = 0;  // output frame of the transition's first frame
   int from_segment = -1;
-  int to_segment = -1;     // segments.size() into a routine
+  int to_segment = -1;  // segments.size() into a routine
   SwitchReason reason = SwitchReason::kSegmentEnd;
-  bool learned = false;    // through the network (else its SLERP fallback)
-  std::string routine;     // kRoutine: the routine's name (BoundRoutine::name); else empty
+  bool learned = false;  // through the network (else its SLERP fallback)
+  std::string routine;   // kRoutine: the routine's name (BoundRoutine::name); else empty
 };
 // The reason as the reports print it: to_string(reason), but "routine:NAME" into a routine.
 std::string reason_text(const TransitionEvent& e);
@@ -223,19 +232,19 @@ class Synthesizer {
   std::mt19937_64 rng_;
   FaceAnimator face_;
 
-  PresenceGate gate_;            // the analyzer's music type, with hysteresis
-  analysis::Descriptor music_;   // the latest descriptor, as the gate passed it
+  PresenceGate gate_;           // the analyzer's music type, with hysteresis
+  analysis::Descriptor music_;  // the latest descriptor, as the gate passed it
   bool heard_music_ = false;
-  float segment_tempo_ = 0;      // the music tempo the playing segment was chosen for
-  double last_cut_s_ = -1;       // stream time of the latest Descriptor::cut, or -1
-  double cut_heard_s_ = -1;      // stream time of a Descriptor::cut not yet answered, or -1
+  float segment_tempo_ = 0;  // the music tempo the playing segment was chosen for
+  double last_cut_s_ = -1;   // stream time of the latest Descriptor::cut, or -1
+  double cut_heard_s_ = -1;  // stream time of a Descriptor::cut not yet answered, or -1
   static constexpr double kCutPatience_s = 2.0;
 
   Activity activity_ = Activity::kIdle;
   int segment_ = -1;
-  double position_ = 0;          // frame within the segment (fractional: time-warp)
+  double position_ = 0;  // frame within the segment (fractional: time-warp)
   float rate_ = 1.0f;
-  double segment_seconds_ = 0;   // time spent in the current segment
+  double segment_seconds_ = 0;  // time spent in the current segment
   // Placement of the segment in the world: world = yaw * (clip - anchor) + offset.
   Quat yaw_ = Quat::Identity();
   Vec3 anchor_ = Vec3::Zero();
@@ -265,29 +274,29 @@ class Synthesizer {
     std::size_t head_ = 0, size_ = 0;
   };
   PoseHistory history_;
-  std::unique_ptr<Planned> planned_;  // a transition being computed
+  std::unique_ptr<Planned> planned_;     // a transition being computed
   std::unique_ptr<Planned> spare_plan_;  // the last one, kept for the next (no allocation a plan)
-  SegmentLookup::PickScratch pick_scratch_;  // pick()'s working memory
+  SegmentLookup::PickScratch pick_scratch_;             // pick()'s working memory
   std::vector<std::future<motion::Motion>> abandoned_;  // cancelled ones, still computing
-  std::shared_ptr<TransitionWorker> worker_;  // computes them (transition_worker.hpp)
+  std::shared_ptr<TransitionWorker> worker_;            // computes them (transition_worker.hpp)
   int late_switches_ = 0;
   int plans_made_ = 0;
   std::int64_t late_frames_ = 0;
-  std::vector<Pose> gap_;        // transition frames being played
+  std::vector<Pose> gap_;  // transition frames being played
   std::size_t gap_index_ = 0;
   bool gap_interrupted_ = false;  // the transition showing cut another one short
   int gap_target_ = -1;
   std::int64_t frame_ = 0;
   bool segment_ending_ = false;
-  bool gap_ended_ = false;  // a transition just finished: check the music again
+  bool gap_ended_ = false;        // a transition just finished: check the music again
   std::vector<int> play_counts_;  // picks per segment: the lookup prefers fresh ones
   // Frames of each clip shown so far, and per segment the fraction of its frames not yet
   // shown (updated as a frame first shows: a handful of segments overlap any frame).
   std::vector<std::vector<char>> shown_;
   std::vector<std::vector<int>> clip_segments_;  // segment indices of each clip
   std::vector<float> unseen_;
-  std::vector<float> affinity_;  // pick(): idle_pose_sigma's weight per segment (1: not idle)
-  std::vector<int> idle_ids_;    // the idle segments
+  std::vector<float> affinity_;       // pick(): idle_pose_sigma's weight per segment (1: not idle)
+  std::vector<int> idle_ids_;         // the idle segments
   std::vector<float> idle_first_;     // their first frames' local rotations (constructor)
   std::vector<float> idle_distance_;  // pick(): summed angle to each, per idle segment
   void mark_shown(int clip, int frame);
@@ -299,9 +308,9 @@ class Synthesizer {
 
   std::vector<BoundRoutine> routines_;
   std::optional<analysis::SongMatch> song_;  // the locator's last answer
-  double song_seen_s_ = -1e9;  // frame time the routine's song was last located
-  Segment routine_segment_;    // the routine's clip, from the frame it was entered at
-  int routine_ = -1;           // the routine routine_segment_ belongs to
+  double song_seen_s_ = -1e9;                // frame time the routine's song was last located
+  Segment routine_segment_;                  // the routine's clip, from the frame it was entered at
+  int routine_ = -1;                         // the routine routine_segment_ belongs to
 };
 
 // Writes a pose into frame f of a canonical motion (rotations and root).
@@ -315,8 +324,8 @@ motion::Motion to_motion(std::span<const Pose> poses);
 // `songs` (empty, or one per hop): the song locator's answer at each hop, handed to
 // set_song_position() before that hop's update(). `faces`, when given, gets each frame's
 // expression weights (the face channel), one per frame.
-motion::Motion dance_offline(Synthesizer& dancer, std::span<const analysis::Descriptor> hops, int frames,
-                             const std::function<void(int)>& after_frame = {},
+motion::Motion dance_offline(Synthesizer& dancer, std::span<const analysis::Descriptor> hops,
+                             int frames, const std::function<void(int)>& after_frame = {},
                              std::span<const std::optional<analysis::SongMatch>> songs = {},
                              std::vector<FaceWeights>* faces = nullptr);
 

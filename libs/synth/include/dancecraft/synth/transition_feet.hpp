@@ -12,15 +12,16 @@
 namespace dancecraft::synth {
 
 struct TransitionFeetOptions {
-  float height_m = 0.03f;          // toes within this of the floor around the transition: on it
-  float planted_speed_m = 0.015f;  // past's last / target's first frame: planted below this per frame
-  int blend_frames = 4;            // a pin fades in and out over this many frames
-  float same_pin_m = 0.05f;        // a foot planted through the whole gap may drift this far
+  float height_m = 0.03f;  // toes within this of the floor around the transition: on it
+  float planted_speed_m =
+      0.015f;                // past's last / target's first frame: planted below this per frame
+  int blend_frames = 4;      // a pin fades in and out over this many frames
+  float same_pin_m = 0.05f;  // a foot planted through the whole gap may drift this far
 };
 
 // `past` and `target` on the canonical skeleton (at least 2 frames each); `gap` is changed in
 // place. Throws Error for other skeletons or sizes.
-void plant_transition_feet(const motion::Motion& past, motion::Motion& gap, const motion::Motion& target,
-                           const TransitionFeetOptions& options = {});
+void plant_transition_feet(const motion::Motion& past, motion::Motion& gap,
+                           const motion::Motion& target, const TransitionFeetOptions& options = {});
 
 }  // namespace dancecraft::synth
