@@ -60,8 +60,8 @@ struct AnalyzerOptions {
   BassOnsetOptions bass_onsets;
   // Descriptor::cut: the song-cut evidence (docs/analysis.md "Song cuts") must reach this on
   // cut_hops hops in a row (1 to 4). A higher threshold trades cuts found within 1 s for fewer
-  // false ones (bench_song_cut's evidence rows, training split: 76.9 % within 1 s at 3.3 rises a
-  // minute inside steady songs for 1, 67.5 % at 2.9 for 1.5, 58.5 % at 2.5 for 2).
+  // false ones (bench_song_cut's evidence rows on the training split; the trade-off's figures
+  // are in docs/analysis.md "Song cuts").
   float cut_threshold = 1.0f;
   int cut_hops = 2;
 };

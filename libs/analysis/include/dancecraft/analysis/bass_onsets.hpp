@@ -9,7 +9,7 @@
 // bin b + 3 of 15.64 Hz), so bands 0-5 span 47-125 Hz (kick) and bands 6-15 141-281 Hz (bass).
 // Each sum is divided by its own causal peak (decaying over decay_s, so only the last seconds
 // set the scale), weighted, and added to the beat activation the tracker combs. Chosen on the
-// corpus' training split with bench_tempo_tune (docs/analysis.md): ACC1 77.6 -> 79.7 %.
+// corpus' training split with bench_tempo_tune (the gain it gave: docs/CHANGES.md, 2026-12-18).
 //
 // The boost is gated by BeatNet: it is added only while BeatNet's beat activation has itself
 // passed `gate` recently. That peak decays like the others, so after a beat of height h the

@@ -79,8 +79,8 @@ struct Descriptor {
   // like the newest patch, and whether the beats left the tracked grid): true on the hop it has
   // stayed at AnalyzerOptions::cut_threshold for two hops, while music plays, without silence
   // in the newest 0.3 s (a stop is not a cut), at most once in 3 s. It still fires at some
-  // section changes inside songs (about 2 a minute on the corpus' steady grooves and songs), so a
-  // consumer should treat it as "the music changed", not as a new song. Without YAMNet: -1 and
+  // section changes inside songs (how often: docs/analysis.md "Song cuts"), so a consumer
+  // should treat it as "the music changed", not as a new song. Without YAMNet: -1 and
   // false; otherwise -1 for the first 13 hops.
   float cut_score = -1;
   bool cut = false;

@@ -93,18 +93,16 @@ struct LocatorOptions {
   // A first answer sooner: from first_window_s of input on, a window shorter than
   // min_window_s is matched too, against a threshold that rises linearly from
   // first_max_bit_error_rate there to max_bit_error_rate at min_window_s. Fewer items let
-  // unrelated audio read lower: in bench_routines, windows of exactly 4 s of songs and
-  // noises not among the references read 0.108 at best (0.169 at 5 s), the right song 0.043
-  // (median). Measured against 8 references: more of them give unrelated audio more chances
-  // to read low. first_window_s >= min_window_s turns it off.
+  // unrelated audio read lower. Both thresholds sit between what the right song and unrelated
+  // audio read in bench_routines (docs/synth.md; the 4 s figures in docs/CHANGES.md,
+  // 2026-12-23), set against 8 references: more of them give unrelated audio more chances to
+  // read low. first_window_s >= min_window_s turns it off.
   double first_window_s = 4.0;
   float first_max_bit_error_rate = 0.07f;
   // A full match at most this often; between matches locate() returns the last one.
   double match_every_s = 0.3;
-  // Matches worse than this are none. bench_routines, 12 s excerpts of the 17 songs with
-  // white noise 10 dB below the music: the right song's best offset reads 0.04 (median) to
-  // 0.12 (worst); songs and noises not among the references never read below 0.18 over the
-  // full 8 s window (0.169 over exactly 5 s).
+  // Matches worse than this are none: it lies between the worst right match of bench_routines'
+  // noisy excerpts and the best unrelated audio (docs/synth.md).
   float max_bit_error_rate = 0.15f;
   // A window quieter than this RMS is never matched: the fingerprint of silence is a
   // constant word that would align with any silent stretch of a reference.
@@ -120,13 +118,12 @@ struct LocatorOptions {
   // last one (another song, a seek): the best offset must beat every other offset of its
   // track more than ambiguity_separation_s away by this margin. A passage the song
   // repeats reads alike at each repeat, and the window alone cannot say which one plays: no
-  // answer until the window reaches audio that tells them apart. bench_routines (12 s
-  // excerpts): no hop at a wrong repeat (52 of the salsa's without the rule), and 68 of 69
-  // excerpts found. 0 turns it off.
+  // answer until the window reaches audio that tells them apart (bench_routines' wrong-repeat
+  // hops with and without the rule: docs/synth.md, docs/CHANGES.md). 0 turns it off.
   float ambiguity_margin = 0.03f;
   double ambiguity_separation_s = 1.0;
   // Repeats sit at arbitrary fractions of an item from the query's grid, and half an item
-  // off reads about 0.05 worse than aligned. So the check reads every place at its best of
+  // off reads markedly worse than aligned. So the check reads every place at its best of
   // this many phases of the grid (phases - 1 more chromaprint passes, only when it runs).
   int ambiguity_phases = 4;
 };

@@ -15,8 +15,9 @@
 //
 // Why four views: BeatNet's downbeat output is trained mostly on 4/4 and, on many waltzes,
 // peaks about equally on every beat; the accompaniment still says where the bar starts (the
-// bass note or kick on one, the chords on two and three). On the training split, the downbeat
-// alone read 21 of 37 triple-time clips; bench_tempo_tune --meter-items gives the figures.
+// bass note or kick on one, the chords on two and three). The downbeat alone misses many of the
+// training split's triple-time clips; bench_tempo_tune --meter-items gives the figures
+// (docs/analysis.md).
 #include <array>
 #include <cstddef>
 #include <cstdint>
