@@ -106,7 +106,8 @@ class SegmentLookup {
   LookupOptions options_;
   std::vector<float> dance_energies_;  // sorted
   // Fixed per segment, worked out once: a pick runs on the frame clock's thread, where the
-  // binary search per segment and the style comparisons cost it 0.15 ms (bench_synth_cost).
+  // binary search per segment and the style comparisons were most of the planning call's cost
+  // (bench_synth_cost; docs/CHANGES.md, 2026-12-22).
   std::vector<int> idle_, dance_;                // idle segments; dance segments that are not idle
   std::vector<float> rank_;                      // energy_rank() of each segment
   std::vector<std::string_view> styles_;         // the distinct styles

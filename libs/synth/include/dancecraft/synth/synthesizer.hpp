@@ -61,17 +61,16 @@ struct SynthOptions {
   // jumps at once, without waiting for a beat, once the playing segment has shown
   // min_cut_segment_s. A false cut costs one extra jump, and random jumps come every few
   // seconds anyway. 0: even right after a jump (a section change just before a song cut then
-  // does not hold up the answer to the cut; bench_reaction, "cuts in songs": 95 % of the
-  // flags answered at the lead against 66 % with 1 s, and 24 % of jumps within 1 s of the
-  // previous one against 12 %).
+  // does not hold up the answer to the cut), at the price of more jumps close together
+  // (bench_reaction, "cuts in songs": docs/CHANGES.md, 2026-12-22).
   bool react_to_cuts = true;
   float min_cut_segment_s = 0.0f;
   // A cut also leaves a jump picked for the old music (random, segment end, tempo) that is
   // planned or already showing, and answers at the lead from where that jump was.
   bool cut_interrupts_jumps = true;
-  // Frames between deciding a transition and its first frame: the worker's head start. One
-  // transition takes 3 ms (bench_transition_cost), so 100 ms is ample; a late worker delays
-  // the switch (live), never the frame clock.
+  // Frames between deciding a transition and its first frame: the worker's head start. 3
+  // frames (0.1 s) are ample for one transition (its cost: bench_transition_cost,
+  // docs/inbetween.md); a late worker delays the switch (live), never the frame clock.
   int lead_frames = 3;
   // Offline (files, tests): at the switch frame, wait for the worker, so a seed repeats a run
   // exactly. Live: false, and a late worker delays the switch instead of the frame clock.
@@ -103,18 +102,17 @@ struct SynthOptions {
   // angle (radians, the small-angle chord measure) between the joints below the hips of the
   // pose shown and of the segment's first frame: a
   // transition between two standing poses that differ much is a gesture, not idling.
-  // 0: any idle segment alike. bench_seams (idle, 10 min): with 0.1, idle-to-idle transitions
-  // move 0.98x as fast as the idle segments, against 2.45x with 0; 109 distinct segments in
-  // 110 transitions (116 in 116 with 0).
+  // 0: any idle segment alike. Without it, idle-to-idle transitions move much faster than the
+  // idle segments they join (bench_seams, idle: docs/synth.md "Seams and feet").
   float idle_pose_sigma = 0.1f;
   // Routines: one plays on by its own clock this long after the song is lost (a noisy
   // stretch the locator cannot place), then the dancer leaves it.
   double routine_grace_s = 1.5;
   // ... except within routine_cut_window_s after a Descriptor::cut: then the song most likely
   // changed, and the grace is routine_cut_grace_s, one missed locator answer (hops come every
-  // 0.3 s), not two more. The locator's 8 s window goes on placing the old song for about
-  // 2.5 s after a switch; a cut inside the song, such as a new section, does not lose it,
-  // unless the locator also misses it twice running.
+  // 0.3 s), not two more. The locator's 8 s window goes on placing the old song for seconds
+  // after a switch (docs/synth.md); a cut inside the song, such as a new section, does not
+  // lose it, unless the locator also misses it twice running.
   double routine_cut_window_s = 4.0;
   double routine_cut_grace_s = 0.5;
   // The routine's rate follows the song position within this (drift and locator jitter).

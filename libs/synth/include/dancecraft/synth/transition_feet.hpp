@@ -1,7 +1,7 @@
 #pragma once
 // Planted feet through a transition. The transition network was trained without a contact
-// term, and its in-between lets a foot on the floor slide (bench_seams: skating near seams
-// about 9x the mocap's). This pins each foot that is on the floor during the gap: where the
+// term, and its in-between lets a foot on the floor slide (bench_seams, docs/synth.md "Seams
+// and feet"). This pins each foot that is on the floor during the gap: where the
 // past left it, when it was planted there as the gap began; where the target needs it, when
 // it is planted there as the gap ends; and where it first touches down otherwise. The legs
 // reach their pins with two-bone IK (motion/foot_lock.hpp), the feet keeping their world

@@ -1,7 +1,8 @@
 #pragma once
 // One long-lived thread that computes the synthesizer's transitions in the order they are
-// asked for. Starting a thread for each one (std::async) cost the frame that planned it up to
-// 0.1 ms; handing a job to a waiting thread costs a lock and a wake-up.
+// asked for. Starting a thread for each one (std::async) cost the frame that planned it far
+// more (docs/CHANGES.md, 2026-12-22); handing a job to a waiting thread costs a lock and a
+// wake-up.
 #include <condition_variable>
 #include <functional>
 #include <future>
