@@ -3,8 +3,8 @@
 // size); the frame clock takes one pose frame every 1/30 s. analyse() drains the audio that
 // came since and runs the analyzer; the next frame hands its descriptors to the dancer. Alone,
 // a stage analyses inside next_frame(); the server instead runs analyse() on its analysis
-// workers (set_inline_analysis(false)), so fifty kiosks' 3 ms hops falling due in the same
-// frame never hold up the frame clock.
+// workers (set_inline_analysis(false)), so the hops of fifty kiosks falling due in the same
+// frame never hold up the frame clock (a hop's cost: docs/analysis.md "Cost").
 //
 // A kiosk session is one stage; a gathering is one stage whose frames many viewers receive.
 #include <atomic>
@@ -37,7 +37,8 @@ struct StageOptions {
   // The dance so far, for export: the last this many frames are kept (10 min at 30 fps).
   std::size_t record_frames = 18000;
   // Authored routines (synth/routine.hpp), their clips in the library: the stage then runs
-  // the song locator on the input too (about 1-2 ms every 0.3 s on the clock's thread).
+  // the song locator on the input too, every 0.3 s on the clock's thread (its cost:
+  // docs/synth.md).
   synth::RoutineSet routines;
 };
 
