@@ -1,7 +1,7 @@
 // libFuzzer target for the JSON weight files this project trains and ships: the music-type
-// head (models/music_type_head.json), the tempo-octave corrector (models/tempo_octave.json)
-// and the learned tempo likelihood. A damaged file in models/ or one named with --head must
-// give an Error naming it, never a crash; the first input byte picks the loader.
+// head (models/music_type_head.json) and the tempo-octave corrector (models/tempo_octave.json).
+// A damaged file in models/ or one named with --head must give an Error naming it, never a
+// crash; the first input byte picks the loader.
 #include <unistd.h>
 
 #include <cstddef>
@@ -11,7 +11,6 @@
 #include <string>
 
 #include "dancecraft/analysis/music_type.hpp"
-#include "dancecraft/analysis/tempo_likelihood.hpp"
 #include "dancecraft/analysis/tempo_octave.hpp"
 #include "dancecraft/core/error.hpp"
 
@@ -34,22 +33,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     out.write(reinterpret_cast<const char*>(data + 1), static_cast<std::streamsize>(size - 1));
   }
   try {
-    switch (data[0] % 3) {
-      case 0: {
-        const auto head = dancecraft::analysis::load_music_type_head(scratch());
-        (void)head;
-        break;
-      }
-      case 1: {
-        const auto octave = dancecraft::analysis::load_tempo_octave(scratch());
-        (void)octave;
-        break;
-      }
-      default: {
-        const auto likelihood = dancecraft::analysis::load_tempo_likelihood(scratch());
-        (void)likelihood;
-        break;
-      }
+    if (data[0] % 2 == 0) {
+      const auto head = dancecraft::analysis::load_music_type_head(scratch());
+      (void)head;
+    } else {
+      const auto octave = dancecraft::analysis::load_tempo_octave(scratch());
+      (void)octave;
     }
   } catch (const dancecraft::Error&) {
   }

@@ -1,7 +1,6 @@
 #include "dancecraft/analysis/tempo_tracker.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <numeric>
 
@@ -254,64 +253,6 @@ bool TempoTracker::tempo_unsupported(std::span<const float> w) {
   return unsupported_hops_ >= options_.change_hops;
 }
 
-std::size_t TempoTracker::drift_keep(std::span<const float> w) {
-  const auto frames = static_cast<std::size_t>(std::lround(options_.drift_window_s * options_.fps));
-  if (frames < min_test_frames_ || w.size() < frames) return 0;
-  const std::span<const float> seg = w.last(frames);
-  const float period = period_[map_bin_];
-  const float top = *std::max_element(seg.begin(), seg.end());
-  const float floor = std::max(options_.min_activation, options_.drift_peak_fraction * top);
-  // Local maxima above the floor, at least a quarter period from a higher one.
-  const auto radius = static_cast<std::ptrdiff_t>(std::max(2.f, period / 4));
-  std::vector<std::size_t>& peaks = drift_peaks_;
-  peaks.clear();
-  const auto n = static_cast<std::ptrdiff_t>(seg.size());
-  for (std::ptrdiff_t t = 0; t < n; ++t) {
-    if (seg[static_cast<std::size_t>(t)] < floor) continue;
-    bool highest = true;
-    for (std::ptrdiff_t d = -radius; d <= radius && highest; ++d)
-      if (d != 0 && t + d >= 0 && t + d < n &&
-          (seg[static_cast<std::size_t>(t + d)] > seg[static_cast<std::size_t>(t)] ||
-           (d < 0 && seg[static_cast<std::size_t>(t + d)] == seg[static_cast<std::size_t>(t)])))
-        highest = false;
-    if (highest) peaks.push_back(static_cast<std::size_t>(t));
-  }
-  const auto m = static_cast<std::size_t>(std::max(1, options_.drift_min_iois));
-  if (peaks.size() < m + 1) return 0;
-  // The chain: from the first peak, the strongest peak within the period's tolerance after
-  // each; it must run to the window's end. Its newest drift_min_iois intervals decide.
-  const float lo = period * (1 - options_.drift_max_ratio),
-              hi = period * (1 + options_.drift_max_ratio);
-  std::vector<std::size_t>& chain = drift_chain_;
-  chain.assign(1, peaks.front());
-  std::size_t at = 0;
-  while (true) {
-    std::size_t next = peaks.size();
-    for (std::size_t k = at + 1; k < peaks.size(); ++k) {
-      const auto gap = static_cast<float>(peaks[k] - peaks[at]);
-      if (gap > hi) break;
-      if (gap >= lo && (next == peaks.size() || seg[peaks[k]] > seg[peaks[next]])) next = k;
-    }
-    if (next == peaks.size()) break;
-    chain.push_back(peaks[next]);
-    at = next;
-  }
-  if (chain.size() < m + 1) return 0;
-  if (static_cast<float>(seg.size() - 1 - chain.back()) > hi)
-    return 0;  // the chain broke off early
-  int side = 0;
-  for (std::size_t k = chain.size() - m; k < chain.size(); ++k) {
-    const float r = static_cast<float>(chain[k] - chain[k - 1]) / period;
-    if (std::abs(r - 1) < options_.drift_min_ratio) return 0;
-    const int s = r < 1 ? -1 : 1;
-    if (side != 0 && s != side) return 0;
-    side = s;
-  }
-  const std::size_t keep = std::max(min_test_frames_, seg.size() - chain[chain.size() - 1 - m]);
-  if (options_.drift_confirm && family_fits(w.last(std::min(keep, w.size())))) return 0;
-  return keep;
-}
-
 void TempoTracker::mark_boundary(double t_s) {
   // Only a time within the frames pushed so far means anything; NaN or a far future is ignored.
   const double frame = t_s * options_.fps;
@@ -392,56 +333,81 @@ void TempoTracker::fill_long_window() {
   long_frames_ = ln;
 }
 
-// The learned likelihood's inputs (tempo_likelihood.hpp lists them in order).
-void TempoTracker::compute_features(float best, bool have_bars) {
-  const std::size_t nb = bpm_.size();
-  features_.resize(nb * kTempoFeatures);
-  const std::span<const float> lwin(long_window_.data(), long_frames_);
-  const auto rel = [&](long b) {
-    return best > 0 ? score_[static_cast<std::size_t>(b)] / best : 0.f;
-  };
-  // Bin offsets of the context tempi: 2x, 1/2x, 3/2x, 2/3x, 3x, 1/3x.
-  const float bpo = options_.bins_per_octave;
-  const std::array<long, 6> offsets = {std::lround(bpo),
-                                       -std::lround(bpo),
-                                       std::lround(bpo * std::log2(1.5f)),
-                                       -std::lround(bpo * std::log2(1.5f)),
-                                       std::lround(bpo * std::log2(3.f)),
-                                       -std::lround(bpo * std::log2(3.f))};
-  const auto ratio = [](float other, float own) {
-    return own > 0 && other >= 0 ? other / own : 0.f;
-  };
-  for (std::size_t b = 0; b < nb; ++b) {
-    float* f = features_.data() + b * kTempoFeatures;
-    const float r = rel(static_cast<long>(b));
-    f[0] = r - 1.f;
-    f[1] = std::log(std::max(r, 1e-3f));
-    f[2] = have_bars ? bar_relative_[b] - 1.f : 0.f;
-    const float p = period_[b];
-    const float own = grid_mean(lwin, p);
-    f[3] = std::max(0.f, ratio(grid_mean(lwin, 1.5f * p), own) - 1.f);
-    f[4] = std::max(0.f, ratio(grid_mean(lwin, 2.f * p), own) - 1.f);
-    f[5] = std::max(0.f, ratio(grid_mean(lwin, 3.f * p), own) - 1.f);
-    f[6] = std::min(4.f, ratio(grid_mean(lwin, p / 2.f), own));
-    f[7] = std::min(4.f, ratio(grid_mean(lwin, p / 3.f), own));
-    for (std::size_t k = 0; k < offsets.size(); ++k) {
-      const long o = static_cast<long>(b) + offsets[k];
-      f[8 + k] = o >= 0 && o < static_cast<long>(nb) ? rel(o) - r : 0.f;
+std::size_t TempoTracker::change_keep(std::span<const float> w) {
+  // A boundary from outside: once enough frames follow it, test them alone.
+  if (boundary_frame_ >= 0) {
+    const long since = static_cast<long>(total_frames_) - boundary_frame_;
+    if (since > static_cast<long>(change_frames_) || since > static_cast<long>(w.size())) {
+      boundary_frame_ = -1;
+    } else if (have_posterior_ &&
+               static_cast<double>(since) >= options_.boundary_min_s * options_.fps &&
+               static_cast<std::size_t>(since) >= min_test_frames_) {
+      boundary_frame_ = -1;
+      if (!family_fits(w.last(static_cast<std::size_t>(since)))) {
+        unsupported_hops_ = 0;
+        return static_cast<std::size_t>(since);
+      }
     }
-    const float lo = std::log2(bpm_[b] / 100.f);
-    f[14] = -0.5f * lo * lo;
-    for (int j = 0; j < 6; ++j) {
-      const float d = (std::log2(bpm_[b] / 55.f) - 0.4f * static_cast<float>(j)) / 0.3f;
-      f[15 + j] = std::exp(-0.5f * d * d);
-    }
-    f[21] = have_bars ? 0.f : 1.f;
   }
+  if (options_.change_hops > 0 && have_posterior_ && w.size() > change_frames_)
+    return tempo_unsupported(w) ? change_frames_ : 0;
+  unsupported_hops_ = 0;
+  return 0;
+}
+
+void TempoTracker::observe(std::span<const float> w) {
+  score_window(w, score_, &best_phase_);
+  const float best = *std::max_element(score_.begin(), score_.end());
+  for (std::size_t b = 0; b < bpm_.size(); ++b) likelihood_[b] = comb_likelihood(score_, b, best);
+  if (options_.bar_weight > 0 && score_bars(total_frames_ - history_start_))
+    for (std::size_t b = 0; b < bpm_.size(); ++b) likelihood_[b] *= bar_support_[b];
+  if (options_.triplet_penalty > 0) {
+    fill_long_window();
+    const std::span<const float> lwin(long_window_.data(), long_frames_);
+    for (std::size_t b = 0; b < bpm_.size(); ++b) {
+      const float own = grid_mean(lwin, period_[b]);
+      if (own <= 0) continue;
+      const float other = grid_mean(lwin, period_[b] * 1.5f);
+      if (other > own) likelihood_[b] *= std::exp(-options_.triplet_penalty * (other / own - 1.f));
+    }
+  }
+}
+
+void TempoTracker::estimate_from(const std::vector<float>& belief, std::size_t map,
+                                 std::span<const float> w, float peak, double now_s,
+                                 TempoEstimate& est) const {
+  // Parabolic refinement between neighbouring bins, in log tempo.
+  float offset = 0;
+  if (map > 0 && map + 1 < bpm_.size()) {
+    const float l = belief[map - 1], c = belief[map], r = belief[map + 1];
+    const float d = l - 2 * c + r;
+    if (d < 0) offset = std::clamp(0.5f * (l - r) / d, -0.5f, 0.5f);
+  }
+  est.bpm =
+      options_.min_bpm * std::exp2((static_cast<float>(map) + offset) / options_.bins_per_octave);
+  float mass = 0;
+  const float tol = std::log2(1.04f) * options_.bins_per_octave;
+  for (std::size_t b = 0; b < bpm_.size(); ++b)
+    if (std::abs(static_cast<float>(b) - static_cast<float>(map)) <= tol) mass += belief[b];
+  est.confidence = std::clamp(mass * std::min(1.f, peak / 0.5f), 0.f, 1.f);
+
+  // Beat grid: the comb's best phase for this tempo, refined to the nearest activation peak.
+  if (peak >= options_.min_activation) {
+    const std::size_t have = w.size();
+    const std::size_t last = have - 1 - static_cast<std::size_t>(best_phase_[map]);
+    std::size_t beat = last;
+    for (std::size_t t = (last >= 2 ? last - 2 : 0); t <= std::min(have - 1, last + 2); ++t)
+      if (w[t] > w[beat]) beat = t;
+    const double newest_frame_s = static_cast<double>(total_frames_ - 1) / options_.fps;
+    est.last_beat_s = newest_frame_s - static_cast<double>(have - 1 - beat) / options_.fps;
+  }
+  predict_next_beat(est, now_s);
 }
 
 TempoEstimate TempoTracker::update(double now_s) {
   TempoEstimate est;
   const std::size_t wn = history_.size();
-  std::size_t have = std::min(total_frames_ - history_start_, wn);
+  const std::size_t have = std::min(total_frames_ - history_start_, wn);
   if (have < static_cast<std::size_t>(options_.fps)) return est;  // under 1 s of activation
   // Unroll the ring into window_ (oldest first); the window may be short at the start.
   std::span<float> w(window_.data(), have);
@@ -451,7 +417,6 @@ TempoEstimate TempoTracker::update(double now_s) {
   const std::size_t recent =
       std::min(have, static_cast<std::size_t>(std::lround(3.0 * options_.fps)));
   const float peak = *std::max_element(w.end() - static_cast<std::ptrdiff_t>(recent), w.end());
-  const double newest_frame_s = static_cast<double>(total_frames_ - 1) / options_.fps;
 
   bool show_fast = false;  // this hop reports the fast hypothesis' tempo
   if (peak < options_.min_activation) {
@@ -460,36 +425,7 @@ TempoEstimate TempoTracker::update(double now_s) {
     if (now_s - last_beat_seen_s_ > options_.reset_after_s) restart();
   } else {
     last_beat_seen_s_ = now_s;
-    // A boundary from outside: once enough frames follow it, test them alone.
-    std::size_t keep = 0;
-    if (boundary_frame_ >= 0) {
-      const long since = static_cast<long>(total_frames_) - boundary_frame_;
-      if (since > static_cast<long>(change_frames_) || since > static_cast<long>(have)) {
-        boundary_frame_ = -1;
-      } else if (have_posterior_ &&
-                 static_cast<double>(since) >= options_.boundary_min_s * options_.fps &&
-                 static_cast<std::size_t>(since) >= min_test_frames_) {
-        if (!family_fits(w.last(static_cast<std::size_t>(since))))
-          keep = static_cast<std::size_t>(since);
-        boundary_frame_ = -1;
-      }
-    }
-    if (keep == 0 && options_.change_hops > 0 && have_posterior_ && have > change_frames_) {
-      if (tempo_unsupported(w)) keep = change_frames_;
-    } else {
-      unsupported_hops_ = 0;
-    }
-    if (keep == 0 && options_.drift_window_s > 0 && have_posterior_) {
-      const std::size_t k = drift_keep(w);
-      drift_seen_ = k > 0 ? drift_seen_ + 1 : 0;
-      if (drift_seen_ >= std::max(1, options_.drift_hops)) {
-        keep = k;
-        ++drift_changes_;
-        drift_seen_ = 0;
-      }
-    } else {
-      drift_seen_ = 0;
-    }
+    const std::size_t keep = change_keep(w);
     // The fast hypothesis steps every hop with beats, so it is ready when a step comes.
     if (fast_frames_ > 0) {
       show_fast = fast_holds(w) && keep == 0;
@@ -499,63 +435,10 @@ TempoEstimate TempoTracker::update(double now_s) {
       // The tempo changed: forget what came before, and the filter's belief.
       history_start_ = total_frames_ - keep;
       w = w.last(keep);
-      have = keep;
       reset();
       ++changes_;
     }
-    score_window(w, score_, &best_phase_);
-    const float best = *std::max_element(score_.begin(), score_.end());
-    const bool penalties =
-        options_.triplet_penalty > 0 || options_.double_penalty > 0 || options_.triple_penalty > 0;
-    const bool want_features = options_.learned || options_.keep_features;
-    const bool bars =
-        (options_.bar_weight > 0 || want_features) && score_bars(total_frames_ - history_start_);
-    if (penalties || want_features) fill_long_window();
-    if (want_features) compute_features(best, bars);
-    if (options_.learned) {
-      float top = -1e30f;
-      for (std::size_t b = 0; b < bpm_.size(); ++b) {
-        likelihood_[b] = options_.learned->log_likelihood(
-            std::span<const float>(features_).subspan(b * kTempoFeatures, kTempoFeatures));
-        top = std::max(top, likelihood_[b]);
-      }
-      for (float& l : likelihood_) l = std::exp(l - top);
-    } else {
-      for (std::size_t b = 0; b < bpm_.size(); ++b)
-        likelihood_[b] = comb_likelihood(score_, b, best);
-      if (options_.bar_weight > 0 && bars)
-        for (std::size_t b = 0; b < bpm_.size(); ++b) likelihood_[b] *= bar_support_[b];
-      if (penalties) {
-        const std::span<const float> lwin(long_window_.data(), long_frames_);
-        const std::array<std::pair<float, float>, 3> ks = {{{1.5f, options_.triplet_penalty},
-                                                            {2.f, options_.double_penalty},
-                                                            {3.f, options_.triple_penalty}}};
-        for (std::size_t b = 0; b < bpm_.size(); ++b) {
-          const float own = grid_mean(lwin, period_[b]);
-          if (own <= 0) continue;
-          float pen = 0;
-          for (const auto& [k, weight] : ks) {
-            if (weight <= 0) continue;
-            const float other = grid_mean(lwin, period_[b] * k);
-            if (other > own) pen += weight * (other / own - 1.f);
-          }
-          likelihood_[b] *= std::exp(-pen);
-        }
-      }
-    }
-    if (hint_bpm_ > 0 && (options_.hint_weight > 0 || options_.hint_octave_weight > 0)) {
-      const float h = std::log2(hint_bpm_ / options_.min_bpm) * options_.bins_per_octave;
-      const float inv = 1.f / std::max(1e-3f, options_.hint_sigma_bins);
-      const float o = options_.bins_per_octave * inv;  // an octave, in sigmas
-      for (std::size_t b = 0; b < bpm_.size(); ++b) {
-        const float d = (static_cast<float>(b) - h) * inv;
-        float bump = options_.hint_weight * std::exp(-0.5f * d * d);
-        if (options_.hint_octave_weight > 0)
-          bump += options_.hint_octave_weight *
-                  (std::exp(-0.5f * (d - o) * (d - o)) + std::exp(-0.5f * (d + o) * (d + o)));
-        likelihood_[b] *= 1.f + bump;
-      }
-    }
+    observe(w);
     std::size_t raw = 0;
     for (std::size_t b = 1; b < bpm_.size(); ++b)
       if (likelihood_[b] > likelihood_[raw]) raw = b;
@@ -564,39 +447,14 @@ TempoEstimate TempoTracker::update(double now_s) {
     predict(posterior_, have_posterior_, options_.jump_probability);
     have_posterior_ = correct(posterior_, [&](std::size_t b) { return likelihood_[b]; });
   }
-  hint_bpm_ = 0;
   if (!have_posterior_) return est;
 
-  std::size_t map = 0;
-  for (std::size_t b = 1; b < bpm_.size(); ++b)
-    if (posterior_[b] > posterior_[map]) map = b;
-  map_bin_ = map;
-  const std::vector<float>& shown = show_fast ? fast_posterior_ : posterior_;
-  if (show_fast) map = static_cast<std::size_t>(fast_bin_);
-  // Parabolic refinement between neighbouring bins, in log tempo.
-  float offset = 0;
-  if (map > 0 && map + 1 < bpm_.size()) {
-    const float l = shown[map - 1], c = shown[map], r = shown[map + 1];
-    const float d = l - 2 * c + r;
-    if (d < 0) offset = std::clamp(0.5f * (l - r) / d, -0.5f, 0.5f);
-  }
-  est.bpm =
-      options_.min_bpm * std::exp2((static_cast<float>(map) + offset) / options_.bins_per_octave);
-  float mass = 0;
-  const float tol = std::log2(1.04f) * options_.bins_per_octave;
-  for (std::size_t b = 0; b < bpm_.size(); ++b)
-    if (std::abs(static_cast<float>(b) - static_cast<float>(map)) <= tol) mass += shown[b];
-  est.confidence = std::clamp(mass * std::min(1.f, peak / 0.5f), 0.f, 1.f);
-
-  // Beat grid: the comb's best phase for this tempo, refined to the nearest activation peak.
-  if (peak >= options_.min_activation) {
-    const std::size_t last = have - 1 - static_cast<std::size_t>(best_phase_[map]);
-    std::size_t beat = last;
-    for (std::size_t t = (last >= 2 ? last - 2 : 0); t <= std::min(have - 1, last + 2); ++t)
-      if (w[t] > w[beat]) beat = t;
-    est.last_beat_s = newest_frame_s - static_cast<double>(have - 1 - beat) / options_.fps;
-  }
-  predict_next_beat(est, now_s);
+  map_bin_ = static_cast<std::size_t>(std::max_element(posterior_.begin(), posterior_.end()) -
+                                      posterior_.begin());
+  if (show_fast)
+    estimate_from(fast_posterior_, static_cast<std::size_t>(fast_bin_), w, peak, now_s, est);
+  else
+    estimate_from(posterior_, map_bin_, w, peak, now_s, est);
   return est;
 }
 

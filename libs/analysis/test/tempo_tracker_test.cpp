@@ -179,33 +179,6 @@ TEST(TempoTracker, ChangeDetectionIgnoresOctaveAmbiguityAndNoise) {
   EXPECT_TRUE(within(est.back().bpm, 120));
 }
 
-// The beat-drift detector (off by default: on the held-out corpus it cost 0.6 points of ACC1 and
-// ACC2 for 0.15 s of reaction, docs/analysis.md) on a 12 % step inside a groove.
-TEST(TempoTracker, BeatDriftCatchesATempoStepSoonerAndLeavesASteadyGrooveAlone) {
-  TempoTrackerOptions plain;
-  plain.fast_window_s = 0;  // the drift alone against neither
-  TempoTrackerOptions drift = plain;
-  drift.drift_window_s = 2.0;
-  drift.drift_confirm = true;
-  const auto act = render({{12, {110, 0.2, 0.03, 0.3}}, {10, {123, 0.2, 0.03, 0.3}}}, 50, 7);
-  TempoTracker with(drift), without(plain);
-  const auto a = track(act, with), b = track(act, without);
-  ASSERT_TRUE(within(a[39].bpm, 110));
-  const double t_with = seconds_to(a, 40, 123), t_without = seconds_to(b, 40, 123);
-  std::cout << "110 -> 123 BPM followed after " << t_with << " s with beat drift, " << t_without
-            << " s without\n";
-  ASSERT_GE(t_with, 0);
-  EXPECT_GE(with.drift_changes(), 1u);
-  if (t_without >= 0) {
-    EXPECT_LE(t_with, t_without);
-  }
-  // Jittered, noisy beats of one tempo: no drift.
-  TempoTracker steady(drift);
-  const auto est = track(render({{30, {120, 0.25, 0.15, 0.7}}}, 50, 11), steady);
-  EXPECT_EQ(steady.drift_changes(), 0u);
-  EXPECT_TRUE(within(est.back().bpm, 120));
-}
-
 // The fast hypothesis (on by default) reports a 12 % step inside a groove before the main
 // tracker follows it, and stays silent on jittered beats of one tempo and on a triplet feel.
 TEST(TempoTracker, TheFastHypothesisReportsATempoStepSoonerAndOnlyThen) {

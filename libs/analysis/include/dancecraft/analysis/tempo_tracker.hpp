@@ -13,12 +13,10 @@
 // within a few hops.
 #include <cmath>
 #include <cstddef>
-#include <memory>
 #include <span>
 #include <vector>
 
 #include "dancecraft/analysis/beat_dbn.hpp"
-#include "dancecraft/analysis/tempo_likelihood.hpp"
 
 namespace dancecraft::analysis {
 
@@ -58,21 +56,11 @@ struct TempoTrackerOptions {
   float bar_weight = 10.0f;
   double bar_window_s = 6.0;
   // Metrical consistency over the last bar_window_s: m(q) = best-phase mean activation on a
-  // grid of period q. A tempo whose grid at k periods (k = 1.5, 2, 3) is denser in activation
-  // than its own is a subdivision (1.5: the 3:2 of a triplet or 12/8 feel), so its likelihood is
-  // multiplied by exp(-penalty_k * max(0, m(k p) / m(p) - 1)).
+  // grid of period q. A tempo whose grid at 1.5 periods is denser in activation than its own is
+  // a subdivision (the 3:2 of a triplet or 12/8 feel), so its likelihood is multiplied by
+  // exp(-triplet_penalty * max(0, m(1.5 p) / m(p) - 1)). The same test at 2 and 3 periods did
+  // not hold out (docs/CHANGES.md, 2026-12-18).
   float triplet_penalty = 30.0f;
-  float double_penalty = 0.0f;
-  float triple_penalty = 0.0f;
-  // An outside tempo estimate (hint()) multiplies the next update's likelihood by
-  // 1 + w * exp(-0.5 * (d / hint_sigma_bins)^2), d the distance in bins from the hint; w is
-  // hint_weight at the hint and hint_octave_weight at its x2 and x1/2. 0 = hints ignored.
-  float hint_weight = 0.0f;
-  float hint_sigma_bins = 2.0f;
-  float hint_octave_weight = 0.0f;
-  // A learned per-bin likelihood (tempo_likelihood.hpp) in place of the hand-set combination
-  // of comb, bar support, subdivision penalties and prior above; null = the hand-set one.
-  std::shared_ptr<const TempoLikelihoodModel> learned;
   // Change detection. The 5 s comb and 6 s bar window remember the previous tempo for seconds
   // after a song switch or a tempo step, and the filter's inertia adds to that. So each hop
   // also scores the newest change_window_s alone: when the tracked tempo (or its x2, x1/2)
@@ -88,20 +76,6 @@ struct TempoTrackerOptions {
   // tracked tempo family scores below change_threshold of the best on those frames alone, the
   // change is taken at the boundary at once. Untested after change_window_s.
   double boundary_min_s = 1.5;
-  // Beat drift (0 = off). A tempo step inside a song keeps the sound and most of the comb's
-  // window, but its beats start to slide off the tracked grid at once, all the same way. Over
-  // the newest drift_window_s, a chain of activation peaks one tracked period apart (each the
-  // strongest within +-drift_max_ratio of a period after the last) gives the inter-beat
-  // intervals; when at least drift_min_iois of them all lie more than drift_min_ratio off the
-  // period on the same side, the tempo changed: the filter restarts from the frames since the
-  // first of those intervals began.
-  double drift_window_s = 0.0;
-  float drift_min_ratio = 0.07f;
-  float drift_max_ratio = 0.28f;
-  int drift_min_iois = 3;
-  float drift_peak_fraction = 0.3f;  // a peak is at least this share of the window's highest
-  int drift_hops = 1;                // hops in a row that must see the drift
-  bool drift_confirm = false;        // the family test must also fail on the chain's frames
   // A second, faster hypothesis (0 = off). Its own filter reads only the newest fast_window_s
   // each hop, so after a tempo step it holds the new tempo while the main comb's 5 s and the
   // main filter still hold the old. Its tempo is reported in place of the main one for each hop
@@ -122,9 +96,6 @@ struct TempoTrackerOptions {
   float fast_threshold = 0.45f;
   int fast_family_bins = 5;
   int fast_max_family_bins = 26;
-  // Keep each update's per-bin feature matrix (features()) even without a learned model:
-  // the trainer reads it.
-  bool keep_features = false;
 };
 
 // The tempo of one window of BeatNet (beat, downbeat) activations by madmom's DBN (the bar
@@ -159,9 +130,6 @@ class TempoTracker {
   // frames start a new piece (after silence; a pause shorter than window_s would otherwise
   // let the last song's beats into the next one's tempo).
   void restart();
-  // An outside estimate of the tempo for the next update() only (see hint_weight); bpm <= 0
-  // or a zero weight: none.
-  void hint(float bpm) { hint_bpm_ = bpm; }
   // The sound changed at stream time t_s (see boundary_min_s); replaces a pending boundary.
   void mark_boundary(double t_s);
 
@@ -172,25 +140,27 @@ class TempoTracker {
   std::size_t frames() const { return total_frames_; }
   // Changes detected since construction (see change_hops).
   std::size_t changes() const { return changes_; }
-  // Of those, the ones the beat drift found (see drift_window_s).
-  std::size_t drift_changes() const { return drift_changes_; }
   // Updates that reported the fast hypothesis' tempo (see fast_window_s).
   std::size_t fast_reports() const { return fast_reports_; }
-  // bins() x kTempoFeatures, row-major, from the last update() that saw beats (learned or
-  // keep_features only; empty otherwise).
-  std::span<const float> features() const { return features_; }
 
  private:
   // Comb scores of `window` into score (and, when given, the best phase of each bin).
   void score_window(std::span<const float> window, std::vector<float>& score,
                     std::vector<int>* phase);
+  // The frames to keep when the tempo changed at this hop (a boundary's test, or the newest
+  // change_window_s no longer supporting the filter's tempo), 0 when it did not.
+  std::size_t change_keep(std::span<const float> window);
+  // This hop's likelihood of each tempo bin into likelihood_: comb, bar support, the triplet
+  // penalty and the prior (the comb's best phases into best_phase_).
+  void observe(std::span<const float> window);
+  // The reported tempo, confidence and beat grid from `belief`'s bin `map`.
+  void estimate_from(const std::vector<float>& belief, std::size_t map,
+                     std::span<const float> window, float peak, double now_s,
+                     TempoEstimate& est) const;
   // True when the newest change_window_s no longer support the filter's tempo (see options).
   bool tempo_unsupported(std::span<const float> window);
   // The family test alone on `window` (short_score_ is overwritten).
   bool family_fits(std::span<const float> window);
-  // The frames since the first peak of a drifting beat chain in `window`, or 0 (see
-  // drift_window_s).
-  std::size_t drift_keep(std::span<const float> window);
   // One step of the fast hypothesis on the newest frames of `window`; true when its tempo is
   // the one to report (see fast_window_s).
   bool fast_holds(std::span<const float> window);
@@ -207,7 +177,6 @@ class TempoTracker {
   bool score_bars(std::size_t have);  // fills bar_support_; false without downbeats
   float grid_mean(std::span<const float> w, float period) const;
   void fill_long_window();
-  void compute_features(float best_score, bool have_bars);
 
   TempoTrackerOptions options_;
   std::vector<float> bpm_;     // bin centres
@@ -221,7 +190,6 @@ class TempoTracker {
   std::vector<float> long_history_, long_window_;  // combined activation over bar_window_s
   std::vector<float> down_history_;  // ring of the last bar window's downbeat activation
   std::vector<float> window_, dilated_, down_window_, bar_support_, bar_relative_;
-  std::vector<float> features_;
   std::size_t long_frames_ = 0;  // valid frames in long_window_
   std::size_t total_frames_ = 0;
   double last_beat_seen_s_ = -1e9;
@@ -230,19 +198,15 @@ class TempoTracker {
   std::size_t min_test_frames_ = 0;  // the shortest window a change test reads
   int unsupported_hops_ = 0;
   std::size_t changes_ = 0;
-  std::size_t drift_changes_ = 0;
   std::size_t fast_reports_ = 0;
   std::size_t fast_frames_ = 0;  // fast_window_s in frames
   std::vector<float> fast_posterior_, fast_score_;
   bool fast_have_ = false;
-  long fast_bin_ = -1;  // its tempo bin at the last hop
-  int fast_still_ = 0;  // hops in a row it held still outside the family
-  int drift_seen_ = 0;  // hops in a row with a drifting chain
-  std::vector<std::size_t> drift_peaks_, drift_chain_;  // drift_keep()'s scratch, kept between hops
-  long boundary_frame_ = -1;                            // a pending mark_boundary(), or -1
-  std::size_t map_bin_ = 0;                             // the filter's tempo bin at the last update
+  long fast_bin_ = -1;        // its tempo bin at the last hop
+  int fast_still_ = 0;        // hops in a row it held still outside the family
+  long boundary_frame_ = -1;  // a pending mark_boundary(), or -1
+  std::size_t map_bin_ = 0;   // the filter's tempo bin at the last update
   bool have_posterior_ = false;
-  float hint_bpm_ = 0;
 };
 
 }  // namespace dancecraft::analysis
