@@ -3,4 +3,4 @@
 set(GRAPHVIZ_EXTERNAL_LIBS FALSE)
 set(GRAPHVIZ_GENERATE_PER_TARGET FALSE)
 set(GRAPHVIZ_GENERATE_DEPENDERS FALSE)
-set(GRAPHVIZ_IGNORE_TARGETS ".*_test$" "^bench_" "_fuzz$" "^gtest" "^gmock")
+set(GRAPHVIZ_IGNORE_TARGETS ".*_test$" "^bench_" "^dancecraft_bench_" "_fuzz$" "^gtest" "^gmock")

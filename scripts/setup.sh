@@ -24,8 +24,9 @@ packages=(
   # web.recording and the README's screen recording encode the page's frames (GIF, WebM).
   ffmpeg
 )
-# `setup.sh --bench` adds the peers and the audio renderers that bench/tempo and
-# bench/musictype compare against and make their data with (never needed by the tests).
+# `setup.sh --bench` adds the peers and the audio renderers that bench_tempo and
+# bench_musictype (bench/analysis/) compare against and make their data with (never needed by
+# the tests).
 bench_packages=(
   aubio-tools libaubio-dev libqm-dsp-dev bpm-tools soundstretch vamp-examples vamp-plugin-sdk
   mma fluidsynth fluid-soundfont-gm espeak-ng sox openttd-openmsx wesnoth-1.16-music

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "common/harness.hpp"
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/inbetween/transition_net.hpp"
 #include "dancecraft/inbetween/window.hpp"
@@ -48,40 +49,19 @@ Stats time_runs(const Run& run, std::size_t inputs, int runs) {
   return {ms[ms.size() / 2], ms[std::min(ms.size() - 1, ms.size() * 95 / 100)], ms.back()};
 }
 
-// The BLAS shared object mapped into this process (libtorch's GEMMs go through it).
-std::string loaded_blas() {
-  std::ifstream maps("/proc/self/maps");
-  std::string line;
-  while (std::getline(maps, line)) {
-    const auto slash = line.find('/');
-    if (slash == std::string::npos) continue;
-    const std::string path = line.substr(slash);
-    if (path.find("libblas.so") != std::string::npos ||
-        path.find("libopenblas") != std::string::npos)
-      return std::filesystem::path(path).parent_path().filename().string() + "/" +
-             std::filesystem::path(path).filename().string();
-  }
-  return "unknown";
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
+  bench::Cli cli("bench_transition_cost",
+                 "One transition on one thread: network, ablation and SLERP fallback");
   std::string library_path = "build/library.dclib";
   int runs = 300;
-  bool json = false;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--library") && i + 1 < argc)
-      library_path = argv[++i];
-    else if (!std::strcmp(argv[i], "--runs") && i + 1 < argc)
-      runs = std::max(1, std::atoi(argv[++i]));
-    else if (!std::strcmp(argv[i], "--json"))
-      json = true;
-    else {
-      std::cerr << "usage: bench_transition_cost [--library FILE] [--runs N] [--json]\n";
-      return 2;
-    }
-  }
+  cli.app.add_option("--library", library_path, "motion library");
+  cli.app.add_option("--runs", runs, "timed runs per method (at least 1)");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  const bool json = cli.json;
+  runs = std::max(1, runs);
+  cli.start(1);
   try {
     const motion::Library library = motion::load_library(library_path);
     // Inputs: 160-frame stretches of held-out dance, every 160 frames.
@@ -105,11 +85,11 @@ int main(int argc, char** argv) {
         {"transition net", dir / "transition_net.safetensors"},
         {"no-transformer ablation", dir / "transition_net_notransformer.safetensors"},
         {"SLERP fallback", "/nonexistent/slerp-fallback"}};
-    const std::string blas = loaded_blas();
+    const std::string blas = bench::loaded_blas();
     nlohmann::json out = nlohmann::json::array();
-    if (!json)
-      std::printf("%-34s %10s %10s %10s  %s\n", "method (1 thread)", "median ms", "p95 ms",
-                  "max ms", "weights");
+    bench::Table table;
+    table.text("method (1 thread)", 34).number("median ms", 3, 10).number("p95 ms", 3, 10);
+    table.number("max ms", 3, 10).text("weights");
     auto report = [&](const std::string& name, const Stats& s, bool learned,
                       const std::string& weights) {
       out.push_back({{"method", name},
@@ -119,9 +99,7 @@ int main(int argc, char** argv) {
                      {"runs", runs},
                      {"learned", learned},
                      {"blas", blas}});
-      if (!json)
-        std::printf("%-34s %10.3f %10.3f %10.3f  %s\n", name.c_str(), s.median_ms, s.p95_ms,
-                    s.max_ms, weights.c_str());
+      table.row({name, s.median_ms, s.p95_ms, s.max_ms, weights});
     };
     for (const Entry& e : entries) {
       const TransitionGenerator g(e.weights);
@@ -170,8 +148,12 @@ int main(int argc, char** argv) {
           windows.size(), runs);
       report("  same, decoder on all 160 frames", full, true, e.weights.filename().string());
     }
-    if (!json) std::printf("BLAS loaded by libtorch: %s\n", blas.c_str());
-    if (json) std::cout << out.dump(2) << "\n";
+    if (json) {
+      cli.write_json(std::move(out));
+    } else {
+      table.print();
+      std::printf("BLAS loaded by libtorch: %s\n", blas.c_str());
+    }
   } catch (const Error& e) {
     std::cerr << "bench_transition_cost: " << e.what() << "\n";
     return 1;

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "common/harness.hpp"
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/preview/contact_sheet.hpp"
 #include "dancecraft/synth/synthesizer.hpp"
@@ -20,24 +21,16 @@
 using namespace dancecraft;
 
 int main(int argc, char** argv) {
+  bench::Cli cli("bench_coverage", "Coverage of the dance clips over tempos 80-160 BPM");
   std::string library_path = "build/library.dclib", png;
   int transitions = 1000;
-  bool json = false;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--library") && i + 1 < argc)
-      library_path = argv[++i];
-    else if (!std::strcmp(argv[i], "--transitions") && i + 1 < argc)
-      transitions = std::max(1, std::atoi(argv[++i]));
-    else if (!std::strcmp(argv[i], "--png") && i + 1 < argc)
-      png = argv[++i];
-    else if (!std::strcmp(argv[i], "--json"))
-      json = true;
-    else {
-      std::cerr
-          << "usage: bench_coverage [--library FILE] [--transitions N] [--png FILE] [--json]\n";
-      return 2;
-    }
-  }
+  cli.app.add_option("--library", library_path, "motion library");
+  cli.app.add_option("--transitions", transitions, "transitions per tempo (at least 1)");
+  cli.app.add_option("--png", png, "write the coverage picture here");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  const bool json = cli.json;
+  transitions = std::max(1, transitions);
+  cli.start(1);
   try {
     const motion::Library lib = motion::load_library(library_path);
     const std::vector<synth::Segment> segments = synth::cut_segments(lib);
@@ -185,17 +178,15 @@ int main(int argc, char** argv) {
       preview::write_png(img, png);
     }
     if (json)
-      std::cout << nlohmann::json{{"per_tempo", per_tempo},
-                                  {"per_clip", per_clip},
-                                  {"mean_coverage", mean},
-                                  {"min_coverage", lo},
-                                  {"worst_clip", worst},
-                                  {"mean_coverage_all_frames", mean_all},
-                                  {"min_coverage_all_frames", lo_all},
-                                  {"transition_network",
-                                   g->learned() ? "learned" : "slerp-fallback"}}
-                       .dump(2)
-                << "\n";
+      cli.write_json(
+          nlohmann::json{{"per_tempo", per_tempo},
+                         {"per_clip", per_clip},
+                         {"mean_coverage", mean},
+                         {"min_coverage", lo},
+                         {"worst_clip", worst},
+                         {"mean_coverage_all_frames", mean_all},
+                         {"min_coverage_all_frames", lo_all},
+                         {"transition_network", g->learned() ? "learned" : "slerp-fallback"}});
   } catch (const Error& e) {
     std::cerr << "bench_coverage: " << e.what() << "\n";
     return 1;

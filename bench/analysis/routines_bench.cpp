@@ -28,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include "common/harness.hpp"
 #include "dancecraft/analysis/fingerprint.hpp"
 #include "dancecraft/audio/audio_buffer.hpp"
 #include "dancecraft/audio/decode.hpp"
@@ -152,45 +153,28 @@ void stream(const std::vector<analysis::ReferenceTrack>& refs,
 }  // namespace
 
 int main(int argc, char** argv) {
+  bench::Cli cli("bench_routines", "The song locator: locate accuracy, delay, false matches, cost");
   std::optional<std::string> data;
   double seconds = 12;
   float snr = 10;
-  bool json = false;
   analysis::LocatorOptions options;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--json"))
-      json = true;
-    else if (!std::strcmp(argv[i], "--data") && i + 1 < argc)
-      data = argv[++i];
-    else if (!std::strcmp(argv[i], "--seconds") && i + 1 < argc)
-      seconds = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--snr") && i + 1 < argc)
-      snr = static_cast<float>(std::atof(argv[++i]));
-    else if (!std::strcmp(argv[i], "--max-ber") && i + 1 < argc)
-      options.max_bit_error_rate = static_cast<float>(std::atof(argv[++i]));
-    else if (!std::strcmp(argv[i], "--min-window") && i + 1 < argc)
-      options.min_window_s = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--window") && i + 1 < argc)
-      options.window_s = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--first-window") && i + 1 < argc)
-      options.first_window_s = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--first-max-ber") && i + 1 < argc)
-      options.first_max_bit_error_rate = static_cast<float>(std::atof(argv[++i]));
-    else if (!std::strcmp(argv[i], "--margin") && i + 1 < argc)
-      options.ambiguity_margin = static_cast<float>(std::atof(argv[++i]));
-    else if (!std::strcmp(argv[i], "--separation") && i + 1 < argc)
-      options.ambiguity_separation_s = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--phases") && i + 1 < argc)
-      options.ambiguity_phases = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--keep-lock") && i + 1 < argc)
-      options.keep_lock_s = std::atof(argv[++i]);
-    else {
-      std::cerr << "usage: bench_routines [--data DIR] [--seconds 12] [--snr 10] [--max-ber B] "
-                   "[--window S] [--min-window S] [--first-window S] [--first-max-ber B] "
-                   "[--margin B] [--separation S] [--phases P] [--keep-lock S] [--json]\n";
-      return 2;
-    }
-  }
+  auto& app = cli.app;
+  app.add_option("--data", data, "data directory (default: the shared data)");
+  app.add_option("--seconds", seconds, "seconds of each song heard");
+  app.add_option("--snr", snr, "signal-to-noise ratio of the room noise, dB");
+  // LocatorOptions of the same names.
+  app.add_option("--max-ber", options.max_bit_error_rate, "max_bit_error_rate");
+  app.add_option("--min-window", options.min_window_s, "min_window_s");
+  app.add_option("--window", options.window_s, "window_s");
+  app.add_option("--first-window", options.first_window_s, "first_window_s");
+  app.add_option("--first-max-ber", options.first_max_bit_error_rate, "first_max_bit_error_rate");
+  app.add_option("--margin", options.ambiguity_margin, "ambiguity_margin");
+  app.add_option("--separation", options.ambiguity_separation_s, "ambiguity_separation_s");
+  app.add_option("--phases", options.ambiguity_phases, "ambiguity_phases");
+  app.add_option("--keep-lock", options.keep_lock_s, "keep_lock_s");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  const bool json = cli.json;
+  cli.start(1);
   try {
     const fs::path dir = core::resolve_data_dir(data);
     const std::vector<Song> songs = load_folder(dir / "audio-examples");
@@ -293,7 +277,7 @@ int main(int argc, char** argv) {
           {"us_fingerprint_8s", fingerprint_us}}},
         {"per_song", per_song}};
     if (json) {
-      std::cout << j.dump(1) << "\n";
+      cli.write_json(std::move(j), 1);
       return 0;
     }
     std::printf(

@@ -2,7 +2,7 @@
 # Installs the essentia.js peer of bench_tempo (pinned version) into build/cache/node, which is
 # git-ignored. Needs node and npm (Debian: nodejs, npm).
 set -euo pipefail
-root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../../.." && pwd)"
 version=0.1.3
 mkdir -p "$root/build/cache/node"
 cd "$root/build/cache/node"

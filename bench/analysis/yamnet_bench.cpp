@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "common/harness.hpp"
 #include "dancecraft/analysis/yamnet.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
@@ -162,22 +163,15 @@ class Baseline {
 }  // namespace
 
 int main(int argc, char** argv) {
+  bench::Cli cli("bench_yamnet", "YAMNet front end and network per patch, against baselines");
   std::optional<std::string> models_flag;
-  bool json = false;
   int runs = 200;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--json")
-      json = true;
-    else if (a == "--models" && i + 1 < argc)
-      models_flag = argv[++i];
-    else if (a == "--runs" && i + 1 < argc)
-      runs = std::max(1, std::atoi(argv[++i]));
-    else {
-      std::fprintf(stderr, "usage: bench_yamnet [--models DIR] [--runs N] [--json]\n");
-      return 2;
-    }
-  }
+  cli.app.add_option("--models", models_flag, "models directory");
+  cli.app.add_option("--runs", runs, "timed runs per stage (at least 1)");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  const bool json = cli.json;
+  runs = std::max(1, runs);
+  cli.start(1);
   try {
     const auto file = core::resolve_models_dir(models_flag) / "yamnet" / "yamnet.safetensors";
     auto t0 = Clock::now();
@@ -231,16 +225,16 @@ int main(int argc, char** argv) {
             {"p95", naive.p95_us},
             {"max_score_diff", naive_diff},
             {"runs", base_runs}}}};
-      std::cout << j.dump(2) << "\n";
+      cli.write_json(std::move(j));
     } else {
       std::printf("YAMNet, one thread, per 96x64 patch (%d runs; naive %d)  load %.1f ms\n", runs,
                   base_runs, load_ms);
       // min is the figure to trust on a loaded machine; median and p95 include other load.
-      std::printf("%-26s %10s %10s %10s %14s\n", "stage", "min us", "median us", "p95 us",
-                  "max |d score|");
-      const auto row = [](const char* name, const Stats& s, const std::string& diff) {
-        std::printf("%-26s %10.1f %10.1f %10.1f %14s\n", name, s.min_us, s.median_us, s.p95_us,
-                    diff.c_str());
+      bench::Table table;
+      table.text("stage", 26).number("min us", 1, 10).number("median us", 1, 10);
+      table.number("p95 us", 1, 10).text("max |d score|", 14);
+      const auto row = [&](const char* name, const Stats& s, const std::string& diff) {
+        table.row({name, s.min_us, s.median_us, s.p95_us, diff});
       };
       const auto g = [](float v) {
         char buf[32];
@@ -253,6 +247,7 @@ int main(int argc, char** argv) {
       row("network: naive loops", naive, g(naive_diff));
       row("frontend + port",
           {fe.min_us + net.min_us, fe.median_us + net.median_us, fe.p95_us + net.p95_us}, "-");
+      table.print();
     }
   } catch (const Error& e) {
     std::fprintf(stderr, "bench_yamnet: %s\n", e.what());

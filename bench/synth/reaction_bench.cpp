@@ -29,7 +29,7 @@
 #include <string>
 #include <vector>
 
-#include "charted_songs.hpp"
+#include "common/harness.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
 #include "dancecraft/audio/audio_buffer.hpp"
 #include "dancecraft/audio/decode.hpp"
@@ -39,6 +39,7 @@
 #include "dancecraft/motion/canonical.hpp"
 #include "dancecraft/motion/forward_kinematics.hpp"
 #include "dancecraft/synth/synthesizer.hpp"
+#include "synth/charted_songs.hpp"
 
 using namespace dancecraft;
 namespace fs = std::filesystem;
@@ -118,21 +119,14 @@ double pose_distance(const motion::Motion& x, int x0, const motion::Motion& y, i
 }  // namespace
 
 int main(int argc, char** argv) {
+  bench::Cli cli("bench_reaction", "Reaction to music start, stop and tempo change; diversity");
   std::string library_path = "build/library.dclib";
   std::optional<std::string> data_flag;
-  bool json = false;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--library") && i + 1 < argc)
-      library_path = argv[++i];
-    else if (!std::strcmp(argv[i], "--data") && i + 1 < argc)
-      data_flag = argv[++i];
-    else if (!std::strcmp(argv[i], "--json"))
-      json = true;
-    else {
-      std::cerr << "usage: bench_reaction [--library FILE] [--data DIR] [--json]\n";
-      return 2;
-    }
-  }
+  cli.app.add_option("--library", library_path, "motion library");
+  cli.app.add_option("--data", data_flag, "data directory (default: the shared data)");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  const bool json = cli.json;
+  cli.start(1);
   try {
     const fs::path data = core::resolve_data_dir(data_flag);
     const motion::Library library = motion::load_library(library_path);
@@ -405,7 +399,7 @@ int main(int argc, char** argv) {
       if (!json) std::printf("%-44s %12.3f %12.3f %12.3f\n", s.file.c_str(), d12, d11, self);
     }
     out["diversity"] = diversity;
-    if (json) std::cout << out.dump(2) << "\n";
+    if (json) cli.write_json(std::move(out));
   } catch (const Error& e) {
     std::cerr << "bench_reaction: " << e.what() << "\n";
     return 1;

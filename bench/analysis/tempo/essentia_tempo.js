@@ -5,7 +5,7 @@
 // SIGNAL.f32: raw little-endian float32 mono. Each START:END (samples) names one excerpt to
 // analyse on its own. Prints one JSON line per request, in order:
 // {"start":S,"end":E,"rhythm":bpm,"percival":bpm,"us_rhythm":cpu_us,"us_percival":cpu_us}.
-// essentia.js is looked up on NODE_PATH (bench/tempo/setup_essentia.sh installs it).
+// essentia.js is looked up on NODE_PATH (bench/analysis/tempo/setup_essentia.sh installs it).
 'use strict';
 const fs = require('fs');
 const { Essentia, EssentiaWASM } = require('essentia.js');

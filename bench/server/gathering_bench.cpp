@@ -32,7 +32,8 @@
 #include <map>
 #include <random>
 
-#include "../common_loopback.hpp"
+#include "common/harness.hpp"
+#include "common_loopback.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "faults.hpp"
 
@@ -152,42 +153,27 @@ int main(int argc, char** argv) {
                          .string();
   int edges = 3, viewers = 300;
   double seconds = 10, max_loss = 0.001;
-  bool json = false, check = false, faults = false, auth = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
-    if (a == "--cli")
-      cli = next();
-    else if (a == "--nats-server")
-      nats_server = next();
-    else if (a == "--song")
-      song = next();
-    else if (a == "--library")
-      library = next();
-    else if (a == "--edges")
-      edges = std::clamp(std::atoi(next().c_str()), 1, 16);
-    else if (a == "--viewers")
-      viewers = std::clamp(std::atoi(next().c_str()), 1, 5000);
-    else if (a == "--seconds")
-      seconds = std::clamp(std::atof(next().c_str()), 1.0, 120.0);
-    else if (a == "--max-loss")
-      max_loss = std::atof(next().c_str());
-    else if (a == "--check")
-      check = true;
-    else if (a == "--faults")
-      faults = true;
-    else if (a == "--auth")
-      auth = true;
-    else if (a == "--json")
-      json = true;
-    else {
-      std::cerr
-          << "usage: bench_gathering [--cli FILE] [--nats-server FILE] [--song FILE] [--library "
-             "FILE] [--edges N] "
-             "[--viewers N] [--seconds S] [--faults] [--auth] [--check] [--max-loss F] [--json]\n";
-      return 2;
-    }
-  }
+  bool check = false, faults = false, auth = false;
+  dancecraft::bench::Cli bench_cli("bench_gathering",
+                                   "Viewer load on one gathering over NATS (loopback), faults");
+  auto& app = bench_cli.app;
+  app.add_option("--cli", cli, "the dancecraft binary");
+  app.add_option("--nats-server", nats_server, "the nats-server binary");
+  app.add_option("--song", song, "song the conductor plays");
+  app.add_option("--library", library, "motion library");
+  app.add_option("--edges", edges, "edges (1-16)");
+  app.add_option("--viewers", viewers, "viewers, spread over the edges (1-5000)");
+  app.add_option("--seconds", seconds, "seconds measured (1-120)");
+  app.add_option("--max-loss", max_loss, "--check: the largest share of frames lost");
+  app.add_flag("--check", check, "exit 1 when a viewer misses frames or a fault case fails");
+  app.add_flag("--faults", faults, "late joiners, an edge killed, NATS restarted");
+  app.add_flag("--auth", auth, "NATS with users and per-subject permissions");
+  if (const auto rc = bench_cli.parse(argc, argv)) return *rc;
+  const bool json = bench_cli.json;
+  edges = std::clamp(edges, 1, 16);
+  viewers = std::clamp(viewers, 1, 5000);
+  seconds = std::clamp(seconds, 1.0, 120.0);
+  bench_cli.start(1);
   rlimit lim{};
   getrlimit(RLIMIT_NOFILE, &lim);
   lim.rlim_cur = std::min<rlim_t>(lim.rlim_max, static_cast<rlim_t>(4 * viewers + 256));
@@ -361,8 +347,7 @@ int main(int argc, char** argv) {
     }
     if (faults) run_fault_cases();
     if (json)
-      std::cout << (faults ? nlohmann::json{{"load", out}, {"faults", fault_json}} : out).dump(2)
-                << "\n";
+      bench_cli.write_json(faults ? nlohmann::json{{"load", out}, {"faults", fault_json}} : out);
     if (auth) {
       // No process printed a password: every line that names a NATS URL redacts it.
       for (const Child& c : children) {

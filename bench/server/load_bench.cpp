@@ -33,7 +33,8 @@
 #include <thread>
 #include <vector>
 
-#include "../common_loopback.hpp"
+#include "common/harness.hpp"
+#include "common_loopback.hpp"
 #include "dancecraft/audio/audio_buffer.hpp"
 #include "dancecraft/audio/decode.hpp"
 #include "dancecraft/core/data_path.hpp"
@@ -234,30 +235,20 @@ int main(int argc, char** argv) {
                          .string();
   int viewers = 1000, sessions = 0;
   double seconds = 20;
-  bool json = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
-    if (a == "--cli")
-      cli = next();
-    else if (a == "--song")
-      song = next();
-    else if (a == "--library")
-      library = next();
-    else if (a == "--viewers")
-      viewers = std::clamp(std::atoi(next().c_str()), 1, 10000);
-    else if (a == "--sessions")
-      sessions = std::clamp(std::atoi(next().c_str()), 1, 64);
-    else if (a == "--seconds")
-      seconds = std::clamp(std::atof(next().c_str()), 1.0, 300.0);
-    else if (a == "--json")
-      json = true;
-    else {
-      std::cerr << "usage: bench_load [--cli FILE] [--song FILE] [--library FILE] [--viewers N | "
-                   "--sessions N] [--seconds S] [--json]\n";
-      return 2;
-    }
-  }
+  dancecraft::bench::Cli bench_cli("bench_load", "Viewer load on one server (loopback), or kiosks");
+  auto& app = bench_cli.app;
+  app.add_option("--cli", cli, "the dancecraft binary");
+  app.add_option("--song", song, "song the server plays");
+  app.add_option("--library", library, "motion library");
+  app.add_option("--viewers", viewers, "viewers (1-10000)");
+  app.add_option("--sessions", sessions, "kiosk sessions instead of viewers (1-64)");
+  app.add_option("--seconds", seconds, "seconds measured (1-300)");
+  if (const auto rc = bench_cli.parse(argc, argv)) return *rc;
+  const bool json = bench_cli.json;
+  viewers = std::clamp(viewers, 1, 10000);
+  if (app.count("--sessions")) sessions = std::clamp(sessions, 1, 64);
+  seconds = std::clamp(seconds, 1.0, 300.0);
+  bench_cli.start(1);
   // Each viewer is a socket here and one in the server.
   rlimit lim{};
   getrlimit(RLIMIT_NOFILE, &lim);
@@ -301,7 +292,7 @@ int main(int argc, char** argv) {
                                    : 0.0,
                       r.server_cpu, r.rss_after_kib / 1024.0, r.late_switches, r.transitions);
       }
-      if (json) std::cout << out.dump(2) << "\n";
+      if (json) bench_cli.write_json(std::move(out));
       return 0;
     }
     std::vector<Result> results;
@@ -331,7 +322,7 @@ int main(int argc, char** argv) {
                     r.rss_after_kib / 1024.0);
     }
     if (json)
-      std::cout << out.dump(2) << "\n";
+      bench_cli.write_json(std::move(out));
     else if (results.size() > 1)
       std::printf("server memory per viewer: %.1f KiB\n",
                   static_cast<double>(results[1].rss_after_kib - results[1].rss_before_kib) /

@@ -37,6 +37,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/harness.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
 #include "dancecraft/analysis_train/corpus.hpp"
 #include "dancecraft/audio/audio_buffer.hpp"
@@ -239,39 +240,26 @@ struct Row {
 }  // namespace
 
 int main(int argc, char** argv) {
+  bench::Cli cli("bench_settle",
+                 "Whether the dancer settles: dancing share, jumps, segments, cuts");
   std::string corpus_dir = "build/cache/audio-corpus", split = "heldout",
               library_path = "build/library.dclib";
   int limit = 0, jobs = 1;
-  bool json = false;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--corpus") && i + 1 < argc)
-      corpus_dir = argv[++i];
-    else if (!std::strcmp(argv[i], "--split") && i + 1 < argc)
-      split = argv[++i];
-    else if (!std::strcmp(argv[i], "--library") && i + 1 < argc)
-      library_path = argv[++i];
-    else if (!std::strcmp(argv[i], "--limit") && i + 1 < argc)
-      limit = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--jobs") && i + 1 < argc)
-      jobs = std::max(1, std::atoi(argv[++i]));
-    else if (!std::strcmp(argv[i], "--json"))
-      json = true;
-    else if (!std::strcmp(argv[i], "--sure") && i + 1 < argc)
-      shipped_gate.sure_music = std::stof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--start-hops") && i + 1 < argc)
-      shipped_gate.start_hops = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--start-window") && i + 1 < argc)
-      shipped_gate.start_window = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--dwell-hops") && i + 1 < argc)
-      shipped_gate.dwell_hops = std::atoi(argv[++i]);
-    else {
-      std::cerr << "usage: bench_settle [--corpus DIR] [--split heldout|train|all] [--library "
-                   "FILE] [--limit N] "
-                   "[--jobs N] [--json] [--sure P] [--start-hops N] [--start-window N] "
-                   "[--dwell-hops N]\n";
-      return 2;
-    }
-  }
+  auto& app = cli.app;
+  app.add_option("--corpus", corpus_dir, "audio corpus directory");
+  app.add_option("--split", split, "heldout, train or all");
+  app.add_option("--library", library_path, "motion library");
+  app.add_option("--limit", limit, "the first N items only");
+  app.add_option("--jobs", jobs, "worker threads (changes nothing but time)");
+  // The shipped presence gate's fields, to try others.
+  app.add_option("--sure", shipped_gate.sure_music, "sure_music");
+  app.add_option("--start-hops", shipped_gate.start_hops, "start_hops");
+  app.add_option("--start-window", shipped_gate.start_window, "start_window");
+  app.add_option("--dwell-hops", shipped_gate.dwell_hops, "dwell_hops");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  const bool json = cli.json;
+  jobs = std::max(1, jobs);
+  cli.start(static_cast<unsigned>(jobs));
   try {
     std::vector<analysis::CorpusItem> items;
     for (analysis::CorpusItem& it : analysis::load_corpus(fs::path(corpus_dir) / "manifest.json"))
@@ -347,7 +335,7 @@ int main(int argc, char** argv) {
                           {"median_s", percentile(phrase, 0.5)},
                           {"p10_s", percentile(phrase, 0.1)}};
     if (json) {
-      std::cout << out.dump(1) << "\n";
+      cli.write_json(std::move(out), 1);
       return 0;
     }
     std::printf("bench_settle, split %s, %zu items\n", split.c_str(), items.size());

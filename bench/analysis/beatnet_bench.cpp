@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "common/harness.hpp"
 #include "dancecraft/analysis/beat_dbn.hpp"
 #include "dancecraft/analysis/beatnet.hpp"
 #include "dancecraft/core/data_path.hpp"
@@ -59,19 +60,12 @@ Stat measure(const std::string& name, const std::string& unit, int warmup, int r
 }  // namespace
 
 int main(int argc, char** argv) {
+  bench::Cli cli("bench_beatnet", "BeatNet features, CRNN and the two DBN decoders");
   std::optional<std::string> models_flag;
-  bool json = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--json")
-      json = true;
-    else if (a == "--models" && i + 1 < argc)
-      models_flag = argv[++i];
-    else {
-      std::fprintf(stderr, "usage: bench_beatnet [--models DIR] [--json]\n");
-      return 2;
-    }
-  }
+  cli.app.add_option("--models", models_flag, "models directory");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  const bool json = cli.json;
+  cli.start(1);
   try {
     const auto models = core::resolve_models_dir(models_flag);
     const BeatNetModel model(BeatNetModel::file_in(models, 1));
@@ -148,11 +142,12 @@ int main(int argc, char** argv) {
       nlohmann::json j = nlohmann::json::array();
       for (const Stat& s : stats)
         j.push_back({{"name", s.name}, {"unit", s.unit}, {"median", s.median}, {"p95", s.p95}});
-      std::printf("%s\n", j.dump(2).c_str());
+      cli.write_json(std::move(j));
     } else {
-      std::printf("%-40s %-10s %10s %10s\n", "what", "unit", "median", "p95");
-      for (const Stat& s : stats)
-        std::printf("%-40s %-10s %10.2f %10.2f\n", s.name.c_str(), s.unit.c_str(), s.median, s.p95);
+      bench::Table table;
+      table.text("what", 40).text("unit", 10).number("median", 2, 10).number("p95", 2, 10);
+      for (const Stat& s : stats) table.row({s.name, s.unit, s.median, s.p95});
+      table.print();
     }
   } catch (const Error& e) {
     std::fprintf(stderr, "bench_beatnet: %s\n", e.what());

@@ -17,6 +17,7 @@
 #include <string>
 #include <thread>
 
+#include "common/harness.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/core/file_io.hpp"
@@ -75,22 +76,15 @@ struct SourceRow {
 }  // namespace
 
 int main(int argc, char** argv) {
+  bench::Cli cli("bench_library", "Library build and load times, retarget quality, twist, facing");
   std::optional<std::string> data_flag;
-  bool json = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--json")
-      json = true;
-    else if (a == "--data" && i + 1 < argc)
-      data_flag = argv[++i];
-    else {
-      std::fprintf(stderr, "usage: bench_library [--data DIR] [--json]\n");
-      return 2;
-    }
-  }
+  cli.app.add_option("--data", data_flag, "data directory (default: the shared data)");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  const bool json = cli.json;
   try {
     const auto data = core::resolve_data_dir(data_flag);
     const unsigned threads = std::max(1u, std::thread::hardware_concurrency());
+    cli.start(threads);
     auto t0 = Clock::now();
     BuildResult built = build_library(data, threads);
     const double build_s = seconds_since(t0);
@@ -197,7 +191,7 @@ int main(int argc, char** argv) {
     }
     j["dance_chest_within_60deg_of_front"]["all"] = facing_in / facing_all;
     if (json) {
-      std::cout << j.dump(2) << "\n";
+      cli.write_json(std::move(j));
       return 0;
     }
     std::printf(

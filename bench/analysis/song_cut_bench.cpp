@@ -26,12 +26,13 @@
 #include <thread>
 #include <vector>
 
-#include "dance/charted_songs.hpp"
+#include "common/harness.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
 #include "dancecraft/analysis_train/corpus.hpp"
 #include "dancecraft/audio/decode.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
+#include "synth/charted_songs.hpp"
 
 namespace fs = std::filesystem;
 using namespace dancecraft;
@@ -111,24 +112,14 @@ std::vector<float> slice(const std::vector<float>& v, double rate, double from_s
 }  // namespace
 
 int main(int argc, char** argv) try {
+  bench::Cli cli("bench_song_cut", "How soon the change scores notice a song cut, and false rises");
   std::string corpus = "build/cache/audio-corpus", split = "train", dump;
-  bool json_out = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--corpus" && i + 1 < argc)
-      corpus = argv[++i];
-    else if (a == "--split" && i + 1 < argc)
-      split = argv[++i];
-    else if (a == "--json")
-      json_out = true;
-    else if (a == "--dump" && i + 1 < argc)
-      dump = argv[++i];
-    else {
-      std::cerr << "usage: bench_song_cut [--corpus DIR] [--split train|heldout] [--json] [--dump "
-                   "FILE]\n";
-      return 2;
-    }
-  }
+  cli.app.add_option("--corpus", corpus, "audio corpus directory");
+  cli.app.add_option("--split", split, "train or heldout");
+  cli.app.add_option("--dump", dump, "write each stream's hop times, flags and terms here");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  const bool json_out = cli.json;
+  cli.start(2);  // two worker threads
   const auto models = analysis::load_analyzer_models(core::resolve_models_dir(std::nullopt));
   struct Clip {
     std::vector<float> mono;
@@ -335,7 +326,7 @@ int main(int argc, char** argv) try {
                    {"steady_false_per_minute", spm},
                    {"after_cut_false_per_minute", apm}});
   }
-  if (json_out) std::cout << out.dump(1) << "\n";
+  if (json_out) cli.write_json(std::move(out), 1);
   if (!dump.empty()) {
     nlohmann::json d = nlohmann::json::array();
     for (std::size_t r = 0; r < runs.size(); ++r) {

@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "common/harness.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
 #include "dancecraft/analysis/energy.hpp"
 #include "dancecraft/analysis_train/corpus.hpp"
@@ -160,50 +161,37 @@ void evaluate(Method& m, const analysis::CorpusItem& item, const std::vector<flo
 }  // namespace
 
 int main(int argc, char** argv) {
+  bench::Cli cli("bench_musictype",
+                 "Music type (none / slow / fast) on the corpus: head, rule, beats");
+  std::string corpus = "build/cache/audio-corpus", split = "heldout", head;
+  std::optional<std::string> models;
+  bool misses = false;
+  std::string only;  // one method, by the first word of its name
+  std::string levels_list;
+  cli.app.add_option("--corpus", corpus, "audio corpus directory");
+  cli.app.add_option("--split", split, "heldout, train or all");
+  cli.app.add_option("--models", models, "models directory");
+  cli.app.add_option("--head", head, "trained music-type head (JSON)");
+  cli.app.add_option("--only", only, "one method: hybrid, hybrid-raw, head, rule or beats");
+  cli.app.add_flag("--misses", misses, "list the clips whose vote missed");
+  cli.app.add_option("--levels", levels_list,
+                     "L,L,...: the first method again with every item at these LUFS levels");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  const bool json_out = cli.json;
   try {
-    std::string corpus = "build/cache/audio-corpus", split = "heldout", head;
-    std::optional<std::string> models;
-    bool json_out = false, misses = false;
-    std::string only;  // one method, by the first word of its name
     std::vector<float> levels;
-    for (int i = 1; i < argc; ++i) {
-      const std::string a = argv[i];
-      auto val = [&]() -> std::string {
-        if (i + 1 >= argc) throw Error(a + " needs a value");
-        return argv[++i];
-      };
-      if (a == "--corpus")
-        corpus = val();
-      else if (a == "--split")
-        split = val();
-      else if (a == "--json")
-        json_out = true;
-      else if (a == "--models")
-        models = val();
-      else if (a == "--head")
-        head = val();
-      else if (a == "--only")
-        only = val();
-      else if (a == "--misses")
-        misses = true;
-      else if (a == "--levels") {
-        std::string v = val();
-        for (std::size_t at = 0; at <= v.size();) {
-          const std::size_t comma = std::min(v.find(',', at), v.size());
-          const float l = std::stof(v.substr(at, comma - at));
-          if (!(l < 0 && l > -70))
-            throw Error("--levels: " + v.substr(at, comma - at) +
-                        " is not a level in LUFS (-70..0)");
-          levels.push_back(l);
-          at = comma + 1;
-        }
-      } else {
-        std::cerr << "usage: bench_musictype [--corpus DIR] [--split heldout|train|all] [--json] "
-                     "[--models DIR] [--head FILE]"
-                     " [--only hybrid|hybrid-raw|head|rule|beats] [--misses] [--levels L,L,...]\n";
-        return 2;
+    if (!levels_list.empty()) {
+      const std::string& v = levels_list;
+      for (std::size_t at = 0; at <= v.size();) {
+        const std::size_t comma = std::min(v.find(',', at), v.size());
+        const float l = std::stof(v.substr(at, comma - at));
+        if (!(l < 0 && l > -70))
+          throw Error("--levels: " + v.substr(at, comma - at) + " is not a level in LUFS (-70..0)");
+        levels.push_back(l);
+        at = comma + 1;
       }
     }
+    cli.start(1);
     const auto items = analysis::load_corpus(fs::path(corpus) / "manifest.json");
     const fs::path mdir = core::resolve_models_dir(models);
     std::vector<Method> methods;
@@ -353,7 +341,7 @@ int main(int argc, char** argv) {
       if (misses)
         for (const auto& line : m.wrong_clips) std::printf("  wrong clip: %s\n", line.c_str());
     }
-    if (json_out) std::cout << j.dump(1) << "\n";
+    if (json_out) cli.write_json(std::move(j), 1);
   } catch (const std::exception& e) {
     std::cerr << "bench_musictype: " << e.what() << "\n";
     return 1;

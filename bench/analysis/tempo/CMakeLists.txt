@@ -13,10 +13,12 @@ if(NOT AUBIO_FOUND OR NOT VAMP_HOSTSDK_FOUND OR NOT QM_DSP_LIBRARY OR NOT QM_DSP
 endif()
 # The analyzer column needs the analysis stage; -DDANCECRAFT_BENCH_TEMPO_OURS=OFF builds the peers alone.
 option(DANCECRAFT_BENCH_TEMPO_OURS "bench_tempo: evaluate the analyzer too" ON)
-add_executable(bench_tempo tempo_bench.cpp)
+dancecraft_bench(bench_tempo SOURCES tempo_bench.cpp)
+# Where the pages have always run it from.
+set_target_properties(bench_tempo PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench/tempo)
 # qm-dsp headers include each other relative to /usr/include/qm-dsp
 target_include_directories(bench_tempo SYSTEM PRIVATE ${QM_DSP_INCLUDE_DIR} ${QM_DSP_INCLUDE_DIR}/qm-dsp)
-target_link_libraries(bench_tempo PRIVATE dancecraft::audio dancecraft::core nlohmann_json::nlohmann_json
+target_link_libraries(bench_tempo PRIVATE dancecraft::audio dancecraft::core
                       PkgConfig::AUBIO PkgConfig::VAMP_HOSTSDK ${QM_DSP_LIBRARY} Threads::Threads)
 if(DANCECRAFT_BENCH_TEMPO_OURS)
   target_link_libraries(bench_tempo PRIVATE dancecraft::analysis dancecraft::analysis_train)
@@ -27,4 +29,3 @@ target_compile_definitions(bench_tempo PRIVATE
   DANCECRAFT_BENCH_CORPUS="${CMAKE_BINARY_DIR}/cache/audio-corpus"
   DANCECRAFT_BENCH_NODE_MODULES="${CMAKE_BINARY_DIR}/cache/node/node_modules"
   DANCECRAFT_BENCH_ESSENTIA_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/essentia_tempo.js")
-dancecraft_warnings(bench_tempo)

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "common/harness.hpp"
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/motion/canonical.hpp"
 #include "dancecraft/motion/forward_kinematics.hpp"
@@ -110,21 +111,15 @@ double mean_of(const std::vector<double>& v) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  bench::Cli cli("bench_seams", "Acceleration and jerk at transition seams, and foot skating");
   std::string library_path = "build/library.dclib";
   double minutes = 10;
-  bool json = false;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--library") && i + 1 < argc)
-      library_path = argv[++i];
-    else if (!std::strcmp(argv[i], "--minutes") && i + 1 < argc)
-      minutes = std::max(0.5, std::atof(argv[++i]));
-    else if (!std::strcmp(argv[i], "--json"))
-      json = true;
-    else {
-      std::cerr << "usage: bench_seams [--library FILE] [--minutes M] [--json]\n";
-      return 2;
-    }
-  }
+  cli.app.add_option("--library", library_path, "motion library");
+  cli.app.add_option("--minutes", minutes, "minutes of dance per method (at least 0.5)");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  const bool json = cli.json;
+  minutes = std::max(0.5, minutes);
+  cli.start(1);
   try {
     const motion::Library lib = motion::load_library(library_path);
     const std::vector<synth::Segment> segments = synth::cut_segments(lib);
@@ -320,7 +315,7 @@ int main(int argc, char** argv) {
                     s.transitions().size(), seg_w, tr_w, tr_w / std::max(seg_w, 1e-9), seg_b, tr_b,
                     tr_b / std::max(seg_b, 1e-9), played.size(), clips.size());
     }
-    if (json) std::cout << out.dump(2) << "\n";
+    if (json) cli.write_json(std::move(out));
   } catch (const Error& e) {
     std::cerr << "bench_seams: " << e.what() << "\n";
     return 1;

@@ -13,6 +13,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/harness.hpp"
 #include "dancecraft/core/error.hpp"
 #include "dancecraft/synth/synthesizer.hpp"
 
@@ -83,21 +84,15 @@ Result run(const motion::Library& lib, const std::vector<synth::Segment>& segmen
 }  // namespace
 
 int main(int argc, char** argv) {
+  bench::Cli cli("bench_synth_cost", "The synthesizer's cost per frame and per hop, live mode");
   std::string library = "build/library.dclib";
   double seconds = 60;
-  bool json = false;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--library") && i + 1 < argc)
-      library = argv[++i];
-    else if (!std::strcmp(argv[i], "--seconds") && i + 1 < argc)
-      seconds = std::max(3.0, std::atof(argv[++i]));
-    else if (!std::strcmp(argv[i], "--json"))
-      json = true;
-    else {
-      std::cerr << "usage: bench_synth_cost [--library FILE] [--seconds S] [--json]\n";
-      return 2;
-    }
-  }
+  cli.app.add_option("--library", library, "motion library");
+  cli.app.add_option("--seconds", seconds, "seconds of dance per method (at least 3)");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  const bool json = cli.json;
+  seconds = std::max(3.0, seconds);
+  cli.start(1);
   try {
     const motion::Library lib = motion::load_library(library);
     const std::vector<synth::Segment> segments = synth::cut_segments(lib);
@@ -110,10 +105,12 @@ int main(int argc, char** argv) {
                           std::make_shared<inbetween::TransitionGenerator>("/nonexistent/slerp"),
                           seconds, "synthesizer + SLERP fallback"));
     nlohmann::json out = nlohmann::json::array();
-    if (!json)
-      std::printf("%-32s %12s %12s %12s %13s %13s %12s %12s %6s %5s\n",
-                  "method (1 core, live mode)", "frame med us", "frame p99 us", "frame max us",
-                  "update med us", "update max us", "plan med us", "plan max us", "jumps", "late");
+    bench::Table table;
+    table.text("method (1 core, live mode)", 32);
+    for (const char* h : {"frame med us", "frame p99 us", "frame max us", "update med us",
+                          "update max us", "plan med us", "plan max us"})
+      table.number(h, 2);
+    table.number("jumps", 0, 6).number("late", 0, 5);
     for (const Result& r : results) {
       out.push_back({{"method", r.method},
                      {"frame_median_us", r.frame_median_us},
@@ -125,13 +122,14 @@ int main(int argc, char** argv) {
                      {"plan_max_us", r.plan_max_us},
                      {"transitions", r.transitions},
                      {"late_switches", r.late}});
-      if (!json)
-        std::printf("%-32s %12.2f %12.2f %12.2f %13.2f %13.2f %12.2f %12.2f %6zu %5d\n",
-                    r.method.c_str(), r.frame_median_us, r.frame_p99_us, r.frame_max_us,
-                    r.update_median_us, r.update_max_us, r.plan_median_us, r.plan_max_us,
-                    r.transitions, r.late);
+      table.row({r.method, r.frame_median_us, r.frame_p99_us, r.frame_max_us, r.update_median_us,
+                 r.update_max_us, r.plan_median_us, r.plan_max_us,
+                 static_cast<double>(r.transitions), static_cast<double>(r.late)});
     }
-    if (json) std::cout << out.dump(2) << "\n";
+    if (json)
+      cli.write_json(std::move(out));
+    else
+      table.print();
   } catch (const Error& e) {
     std::cerr << "bench_synth_cost: " << e.what() << "\n";
     return 1;

@@ -37,12 +37,13 @@
 #include <thread>
 #include <vector>
 
-#include "../tempo_steps.hpp"
+#include "common/harness.hpp"
 #include "dancecraft/audio/audio_buffer.hpp"
 #include "dancecraft/audio/decode.hpp"
 #include "dancecraft/audio/resample.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
+#include "tempo_steps.hpp"
 #ifndef DANCECRAFT_BENCH_NO_OURS
 #include "dancecraft/analysis/analyzer.hpp"
 #include "dancecraft/analysis_train/corpus.hpp"
@@ -719,66 +720,47 @@ struct Bench {
   }
 };
 
-void usage() {
-  std::cerr
-      << "usage: bench_tempo [--corpus DIR] [--split heldout|train|all] [--json] [--limit N] "
-         "[--no-ours]\n"
-         "                   [--peers "
-         "aubio,qm,vamp-fixedtempo,bpm-tools,soundstretch,essentia,ours-1model,ours-beatnet|none]\n"
-         "                   [--cli-stride N] [--essentia-stride N] [--jobs N] [--models DIR]\n"
-         "                   [--tempo-octave | --no-tempo-octave]  (the tempo-octave corrector "
-         "on/off)\n";
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
   Bench b;
   Options& o = b.opt;
   o.corpus = DANCECRAFT_BENCH_CORPUS;
+  dancecraft::bench::Cli cli("bench_tempo", "The analyzer's tempo against its peers on the corpus");
+  std::string corpus = o.corpus.string(), peers;
+  bool no_ours = false;
+  auto& app = cli.app;
+  app.add_option("--corpus", corpus, "audio corpus directory");
+  app.add_option("--split", o.split, "heldout, train or all");
+  app.add_option("--limit", o.limit, "the first N items only");
+  app.add_flag("--no-ours", no_ours, "the peers alone");
+  app.add_option("--peers", peers,
+                 "aubio,qm,vamp-fixedtempo,bpm-tools,soundstretch,essentia,ours-1model,"
+                 "ours-beatnet, or none");
+  app.add_option("--cli-stride", o.cli_stride, "process peers: every Nth hop");
+  app.add_option("--essentia-stride", o.essentia_stride, "essentia.js: every Nth hop");
+  app.add_option("--jobs", o.jobs, "worker threads");
+  app.add_option("--models", o.models, "models directory");
+  app.add_flag_callback(
+      "--tempo-octave", [&] { o.tempo_octave = true; }, "the tempo-octave corrector on");
+  app.add_flag_callback(
+      "--no-tempo-octave", [&] { o.tempo_octave = false; }, "the tempo-octave corrector off");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  o.corpus = corpus;
+  o.json_out = cli.json;
+  if (no_ours) o.ours = false;
+  o.cli_stride = std::max(1, o.cli_stride);
+  o.essentia_stride = std::max(1, o.essentia_stride);
+  o.jobs = std::max(1, o.jobs);
+  if (app.count("--peers")) {
+    o.peers.clear();
+    std::stringstream ss(peers);
+    std::string p;
+    while (std::getline(ss, p, ','))
+      if (p != "none") o.peers.push_back(p);
+  }
+  cli.start(static_cast<unsigned>(o.jobs));
   try {
-    for (int i = 1; i < argc; ++i) {
-      std::string a = argv[i];
-      auto val = [&]() -> std::string {
-        if (i + 1 >= argc) throw dancecraft::Error(a + " needs a value");
-        return argv[++i];
-      };
-      if (a == "--corpus")
-        o.corpus = val();
-      else if (a == "--split")
-        o.split = val();
-      else if (a == "--json")
-        o.json_out = true;
-      else if (a == "--limit")
-        o.limit = std::stol(val());
-      else if (a == "--no-ours")
-        o.ours = false;
-      else if (a == "--cli-stride")
-        o.cli_stride = std::max(1, std::stoi(val()));
-      else if (a == "--essentia-stride")
-        o.essentia_stride = std::max(1, std::stoi(val()));
-      else if (a == "--jobs")
-        o.jobs = std::max(1, std::stoi(val()));
-      else if (a == "--models")
-        o.models = val();
-      else if (a == "--tempo-octave")
-        o.tempo_octave = true;
-      else if (a == "--no-tempo-octave")
-        o.tempo_octave = false;
-      else if (a == "--peers") {
-        o.peers.clear();
-        std::stringstream ss(val());
-        std::string p;
-        while (std::getline(ss, p, ','))
-          if (p != "none") o.peers.push_back(p);
-      } else if (a == "-h" || a == "--help") {
-        usage();
-        return 0;
-      } else {
-        usage();
-        return 2;
-      }
-    }
     if (o.split != "heldout" && o.split != "train" && o.split != "all")
       throw dancecraft::Error("--split must be heldout, train or all");
 #ifdef DANCECRAFT_BENCH_NO_OURS
@@ -812,7 +794,7 @@ int main(int argc, char** argv) {
           fs::exists(b.node_modules / "essentia.js") && run_cmd("node --version").rc == 0;
       if (!b.essentia_ok)
         std::cerr << "bench_tempo: essentia.js not installed in " << b.node_modules.string()
-                  << " (run bench/tempo/setup_essentia.sh): skipped\n";
+                  << " (run bench/analysis/tempo/setup_essentia.sh): skipped\n";
       else {
         b.add_method("essentia-rhythm2013", true, o.essentia_stride);
         b.add_method("essentia-percival", true, o.essentia_stride);
@@ -901,7 +883,7 @@ int main(int argc, char** argv) {
         }
         j["methods"].push_back(m);
       }
-      std::cout << j.dump(1) << "\n";
+      cli.write_json(std::move(j), 1);
     }
     // the table: stdout, or stderr beside --json
     {

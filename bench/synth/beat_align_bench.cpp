@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "charted_songs.hpp"
+#include "common/harness.hpp"
 #include "dancecraft/analysis/analyzer.hpp"
 #include "dancecraft/analysis/envelope_beats.hpp"
 #include "dancecraft/analysis/envelope_tempo.hpp"
@@ -32,6 +32,7 @@
 #include "dancecraft/synth/beat_align.hpp"
 #include "dancecraft/synth/kinematic_beats.hpp"
 #include "dancecraft/synth/synthesizer.hpp"
+#include "synth/charted_songs.hpp"
 
 using namespace dancecraft;
 using bench::Charted;
@@ -56,24 +57,17 @@ struct Row {
 }  // namespace
 
 int main(int argc, char** argv) {
+  bench::Cli cli("bench_beat_align", "Beat-align score of our dances next to the real dances");
   std::string library_path = "build/library.dclib";
   std::optional<std::string> data_flag;
   int seeds = 3;
-  bool json = false;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--library") && i + 1 < argc)
-      library_path = argv[++i];
-    else if (!std::strcmp(argv[i], "--data") && i + 1 < argc)
-      data_flag = argv[++i];
-    else if (!std::strcmp(argv[i], "--seeds") && i + 1 < argc)
-      seeds = std::max(1, std::atoi(argv[++i]));
-    else if (!std::strcmp(argv[i], "--json"))
-      json = true;
-    else {
-      std::cerr << "usage: bench_beat_align [--library FILE] [--data DIR] [--seeds N] [--json]\n";
-      return 2;
-    }
-  }
+  cli.app.add_option("--library", library_path, "motion library");
+  cli.app.add_option("--data", data_flag, "data directory (default: the shared data)");
+  cli.app.add_option("--seeds", seeds, "dances per song (at least 1)");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  const bool json = cli.json;
+  seeds = std::max(1, seeds);
+  cli.start(1);
   try {
     const fs::path data = core::resolve_data_dir(data_flag);
     const motion::Library library = motion::load_library(library_path);
@@ -206,7 +200,7 @@ int main(int argc, char** argv) {
       for (const Row& r : rows)
         out["rows"].push_back(
             {{"what", r.what}, {"items", r.items}, {"bas", r.bas}, {"half_beat_off", r.chance}});
-      std::cout << out.dump(2) << "\n";
+      cli.write_json(std::move(out));
     } else {
       std::printf("%-46s %6s %8s %14s\n", "BAS (sigma 50 ms)", "items", "BAS", "half beat off");
       for (const Row& r : rows)

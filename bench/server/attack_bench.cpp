@@ -45,8 +45,9 @@
 #include <thread>
 #include <vector>
 
-#include "../common_loopback.hpp"
 #include "attacks.hpp"
+#include "common/harness.hpp"
+#include "common_loopback.hpp"
 #include "dancecraft/core/data_path.hpp"
 
 using namespace dancecraft::bench;
@@ -482,74 +483,59 @@ void print_tables(const std::vector<Result>& results, const Options& o) {
                   std::string(attack_name(r.attack)).c_str(), r.server_said.c_str());
 }
 
-int usage() {
-  std::cerr << "usage: bench_attack [--cli FILE] [--library FILE] [--song FILE] [--viewers N] "
-               "[--seconds S]\n"
-               "                    [--only NAME[,NAME...]] [--token TOKEN] [--scale F] "
-               "[--serve-arg ARG]... [--attacker-host NAME] [--json]\n"
-               "scenarios: calm slowloris noread audio-stranger audio-operator sessions bigget\n"
-               "           (and, only when named, bigget-hammer bigget-hoard: bigget's halves)\n";
-  return 2;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);
   Options o;
   AttackOptions attacker;
-  bool is_attacker = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
-    if (a == "--cli")
-      o.cli = next();
-    else if (a == "--library")
-      o.library = next();
-    else if (a == "--song")
-      o.song = next();
-    else if (a == "--viewers")
-      o.viewers = std::clamp(std::atoi(next().c_str()), 1, 10000);
-    else if (a == "--seconds")
-      o.seconds = std::clamp(std::atof(next().c_str()), 1.0, 300.0);
-    else if (a == "--scale")
-      o.scale = attacker.scale = std::clamp(std::atof(next().c_str()), 0.01, 10.0);
-    else if (a == "--token")
-      o.token = attacker.token = next();
-    else if (a == "--serve-arg")
-      o.serve_args.push_back(next());
-    else if (a == "--attacker-host")
-      o.attacker_host = next();
-    else if (a == "--host")
-      attacker.host = next();
-    else if (a == "--json")
-      o.json = true;
-    else if (a == "--only") {
-      std::string list = next();
-      for (std::size_t at = 0; at <= list.size();) {
-        const auto comma = std::min(list.find(',', at), list.size());
-        const std::string name = list.substr(at, comma - at);
-        const auto s = parse_attack(name);
-        if (!s) {
-          std::cerr << "bench_attack: no scenario '" << name << "'\n";
-          return usage();
-        }
-        o.scenarios.push_back(*s);
-        at = comma + 1;
-      }
+  dancecraft::bench::Cli cli("bench_attack", "Viewers under attack, side by side with a calm run");
+  auto& app = cli.app;
+  std::string only, attacker_name;
+  app.add_option("--cli", o.cli, "the dancecraft binary");
+  app.add_option("--library", o.library, "motion library");
+  app.add_option("--song", o.song, "song the server plays");
+  app.add_option("--viewers", o.viewers, "viewers (1-10000)");
+  app.add_option("--seconds", o.seconds, "seconds per scenario (1-300)");
+  app.add_option("--scale", o.scale, "multiplies the attacks' counts and rates (0.01-10)");
+  app.add_option("--token", o.token, "the operator's token (else the one the server prints)");
+  // One argument a time, so that an argument of serve's own (--max-viewers) is taken as it is.
+  app.add_option("--serve-arg", o.serve_args, "an argument for `dancecraft serve` (repeatable)")
+      ->allow_extra_args(false);
+  app.add_option("--attacker-host", o.attacker_host, "the Host header the attackers send");
+  app.add_option("--only", only,
+                 "NAME[,NAME...]: calm slowloris noread audio-stranger audio-operator sessions "
+                 "bigget (and, only when named, bigget-hammer bigget-hoard: bigget's halves)");
+  // The attacker's process (hidden: the bench starts it).
+  app.add_option("--attacker", attacker_name)->group("");
+  app.add_option("--port", attacker.port)->group("");
+  app.add_option("--avatar", attacker.avatar)->group("");
+  app.add_option("--host", attacker.host)->group("");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  o.json = cli.json;
+  o.viewers = std::clamp(o.viewers, 1, 10000);
+  o.seconds = std::clamp(o.seconds, 1.0, 300.0);
+  o.scale = attacker.scale = std::clamp(o.scale, 0.01, 10.0);
+  attacker.token = o.token;
+  for (std::size_t at = 0; !only.empty() && at <= only.size();) {
+    const auto comma = std::min(only.find(',', at), only.size());
+    const std::string name = only.substr(at, comma - at);
+    const auto s = parse_attack(name);
+    if (!s) {
+      std::cerr << "bench_attack: no scenario '" << name << "'\n" << app.help();
+      return 2;
     }
-    // The attacker's process (hidden: the bench starts it).
-    else if (a == "--attacker") {
-      is_attacker = true;
-      const auto s = parse_attack(next());
-      if (!s) return usage();
-      attacker.attack = *s;
-    } else if (a == "--port")
-      attacker.port = static_cast<unsigned short>(std::atoi(next().c_str()));
-    else if (a == "--avatar")
-      attacker.avatar = next();
-    else
-      return usage();
+    o.scenarios.push_back(*s);
+    at = comma + 1;
+  }
+  const bool is_attacker = app.count("--attacker") > 0;
+  if (is_attacker) {
+    const auto s = parse_attack(attacker_name);
+    if (!s) {
+      std::cerr << "bench_attack: no scenario '" << attacker_name << "'\n";
+      return 2;
+    }
+    attacker.attack = *s;
   }
   // Every connection is a socket here (or in the attacker) and one in the server, which
   // inherits this limit: room for the viewers and the largest attack, the same on every machine.
@@ -558,6 +544,7 @@ int main(int argc, char** argv) {
   lim.rlim_cur = std::min<rlim_t>(lim.rlim_max, 16384);
   setrlimit(RLIMIT_NOFILE, &lim);
   if (is_attacker) return run_attacker(attacker);
+  cli.start(kViewerThreads);
   if (lim.rlim_cur < static_cast<rlim_t>(o.viewers + 4000))
     std::cerr << "bench_attack: only " << lim.rlim_cur
               << " file descriptors; the attacks may hit that limit first\n";
@@ -595,7 +582,7 @@ int main(int argc, char** argv) {
     if (o.json) {
       nlohmann::json out = nlohmann::json::array();
       for (const Result& r : results) out.push_back(to_json(r));
-      std::cout << out.dump(2) << "\n";
+      cli.write_json(std::move(out));
     } else {
       print_tables(results, o);
     }

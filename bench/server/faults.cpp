@@ -7,7 +7,7 @@
 #include <optional>
 #include <thread>
 
-#include "../common_loopback.hpp"
+#include "common_loopback.hpp"
 
 namespace dancecraft::bench {
 

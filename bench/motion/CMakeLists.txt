@@ -1,0 +1,3 @@
+# Library build and load times, retarget quality against two baselines, twist and facing.
+dancecraft_bench(bench_library SOURCES library_bench.cpp DEPS dancecraft::motion)
+target_compile_definitions(bench_library PRIVATE DANCECRAFT_DEFAULT_DATA="${DANCECRAFT_DEFAULT_DATA}")
