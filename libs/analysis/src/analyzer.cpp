@@ -503,90 +503,139 @@ struct Analyzer::State {
     return est;
   }
 
+  // One hop's descriptor, as the list of its steps in order: each step reads what the ones
+  // before it left in the State.
   Descriptor finish_hop() {
     Descriptor d;
+    const float hop_db = measure_energy(d);
+    TempoEstimate t = track_tempo(d.time_s);
+    forget_tempo_in_silence(hop_db, t);
+    const std::array<float, 2> beat_breaks = test_and_keep_beat_grid(t);
+    const float beat_strength = mean_beat_peak();
+    listen(d.time_s);
+    const float tracker_bpm = t.bpm;
+    const float pace_bpm = correct_tempo_octave(t, d, beat_strength);
+    report_tempo_and_metre(t, d);
+    classify_music(d, t.confidence, tracker_bpm, pace_bpm, beat_strength, hop_db);
+    weigh_cut_evidence(beat_breaks);
+    decide_cut(d);
+    report_yamnet_scores(d);
+    end_hop();
+    return d;
+  }
+
+  // Loudness and energy: the dancer's intensity, and the hop's own level, which tells silence
+  // at once. Returns that level in dB.
+  float measure_energy(Descriptor& d) const {
     d.time_s = static_cast<double>(total_in) / rate;
     d.intensity = energy.intensity();
     d.energy = energy.energy();
     d.loudness_lufs = energy.loudness_lufs();
     d.bad_samples = health.non_finite;
     d.clipped_fraction = static_cast<float>(health.clipped_fraction());
+    return 10.f *
+           std::log10(static_cast<float>(2.0 * hop_square_sum /
+                                         static_cast<double>(std::max<std::size_t>(1, in_hop))) +
+                      1e-12f);
+  }
 
-    const float hop_db =
-        10.f *
-        std::log10(static_cast<float>(2.0 * hop_square_sum /
-                                      static_cast<double>(std::max<std::size_t>(1, in_hop))) +
-                   1e-12f);
-    TempoEstimate t = tempo.update(d.time_s);
-    if (options.tempo_method == TempoMethod::kDbnWindow) t = dbn_tempo(d.time_s);
-    // BeatNet finds faint "beats" in room tone; silence has no tempo, and the next song must
-    // not inherit the last one's: a silent hop forgets the filter's belief, and a pause of
-    // kRestartSilentHops also the beats in the comb's window.
+  // The tempo and beat grid from the method the options chose: the comb tracker or the paper's
+  // DBN.
+  TempoEstimate track_tempo(double now_s) {
+    TempoEstimate t = tempo.update(now_s);
+    if (options.tempo_method == TempoMethod::kDbnWindow) t = dbn_tempo(now_s);
+    return t;
+  }
+
+  // BeatNet finds faint "beats" in room tone; silence has no tempo, and the next song must
+  // not inherit the last one's: a silent hop forgets the filter's belief, and a pause of
+  // kRestartSilentHops also the beats in the comb's window.
+  void forget_tempo_in_silence(float hop_db, TempoEstimate& t) {
     silent_hops = hop_db < kSilentHopDb ? silent_hops + 1 : 0;
-    if (silent_hops > 0) {
-      if (silent_hops >= kRestartSilentHops) {
-        tempo.restart();
-        meter.restart();
-        act_frames = 0;  // the paper's DBN window (--tempo dbn) starts afresh too
-        // BeatNet's LSTM too, as at the start of a stream: after a 1 s pause its state still
-        // held the last song, and circles after welcome to osu read 14.7 % ACC1 over its
-        // first 10 s against 76.5 % with the reset (bench_reaction, "pause between songs").
-        for (auto& l : lstm) l.reset();
-        bass.reset();
-      } else {
-        tempo.reset();
-      }
-      dbn_count = 0;
-      dbn_tempi = {};
-      t = TempoEstimate{};
+    if (silent_hops == 0) return;
+    if (silent_hops >= kRestartSilentHops) {
+      tempo.restart();
+      meter.restart();
+      act_frames = 0;  // the paper's DBN window (--tempo dbn) starts afresh too
+      // BeatNet's LSTM too, as at the start of a stream: after a 1 s pause its state still
+      // held the last song, and circles after welcome to osu read 14.7 % ACC1 over its
+      // first 10 s against 76.5 % with the reset (bench_reaction, "pause between songs").
+      for (auto& l : lstm) l.reset();
+      bass.reset();
+    } else {
+      tempo.reset();
     }
-    // The cut's beat test reads the grids of the hops before this one; then this hop's is kept.
-    const float beats2 = beat_break(2), beats3 = beat_break(3);
+    dbn_count = 0;
+    dbn_tempi = {};
+    t = TempoEstimate{};
+  }
+
+  // The song cut's beat test reads the grids of the hops before this one; then this hop's is
+  // kept for the hops after it.
+  std::array<float, 2> test_and_keep_beat_grid(const TempoEstimate& t) {
+    const std::array<float, 2> breaks{beat_break(2), beat_break(3)};
     grid_bpm[hops % kGridRing] = t.bpm;
     grid_last_beat[hops % kGridRing] = t.last_beat_s;
     grid_frames[hops % kGridRing] = comb_frames;
+    return breaks;
+  }
+
+  // Beat strength, the mean of the per-hop activation peaks in hop_peaks' window: how clearly
+  // there is a beat, for the music type and the octave corrector.
+  float mean_beat_peak() const {
     float beat_strength = 0;
     const std::size_t window_hops = std::min<std::size_t>(hops + 1, hop_peaks.size());
     for (std::size_t i = 0; i < window_hops; ++i) beat_strength += hop_peaks[i];
     beat_strength /= static_cast<float>(window_hops);
+    return beat_strength;
+  }
 
-    if (options.run_yamnet && models->yamnet) {
-      const float before = novelty;
-      run_yamnet();
-      // The newest patch began 0.975 s ago and is wholly new: the boundary is placed there.
-      if (novelty >= kNoveltyBoundary && before < kNoveltyBoundary && before >= 0)
-        tempo.mark_boundary(d.time_s - static_cast<double>(YamnetFrontend::kPatchSamples) /
-                                           YamnetFrontend::kSampleRate);
-    }
+  // YAMNet hears the newest patch (presence, genre, mood, novelty, the cut's views), and a rise
+  // in novelty tells the tempo tracker of a boundary.
+  void listen(double now_s) {
+    if (!options.run_yamnet || !models->yamnet) return;
+    const float before = novelty;
+    run_yamnet();
+    // The newest patch began 0.975 s ago and is wholly new: the boundary is placed there.
+    if (novelty >= kNoveltyBoundary && before < kNoveltyBoundary && before >= 0)
+      tempo.mark_boundary(now_s - static_cast<double>(YamnetFrontend::kPatchSamples) /
+                                      YamnetFrontend::kSampleRate);
+  }
 
-    // The tempo-octave corrector (tempo_octave.hpp) on the comb tracker's tempo: the tracker
-    // keeps its own estimate; the Descriptor reports T * m and the beat grid follows it.
+  // The tempo-octave corrector (tempo_octave.hpp) on the comb tracker's tempo: the tracker
+  // keeps its own estimate; the Descriptor reports T * m and the beat grid follows it.
+  // Returns the tempo slow/fast is read from.
+  float correct_tempo_octave(TempoEstimate& t, const Descriptor& d, float beat_strength) {
     raw_bpm = t.bpm;
-    const float tracker_bpm = t.bpm;
-    float pace_bpm = t.bpm;  // slow/fast is read from this
-    if (options.tempo_method == TempoMethod::kComb) {
-      TempoOctaveInput oi;
-      oi.bpm = t.bpm;
-      oi.confidence = t.confidence;
-      oi.beat_strength = beat_strength;
-      oi.energy = d.energy;
-      if (have_scores) oi.embedding = embedding_mean;
-      analysis::tempo_octave_features(tempo, oi, octave_features);
-      if (t.bpm <= 0) {
-        octave_smoother.reset();
-      } else if ((options.tempo_octave || (options.pace_from_octave && have_scores)) &&
-                 models->octave) {
-        // Pace from the corrector only while YAMNet runs, as bench_musictype measured it (the
-        // shipped corrector no longer reads the embedding, but was chosen in that setting).
-        models->octave->model.predict(octave_features, octave_p);
-        const float mult = octave_smoother.update(octave_p, models->octave->smoothing);
-        pace_bpm = t.bpm * mult;
-        if (options.tempo_octave && mult != 1.f) {
-          t.bpm *= mult;
-          predict_next_beat(t, d.time_s);
-        }
+    float pace_bpm = t.bpm;
+    if (options.tempo_method != TempoMethod::kComb) return pace_bpm;
+    TempoOctaveInput oi;
+    oi.bpm = t.bpm;
+    oi.confidence = t.confidence;
+    oi.beat_strength = beat_strength;
+    oi.energy = d.energy;
+    if (have_scores) oi.embedding = embedding_mean;
+    analysis::tempo_octave_features(tempo, oi, octave_features);
+    if (t.bpm <= 0) {
+      octave_smoother.reset();
+    } else if ((options.tempo_octave || (options.pace_from_octave && have_scores)) &&
+               models->octave) {
+      // Pace from the corrector only while YAMNet runs, as bench_musictype measured it (the
+      // shipped corrector no longer reads the embedding, but was chosen in that setting).
+      models->octave->model.predict(octave_features, octave_p);
+      const float mult = octave_smoother.update(octave_p, models->octave->smoothing);
+      pace_bpm = t.bpm * mult;
+      if (options.tempo_octave && mult != 1.f) {
+        t.bpm *= mult;
+        predict_next_beat(t, d.time_s);
       }
     }
+    return pace_bpm;
+  }
+
+  // The beats the dancer steps to, and the metre on that grid, which shapes the routine's
+  // phrases.
+  void report_tempo_and_metre(const TempoEstimate& t, Descriptor& d) {
     d.tempo_bpm = t.bpm;
     d.tempo_confidence = t.confidence;
     d.beat_phase = t.beat_phase;
@@ -595,12 +644,17 @@ struct Analyzer::State {
     const Meter bar = meter.update(d.time_s, t.bpm, t.last_beat_s);
     d.beats_per_bar = bar.beats_per_bar;
     d.meter_confidence = bar.confidence;
+  }
 
+  // Presence and music type: whether to dance at all, and slow or fast; bad input and silence
+  // are none outright, and a tempo without music is not trusted.
+  void classify_music(Descriptor& d, float tempo_confidence, float tracker_bpm, float pace_bpm,
+                      float beat_strength, float hop_db) {
     MusicTypeInput in;
     in.embedding = embedding_mean;
     in.tempo_bpm = tracker_bpm;  // the head was trained on the tracker's tempo
     in.pace_bpm = pace_bpm;
-    in.tempo_confidence = t.confidence;
+    in.tempo_confidence = tempo_confidence;
     in.energy = d.energy;
     in.loudness_lufs = d.loudness_lufs;
     in.beat_strength = beat_strength;
@@ -629,9 +683,12 @@ struct Analyzer::State {
     d.type_probability = m.probability;
     if (d.type == MusicType::kNone)
       d.tempo_confidence *= d.type_probability[1] + d.type_probability[2];
-    d.novelty = novelty;
-    d.cut_score = cut_score;
-    // The song-cut evidence (docs/analysis.md "Song cuts"): undefined until cut_score is.
+  }
+
+  // The song-cut evidence (docs/analysis.md "Song cuts"), newest first in the run the cut
+  // decision reads: undefined until cut_score is.
+  void weigh_cut_evidence(const std::array<float, 2>& beat_breaks) {
+    const float beats2 = beat_breaks[0], beats3 = beat_breaks[1];
     std::rotate(cut_evidences.rbegin(), cut_evidences.rbegin() + 1, cut_evidences.rend());
     cut_evidences[0] = kNoEvidence;
     if (cut_score >= 0) {
@@ -642,10 +699,13 @@ struct Analyzer::State {
     } else {
       cut_terms = {};
     }
-    // A cut when the evidence has been at the threshold for cut_hops hops in a row, and was not
-    // on the hop before, while music plays and the newest 0.3 s has no silence in it (music
-    // stopping is the music type's to report, and a jump there would hold up the dancer's way
-    // to idle), at most once a second.
+  }
+
+  // A cut when the evidence has been at the threshold for cut_hops hops in a row, and was not
+  // on the hop before, while music plays and the newest 0.3 s has no silence in it (music
+  // stopping is the music type's to report, and a jump there would hold up the dancer's way
+  // to idle), at most once a second.
+  void decide_cut(Descriptor& d) {
     const int run_hops = std::clamp(options.cut_hops, 1, kMaxCutHops);
     bool run_now = true;
     for (int k = 0; k < run_hops; ++k)
@@ -657,21 +717,29 @@ struct Analyzer::State {
       last_cut_s = d.time_s;
     }
     cut_run_before = run_now;
-    if (have_scores) {
-      d.music_score = fast_scores[kYamnetMusic];
-      d.speech_score = fast_scores[kYamnetSpeech];
-      for (std::size_t g = 0; g < kGenreClasses.size(); ++g)
-        d.genre[g] = slow_scores[static_cast<std::size_t>(kGenreClasses[g])];
-      for (std::size_t g = 0; g < kMoodClasses.size(); ++g)
-        d.mood[g] = slow_scores[static_cast<std::size_t>(kMoodClasses[g])];
-    }
+  }
 
+  // What YAMNet heard, for the dancer's style: novelty, the cut score, the presence scores,
+  // genre and mood.
+  void report_yamnet_scores(Descriptor& d) const {
+    d.novelty = novelty;
+    d.cut_score = cut_score;
+    if (!have_scores) return;
+    d.music_score = fast_scores[kYamnetMusic];
+    d.speech_score = fast_scores[kYamnetSpeech];
+    for (std::size_t g = 0; g < kGenreClasses.size(); ++g)
+      d.genre[g] = slow_scores[static_cast<std::size_t>(kGenreClasses[g])];
+    for (std::size_t g = 0; g < kMoodClasses.size(); ++g)
+      d.mood[g] = slow_scores[static_cast<std::size_t>(kMoodClasses[g])];
+  }
+
+  // The next hop starts its sums and its activation peak afresh.
+  void end_hop() {
     ++hops;
     hop_peaks[hops % hop_peaks.size()] = 0;
     in_hop = 0;
     hop_square_sum = 0;
     health = {};
-    return d;
   }
 };
 
