@@ -23,11 +23,3 @@ add_subdirectory(analysis)
 add_subdirectory(inbetween)
 add_subdirectory(synth)
 add_subdirectory(server)
-
-# TempoTracker options on cached BeatNet activations of the corpus (tune on train, check heldout).
-# It stays at the root of bench/, off the harness for now (tempo_steps.hpp, at the root too, is
-# shared with analysis/tempo).
-add_executable(bench_tempo_tune tempo_tune.cpp)
-target_link_libraries(bench_tempo_tune PRIVATE dancecraft::analysis dancecraft::analysis_train dancecraft::audio CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_compile_definitions(bench_tempo_tune PRIVATE DANCECRAFT_TUNE_BUILD_DIR="${CMAKE_BINARY_DIR}")
-dancecraft_warnings(bench_tempo_tune)

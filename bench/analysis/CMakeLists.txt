@@ -1,3 +1,9 @@
+# TempoTracker and metre options on cached BeatNet activations of the corpus (tune on train,
+# check heldout once).
+dancecraft_bench(bench_tempo_tune SOURCES tempo_tune.cpp
+                 DEPS dancecraft::analysis dancecraft::analysis_train dancecraft::audio)
+target_compile_definitions(bench_tempo_tune PRIVATE DANCECRAFT_TUNE_BUILD_DIR="${CMAKE_BINARY_DIR}")
+
 # Tempo against its peers on the audio corpus (docs/audio-corpus.md).
 add_subdirectory(tempo)
 

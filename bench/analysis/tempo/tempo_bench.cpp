@@ -37,13 +37,13 @@
 #include <thread>
 #include <vector>
 
+#include "analysis/tempo_steps.hpp"
 #include "common/harness.hpp"
 #include "dancecraft/audio/audio_buffer.hpp"
 #include "dancecraft/audio/decode.hpp"
 #include "dancecraft/audio/resample.hpp"
 #include "dancecraft/core/data_path.hpp"
 #include "dancecraft/core/error.hpp"
-#include "tempo_steps.hpp"
 #ifndef DANCECRAFT_BENCH_NO_OURS
 #include "dancecraft/analysis/analyzer.hpp"
 #include "dancecraft/analysis_train/corpus.hpp"

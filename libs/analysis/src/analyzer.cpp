@@ -704,7 +704,7 @@ struct Analyzer::State {
   // A cut when the evidence has been at the threshold for cut_hops hops in a row, and was not
   // on the hop before, while music plays and the newest 0.3 s has no silence in it (music
   // stopping is the music type's to report, and a jump there would hold up the dancer's way
-  // to idle), at most once a second.
+  // to idle), at most once in kCutRefractory_s.
   void decide_cut(Descriptor& d) {
     const int run_hops = std::clamp(options.cut_hops, 1, kMaxCutHops);
     bool run_now = true;

@@ -3,6 +3,7 @@
 //   bench_tempo_tune [--split train|heldout] [--corpus DIR] [--models DIR] [--cache DIR]
 //                    [--set name=v1,v2,...]... [--verbose] [--items] [--errors] [--meter-items]
 //                    [--beatnet-models 1,2,3] [--fold k/n] [--only TEXT] [--list-options]
+//                    [--json]
 //
 // The default configuration is the analyzer's: BeatNet's mean beat activation plus the kick and
 // bass onsets (bass_onsets.hpp; --set kick_weight=0 --set bass_weight=0 for BeatNet alone). Besides
@@ -22,7 +23,7 @@
 // The metre (meter.hpp) rides along on the tracker's grid as the analyzer runs it: each item with a
 // 2/4, 3/4 or 4/4 label gets the majority of its scored hops' beats per bar (2 and 4 count as
 // duple), and --meter-items lists each triple item and each miss (the meter_* options set its
-// MeterOptions).
+// MeterOptions). --json prints each configuration's figures (no per-item lists).
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -40,8 +41,7 @@
 #include <thread>
 #include <vector>
 
-#include <CLI/CLI.hpp>
-
+#include "common/harness.hpp"
 #include "dancecraft/analysis/bass_onsets.hpp"
 #include "dancecraft/analysis/beatnet.hpp"
 #include "dancecraft/analysis/meter.hpp"
@@ -614,10 +614,11 @@ std::pair<std::string, std::vector<double>> parse_set(const std::string& s) {
   return {name, vs};
 }
 
-// Returns nullopt when CLI11 has answered (--help, --list-options or an error): exit with code.
-std::optional<Args> parse_args(int argc, char** argv, int& code) {
+// Returns nullopt when the command line has been answered (--help, --list-options or an
+// error): main returns `code`.
+std::optional<Args> parse_args(bench::Cli& cli, int argc, char** argv, int& code) {
   Args a;
-  CLI::App app{"Tunes TempoTracker options on cached BeatNet activations of the audio corpus."};
+  CLI::App& app = cli.app;
   app.add_option("--split", a.split, "corpus split to score")
       ->check(CLI::IsMember({"train", "heldout"}));
   app.add_option("--corpus", a.corpus, "the audio corpus (its manifest.json)");
@@ -638,10 +639,8 @@ std::optional<Args> parse_args(int argc, char** argv, int& code) {
   app.add_option("--fold", fold, "k/n: score family fold k of n alone");
   bool list = false;
   app.add_flag("--list-options", list, "name what --set takes");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    code = app.exit(e);
+  if (const auto rc = cli.parse(argc, argv)) {
+    code = *rc;
     return std::nullopt;
   }
   if (list) {
@@ -771,18 +770,24 @@ std::vector<std::pair<Config, std::string>> expand_grid(const Args& args) {
   return configs;
 }
 
-void print_pace(const Score& tot, const std::vector<Score>& per) {
+// Each report_* prints its lines when `text` and adds its figures to `out`.
+void report_pace(const Score& tot, const std::vector<Score>& per, bool text, nlohmann::json& out) {
   long paced = 0, paced_items = 0;
   for (const Score& s : per) {
     paced_items += s.n > 0;
     paced += s.n > 0 && 2 * s.pace > s.n;
   }
-  std::printf("  pace (slow < %.0f BPM) per window %.1f %%, items by majority %ld of %ld\n",
-              static_cast<double>(analysis::kFastTempoBpm), tot.n ? 100.0 * tot.pace / tot.n : 0.0,
-              paced, paced_items);
+  out["pace"] = {{"per_window_pct", tot.n ? 100.0 * tot.pace / tot.n : 0.0},
+                 {"items_right", paced},
+                 {"items", paced_items}};
+  if (text)
+    std::printf("  pace (slow < %.0f BPM) per window %.1f %%, items by majority %ld of %ld\n",
+                static_cast<double>(analysis::kFastTempoBpm),
+                tot.n ? 100.0 * tot.pace / tot.n : 0.0, paced, paced_items);
 }
 
-void print_meter(const std::vector<Item>& its, const std::vector<Score>& per, bool list_items) {
+void report_meter(const std::vector<Item>& its, const std::vector<Score>& per, bool text,
+                  bool list_items, nlohmann::json& out) {
   // [truth][heard]: duple, triple; heard -1 = no metre read.
   std::array<std::array<long, 2>, 2> conf{};
   std::array<long, 2> unknown{};
@@ -795,7 +800,7 @@ void print_meter(const std::vector<Item>& its, const std::vector<Score>& per, bo
       ++unknown[static_cast<std::size_t>(truth)];
     else
       ++conf[static_cast<std::size_t>(truth)][static_cast<std::size_t>(heard)];
-    if (list_items && (truth == 1 || heard != truth))
+    if (text && list_items && (truth == 1 || heard != truth))
       std::printf(
           "  metre %-28s %s  heard duple %4ld triple %4ld hops, mean contrast 2/3/4 %.3f %.3f "
           "%.3f\n",
@@ -806,6 +811,13 @@ void print_meter(const std::vector<Item>& its, const std::vector<Score>& per, bo
   }
   const long clips = conf[0][0] + conf[0][1] + conf[1][0] + conf[1][1] + unknown[0] + unknown[1];
   if (clips > 0)
+    out["metre"] = {
+        {"per_clip_pct",
+         100.0 * static_cast<double>(conf[0][0] + conf[1][1]) / static_cast<double>(clips)},
+        {"clips", clips},
+        {"duple", {{"duple", conf[0][0]}, {"triple", conf[0][1]}, {"none", unknown[0]}}},
+        {"triple", {{"triple", conf[1][1]}, {"duple", conf[1][0]}, {"none", unknown[1]}}}};
+  if (text && clips > 0)
     std::printf(
         "  metre per clip %.1f %% of %ld: duple read duple %ld, triple %ld, none %ld; triple "
         "read triple "
@@ -816,19 +828,25 @@ void print_meter(const std::vector<Item>& its, const std::vector<Score>& per, bo
 
 // Tempo steps inside items, song cuts between them (raw activations: cut_reaction adds the
 // onsets over the joined stream) and false changes on items of one tempo.
-void print_reactions(const std::vector<Item>& its, const std::vector<Item>& plain_items,
-                     const Config& cfg, bool verbose) {
+void report_reactions(const std::vector<Item>& its, const std::vector<Item>& plain_items,
+                      const Config& cfg, bool text, bool verbose, nlohmann::json& out) {
   Reaction r;
-  for (const auto& it : its) add_reactions(it, cfg, r, verbose);
+  for (const auto& it : its) add_reactions(it, cfg, r, text && verbose);
   if (!r.delays.empty()) {
     std::vector<double> d = r.delays;
     std::sort(d.begin(), d.end());
     double mean = 0;
     for (double x : d) mean += x / static_cast<double>(d.size());
-    std::printf(
-        "  tempo steps %zu: reaction median %.2f s  mean %.2f s  max %.2f s  (%ld never "
-        "followed)\n",
-        d.size(), d[d.size() / 2], mean, d.back(), r.missed);
+    out["tempo_steps"] = {{"steps", d.size()},
+                          {"median_s", d[d.size() / 2]},
+                          {"mean_s", mean},
+                          {"max_s", d.back()},
+                          {"never_followed", r.missed}};
+    if (text)
+      std::printf(
+          "  tempo steps %zu: reaction median %.2f s  mean %.2f s  max %.2f s  (%ld never "
+          "followed)\n",
+          d.size(), d[d.size() / 2], mean, d.back(), r.missed);
   }
   const auto pairs = cut_pairs(plain_items);
   if (!pairs.empty()) {
@@ -847,14 +865,23 @@ void print_reactions(const std::vector<Item>& its, const std::vector<Item>& plai
       mean += x / static_cast<double>(d.size());
       never += x >= 20.0;
     }
-    std::printf(
-        "  song cuts %zu: reaction median %.2f s  mean %.2f s  p90 %.2f s  (%ld never "
-        "followed)\n",
-        d.size(), d[d.size() / 2], mean, d[d.size() * 9 / 10], never);
+    out["song_cuts"] = {{"cuts", d.size()},
+                        {"median_s", d[d.size() / 2]},
+                        {"mean_s", mean},
+                        {"p90_s", d[d.size() * 9 / 10]},
+                        {"never_followed", never}};
+    if (text)
+      std::printf(
+          "  song cuts %zu: reaction median %.2f s  mean %.2f s  p90 %.2f s  (%ld never "
+          "followed)\n",
+          d.size(), d[d.size() / 2], mean, d[d.size() * 9 / 10], never);
   }
-  std::printf("  changes detected on items of one tempo: %.2f per minute (%.1f min)\n",
-              r.steady_minutes > 0 ? static_cast<double>(r.steady_changes) / r.steady_minutes : 0.0,
-              r.steady_minutes);
+  const double per_minute =
+      r.steady_minutes > 0 ? static_cast<double>(r.steady_changes) / r.steady_minutes : 0.0;
+  out["false_changes"] = {{"per_minute", per_minute}, {"minutes", r.steady_minutes}};
+  if (text)
+    std::printf("  changes detected on items of one tempo: %.2f per minute (%.1f min)\n",
+                per_minute, r.steady_minutes);
 }
 
 // Each item's truth, median estimate and accuracy (--verbose: every item; --items: the misses).
@@ -874,9 +901,9 @@ void print_items(const std::vector<Item>& its, const std::vector<Score>& per, co
   }
 }
 
-// One configuration's report over the items.
-void report(const std::vector<Item>& plain_items, const Config& cfg, const std::string& label,
-            const Args& args) {
+// One configuration's report over the items: its lines, or (--json) its figures.
+nlohmann::json report(const std::vector<Item>& plain_items, const Config& cfg,
+                      const std::string& label, const Args& args, bool text) {
   std::vector<Item> modded;
   if (cfg.has_bands())
     for (const auto& it : plain_items) modded.push_back(with_bands(it, cfg));
@@ -885,26 +912,41 @@ void report(const std::vector<Item>& plain_items, const Config& cfg, const std::
   for (const auto& it : its) all_items.push_back(&it);
   std::vector<Score> per;
   const Score tot = score_items(all_items, cfg, per);
-  std::printf("ACC1 %5.1f  ACC2 %5.1f  (%ld windows)  %s\n", tot.n ? 100.0 * tot.a1 / tot.n : 0.0,
-              tot.n ? 100.0 * tot.a2 / tot.n : 0.0, tot.n, label.c_str());
-  print_pace(tot, per);
-  print_meter(its, per, args.meter_items);
-  if (args.errors) print_errors(its, cfg);
-  print_reactions(its, plain_items, cfg, args.verbose);
-  if (args.items || args.verbose) print_items(its, per, cfg, args.verbose);
+  nlohmann::json out = {{"config", label},
+                        {"windows", tot.n},
+                        {"acc1_pct", tot.n ? 100.0 * tot.a1 / tot.n : 0.0},
+                        {"acc2_pct", tot.n ? 100.0 * tot.a2 / tot.n : 0.0}};
+  if (text)
+    std::printf("ACC1 %5.1f  ACC2 %5.1f  (%ld windows)  %s\n", tot.n ? 100.0 * tot.a1 / tot.n : 0.0,
+                tot.n ? 100.0 * tot.a2 / tot.n : 0.0, tot.n, label.c_str());
+  report_pace(tot, per, text, out);
+  report_meter(its, per, text, args.meter_items, out);
+  if (text && args.errors) print_errors(its, cfg);
+  report_reactions(its, plain_items, cfg, text, args.verbose, out);
+  if (text && (args.items || args.verbose)) print_items(its, per, cfg, args.verbose);
   std::fflush(stdout);
+  return out;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) try {
+  bench::Cli cli("bench_tempo_tune",
+                 "Tunes TempoTracker options on cached BeatNet activations of the audio corpus.");
   int code = 0;
-  const std::optional<Args> args = parse_args(argc, argv, code);
+  const std::optional<Args> args = parse_args(cli, argc, argv, code);
   if (!args) return code;
+  cli.start(2);  // items scored on two threads
   const std::vector<Item> items = load_items(*args);
   const auto configs = expand_grid(*args);
-  std::printf("%zu items (%s), %zu configs\n", items.size(), args->split.c_str(), configs.size());
-  for (const auto& [config, label] : configs) report(items, config, label, *args);
+  const bool text = !cli.json;
+  if (text)
+    std::printf("%zu items (%s), %zu configs\n", items.size(), args->split.c_str(), configs.size());
+  nlohmann::json results = nlohmann::json::array();
+  for (const auto& [config, label] : configs)
+    results.push_back(report(items, config, label, *args, text));
+  if (cli.json)
+    cli.write_json({{"split", args->split}, {"items", items.size()}, {"configs", results}});
   return 0;
 } catch (const std::exception& e) {
   std::cerr << "bench_tempo_tune: " << e.what() << "\n";
