@@ -1,8 +1,8 @@
 #pragma once
 // The labelled audio corpus that scripts/make_audio_corpus.sh renders (docs/audio-corpus.md):
 // a manifest.json naming each item's file, kind, split, music type, tempo map and the times
-// music starts and stops. Read by the music-type trainer and by bench/tempo and
-// bench/musictype, so all of them agree on labels and on which part is held out.
+// music starts and stops. Read by the music-type trainer and by the benches in bench/analysis/
+// and bench/synth/, so all of them agree on labels and on which part is held out.
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
