@@ -5,6 +5,8 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+# The library file's clips are zstd-compressed (Debian's libzstd-dev).
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 if(DANCECRAFT_TESTS)
   find_package(GTest REQUIRED)
 endif()

@@ -6,7 +6,7 @@ set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev zlib1g-dev libcli11-dev nlohmann-json3-dev libtinygltf-dev libstb-dev
-  libmeshoptimizer-dev libcairo2-dev libtinyxml2-dev
+  libmeshoptimizer-dev libcairo2-dev libtinyxml2-dev libzstd-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libsndfile1-dev libsoxr-dev libebur128-dev libfftw3-dev libpulse-dev
   # Audio fingerprints: which song plays, and where in it (authored routines).

@@ -5,6 +5,6 @@ dancecraft_library(motion
   SOURCES ${MOTION_SOURCES}
   DEPS dancecraft::core
   PRIVATE_DEPS nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer
-               tinyxml2::tinyxml2)
+               tinyxml2::tinyxml2 PkgConfig::ZSTD)
 
 dancecraft_tests(motion SOURCES ${MOTION_TESTS} DEPS dancecraft::motion)

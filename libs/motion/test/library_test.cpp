@@ -52,9 +52,12 @@ std::string error_of(const std::string& bytes) {
   return "";
 }
 
+// Version 1 stores floats as they are; version 2's bounds are in library_format_test.cpp.
 TEST(Library, RoundTripKeepsEverything) {
   const Library a = small_library();
-  const Library b = parse_library(serialize_library(a), "mem");
+  LibraryFormat v1;
+  v1.version = 1;
+  const Library b = parse_library(serialize_library(a, v1), "mem");
   ASSERT_EQ(b.clips.size(), a.clips.size());
   for (std::size_t c = 0; c < a.clips.size(); ++c) {
     EXPECT_EQ(b.clips[c].info.name, a.clips[c].info.name);
@@ -170,7 +173,10 @@ TEST(LibrarySave, ASaveCutShortLeavesTheOldLibraryWhole) {
   const std::string before = bytes_of(path);
   Library bigger = small_library();
   for (int i = 0; i < 20; ++i) bigger.clips.push_back(named_clip("test/extra" + std::to_string(i)));
-  ASSERT_GT(serialize_library(bigger).size(), 8192u);
+  // Version 1, whose size does not depend on how well the clips compress.
+  LibraryFormat v1;
+  v1.version = 1;
+  ASSERT_GT(serialize_library(bigger, v1).size(), 8192u);
 
   const auto save_limited = [&](bool ignore_signal) {
     const pid_t child = ::fork();
@@ -181,7 +187,7 @@ TEST(LibrarySave, ASaveCutShortLeavesTheOldLibraryWhole) {
       ::setrlimit(RLIMIT_FSIZE, &limit);
       int rc = 0;
       try {
-        save_library(bigger, path);
+        save_library(bigger, path, v1);
       } catch (const Error& e) {
         rc = std::string(e.what()).find("lib.dclib") != std::string::npos ? 3 : 4;
       }

@@ -41,17 +41,29 @@ struct LibraryClip {
 };
 
 struct Library {
-  static constexpr std::uint32_t kVersion = 1;
+  // 1: float blocks. 2: quantised, predicted over time, zstd per clip (docs/motion.md).
+  static constexpr std::uint32_t kVersion = 2;
   std::vector<LibraryClip> clips;
 
   const LibraryClip* find(std::string_view name) const;
+};
+
+// How a library is written. Version 1 stays writable for comparisons and tests; it drops
+// per-joint translations, as it always did. The rest applies to version 2.
+struct LibraryFormat {
+  std::uint32_t version = Library::kVersion;
+  int rotation_bits = 12;            // per smallest-three component, 8 to 16
+  float translation_step_m = 1e-4f;  // root and per-joint translations, 1e-6 to 1e-2
+  int predictor = 2;                 // 1: the previous frame, 2: linear from the last two
+  int zstd_level = 9;
 };
 
 // Writes through a temporary file of its own beside `path` (a unique name, so two saves at
 // once never share one), flushed to disk (fsync), renamed over `path`, and the folder flushed:
 // readers, and a crash or power cut at any moment, see the old library or the new one,
 // never part of one. The file ends in a CRC-32. Errors name the file.
-void save_library(const Library& library, const std::filesystem::path& path);
+void save_library(const Library& library, const std::filesystem::path& path,
+                  const LibraryFormat& format = {});
 
 // An exclusive lock (flock) on "<library>.lock" beside a library, held while the object
 // lives; the constructor waits for it. Every read-modify-write of one library under it
@@ -72,11 +84,11 @@ class LibraryLock {
 // `change` throws, the file is left as it was. Returns the library as saved.
 Library update_library(const std::filesystem::path& path,
                        const std::function<void(Library&)>& change);
-// Checks magic, version, every size against the file, the CRC and every value; errors name
-// the file.
+// Reads versions 1 and 2; checks magic, version, every header field, every size against the
+// file, the CRC and every value; errors name the file.
 Library load_library(const std::filesystem::path& path);
 // The same from bytes, for tests and fuzzing.
 Library parse_library(std::string_view bytes, std::string_view source);
-std::string serialize_library(const Library& library);
+std::string serialize_library(const Library& library, const LibraryFormat& format = {});
 
 }  // namespace dancecraft::motion
