@@ -422,8 +422,12 @@ std::vector<MorphBind> face_binds(const json& doc, const FaceTrack& face, bool e
   return binds;
 }
 
-GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
-               const GlbExportOptions& options) {
+// ---------------------------------------------------------------------------------------
+// bake(): the dance onto the avatar, as passes in the order bake() runs them.
+
+// Refuses a dance or face track that does not fit the canonical skeleton, before the avatar
+// is read, so the error names the dance rather than a symptom in the file.
+void check_dance(const Motion& motion, const FaceTrack& face, std::string_view source) {
   if (motion.num_joints != kJointCount)
     fail(source, "the dance has " + std::to_string(motion.num_joints) +
                      " joints, the canonical skeleton " +
@@ -432,341 +436,491 @@ GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
   if (!(motion.fps > 0.0f) || !std::isfinite(motion.fps))
     fail(source, "the dance has no frame rate");
   motion.validate("dance for " + std::string(source));
-  const FaceTrack& face = options.face;
   if (face.weights.size() != face.names.size() * static_cast<std::size_t>(motion.num_frames))
     fail(source, "the face track has " + std::to_string(face.weights.size()) + " weights for " +
                      std::to_string(face.names.size()) + " names and " +
                      std::to_string(motion.num_frames) + " frames");
   for (const float w : face.weights)
     if (!std::isfinite(w)) fail(source, "the face track has a weight that is not finite");
+}
 
-  const glb::Layout layout = glb::check(avatar, source);
+// The avatar's skins through the importer, which alone knows their joints and vertex
+// weights; its animations are not needed, the dance replaces them as the first.
+GltfRig read_rig(glb::Bytes avatar, std::string_view source) {
   GltfImportOptions rig_only;
   rig_only.load_animations = false;
   rig_only.read_skin_weights = true;
-  const GltfRig rig = parse_glb(std::as_bytes(avatar), source, rig_only);
+  return parse_glb(std::as_bytes(avatar), source, rig_only);
+}
+
+// The JSON chunk as a document to edit (see the top of this file for why not tinygltf's).
+json read_json(const glb::Layout& layout, std::string_view source) {
   json doc = json::parse(layout.json.begin(), layout.json.end(), nullptr, false);
   if (doc.is_discarded() || !doc.is_object()) fail(source, "its JSON chunk does not parse");
+  return doc;
+}
+
+// The avatar at rest: every node's transform, in parents-first order, and in the world.
+struct RestPose {
+  std::vector<NodeRest> nodes;
+  std::vector<int> order;  // by depth, parents first
+  std::vector<Affine> world;
+};
+
+// The nodes' rest, which every later pass measures the bones against.
+RestPose read_rest_pose(const json& nodes_json, std::string_view source) {
+  RestPose rest;
+  rest.nodes = read_nodes(nodes_json, source);
+  const std::vector<NodeRest>& nodes = rest.nodes;
+  rest.order.resize(nodes.size());
+  for (std::size_t i = 0; i < rest.order.size(); ++i) rest.order[i] = static_cast<int>(i);
+  std::stable_sort(rest.order.begin(), rest.order.end(), [&](int a, int b) {
+    return nodes[static_cast<std::size_t>(a)].depth < nodes[static_cast<std::size_t>(b)].depth;
+  });
+  rest.world = world_rest(nodes, rest.order);
+  return rest;
+}
+
+// A per mapped joint, so every rig dances from the canonical rest pose whatever its own. The hips'
+// frame comes first and every other bone's A starts from it: a bone's swing onto the
+// canonical direction alone would leave its twist about that direction as modelled, so on an
+// avatar modelled facing -Z (VRM 0.x) or +X the legs would turn to face +Z and the chest
+// would not.
+std::array<std::optional<Quat>, kJointCount> align_bones(
+    const Mapping& map, const std::vector<Affine>& world,
+    const std::array<Vec3, kJointCount>& canon) {
+  const auto node = [&](int j) { return map.node_of[static_cast<std::size_t>(j)]; };
+  const auto pos = [&](int j) {
+    return Vec3(world[static_cast<std::size_t>(node(j))].translation());
+  };
+  std::array<std::optional<Quat>, kJointCount> align{};
+  const std::optional<Quat> facing = hips_align(map.node_of, world);
+  const Quat body = facing.value_or(Quat::Identity());
+  for (int j = 0; j < kJointCount; ++j) {
+    if (node(j) < 0) continue;
+    if (j == kHips && facing) {
+      align[kHips] = facing;
+      continue;
+    }
+    const int c = next_mapped(j, map.node_of, world);
+    if (c < 0) continue;
+    const Vec3 have = body * (pos(c) - pos(j));
+    const Vec3 want = canon[static_cast<std::size_t>(c)] - canon[static_cast<std::size_t>(j)];
+    if (have.norm() > 1e-7f && want.norm() > 1e-7f)
+      align[static_cast<std::size_t>(j)] =
+          Quat::FromTwoVectors(have.normalized(), want.normalized()) * body;
+  }
+  // A bone with nothing mapped below it (hands, head, toes) keeps its rest relation to the
+  // bone above it.
+  for (int j = 0; j < kJointCount; ++j) {
+    if (node(j) < 0 || align[static_cast<std::size_t>(j)]) continue;
+    const int a = nearest_mapped_ancestor(j, map.node_of);
+    align[static_cast<std::size_t>(j)] =
+        a >= 0 && align[static_cast<std::size_t>(a)] ? *align[static_cast<std::size_t>(a)] : body;
+  }
+  return align;
+}
+
+// The canonical joint each mapped bone turns as. A bone that stands for canonical joints the
+// rig lacks below it (a torso for chest and upper chest) turns as the last of them, so what
+// hangs from it (the shoulders, the neck) turns as it does on the canonical skeleton.
+std::array<int, kJointCount> stand_in_joints(const Mapping& map, const std::vector<Affine>& world) {
+  const auto node = [&](int j) { return map.node_of[static_cast<std::size_t>(j)]; };
+  std::array<int, kJointCount> turns_as{};
+  for (int j = 0; j < kJointCount; ++j) {
+    turns_as[static_cast<std::size_t>(j)] = j;
+    if (node(j) < 0) continue;
+    const int c = next_mapped(j, map.node_of, world);
+    if (c < 0) continue;
+    for (int t = primary_child_target(j); t < kJointCount && t != c && node(t) < 0;
+         t = primary_child_target(t))
+      turns_as[static_cast<std::size_t>(j)] = t;
+  }
+  return turns_as;
+}
+
+// Each mapped bone's target world rotation at rest, A * R, and the joint of each node.
+struct BoneTargets {
+  std::vector<int> joint_of_node;  // -1: a node the dance does not drive
+  std::array<Quat, kJointCount> target{};
+};
+
+// What the frame loop looks up per node: which joint drives it, and at what rest rotation.
+BoneTargets bone_targets(const Mapping& map, const std::vector<Affine>& world,
+                         const std::array<std::optional<Quat>, kJointCount>& align) {
+  const auto node = [&](int j) { return map.node_of[static_cast<std::size_t>(j)]; };
+  BoneTargets b;
+  b.joint_of_node.assign(world.size(), -1);
+  for (int j = 0; j < kJointCount; ++j) {
+    if (node(j) < 0) continue;
+    b.joint_of_node[static_cast<std::size_t>(node(j))] = j;
+    b.target[static_cast<std::size_t>(j)] = (*align[static_cast<std::size_t>(j)] *
+                                             rotation_of(world[static_cast<std::size_t>(node(j))]))
+                                                .normalized();
+  }
+  return b;
+}
+
+// Where the canonical root lands in the avatar's units.
+struct Placement {
+  float scale = 1.0f;  // avatar units per canonical metre
+  float ground = 0;    // the avatar's floor height
+};
+
+// Scale and ground from the hips' height above the ankles (the knees when the rig has no
+// feet), so the mesh is never decoded and hair or props do not count.
+Placement place_hips(const Mapping& map, const std::vector<Affine>& world,
+                     const std::array<Vec3, kJointCount>& canon) {
+  const auto node = [&](int j) { return map.node_of[static_cast<std::size_t>(j)]; };
+  const auto pos = [&](int j) {
+    return Vec3(world[static_cast<std::size_t>(node(j))].translation());
+  };
+  Placement p;
+  const float hips_y = pos(kHips).y();
+  const bool feet = node(kLeftFoot) >= 0 && node(kRightFoot) >= 0;
+  const int low_l = feet ? kLeftFoot : kLeftLowerLeg, low_r = feet ? kRightFoot : kRightLowerLeg;
+  const float avatar_drop = hips_y - 0.5f * (pos(low_l).y() + pos(low_r).y());
+  const float canon_drop = canon[kHips].y() - 0.5f * (canon[static_cast<std::size_t>(low_l)].y() +
+                                                      canon[static_cast<std::size_t>(low_r)].y());
+  p.scale = avatar_drop > 1e-6f ? avatar_drop / canon_drop : 1.0f;
+  p.ground = hips_y - canon[kHips].y() * p.scale;
+  return p;
+}
+
+// Mapped bones that do not hang below their canonical parent's bone, per node.
+struct Carried {
+  std::vector<int> carrier;  // node whose motion carries a detached bone, or -1
+  std::vector<Vec3> offset;  // its rest position in that node's rest frame
+};
+
+// A mapped bone that does not hang below the bone of its canonical parent (IK-style feet
+// under the rig's root, thighs beside the hips) is carried by that bone as it was at rest:
+// its rest position in that bone's rest frame, a translation channel of its own.
+Carried detached_bones(const Mapping& map, const RestPose& rest) {
+  const std::vector<NodeRest>& nodes = rest.nodes;
+  const auto node = [&](int j) { return map.node_of[static_cast<std::size_t>(j)]; };
+  const auto pos = [&](int j) {
+    return Vec3(rest.world[static_cast<std::size_t>(node(j))].translation());
+  };
+  const auto is_ancestor = [&](int a, int n) {
+    for (int p = nodes[static_cast<std::size_t>(n)].parent; p >= 0;
+         p = nodes[static_cast<std::size_t>(p)].parent)
+      if (p == a) return true;
+    return false;
+  };
+  Carried c{std::vector<int>(nodes.size(), -1), std::vector<Vec3>(nodes.size(), Vec3::Zero())};
+  for (int j = 0; j < kJointCount; ++j) {
+    if (node(j) < 0 || j == kHips) continue;
+    const int a = nearest_mapped_ancestor(j, map.node_of);
+    if (a < 0 || is_ancestor(node(a), node(j))) continue;
+    c.carrier[static_cast<std::size_t>(node(j))] = node(a);
+    c.offset[static_cast<std::size_t>(node(j))] =
+        rest.world[static_cast<std::size_t>(node(a))].inverse() * pos(j);
+  }
+  return c;
+}
+
+// The order the frame loop visits nodes in: parents first, and a carried bone after its
+// carrier, so each node's parent and carrier are placed before it is.
+// (Levels start at the depths and are swept parents first, so each pass settles one carried
+// bone under another; rigs have a few.)
+std::vector<int> bake_order(const RestPose& rest, const std::vector<int>& carrier,
+                            std::string_view source) {
+  const std::vector<NodeRest>& nodes = rest.nodes;
+  std::vector<int> order = rest.order;
+  std::vector<int> level(nodes.size());
+  for (std::size_t n = 0; n < nodes.size(); ++n) level[n] = nodes[n].depth;
+  for (int pass = 0;; ++pass) {
+    bool changed = false;
+    for (const int i : order) {
+      const auto n = static_cast<std::size_t>(i);
+      int l = nodes[n].parent < 0 ? 0 : level[static_cast<std::size_t>(nodes[n].parent)] + 1;
+      if (carrier[n] >= 0) l = std::max(l, level[static_cast<std::size_t>(carrier[n])] + 1);
+      if (l != level[n]) level[n] = l, changed = true;
+    }
+    if (!changed) break;
+    if (pass > 64) fail(source, "its bones and its humanoid map loop into each other");
+  }
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    return level[static_cast<std::size_t>(a)] < level[static_cast<std::size_t>(b)];
+  });
+  return order;
+}
+
+// One animated bone's keys, frame by frame.
+struct Channel {
+  int node;
+  bool moves;  // the hips and carried bones
+  std::vector<float> rotation, translation;
+  Quat previous = Quat::Identity();
+};
+
+// The dance itself. Per frame: canonical world rotations, then every node's new world
+// transform parents first, the mapped ones' local rotations (and translations) read off
+// against their parents.
+std::vector<Channel> bake_frames(const Motion& motion, const RestPose& rest,
+                                 std::span<const int> order, const BoneTargets& bones,
+                                 const std::array<int, kJointCount>& turns_as,
+                                 const Carried& carried, const Placement& place) {
+  const std::vector<NodeRest>& nodes = rest.nodes;
+  const std::vector<Affine>& world = rest.world;
+  const std::vector<int>& joint_of_node = bones.joint_of_node;
+  const std::vector<int>& carrier = carried.carrier;
+  // Each node's world scale (and shear) at rest, which a new rotation keeps.
+  std::vector<Mat3> stretch(nodes.size());
+  for (std::size_t n = 0; n < nodes.size(); ++n)
+    stretch[n] = rotation_of(world[n]).toRotationMatrix().transpose() * world[n].linear();
+
+  const int frames = motion.num_frames;
+  std::vector<Channel> channels_out;
+  std::vector<int> channel_of(nodes.size(), -1);
+  for (const int n : order) {
+    if (joint_of_node[static_cast<std::size_t>(n)] < 0) continue;
+    channel_of[static_cast<std::size_t>(n)] = static_cast<int>(channels_out.size());
+    const bool moves = joint_of_node[static_cast<std::size_t>(n)] == kHips ||
+                       carrier[static_cast<std::size_t>(n)] >= 0;
+    channels_out.push_back({n, moves, std::vector<float>(static_cast<std::size_t>(frames) * 4),
+                            std::vector<float>(moves ? static_cast<std::size_t>(frames) * 3 : 0)});
+  }
+  std::vector<Affine> world_now(nodes.size(), Affine::Identity());
+  std::array<Quat, kJointCount> g{};
+  const std::vector<int>& parents = skeleton().parents;
+  for (int f = 0; f < frames; ++f) {
+    const std::span<const Quat> local = motion.frame(f);
+    for (int j = 0; j < kJointCount; ++j) {
+      const int p = parents[static_cast<std::size_t>(j)];
+      g[static_cast<std::size_t>(j)] =
+          p < 0 ? local[0] : g[static_cast<std::size_t>(p)] * local[static_cast<std::size_t>(j)];
+    }
+    // The forearm's share of the hand's roll, after the hands' own rotations were composed.
+    g[kLeftLowerArm] = g[kLeftLowerArm] * forearm_roll(local[kLeftHand]);
+    g[kRightLowerArm] = g[kRightLowerArm] * forearm_roll(local[kRightHand]);
+    const Vec3& root = motion.root_translation[static_cast<std::size_t>(f)];
+    const Vec3 hips_at(root.x() * place.scale, place.ground + root.y() * place.scale,
+                       root.z() * place.scale);
+    for (const int n : order) {
+      const NodeRest& r = nodes[static_cast<std::size_t>(n)];
+      const Affine parent_now =
+          r.parent < 0 ? Affine::Identity() : world_now[static_cast<std::size_t>(r.parent)];
+      const int j = joint_of_node[static_cast<std::size_t>(n)];
+      if (j < 0) {
+        world_now[static_cast<std::size_t>(n)] = parent_now * r.local;
+        continue;
+      }
+      Channel& c = channels_out[static_cast<std::size_t>(channel_of[static_cast<std::size_t>(n)])];
+      const Quat w = g[static_cast<std::size_t>(turns_as[static_cast<std::size_t>(j)])] *
+                     bones.target[static_cast<std::size_t>(j)];
+      const Vec3 at =
+          j == kHips ? hips_at
+          : c.moves
+              ? Vec3(world_now[static_cast<std::size_t>(carrier[static_cast<std::size_t>(n)])] *
+                     carried.offset[static_cast<std::size_t>(n)])
+              : Vec3(parent_now * r.translation);
+      Affine now = Affine::Identity();
+      now.linear() = w.toRotationMatrix() * stretch[static_cast<std::size_t>(n)];
+      now.translation() = at;
+      world_now[static_cast<std::size_t>(n)] = now;
+      const Quat l =
+          same_hemisphere((rotation_of(parent_now).conjugate() * w).normalized(), c.previous);
+      c.previous = l;
+      float* q = c.rotation.data() + static_cast<std::size_t>(f) * 4;
+      q[0] = l.x(), q[1] = l.y(), q[2] = l.z(), q[3] = l.w();
+      if (c.moves) {
+        const Vec3 t = parent_now.inverse() * at;
+        std::copy(t.data(), t.data() + 3, c.translation.data() + static_cast<std::size_t>(f) * 3);
+      }
+    }
+  }
+  return channels_out;
+}
+
+// A zero scale above a bone (its parent's matrix cannot be inverted) shows up here, as an
+// error naming the node rather than a file no viewer plays.
+void check_finite(const std::vector<Channel>& channels, const json& nodes_json,
+                  std::string_view source) {
+  for (const Channel& c : channels) {
+    const auto finite = [](const std::vector<float>& v) {
+      return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
+    };
+    if (!finite(c.rotation) || !finite(c.translation)) {
+      const json& n = nodes_json[static_cast<std::size_t>(c.node)];
+      fail(source, "the dance on node " + std::to_string(c.node) + " (" +
+                       n.value("name", std::string()) + ") is not finite: a zero scale above it?");
+    }
+  }
+}
+
+// The BIN chunk starts as the avatar's buffer 0, so its meshes and images stay byte for byte
+// and the animation is appended after them.
+BinWriter start_bin(json& doc, const glb::Layout& layout, std::string_view source) {
+  json& buffers = array_at(doc, "buffers");
+  if (buffers.empty() || buffers[0].contains("uri"))
+    fail(source, "its first buffer is not the GLB's BIN chunk, so the dance has nowhere to go");
+  const std::size_t declared = buffers[0].value("byteLength", std::size_t{0});
+  if (declared > layout.bin.size()) fail(source, "its first buffer is longer than its BIN chunk");
+  BinWriter bin(std::vector<unsigned char>(
+      layout.bin.begin(), layout.bin.begin() + static_cast<std::ptrdiff_t>(declared)));
+  array_at(doc, "bufferViews");
+  array_at(doc, "accessors");
+  return bin;
+}
+
+// The animation being written: its samplers and channels, all keyed on one time accessor.
+struct AnimationWriter {
+  int input = -1;
+  json samplers = json::array(), channels = json::array();
+  void add(int node_index, const char* path, int output) {
+    samplers.push_back({{"input", input}, {"output", output}, {"interpolation", "LINEAR"}});
+    channels.push_back(
+        {{"sampler", samplers.size() - 1}, {"target", {{"node", node_index}, {"path", path}}}});
+  }
+};
+
+// One time per frame, shared by every sampler; glTF asks for its min and max.
+AnimationWriter start_animation(const Motion& motion, BinWriter& bin, json& doc) {
+  const int frames = motion.num_frames;
+  std::vector<float> times(static_cast<std::size_t>(frames));
+  for (int f = 0; f < frames; ++f)
+    times[static_cast<std::size_t>(f)] = static_cast<float>(f) / motion.fps;
+  AnimationWriter a;
+  a.input = bin.accessor<float>(times, kFloat, frames, "SCALAR", doc);
+  doc["accessors"][static_cast<std::size_t>(a.input)]["min"] = json::array({times.front()});
+  doc["accessors"][static_cast<std::size_t>(a.input)]["max"] = json::array({times.back()});
+  return a;
+}
+
+// The bones' keys into the file. An animated node may not carry a matrix (glTF 2.0, 5.25),
+// so its rest is rewritten as TRS.
+void write_bone_channels(const std::vector<Channel>& channels, const std::vector<NodeRest>& nodes,
+                         json& nodes_json, int frames, BinWriter& bin, json& doc,
+                         AnimationWriter& animation, std::string_view source) {
+  for (const Channel& c : channels) {
+    animation.add(c.node, "rotation", bin.accessor<float>(c.rotation, kFloat, frames, "VEC4", doc));
+    if (c.moves)
+      animation.add(c.node, "translation",
+                    bin.accessor<float>(c.translation, kFloat, frames, "VEC3", doc));
+    json& n = nodes_json[static_cast<std::size_t>(c.node)];
+    if (n.contains("matrix")) {
+      const NodeRest& r = nodes[static_cast<std::size_t>(c.node)];
+      const Mat3 stretch_of = r.rotation.toRotationMatrix().transpose() * r.local.linear();
+      const Mat3 off = stretch_of - Mat3(stretch_of.diagonal().asDiagonal());
+      if (r.local.linear().determinant() <= 0 ||
+          off.cwiseAbs().maxCoeff() > 1e-4f * stretch_of.diagonal().cwiseAbs().maxCoeff())
+        fail(source, "node " + std::to_string(c.node) +
+                         " has a mirrored or sheared matrix, which an animated node cannot keep");
+      n.erase("matrix");
+      n["translation"] = json::array({r.translation.x(), r.translation.y(), r.translation.z()});
+      n["rotation"] = json::array({r.rotation.x(), r.rotation.y(), r.rotation.z(), r.rotation.w()});
+      n["scale"] = json::array({r.scale.x(), r.scale.y(), r.scale.z()});
+    }
+  }
+}
+
+// The face: each mesh with driven morph targets gets a weights channel on every node that
+// shows it; undriven targets keep the mesh's own default weight. Returns the targets driven.
+int write_face_channels(const FaceTrack& face, bool vrm, int frames, json& nodes_json,
+                        BinWriter& bin, json& doc, AnimationWriter& animation) {
+  const std::vector<MorphBind> binds = face_binds(doc, face, vrm);
+  std::vector<int> meshes;
+  for (const MorphBind& b : binds)
+    if (std::find(meshes.begin(), meshes.end(), b.mesh) == meshes.end()) meshes.push_back(b.mesh);
+  const std::size_t names = face.names.size();
+  for (const int mesh : meshes) {
+    const json& m = doc["meshes"][static_cast<std::size_t>(mesh)];
+    const auto targets = static_cast<std::size_t>(morph_count(doc["meshes"], mesh));
+    std::vector<char> driven(targets, 0);
+    for (const MorphBind& b : binds)
+      if (b.mesh == mesh) driven[static_cast<std::size_t>(b.index)] = 1;
+    // Targets no expression drives keep their default: the node's own weights where it has
+    // them (they override the mesh's), else the mesh's. One output per default.
+    const auto defaults_of = [&](const json& holder) {
+      std::vector<float> d(targets, 0.0f);
+      if (holder.contains("weights") && holder["weights"].is_array())
+        for (std::size_t t = 0; t < targets && t < holder["weights"].size(); ++t)
+          d[t] = number(holder["weights"][t], 0.0f);
+      return d;
+    };
+    const std::vector<float> mesh_defaults = defaults_of(m);
+    std::vector<std::pair<std::vector<float>, int>> outputs;  // defaults, accessor
+    for (std::size_t n = 0; n < nodes_json.size(); ++n) {
+      if (!nodes_json[n].is_object() || int_or(nodes_json[n], "mesh", -1) != mesh) continue;
+      const std::vector<float> defaults =
+          nodes_json[n].contains("weights") ? defaults_of(nodes_json[n]) : mesh_defaults;
+      int output = -1;
+      for (const auto& [d, a] : outputs)
+        if (d == defaults) output = a;
+      if (output < 0) {
+        std::vector<float> w(static_cast<std::size_t>(frames) * targets);
+        for (int f = 0; f < frames; ++f) {
+          float* row = w.data() + static_cast<std::size_t>(f) * targets;
+          for (std::size_t t = 0; t < targets; ++t) row[t] = driven[t] ? 0.0f : defaults[t];
+          for (const MorphBind& b : binds)
+            if (b.mesh == mesh)
+              row[b.index] += b.scale * face.weights[static_cast<std::size_t>(f) * names +
+                                                     static_cast<std::size_t>(b.channel)];
+          for (std::size_t t = 0; t < targets; ++t)
+            if (driven[t]) row[t] = std::clamp(row[t], 0.0f, 1.0f);
+        }
+        output = bin.accessor<float>(w, kFloat, static_cast<int>(w.size()), "SCALAR", doc);
+        outputs.emplace_back(defaults, output);
+      }
+      animation.add(static_cast<int>(n), "weights", output);
+    }
+  }
+  return static_cast<int>(binds.size());
+}
+
+// The dance goes in as the first animation, so players that start the first one play it;
+// the file is the edited JSON and the grown BIN chunk.
+std::vector<std::byte> write_file(json& doc, const BinWriter& bin, AnimationWriter animation,
+                                  const std::string& name, std::string_view source) {
+  json& animations = array_at(doc, "animations");
+  animations.insert(animations.begin(), json{{"name", name},
+                                             {"samplers", std::move(animation.samplers)},
+                                             {"channels", std::move(animation.channels)}});
+  doc["buffers"][0]["byteLength"] = bin.bytes().size();
+  const std::vector<unsigned char> file = glb::write(doc.dump(), bin.bytes(), source);
+  std::vector<std::byte> bytes(file.size());
+  std::memcpy(bytes.data(), file.data(), file.size());
+  return bytes;
+}
+
+// The passes in order; JSON that is not shaped as glTF says so, naming the file.
+GlbExport bake(const Motion& motion, glb::Bytes avatar, std::string_view source,
+               const GlbExportOptions& options) {
+  check_dance(motion, options.face, source);
+  const glb::Layout layout = glb::check(avatar, source);
+  const GltfRig rig = read_rig(avatar, source);
+  json doc = read_json(layout, source);
 
   GlbExport out;
   try {
     json& nodes_json = array_at(doc, "nodes");
-    const std::vector<NodeRest> nodes = read_nodes(nodes_json, source);
-    std::vector<int> order(nodes.size());
-    for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-      return nodes[static_cast<std::size_t>(a)].depth < nodes[static_cast<std::size_t>(b)].depth;
-    });
-    const std::vector<Affine> world = world_rest(nodes, order);
-
-    const Mapping map = map_bones(rig, nodes_json, world, source);
+    const RestPose rest = read_rest_pose(nodes_json, source);
+    const Mapping map = map_bones(rig, nodes_json, rest.world, source);
     out.missing = map.missing;
     out.vrm_humanoid = map.vrm;
-    const auto node = [&](int j) { return map.node_of[static_cast<std::size_t>(j)]; };
-    const auto pos = [&](int j) {
-      return Vec3(world[static_cast<std::size_t>(node(j))].translation());
-    };
     const std::array<Vec3, kJointCount> canon = canonical_rest();
+    const auto align = align_bones(map, rest.world, canon);
+    const std::array<int, kJointCount> turns_as = stand_in_joints(map, rest.world);
+    const BoneTargets bones = bone_targets(map, rest.world, align);
+    const Placement place = place_hips(map, rest.world, canon);
+    out.scale = place.scale;
+    const Carried carried = detached_bones(map, rest);
+    const std::vector<int> order = bake_order(rest, carried.carrier, source);
+    const std::vector<Channel> channels =
+        bake_frames(motion, rest, order, bones, turns_as, carried, place);
+    check_finite(channels, nodes_json, source);
 
-    // A per mapped joint, then the bone's target world rotation at rest, A * R. The hips'
-    // frame comes first and every other bone's A starts from it: a bone's swing onto the
-    // canonical direction alone would leave its twist about that direction as modelled, so
-    // on an avatar modelled facing -Z (VRM 0.x) or +X the legs would turn to face +Z and the
-    // chest would not.
-    std::array<std::optional<Quat>, kJointCount> align{};
-    const std::optional<Quat> facing = hips_align(map.node_of, world);
-    const Quat body = facing.value_or(Quat::Identity());
-    for (int j = 0; j < kJointCount; ++j) {
-      if (node(j) < 0) continue;
-      if (j == kHips && facing) {
-        align[kHips] = facing;
-        continue;
-      }
-      const int c = next_mapped(j, map.node_of, world);
-      if (c < 0) continue;
-      const Vec3 have = body * (pos(c) - pos(j));
-      const Vec3 want = canon[static_cast<std::size_t>(c)] - canon[static_cast<std::size_t>(j)];
-      if (have.norm() > 1e-7f && want.norm() > 1e-7f)
-        align[static_cast<std::size_t>(j)] =
-            Quat::FromTwoVectors(have.normalized(), want.normalized()) * body;
-    }
-    // A bone with nothing mapped below it (hands, head, toes) keeps its rest relation to the
-    // bone above it.
-    for (int j = 0; j < kJointCount; ++j) {
-      if (node(j) < 0 || align[static_cast<std::size_t>(j)]) continue;
-      const int a = nearest_mapped_ancestor(j, map.node_of);
-      align[static_cast<std::size_t>(j)] =
-          a >= 0 && align[static_cast<std::size_t>(a)] ? *align[static_cast<std::size_t>(a)] : body;
-    }
-    // A bone that stands for canonical joints the rig lacks below it (a torso for chest and
-    // upper chest) turns as the last of them, so what hangs from it (the shoulders, the neck)
-    // turns as it does on the canonical skeleton.
-    std::array<int, kJointCount> turns_as{};
-    for (int j = 0; j < kJointCount; ++j) {
-      turns_as[static_cast<std::size_t>(j)] = j;
-      if (node(j) < 0) continue;
-      const int c = next_mapped(j, map.node_of, world);
-      if (c < 0) continue;
-      for (int t = primary_child_target(j); t < kJointCount && t != c && node(t) < 0;
-           t = primary_child_target(t))
-        turns_as[static_cast<std::size_t>(j)] = t;
-    }
-    std::vector<int> joint_of_node(nodes.size(), -1);
-    std::array<Quat, kJointCount> target{};
-    for (int j = 0; j < kJointCount; ++j) {
-      if (node(j) < 0) continue;
-      joint_of_node[static_cast<std::size_t>(node(j))] = j;
-      target[static_cast<std::size_t>(j)] = (*align[static_cast<std::size_t>(j)] *
-                                             rotation_of(world[static_cast<std::size_t>(node(j))]))
-                                                .normalized();
-    }
-
-    // Scale and ground from the hips' height above the ankles (the knees when the rig has no
-    // feet), so the mesh is never decoded and hair or props do not count.
-    const float hips_y = pos(kHips).y();
-    const bool feet = node(kLeftFoot) >= 0 && node(kRightFoot) >= 0;
-    const int low_l = feet ? kLeftFoot : kLeftLowerLeg, low_r = feet ? kRightFoot : kRightLowerLeg;
-    const float avatar_drop = hips_y - 0.5f * (pos(low_l).y() + pos(low_r).y());
-    const float canon_drop = canon[kHips].y() - 0.5f * (canon[static_cast<std::size_t>(low_l)].y() +
-                                                        canon[static_cast<std::size_t>(low_r)].y());
-    out.scale = avatar_drop > 1e-6f ? avatar_drop / canon_drop : 1.0f;
-    const float ground = hips_y - canon[kHips].y() * out.scale;
-
-    // A mapped bone that does not hang below the bone of its canonical parent (IK-style feet
-    // under the rig's root, thighs beside the hips) is carried by that bone as it was at rest:
-    // its rest position in that bone's rest frame, a translation channel of its own.
-    const auto is_ancestor = [&](int a, int n) {
-      for (int p = nodes[static_cast<std::size_t>(n)].parent; p >= 0;
-           p = nodes[static_cast<std::size_t>(p)].parent)
-        if (p == a) return true;
-      return false;
-    };
-    std::vector<int> carrier(nodes.size(), -1);  // node whose motion carries a detached bone
-    std::vector<Vec3> carried_offset(nodes.size(), Vec3::Zero());
-    for (int j = 0; j < kJointCount; ++j) {
-      if (node(j) < 0 || j == kHips) continue;
-      const int a = nearest_mapped_ancestor(j, map.node_of);
-      if (a < 0 || is_ancestor(node(a), node(j))) continue;
-      carrier[static_cast<std::size_t>(node(j))] = node(a);
-      carried_offset[static_cast<std::size_t>(node(j))] =
-          world[static_cast<std::size_t>(node(a))].inverse() * pos(j);
-    }
-    // Parents first, and a carried bone after its carrier.
-    // (Levels start at the depths and are swept parents first, so each pass settles one
-    // carried bone under another; rigs have a few.)
-    std::vector<int> level(nodes.size());
-    for (std::size_t n = 0; n < nodes.size(); ++n) level[n] = nodes[n].depth;
-    for (int pass = 0;; ++pass) {
-      bool changed = false;
-      for (const int i : order) {
-        const auto n = static_cast<std::size_t>(i);
-        int l = nodes[n].parent < 0 ? 0 : level[static_cast<std::size_t>(nodes[n].parent)] + 1;
-        if (carrier[n] >= 0) l = std::max(l, level[static_cast<std::size_t>(carrier[n])] + 1);
-        if (l != level[n]) level[n] = l, changed = true;
-      }
-      if (!changed) break;
-      if (pass > 64) fail(source, "its bones and its humanoid map loop into each other");
-    }
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-      return level[static_cast<std::size_t>(a)] < level[static_cast<std::size_t>(b)];
-    });
-    // Each node's world scale (and shear) at rest, which a new rotation keeps.
-    std::vector<Mat3> stretch(nodes.size());
-    for (std::size_t n = 0; n < nodes.size(); ++n)
-      stretch[n] = rotation_of(world[n]).toRotationMatrix().transpose() * world[n].linear();
-
-    // Per frame: canonical world rotations, then every node's new world transform parents
-    // first, the mapped ones' local rotations (and translations) read off against their parents.
-    const int frames = motion.num_frames;
-    struct Channel {
-      int node;
-      bool moves;  // the hips and carried bones
-      std::vector<float> rotation, translation;
-      Quat previous = Quat::Identity();
-    };
-    std::vector<Channel> channels_out;
-    std::vector<int> channel_of(nodes.size(), -1);
-    for (const int n : order) {
-      if (joint_of_node[static_cast<std::size_t>(n)] < 0) continue;
-      channel_of[static_cast<std::size_t>(n)] = static_cast<int>(channels_out.size());
-      const bool moves = joint_of_node[static_cast<std::size_t>(n)] == kHips ||
-                         carrier[static_cast<std::size_t>(n)] >= 0;
-      channels_out.push_back(
-          {n, moves, std::vector<float>(static_cast<std::size_t>(frames) * 4),
-           std::vector<float>(moves ? static_cast<std::size_t>(frames) * 3 : 0)});
-    }
-    std::vector<Affine> world_now(nodes.size(), Affine::Identity());
-    std::array<Quat, kJointCount> g{};
-    const std::vector<int>& parents = skeleton().parents;
-    for (int f = 0; f < frames; ++f) {
-      const std::span<const Quat> local = motion.frame(f);
-      for (int j = 0; j < kJointCount; ++j) {
-        const int p = parents[static_cast<std::size_t>(j)];
-        g[static_cast<std::size_t>(j)] =
-            p < 0 ? local[0] : g[static_cast<std::size_t>(p)] * local[static_cast<std::size_t>(j)];
-      }
-      // The forearm's share of the hand's roll, after the hands' own rotations were composed.
-      g[kLeftLowerArm] = g[kLeftLowerArm] * forearm_roll(local[kLeftHand]);
-      g[kRightLowerArm] = g[kRightLowerArm] * forearm_roll(local[kRightHand]);
-      const Vec3& root = motion.root_translation[static_cast<std::size_t>(f)];
-      const Vec3 hips_at(root.x() * out.scale, ground + root.y() * out.scale, root.z() * out.scale);
-      for (const int n : order) {
-        const NodeRest& r = nodes[static_cast<std::size_t>(n)];
-        const Affine parent_now =
-            r.parent < 0 ? Affine::Identity() : world_now[static_cast<std::size_t>(r.parent)];
-        const int j = joint_of_node[static_cast<std::size_t>(n)];
-        if (j < 0) {
-          world_now[static_cast<std::size_t>(n)] = parent_now * r.local;
-          continue;
-        }
-        Channel& c =
-            channels_out[static_cast<std::size_t>(channel_of[static_cast<std::size_t>(n)])];
-        const Quat w = g[static_cast<std::size_t>(turns_as[static_cast<std::size_t>(j)])] *
-                       target[static_cast<std::size_t>(j)];
-        const Vec3 at =
-            j == kHips ? hips_at
-            : c.moves
-                ? Vec3(world_now[static_cast<std::size_t>(carrier[static_cast<std::size_t>(n)])] *
-                       carried_offset[static_cast<std::size_t>(n)])
-                : Vec3(parent_now * r.translation);
-        Affine now = Affine::Identity();
-        now.linear() = w.toRotationMatrix() * stretch[static_cast<std::size_t>(n)];
-        now.translation() = at;
-        world_now[static_cast<std::size_t>(n)] = now;
-        const Quat l =
-            same_hemisphere((rotation_of(parent_now).conjugate() * w).normalized(), c.previous);
-        c.previous = l;
-        float* q = c.rotation.data() + static_cast<std::size_t>(f) * 4;
-        q[0] = l.x(), q[1] = l.y(), q[2] = l.z(), q[3] = l.w();
-        if (c.moves) {
-          const Vec3 t = parent_now.inverse() * at;
-          std::copy(t.data(), t.data() + 3, c.translation.data() + static_cast<std::size_t>(f) * 3);
-        }
-      }
-    }
-
-    // A zero scale above a bone (its parent's matrix cannot be inverted) shows up here.
-    for (const Channel& c : channels_out) {
-      const auto finite = [](const std::vector<float>& v) {
-        return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
-      };
-      if (!finite(c.rotation) || !finite(c.translation)) {
-        const json& n = nodes_json[static_cast<std::size_t>(c.node)];
-        fail(source, "the dance on node " + std::to_string(c.node) + " (" +
-                         n.value("name", std::string()) +
-                         ") is not finite: a zero scale above it?");
-      }
-    }
-
-    // The BIN chunk: the avatar's buffer 0, then the animation.
-    json& buffers = array_at(doc, "buffers");
-    if (buffers.empty() || buffers[0].contains("uri"))
-      fail(source, "its first buffer is not the GLB's BIN chunk, so the dance has nowhere to go");
-    const std::size_t declared = buffers[0].value("byteLength", std::size_t{0});
-    if (declared > layout.bin.size()) fail(source, "its first buffer is longer than its BIN chunk");
-    BinWriter bin(std::vector<unsigned char>(
-        layout.bin.begin(), layout.bin.begin() + static_cast<std::ptrdiff_t>(declared)));
-    array_at(doc, "bufferViews");
-    array_at(doc, "accessors");
-
-    std::vector<float> times(static_cast<std::size_t>(frames));
-    for (int f = 0; f < frames; ++f)
-      times[static_cast<std::size_t>(f)] = static_cast<float>(f) / motion.fps;
-    const int input = bin.accessor<float>(times, kFloat, frames, "SCALAR", doc);
-    doc["accessors"][static_cast<std::size_t>(input)]["min"] = json::array({times.front()});
-    doc["accessors"][static_cast<std::size_t>(input)]["max"] = json::array({times.back()});
-
-    json samplers = json::array(), channels = json::array();
-    const auto add = [&](int node_index, const char* path, int output) {
-      samplers.push_back({{"input", input}, {"output", output}, {"interpolation", "LINEAR"}});
-      channels.push_back(
-          {{"sampler", samplers.size() - 1}, {"target", {{"node", node_index}, {"path", path}}}});
-    };
-    for (const Channel& c : channels_out) {
-      add(c.node, "rotation", bin.accessor<float>(c.rotation, kFloat, frames, "VEC4", doc));
-      if (c.moves)
-        add(c.node, "translation", bin.accessor<float>(c.translation, kFloat, frames, "VEC3", doc));
-      json& n = nodes_json[static_cast<std::size_t>(c.node)];
-      // An animated node may not carry a matrix (glTF 2.0, 5.25): write its rest as TRS.
-      if (n.contains("matrix")) {
-        const NodeRest& r = nodes[static_cast<std::size_t>(c.node)];
-        const Mat3 stretch_of = r.rotation.toRotationMatrix().transpose() * r.local.linear();
-        const Mat3 off = stretch_of - Mat3(stretch_of.diagonal().asDiagonal());
-        if (r.local.linear().determinant() <= 0 ||
-            off.cwiseAbs().maxCoeff() > 1e-4f * stretch_of.diagonal().cwiseAbs().maxCoeff())
-          fail(source, "node " + std::to_string(c.node) +
-                           " has a mirrored or sheared matrix, which an animated node cannot keep");
-        n.erase("matrix");
-        n["translation"] = json::array({r.translation.x(), r.translation.y(), r.translation.z()});
-        n["rotation"] =
-            json::array({r.rotation.x(), r.rotation.y(), r.rotation.z(), r.rotation.w()});
-        n["scale"] = json::array({r.scale.x(), r.scale.y(), r.scale.z()});
-      }
-    }
-    out.animated_bones = static_cast<int>(channels_out.size());
-
-    // The face: each mesh with driven morph targets gets a weights channel on every node
-    // that shows it; undriven targets keep the mesh's own default weight.
-    if (!face.names.empty()) {
-      const std::vector<MorphBind> binds = face_binds(doc, face, map.vrm);
-      out.face_targets = static_cast<int>(binds.size());
-      std::vector<int> meshes;
-      for (const MorphBind& b : binds)
-        if (std::find(meshes.begin(), meshes.end(), b.mesh) == meshes.end())
-          meshes.push_back(b.mesh);
-      const std::size_t names = face.names.size();
-      for (const int mesh : meshes) {
-        const json& m = doc["meshes"][static_cast<std::size_t>(mesh)];
-        const auto targets = static_cast<std::size_t>(morph_count(doc["meshes"], mesh));
-        std::vector<char> driven(targets, 0);
-        for (const MorphBind& b : binds)
-          if (b.mesh == mesh) driven[static_cast<std::size_t>(b.index)] = 1;
-        // Targets no expression drives keep their default: the node's own weights where it
-        // has them (they override the mesh's), else the mesh's. One output per default.
-        const auto defaults_of = [&](const json& holder) {
-          std::vector<float> d(targets, 0.0f);
-          if (holder.contains("weights") && holder["weights"].is_array())
-            for (std::size_t t = 0; t < targets && t < holder["weights"].size(); ++t)
-              d[t] = number(holder["weights"][t], 0.0f);
-          return d;
-        };
-        const std::vector<float> mesh_defaults = defaults_of(m);
-        std::vector<std::pair<std::vector<float>, int>> outputs;  // defaults, accessor
-        for (std::size_t n = 0; n < nodes_json.size(); ++n) {
-          if (!nodes_json[n].is_object() || int_or(nodes_json[n], "mesh", -1) != mesh) continue;
-          const std::vector<float> defaults =
-              nodes_json[n].contains("weights") ? defaults_of(nodes_json[n]) : mesh_defaults;
-          int output = -1;
-          for (const auto& [d, a] : outputs)
-            if (d == defaults) output = a;
-          if (output < 0) {
-            std::vector<float> w(static_cast<std::size_t>(frames) * targets);
-            for (int f = 0; f < frames; ++f) {
-              float* row = w.data() + static_cast<std::size_t>(f) * targets;
-              for (std::size_t t = 0; t < targets; ++t) row[t] = driven[t] ? 0.0f : defaults[t];
-              for (const MorphBind& b : binds)
-                if (b.mesh == mesh)
-                  row[b.index] += b.scale * face.weights[static_cast<std::size_t>(f) * names +
-                                                         static_cast<std::size_t>(b.channel)];
-              for (std::size_t t = 0; t < targets; ++t)
-                if (driven[t]) row[t] = std::clamp(row[t], 0.0f, 1.0f);
-            }
-            output = bin.accessor<float>(w, kFloat, static_cast<int>(w.size()), "SCALAR", doc);
-            outputs.emplace_back(defaults, output);
-          }
-          add(static_cast<int>(n), "weights", output);
-        }
-      }
-    }
-
-    json& animations = array_at(doc, "animations");
-    animations.insert(animations.begin(), json{{"name", options.animation_name},
-                                               {"samplers", std::move(samplers)},
-                                               {"channels", std::move(channels)}});
-    buffers[0]["byteLength"] = bin.bytes().size();
-    const std::vector<unsigned char> file = glb::write(doc.dump(), bin.bytes(), source);
-    out.bytes.resize(file.size());
-    std::memcpy(out.bytes.data(), file.data(), file.size());
+    BinWriter bin = start_bin(doc, layout, source);
+    AnimationWriter animation = start_animation(motion, bin, doc);
+    write_bone_channels(channels, rest.nodes, nodes_json, motion.num_frames, bin, doc, animation,
+                        source);
+    out.animated_bones = static_cast<int>(channels.size());
+    if (!options.face.names.empty())
+      out.face_targets = write_face_channels(options.face, map.vrm, motion.num_frames, nodes_json,
+                                             bin, doc, animation);
+    out.bytes = write_file(doc, bin, std::move(animation), options.animation_name, source);
   } catch (const json::exception& e) {
     fail(source, std::string("its glTF JSON is not as expected: ") + e.what());
   } catch (const std::runtime_error& e) {
