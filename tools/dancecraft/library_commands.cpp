@@ -106,7 +106,7 @@ nlohmann::json info_json(const Library& lib) {
                   {"skate_unlocked_cm", s.unlocked},
                   {"skate_cm", s.skate},
                   {"fit_error_cm", s.fit_err}};
-  return {{"version", Library::kVersion},
+  return {{"version", lib.file_version},
           {"clips", clips},
           {"totals",
            {{"clips", lib.clips.size()},
@@ -192,8 +192,7 @@ void add_library_commands(CLI::App& app) {
       std::cout << j.dump(2) << "\n";
       return;
     }
-    std::printf("%s (version %u, loaded in %.3f s)\n", info_file.c_str(), Library::kVersion,
-                load_s);
+    std::printf("%s (version %u, loaded in %.3f s)\n", info_file.c_str(), l.file_version, load_s);
     print_summary(l);
   });
 

@@ -463,6 +463,7 @@ Library parse_library(std::string_view bytes, std::string_view source) {
   const auto count = r.pod<std::uint32_t>("clip count");
   if (count > kMaxClips) r.error("clip count " + std::to_string(count) + " is absurd");
   Library lib;
+  lib.file_version = version;
   lib.clips.reserve(std::min<std::size_t>(count, r.remaining() / 64 + 1));
   const std::unique_ptr<ZSTD_DCtx, ZstdD> dctx(ZSTD_createDCtx());
   if (!dctx) fail(source, "cannot make a zstd context");

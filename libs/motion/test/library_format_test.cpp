@@ -181,6 +181,7 @@ TEST(LibraryV2, Version1FilesStillParse) {
   EXPECT_EQ(version, 1u);
   const Library b = parse_library(bytes, "old.dclib");
   ASSERT_EQ(b.clips.size(), 1u);
+  EXPECT_EQ(b.file_version, 1u);  // what `library info` reports
   EXPECT_EQ(b.clips[0].motion.rotations[5].coeffs(), a.clips[0].motion.rotations[5].coeffs());
 }
 
@@ -289,11 +290,14 @@ TEST(LibraryV2, SaveWritesVersion2AndLoadReadsIt) {
   save_library(moving_library(), path);
   const Library b = load_library(path);
   EXPECT_EQ(b.clips.size(), 1u);
+  EXPECT_EQ(b.file_version, 2u);
   LibraryFormat v1;
   v1.version = 1;
   save_library(moving_library(), path, v1);
   EXPECT_LT(fs::file_size(path), std::size_t{200'000});
-  EXPECT_EQ(load_library(path).clips.size(), 1u);
+  const Library old = load_library(path);
+  EXPECT_EQ(old.clips.size(), 1u);
+  EXPECT_EQ(old.file_version, 1u);
   fs::remove(path);
 }
 

@@ -44,6 +44,9 @@ struct Library {
   // 1: float blocks. 2: quantised, predicted over time, zstd per clip (docs/motion.md).
   static constexpr std::uint32_t kVersion = 2;
   std::vector<LibraryClip> clips;
+  // The version of the file it was read from (kVersion for one built in memory): an old file
+  // is converted only when it is next saved.
+  std::uint32_t file_version = kVersion;
 
   const LibraryClip* find(std::string_view name) const;
 };
