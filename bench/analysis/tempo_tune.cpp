@@ -478,17 +478,24 @@ void print_errors(const std::vector<Item>& items, const Config& cfg) {
                     static_cast<double>(std::max(1L, long_windows[b])));
 }
 
+// work(i) for i in [0, n) on two threads, each taking every other i: every result has its own
+// slot, so the figures do not depend on the threads.
+template <class Work>
+void in_parallel(std::size_t n, Work&& work) {
+  std::vector<std::thread> th;
+  for (unsigned w = 0; w < 2; ++w)
+    th.emplace_back([&, w] {
+      for (std::size_t i = w; i < n; i += 2) work(i);
+    });
+  for (auto& t : th) t.join();
+}
+
 // Every item under one configuration, on two threads: per-item scores in `per`, the total
 // returned.
 Score score_items(const std::vector<const Item*>& items, const Config& cfg,
                   std::vector<Score>& per) {
   per.assign(items.size(), Score{});
-  std::vector<std::thread> th;
-  for (unsigned w = 0; w < 2; ++w)
-    th.emplace_back([&, w] {
-      for (std::size_t i = w; i < items.size(); i += 2) per[i] = eval_item(*items[i], cfg, nullptr);
-    });
-  for (auto& t : th) t.join();
+  in_parallel(items.size(), [&](std::size_t i) { per[i] = eval_item(*items[i], cfg, nullptr); });
   Score tot;
   for (const Score& s : per) {
     tot.n += s.n;
@@ -671,14 +678,6 @@ std::vector<Item> load_items(const Args& args) {
     items.push_back({m, {}, {}, 0, {}});
   }
   fs::create_directories(args.cache);
-  const auto in_parallel = [](const std::vector<std::size_t>& todo, auto&& work) {
-    std::vector<std::thread> th;
-    for (unsigned w = 0; w < 2; ++w)
-      th.emplace_back([&, w] {
-        for (std::size_t j = w; j < todo.size(); j += 2) work(todo[j]);
-      });
-    for (auto& t : th) t.join();
-  };
   // BeatNet's activations, one cache file per model; the models' beat and downbeat
   // probabilities are averaged (an ensemble, as madmom's beat processors).
   std::vector<Item> sum;
@@ -700,7 +699,8 @@ std::vector<Item> load_items(const Args& args) {
           analysis::BeatNetModel::file_in(core::resolve_models_dir(args.models), model));
       std::cerr << "computing BeatNet model " << model << " activations of " << todo.size()
                 << " items\n";
-      in_parallel(todo, [&](std::size_t i) {
+      in_parallel(todo.size(), [&](std::size_t t) {
+        const std::size_t i = todo[t];
         compute(items[i], net);
         save_cache(act_file(items[i]), items[i]);
       });
@@ -738,7 +738,8 @@ std::vector<Item> load_items(const Args& args) {
     if (!load_bands(band_file(items[i]), items[i])) missing.push_back(i);
   if (!missing.empty()) {
     std::cerr << "computing band flux of " << missing.size() << " items\n";
-    in_parallel(missing, [&](std::size_t i) {
+    in_parallel(missing.size(), [&](std::size_t t) {
+      const std::size_t i = missing[t];
       compute_bands(items[i]);
       save_bands(band_file(items[i]), items[i]);
     });
@@ -851,13 +852,9 @@ void report_reactions(const std::vector<Item>& its, const std::vector<Item>& pla
   const auto pairs = cut_pairs(plain_items);
   if (!pairs.empty()) {
     std::vector<double> d(pairs.size());
-    std::vector<std::thread> th;
-    for (unsigned w = 0; w < 2; ++w)
-      th.emplace_back([&, w] {
-        for (std::size_t i = w; i < pairs.size(); i += 2)
-          d[i] = cut_reaction(*pairs[i].first, *pairs[i].second, cfg);
-      });
-    for (auto& t : th) t.join();
+    in_parallel(pairs.size(), [&](std::size_t i) {
+      d[i] = cut_reaction(*pairs[i].first, *pairs[i].second, cfg);
+    });
     std::sort(d.begin(), d.end());
     double mean = 0;
     long never = 0;
