@@ -205,6 +205,12 @@ void get_stream(const char* in, std::size_t n, int order, U* x) {
 
 constexpr float kInvSqrt2 = 0.70710678f;
 
+// What a version-2 clip may declare, one rule for the writer's options and the reader's
+// header alike.
+bool rotation_bits_ok(int bits) { return bits >= 8 && bits <= 16; }
+bool translation_step_ok(float step_m) { return step_m >= 1e-6f && step_m <= 1e-2f; }
+bool predictor_ok(int order) { return order == 1 || order == 2; }
+
 std::string encode_clip(const Motion& m, const LibraryFormat& fmt, const std::string& name) {
   const Layout L{static_cast<std::size_t>(m.num_frames), static_cast<std::size_t>(m.num_joints),
                  !m.joint_translation.empty()};
@@ -320,11 +326,10 @@ struct ZstdD {
 void check_format(const LibraryFormat& f) {
   if (f.version != 1 && f.version != 2)
     fail("library format", "version " + std::to_string(f.version) + " cannot be written");
-  if (f.rotation_bits < 8 || f.rotation_bits > 16)
-    fail("library format", "rotation bits must be 8 to 16");
-  if (!(f.translation_step_m >= 1e-6f && f.translation_step_m <= 1e-2f))
+  if (!rotation_bits_ok(f.rotation_bits)) fail("library format", "rotation bits must be 8 to 16");
+  if (!translation_step_ok(f.translation_step_m))
     fail("library format", "translation step must be 1e-6 to 1e-2 m");
-  if (f.predictor != 1 && f.predictor != 2) fail("library format", "predictor must be 1 or 2");
+  if (!predictor_ok(f.predictor)) fail("library format", "predictor must be 1 or 2");
   if (f.zstd_level < 1 || f.zstd_level > ZSTD_maxCLevel())
     fail("library format", "zstd level out of range");
 }
@@ -360,10 +365,10 @@ void read_motion_v2(Reader& r, Motion& m, ZSTD_DCtx* dctx, const std::string& na
   const auto stored_size = r.pod<std::uint64_t>("stored size");
   const std::string clip = "clip " + name;
   if ((flags & ~kFlagJointTranslation) != 0) r.error(clip + " has unknown flags");
-  if (bits < 8 || bits > 16) r.error(clip + " has " + std::to_string(bits) + " rotation bits");
-  if (order != 1 && order != 2) r.error(clip + " has an unknown predictor");
+  if (!rotation_bits_ok(bits)) r.error(clip + " has " + std::to_string(bits) + " rotation bits");
+  if (!predictor_ok(order)) r.error(clip + " has an unknown predictor");
   if (encoding != kStored && encoding != kZstd) r.error(clip + " has an unknown encoding");
-  if (!(step >= 1e-6f && step <= 1e-2f)) r.error(clip + " has a bad translation step");
+  if (!translation_step_ok(step)) r.error(clip + " has a bad translation step");
   const Layout L{static_cast<std::size_t>(m.num_frames), static_cast<std::size_t>(m.num_joints),
                  (flags & kFlagJointTranslation) != 0};
   if (raw_size != L.raw_size()) r.error(clip + " declares a decoded size its frames do not have");
